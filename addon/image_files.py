@@ -1,0 +1,63 @@
+"""Image and stats files, written atomically through OpenImageIO (no bpy).
+
+Every file is written to a temporary name beside its target and renamed into place, so a
+killed process never leaves a truncated file under the final name.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from .overlay import to_display_uint8
+
+
+def _temporary_beside(path: Path) -> Path:
+    # Keep the extension: OpenImageIO picks the format from it.
+    return path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")
+
+
+def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names=None) -> None:
+    import OpenImageIO as oiio
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    pixels = np.ascontiguousarray(pixels)
+    height, width = pixels.shape[:2]
+    channels = 1 if pixels.ndim == 2 else pixels.shape[2]
+    spec = oiio.ImageSpec(width, height, channels, pixel_type)
+    if channel_names:
+        spec.channelnames = tuple(channel_names)
+    temporary = _temporary_beside(path)
+    out = oiio.ImageOutput.create(str(temporary))
+    if out is None:
+        raise OSError(f"OpenImageIO cannot write {path.suffix} files: {oiio.geterror()}")
+    try:
+        if not out.open(str(temporary), spec) or not out.write_image(pixels):
+            raise OSError(f"cannot write {path}: {out.geterror()}")
+    finally:
+        out.close()
+    os.replace(temporary, path)
+
+
+def write_display_png(path, linear_rgb_or_rgba: np.ndarray) -> None:
+    """An 8-bit PNG, sRGB-encoded as Blender's Standard view shows the linear image."""
+    _write_pixels(Path(path), to_display_uint8(linear_rgb_or_rgba), "uint8")
+
+
+def write_linear_exr(path, channels: dict) -> None:
+    """One multi-channel float EXR: ``channels`` maps names (e.g. "R", "reference.R") to (H, W) arrays."""
+    names = list(channels)
+    stacked = np.stack([np.asarray(channels[n], dtype=np.float32) for n in names], axis=-1)
+    _write_pixels(Path(path), stacked, "float", names)
+
+
+def write_json(path, data) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    temporary = _temporary_beside(path)
+    temporary.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    os.replace(temporary, path)

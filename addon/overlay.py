@@ -1,0 +1,47 @@
+"""The sample-class overlay of SPEC 6, and display encoding for images people look at (numpy only)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+BACKGROUND, EDGE, REGULAR, ADAPTIVE, INTERPOLATED = range(5)
+CLASS_NAMES = {BACKGROUND: "background", EDGE: "edge", REGULAR: "regular", ADAPTIVE: "adaptive",
+               INTERPOLATED: "interpolated"}
+# Linear RGB, SPEC 6.
+CLASS_COLOURS = {EDGE: (1.0, 0.85, 0.0), REGULAR: (0.1, 0.35, 1.0), ADAPTIVE: (1.0, 0.0, 1.0)}
+INTERPOLATED_BRIGHTNESS = 0.35
+
+
+def class_overlay(image: np.ndarray, sample_class: np.ndarray) -> np.ndarray:
+    """Linear RGBA float32 (H, W, 4): sample colours, interpolated pixels as the result darkened to
+    35 %, background transparent black."""
+    h, w = sample_class.shape
+    rgba = np.zeros((h, w, 4), dtype=np.float32)
+    interpolated = sample_class == INTERPOLATED
+    rgba[interpolated, :3] = image[interpolated] * INTERPOLATED_BRIGHTNESS
+    for code, colour in CLASS_COLOURS.items():
+        rgba[sample_class == code, :3] = colour
+    rgba[sample_class != BACKGROUND, 3] = 1.0
+    return rgba
+
+
+def blend_over(image: np.ndarray, overlay_rgba: np.ndarray, opacity: float) -> np.ndarray:
+    """The overlay laid over the image with the given opacity (0..1), linear RGB."""
+    if not 0.0 <= opacity <= 1.0:
+        raise ValueError(f"opacity must lie in [0, 1], got {opacity}")
+    alpha = overlay_rgba[..., 3:4] * np.float32(opacity)
+    return (image * (1.0 - alpha) + overlay_rgba[..., :3] * alpha).astype(np.float32)
+
+
+def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
+    """The sRGB transfer function (IEC 61966-2-1), as Blender's "Standard" view transform applies it."""
+    x = np.clip(linear, 0.0, 1.0).astype(np.float64)
+    encoded = np.where(x <= 0.0031308, 12.92 * x, 1.055 * np.power(x, 1.0 / 2.4) - 0.055)
+    return encoded.astype(np.float32)
+
+
+def to_display_uint8(linear: np.ndarray) -> np.ndarray:
+    """Linear RGB(A) to 8-bit display values; alpha stays linear."""
+    out = np.array(linear, dtype=np.float32, copy=True)
+    out[..., :3] = linear_to_srgb(out[..., :3])
+    return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.uint8)

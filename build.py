@@ -1,0 +1,237 @@
+#!/usr/bin/env python3
+"""The project's one entry point.
+
+    python3 build.py setup   virtual environments (.venv: bpy 5.3 on Python 3.13; .venv311: bpy 5.0.1
+                             on Python 3.11) with pinned packages, and the system packages needed
+    python3 build.py build   the native core as a wheel for each of those Pythons, installed into it
+    python3 build.py test    setup and build where needed, then every test
+    python3 build.py demo    setup and build where needed, then render the built-in four-light sphere
+
+Every step is idempotent: a second run checks hashes and does nothing that is already done.
+Runs with any Python 3.9 or later; it never imports the project's own modules.
+"""
+
+from __future__ import annotations
+
+import argparse
+import glob
+import hashlib
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+NATIVE = ROOT / "native"
+WHEELS = ROOT / "build" / "wheels"
+
+
+class SetupError(RuntimeError):
+    """Something the machine lacks; the message says what and how to get it."""
+
+
+class Runtime:
+    """A virtual environment the core is built for and tested in."""
+
+    def __init__(self, name: str, python_version: str, requirements: str, test_paths: list[str]):
+        self.name = name
+        self.python_version = python_version
+        self.venv = ROOT / name
+        self.requirements = ROOT / "requirements" / requirements
+        self.test_paths = test_paths
+
+    @property
+    def python(self) -> Path:
+        return self.venv / "bin" / "python"
+
+
+RUNTIMES = [
+    # Primary: bpy 5.3 stands for Blender 5.1 and later. Every test runs here.
+    Runtime(".venv", "3.13", "py313.txt", ["tests"]),
+    # bpy 5.0.1 stands for Blender 4.2 to 5.0; Debian's Blender 3.4 shares its CPython 3.11 ABI.
+    Runtime(".venv311", "3.11", "py311.txt", ["tests/core"]),
+]
+
+APT_PACKAGES = {
+    "cmake": "cmake",
+    "g++": "g++",
+    "ninja": "ninja-build",
+}
+
+
+def log(message: str) -> None:
+    print(f"[build.py] {message}", flush=True)
+
+
+def run(cmd, **kwargs) -> None:
+    cmd = [str(c) for c in cmd]
+    result = subprocess.run(cmd, **kwargs)
+    if result.returncode != 0:
+        raise SetupError(f"command failed with exit status {result.returncode}: {' '.join(cmd)}")
+
+
+def sha256_of(paths, extra: str = "") -> str:
+    h = hashlib.sha256(extra.encode())
+    for path in sorted(paths):
+        h.update(str(path.relative_to(ROOT)).encode())
+        h.update(path.read_bytes())
+    return h.hexdigest()
+
+
+# ---- system packages
+
+
+def ensure_system_packages() -> None:
+    missing = [pkg for tool, pkg in APT_PACKAGES.items() if shutil.which(tool) is None]
+    if not missing:
+        return
+    if shutil.which("apt-get") is None:
+        raise SetupError(f"missing tools {', '.join(missing)}, and there is no apt-get to install them; "
+                         "install them with your system's package manager")
+    prefix = [] if os.geteuid() == 0 else (["sudo", "-n"] if shutil.which("sudo") else None)
+    if prefix is None:
+        raise SetupError(f"missing packages {', '.join(missing)}: run `apt-get install -y {' '.join(missing)}` as root")
+    log(f"installing system packages: {' '.join(missing)}")
+    env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
+    run(prefix + ["apt-get", "update", "-q"], env=env)
+    run(prefix + ["apt-get", "install", "-y", "-q", *missing], env=env)
+
+
+# ---- Pythons and virtual environments
+
+
+def find_python(version: str) -> Path:
+    """An interpreter of the given major.minor that can create virtual environments with pip."""
+    candidates = []
+    pyenv_root = os.environ.get("PYENV_ROOT") or str(Path.home() / ".pyenv")
+    candidates += sorted(glob.glob(f"{pyenv_root}/versions/{version}.*/bin/python{version}"), reverse=True)
+    if shutil.which("pyenv"):
+        try:
+            root = subprocess.run(["pyenv", "root"], capture_output=True, text=True, check=True).stdout.strip()
+            candidates += sorted(glob.glob(f"{root}/versions/{version}.*/bin/python{version}"), reverse=True)
+        except (subprocess.CalledProcessError, OSError):
+            pass
+    found = shutil.which(f"python{version}")
+    if found:
+        candidates.append(found)
+    for candidate in candidates:
+        probe = subprocess.run([candidate, "-c", "import venv, ensurepip, sys; print(sys.version_info[:2])"],
+                               capture_output=True, text=True)
+        if probe.returncode == 0 and probe.stdout.strip() == str(tuple(int(p) for p in version.split("."))):
+            return Path(candidate)
+    raise SetupError(f"no Python {version} with venv and ensurepip was found (looked in pyenv and PATH); "
+                     f"install it with `pyenv install {version}` and run build.py again")
+
+
+def setup_runtime(rt: Runtime) -> None:
+    stamp = rt.venv / ".requirements.sha256"
+    wanted = sha256_of([rt.requirements], extra=rt.python_version)
+    if rt.python.exists() and stamp.exists() and stamp.read_text() == wanted:
+        return
+    if not rt.python.exists():
+        interpreter = find_python(rt.python_version)
+        log(f"creating {rt.name} with {interpreter}")
+        run([interpreter, "-m", "venv", rt.venv])
+    log(f"installing {rt.requirements.relative_to(ROOT)} into {rt.name} (bpy is about 400 MB)")
+    run([rt.python, "-m", "pip", "install", "-q", "--disable-pip-version-check", "-r", rt.requirements])
+    stamp.write_text(wanted)
+
+
+def setup() -> None:
+    ensure_system_packages()
+    for rt in RUNTIMES:
+        setup_runtime(rt)
+
+
+# ---- the native core
+
+
+def native_sources() -> list[Path]:
+    return [p for p in NATIVE.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+
+
+def build_runtime(rt: Runtime, extra_cmake_args: str = "") -> None:
+    stamp = rt.venv / ".core.sha256"
+    wanted = sha256_of(native_sources(), extra=rt.python_version + extra_cmake_args)
+    if stamp.exists() and stamp.read_text() == wanted and core_importable(rt):
+        return
+    out = WHEELS / rt.name.lstrip(".")
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    log(f"building the core for {rt.name} (Python {rt.python_version})")
+    env = dict(os.environ)
+    if extra_cmake_args:
+        env["CMAKE_ARGS"] = extra_cmake_args
+    run([rt.python, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-build-isolation", "--no-deps",
+         "-w", out, NATIVE], env=env)
+    wheels = sorted(out.glob("adaptive_shading-*.whl"))
+    if len(wheels) != 1:
+        raise SetupError(f"expected one wheel in {out}, found {len(wheels)}")
+    run([rt.python, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--force-reinstall", "--no-deps",
+         wheels[0]])
+    if not core_importable(rt):
+        raise SetupError(f"the core was built but does not import in {rt.name}")
+    stamp.write_text(wanted)
+
+
+def core_importable(rt: Runtime) -> bool:
+    return subprocess.run([rt.python, "-c", "import adaptive_shading"], capture_output=True, cwd="/").returncode == 0
+
+
+def build() -> None:
+    for rt in RUNTIMES:
+        build_runtime(rt)
+
+
+# ---- commands
+
+
+def test(pytest_args: list[str]) -> int:
+    setup()
+    build()
+    status = 0
+    for rt in RUNTIMES:
+        log(f"tests in {rt.name}: {' '.join(rt.test_paths)}")
+        result = subprocess.run([rt.python, "-m", "pytest", "-q", *rt.test_paths, *pytest_args], cwd=ROOT)
+        status = status or result.returncode
+    log("all tests passed" if status == 0 else f"tests failed (exit status {status})")
+    return status
+
+
+def demo() -> int:
+    setup()
+    build()
+    primary = RUNTIMES[0]
+    return subprocess.run([primary.python, "-m", "addon.demo", "--out", ROOT / "out" / "demo"], cwd=ROOT).returncode
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("setup", help="create the virtual environments and install what the project needs")
+    sub.add_parser("build", help="build and install the native core (incremental)")
+    t = sub.add_parser("test", help="set up, build and run every test; extra arguments go to pytest")
+    t.add_argument("pytest_args", nargs=argparse.REMAINDER)
+    sub.add_parser("demo", help="render the built-in four-light sphere into out/demo")
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "setup":
+            setup()
+            return 0
+        if args.command == "build":
+            setup()
+            build()
+            return 0
+        if args.command == "test":
+            return test(args.pytest_args)
+        if args.command == "demo":
+            return demo()
+    except SetupError as e:
+        print(f"build.py: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

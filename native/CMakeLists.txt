@@ -1,0 +1,42 @@
+cmake_minimum_required(VERSION 3.18)
+project(adaptive_shading VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(ASS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+
+find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
+find_package(pybind11 CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+
+# The pipeline stages of the paper's Fig. 5; bindings.cpp is the only Python-facing file.
+add_library(ass_core STATIC
+  src/scene.cpp
+  src/settings.cpp
+  src/local_lighting.cpp
+  src/visibility.cpp
+  src/sample_generation.cpp
+  src/lighting.cpp
+  src/interpolation.cpp
+  src/render.cpp
+)
+target_include_directories(ass_core PUBLIC src)
+target_link_libraries(ass_core PUBLIC Threads::Threads)
+# No contraction into FMA and no fast-math: the same lighting code gives the same bits in every
+# mode, thread count and build, which the tests rely on. Baseline x86-64: wheels run anywhere.
+target_compile_options(ass_core PUBLIC -ffp-contract=off -fno-fast-math -Wall -Wextra)
+if(ASS_SANITIZE)
+  target_compile_options(ass_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(ass_core PUBLIC -fsanitize=address,undefined)
+endif()
+
+pybind11_add_module(adaptive_shading src/bindings.cpp)
+target_link_libraries(adaptive_shading PRIVATE ass_core)
+target_compile_definitions(adaptive_shading PRIVATE ASS_VERSION="${PROJECT_VERSION}")
+
+install(TARGETS adaptive_shading LIBRARY DESTINATION .)

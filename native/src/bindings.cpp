@@ -1,0 +1,334 @@
+// Python bindings: plain dicts and numpy arrays in (SPEC 7), a dict of arrays and stats out.
+// Only conversion and type checks live here; every value check is the core's.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cstring>
+#include <initializer_list>
+#include <set>
+#include <string>
+
+#include "render.h"
+#include "settings.h"
+
+namespace py = pybind11;
+
+namespace {
+
+using ass::InputError;
+
+std::string item(const std::string& field, std::size_t i) { return field + "[" + std::to_string(i) + "]"; }
+
+void reject_unknown_keys(const py::dict& d, std::initializer_list<const char*> known, const std::string& field) {
+    const std::set<std::string> names(known.begin(), known.end());
+    for (auto kv : d) {
+        if (!py::isinstance<py::str>(kv.first)) throw InputError(field, "keys must be strings");
+        const std::string key = kv.first.cast<std::string>();
+        if (!names.count(key)) throw InputError(field + "." + key, "unknown key");
+    }
+}
+
+py::dict as_dict(const py::handle& obj, const std::string& field) {
+    if (!py::isinstance<py::dict>(obj)) throw InputError(field, "must be a dict");
+    return py::reinterpret_borrow<py::dict>(obj);
+}
+
+// Present and not None.
+bool has(const py::dict& d, const char* key) { return d.contains(key) && !d[key].is_none(); }
+
+bool is_bool(const py::handle& obj) {
+    return py::isinstance<py::bool_>(obj) || py::str(py::type::of(obj).attr("__name__")).cast<std::string>() == "bool_";
+}
+
+double read_real(const py::handle& obj, const std::string& field) {
+    if (is_bool(obj) || py::isinstance<py::str>(obj)) throw InputError(field, "must be a number");
+    try {
+        return obj.cast<double>();
+    } catch (const py::cast_error&) {
+        throw InputError(field, "must be a number");
+    }
+}
+
+long long read_integer(const py::handle& obj, const std::string& field) {
+    if (is_bool(obj) || !py::hasattr(obj, "__index__")) throw InputError(field, "must be an integer");
+    try {
+        return py::int_(obj.attr("__index__")()).cast<long long>();
+    } catch (const py::cast_error&) {
+        throw InputError(field, "is out of range");
+    }
+}
+
+bool read_bool(const py::handle& obj, const std::string& field) {
+    if (!is_bool(obj)) throw InputError(field, "must be True or False");
+    return obj.cast<bool>();
+}
+
+std::string read_string(const py::handle& obj, const std::string& field) {
+    if (!py::isinstance<py::str>(obj)) throw InputError(field, "must be a string");
+    return obj.cast<std::string>();
+}
+
+// A numpy array (or anything numpy accepts) of real numbers with the given shape; -1 is any size.
+py::array real_array(const py::handle& obj, std::initializer_list<py::ssize_t> shape, const std::string& field,
+                     bool integer = false) {
+    py::array arr;
+    try {
+        arr = py::array::ensure(obj);
+    } catch (const py::error_already_set&) {
+        throw InputError(field, "must be a numeric array");
+    }
+    if (!arr) throw InputError(field, "must be a numeric array");
+    const char kind = arr.dtype().kind();
+    const bool ok = integer ? (kind == 'i' || kind == 'u') : (kind == 'f' || kind == 'i' || kind == 'u');
+    if (!ok)
+        throw InputError(field, std::string("must hold ") + (integer ? "integers" : "real numbers") + " (got dtype '" +
+                                    py::str(arr.dtype()).cast<std::string>() + "')");
+    std::string expected = "(";
+    bool match = arr.ndim() == py::ssize_t(shape.size());
+    std::size_t i = 0;
+    for (py::ssize_t s : shape) {
+        expected += (s < 0 ? std::string("N") : std::to_string(s)) + (i + 1 < shape.size() ? ", " : "");
+        if (match && s >= 0 && arr.shape(i) != s) match = false;
+        ++i;
+    }
+    expected += shape.size() == 1 ? ",)" : ")";
+    if (!match) {
+        std::string got = "(";
+        for (py::ssize_t d = 0; d < arr.ndim(); ++d) got += std::to_string(arr.shape(d)) + (d + 1 < arr.ndim() ? ", " : "");
+        got += arr.ndim() == 1 ? ",)" : ")";
+        throw InputError(field, "must have shape " + expected + ", got " + got);
+    }
+    return arr;
+}
+
+ass::Vec3 read_vec3(const py::handle& obj, const std::string& field) {
+    if (py::isinstance<py::str>(obj)) throw InputError(field, "must be 3 numbers");
+    const py::array arr = real_array(obj, {3}, field);
+    const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+    const double* d = v.data();
+    return {float(d[0]), float(d[1]), float(d[2])};
+}
+
+ass::Mat4 read_mat4(const py::handle& obj, const std::string& field) {
+    const py::array arr = real_array(obj, {4, 4}, field);
+    const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+    ass::Mat4 m;
+    std::memcpy(m.m, v.data(), sizeof(m.m));
+    return m;
+}
+
+// Keeps the converted arrays alive while the core reads them without the GIL.
+struct SceneArrays {
+    py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals;
+    std::vector<std::int32_t> material, object;
+};
+
+std::vector<std::int32_t> read_index_array(const py::handle& obj, py::ssize_t count, const std::string& field) {
+    const py::array arr = real_array(obj, {count}, field, true);
+    const auto v = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(arr);
+    std::vector<std::int32_t> out(static_cast<std::size_t>(count));
+    for (py::ssize_t i = 0; i < count; ++i) {
+        const long long x = v.data()[i];
+        if (x < INT32_MIN || x > INT32_MAX) throw InputError(field, "index " + std::to_string(x) + " is out of range");
+        out[std::size_t(i)] = std::int32_t(x);
+    }
+    return out;
+}
+
+ass::MaterialDesc read_material(const py::handle& obj, const std::string& field) {
+    const py::dict d = as_dict(obj, field);
+    reject_unknown_keys(d, {"ambient", "diffuse", "specular", "emission", "shininess"}, field);
+    ass::MaterialDesc m;
+    if (has(d, "ambient")) m.ambient = read_vec3(d["ambient"], field + ".ambient");
+    if (has(d, "diffuse")) m.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
+    if (has(d, "specular")) m.specular = read_vec3(d["specular"], field + ".specular");
+    if (has(d, "emission")) m.emission = read_vec3(d["emission"], field + ".emission");
+    if (has(d, "shininess")) m.shininess = float(read_real(d["shininess"], field + ".shininess"));
+    return m;
+}
+
+ass::LightDesc read_light(const py::handle& obj, const std::string& field) {
+    const py::dict d = as_dict(obj, field);
+    reject_unknown_keys(d, {"type", "position", "direction", "ambient", "diffuse", "specular", "attenuation", "spot_cutoff",
+                            "spot_exponent"},
+                        field);
+    ass::LightDesc l;
+    if (!has(d, "type")) throw InputError(field + ".type", "is required ('point', 'spot' or 'sun')");
+    const std::string type = read_string(d["type"], field + ".type");
+    if (type == "point") l.type = ass::LightType::point;
+    else if (type == "spot") l.type = ass::LightType::spot;
+    else if (type == "sun") l.type = ass::LightType::sun;
+    else throw InputError(field + ".type", "unknown light type '" + type + "' (expected 'point', 'spot' or 'sun')");
+    if (l.type != ass::LightType::sun && !has(d, "position")) throw InputError(field + ".position", "is required for a " + type + " light");
+    if (l.type != ass::LightType::point && !has(d, "direction")) throw InputError(field + ".direction", "is required for a " + type + " light");
+    if (has(d, "position")) l.position = read_vec3(d["position"], field + ".position");
+    if (has(d, "direction")) l.direction = read_vec3(d["direction"], field + ".direction");
+    if (has(d, "ambient")) l.ambient = read_vec3(d["ambient"], field + ".ambient");
+    if (has(d, "diffuse")) l.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
+    if (has(d, "specular")) l.specular = read_vec3(d["specular"], field + ".specular");
+    if (has(d, "attenuation")) {
+        const ass::Vec3 k = read_vec3(d["attenuation"], field + ".attenuation");
+        l.attenuation[0] = k.x, l.attenuation[1] = k.y, l.attenuation[2] = k.z;
+    }
+    if (has(d, "spot_cutoff")) l.spot_cutoff = float(read_real(d["spot_cutoff"], field + ".spot_cutoff"));
+    if (has(d, "spot_exponent")) l.spot_exponent = float(read_real(d["spot_exponent"], field + ".spot_exponent"));
+    return l;
+}
+
+ass::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
+    const py::dict d = as_dict(obj, "scene");
+    reject_unknown_keys(d, {"triangles", "normals", "material", "object", "materials", "lights", "camera", "ambient"}, "scene");
+    for (const char* key : {"triangles", "normals", "material", "materials", "camera"})
+        if (!has(d, key)) throw InputError(std::string("scene.") + key, "is required");
+    ass::SceneDesc s;
+
+    const py::array tris = real_array(d["triangles"], {-1, 3, 3}, "scene.triangles");
+    const py::ssize_t count = tris.shape(0);
+    keep.triangles = decltype(keep.triangles)::ensure(tris);
+    keep.normals = decltype(keep.normals)::ensure(real_array(d["normals"], {count, 3, 3}, "scene.normals"));
+    keep.material = read_index_array(d["material"], count, "scene.material");
+    if (has(d, "object")) keep.object = read_index_array(d["object"], count, "scene.object");
+    s.triangles = keep.triangles.data();
+    s.normals = keep.normals.data();
+    s.material = keep.material.data();
+    s.object = keep.object.empty() ? nullptr : keep.object.data();
+    s.triangle_count = std::size_t(count);
+
+    if (!py::isinstance<py::list>(d["materials"]) && !py::isinstance<py::tuple>(d["materials"]))
+        throw InputError("scene.materials", "must be a list of dicts");
+    std::size_t i = 0;
+    for (const py::handle m : d["materials"]) s.materials.push_back(read_material(m, item("scene.materials", i++)));
+    if (has(d, "lights")) {
+        if (!py::isinstance<py::list>(d["lights"]) && !py::isinstance<py::tuple>(d["lights"]))
+            throw InputError("scene.lights", "must be a list of dicts");
+        i = 0;
+        for (const py::handle l : d["lights"]) s.lights.push_back(read_light(l, item("scene.lights", i++)));
+    }
+
+    const py::dict cam = as_dict(d["camera"], "scene.camera");
+    reject_unknown_keys(cam, {"world_to_camera", "projection", "width", "height"}, "scene.camera");
+    for (const char* key : {"world_to_camera", "projection", "width", "height"})
+        if (!has(cam, key)) throw InputError(std::string("scene.camera.") + key, "is required");
+    s.camera.world_to_camera = read_mat4(cam["world_to_camera"], "scene.camera.world_to_camera");
+    s.camera.projection = read_mat4(cam["projection"], "scene.camera.projection");
+    s.camera.width = read_integer(cam["width"], "scene.camera.width");
+    s.camera.height = read_integer(cam["height"], "scene.camera.height");
+    if (has(d, "ambient")) s.ambient = read_vec3(d["ambient"], "scene.ambient");
+    return s;
+}
+
+ass::Settings read_settings(const py::handle& obj) {
+    ass::Settings s;
+    if (obj.is_none()) return s;
+    const py::dict d = as_dict(obj, "settings");
+    reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
+                            "local_lighting", "cull_tolerance", "threads", "highlight_guard", "budget"},
+                        "settings");
+    auto integer = [&](const char* key, long long lo, long long hi) {
+        const std::string field = std::string("settings.") + key;
+        const long long v = read_integer(d[key], field);
+        if (v < lo || v > hi) throw InputError(field, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+        return int(v);
+    };
+    if (has(d, "mode")) s.mode = ass::parse_mode(read_string(d["mode"], "settings.mode"));
+    if (has(d, "sample_distance")) s.sample_distance = integer("sample_distance", 1, 1024);
+    if (has(d, "threshold")) s.threshold = float(read_real(d["threshold"], "settings.threshold"));
+    if (has(d, "threshold_on")) s.threshold_on = ass::parse_threshold_on(read_string(d["threshold_on"], "settings.threshold_on"));
+    if (has(d, "span")) s.span = ass::parse_span(read_string(d["span"], "settings.span"));
+    if (has(d, "max_subdivisions")) s.max_subdivisions = integer("max_subdivisions", 0, 30);
+    if (has(d, "local_lighting")) s.local_lighting = read_bool(d["local_lighting"], "settings.local_lighting");
+    if (has(d, "cull_tolerance")) s.cull_tolerance = float(read_real(d["cull_tolerance"], "settings.cull_tolerance"));
+    if (has(d, "threads")) s.threads = integer("threads", 0, 1024);
+    if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
+    if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
+    return s;
+}
+
+// Hands a vector's buffer to numpy without copying.
+template <typename T>
+py::array to_numpy(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
+    auto* owner = new std::vector<T>(std::move(data));
+    py::capsule free_when_done(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    return py::array_t<T>(shape, owner->data(), free_when_done);
+}
+
+py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
+    py::dict d;
+    d["width"] = st.width;
+    d["height"] = st.height;
+    d["triangles"] = st.triangles;
+    d["lights"] = st.lights;
+    d["covered_pixels"] = st.covered_pixels;
+    d["edge_samples"] = st.edge_samples;
+    d["regular_samples"] = st.regular_samples;
+    d["adaptive_samples"] = st.adaptive_samples;
+    d["interpolated_pixels"] = st.interpolated_pixels;
+    d["sampled_fraction"] = st.sampled_fraction();
+    d["light_evaluations"] = st.light_evaluations;
+    d["phong_light_evaluations"] = st.phong_light_evaluations;
+    d["cost_ratio"] = st.cost_ratio();
+    d["diffuse_evaluations"] = st.diffuse_evaluations;
+    d["specular_evaluations"] = st.specular_evaluations;
+    d["light_evaluations_per_light"] = st.light_evaluations_per_light;
+    d["adaptive_light_samples"] = st.adaptive_light_samples;
+    d["outside_evaluations"] = st.outside_evaluations;
+    py::dict culled;
+    culled["outside_spot_cone"] = st.culled.outside_spot_cone;
+    culled["attenuation"] = st.culled.attenuation;
+    culled["behind_surface"] = st.culled.behind_surface;
+    culled["specular_cone"] = st.culled.specular_cone;
+    culled["zero_coefficient"] = st.culled.zero_coefficient;
+    d["culled"] = culled;
+    d["all_components_fraction"] = st.all_components_fraction();
+    d["mode"] = ass::name_of(settings.mode);
+    d["threshold"] = double(st.threshold);
+    d["threshold_on"] = ass::name_of(settings.threshold_on);
+    d["span"] = ass::name_of(settings.span);
+    d["sample_distance"] = settings.sample_distance;
+    d["subdivision_levels"] = st.subdivision_levels;
+    py::dict t;
+    t["setup"] = st.time_ms.setup;
+    t["local_lighting"] = st.time_ms.local_lighting;
+    t["visibility"] = st.time_ms.visibility;
+    t["lighting"] = st.time_ms.lighting;
+    t["interpolation"] = st.time_ms.interpolation;
+    t["total"] = st.time_ms.total;
+    d["time_ms"] = t;
+    return d;
+}
+
+py::dict render(const py::object& scene, const py::object& settings) {
+    SceneArrays keep;
+    ass::RenderResult result;
+    ass::Settings s;
+    try {
+        s = read_settings(settings);
+        const ass::SceneDesc desc = read_scene(scene, keep);
+        py::gil_scoped_release release;
+        result = ass::render(desc, s);
+    } catch (const InputError& e) {
+        throw py::value_error(e.what());
+    }
+    const py::ssize_t h = result.height, w = result.width;
+    py::dict out;
+    out["image"] = to_numpy(std::move(result.image), {h, w, 3});
+    out["sample_class"] = to_numpy(std::move(result.sample_class), {h, w});
+    out["triangle_id"] = to_numpy(std::move(result.triangle_id), {h, w});
+    out["stats"] = stats_dict(result.stats, s);
+    return out;
+}
+
+}  // namespace
+
+PYBIND11_MODULE(adaptive_shading, m) {
+    m.doc() = "Adaptive Sample Shading: per-pixel Phong, adaptive 1D and 2D shading of triangle scenes.";
+    m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(),
+          "Renders one frame. scene and settings are plain dicts (see SPEC section 7); returns a dict with "
+          "'image', 'sample_class', 'triangle_id' and 'stats'. Bad input raises ValueError naming the field.");
+    m.attr("SAMPLE_CLASSES") = py::dict(py::arg("background") = 0, py::arg("edge") = 1, py::arg("regular") = 2,
+                                        py::arg("adaptive") = 3, py::arg("interpolated") = 4);
+#ifdef ASS_VERSION
+    m.attr("__version__") = ASS_VERSION;
+#endif
+}

@@ -1,0 +1,247 @@
+#include "local_lighting.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "parallel.h"
+
+namespace ass {
+
+namespace {
+
+// Geometry in double: the culls are conservative by small margins, and float rounding
+// in the tests themselves must not eat those margins.
+struct D3 {
+    double x = 0, y = 0, z = 0;
+};
+D3 d3(const Vec3& v) { return {v.x, v.y, v.z}; }
+D3 operator+(D3 a, D3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+D3 operator-(D3 a, D3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+D3 operator*(D3 a, double s) { return {a.x * s, a.y * s, a.z * s}; }
+double dot(D3 a, D3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+double norm(D3 a) { return std::sqrt(dot(a, a)); }
+bool unit(D3 v, D3& out) {
+    const double n = norm(v);
+    if (!(n > 0.0) || !std::isfinite(n)) return false;
+    out = v * (1.0 / n);
+    return true;
+}
+double angle(D3 unit_a, D3 unit_b) { return std::acos(std::clamp(dot(unit_a, unit_b), -1.0, 1.0)); }
+
+constexpr double half_pi = 1.5707963267948966;
+// Angular and relative safety margins that keep exact culls exact under float evaluation.
+constexpr double angle_margin = 1e-3;
+constexpr double plane_margin = 1e-4;
+
+// The circular cone around the normalised mean of unit directions that holds them all. Below
+// a right angle such a cone is convex, so it also holds every positive combination of them.
+struct Cone {
+    D3 axis;
+    double half_angle = 0.0;
+    bool valid = false;
+};
+Cone bounding_cone(const D3* dirs, int n) {
+    Cone c;
+    D3 sum;
+    for (int i = 0; i < n; ++i) sum = sum + dirs[i];
+    if (!unit(sum, c.axis)) return c;
+    for (int i = 0; i < n; ++i) c.half_angle = std::max(c.half_angle, angle(dirs[i], c.axis));
+    c.valid = c.half_angle < half_pi - angle_margin;
+    return c;
+}
+
+// Per (light, material): the largest per-channel sum of the light's colour products, a bound on
+// the light's whole unattenuated contribution, and its specular part alone.
+struct LightBound {
+    double whole = 0.0;
+    double specular = 0.0;
+};
+
+double max_channel(const Vec3& v) { return std::max({double(v.x), double(v.y), double(v.z)}); }
+
+// Distance beyond which att * whole < tolerance: the positive root of
+// k2 R^2 + k1 R + k0 = whole / tolerance (paper 2.2.3). Negative: culled at any distance;
+// infinite: never.
+double influence_radius(const Light& light, double whole, double tolerance) {
+    if (!(tolerance > 0.0)) return INFINITY;
+    const double target = whole / tolerance;
+    const double k0 = light.k0, k1 = light.k1, k2 = light.k2;
+    if (k0 > target) return -1.0;
+    if (k2 > 0.0) return (-k1 + std::sqrt(k1 * k1 + 4.0 * k2 * (target - k0))) / (2.0 * k2);
+    if (k1 > 0.0) return (target - k0) / k1;
+    return INFINITY;
+}
+
+struct TriangleFrame {
+    D3 centroid;
+    double radius = 0.0;
+    D3 corner[3];
+    D3 normal[3];  // unit corner normals
+    bool normals_valid = false;
+    Cone normals, views;
+};
+
+TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
+    TriangleFrame f;
+    for (int k = 0; k < 3; ++k) f.corner[k] = d3(tri.corner[k]);
+    f.centroid = (f.corner[0] + f.corner[1] + f.corner[2]) * (1.0 / 3.0);
+    for (int k = 0; k < 3; ++k) f.radius = std::max(f.radius, norm(f.corner[k] - f.centroid));
+    f.radius *= 1.0 + 1e-6;
+    f.normals_valid = true;
+    for (int k = 0; k < 3; ++k) f.normals_valid &= unit(d3(tri.normal[k]), f.normal[k]);
+    if (f.normals_valid) f.normals = bounding_cone(f.normal, 3);
+    if (cam.orthographic) {
+        f.views.valid = unit(d3(cam.view_axis), f.views.axis);
+    } else {
+        // eye - P(p) is a positive combination of eye - P_k, so the view vectors stay in their cone.
+        D3 v[3];
+        bool ok = true;
+        for (int k = 0; k < 3; ++k) ok &= unit(d3(cam.eye) - f.corner[k], v[k]);
+        if (ok) f.views = bounding_cone(v, 3);
+    }
+    return f;
+}
+
+// Light behind the plane of every corner normal, placed at every corner: then N.L <= 0 at every
+// point of the triangle, since N(p).(light - P(p)) is a positive combination of those nine terms.
+bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
+    if (!f.normals_valid) return false;
+    for (int k = 0; k < 3; ++k) {
+        if (light.type == LightType::sun) {
+            if (!(dot(f.normal[k], d3(light.to_light)) < -plane_margin)) return false;
+            continue;
+        }
+        for (int j = 0; j < 3; ++j) {
+            const D3 to_light = d3(light.position) - f.corner[j];
+            if (!(dot(f.normal[k], to_light) < -plane_margin * norm(to_light))) return false;
+        }
+    }
+    return true;
+}
+
+// The triangle's bounding sphere lies wholly outside the spot cone.
+bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
+    if (!light.has_cone) return false;
+    const D3 to_centre = f.centroid - d3(light.position);
+    const double distance = norm(to_centre);
+    if (!(distance > f.radius)) return false;
+    D3 dir;
+    unit(to_centre, dir);
+    const double theta = angle(dir, d3(light.spot_direction));
+    const double cutoff = std::acos(std::clamp(double(light.cos_cutoff), -1.0, 1.0));
+    return theta - std::asin(f.radius / distance) > cutoff + angle_margin;
+}
+
+// Every reflected eye vector M(p) and light vector L(p) over the triangle stay more than the
+// specular cut-off angle apart, so (M.L)^s * bound < tolerance.
+bool outside_specular_cone(const TriangleFrame& f, const Light& light, double shininess, double specular_bound,
+                           double tolerance) {
+    if (!f.normals_valid || !f.normals.valid || !f.views.valid) return false;
+    if (shininess <= 0.0) return false;  // (M.L)^0 = 1 everywhere
+    const double ratio = tolerance / specular_bound;
+    const double cutoff = ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
+    // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
+    const D3 n = f.normals.axis, v = f.views.axis;
+    D3 m0;
+    if (!unit(n * (2.0 * dot(n, v)) - v, m0)) return false;
+    const double spread = f.views.half_angle + 2.0 * f.normals.half_angle;
+    D3 l;
+    double light_spread = 0.0;
+    if (light.type == LightType::sun) {
+        l = d3(light.to_light);
+    } else {
+        const D3 c = d3(light.position) - f.centroid;
+        const double distance = norm(c);
+        if (!(distance > f.radius)) return false;
+        unit(c, l);
+        light_spread = std::asin(f.radius / distance);
+    }
+    return angle(m0, l) - spread - light_spread > cutoff + angle_margin;
+}
+
+}  // namespace
+
+LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, int threads) {
+    LocalLighting ll;
+    ll.light_count = int(scene.lights.size());
+    const std::size_t triangle_count = scene.triangles.size();
+    const int light_count = ll.light_count;
+    ll.masks.assign(triangle_count * light_count, component_all);
+    if (!settings.local_lighting || light_count == 0 || triangle_count == 0) return ll;
+
+    const double tolerance = settings.cull_tolerance;
+    const std::size_t material_count = scene.materials.size();
+    std::vector<LightBound> bounds(material_count * light_count);
+    std::vector<double> radius(material_count * light_count);
+    std::vector<std::uint8_t> nonzero(material_count * light_count);
+    for (std::size_t m = 0; m < material_count; ++m)
+        for (int l = 0; l < light_count; ++l) {
+            const Material& mat = scene.materials[m];
+            const Light& light = scene.lights[l];
+            const Vec3 a = mul(mat.ambient, light.ambient), d = mul(mat.diffuse, light.diffuse),
+                       s = mul(mat.specular, light.specular);
+            LightBound& b = bounds[m * light_count + l];
+            b.whole = max_channel(a + d + s);
+            b.specular = max_channel(s);
+            radius[m * light_count + l] =
+                light.type == LightType::sun ? INFINITY : influence_radius(light, b.whole, tolerance);
+            nonzero[m * light_count + l] = std::uint8_t((max_channel(a) > 0 ? component_ambient : 0) |
+                                                        (max_channel(d) > 0 ? component_diffuse : 0) |
+                                                        (max_channel(s) > 0 ? component_specular : 0));
+        }
+
+    constexpr int chunk = 4096;
+    const int chunks = int((triangle_count + chunk - 1) / chunk);
+    const int workers = std::max(1, std::min(threads, chunks));
+    std::vector<CullCounts> counts(workers);
+    parallel_for(chunks, workers, [&](int c, int worker) {
+        CullCounts& cc = counts[worker];
+        const std::size_t begin = std::size_t(c) * chunk, end = std::min(triangle_count, begin + chunk);
+        for (std::size_t t = begin; t < end; ++t) {
+            const Triangle& tri = scene.triangles[t];
+            const TriangleFrame f = frame_of(tri, scene.camera);
+            const std::size_t m = std::size_t(tri.material);
+            for (int l = 0; l < light_count; ++l) {
+                const Light& light = scene.lights[l];
+                const std::size_t ml = m * light_count + l;
+                std::uint8_t mask = nonzero[ml];
+                if (mask != component_all) ++cc.zero_coefficient;
+                if (mask != 0 && outside_spot_cone(f, light)) {
+                    mask = 0;
+                    ++cc.outside_spot_cone;
+                }
+                double nearest = 0.0;
+                if (light.type != LightType::sun) nearest = std::max(0.0, norm(d3(light.position) - f.centroid) - f.radius);
+                if (mask != 0 && light.type != LightType::sun && nearest > radius[ml]) {
+                    mask = 0;
+                    ++cc.attenuation;
+                }
+                if ((mask & (component_diffuse | component_specular)) && behind_every_corner_plane(f, light)) {
+                    mask &= std::uint8_t(~(component_diffuse | component_specular));
+                    ++cc.behind_surface;
+                }
+                if (mask & component_specular) {
+                    double attenuation_bound = 1.0;
+                    if (light.type != LightType::sun)
+                        attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
+                    const double specular_bound = bounds[ml].specular * attenuation_bound;
+                    if (outside_specular_cone(f, light, scene.materials[m].shininess, specular_bound, tolerance)) {
+                        mask &= std::uint8_t(~component_specular);
+                        ++cc.specular_cone;
+                    }
+                }
+                ll.masks[t * light_count + l] = mask;
+            }
+        }
+    });
+    for (const CullCounts& cc : counts) {
+        ll.culled.outside_spot_cone += cc.outside_spot_cone;
+        ll.culled.attenuation += cc.attenuation;
+        ll.culled.behind_surface += cc.behind_surface;
+        ll.culled.specular_cone += cc.specular_cone;
+        ll.culled.zero_coefficient += cc.zero_coefficient;
+    }
+    return ll;
+}
+
+}  // namespace ass

@@ -1,0 +1,35 @@
+// Local light analysis (SPEC 1.2, 5; paper 2.2): per triangle and light, the lighting
+// components that can matter. Exact culls drop nothing visible; tolerance culls drop at most
+// cull_tolerance per channel per light.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "lighting.h"
+#include "scene.h"
+#include "settings.h"
+
+namespace ass {
+
+// (triangle, light) pairs culled, by the first reason that applied.
+struct CullCounts {
+    std::int64_t outside_spot_cone = 0;   // exact: light off
+    std::int64_t attenuation = 0;         // tolerance: light off
+    std::int64_t behind_surface = 0;      // exact: diffuse and specular off
+    std::int64_t specular_cone = 0;       // tolerance: specular off
+    std::int64_t zero_coefficient = 0;    // exact: a component whose colour product is zero
+};
+
+struct LocalLighting {
+    int light_count = 0;
+    std::vector<std::uint8_t> masks;  // triangles x lights, Component bits; 0 means the light is off
+    CullCounts culled;
+
+    std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
+};
+
+// With settings.local_lighting off, every component of every light stays on.
+LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, int threads);
+
+}  // namespace ass

@@ -1,0 +1,49 @@
+// Work sharing across threads. Each item is computed by exactly one thread and its result
+// depends only on the item, so output is the same for any thread count.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+namespace ass {
+
+inline int resolve_thread_count(int requested) {
+    if (requested > 0) return requested;
+    const unsigned hw = std::thread::hardware_concurrency();
+    return hw > 0 ? int(hw) : 1;
+}
+
+// Calls body(item, worker) for every item in [0, count), handing items out one at a time.
+// `worker` lies in [0, threads) so callers can keep per-worker scratch and counters.
+template <typename Body>
+void parallel_for(int count, int threads, Body&& body) {
+    threads = std::max(1, std::min(threads, count));
+    if (threads == 1) {
+        for (int i = 0; i < count; ++i) body(i, 0);
+        return;
+    }
+    std::atomic<int> next{0};
+    std::exception_ptr failure;
+    std::mutex failure_mutex;
+    auto run = [&](int worker) {
+        try {
+            for (int i = next.fetch_add(1); i < count; i = next.fetch_add(1)) body(i, worker);
+        } catch (...) {
+            std::lock_guard<std::mutex> lock(failure_mutex);
+            if (!failure) failure = std::current_exception();
+            next.store(count);
+        }
+    };
+    std::vector<std::thread> pool;
+    pool.reserve(threads - 1);
+    for (int w = 1; w < threads; ++w) pool.emplace_back(run, w);
+    run(0);
+    for (std::thread& t : pool) t.join();
+    if (failure) std::rethrow_exception(failure);
+}
+
+}  // namespace ass

@@ -1,0 +1,53 @@
+// One frame through the whole pipeline (SPEC 1): setup, local light analysis, visibility,
+// sample generation with lighting, interpolation.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "local_lighting.h"
+#include "scene.h"
+#include "settings.h"
+
+namespace ass {
+
+struct StageTimes {
+    double setup = 0, local_lighting = 0, visibility = 0, lighting = 0, interpolation = 0, total = 0;  // ms
+};
+
+struct RenderStats {
+    int width = 0, height = 0;
+    std::int64_t triangles = 0, lights = 0;
+    std::int64_t covered_pixels = 0;
+    std::int64_t edge_samples = 0, regular_samples = 0, adaptive_samples = 0, interpolated_pixels = 0;
+    std::int64_t light_evaluations = 0;  // (sample, light) pairs lit
+    std::int64_t phong_light_evaluations = 0;
+    std::int64_t diffuse_evaluations = 0, specular_evaluations = 0;
+    std::vector<std::int64_t> light_evaluations_per_light;
+    // Per-light mode: adaptive samples summed over lights (a pixel may be one for several).
+    std::int64_t adaptive_light_samples = 0;
+    // 2D mode: evaluations at grid points that no pixel of the shaded triangle covers.
+    std::int64_t outside_evaluations = 0;
+    CullCounts culled;
+    std::int64_t all_components_pixels = 0;  // covered pixels whose triangle keeps some light's specular and diffuse on
+    float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)
+    int subdivision_levels = 0;
+    StageTimes time_ms;
+
+    double sampled_fraction() const;
+    double cost_ratio() const;
+    double all_components_fraction() const;
+};
+
+struct RenderResult {
+    int width = 0, height = 0;
+    std::vector<float> image;              // height x width x 3, clamped to [0, 1]
+    std::vector<std::uint8_t> sample_class;  // height x width, SampleClass codes
+    std::vector<std::int32_t> triangle_id;   // height x width, -1 for background
+    RenderStats stats;
+};
+
+// Throws InputError for any bad scene field or setting.
+RenderResult render(const SceneDesc& scene, const Settings& settings);
+
+}  // namespace ass

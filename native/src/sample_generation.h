@@ -1,0 +1,76 @@
+// Sample generation (SPEC 1.4, 4; paper 2.1): runs, edge and regular samples, and adaptive
+// samples by binary subdivision.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vector_math.h"
+
+namespace ass {
+
+enum SampleClass : std::uint8_t {
+    class_background = 0,
+    class_edge = 1,
+    class_regular = 2,
+    class_adaptive = 3,
+    class_interpolated = 4,
+};
+
+// A maximal horizontal run of pixels [first, last] on one row that shades as one span.
+struct Run {
+    int first, last;
+};
+
+// Splits a row of visible-triangle ids into runs; `continues(a, b)` says whether a run may go
+// on from triangle a into the pixel of triangle b (always false for a != b with span=triangle).
+template <typename Continues>
+void find_runs(const std::int32_t* ids, int width, Continues&& continues, std::vector<Run>& runs) {
+    runs.clear();
+    int x = 0;
+    while (x < width) {
+        if (ids[x] < 0) {
+            ++x;
+            continue;
+        }
+        const int first = x;
+        while (x + 1 < width && ids[x + 1] >= 0 && (ids[x + 1] == ids[x] || continues(ids[x], ids[x + 1]))) ++x;
+        runs.push_back({first, x});
+        ++x;
+    }
+}
+
+// The run's edge samples (its ends) and regular samples (columns that are multiples of
+// `distance`), in increasing order; their classes go into `classes` (indexed by column).
+void base_samples(const Run& run, int distance, std::vector<int>& positions, std::uint8_t* classes);
+
+// A gap between two computed samples waiting for its threshold test.
+struct Gap {
+    int left, right, level;
+};
+
+// Binary subdivision (paper 2.1.2) of every gap between neighbouring positions: where the two
+// values differ by more than `threshold`, the midpoint is sampled by `sample(x)` (which stores
+// values[x]) and both halves are tested again, at most `levels` deep. Returns how many samples
+// it added.
+template <typename Sample>
+int subdivide(const std::vector<int>& positions, int levels, float threshold, const Vec3* values,
+              std::vector<Gap>& stack, Sample&& sample) {
+    int added = 0;
+    stack.clear();
+    for (std::size_t i = 0; i + 1 < positions.size(); ++i) stack.push_back({positions[i], positions[i + 1], 0});
+    while (!stack.empty()) {
+        const Gap g = stack.back();
+        stack.pop_back();
+        if (g.right - g.left < 2 || g.level >= levels) continue;
+        if (!(max_abs_difference(values[g.left], values[g.right]) > threshold)) continue;
+        const int middle = (g.left + g.right) / 2;
+        sample(middle, g);
+        ++added;
+        stack.push_back({g.left, middle, g.level + 1});
+        stack.push_back({middle, g.right, g.level + 1});
+    }
+    return added;
+}
+
+}  // namespace ass

@@ -1,0 +1,265 @@
+#include "scene.h"
+
+#include <cmath>
+#include <sstream>
+
+namespace ass {
+
+bool invert(const Mat4& a, Mat4& inverse) {
+    // Gauss-Jordan elimination with partial pivoting, in double.
+    double w[4][8];
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) {
+            w[i][j] = a.m[i][j];
+            w[i][j + 4] = (i == j) ? 1.0 : 0.0;
+        }
+    for (int col = 0; col < 4; ++col) {
+        int pivot = col;
+        for (int r = col + 1; r < 4; ++r)
+            if (std::fabs(w[r][col]) > std::fabs(w[pivot][col])) pivot = r;
+        if (!(std::fabs(w[pivot][col]) > 1e-300)) return false;
+        if (pivot != col)
+            for (int j = 0; j < 8; ++j) std::swap(w[col][j], w[pivot][j]);
+        const double inv = 1.0 / w[col][col];
+        for (int j = 0; j < 8; ++j) w[col][j] *= inv;
+        for (int r = 0; r < 4; ++r) {
+            if (r == col) continue;
+            const double f = w[r][col];
+            if (f == 0.0) continue;
+            for (int j = 0; j < 8; ++j) w[r][j] -= f * w[col][j];
+        }
+    }
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j) inverse.m[i][j] = w[i][j + 4];
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            if (!std::isfinite(inverse.m[i][j])) return false;
+    return true;
+}
+
+namespace {
+
+std::string indexed(const std::string& list, std::size_t i, const std::string& key) {
+    std::ostringstream s;
+    s << list << '[' << i << "]." << key;
+    return s.str();
+}
+
+bool finite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
+
+void check_colour(const Vec3& c, const std::string& field) {
+    if (!finite(c)) throw InputError(field, "must be finite (got NaN or inf)");
+    if (c.x < 0.f || c.y < 0.f || c.z < 0.f) throw InputError(field, "must be non-negative");
+}
+
+void check_vector(const Vec3& v, const std::string& field) {
+    if (!finite(v)) throw InputError(field, "must be finite (got NaN or inf)");
+}
+
+void check_matrix(const Mat4& m, const std::string& field) {
+    for (int i = 0; i < 4; ++i)
+        for (int j = 0; j < 4; ++j)
+            if (!std::isfinite(m.m[i][j])) throw InputError(field, "must be finite (got NaN or inf)");
+}
+
+void check_array_finite(const float* data, std::size_t triangles, const std::string& field) {
+    for (std::size_t i = 0; i < triangles * 9; ++i)
+        if (!std::isfinite(data[i])) {
+            std::ostringstream s;
+            s << "must be finite (NaN or inf at triangle " << i / 9 << ", corner " << (i % 9) / 3 << ")";
+            throw InputError(field, s.str());
+        }
+}
+
+bool is_orthographic(const Mat4& projection) {
+    return projection.m[3][0] == 0.0 && projection.m[3][1] == 0.0 && projection.m[3][2] == 0.0 &&
+           projection.m[3][3] == 1.0;
+}
+
+Vec3 to_vec3(const Vec3d& v) { return {float(v.x), float(v.y), float(v.z)}; }
+
+}  // namespace
+
+void validate(const SceneDesc& desc) {
+    const CameraDesc& cam = desc.camera;
+    if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
+    if (cam.height < 1) throw InputError("scene.camera.height", "must be at least 1");
+    if (cam.width > 65536) throw InputError("scene.camera.width", "must be at most 65536");
+    if (cam.height > 65536) throw InputError("scene.camera.height", "must be at most 65536");
+    if (cam.width * cam.height > max_image_pixels) {
+        std::ostringstream s;
+        s << cam.width << " x " << cam.height << " pixels is more than the " << max_image_pixels
+          << " pixels a frame may have";
+        throw InputError("scene.camera.width", s.str());
+    }
+    check_matrix(cam.world_to_camera, "scene.camera.world_to_camera");
+    check_matrix(cam.projection, "scene.camera.projection");
+    Mat4 unused;
+    if (!invert(cam.world_to_camera, unused))
+        throw InputError("scene.camera.world_to_camera", "must be invertible");
+    const Mat4& w2c = cam.world_to_camera;
+    if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
+        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");
+
+    check_colour(desc.ambient, "scene.ambient");
+
+    for (std::size_t i = 0; i < desc.materials.size(); ++i) {
+        const MaterialDesc& m = desc.materials[i];
+        check_colour(m.ambient, indexed("scene.materials", i, "ambient"));
+        check_colour(m.diffuse, indexed("scene.materials", i, "diffuse"));
+        check_colour(m.specular, indexed("scene.materials", i, "specular"));
+        check_colour(m.emission, indexed("scene.materials", i, "emission"));
+        if (!std::isfinite(m.shininess) || m.shininess < 0.f)
+            throw InputError(indexed("scene.materials", i, "shininess"), "must be finite and non-negative");
+    }
+
+    for (std::size_t i = 0; i < desc.lights.size(); ++i) {
+        const LightDesc& l = desc.lights[i];
+        check_vector(l.position, indexed("scene.lights", i, "position"));
+        check_vector(l.direction, indexed("scene.lights", i, "direction"));
+        check_colour(l.ambient, indexed("scene.lights", i, "ambient"));
+        check_colour(l.diffuse, indexed("scene.lights", i, "diffuse"));
+        check_colour(l.specular, indexed("scene.lights", i, "specular"));
+        const float* k = l.attenuation;
+        const std::string att = indexed("scene.lights", i, "attenuation");
+        for (int j = 0; j < 3; ++j)
+            if (!std::isfinite(k[j]) || k[j] < 0.f) throw InputError(att, "k0, k1 and k2 must be finite and non-negative");
+        if (l.type != LightType::sun && !(k[0] > 0.f || k[1] > 0.f || k[2] > 0.f))
+            throw InputError(att, "k0, k1 and k2 must not all be zero");
+        const std::string cutoff = indexed("scene.lights", i, "spot_cutoff");
+        if (!std::isfinite(l.spot_cutoff) || !((l.spot_cutoff >= 0.f && l.spot_cutoff <= 90.f) || l.spot_cutoff == 180.f))
+            throw InputError(cutoff, "must lie in [0, 90] degrees, or be 180 for no cone");
+        if (!std::isfinite(l.spot_exponent) || l.spot_exponent < 0.f)
+            throw InputError(indexed("scene.lights", i, "spot_exponent"), "must be finite and non-negative");
+        const bool needs_direction = l.type == LightType::sun || (l.type == LightType::spot && l.spot_cutoff < 180.f);
+        if (needs_direction && !(length(l.direction) > 0.f))
+            throw InputError(indexed("scene.lights", i, "direction"), "must not be the zero vector");
+    }
+
+    if (desc.triangle_count > 0 && desc.materials.empty())
+        throw InputError("scene.materials", "must hold at least one material when there are triangles");
+    if (desc.triangle_count > 0 && (desc.triangles == nullptr || desc.normals == nullptr || desc.material == nullptr))
+        throw InputError("scene.triangles", "triangle arrays are missing");
+    check_array_finite(desc.triangles, desc.triangle_count, "scene.triangles");
+    check_array_finite(desc.normals, desc.triangle_count, "scene.normals");
+    const std::int64_t material_count = std::int64_t(desc.materials.size());
+    for (std::size_t t = 0; t < desc.triangle_count; ++t)
+        if (desc.material[t] < 0 || desc.material[t] >= material_count) {
+            std::ostringstream s;
+            s << "index " << desc.material[t] << " at triangle " << t << " is outside [0, " << material_count << ")";
+            throw InputError("scene.material", s.str());
+        }
+}
+
+namespace {
+
+Camera setup_camera(const CameraDesc& desc) {
+    Camera cam;
+    cam.width = int(desc.width);
+    cam.height = int(desc.height);
+    cam.world_to_camera = desc.world_to_camera;
+    cam.world_to_clip = desc.projection * desc.world_to_camera;
+    cam.orthographic = is_orthographic(desc.projection);
+    Mat4 camera_to_world;
+    invert(desc.world_to_camera, camera_to_world);  // validated invertible
+    cam.eye = {float(camera_to_world.m[0][3]), float(camera_to_world.m[1][3]), float(camera_to_world.m[2][3])};
+    const Vec3 z_axis{float(camera_to_world.m[0][2]), float(camera_to_world.m[1][2]), float(camera_to_world.m[2][2])};
+    cam.view_axis = normalize_or(z_axis, Vec3{0.f, 0.f, 1.f});
+    return cam;
+}
+
+// Barycentric planes from the 2D homogeneous coordinates (x, y, w) of the corners: the
+// perspective-correct barycentrics of NDC point (X, Y) are proportional to M^-1 [X, Y, 1].
+void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
+    double clip[3][4];
+    for (int k = 0; k < 3; ++k)
+        cam.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, clip[k]);
+    for (int k = 0; k < 3; ++k) {
+        double camera_space[4];
+        cam.world_to_camera.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, camera_space);
+        tri.depth[k] = -camera_space[2];
+    }
+    const double a = clip[0][0], b = clip[1][0], c = clip[2][0];
+    const double d = clip[0][1], e = clip[1][1], f = clip[2][1];
+    const double g = clip[0][3], h = clip[1][3], i = clip[2][3];
+    const double cof[3][3] = {
+        {e * i - f * h, -(b * i - c * h), b * f - c * e},
+        {-(d * i - f * g), a * i - c * g, -(a * f - c * d)},
+        {d * h - e * g, -(a * h - b * g), a * e - b * d},
+    };
+    const double det = a * cof[0][0] + b * cof[1][0] + c * cof[2][0];
+    tri.projectable = std::isfinite(det) && det != 0.0;
+    if (!tri.projectable) return;
+    const double sx = 2.0 / cam.width, sy = -2.0 / cam.height;
+    for (int k = 0; k < 3; ++k) {
+        // u_k = cof[k] . [X, Y, 1] / det with X = sx * px - 1, Y = sy * py + 1.
+        const double r0 = cof[k][0] / det, r1 = cof[k][1] / det, r2 = cof[k][2] / det;
+        tri.bary[k][0] = r0 * sx;
+        tri.bary[k][1] = r1 * sy;
+        tri.bary[k][2] = r2 - r0 + r1;
+    }
+}
+
+}  // namespace
+
+Scene setup_scene(const SceneDesc& desc) {
+    validate(desc);
+    Scene scene;
+    scene.camera = setup_camera(desc.camera);
+    scene.global_ambient = desc.ambient;
+
+    scene.materials.reserve(desc.materials.size());
+    for (const MaterialDesc& m : desc.materials) {
+        Material mat;
+        mat.ambient = m.ambient;
+        mat.diffuse = m.diffuse;
+        mat.specular = m.specular;
+        mat.emission = m.emission;
+        mat.shininess = m.shininess;
+        mat.base = m.emission + mul(m.ambient, desc.ambient);
+        scene.materials.push_back(mat);
+    }
+
+    scene.lights.reserve(desc.lights.size());
+    for (const LightDesc& l : desc.lights) {
+        Light light;
+        light.type = l.type;
+        light.position = l.position;
+        light.to_light = normalize_or(-l.direction, Vec3{0.f, 0.f, 1.f});
+        light.spot_direction = normalize_or(l.direction, Vec3{0.f, 0.f, -1.f});
+        light.ambient = l.ambient;
+        light.diffuse = l.diffuse;
+        light.specular = l.specular;
+        light.k0 = l.attenuation[0];
+        light.k1 = l.attenuation[1];
+        light.k2 = l.attenuation[2];
+        light.has_cone = l.type == LightType::spot && l.spot_cutoff < 180.f;
+        light.cos_cutoff = light.has_cone ? float(std::cos(double(l.spot_cutoff) * M_PI / 180.0)) : -1.f;
+        light.spot_exponent = l.spot_exponent;
+        scene.lights.push_back(light);
+    }
+
+    scene.triangles.resize(desc.triangle_count);
+    for (std::size_t t = 0; t < desc.triangle_count; ++t) {
+        Triangle& tri = scene.triangles[t];
+        const float* p = desc.triangles + 9 * t;
+        const float* n = desc.normals + 9 * t;
+        for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
+        // Double precision: a float cross product of a long thin triangle loses its sign.
+        const Vec3d e1{double(p[3]) - p[0], double(p[4]) - p[1], double(p[5]) - p[2]};
+        const Vec3d e2{double(p[6]) - p[0], double(p[7]) - p[1], double(p[8]) - p[2]};
+        const Vec3d fn{e1.y * e2.z - e1.z * e2.y, e1.z * e2.x - e1.x * e2.z, e1.x * e2.y - e1.y * e2.x};
+        const double fl = std::sqrt(fn.x * fn.x + fn.y * fn.y + fn.z * fn.z);
+        tri.face_normal = fl > 0.0 ? to_vec3({fn.x / fl, fn.y / fl, fn.z / fl}) : Vec3{};
+        for (int k = 0; k < 3; ++k) {
+            const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
+            tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
+        }
+        tri.material = desc.material[t];
+        tri.object = desc.object ? desc.object[t] : 0;
+        setup_barycentric_planes(tri, scene.camera);
+    }
+    return scene;
+}
+
+}  // namespace ass

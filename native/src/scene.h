@@ -1,0 +1,130 @@
+// Scene setup (SPEC 1.1, 7): the plain-data description a caller hands in, its validation,
+// and the compact per-frame arrays every later stage reads.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "vector_math.h"
+
+namespace ass {
+
+// A bad input: `field` names it the way a Python caller spells it (e.g. "scene.lights[2].spot_cutoff").
+class InputError : public std::invalid_argument {
+public:
+    InputError(const std::string& field, const std::string& problem)
+        : std::invalid_argument(field + ": " + problem), field_(field) {}
+    const std::string& field() const { return field_; }
+
+private:
+    std::string field_;
+};
+
+// ---- What the caller describes (borrowed views and small values; nothing is copied yet).
+
+struct MaterialDesc {
+    // OpenGL 1.2 defaults.
+    Vec3 ambient{0.2f, 0.2f, 0.2f};
+    Vec3 diffuse{0.8f, 0.8f, 0.8f};
+    Vec3 specular{0.f, 0.f, 0.f};
+    Vec3 emission{0.f, 0.f, 0.f};
+    float shininess = 0.f;
+};
+
+enum class LightType { point, spot, sun };
+
+struct LightDesc {
+    LightType type = LightType::point;
+    Vec3 position{0.f, 0.f, 0.f};
+    Vec3 direction{0.f, 0.f, -1.f};
+    Vec3 ambient{0.f, 0.f, 0.f};
+    Vec3 diffuse{1.f, 1.f, 1.f};
+    Vec3 specular{1.f, 1.f, 1.f};
+    float attenuation[3] = {1.f, 0.f, 0.f};
+    float spot_cutoff = 180.f;  // degrees; 180 means no cone
+    float spot_exponent = 0.f;
+};
+
+struct CameraDesc {
+    Mat4 world_to_camera = Mat4::identity();
+    Mat4 projection = Mat4::identity();
+    std::int64_t width = 0;
+    std::int64_t height = 0;
+};
+
+struct SceneDesc {
+    const float* triangles = nullptr;       // T x 3 corners x xyz, world space
+    const float* normals = nullptr;         // T x 3 corners x xyz; a zero corner means the face normal
+    const std::int32_t* material = nullptr; // T
+    const std::int32_t* object = nullptr;   // T, or null: every triangle on object 0
+    std::size_t triangle_count = 0;
+    std::vector<MaterialDesc> materials;
+    std::vector<LightDesc> lights;
+    CameraDesc camera;
+    Vec3 ambient{0.2f, 0.2f, 0.2f};  // OpenGL's default global ambient
+};
+
+// Throws InputError naming the first field that is out of range, NaN/inf or inconsistent.
+void validate(const SceneDesc& desc);
+
+// Images larger than this many pixels are refused before anything is allocated.
+constexpr std::int64_t max_image_pixels = std::int64_t(1) << 28;  // 16384 x 16384
+
+// ---- What the pipeline reads (validated, derived once per frame).
+
+struct Material {
+    Vec3 ambient, diffuse, specular, emission;
+    float shininess = 0.f;
+    Vec3 base;  // emission + ambient * global ambient: the light-independent part of SPEC 3
+};
+
+struct Light {
+    LightType type = LightType::point;
+    Vec3 position;
+    Vec3 to_light;        // sun: unit vector towards the light, -normalize(direction)
+    Vec3 spot_direction;  // unit
+    Vec3 ambient, diffuse, specular;
+    float k0 = 1.f, k1 = 0.f, k2 = 0.f;
+    bool has_cone = false;  // spot with a cut-off below 180 degrees
+    float cos_cutoff = -1.f;
+    float spot_exponent = 0.f;
+};
+
+struct Camera {
+    Mat4 world_to_clip;
+    Mat4 world_to_camera;
+    Vec3 eye;            // perspective: camera position in world space
+    Vec3 view_axis;      // the camera's +Z axis in world space (towards the viewer)
+    bool orthographic = false;
+    int width = 0, height = 0;
+};
+
+// Per triangle: the corner data, plus the screen-space planes that give the triangle's
+// perspective-correct barycentrics at any pixel.
+struct Triangle {
+    Vec3 corner[3];
+    Vec3 normal[3];
+    Vec3 face_normal;
+    std::int32_t material = 0;
+    std::int32_t object = 0;
+    // u_k(px, py) = bary[k][0] * px + bary[k][1] * py + bary[k][2]; barycentric k = u_k / sum(u).
+    double bary[3][3] = {};
+    double depth[3] = {};  // camera-space distance along -Z at each corner
+    bool projectable = false;  // false when the triangle's plane passes through the eye (edge-on)
+};
+
+struct Scene {
+    std::vector<Triangle> triangles;
+    std::vector<Material> materials;
+    std::vector<Light> lights;
+    Camera camera;
+    Vec3 global_ambient;
+};
+
+// Validates `desc` and builds the per-frame arrays.
+Scene setup_scene(const SceneDesc& desc);
+
+}  // namespace ass

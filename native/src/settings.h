@@ -1,0 +1,41 @@
+// Render settings (SPEC 7) and their validation.
+#pragma once
+
+#include <optional>
+#include <string>
+
+namespace ass {
+
+enum class Mode { phong, adaptive_1d, adaptive_2d };
+enum class ThresholdOn { final_colour, per_light };
+enum class Span { triangle, surface };
+
+struct Settings {
+    Mode mode = Mode::adaptive_1d;
+    int sample_distance = 16;
+    float threshold = 0.085f;
+    ThresholdOn threshold_on = ThresholdOn::final_colour;
+    Span span = Span::triangle;
+    std::optional<int> max_subdivisions;  // unset: ceil(log2(sample_distance))
+    bool local_lighting = true;
+    float cull_tolerance = 1.f / 512.f;
+    int threads = 0;  // 0: all cores
+    bool highlight_guard = false;
+    std::optional<double> budget;  // target cost_ratio
+};
+
+// The names callers use, both ways.
+Mode parse_mode(const std::string& name);
+ThresholdOn parse_threshold_on(const std::string& name);
+Span parse_span(const std::string& name);
+const char* name_of(Mode mode);
+const char* name_of(ThresholdOn on);
+const char* name_of(Span span);
+
+// Throws InputError naming the first impossible setting.
+void validate(const Settings& settings);
+
+// max_subdivisions, or its default: the levels that take a gap of sample_distance down to 1.
+int subdivision_levels(const Settings& settings);
+
+}  // namespace ass

@@ -1,0 +1,85 @@
+// Small vector and matrix types shared by every stage of the pipeline.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+namespace ass {
+
+struct Vec3 {
+    float x = 0.f, y = 0.f, z = 0.f;
+
+    constexpr Vec3() = default;
+    constexpr Vec3(float x_, float y_, float z_) : x(x_), y(y_), z(z_) {}
+
+    float operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+    Vec3 operator+(const Vec3& o) const { return {x + o.x, y + o.y, z + o.z}; }
+    Vec3 operator-(const Vec3& o) const { return {x - o.x, y - o.y, z - o.z}; }
+    Vec3 operator-() const { return {-x, -y, -z}; }
+    Vec3 operator*(float s) const { return {x * s, y * s, z * s}; }
+    Vec3& operator+=(const Vec3& o) {
+        x += o.x;
+        y += o.y;
+        z += o.z;
+        return *this;
+    }
+};
+
+inline Vec3 operator*(float s, const Vec3& v) { return v * s; }
+// Per-channel product: colours multiply channel by channel (SPEC 3).
+inline Vec3 mul(const Vec3& a, const Vec3& b) { return {a.x * b.x, a.y * b.y, a.z * b.z}; }
+inline float dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3 cross(const Vec3& a, const Vec3& b) {
+    return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline float length(const Vec3& v) { return std::sqrt(dot(v, v)); }
+inline float max_component(const Vec3& v) { return std::fmax(v.x, std::fmax(v.y, v.z)); }
+inline Vec3 abs(const Vec3& v) { return {std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)}; }
+
+// Largest per-channel absolute difference: the sample difference of SPEC 4.
+inline float max_abs_difference(const Vec3& a, const Vec3& b) { return max_component(abs(a - b)); }
+
+// Normalises v; a zero-length (or non-finite) v yields `fallback` instead of NaNs.
+inline Vec3 normalize_or(const Vec3& v, const Vec3& fallback) {
+    const float len = length(v);
+    if (!(len > 0.f) || !std::isfinite(len)) return fallback;
+    return v * (1.f / len);
+}
+
+// Clamps to [0, 1]; NaN maps to 0 so that no NaN reaches an image.
+inline float saturate(float v) { return v > 0.f ? (v < 1.f ? v : 1.f) : 0.f; }
+inline Vec3 saturate(const Vec3& v) { return {saturate(v.x), saturate(v.y), saturate(v.z)}; }
+
+struct Vec3d {
+    double x = 0.0, y = 0.0, z = 0.0;
+};
+
+// Row-major 4x4 matrix acting on column vectors (SPEC 2).
+struct Mat4 {
+    double m[4][4] = {};
+
+    static Mat4 identity() {
+        Mat4 r;
+        for (int i = 0; i < 4; ++i) r.m[i][i] = 1.0;
+        return r;
+    }
+    Mat4 operator*(const Mat4& o) const {
+        Mat4 r;
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) {
+                double s = 0.0;
+                for (int k = 0; k < 4; ++k) s += m[i][k] * o.m[k][j];
+                r.m[i][j] = s;
+            }
+        return r;
+    }
+    // m * [x, y, z, 1], all four components.
+    void transform_point(const Vec3d& p, double out[4]) const {
+        for (int i = 0; i < 4; ++i) out[i] = m[i][0] * p.x + m[i][1] * p.y + m[i][2] * p.z + m[i][3];
+    }
+};
+
+// Inverse of a general 4x4 matrix by cofactors; returns false when it is singular.
+bool invert(const Mat4& a, Mat4& inverse);
+
+}  // namespace ass

@@ -1,0 +1,227 @@
+#include "visibility.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "parallel.h"
+
+namespace ass {
+
+void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]) {
+    const double px = column + 0.5, py = row + 0.5;
+    double u[3];
+    for (int k = 0; k < 3; ++k) u[k] = tri.bary[k][0] * px + tri.bary[k][1] * py + tri.bary[k][2];
+    const double sum = u[0] + u[1] + u[2];
+    const double inv = sum != 0.0 ? 1.0 / sum : 0.0;
+    for (int k = 0; k < 3; ++k) out[k] = u[k] * inv;
+}
+
+namespace {
+
+constexpr int subpixel_bits = 8;
+constexpr std::int64_t subpixel_one = std::int64_t(1) << subpixel_bits;
+constexpr int band_rows = 8;
+
+struct ClipVertex {
+    double c[4];  // clip-space x, y, z, w
+};
+
+// A piece of a clipped triangle in snapped screen coordinates, oriented so that its edge
+// functions are positive inside.
+struct ScreenTriangle {
+    std::int64_t x[3], y[3];
+    std::int32_t triangle;
+    int row_min, row_max, column_min, column_max;
+};
+
+// Clip planes as signed distances: near (z >= -w), w > 0, and a guard band that keeps
+// snapped coordinates small enough for exact 64-bit edge functions. The guard band lies far
+// outside the image, so its new edges never touch a pixel.
+struct ClipPlanes {
+    double guard_x, guard_y;
+    static constexpr int count = 6;
+    double distance(int plane, const ClipVertex& v) const {
+        const double x = v.c[0], y = v.c[1], z = v.c[2], w = v.c[3];
+        switch (plane) {
+            case 0: return z + w;
+            case 1: return w - 1e-30;
+            case 2: return guard_x * w + x;
+            case 3: return guard_x * w - x;
+            case 4: return guard_y * w + y;
+            default: return guard_y * w - y;
+        }
+    }
+};
+
+// Always computed from the inside vertex towards the outside one, so the two triangles on a
+// shared edge get bit-identical clipped points and stay watertight.
+ClipVertex intersect(const ClipPlanes& planes, int plane, const ClipVertex& inside, const ClipVertex& outside) {
+    const double di = planes.distance(plane, inside), dout = planes.distance(plane, outside);
+    const double t = di / (di - dout);
+    ClipVertex r;
+    for (int k = 0; k < 4; ++k) r.c[k] = inside.c[k] + t * (outside.c[k] - inside.c[k]);
+    return r;
+}
+
+int clip_polygon(const ClipPlanes& planes, ClipVertex* poly, int n) {
+    ClipVertex scratch[16];
+    for (int plane = 0; plane < ClipPlanes::count && n > 0; ++plane) {
+        int m = 0;
+        for (int i = 0; i < n; ++i) {
+            const ClipVertex& cur = poly[i];
+            const ClipVertex& prev = poly[(i + n - 1) % n];
+            const bool cur_in = planes.distance(plane, cur) >= 0.0;
+            const bool prev_in = planes.distance(plane, prev) >= 0.0;
+            if (cur_in) {
+                if (!prev_in) scratch[m++] = intersect(planes, plane, cur, prev);
+                scratch[m++] = cur;
+            } else if (prev_in) {
+                scratch[m++] = intersect(planes, plane, prev, cur);
+            }
+        }
+        std::copy(scratch, scratch + m, poly);
+        n = m;
+    }
+    return n;
+}
+
+inline std::int64_t edge_function(std::int64_t ax, std::int64_t ay, std::int64_t bx, std::int64_t by, std::int64_t px,
+                                  std::int64_t py) {
+    return (bx - ax) * (py - ay) - (by - ay) * (px - ax);
+}
+
+// Top-left rule for edges of positively oriented triangles in y-down screen space: a left
+// edge goes up, a top edge is horizontal and goes right.
+inline bool is_top_left(std::int64_t dx, std::int64_t dy) { return dy < 0 || (dy == 0 && dx > 0); }
+
+// First pixel index whose centre is at or after the snapped coordinate v.
+inline int first_pixel_at_or_after(std::int64_t v) {
+    const std::int64_t half = subpixel_one / 2;
+    // centre of pixel j is j * one + half; want smallest j with that >= v.
+    const std::int64_t num = v - half;
+    return int(num >= 0 ? (num + subpixel_one - 1) / subpixel_one : -((-num) / subpixel_one));
+}
+inline int last_pixel_at_or_before(std::int64_t v) {
+    const std::int64_t half = subpixel_one / 2;
+    const std::int64_t num = v - half;
+    return int(num >= 0 ? num / subpixel_one : -((-num + subpixel_one - 1) / subpixel_one));
+}
+
+void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex* poly, int n,
+                           std::vector<ScreenTriangle>& out) {
+    const int width = scene.camera.width, height = scene.camera.height;
+    std::int64_t sx[16], sy[16];
+    for (int i = 0; i < n; ++i) {
+        const double inv_w = 1.0 / poly[i].c[3];
+        const double px = (poly[i].c[0] * inv_w + 1.0) * 0.5 * width;
+        const double py = (1.0 - poly[i].c[1] * inv_w) * 0.5 * height;
+        sx[i] = std::llround(px * double(subpixel_one));
+        sy[i] = std::llround(py * double(subpixel_one));
+    }
+    for (int i = 1; i + 1 < n; ++i) {
+        ScreenTriangle st;
+        st.x[0] = sx[0], st.y[0] = sy[0];
+        st.x[1] = sx[i], st.y[1] = sy[i];
+        st.x[2] = sx[i + 1], st.y[2] = sy[i + 1];
+        const std::int64_t area = edge_function(st.x[0], st.y[0], st.x[1], st.y[1], st.x[2], st.y[2]);
+        if (area == 0) continue;
+        if (area < 0) {
+            std::swap(st.x[1], st.x[2]);
+            std::swap(st.y[1], st.y[2]);
+        }
+        st.triangle = id;
+        st.column_min = std::max(0, first_pixel_at_or_after(std::min({st.x[0], st.x[1], st.x[2]})));
+        st.column_max = std::min(width - 1, last_pixel_at_or_before(std::max({st.x[0], st.x[1], st.x[2]})));
+        st.row_min = std::max(0, first_pixel_at_or_after(std::min({st.y[0], st.y[1], st.y[2]})));
+        st.row_max = std::min(height - 1, last_pixel_at_or_before(std::max({st.y[0], st.y[1], st.y[2]})));
+        if (st.column_min > st.column_max || st.row_min > st.row_max) continue;
+        out.push_back(st);
+    }
+}
+
+void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis) {
+    const Triangle& tri = scene.triangles[st.triangle];
+    const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
+    std::int64_t step_x[3], step_y[3], bias[3], e_origin[3];
+    const std::int64_t px0 = st.column_min * subpixel_one + subpixel_one / 2;
+    const std::int64_t py0 = r0 * subpixel_one + subpixel_one / 2;
+    for (int k = 0; k < 3; ++k) {
+        // Edge k runs from corner k+1 to corner k+2, opposite corner k.
+        const int a = (k + 1) % 3, b = (k + 2) % 3;
+        const std::int64_t dx = st.x[b] - st.x[a], dy = st.y[b] - st.y[a];
+        step_x[k] = -dy * subpixel_one;
+        step_y[k] = dx * subpixel_one;
+        bias[k] = is_top_left(dx, dy) ? 0 : 1;
+        e_origin[k] = edge_function(st.x[a], st.y[a], st.x[b], st.y[b], px0, py0);
+    }
+    const int width = vis.width;
+    for (int row = r0; row <= r1; ++row) {
+        std::int64_t e[3];
+        for (int k = 0; k < 3; ++k) e[k] = e_origin[k] + (row - r0) * step_y[k];
+        std::int32_t* ids = vis.triangle_id.data() + std::size_t(row) * width;
+        float* depths = vis.depth.data() + std::size_t(row) * width;
+        for (int col = st.column_min; col <= st.column_max; ++col) {
+            if (e[0] >= bias[0] && e[1] >= bias[1] && e[2] >= bias[2]) {
+                double b[3];
+                pixel_barycentrics(tri, col, row, b);
+                const float depth = float(b[0] * tri.depth[0] + b[1] * tri.depth[1] + b[2] * tri.depth[2]);
+                const std::int32_t current = ids[col];
+                if (current < 0 || depth < depths[col] || (depth == depths[col] && st.triangle < current)) {
+                    ids[col] = st.triangle;
+                    depths[col] = depth;
+                }
+            }
+            for (int k = 0; k < 3; ++k) e[k] += step_x[k];
+        }
+    }
+}
+
+}  // namespace
+
+VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
+    VisibilityBuffer vis;
+    vis.width = scene.camera.width;
+    vis.height = scene.camera.height;
+    const std::size_t pixels = std::size_t(vis.width) * vis.height;
+    vis.triangle_id.assign(pixels, -1);
+    vis.depth.assign(pixels, std::numeric_limits<float>::infinity());
+
+    // |px| stays below about 2^20 pixels, so snapped products fit in 64 bits.
+    ClipPlanes planes;
+    planes.guard_x = double(1 << 20) / vis.width;
+    planes.guard_y = double(1 << 20) / vis.height;
+
+    std::vector<ScreenTriangle> pieces;
+    pieces.reserve(scene.triangles.size());
+    for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+        const Triangle& tri = scene.triangles[t];
+        if (!tri.projectable) continue;
+        ClipVertex poly[16];
+        for (int k = 0; k < 3; ++k)
+            scene.camera.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, poly[k].c);
+        const int n = clip_polygon(planes, poly, 3);
+        if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, pieces);
+    }
+
+    // Bin the pieces into bands of rows; each band is rasterised by one thread.
+    const int bands = (vis.height + band_rows - 1) / band_rows;
+    std::vector<std::size_t> band_start(bands + 1, 0);
+    for (const ScreenTriangle& st : pieces)
+        for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[b + 1];
+    for (int b = 0; b < bands; ++b) band_start[b + 1] += band_start[b];
+    std::vector<std::uint32_t> band_pieces(band_start[bands]);
+    std::vector<std::size_t> fill(band_start.begin(), band_start.end() - 1);
+    for (std::size_t i = 0; i < pieces.size(); ++i)
+        for (int b = pieces[i].row_min / band_rows; b <= pieces[i].row_max / band_rows; ++b)
+            band_pieces[fill[b]++] = std::uint32_t(i);
+
+    parallel_for(bands, threads, [&](int band, int) {
+        const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
+        for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
+            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis);
+    });
+    return vis;
+}
+
+}  // namespace ass

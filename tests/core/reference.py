@@ -1,0 +1,164 @@
+"""An independent per-pixel reference: a NumPy ray caster in float64 that shares no code with the core.
+
+Each pixel centre's ray starts on the near plane (so geometry nearer than it is clipped, as
+SPEC 2 asks) and is intersected with every triangle (Moller-Trumbore); the nearest hit wins, ties
+to the lower index. The hit is shaded with SPEC 3 in float64.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _unit(v, axis=-1):
+    n = np.linalg.norm(v, axis=axis, keepdims=True)
+    return np.divide(v, n, out=np.zeros_like(v), where=n > 0)
+
+
+def pixel_rays(camera: dict):
+    w, h = camera["width"], camera["height"]
+    world_to_clip = np.asarray(camera["projection"], float) @ np.asarray(camera["world_to_camera"], float)
+    clip_to_world = np.linalg.inv(world_to_clip)
+    cols, rows = np.meshgrid(np.arange(w) + 0.5, np.arange(h) + 0.5)
+    x = 2.0 * cols / w - 1.0
+    y = 1.0 - 2.0 * rows / h
+    ones = np.ones_like(x)
+    near = np.stack([x, y, -ones, ones], -1) @ clip_to_world.T
+    far = np.stack([x, y, ones, ones], -1) @ clip_to_world.T
+    near = near[..., :3] / near[..., 3:]
+    far = far[..., :3] / far[..., 3:]
+    return near.reshape(-1, 3), (far - near).reshape(-1, 3)
+
+
+def cast(scene: dict, chunk: int = 1024):
+    """Per pixel: the visible triangle (-1: none) and its barycentrics (w0, w1, w2)."""
+    cam = scene["camera"]
+    tris = np.asarray(scene["triangles"], float)
+    origins, dirs = pixel_rays(cam)
+    n_pix = len(origins)
+    ids = np.full(n_pix, -1, dtype=np.int64)
+    bary = np.zeros((n_pix, 3))
+    if len(tris) == 0:
+        return ids.reshape(cam["height"], cam["width"]), bary.reshape(cam["height"], cam["width"], 3)
+    w2c = np.asarray(cam["world_to_camera"], float)
+    p0, e1, e2 = tris[:, 0], tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]
+    for start in range(0, n_pix, chunk):
+        o = origins[start:start + chunk, None, :]
+        d = dirs[start:start + chunk, None, :]
+        pvec = np.cross(d, e2[None])
+        det = np.sum(e1[None] * pvec, -1)
+        ok = np.abs(det) > 1e-300
+        inv = np.divide(1.0, det, out=np.zeros_like(det), where=ok)
+        tvec = o - p0[None]
+        u = np.sum(tvec * pvec, -1) * inv
+        qvec = np.cross(tvec, e1[None])
+        v = np.sum(d * qvec, -1) * inv
+        t = np.sum(e2[None] * qvec, -1) * inv
+        hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0)
+        point = o + t[..., None] * d
+        depth = -(point @ w2c[:3, :3].T + w2c[:3, 3])[..., 2]
+        depth = np.where(hit, depth, np.inf)
+        best = np.argmin(depth, axis=1)
+        rows = np.arange(len(best))
+        found = np.isfinite(depth[rows, best])
+        ids[start:start + chunk] = np.where(found, best, -1)
+        bu, bv = u[rows, best], v[rows, best]
+        bary[start:start + chunk] = np.stack([1 - bu - bv, bu, bv], -1) * found[:, None]
+    return ids.reshape(cam["height"], cam["width"]), bary.reshape(cam["height"], cam["width"], 3)
+
+
+def _material(m):
+    defaults = {"ambient": (0.2, 0.2, 0.2), "diffuse": (0.8, 0.8, 0.8), "specular": (0, 0, 0),
+                "emission": (0, 0, 0), "shininess": 0.0}
+    return {k: np.asarray(m.get(k, v), float) for k, v in defaults.items()}
+
+
+def _light(l):
+    defaults = {"position": (0, 0, 0), "direction": (0, 0, -1), "ambient": (0, 0, 0), "diffuse": (1, 1, 1),
+                "specular": (1, 1, 1), "attenuation": (1, 0, 0), "spot_cutoff": 180.0, "spot_exponent": 0.0}
+    out = {k: np.asarray(l.get(k, v), float) for k, v in defaults.items()}
+    out["type"] = l["type"]
+    return out
+
+
+def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
+    """SPEC 3 at every visible pixel. Returns (image, well_conditioned): the second is False where a
+    pixel sits within rounding of a discontinuity (spot cut-off, N.L = 0), where float32 and
+    float64 may legitimately disagree."""
+    cam = scene["camera"]
+    h, w = ids.shape
+    image = np.zeros((h, w, 3))
+    stable = np.ones((h, w), bool)
+    covered = ids >= 0
+    if not covered.any():
+        return image, stable
+    tris = np.asarray(scene["triangles"], float)
+    normals = np.asarray(scene["normals"], float).copy()
+    face = _unit(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]))
+    zero = np.all(normals == 0, axis=-1)
+    normals[zero] = np.broadcast_to(face[:, None, :], normals.shape)[zero]
+
+    t = ids[covered]
+    b = bary[covered]
+    P = np.einsum("nk,nkc->nc", b, tris[t])
+    N = _unit(np.einsum("nk,nkc->nc", b, normals[t]))
+    w2c = np.asarray(cam["world_to_camera"], float)
+    c2w = np.linalg.inv(w2c)
+    projection = np.asarray(cam["projection"], float)
+    if np.array_equal(projection[3], [0, 0, 0, 1]):
+        V = np.broadcast_to(_unit(c2w[:3, 2]), P.shape)
+    else:
+        V = _unit(c2w[:3, 3] - P)
+    M = 2 * N * np.sum(N * V, -1, keepdims=True) - V
+
+    mats = [_material(m) for m in scene["materials"]]
+    mat_index = np.asarray(scene["material"])[t]
+    def per_pixel(key):
+        return np.stack([mats[i][key] for i in range(len(mats))])[mat_index]
+    ka, kd, ks, ke = (per_pixel(k) for k in ("ambient", "diffuse", "specular", "emission"))
+    shin = np.array([mats[i]["shininess"] for i in range(len(mats))])[mat_index]
+    colour = ke + ka * np.asarray(scene.get("ambient", (0.2, 0.2, 0.2)), float)
+    ok = np.ones(len(t), bool)
+    for raw in scene.get("lights", []):
+        l = _light(raw)
+        if l["type"] == "sun":
+            L = np.broadcast_to(-_unit(l["direction"]), P.shape)
+            att = np.ones(len(t))
+        else:
+            d = l["position"] - P
+            dist = np.linalg.norm(d, axis=-1)
+            L = _unit(d)
+            k0, k1, k2 = l["attenuation"]
+            att = 1.0 / (k0 + k1 * dist + k2 * dist ** 2)
+        spot = np.ones(len(t))
+        if l["type"] == "spot" and l["spot_cutoff"] != 180.0:
+            c = -np.sum(L * _unit(l["direction"]), -1)
+            cos_cut = np.cos(np.radians(l["spot_cutoff"]))
+            spot = np.where(c >= cos_cut, np.maximum(c, 0) ** l["spot_exponent"], 0.0)
+            ok &= np.abs(c - cos_cut) > 1e-5
+        ndotl = np.sum(N * L, -1)
+        ok &= np.abs(ndotl) > 1e-5
+        diff = np.maximum(ndotl, 0)
+        spec = np.where(ndotl > 0, np.maximum(np.sum(M * L, -1), 0) ** shin, 0.0)
+        colour = colour + (att * spot)[:, None] * (ka * l["ambient"] + kd * l["diffuse"] * diff[:, None]
+                                                 + ks * l["specular"] * spec[:, None])
+    image[covered] = np.clip(colour, 0, 1)
+    stable[covered] = ok
+    return image, stable
+
+
+def render_reference(scene: dict):
+    ids, bary = cast(scene)
+    image, stable = shade(scene, ids, bary)
+    return ids, image, stable
+
+
+def interior_mask(ids: np.ndarray, margin: int = 1) -> np.ndarray:
+    """Covered pixels whose neighbourhood (within `margin`) shows the same triangle."""
+    h, w = ids.shape
+    padded = np.pad(ids, margin, constant_values=-2)
+    same = ids >= 0
+    for dy in range(-margin, margin + 1):
+        for dx in range(-margin, margin + 1):
+            same &= padded[margin + dy:margin + dy + h, margin + dx:margin + dx + w] == ids
+    return same

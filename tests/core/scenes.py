@@ -1,0 +1,94 @@
+"""Small test scenes as SPEC-7 dicts, built on addon.procedural."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from addon import procedural
+
+
+def assemble(parts, materials, lights, camera, ambient=(0.05, 0.05, 0.05)):
+    """parts: [(triangles, normals, material_index, object_index)]."""
+    tris = np.concatenate([p[0] for p in parts]).astype(np.float32)
+    normals = np.concatenate([p[1] for p in parts]).astype(np.float32)
+    material = np.concatenate([np.full(len(p[0]), p[2], np.int32) for p in parts])
+    obj = np.concatenate([np.full(len(p[0]), p[3] if len(p) > 3 else 0, np.int32) for p in parts])
+    return {"triangles": tris, "normals": normals, "material": material, "object": obj, "materials": materials,
+            "lights": lights, "camera": camera, "ambient": ambient}
+
+
+SHINY = {"ambient": (0.2, 0.2, 0.2), "diffuse": (0.6, 0.55, 0.5), "specular": (0.7, 0.7, 0.7), "shininess": 30.0}
+DULL = {"ambient": (0.3, 0.3, 0.3), "diffuse": (0.5, 0.6, 0.7), "specular": (0.2, 0.2, 0.2), "shininess": 5.0}
+
+
+def sphere_scene(width=160, height=120, segments=32, rings=16):
+    scene = procedural.demo_scene(width, height, segments, rings)
+    return scene
+
+
+def spot_quads_scene(width=160, height=120):
+    floor = procedural.quad_grid((-3, -1, 1), (6, 0, 0), (0, 0, -5), 4, 4)
+    wall = procedural.quad_grid((-3, -1, -4), (6, 0, 0), (0, 3, 0), 3, 2)
+    lights = [
+        {"type": "spot", "position": (-1.0, 2.0, -1.0), "direction": (0.3, -1.0, -0.2), "spot_cutoff": 30.0,
+         "spot_exponent": 10.0, "diffuse": (1.0, 0.8, 0.6), "specular": (1.0, 1.0, 1.0),
+         "attenuation": (1.0, 0.1, 0.02)},
+        {"type": "spot", "position": (1.5, 1.5, 0.0), "direction": (-0.2, -1.0, -0.6), "spot_cutoff": 20.0,
+         "spot_exponent": 2.0, "diffuse": (0.4, 0.6, 1.0), "specular": (0.5, 0.5, 1.0),
+         "attenuation": (1.0, 0.0, 0.05), "ambient": (0.05, 0.05, 0.1)},
+    ]
+    cam = procedural.camera((0, 1.5, 4), (0, -0.5, -1), width, height, fov=50)
+    return assemble([(*floor, 0), (*wall, 1)], [SHINY, DULL], lights, cam)
+
+
+def random_triangles_scene(seed=1, count=30, width=128, height=96, zero_normals=True):
+    rng = np.random.default_rng(seed)
+    centres = rng.uniform([-2, -1.5, -6], [2, 1.5, -2], (count, 1, 3))
+    tris = centres + rng.normal(0, 0.8, (count, 3, 3))
+    normals = rng.normal(0, 1, (count, 3, 3)) + np.array([0, 0, 1.5])
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    if zero_normals:
+        normals[::7, 1] = 0.0  # a zero corner normal means the face normal
+    materials = [SHINY, DULL, {"diffuse": (0.9, 0.2, 0.2), "specular": (1, 1, 1), "shininess": 80.0,
+                               "emission": (0.05, 0.0, 0.0)}]
+    lights = [
+        {"type": "point", "position": (2, 2, 1), "diffuse": (0.8, 0.8, 0.8), "attenuation": (1, 0.05, 0.01)},
+        {"type": "sun", "direction": (0.5, -0.3, -1), "diffuse": (0.3, 0.3, 0.4), "specular": (0.5, 0.5, 0.5)},
+        {"type": "spot", "position": (-2, 1, 0), "direction": (0.4, -0.2, -1), "spot_cutoff": 35.0,
+         "spot_exponent": 4.0, "diffuse": (0.5, 0.9, 0.5), "ambient": (0.1, 0.1, 0.1)},
+    ]
+    cam = procedural.camera((0, 0, 1), (0, 0, -4), width, height, fov=60)
+    material = rng.integers(0, len(materials), count)
+    scene = assemble([(tris, normals, 0)], materials, lights, cam)
+    scene["material"] = material.astype(np.int32)
+    return scene
+
+
+def orthographic_scene(width=128, height=96):
+    sphere = procedural.uv_sphere(1.0, 24, 12, center=(0, 0.2, 0))
+    floor = procedural.quad_grid((-3, -1, 2), (6, 0, 0), (0, 0, -5), 2, 2)
+    cam = procedural.camera((3, 3, 5), (0, 0, 0), width, height, ortho_half_height=2.0)
+    lights = [{"type": "point", "position": (2, 3, 2), "diffuse": (0.9, 0.9, 0.8), "attenuation": (1, 0, 0.01)},
+              {"type": "sun", "direction": (-1, -1, -0.5), "diffuse": (0.2, 0.3, 0.5), "specular": (0.3, 0.3, 0.3)}]
+    return assemble([(*sphere, 0), (*floor, 1)], [SHINY, DULL], lights, cam)
+
+
+def near_plane_scene(width=128, height=96):
+    # A floor triangle reaching from behind the camera far ahead, and one with a corner between
+    # the eye and the near plane.
+    floor = np.array([[[-4, -1, 3], [4, -1, 3], [0, -1, -20]]], np.float32)
+    close = np.array([[[-0.5, 0.3, -0.2], [1.5, 0.6, -3], [-1.5, 1.2, -4]]], np.float32)
+    up = np.broadcast_to(np.array([0, 1, 0], np.float32), floor.shape).copy()
+    close_normals = np.broadcast_to(np.array([0, 0, 1], np.float32), close.shape).copy()
+    cam = procedural.camera((0, 0, 0), (0, 0, -1), width, height, fov=70, near=0.5)
+    lights = [{"type": "point", "position": (0, 1, -3), "diffuse": (1, 1, 1), "attenuation": (1, 0.1, 0.05)}]
+    return assemble([(floor, up, 0), (close, close_normals, 1)], [SHINY, DULL], lights, cam)
+
+
+REFERENCE_SCENES = {
+    "smooth_sphere": sphere_scene,
+    "spot_quads": spot_quads_scene,
+    "random_triangles": random_triangles_scene,
+    "orthographic": orthographic_scene,
+    "near_plane": near_plane_scene,
+}

@@ -38,7 +38,7 @@ py::dict as_dict(const py::handle& obj, const std::string& field) {
 bool has(const py::dict& d, const char* key) { return d.contains(key) && !d[key].is_none(); }
 
 bool is_bool(const py::handle& obj) {
-    return py::isinstance<py::bool_>(obj) || py::str(py::type::of(obj).attr("__name__")).cast<std::string>() == "bool_";
+    return py::isinstance<py::bool_>(obj) || py::isinstance(obj, py::module_::import("numpy").attr("bool_"));
 }
 
 double read_real(const py::handle& obj, const std::string& field) {

@@ -1,0 +1,63 @@
+"""The same input gives the same bytes for any thread count and from run to run (SPEC 7)."""
+
+import numpy as np
+import pytest
+
+import adaptive_shading
+from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
+
+MODES = [{"mode": "phong"}, {"mode": "adaptive_1d"}, {"mode": "adaptive_1d", "threshold_on": "per_light"}]
+
+
+@pytest.mark.parametrize("settings", MODES, ids=lambda s: "-".join(s.values()))
+@pytest.mark.parametrize("make_scene", [sphere_scene, spot_quads_scene, random_triangles_scene])
+def test_same_bytes_for_threads_1_2_and_all(make_scene, settings):
+    scene = make_scene(width=203, height=117)  # odd sizes: rows do not split evenly
+    outputs = []
+    for threads in (1, 2, 0, 7, 1):
+        result = adaptive_shading.render(scene, {**settings, "threads": threads})
+        stats = {k: v for k, v in result["stats"].items() if k != "time_ms"}
+        outputs.append((result["image"].tobytes(), result["sample_class"].tobytes(),
+                        result["triangle_id"].tobytes(), stats))
+    assert all(o == outputs[0] for o in outputs[1:])
+
+
+def test_result_does_not_depend_on_triangle_order():
+    scene = random_triangles_scene(count=60)
+    result = adaptive_shading.render(scene, {"mode": "phong"})
+    order = np.random.default_rng(5).permutation(len(scene["triangles"]))
+    shuffled = dict(scene, triangles=scene["triangles"][order], normals=scene["normals"][order],
+                    material=scene["material"][order], object=scene["object"][order])
+    again = adaptive_shading.render(shuffled, {"mode": "phong"})
+    ids = np.where(again["triangle_id"] >= 0, order[np.maximum(again["triangle_id"], 0)], -1)
+    assert np.array_equal(ids, result["triangle_id"])
+    assert np.array_equal(again["image"], result["image"])
+
+
+def test_gil_is_released_while_rendering():
+    import threading
+    import time
+
+    scene = sphere_scene(width=1920, height=1080, segments=64, rings=32)
+    ticks = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            ticks.append(time.perf_counter())
+            time.sleep(0.001)
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    try:
+        time.sleep(0.01)
+        start = time.perf_counter()
+        adaptive_shading.render(scene, {"mode": "phong", "threads": 1})
+        end = time.perf_counter()
+    finally:
+        done.set()
+        counter.join()
+    during = [t for t in ticks if start < t < end]
+    # Had the render held the GIL, the counter could not have ticked while it ran.
+    assert end - start > 0.05
+    assert len(during) >= 10, f"{len(during)} ticks in {1000 * (end - start):.0f} ms"

@@ -60,14 +60,15 @@ def camera(eye, target, width: int, height: int, fov: float = 40.0, near: float 
 
 
 def uv_sphere(radius: float = 1.0, segments: int = 64, rings: int = 32, center=(0.0, 0.0, 0.0)):
-    """A smooth UV sphere: (triangles, normals) as float32 (T, 3, 3), outward normals, CCW from outside."""
-    theta = np.linspace(0.0, math.pi, rings + 1)  # from +Z down
+    """A smooth UV sphere with its poles on the Y axis: (triangles, normals) as float32 (T, 3, 3),
+    outward normals, counter-clockwise seen from outside."""
+    theta = np.linspace(0.0, math.pi, rings + 1)  # from +Y down
     phi = np.linspace(0.0, 2.0 * math.pi, segments + 1)
     t, p = np.meshgrid(theta, phi, indexing="ij")
-    unit = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], axis=-1)
+    unit = np.stack([np.sin(t) * np.cos(p), np.cos(t), -np.sin(t) * np.sin(p)], axis=-1)
     unit[:, -1] = unit[:, 0]  # close the seam exactly, so shared edges are bit-identical
-    unit[0, :] = (0.0, 0.0, 1.0)
-    unit[-1, :] = (0.0, 0.0, -1.0)
+    unit[0, :] = (0.0, 1.0, 0.0)
+    unit[-1, :] = (0.0, -1.0, 0.0)
     tris = []
     for i in range(rings):
         for j in range(segments):
@@ -107,7 +108,7 @@ def quad_grid(corner, edge_u, edge_v, divisions_u: int = 1, divisions_v: int = 1
     return positions, normals
 
 
-def demo_scene(width: int = 1280, height: int = 720, segments: int = 96, rings: int = 48) -> dict:
+def demo_scene(width: int = 1280, height: int = 720, segments: int = 48, rings: int = 24) -> dict:
     """The paper's four-light sphere (its Figs. 10-12): overlapping coloured lights on a shiny sphere."""
     positions, normals = uv_sphere(1.0, segments, rings)
     material = {

@@ -20,7 +20,9 @@ add_library(ass_core STATIC
   src/settings.cpp
   src/local_lighting.cpp
   src/visibility.cpp
-  src/sample_generation.cpp
+  src/shading.cpp
+  src/shading_1d.cpp
+  src/shading_2d.cpp
   src/lighting.cpp
   src/interpolation.cpp
   src/render.cpp

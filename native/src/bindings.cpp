@@ -287,12 +287,24 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
     d["span"] = ass::name_of(settings.span);
     d["sample_distance"] = settings.sample_distance;
     d["subdivision_levels"] = st.subdivision_levels;
+    d["highlight_guard"] = settings.highlight_guard;
+    d["guard_distance"] = st.guard_distance;
+    d["guarded_triangles"] = st.guarded_triangles;
+    d["local_lighting"] = settings.local_lighting;
+    if (settings.budget) {
+        d["budget"] = *settings.budget;
+        d["budget_passes"] = st.budget_passes;
+        d["budget_met"] = st.budget_met;
+    } else {
+        d["budget"] = py::none();
+    }
     py::dict t;
     t["setup"] = st.time_ms.setup;
     t["local_lighting"] = st.time_ms.local_lighting;
     t["visibility"] = st.time_ms.visibility;
     t["lighting"] = st.time_ms.lighting;
     t["interpolation"] = st.time_ms.interpolation;
+    t["budget_search"] = st.time_ms.budget_search;
     t["total"] = st.time_ms.total;
     d["time_ms"] = t;
     return d;

@@ -132,18 +132,14 @@ bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
     return theta - std::asin(f.radius / distance) > cutoff + angle_margin;
 }
 
-// Every reflected eye vector M(p) and light vector L(p) over the triangle stay more than the
-// specular cut-off angle apart, so (M.L)^s * bound < tolerance.
-bool outside_specular_cone(const TriangleFrame& f, const Light& light, double shininess, double specular_bound,
-                           double tolerance) {
-    if (!f.normals_valid || !f.normals.valid || !f.views.valid) return false;
-    if (shininess <= 0.0) return false;  // (M.L)^0 = 1 everywhere
-    const double ratio = tolerance / specular_bound;
-    const double cutoff = ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
+// A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
+// the whole triangle, or a negative value when no useful bound exists.
+double min_reflection_angle(const TriangleFrame& f, const Light& light) {
+    if (!f.normals_valid || !f.normals.valid || !f.views.valid) return -1.0;
     // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
     const D3 n = f.normals.axis, v = f.views.axis;
     D3 m0;
-    if (!unit(n * (2.0 * dot(n, v)) - v, m0)) return false;
+    if (!unit(n * (2.0 * dot(n, v)) - v, m0)) return -1.0;
     const double spread = f.views.half_angle + 2.0 * f.normals.half_angle;
     D3 l;
     double light_spread = 0.0;
@@ -152,11 +148,20 @@ bool outside_specular_cone(const TriangleFrame& f, const Light& light, double sh
     } else {
         const D3 c = d3(light.position) - f.centroid;
         const double distance = norm(c);
-        if (!(distance > f.radius)) return false;
+        if (!(distance > f.radius)) return -1.0;
         unit(c, l);
         light_spread = std::asin(f.radius / distance);
     }
-    return angle(m0, l) - spread - light_spread > cutoff + angle_margin;
+    return angle(m0, l) - spread - light_spread;
+}
+
+// Every M(p) and L(p) stay more than the specular cut-off angle apart, so that
+// (M.L)^s * bound < tolerance everywhere on the triangle.
+bool outside_specular_cone(double min_angle, double shininess, double specular_bound, double tolerance) {
+    if (shininess <= 0.0 || min_angle < 0.0) return false;  // (M.L)^0 = 1 everywhere
+    const double ratio = tolerance / specular_bound;
+    const double cutoff = ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
+    return min_angle > cutoff + angle_margin;
 }
 
 }  // namespace
@@ -167,7 +172,9 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     const std::size_t triangle_count = scene.triangles.size();
     const int light_count = ll.light_count;
     ll.masks.assign(triangle_count * light_count, component_all);
-    if (!settings.local_lighting || light_count == 0 || triangle_count == 0) return ll;
+    if (settings.highlight_guard) ll.highlight_possible.assign(triangle_count, 0);
+    if ((!settings.local_lighting && !settings.highlight_guard) || light_count == 0 || triangle_count == 0) return ll;
+    const bool cull = settings.local_lighting;
 
     const double tolerance = settings.cull_tolerance;
     const std::size_t material_count = scene.materials.size();
@@ -204,6 +211,13 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             for (int l = 0; l < light_count; ++l) {
                 const Light& light = scene.lights[l];
                 const std::size_t ml = m * light_count + l;
+                if (!cull) {
+                    // The highlight guard alone: may the centre of this light's highlight lie on it?
+                    if (nonzero[ml] & component_specular && !outside_spot_cone(f, light) &&
+                        min_reflection_angle(f, light) <= 0.0)
+                        ll.highlight_possible[t] = 1;
+                    continue;
+                }
                 std::uint8_t mask = nonzero[ml];
                 if (mask != component_all) ++cc.zero_coefficient;
                 if (mask != 0 && outside_spot_cone(f, light)) {
@@ -225,9 +239,12 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     if (light.type != LightType::sun)
                         attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
                     const double specular_bound = bounds[ml].specular * attenuation_bound;
-                    if (outside_specular_cone(f, light, scene.materials[m].shininess, specular_bound, tolerance)) {
+                    const double min_angle = min_reflection_angle(f, light);
+                    if (outside_specular_cone(min_angle, scene.materials[m].shininess, specular_bound, tolerance)) {
                         mask &= std::uint8_t(~component_specular);
                         ++cc.specular_cone;
+                    } else if (settings.highlight_guard && min_angle <= 0.0) {
+                        ll.highlight_possible[t] = 1;
                     }
                 }
                 ll.masks[t * light_count + l] = mask;

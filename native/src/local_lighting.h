@@ -25,11 +25,15 @@ struct LocalLighting {
     int light_count = 0;
     std::vector<std::uint8_t> masks;  // triangles x lights, Component bits; 0 means the light is off
     CullCounts culled;
+    // With the highlight guard, per triangle: the bounding cone says the centre of some light's
+    // highlight may lie on it (the cone of reflected eye vectors holds the light direction).
+    std::vector<std::uint8_t> highlight_possible;
 
     std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
 };
 
-// With settings.local_lighting off, every component of every light stays on.
+// With settings.local_lighting off, every component of every light stays on (the highlight guard
+// still gets its flags).
 LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, int threads);
 
 }  // namespace ass

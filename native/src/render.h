@@ -13,6 +13,7 @@ namespace ass {
 
 struct StageTimes {
     double setup = 0, local_lighting = 0, visibility = 0, lighting = 0, interpolation = 0, total = 0;  // ms
+    double budget_search = 0;  // the threshold search under a frame budget, before the final pass
 };
 
 struct RenderStats {
@@ -32,6 +33,11 @@ struct RenderStats {
     std::int64_t all_components_pixels = 0;  // covered pixels whose triangle keeps some light's specular and diffuse on
     float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)
     int subdivision_levels = 0;
+    int guard_distance = 0;                  // regular distance on guarded triangles (0: no guard)
+    std::int64_t guarded_triangles = 0;
+    // Under a budget: the passes the search took and whether the cost ratio landed within 2 %.
+    int budget_passes = 0;
+    bool budget_met = false;
     StageTimes time_ms;
 
     double sampled_fraction() const;

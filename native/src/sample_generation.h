@@ -40,9 +40,26 @@ void find_runs(const std::int32_t* ids, int width, Continues&& continues, std::v
     }
 }
 
-// The run's edge samples (its ends) and regular samples (columns that are multiples of
-// `distance`), in increasing order; their classes go into `classes` (indexed by column).
-void base_samples(const Run& run, int distance, std::vector<int>& positions, std::uint8_t* classes);
+// The run's edge samples (its ends) and regular samples, in increasing order; their classes go
+// into `classes` (indexed by column). Regular candidates are the columns that are multiples of
+// `step`; `is_regular(x)` keeps those that are (multiples of the sample distance, or of the
+// highlight guard's shorter distance on guarded triangles).
+template <typename IsRegular>
+void base_samples(const Run& run, int step, IsRegular&& is_regular, std::vector<int>& positions,
+                  std::uint8_t* classes) {
+    positions.clear();
+    positions.push_back(run.first);
+    classes[run.first] = class_edge;
+    for (int x = (run.first / step + 1) * step; x < run.last; x += step) {
+        if (!is_regular(x)) continue;
+        positions.push_back(x);
+        classes[x] = class_regular;
+    }
+    if (run.last != run.first) {
+        positions.push_back(run.last);
+        classes[run.last] = class_edge;
+    }
+}
 
 // A gap between two computed samples waiting for its threshold test.
 struct Gap {

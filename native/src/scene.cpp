@@ -1,6 +1,8 @@
 #include "scene.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 namespace ass {
@@ -189,6 +191,7 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
     };
     const double det = a * cof[0][0] + b * cof[1][0] + c * cof[2][0];
     tri.projectable = std::isfinite(det) && det != 0.0;
+    tri.clockwise_on_screen = det < 0.0;
     if (!tri.projectable) return;
     const double sx = 2.0 / cam.width, sy = -2.0 / cam.height;
     for (int k = 0; k < 3; ++k) {
@@ -202,7 +205,7 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
 
 }  // namespace
 
-Scene setup_scene(const SceneDesc& desc) {
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency) {
     validate(desc);
     Scene scene;
     scene.camera = setup_camera(desc.camera);
@@ -259,7 +262,118 @@ Scene setup_scene(const SceneDesc& desc) {
         tri.object = desc.object ? desc.object[t] : 0;
         setup_barycentric_planes(tri, scene.camera);
     }
+    if (surface_adjacency) build_smooth_adjacency(scene);
     return scene;
+}
+
+namespace {
+
+std::uint32_t bits_of(float v) {
+    if (v == 0.f) v = 0.f;  // -0 and +0 are the same position
+    std::uint32_t b;
+    std::memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+struct EdgeKey {
+    std::uint32_t v[6];  // the two corner positions, smaller first
+    bool operator==(const EdgeKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
+};
+
+std::uint64_t hash_of(const EdgeKey& k) {
+    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the 24 bytes
+    const unsigned char* p = reinterpret_cast<const unsigned char*>(k.v);
+    for (std::size_t i = 0; i < sizeof k.v; ++i) h = (h ^ p[i]) * 1099511628211ull;
+    return h ^ (h >> 29);
+}
+
+struct EdgeSlot {
+    EdgeKey key;
+    std::int32_t first = -1, second = -1;  // (triangle << 2 | edge) of the triangles on it
+    std::int32_t count = 0;
+};
+
+bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+}  // namespace
+
+bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
+    const Triangle& A = triangles[std::size_t(a)];
+    const Triangle& B = triangles[std::size_t(b)];
+    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return false;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) {
+            const Vec3& p = A.corner[i];
+            const Vec3& q = B.corner[j];
+            if (bits_of(p.x) != bits_of(q.x) || bits_of(p.y) != bits_of(q.y) || bits_of(p.z) != bits_of(q.z)) continue;
+            const Vec3& n = A.normal[i];
+            if (!same_normal(n, B.normal[j])) return false;
+            // No silhouette through the corner: with their faces turned to the side of the shared
+            // normal, both face the eye or both face away.
+            const Vec3 view = camera.orthographic ? camera.view_axis : camera.eye - p;
+            const Vec3 fa = dot(A.face_normal, n) < 0.f ? -A.face_normal : A.face_normal;
+            const Vec3 fb = dot(B.face_normal, n) < 0.f ? -B.face_normal : B.face_normal;
+            return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
+        }
+    return false;
+}
+
+void build_smooth_adjacency(Scene& scene) {
+    const std::size_t n = scene.triangles.size();
+    scene.smooth_neighbours.assign(n, {-1, -1, -1});
+    if (n == 0) return;
+    std::size_t capacity = 16;
+    while (capacity < 6 * n) capacity <<= 1;
+    std::vector<EdgeSlot> table(capacity);
+    for (std::size_t t = 0; t < n; ++t) {
+        const Triangle& tri = scene.triangles[t];
+        for (int e = 0; e < 3; ++e) {
+            // Edge e runs from corner e to corner e + 1.
+            std::uint32_t a[3], b[3];
+            const Vec3& p = tri.corner[e];
+            const Vec3& q = tri.corner[(e + 1) % 3];
+            a[0] = bits_of(p.x), a[1] = bits_of(p.y), a[2] = bits_of(p.z);
+            b[0] = bits_of(q.x), b[1] = bits_of(q.y), b[2] = bits_of(q.z);
+            EdgeKey key;
+            const bool a_first = std::lexicographical_compare(a, a + 3, b, b + 3);
+            std::memcpy(key.v, a_first ? a : b, sizeof a);
+            std::memcpy(key.v + 3, a_first ? b : a, sizeof b);
+            std::size_t slot = std::size_t(hash_of(key)) & (capacity - 1);
+            while (table[slot].count > 0 && !(table[slot].key == key)) slot = (slot + 1) & (capacity - 1);
+            EdgeSlot& s = table[slot];
+            const std::int32_t code = std::int32_t(t << 2 | std::size_t(e));
+            if (s.count == 0) {
+                s.key = key;
+                s.first = code;
+            } else if (s.count == 1) {
+                s.second = code;
+            }
+            ++s.count;
+        }
+    }
+    for (const EdgeSlot& s : table) {
+        if (s.count != 2) continue;  // a boundary or a non-manifold edge ends spans
+        const std::int32_t ta = s.first >> 2, tb = s.second >> 2;
+        const int ea = s.first & 3, eb = s.second & 3;
+        if (ta == tb) continue;
+        const Triangle& A = scene.triangles[std::size_t(ta)];
+        const Triangle& B = scene.triangles[std::size_t(tb)];
+        if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) continue;
+        // Corners of the shared edge in each triangle, matched by position.
+        const int a0 = ea, a1 = (ea + 1) % 3;
+        int b0 = eb, b1 = (eb + 1) % 3;
+        const bool opposite_winding = bits_of(A.corner[a0].x) == bits_of(B.corner[b1].x) &&
+                                      bits_of(A.corner[a0].y) == bits_of(B.corner[b1].y) &&
+                                      bits_of(A.corner[a0].z) == bits_of(B.corner[b1].z);
+        if (opposite_winding) std::swap(b0, b1);
+        if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) continue;
+        // Consistently wound neighbours keep their screen orientation unless the edge is a
+        // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
+        const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
+        if (same_orientation != opposite_winding) continue;
+        scene.smooth_neighbours[std::size_t(ta)][ea] = tb;
+        scene.smooth_neighbours[std::size_t(tb)][s.second & 3] = ta;
+    }
 }
 
 }  // namespace ass

@@ -2,6 +2,7 @@
 // and the compact per-frame arrays every later stage reads.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
@@ -114,6 +115,7 @@ struct Triangle {
     double bary[3][3] = {};
     double depth[3] = {};  // camera-space distance along -Z at each corner
     bool projectable = false;  // false when the triangle's plane passes through the eye (edge-on)
+    bool clockwise_on_screen = false;  // sign of its 2D homogeneous determinant
 };
 
 struct Scene {
@@ -122,9 +124,29 @@ struct Scene {
     std::vector<Light> lights;
     Camera camera;
     Vec3 global_ambient;
+    // Per triangle, the triangles across its edges that a surface span continues into (-1: none).
+    // Filled only when surface spans are asked for.
+    std::vector<std::array<std::int32_t, 3>> smooth_neighbours;
+
+    // Whether a surface span may run on from triangle a into triangle b (a != b): across a
+    // smooth shared edge, or, where neighbouring pixels meet at a corner only, across a shared
+    // corner with the same normal.
+    bool joins(std::int32_t a, std::int32_t b) const {
+        if (smooth_neighbours.empty()) return false;
+        const auto& n = smooth_neighbours[std::size_t(a)];
+        return n[0] == b || n[1] == b || n[2] == b || share_smooth_corner(a, b);
+    }
+    bool share_smooth_corner(std::int32_t a, std::int32_t b) const;
 };
 
-// Validates `desc` and builds the per-frame arrays.
-Scene setup_scene(const SceneDesc& desc);
+// Validates `desc` and builds the per-frame arrays; with `surface_adjacency`, also the smooth
+// adjacency of surface spans.
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency = false);
+
+// Fills scene.smooth_neighbours: two triangles join across an edge when they share both its
+// corner positions (and no third triangle does), lie on the same object, have the same
+// material, carry equal corner normals at both shared corners, and the edge is no silhouette.
+// Expected linear time (a hash table of edges).
+void build_smooth_adjacency(Scene& scene);
 
 }  // namespace ass

@@ -1,0 +1,52 @@
+#include "shading.h"
+
+namespace ass {
+
+void SampleShader::count(int c, std::int32_t t, SampleSite site) {
+    const int first = ctx_.per_light ? c : 0;
+    const int last = ctx_.per_light ? c + 1 : ctx_.local.light_count;
+    for (int l = first; l < last; ++l) {
+        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), l);
+        if (mask == 0) continue;
+        ++tally_.light_evaluations;
+        ++tally_.per_light[l];
+        if (mask & component_diffuse) ++tally_.diffuse;
+        if (mask & component_specular) ++tally_.specular;
+        if (site == SampleSite::outside) ++tally_.outside;
+    }
+}
+
+const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
+    if (t != point_triangle_ || column != point_column_ || row != point_row_) {
+        point_ = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(t)], column, row);
+        point_triangle_ = t, point_column_ = column, point_row_ = row;
+    }
+    return point_;
+}
+
+Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
+    const Material& mat = ctx_.material_of(t);
+    if (ctx_.per_light) {
+        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), c);
+        return mask ? light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(c)], mask) : Vec3{};
+    }
+    Vec3 sum = mat.base;
+    for (int l = 0; l < ctx_.local.light_count; ++l) {
+        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), l);
+        if (mask) sum += light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(l)], mask);
+    }
+    return saturate(sum);
+}
+
+Vec3 SampleShader::channel(int c, std::int32_t t, int column, int row, SampleSite site) {
+    count(c, t, site);
+    if (site != SampleSite::own_pixel || ctx_.cache == nullptr) return light(c, t, column, row);
+    const std::size_t index = std::size_t(c) * ctx_.vis.triangle_id.size() + std::size_t(row) * ctx_.vis.width + column;
+    if (!ctx_.cache->filled[index]) {
+        ctx_.cache->values[index] = light(c, t, column, row);
+        ctx_.cache->filled[index] = 1;
+    }
+    return ctx_.cache->values[index];
+}
+
+}  // namespace ass

@@ -1,0 +1,127 @@
+// What the 1D (scanline) and 2D (tile) samplers share: the frame they shade, per-worker counters,
+// and the shader that lights one sample (paper Fig. 5: sample generation feeding the lighting pipe).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "lighting.h"
+#include "local_lighting.h"
+#include "sample_generation.h"
+#include "scene.h"
+#include "settings.h"
+#include "visibility.h"
+
+namespace ass {
+
+// Sample values already lit this frame, per pixel and channel, so a threshold search under a
+// frame budget reuses them instead of lighting again. Each pixel is only ever written by the
+// worker that owns its row or tile.
+struct SampleCache {
+    std::vector<Vec3> values;          // channels x pixels
+    std::vector<std::uint8_t> filled;  // channels x pixels
+};
+
+struct FrameContext {
+    const Scene& scene;
+    const Settings& settings;
+    const LocalLighting& local;
+    const VisibilityBuffer& vis;
+    float threshold = 0.f;
+    int levels = 0;
+    int channels = 1;        // 1 for the final colour, one per light with threshold_on = per_light
+    bool per_light = false;
+    int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
+    SampleCache* cache = nullptr;
+
+    bool surface() const { return settings.span == Span::surface; }
+    // Whether neighbouring pixels of triangles a and b shade as one span.
+    bool continues(std::int32_t a, std::int32_t b) const { return a == b || (surface() && scene.joins(a, b)); }
+    bool guarded(std::int32_t triangle) const {
+        return !local.highlight_possible.empty() && local.highlight_possible[std::size_t(triangle)];
+    }
+    const Material& material_of(std::int32_t triangle) const {
+        return scene.materials[std::size_t(scene.triangles[std::size_t(triangle)].material)];
+    }
+};
+
+// Per-worker counters, summed after the frame; integer sums keep them thread-count independent.
+struct WorkerTally {
+    std::int64_t edge = 0, regular = 0, adaptive = 0, interpolated = 0, covered = 0;
+    std::int64_t light_evaluations = 0, diffuse = 0, specular = 0, adaptive_light_samples = 0, outside = 0;
+    std::vector<std::int64_t> per_light;
+    double lighting_seconds = 0, interpolation_seconds = 0;
+
+    void reset(int lights) { *this = WorkerTally{}, per_light.assign(lights, 0); }
+};
+
+// Where a sample lies relative to the triangle it is lit for.
+enum class SampleSite {
+    own_pixel,          // a pixel showing the triangle, shaded by this worker (its value may be cached)
+    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile
+    outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
+};
+
+// Lights one sample: channel c of triangle t at pixel (column, row). Every call is one sample's
+// worth of lighting and is counted as such, whether its value was lit now or taken from the cache.
+class SampleShader {
+public:
+    SampleShader(const FrameContext& ctx, WorkerTally& tally) : ctx_(ctx), tally_(tally) {}
+
+    Vec3 channel(int c, std::int32_t t, int column, int row, SampleSite site = SampleSite::own_pixel);
+
+    // Every channel at once into out[c * stride], as an edge or regular sample needs them.
+    void all_channels(std::int32_t t, int column, int row, Vec3* out, std::size_t stride,
+                      SampleSite site = SampleSite::own_pixel) {
+        for (int c = 0; c < ctx_.channels; ++c) out[std::size_t(c) * stride] = channel(c, t, column, row, site);
+    }
+
+private:
+    void count(int c, std::int32_t t, SampleSite site);
+    Vec3 light(int c, std::int32_t t, int column, int row);
+    const SurfacePoint& point(std::int32_t t, int column, int row);
+
+    const FrameContext& ctx_;
+    WorkerTally& tally_;
+    // The last surface point, reused while the channels of one sample are lit one after another.
+    std::int32_t point_triangle_ = -1;
+    int point_column_ = 0, point_row_ = 0;
+    SurfacePoint point_;
+};
+
+// One row (1D, SPEC 4 runs) and one D x D tile (2D quadtree) of the frame: samples, lighting and
+// interpolation, with the results written into the frame's image and class rows.
+struct FrameOutput {
+    float* image = nullptr;           // height x width x 3
+    std::uint8_t* classes = nullptr;  // height x width
+};
+
+struct ScanlineScratch;
+struct TileScratch;
+
+// 1D (shading_1d.cpp): the runs of one row.
+class ScanlineShader {
+public:
+    explicit ScanlineShader(const FrameContext& ctx);
+    ~ScanlineShader();
+    void shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+
+private:
+    const FrameContext& ctx_;
+    std::unique_ptr<ScanlineScratch> scratch_;
+};
+
+// 2D (shading_2d.cpp): one cell of the screen-aligned sample grid, every span in it.
+class TileShader {
+public:
+    explicit TileShader(const FrameContext& ctx);
+    ~TileShader();
+    void shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+
+private:
+    const FrameContext& ctx_;
+    std::unique_ptr<TileScratch> scratch_;
+};
+
+}  // namespace ass

@@ -1,0 +1,107 @@
+// 1D Adaptive Sample Shading (SPEC 4; paper 2.1): every run of a row gets edge and regular
+// samples, binary subdivision where neighbouring samples differ, and linear interpolation.
+#include <algorithm>
+#include <chrono>
+
+#include "interpolation.h"
+#include "shading.h"
+
+namespace ass {
+
+struct ScanlineScratch {
+    std::vector<Vec3> values;            // channels x width
+    std::vector<std::uint8_t> computed;  // channels x width
+    std::vector<std::uint8_t> adaptive;  // width: some channel took an adaptive sample here
+    std::vector<int> positions;
+    std::vector<Gap> stack;
+    std::vector<Run> runs;
+};
+
+ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch) {
+    const std::size_t width = std::size_t(ctx.vis.width);
+    scratch_->values.resize(std::size_t(ctx.channels) * width);
+    scratch_->computed.resize(std::size_t(ctx.channels) * width);
+    scratch_->adaptive.resize(width);
+}
+
+ScanlineShader::~ScanlineShader() = default;
+
+void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+    using Clock = std::chrono::steady_clock;
+    const auto start = Clock::now();
+    ScanlineScratch& ws = *scratch_;
+    const int width = ctx_.vis.width;
+    const std::int32_t* ids = ctx_.vis.triangle_id.data() + std::size_t(row) * width;
+    float* image_row = out.image + std::size_t(row) * width * 3;
+    std::uint8_t* class_row = out.classes + std::size_t(row) * width;
+
+    find_runs(ids, width, [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
+    std::fill(ws.computed.begin(), ws.computed.end(), 0);
+    std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
+    Vec3* values = ws.values.data();
+    std::uint8_t* computed = ws.computed.data();
+    const bool phong = ctx_.settings.mode == Mode::phong;
+    const int channels = ctx_.channels;
+    const int distance = ctx_.settings.sample_distance;
+    const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance;
+    auto is_regular = [&](int x) { return x % distance == 0 || ctx_.guarded(ids[x]); };
+
+    for (const Run& run : ws.runs) {
+        tally.covered += run.last - run.first + 1;
+        if (phong) {
+            for (int x = run.first; x <= run.last; ++x) {
+                values[x] = shader.channel(0, ids[x], x, row);
+                computed[x] = 1;
+                class_row[x] = class_regular;
+            }
+            continue;
+        }
+        base_samples(run, step, is_regular, ws.positions, class_row);
+        for (int x : ws.positions) {
+            shader.all_channels(ids[x], x, row, values + x, std::size_t(width));
+            for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
+        }
+        for (int c = 0; c < channels; ++c) {
+            Vec3* v = values + std::size_t(c) * width;
+            std::uint8_t* done = computed + std::size_t(c) * width;
+            const int added = subdivide(ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, [&](int x, const Gap&) {
+                v[x] = shader.channel(c, ids[x], x, row);
+                done[x] = 1;
+                ws.adaptive[x] = 1;
+            });
+            if (ctx_.per_light) tally.adaptive_light_samples += added;
+        }
+        for (int x = run.first; x <= run.last; ++x)
+            if (class_row[x] != class_edge && class_row[x] != class_regular)
+                class_row[x] = ws.adaptive[x] ? class_adaptive : class_interpolated;
+    }
+    const auto sampled = Clock::now();
+
+    for (const Run& run : ws.runs) {
+        const int used_channels = phong ? 1 : channels;
+        for (int c = 0; c < used_channels; ++c)
+            interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
+        for (int x = run.first; x <= run.last; ++x) {
+            Vec3 colour = values[x];
+            if (ctx_.per_light && !phong) {
+                // Per light, then summed (SPEC 4).
+                colour = ctx_.material_of(ids[x]).base;
+                for (int c = 0; c < channels; ++c) colour += values[std::size_t(c) * width + x];
+                colour = saturate(colour);
+            }
+            image_row[3 * x] = colour.x;
+            image_row[3 * x + 1] = colour.y;
+            image_row[3 * x + 2] = colour.z;
+            switch (class_row[x]) {
+                case class_edge: ++tally.edge; break;
+                case class_regular: ++tally.regular; break;
+                case class_adaptive: ++tally.adaptive; break;
+                default: ++tally.interpolated; break;
+            }
+        }
+    }
+    tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
+    tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
+}
+
+}  // namespace ass

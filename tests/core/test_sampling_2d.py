@@ -1,0 +1,106 @@
+"""The 2D rule of SPEC 4: a quadtree on the screen-aligned grid, bilinear interpolation, exact samples on
+every span boundary, and every lighting evaluation counted."""
+
+import numpy as np
+import pytest
+
+import adaptive_shading
+from addon import procedural
+from . import rule_2d
+from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
+
+
+def one_surface_scene(width=96, height=72):
+    """One triangle far larger than the view, with tilted corner normals, under a spot and a point light."""
+    tris = np.array([[[-40, -30, -3], [40, -30, -3], [0, 50, -3]]], np.float32)
+    normals = np.array([[[-2, -1, 1], [2, -1.5, 1], [0.5, 3, 1]]], np.float32)
+    lights = [{"type": "spot", "position": (0.3, 0.2, 0), "direction": (0.1, 0, -1), "spot_cutoff": 25.0,
+               "spot_exponent": 5.0, "diffuse": (0.9, 0.7, 0.5), "specular": (1, 1, 1)},
+              {"type": "point", "position": (-1.5, 1, -1), "diffuse": (0.2, 0.4, 0.8), "attenuation": (1, 0, 0.2)}]
+    return {"triangles": tris, "normals": normals, "material": np.zeros(1, np.int32),
+            "materials": [{"diffuse": (0.7, 0.7, 0.7), "specular": (0.8, 0.8, 0.8), "shininess": 60.0}],
+            "lights": lights, "camera": procedural.camera((0, 0, 0), (0, 0, -1), width, height, fov=60),
+            "ambient": (0.05, 0.05, 0.05)}
+
+
+@pytest.mark.parametrize("distance,threshold,levels", [(16, 0.085, None), (8, 0.02, None), (16, 0.01, 2),
+                                                       (12, 0.04, None), (4, 0.0, None)])
+def test_one_surface_equals_rule_rebuilt_from_exact_image(distance, threshold, levels):
+    scene = one_surface_scene()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    assert (exact["triangle_id"] == 0).all()
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "local_lighting": False, "sample_distance": distance,
+                                             "threshold": threshold, "max_subdivisions": levels})
+    classes, image = rule_2d.rebuild(exact["image"], distance, threshold, levels)
+    assert np.array_equal(result["sample_class"], classes)
+    assert np.array_equal(result["image"], image)
+    assert result["stats"]["adaptive_samples"] > 0 or threshold > 0.05
+    assert result["stats"]["outside_evaluations"] == 0
+
+
+def boundary_of(ids):
+    """Covered pixels with a 4-neighbour of another triangle or the background, or on the image border."""
+    h, w = ids.shape
+    padded = np.pad(ids, 1, constant_values=-2)
+    boundary = np.zeros((h, w), bool)
+    for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        boundary |= padded[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] != ids
+    border = np.zeros((h, w), bool)
+    border[0, :] = border[-1, :] = border[:, 0] = border[:, -1] = True
+    return (boundary | border) & (ids >= 0)
+
+
+@pytest.mark.parametrize("threshold_on", ["final", "per_light"])
+@pytest.mark.parametrize("make_scene", [sphere_scene, spot_quads_scene, random_triangles_scene])
+def test_invariants_on_many_triangles(make_scene, threshold_on):
+    scene = make_scene()
+    d = 8
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "sample_distance": d, "local_lighting": False,
+                                             "threshold_on": threshold_on})
+    ids, classes, stats = result["triangle_id"], result["sample_class"], result["stats"]
+    boundary = boundary_of(ids)
+    # Every triangle boundary pixel is an exact edge sample: no interpolation crosses an edge.
+    assert np.array_equal(classes == 1, boundary)
+    rows, cols = np.indices(ids.shape)
+    grid = (rows % d == 0) & (cols % d == 0) & (ids >= 0) & ~boundary
+    assert np.array_equal(classes == 2, grid)
+    sampled = (classes >= 1) & (classes <= 3)
+    if threshold_on == "final":
+        assert np.array_equal(result["image"][sampled], exact["image"][sampled])
+    else:
+        # Per light, a pixel sampled for one light is interpolated for the others.
+        exact_samples = sampled & (classes != 3)
+        assert np.array_equal(result["image"][exact_samples], exact["image"][exact_samples])
+    # Cells light their corner points for every triangle in them, covered or not, and count it.
+    assert stats["outside_evaluations"] > 0
+    lights = stats["lights"]
+    if threshold_on == "final":
+        assert stats["light_evaluations"] >= (stats["edge_samples"] + stats["regular_samples"]
+                                              + stats["adaptive_samples"]) * lights + stats["outside_evaluations"]
+    assert sum(stats["light_evaluations_per_light"]) == stats["light_evaluations"]
+    assert stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"] + \
+        stats["interpolated_pixels"] == stats["covered_pixels"]
+    error = np.abs(result["image"] - exact["image"]).max(axis=-1)[ids >= 0]
+    assert error.mean() < 2 / 255
+
+
+def test_threshold_zero_samples_down_to_single_pixels():
+    scene = sphere_scene()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "threshold": 0.0, "local_lighting": False})
+    covered = exact["triangle_id"] >= 0
+    error = np.abs(result["image"] - exact["image"]).max(axis=-1)[covered]
+    assert error.max() < 0.01
+    assert result["stats"]["sampled_fraction"] > 0.5
+
+
+def test_two_d_is_deterministic_across_threads():
+    scene = spot_quads_scene(203, 117)
+    outs = []
+    for threads in (1, 2, 0, 5):
+        r = adaptive_shading.render(scene, {"mode": "adaptive_2d", "span": "surface", "threshold_on": "per_light",
+                                            "threads": threads})
+        outs.append((r["image"].tobytes(), r["sample_class"].tobytes(),
+                     {k: v for k, v in r["stats"].items() if k != "time_ms"}))
+    assert all(o == outs[0] for o in outs[1:])

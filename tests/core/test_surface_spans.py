@@ -1,0 +1,107 @@
+"""Surface spans (span="surface"): runs continue across smooth shared edges of one object and material,
+and end at creases, material and object changes, silhouettes and occlusion boundaries."""
+
+import numpy as np
+import pytest
+
+import adaptive_shading
+from addon import procedural
+from .scenes import sphere_scene
+
+MODES = ["adaptive_1d", "adaptive_2d"]
+
+
+def errors(result, exact, threshold=0.085):
+    covered = exact["triangle_id"] >= 0
+    e = np.abs(result["image"] - exact["image"]).max(axis=-1)[covered]
+    return {"max": float(e.max()), "mean": float(e.mean()), "over_threshold": float((e > threshold).mean())}
+
+
+def samples(stats):
+    return stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_tessellated_sphere_needs_half_the_samples_at_the_same_error_bounds(mode):
+    scene = sphere_scene(640, 480, 64, 32)
+    exact = adaptive_shading.render(scene, {"mode": "phong"})
+    per_triangle = adaptive_shading.render(scene, {"mode": mode, "span": "triangle"})
+    per_surface = adaptive_shading.render(scene, {"mode": mode, "span": "surface"})
+    assert samples(per_triangle["stats"]) >= 2 * samples(per_surface["stats"])
+    for result in (per_triangle, per_surface):
+        e = errors(result, exact)
+        assert e["mean"] <= 1 / 255 and e["over_threshold"] <= 0.005
+
+
+def roof_scene(materials=(0, 0), objects=(0, 0), flat=True, width=96, height=48):
+    """Two grids meeting at a vertical ridge at x = 0, seen from the front. With flat normals the ridge is a
+    crease; with smooth ones (the same normal on both sides of the ridge) it is not."""
+    left, ln = procedural.quad_grid((-2, -1, -4), (2, 0, 0.6), (0, 2, 0), 4, 2)
+    right, rn = procedural.quad_grid((0, -1, -3.4), (2, 0, -0.6), (0, 2, 0), 4, 2)
+    if not flat:
+        ln[:] = rn[:] = (0, 0, 1)
+    tris = np.concatenate([left, right])
+    normals = np.concatenate([ln, rn])
+    side = np.repeat([0, 1], len(left))
+    lights = [{"type": "point", "position": (0.5, 1, 0), "diffuse": (0.8, 0.8, 0.8), "specular": (0.5, 0.5, 0.5)}]
+    return {"triangles": tris, "normals": normals, "material": np.array(materials, np.int32)[side],
+            "object": np.array(objects, np.int32)[side], "lights": lights,
+            "materials": [{"diffuse": (0.6, 0.6, 0.6), "specular": (0.3, 0.3, 0.3), "shininess": 8.0},
+                          {"diffuse": (0.3, 0.6, 0.6), "specular": (0.3, 0.3, 0.3), "shininess": 8.0}],
+            "camera": procedural.camera((0, 0, 1), (0, 0, -3.7), width, height, fov=50)}, side
+
+
+def ridge_pixels(scene, side):
+    """Per row, the columns on either side of the ridge (where the side of the visible triangle changes)."""
+    ids = adaptive_shading.render(scene, {"mode": "phong"})["triangle_id"]
+    sides = np.where(ids >= 0, side[np.maximum(ids, 0)], -1)
+    left = (sides[:, :-1] == 0) & (sides[:, 1:] == 1)
+    rows, cols = np.nonzero(left)
+    assert len(rows) > 10
+    return rows, cols, ids
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("case", ["crease", "material", "object"])
+def test_runs_end_at_creases_material_and_object_boundaries(mode, case):
+    kwargs = {"crease": {"flat": True}, "material": {"flat": False, "materials": (0, 1)},
+              "object": {"flat": False, "objects": (0, 3)}}[case]
+    scene, side = roof_scene(**kwargs)
+    rows, cols, ids = ridge_pixels(scene, side)
+    classes = adaptive_shading.render(scene, {"mode": mode, "span": "surface"})["sample_class"]
+    assert (classes[rows, cols] == 1).all() and (classes[rows, cols + 1] == 1).all()
+
+
+@pytest.mark.parametrize("mode", MODES)
+def test_runs_cross_a_smooth_ridge(mode):
+    scene, side = roof_scene(flat=False)
+    rows, cols, ids = ridge_pixels(scene, side)
+    classes = adaptive_shading.render(scene, {"mode": mode, "span": "surface"})["sample_class"]
+    not_border = (cols > 0) & (cols + 1 < ids.shape[1] - 1) & (rows > 0) & (rows < ids.shape[0] - 1)
+    assert not_border.sum() > 10
+    assert (classes[rows, cols][not_border] != 1).any()
+    if mode == "adaptive_1d":
+        # One run a row: edge samples only where the roof meets the background.
+        edges = [np.flatnonzero(row == 1) for row in classes]
+        covered = [np.flatnonzero(row >= 0) for row in ids]
+        for e, c in zip(edges, covered):
+            if len(c):
+                assert set(e) == {c[0], c[-1]}
+
+
+def test_silhouette_and_occlusion_boundaries_end_runs():
+    # A sphere in front of a smooth wall: every boundary between them ends a run on both sides.
+    sphere, sn = procedural.uv_sphere(0.8, 32, 16, center=(0, 0, -3))
+    wall, wn = procedural.quad_grid((-3, -2, -5), (6, 0, 0), (0, 4, 0), 6, 4)
+    scene = {"triangles": np.concatenate([sphere, wall]), "normals": np.concatenate([sn, wn]),
+             "material": np.zeros(len(sphere) + len(wall), np.int32),
+             "object": np.repeat(np.int32([0, 0]), [len(sphere), len(wall)]), "materials": [{}],
+             "lights": [{"type": "point", "position": (1, 1, 0)}],
+             "camera": procedural.camera((0, 0, 0), (0, 0, -3), 96, 72)}
+    result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface"})
+    ids, classes = result["triangle_id"], result["sample_class"]
+    on_sphere = (ids >= 0) & (ids < len(sphere))
+    change = on_sphere[:, :-1] != on_sphere[:, 1:]
+    rows, cols = np.nonzero(change)
+    assert len(rows) > 20
+    assert (classes[rows, cols] == 1).all() and (classes[rows, cols + 1] == 1).all()

@@ -136,3 +136,70 @@ def demo_scene(width: int = 1280, height: int = 720, segments: int = 48, rings: 
         "camera": camera((0.0, 0.0, 3.6), (0.0, 0.0, 0.0), width, height, fov=40.0),
         "ambient": (0.05, 0.05, 0.05),
     }
+
+
+def transform(triangles, normals, matrix):
+    """Applies a 4x4 affine matrix to positions and its inverse transpose to normals."""
+    m = np.asarray(matrix, dtype=np.float64)
+    p = triangles.astype(np.float64) @ m[:3, :3].T + m[:3, 3]
+    n = normals.astype(np.float64) @ np.linalg.inv(m[:3, :3])
+    length = np.linalg.norm(n, axis=-1, keepdims=True)
+    n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+    return p.astype(np.float32), n.astype(np.float32)
+
+
+def scale_translate(scale=(1.0, 1.0, 1.0), offset=(0.0, 0.0, 0.0)) -> np.ndarray:
+    m = np.diag([*scale, 1.0])
+    m[:3, 3] = offset
+    return m
+
+
+def _grid_mesh(points, normals):
+    """Triangles of a (rows + 1) x (cols + 1) grid of points and normals, two per cell."""
+    a, b = points[:-1, :-1], points[1:, :-1]
+    c, d = points[1:, 1:], points[:-1, 1:]
+    na, nb, nc, nd = normals[:-1, :-1], normals[1:, :-1], normals[1:, 1:], normals[:-1, 1:]
+    tris = np.concatenate([np.stack([a, b, d], -2).reshape(-1, 3, 3), np.stack([d, b, c], -2).reshape(-1, 3, 3)])
+    norms = np.concatenate([np.stack([na, nb, nd], -2).reshape(-1, 3, 3), np.stack([nd, nb, nc], -2).reshape(-1, 3, 3)])
+    return tris.astype(np.float32), norms.astype(np.float32)
+
+
+def torus(major: float = 1.0, minor: float = 0.3, segments: int = 48, sides: int = 16, arc: float = 2 * math.pi):
+    """A smooth torus (or an arc of one) around the Y axis."""
+    u = np.linspace(0.0, arc, segments + 1)
+    v = np.linspace(0.0, 2 * math.pi, sides + 1)
+    U, V = np.meshgrid(u, v, indexing="ij")
+    normal = np.stack([np.cos(V) * np.cos(U), np.sin(V), -np.cos(V) * np.sin(U)], -1)
+    centre = np.stack([np.cos(U), np.zeros_like(U), -np.sin(U)], -1) * major
+    if arc >= 2 * math.pi - 1e-9:
+        normal[-1], centre[-1] = normal[0], centre[0]
+    normal[:, -1] = normal[:, 0]
+    points = centre + minor * normal
+    points[:, -1] = points[:, 0]
+    return _grid_mesh(points, normal)
+
+
+def tube(length: float = 1.0, radius_start: float = 0.3, radius_end: float = 0.1, segments: int = 24, rings: int = 8):
+    """A smooth tapered tube along +Y, open at both ends."""
+    y = np.linspace(0.0, length, rings + 1)
+    phi = np.linspace(0.0, 2 * math.pi, segments + 1)
+    Y, P = np.meshgrid(y, phi, indexing="ij")
+    r = radius_start + (radius_end - radius_start) * Y / length
+    slope = (radius_start - radius_end) / length
+    normal = np.stack([np.cos(P), np.full_like(P, slope), -np.sin(P)], -1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True)
+    points = np.stack([r * np.cos(P), Y, -r * np.sin(P)], -1)
+    points[:, -1], normal[:, -1] = points[:, 0], normal[:, 0]
+    return _grid_mesh(points, normal)
+
+
+def box(size=(1.0, 1.0, 1.0), center=(0.0, 0.0, 0.0)):
+    """A flat-shaded box: 12 triangles whose zero corner normals mean their face normals."""
+    sx, sy, sz = (s / 2 for s in size)
+    c = np.asarray(center, dtype=np.float64)
+    corners = np.array([[x, y, z] for x in (-sx, sx) for y in (-sy, sy) for z in (-sz, sz)]) + c
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    tris = [(corners[a], corners[b], corners[cc]) for a, b, cc, d in faces] + \
+           [(corners[a], corners[cc], corners[d]) for a, b, cc, d in faces]
+    positions = np.array(tris, dtype=np.float32)
+    return positions, np.zeros_like(positions)

@@ -172,6 +172,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     const std::size_t triangle_count = scene.triangles.size();
     const int light_count = ll.light_count;
     ll.masks.assign(triangle_count * light_count, component_all);
+    ll.all_components.assign(triangle_count, 1);
     if (settings.highlight_guard) ll.highlight_possible.assign(triangle_count, 0);
     if ((!settings.local_lighting && !settings.highlight_guard) || light_count == 0 || triangle_count == 0) return ll;
     const bool cull = settings.local_lighting;
@@ -248,6 +249,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     }
                 }
                 ll.masks[t * light_count + l] = mask;
+                if (mask != nonzero[ml]) ll.all_components[t] = 0;
             }
         }
     });

@@ -28,6 +28,9 @@ struct LocalLighting {
     // With the highlight guard, per triangle: the bounding cone says the centre of some light's
     // highlight may lie on it (the cone of reflected eye vectors holds the light direction).
     std::vector<std::uint8_t> highlight_possible;
+    // Per triangle: no light lost any component it could contribute (paper 4.2, "pixels calculated
+    // with all components turned on").
+    std::vector<std::uint8_t> all_components;
 
     std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
 };

@@ -211,14 +211,8 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;
 
-    // Pixels whose triangle keeps diffuse and specular of at least one light (paper 4.2).
-    std::vector<std::uint8_t> all_components(scene.triangles.size(), 0);
-    const std::uint8_t both = component_diffuse | component_specular;
-    for (std::size_t t = 0; t < scene.triangles.size(); ++t)
-        for (int l = 0; l < local.light_count; ++l)
-            if ((local.mask(t, l) & both) == both) all_components[t] = 1;
     for (std::int32_t id : vis.triangle_id)
-        if (id >= 0 && all_components[std::size_t(id)]) ++stats.all_components_pixels;
+        if (id >= 0 && local.all_components[std::size_t(id)]) ++stats.all_components_pixels;
 
     result.triangle_id = std::move(vis.triangle_id);
     stats.time_ms.total = ms_since(frame_start);

@@ -30,7 +30,7 @@ struct RenderStats {
     // 2D mode: evaluations at grid points that no pixel of the shaded triangle covers.
     std::int64_t outside_evaluations = 0;
     CullCounts culled;
-    std::int64_t all_components_pixels = 0;  // covered pixels whose triangle keeps some light's specular and diffuse on
+    std::int64_t all_components_pixels = 0;  // covered pixels whose triangle lost no component to a cull
     float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)
     int subdivision_levels = 0;
     int guard_distance = 0;                  // regular distance on guarded triangles (0: no guard)

@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import adaptive_shading
-from addon import procedural
+from addon import paper_scenes, procedural
 from .random_scenes import random_scene
 from .scenes import sphere_scene, spot_quads_scene
 
@@ -81,7 +81,15 @@ def test_specular_cone_drops_highlights_that_cannot_reach_a_triangle():
     stats = phong(sphere_scene(160, 120, 48, 24))["stats"]
     assert stats["culled"]["specular_cone"] > 0
     assert stats["specular_evaluations"] < stats["diffuse_evaluations"]
+    assert stats["all_components_fraction"] < 1.0
+
+
+def test_all_components_fraction_counts_pixels_that_lost_nothing():
+    # The paper's "only 6 % of the pixels had to be calculated with all components turned on".
+    scene = paper_scenes.objects_scene(2, 160, 120)
+    stats = phong(scene)["stats"]
     assert 0.0 < stats["all_components_fraction"] < 1.0
+    assert phong(scene, local_lighting=False)["stats"]["all_components_fraction"] == 1.0
 
 
 def test_local_lighting_off_evaluates_everything():

@@ -1,5 +1,33 @@
-"""Adaptive Sample Shading for Blender.
+"""Adaptive Sample Shading for Blender: a render engine, Image Editor inspection and a batch tool.
 
-The modules here that do not name Blender in their docstring (procedural, overlay,
-image_files, demo) use numpy only, so tools and tests run them without bpy.
+Modules that import bpy: extraction, properties, engine, images, operators, panels, batch. The
+rest (frame, metrics, overlay, image_files, material_mapping, procedural, paper_scenes, demo,
+paper_table) use numpy only, so tools and tests run them without Blender. Registration imports the
+Blender modules lazily, so importing this package needs no bpy.
 """
+
+bl_info = {  # for Blender before 4.2, which loads legacy add-ons
+    "name": "Adaptive Sample Shading",
+    "author": "Adaptive Sample Shading developers",
+    "version": (0, 1, 0),
+    "blender": (3, 4, 0),
+    "location": "Render Properties > Render Engine; Image Editor > Sidebar > Adaptive Shading",
+    "description": "Per-pixel lighting for a fraction of the cost (Bonello et al.), with sample-class inspection",
+    "category": "Render",
+}
+
+_modules = []
+
+
+def register():
+    from . import engine, operators, panels, properties
+
+    _modules[:] = [properties, engine, operators, panels]
+    for module in _modules:
+        module.register()
+
+
+def unregister():
+    for module in reversed(_modules):
+        module.unregister()
+    _modules.clear()

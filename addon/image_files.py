@@ -7,6 +7,7 @@ killed process never leaves a truncated file under the final name.
 from __future__ import annotations
 
 import json
+import math
 import os
 from pathlib import Path
 
@@ -55,9 +56,25 @@ def write_linear_exr(path, channels: dict) -> None:
     _write_pixels(Path(path), stacked, "float", names)
 
 
+def json_safe(value):
+    """JSON has no inf or NaN (a PSNR of an exact frame is inf): they become null. numpy scalars
+    and arrays become plain numbers and lists."""
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {str(k): json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_safe(v) for v in value]
+    return value
+
+
 def write_json(path, data) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     temporary = _temporary_beside(path)
-    temporary.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
     os.replace(temporary, path)

@@ -45,3 +45,19 @@ def to_display_uint8(linear: np.ndarray) -> np.ndarray:
     out = np.array(linear, dtype=np.float32, copy=True)
     out[..., :3] = linear_to_srgb(out[..., :3])
     return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.uint8)
+
+
+# A dark-to-bright ramp (black, purple, orange, pale yellow): linear RGB control points.
+_HEAT = np.array([[0.0, 0.0, 0.0], [0.12, 0.02, 0.3], [0.75, 0.12, 0.05], [1.0, 0.55, 0.0], [1.0, 1.0, 0.7]],
+                 dtype=np.float32)
+
+
+def error_heatmap(error: np.ndarray, full_scale: float) -> np.ndarray:
+    """Linear RGB (H, W, 3) picture of a per-pixel error map: black is exact, pale yellow is
+    `full_scale` (the threshold, say) or more."""
+    if not full_scale > 0:
+        raise ValueError(f"full_scale must be positive, got {full_scale}")
+    x = np.clip(np.asarray(error, dtype=np.float32) / np.float32(full_scale), 0.0, 1.0) * (len(_HEAT) - 1)
+    low = np.minimum(np.floor(x).astype(np.int64), len(_HEAT) - 2)
+    f = (x - low)[..., None]
+    return (_HEAT[low] * (1 - f) + _HEAT[low + 1] * f).astype(np.float32)

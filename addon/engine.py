@@ -1,0 +1,87 @@
+"""The render engine ADAPTIVE_SAMPLE_SHADING (uses bpy): F12, `blender -b f.blend -E ADAPTIVE_SAMPLE_SHADING
+-f 1` and `-a` render through the core and write through Blender's own output settings."""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+import numpy as np
+
+from .extraction import ExportError, export_scene, render_size
+from .frame import Cancelled, shade_frame
+from .image_files import json_safe
+
+PASSES = (("Sample Class", 1, "X", "VALUE"), ("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
+
+
+def stats_line(stats: dict) -> str:
+    line = (f"Sampled {100 * stats['sampled_fraction']:.2f} % | Cost ratio {stats['cost_ratio']:.2f} | "
+            f"{stats['time_ms']['total']:.0f} ms")
+    if "mean_error" in stats:
+        line += f" | Mean error {255 * stats['mean_error']:.2f}/255"
+    return line
+
+
+class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
+    bl_idname = "ADAPTIVE_SAMPLE_SHADING"
+    bl_label = "Adaptive Sample Shading"
+    bl_use_preview = False
+
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
+        for name, channels, chan_id, kind in PASSES:
+            self.register_pass(scene, renderlayer, name, channels, chan_id, kind)
+
+    def render(self, depsgraph):
+        scene = depsgraph.scene
+        props = scene.adaptive_shading
+        width, height = render_size(scene)
+        for name, channels, chan_id, _ in PASSES:
+            self.add_pass(name, channels, chan_id)
+
+        def progress(fraction, label):
+            if self.test_break():
+                raise Cancelled()
+            self.update_progress(0.1 + 0.8 * fraction)
+            self.update_stats("", f"Adaptive Sample Shading: {label}")
+
+        try:
+            self.update_stats("", "Adaptive Sample Shading: exporting the scene")
+            scene_dict, report = export_scene(depsgraph, width, height)
+            for warning in report.warnings:
+                self.report({"WARNING"}, warning)
+            frame = shade_frame(scene_dict, props.core_settings(), reference=True, progress=progress)
+        except ExportError as e:
+            self.report({"ERROR"}, str(e))
+            return
+        except ValueError as e:  # the core names the bad field or setting
+            self.report({"ERROR"}, f"Adaptive Sample Shading: {e}")
+            return
+        except Cancelled:
+            return
+
+        result = self.begin_result(0, 0, width, height, layer=depsgraph.view_layer.name)
+        layer = result.layers[0]
+        flip = lambda a: np.flipud(a).reshape(width * height, -1)  # Blender's rows run bottom-up
+        rgba = np.concatenate([frame.result["image"], np.ones((height, width, 1), np.float32)], axis=-1)
+        layer.passes["Combined"].rect = flip(rgba)
+        layer.passes["Sample Class"].rect = flip(frame.result["sample_class"].astype(np.float32))
+        layer.passes["Reference"].rect = flip(frame.reference["image"])
+        layer.passes["Error"].rect = flip(frame.error_map)
+        stats = frame.stats
+        # The figures travel with the image (its metadata) rather than into the scene, which a render
+        # thread must not write to.
+        if hasattr(result, "stamp_data_add_field"):
+            result.stamp_data_add_field("adaptive_shading", json.dumps(json_safe(stats)))
+        self.end_result(result)
+        self.update_stats("", stats_line(stats))
+        self.update_progress(1.0)
+
+
+def register():
+    bpy.utils.register_class(AdaptiveShadingRenderEngine)
+
+
+def unregister():
+    bpy.utils.unregister_class(AdaptiveShadingRenderEngine)

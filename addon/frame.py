@@ -1,0 +1,58 @@
+"""One frame through the core: the adaptive render, optionally the per-pixel Phong reference, and the
+errors of SPEC 8 (numpy only; the engine, the operators and the batch tool all use it)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .metrics import image_errors, pixel_error
+
+
+class Cancelled(Exception):
+    """The user stopped the render between two stages."""
+
+
+@dataclass
+class Frame:
+    result: dict                       # adaptive_shading.render's output
+    reference: dict | None = None      # the same frame in per-pixel Phong, when asked for
+    errors: dict | None = None         # SPEC 8 image errors against the reference
+    error_map: np.ndarray | None = None  # (H, W) float32: max_c |A - R| per pixel
+
+    @property
+    def stats(self) -> dict:
+        """The core's stats, with the errors merged in when there is a reference."""
+        merged = dict(self.result["stats"])
+        if self.errors:
+            merged.update(self.errors)
+        return merged
+
+
+def core():
+    import adaptive_shading  # imported late: a clear message beats an ImportError at add-on load
+    return adaptive_shading
+
+
+def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None) -> Frame:
+    """`progress(fraction, label)` is called between stages; it may raise Cancelled."""
+    step = progress or (lambda fraction, label: None)
+    step(0.0, "shading")
+    frame = Frame(core().render(scene, settings))
+    if reference:
+        step(0.5, "per-pixel Phong reference")
+        add_reference(frame, scene, settings)
+    step(1.0, "done")
+    return frame
+
+
+def add_reference(frame: Frame, scene: dict, settings: dict) -> None:
+    """Renders the same frame in per-pixel Phong (every light, every component) and measures the errors."""
+    reference_settings = {"mode": "phong", "local_lighting": False, "threads": settings.get("threads", 0)}
+    frame.reference = core().render(scene, reference_settings)
+    result = frame.result
+    covered = result["triangle_id"] >= 0
+    threshold = float(result["stats"]["threshold"])
+    frame.errors = image_errors(result["image"], frame.reference["image"], covered, threshold)
+    frame.error_map = pixel_error(result["image"], frame.reference["image"]).astype(np.float32)

@@ -1,0 +1,79 @@
+"""The four Image Editor images of SPEC 11 (uses bpy).
+
+They are 8-bit sRGB images holding exactly the display-encoded pixels the batch tool writes to
+its PNGs, so the Image Editor (which shows non-render images through the display transform
+only, not the scene's view transform) shows the same picture as the PNG, whatever the scene's
+view transform is.
+"""
+
+from __future__ import annotations
+
+import bpy
+import numpy as np
+
+from .frame import Frame
+from .overlay import blend_over, class_overlay, error_heatmap, to_display_uint8
+
+RESULT = "Adaptive Shading Result"
+SAMPLES = "Adaptive Shading Samples"
+REFERENCE = "Adaptive Shading Reference"
+ERROR = "Adaptive Shading Error"
+
+
+def display_rgba(frame: Frame, which: str, overlay_opacity: float = 1.0) -> np.ndarray:
+    """The 8-bit RGBA pixels (row 0 at the top) of one of the four images."""
+    image = frame.result["image"]
+    opaque = np.ones(image.shape[:2], bool)
+    if which == RESULT:
+        return to_display_uint8(_with_alpha(image, opaque))
+    if which == SAMPLES:
+        overlay = class_overlay(image, frame.result["sample_class"])
+        shown = blend_over(image, overlay, overlay_opacity)
+        return to_display_uint8(_with_alpha(shown, frame.result["triangle_id"] >= 0))
+    if which == REFERENCE:
+        return to_display_uint8(_with_alpha(frame.reference["image"], opaque))
+    if which == ERROR:
+        heat = error_heatmap(frame.error_map, float(frame.result["stats"]["threshold"]) or 1.0 / 255.0)
+        return to_display_uint8(_with_alpha(heat, opaque))
+    raise ValueError(f"unknown image {which!r}")
+
+
+def _with_alpha(rgb: np.ndarray, opaque: np.ndarray) -> np.ndarray:
+    return np.concatenate([rgb, opaque[..., None].astype(np.float32)], axis=-1)
+
+
+def put_image(name: str, rgba8: np.ndarray) -> bpy.types.Image:
+    """Creates or updates an 8-bit sRGB image with these pixels."""
+    height, width = rgba8.shape[:2]
+    image = bpy.data.images.get(name)
+    if image is not None and (tuple(image.size) != (width, height) or image.is_float):
+        bpy.data.images.remove(image)
+        image = None
+    if image is None:
+        image = bpy.data.images.new(name, width, height, alpha=True, float_buffer=False)
+    image.colorspace_settings.name = "sRGB"
+    image.alpha_mode = "STRAIGHT"
+    if hasattr(image, "use_view_as_render"):
+        image.use_view_as_render = False
+    # Blender's rows run bottom-up; an 8-bit image takes byte / 255 exactly.
+    image.pixels.foreach_set((np.flipud(rgba8).astype(np.float32) / 255.0).ravel())
+    image.update()
+    return image
+
+
+def update_images(frame: Frame, overlay_opacity: float) -> list:
+    names = [RESULT, SAMPLES] + ([REFERENCE, ERROR] if frame.reference is not None else [])
+    return [put_image(name, display_rgba(frame, name, overlay_opacity)) for name in names]
+
+
+def show_in_image_editors(context, image) -> None:
+    """Shows the image in every Image Editor of the window that is not pinned to another image."""
+    screen = getattr(context, "screen", None)
+    if screen is None:
+        return
+    for area in screen.areas:
+        if area.type == "IMAGE_EDITOR":
+            space = area.spaces.active
+            if not space.use_image_pin:
+                space.image = image
+            area.tag_redraw()

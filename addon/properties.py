@@ -1,0 +1,139 @@
+"""Settings and latest stats stored in the .blend (uses bpy): scene.adaptive_shading,
+material.adaptive_shading and light.adaptive_shading."""
+
+from __future__ import annotations
+
+import json
+
+import bpy
+from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+                       PointerProperty, StringProperty)
+
+from . import material_mapping
+from .image_files import json_safe
+
+MODES = [("phong", "Per-Pixel Phong", "Light every pixel: the reference"),
+         ("adaptive_1d", "Adaptive 1D", "Edge, regular and adaptive samples along each scanline span"),
+         ("adaptive_2d", "Adaptive 2D", "A quadtree on the screen-aligned sample grid")]
+THRESHOLD_ON = [("final", "Final Colour", "Compare the clamped final colours of neighbouring samples"),
+                ("per_light", "Per Light", "Each light keeps its own samples where its contribution changes")]
+SPANS = [("triangle", "Triangle", "A span ends at every triangle boundary (the paper's method)"),
+         ("surface", "Surface", "A span runs on across smooth shared edges of one object and material")]
+
+
+class AdaptiveShadingStats(bpy.types.PropertyGroup):
+    """The latest frame's figures; `as_dict()` gives every stat, errors included."""
+
+    valid: BoolProperty(default=False, options={"SKIP_SAVE"})
+    frame: IntProperty(name="Frame")
+    sampled_fraction: FloatProperty(name="Sampled", subtype="FACTOR")
+    cost_ratio: FloatProperty(name="Cost Ratio", description="Per-pixel Phong light evaluations per adaptive one")
+    covered_pixels: IntProperty(name="Covered Pixels")
+    edge_samples: IntProperty(name="Edge")
+    regular_samples: IntProperty(name="Regular")
+    adaptive_samples: IntProperty(name="Adaptive")
+    interpolated_pixels: IntProperty(name="Interpolated")
+    light_evaluations: IntProperty(name="Light Evaluations")
+    threshold: FloatProperty(name="Threshold Used")
+    has_errors: BoolProperty(default=False)
+    max_error: FloatProperty(name="Max Error")
+    mean_error: FloatProperty(name="Mean Error")
+    psnr_db: FloatProperty(name="PSNR (dB)")
+    over_threshold: FloatProperty(name="Over Threshold", subtype="FACTOR")
+    over_8bit: FloatProperty(name="Over 1/255", subtype="FACTOR")
+    time_total_ms: FloatProperty(name="Total (ms)")
+    time_visibility_ms: FloatProperty(name="Visibility (ms)")
+    time_lighting_ms: FloatProperty(name="Lighting (ms)")
+    time_interpolation_ms: FloatProperty(name="Interpolation (ms)")
+    json: StringProperty(name="All Stats (JSON)", description="Every stat of the latest frame, as JSON")
+
+    def as_dict(self) -> dict:
+        return json.loads(self.json) if self.json else {}
+
+    def store(self, frame_number: int, stats: dict) -> None:
+        for key in ("sampled_fraction", "cost_ratio", "covered_pixels", "edge_samples", "regular_samples",
+                    "adaptive_samples", "interpolated_pixels", "light_evaluations", "threshold"):
+            setattr(self, key, stats[key])
+        self.has_errors = "max_error" in stats
+        for key in ("max_error", "mean_error", "over_threshold", "over_8bit"):
+            setattr(self, key, stats.get(key, 0.0))
+        psnr = stats.get("psnr_db", 0.0)
+        self.psnr_db = psnr if psnr != float("inf") else 999.0
+        times = stats["time_ms"]
+        self.time_total_ms, self.time_visibility_ms = times["total"], times["visibility"]
+        self.time_lighting_ms, self.time_interpolation_ms = times["lighting"], times["interpolation"]
+        self.frame = frame_number
+        self.json = json.dumps(json_safe(stats))
+        self.valid = True
+
+
+class AdaptiveShadingSettings(bpy.types.PropertyGroup):
+    """Named like the core's settings (SPEC 7)."""
+
+    mode: EnumProperty(name="Mode", items=MODES, default="adaptive_1d")
+    sample_distance: IntProperty(name="Sample Distance", default=16, min=1, max=1024,
+                                 description="Pixels between regular samples (D)")
+    threshold: FloatProperty(name="Threshold", default=0.085, min=0.0, max=1.0, precision=3, step=0.5,
+                             description="Neighbouring samples differing by more than this get an adaptive one "
+                                         "between them (0.085 is the paper's 8.5 %)")
+    threshold_on: EnumProperty(name="Threshold On", items=THRESHOLD_ON, default="final")
+    span: EnumProperty(name="Span", items=SPANS, default="triangle")
+    max_subdivisions: IntProperty(name="Max Subdivisions", default=-1, min=-1, max=30,
+                                  description="Binary subdivision levels; -1 for log2 of the sample distance")
+    local_lighting: BoolProperty(name="Local Light Analysis", default=True,
+                                 description="Skip, per triangle, the lights and components that cannot matter")
+    cull_tolerance: FloatProperty(name="Cull Tolerance", default=1.0 / 512.0, min=0.0, max=0.999, precision=4,
+                                  description="Most a culled light component may contribute, per channel")
+    threads: IntProperty(name="Threads", default=0, min=0, max=1024, description="0: all cores")
+    highlight_guard: BoolProperty(name="Highlight Guard", default=False,
+                                  description="Denser regular samples on triangles where a highlight may hide")
+    budget: FloatProperty(name="Budget (Cost Ratio)", default=0.0, min=0.0,
+                          description="Target cost ratio; the threshold is chosen per frame. 0: off")
+    reference: BoolProperty(name="Reference and Error", default=True,
+                            description="Also render per-pixel Phong, for the Reference and Error images")
+    overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
+                                   description="How strongly the sample classes cover the result in the Samples image")
+    stats: PointerProperty(type=AdaptiveShadingStats)
+
+    def core_settings(self) -> dict:
+        """The settings dict of SPEC 7."""
+        return {"mode": self.mode, "sample_distance": self.sample_distance, "threshold": self.threshold,
+                "threshold_on": self.threshold_on, "span": self.span,
+                "max_subdivisions": None if self.max_subdivisions < 0 else self.max_subdivisions,
+                "local_lighting": self.local_lighting, "cull_tolerance": self.cull_tolerance,
+                "threads": self.threads, "highlight_guard": self.highlight_guard,
+                "budget": self.budget if self.budget > 0 else None}
+
+
+class AdaptiveShadingMaterial(bpy.types.PropertyGroup):
+    use_override: BoolProperty(name="Override", default=False,
+                               description="Use these OpenGL terms instead of the ones mapped from the Principled BSDF")
+    ambient: FloatVectorProperty(name="Ambient", subtype="COLOR", size=3, min=0.0, default=(0.2, 0.2, 0.2))
+    diffuse: FloatVectorProperty(name="Diffuse", subtype="COLOR", size=3, min=0.0, default=(0.8, 0.8, 0.8))
+    specular: FloatVectorProperty(name="Specular", subtype="COLOR", size=3, min=0.0, default=(0.5, 0.5, 0.5))
+    emission: FloatVectorProperty(name="Emission", subtype="COLOR", size=3, min=0.0, default=(0.0, 0.0, 0.0))
+    shininess: FloatProperty(name="Shininess", default=32.0, min=0.0, max=10000.0)
+
+
+class AdaptiveShadingLight(bpy.types.PropertyGroup):
+    attenuation: FloatVectorProperty(name="Attenuation", size=3, min=0.0, default=material_mapping.DEFAULT_ATTENUATION,
+                                     description="k0, k1, k2: intensity falls as 1 / (k0 + k1 d + k2 d^2)")
+
+
+CLASSES = (AdaptiveShadingStats, AdaptiveShadingSettings, AdaptiveShadingMaterial, AdaptiveShadingLight)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.adaptive_shading = PointerProperty(type=AdaptiveShadingSettings)
+    bpy.types.Material.adaptive_shading = PointerProperty(type=AdaptiveShadingMaterial)
+    bpy.types.Light.adaptive_shading = PointerProperty(type=AdaptiveShadingLight)
+
+
+def unregister():
+    del bpy.types.Light.adaptive_shading
+    del bpy.types.Material.adaptive_shading
+    del bpy.types.Scene.adaptive_shading
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -3,14 +3,11 @@
 
 from __future__ import annotations
 
-import json
-
 import bpy
 import numpy as np
 
 from .extraction import ExportError, export_scene, render_size
 from .frame import Cancelled, shade_frame
-from .image_files import json_safe
 
 PASSES = (("Sample Class", 1, "X", "VALUE"), ("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
 
@@ -21,6 +18,22 @@ def stats_line(stats: dict) -> str:
     if "mean_error" in stats:
         line += f" | Mean error {255 * stats['mean_error']:.2f}/255"
     return line
+
+
+def store_stats_later(scene_name: str, frame_number: int, stats: dict) -> None:
+    """Keeps the figures in scene.adaptive_shading.stats. An interactive render runs in a job thread,
+    which must not write to Blender data: there the main thread stores them, on a timer."""
+
+    def store():
+        scene = bpy.data.scenes.get(scene_name)
+        if scene is not None:
+            scene.adaptive_shading.stats.store(frame_number, stats)
+        return None
+
+    if bpy.app.background:
+        store()
+    else:
+        bpy.app.timers.register(store, first_interval=0.0)
 
 
 class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
@@ -69,12 +82,9 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
         layer.passes["Sample Class"].rect = flip(frame.result["sample_class"].astype(np.float32))
         layer.passes["Reference"].rect = flip(frame.reference["image"])
         layer.passes["Error"].rect = flip(frame.error_map)
-        stats = frame.stats
-        # The figures travel with the image (its metadata) rather than into the scene, which a render
-        # thread must not write to.
-        if hasattr(result, "stamp_data_add_field"):
-            result.stamp_data_add_field("adaptive_shading", json.dumps(json_safe(stats)))
         self.end_result(result)
+        stats = frame.stats
+        store_stats_later(scene.name, scene.frame_current, stats)
         self.update_stats("", stats_line(stats))
         self.update_progress(1.0)
 

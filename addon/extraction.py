@@ -68,7 +68,9 @@ def mesh_arrays(mesh):
 
 
 def _principled_node(material):
-    tree = material.node_tree if getattr(material, "use_nodes", True) else None
+    # Blender 5 always shades with nodes (and deprecates use_nodes); before it, use_nodes chooses.
+    uses_nodes = bpy.app.version >= (5, 0, 0) or material.use_nodes
+    tree = material.node_tree if uses_nodes else None
     if tree is None:
         return None
     principled = [n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"]
@@ -149,7 +151,8 @@ def light_terms(light, matrix_world: np.ndarray) -> dict:
 def world_ambient(world) -> tuple:
     if world is None:
         return (0.0, 0.0, 0.0)
-    tree = world.node_tree if getattr(world, "use_nodes", False) else None
+    uses_nodes = bpy.app.version >= (5, 0, 0) or world.use_nodes
+    tree = world.node_tree if uses_nodes else None
     if tree is not None:
         for node in tree.nodes:
             if node.type == "BACKGROUND":

@@ -1,0 +1,142 @@
+"""The render engine and the Image Editor inspection, in real headless Blender."""
+
+import math
+
+import bpy
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+import adaptive_shading
+from addon import images
+from addon.image_files import write_display_png
+from addon.overlay import CLASS_COLOURS, EDGE, to_display_uint8
+
+from .conftest import add_light, export
+
+
+def lit_sphere(scene):
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=24, ring_count=12, radius=1.5)
+    bpy.ops.object.shade_smooth()
+    add_light(scene, "POINT", location=(2, -4, 3), energy=800.0)
+    add_light(scene, "SPOT", location=(-2, -3, 1), rotation=(math.radians(80), 0, math.radians(-30)), energy=500.0,
+              spot_size=math.radians(40))
+
+
+def read_parts(path):
+    """Multi-part EXR -> {part name: pixels (H, W, C) float32, row 0 at the top}."""
+    inp = oiio.ImageInput.open(str(path))
+    assert inp is not None, oiio.geterror()
+    parts, index = {}, 0
+    while inp.seek_subimage(index, 0):
+        spec = inp.spec()
+        parts[spec.get_string_attribute("name")] = (inp.read_image(oiio.FLOAT), spec)
+        index += 1
+    inp.close()
+    return parts
+
+
+def test_engine_render_writes_its_passes(scene, tmp_path):
+    lit_sphere(scene)
+    scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+    scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    scene.render.filepath = str(tmp_path / "frame_")
+    bpy.ops.render.render(write_still=True)
+    written = list(tmp_path.glob("frame_*.exr"))
+    assert len(written) == 1
+    parts = read_parts(written[0])
+    layer = bpy.context.view_layer.name
+    assert set(parts) == {f"{layer}.{p}" for p in ("Combined", "Sample Class", "Reference", "Error")}
+
+    expected = adaptive_shading.render(export()[0], scene.adaptive_shading.core_settings())
+    combined = parts[f"{layer}.Combined"][0]
+    assert combined.shape == (48, 64, 4)
+    assert np.allclose(combined[..., :3], expected["image"], atol=1e-6)
+    classes = parts[f"{layer}.Sample Class"][0][..., 0]
+    assert np.array_equal(classes.astype(np.uint8), expected["sample_class"])
+    reference = parts[f"{layer}.Reference"][0]
+    error = parts[f"{layer}.Error"][0][..., 0]
+    assert np.allclose(error, np.abs(combined[..., :3] - reference[..., :3]).max(axis=-1), atol=1e-6)
+    assert (classes[expected["triangle_id"] >= 0] > 0).all()
+
+
+def test_engine_render_leaves_its_stats_in_the_scene(scene, tmp_path):
+    lit_sphere(scene)
+    scene.adaptive_shading.stats.valid = False
+    scene.frame_current = 7
+    bpy.ops.render.render()
+    stats = scene.adaptive_shading.stats
+    assert stats.valid and stats.frame == 7 and stats.has_errors
+    assert 0 < stats.sampled_fraction < 1 and stats.cost_ratio > 1
+    assert stats.as_dict()["covered_pixels"] == stats.covered_pixels > 0
+
+
+def test_render_frame_makes_the_four_images_at_render_resolution(scene):
+    lit_sphere(scene)
+    scene.render.resolution_percentage = 50
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    for name in (images.RESULT, images.SAMPLES, images.REFERENCE, images.ERROR):
+        image = bpy.data.images[name]
+        assert tuple(image.size) == (32, 24) and not image.is_float
+        assert image.colorspace_settings.name == "sRGB"
+    stats = scene.adaptive_shading.stats
+    assert stats.valid and stats.has_errors and stats.frame == scene.frame_current
+    everything = stats.as_dict()
+    assert everything["width"] == 32 and everything["sampled_fraction"] == pytest.approx(stats.sampled_fraction)
+    assert stats.edge_samples + stats.regular_samples + stats.adaptive_samples + stats.interpolated_pixels \
+        == stats.covered_pixels
+
+
+def blender_pixels(name):
+    image = bpy.data.images[name]
+    w, h = image.size
+    px = np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(px)
+    return np.flipud(np.round(px.reshape(h, w, 4) * 255).astype(np.uint8))
+
+
+def test_samples_image_shows_the_overlay_colours(scene):
+    lit_sphere(scene)
+    scene.adaptive_shading.overlay_opacity = 1.0
+    bpy.ops.adaptive_shading.render_frame()
+    result = adaptive_shading.render(export()[0], scene.adaptive_shading.core_settings())
+    samples = blender_pixels(images.SAMPLES)
+    edge = result["sample_class"] == EDGE
+    edge_colour = to_display_uint8(np.array(CLASS_COLOURS[EDGE], np.float32))
+    assert edge.any() and (samples[edge][:, :3] == edge_colour).all()
+    assert (samples[result["triangle_id"] < 0][:, 3] == 0).all()  # background transparent
+
+    scene.adaptive_shading.overlay_opacity = 0.0
+    bpy.ops.adaptive_shading.render_frame()
+    covered = result["triangle_id"] >= 0
+    assert np.array_equal(blender_pixels(images.SAMPLES)[covered], blender_pixels(images.RESULT)[covered])
+
+
+def test_image_editor_shows_what_the_png_holds(scene, tmp_path):
+    lit_sphere(scene)
+    scene.view_settings.view_transform = "AgX"  # the scene's view transform must not matter
+    bpy.ops.adaptive_shading.render_frame()
+    result = adaptive_shading.render(export()[0], scene.adaptive_shading.core_settings())
+    ours = tmp_path / "ours.png"
+    write_display_png(ours, result["image"])
+    png = oiio.ImageBuf(str(ours)).get_pixels(oiio.UINT8)
+    assert np.array_equal(blender_pixels(images.RESULT)[..., :3], png[..., :3])
+    # Blender's own save of the image writes the same bytes.
+    image = bpy.data.images[images.RESULT]
+    image.filepath_raw = str(tmp_path / "blender.png")
+    image.file_format = "PNG"
+    image.save()
+    saved = oiio.ImageBuf(str(tmp_path / "blender.png")).get_pixels(oiio.UINT8)
+    assert np.array_equal(saved[..., :3], png[..., :3])
+
+
+def test_render_frame_reports_a_missing_camera_instead_of_failing(scene):
+    lit_sphere(scene)
+    scene.camera = None
+    with pytest.raises(RuntimeError, match="no camera"):
+        bpy.ops.adaptive_shading.render_frame()  # an operator's ERROR report surfaces as RuntimeError
+
+
+def test_render_frame_on_an_empty_scene_warns_and_finishes(scene):
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    assert scene.adaptive_shading.stats.covered_pixels == 0

@@ -6,6 +6,8 @@
     python3 build.py build   the native core as a wheel for each of those Pythons, installed into it
     python3 build.py test    setup and build where needed, then every test
     python3 build.py demo    setup and build where needed, then render the built-in four-light sphere
+    python3 build.py package setup and build where needed, then write the Blender extension's zip
+                             (the add-on with the core's wheels) into dist/
 
 Every step is idempotent: a second run checks hashes and does nothing that is already done.
 Runs with any Python 3.9 or later; it never imports the project's own modules.
@@ -50,7 +52,7 @@ RUNTIMES = [
     # Primary: bpy 5.3 stands for Blender 5.1 and later. Every test runs here.
     Runtime(".venv", "3.13", "py313.txt", ["tests"]),
     # bpy 5.0.1 stands for Blender 4.2 to 5.0; Debian's Blender 3.4 shares its CPython 3.11 ABI.
-    Runtime(".venv311", "3.11", "py311.txt", ["tests/core"]),
+    Runtime(".venv311", "3.11", "py311.txt", ["tests/core", "tests/blender"]),
 ]
 
 APT_PACKAGES = {
@@ -206,6 +208,39 @@ def demo() -> int:
     return subprocess.run([primary.python, "-m", "addon.demo", "--out", ROOT / "out" / "demo"], cwd=ROOT).returncode
 
 
+def manifest_version() -> str:
+    for line in (ROOT / "addon" / "blender_manifest.toml").read_text().splitlines():
+        if line.startswith("version"):
+            return line.split("=", 1)[1].strip().strip('"')
+    raise SetupError("addon/blender_manifest.toml has no version")
+
+
+def package() -> Path:
+    """dist/adaptive_sample_shading-<version>.zip: the add-on, its manifest listing the bundled wheels."""
+    import zipfile
+
+    setup()
+    build()
+    wheels = [sorted((WHEELS / rt.name.lstrip(".")).glob("adaptive_shading-*.whl"))[0] for rt in RUNTIMES]
+    addon = ROOT / "addon"
+    manifest = (addon / "blender_manifest.toml").read_text()
+    listed = ", ".join(f'"./wheels/{w.name}"' for w in wheels)
+    manifest = manifest.replace("wheels = []", f"wheels = [{listed}]")
+    out = ROOT / "dist" / f"adaptive_sample_shading-{manifest_version()}.zip"
+    out.parent.mkdir(exist_ok=True)
+    partial = out.with_suffix(".partial")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
+        for path in sorted(addon.rglob("*")):
+            if path.is_file() and "__pycache__" not in path.parts and path.name != "blender_manifest.toml":
+                z.write(path, path.relative_to(addon).as_posix())
+        z.writestr("blender_manifest.toml", manifest)
+        for wheel in wheels:
+            z.write(wheel, f"wheels/{wheel.name}")
+    os.replace(partial, out)
+    log(f"wrote {out.relative_to(ROOT)}")
+    return out
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -214,6 +249,7 @@ def main(argv=None) -> int:
     t = sub.add_parser("test", help="set up, build and run every test; extra arguments go to pytest")
     t.add_argument("pytest_args", nargs=argparse.REMAINDER)
     sub.add_parser("demo", help="render the built-in four-light sphere into out/demo")
+    sub.add_parser("package", help="write the Blender extension zip into dist/")
     args = parser.parse_args(argv)
     try:
         if args.command == "setup":
@@ -227,6 +263,9 @@ def main(argv=None) -> int:
             return test(args.pytest_args)
         if args.command == "demo":
             return demo()
+        if args.command == "package":
+            package()
+            return 0
     except SetupError as e:
         print(f"build.py: {e}", file=sys.stderr)
         return 2

@@ -1,0 +1,77 @@
+"""The extension zip of `python3 build.py package` installs into a fresh Blender and renders with its
+bundled core (for this runtime's Python: cp313 under bpy 5.3, cp311 under bpy 5.0.1)."""
+
+import json
+import subprocess
+import sys
+import zipfile
+
+import pytest
+
+from .conftest import ROOT
+
+INSTALL_AND_RENDER = r"""
+import glob, importlib.util, json, os, sys
+import bpy
+
+zip_path, out = sys.argv[-2], sys.argv[-1]
+result = bpy.ops.extensions.package_install_files(filepath=zip_path, repo="user_default", enable_on_install=True)
+home = os.environ["HOME"]
+tag = f"cpython-{sys.version_info.major}{sys.version_info.minor}"
+bundled = glob.glob(f"{home}/.config/blender/*/extensions/.local/lib/python3.*/site-packages/adaptive_shading.{tag}*.so")
+# Load the core from the extension's own wheel (not the development copy), and let the add-on use it.
+spec = importlib.util.spec_from_file_location("adaptive_shading", bundled[0])
+core = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(core)
+sys.modules["adaptive_shading"] = core
+
+scene = bpy.context.scene
+scene.render.engine = "ADAPTIVE_SAMPLE_SHADING"
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 80, 60, 100
+scene.render.image_settings.file_format = "PNG"
+scene.render.filepath = out
+bpy.ops.render.render(write_still=True)
+print("RESULT " + json.dumps({
+    "install": sorted(result), "bundled": bundled, "core_file": sys.modules["adaptive_shading"].__file__,
+    "enabled": [k for k in bpy.context.preferences.addons.keys() if "adaptive_sample_shading" in k],
+    "settings": hasattr(scene, "adaptive_shading"),
+    "stats": scene.adaptive_shading.stats.as_dict() if hasattr(scene, "adaptive_shading") else {},
+}))
+"""
+
+
+@pytest.fixture(scope="module")
+def package_zip():
+    built = subprocess.run([sys.executable, str(ROOT / "build.py"), "package"], capture_output=True, text=True)
+    assert built.returncode == 0, built.stderr
+    zips = sorted((ROOT / "dist").glob("adaptive_sample_shading-*.zip"))
+    assert len(zips) == 1
+    return zips[0]
+
+
+def test_zip_holds_the_manifest_the_add_on_and_both_wheels(package_zip):
+    names = zipfile.ZipFile(package_zip).namelist()
+    assert "blender_manifest.toml" in names and "__init__.py" in names and "engine.py" in names
+    wheels = [n for n in names if n.startswith("wheels/")]
+    assert any("cp311" in w for w in wheels) and any("cp313" in w for w in wheels)
+    manifest = zipfile.ZipFile(package_zip).read("blender_manifest.toml").decode()
+    assert 'id = "adaptive_sample_shading"' in manifest and 'blender_version_min = "4.2.0"' in manifest
+    for wheel in wheels:
+        assert f'"./{wheel}"' in manifest
+
+
+def test_zip_installs_as_an_extension_and_renders(package_zip, tmp_path):
+    home = tmp_path / "home"
+    home.mkdir()
+    out = tmp_path / "frame.png"
+    run = subprocess.run([sys.executable, "-c", INSTALL_AND_RENDER, str(package_zip), str(out)],
+                         capture_output=True, text=True, env={"HOME": str(home), "PATH": "/usr/bin:/bin"},
+                         cwd=tmp_path, timeout=300)
+    lines = [l for l in run.stdout.splitlines() if l.startswith("RESULT ")]
+    assert run.returncode == 0 and lines, run.stdout[-3000:] + run.stderr[-3000:]
+    report = json.loads(lines[-1][len("RESULT "):])
+    assert report["install"] == ["FINISHED"]
+    assert report["enabled"] == ["bl_ext.user_default.adaptive_sample_shading"]
+    assert report["bundled"] and report["core_file"] == report["bundled"][0]
+    assert report["settings"] and 0 < report["stats"]["sampled_fraction"] < 1
+    assert out.exists() and out.stat().st_size > 0

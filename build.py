@@ -181,9 +181,34 @@ def core_importable(rt: Runtime) -> bool:
     return subprocess.run([rt.python, "-c", "import adaptive_shading"], capture_output=True, cwd="/").returncode == 0
 
 
+def blender_site(rt: Runtime) -> Path:
+    """Where a Blender with its own CPython of this version finds the core (Debian's Blender 3.4 runs
+    the system Python 3.11): the batch tool looks here in a checkout."""
+    return ROOT / "build" / "blender-site" / f"python{rt.python_version}"
+
+
+def unpack_for_blender(rt: Runtime) -> None:
+    import zipfile
+
+    wheel = sorted((WHEELS / rt.name.lstrip(".")).glob("adaptive_shading-*.whl"))[0]
+    site = blender_site(rt)
+    stamp = site / ".wheel"
+    digest = hashlib.sha256(wheel.read_bytes()).hexdigest()
+    if stamp.exists() and stamp.read_text() == digest:
+        return
+    shutil.rmtree(site, ignore_errors=True)
+    site.mkdir(parents=True)
+    with zipfile.ZipFile(wheel) as z:
+        for name in z.namelist():
+            if name.endswith(".so"):
+                z.extract(name, site)
+    stamp.write_text(digest)
+
+
 def build() -> None:
     for rt in RUNTIMES:
         build_runtime(rt)
+        unpack_for_blender(rt)
 
 
 # ---- commands

@@ -3,7 +3,10 @@ errors of SPEC 8 (numpy only; the engine, the operators and the batch tool all u
 
 from __future__ import annotations
 
+import os
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -30,8 +33,28 @@ class Frame:
         return merged
 
 
+CORE_PATH_VARIABLE = "ADAPTIVE_SHADING_CORE_PATH"
+
+
 def core():
-    import adaptive_shading  # imported late: a clear message beats an ImportError at add-on load
+    """The native core. Found on sys.path (a virtual environment, or an extension's bundled wheel),
+    else in $ADAPTIVE_SHADING_CORE_PATH, else in a checkout's build/blender-site/pythonX.Y (where
+    build.py puts it for a Blender whose own Python has none, such as Debian's Blender 3.4)."""
+    try:
+        import adaptive_shading
+    except ImportError:
+        version = f"python{sys.version_info.major}.{sys.version_info.minor}"
+        here = Path(__file__).resolve().parent
+        places = [os.environ.get(CORE_PATH_VARIABLE), here.parent / "build" / "blender-site" / version]
+        for place in places:
+            if place and Path(place).is_dir() and str(place) not in sys.path:
+                sys.path.append(str(place))
+        try:
+            import adaptive_shading
+        except ImportError:
+            raise ImportError(f"the Adaptive Sample Shading core (adaptive_shading) is not installed for this "
+                              f"Python ({version}): install the extension's wheel, or point "
+                              f"{CORE_PATH_VARIABLE} at a folder that holds it") from None
     return adaptive_shading
 
 

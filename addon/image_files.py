@@ -78,3 +78,21 @@ def write_json(path, data) -> None:
     temporary = _temporary_beside(path)
     temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
     os.replace(temporary, path)
+
+
+def read_exr_channels(path) -> dict:
+    """{channel name: (H, W) float32} of a one-part EXR (as write_linear_exr writes them)."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise OSError(f"cannot read {path}: {oiio.geterror()}")
+    try:
+        spec = inp.spec()
+        pixels = inp.read_image("float")
+        if pixels is None:
+            raise OSError(f"cannot read {path}: {inp.geterror()}")
+        pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
+        return {name: pixels[..., i] for i, name in enumerate(spec.channelnames)}
+    finally:
+        inp.close()

@@ -1,0 +1,259 @@
+"""Headless batch renders and jitter checks (SPEC 9).
+
+    blender -b SCENE.blend --python addon/batch.py -- --out DIR [options]   # a real Blender
+    .venv/bin/python addon/batch.py SCENE.blend --out DIR [options]         # the bpy module
+
+Per frame it writes DIR/NNNN.png (the result, display-encoded as the Image Editor shows it),
+DIR/NNNN_classes.png (the sample-class overlay), DIR/NNNN.exr (linear: result, reference, error,
+sample class, flicker) and DIR/frames/NNNN.json (its figures; written last), then rebuilds
+DIR/stats.json, stats.csv, timings.json, stats.png and, with a reference, flicker_worst.png from every
+frame in DIR. Frames already in DIR with the same settings are kept, so a killed run resumes and runs
+on disjoint chunks of frames merge into one stats.json.
+
+Exit status: 0 done; 2 bad input or settings (one line on stderr); 3 the jitter check failed (the
+report is still written).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+import time
+from pathlib import Path
+
+EXIT_OK, EXIT_BAD_INPUT, EXIT_JITTER = 0, 2, 3
+HERE = Path(__file__).resolve().parent
+
+
+class BadInput(Exception):
+    """Bad input or settings: exit 2 with this one line."""
+
+
+def _package():
+    """The add-on package this file belongs to (`addon` in a checkout, `adaptive_sample_shading` as an
+    installed extension), imported by folder name so its relative imports work."""
+    if str(HERE.parent) not in sys.path:
+        sys.path.insert(0, str(HERE.parent))
+    return importlib.import_module(HERE.name)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise BadInput(message)
+
+
+def parse_frames(spec: str | None, start: int, end: int, current: int) -> list[int]:
+    """--frames: N, A-B, all, or a comma-separated list of those."""
+    if spec is None:
+        return [current]
+    frames = set()
+    for part in spec.split(","):
+        part = part.strip()
+        try:
+            if part == "all":
+                frames.update(range(start, end + 1))
+            elif "-" in part[1:]:
+                first, last = part[0] + part[1:].split("-", 1)[0], part[1:].split("-", 1)[1]
+                a, b = int(first), int(last)
+                if a > b:
+                    raise BadInput(f"--frames: the range {part} runs backwards")
+                frames.update(range(a, b + 1))
+            else:
+                frames.add(int(part))
+        except ValueError:
+            raise BadInput(f"--frames: '{part}' is not a frame number, a range A-B or 'all'") from None
+    if not frames:
+        raise BadInput("--frames: no frames given")
+    return sorted(frames)
+
+
+def build_parser(with_scene: bool) -> argparse.ArgumentParser:
+    p = _Parser(prog="batch.py", description="Adaptive Sample Shading: batch renders and jitter checks.")
+    if with_scene:
+        p.add_argument("scene", help="the .blend file to render")
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--frames", help="N, A-B, all, or a comma-separated list (default: the scene's current frame)")
+    p.add_argument("--mode", default="adaptive_1d", choices=["phong", "adaptive_1d", "adaptive_2d"])
+    p.add_argument("--distance", type=int, default=16, help="regular sample distance D (default 16)")
+    p.add_argument("--threshold", type=float, default=0.085, help="threshold t (default 0.085)")
+    p.add_argument("--threshold-on", default="final", choices=["final", "per_light"])
+    p.add_argument("--span", default="triangle", choices=["triangle", "surface"])
+    p.add_argument("--max-subdivisions", type=int, help="binary subdivision levels (default log2 D)")
+    p.add_argument("--no-local-lighting", action="store_true", help="light every component of every light")
+    p.add_argument("--cull-tolerance", type=float, default=1.0 / 512.0)
+    p.add_argument("--highlight-guard", action="store_true")
+    p.add_argument("--budget", type=float, help="target cost ratio; the threshold is chosen per frame")
+    p.add_argument("--threads", type=int, default=0, help="0: all cores")
+    p.add_argument("--reference", action="store_true", help="also render per-pixel Phong; report the errors")
+    p.add_argument("--jitter-tolerance", type=float,
+                   help="implies --reference; exit 3 when any frame's 99th-percentile flicker exceeds it")
+    p.add_argument("--resolution-percent", type=int, help="override the scene's resolution percentage")
+    p.add_argument("--overwrite", action="store_true", help="render frames again even if DIR has them")
+    p.add_argument("--merge-only", action="store_true",
+                   help="render nothing: rebuild the stats files from the frames in DIR (after farm chunks)")
+    return p
+
+
+def core_settings(args) -> dict:
+    return {"mode": args.mode, "sample_distance": args.distance, "threshold": args.threshold,
+            "threshold_on": args.threshold_on, "span": args.span, "max_subdivisions": args.max_subdivisions,
+            "local_lighting": not args.no_local_lighting, "cull_tolerance": args.cull_tolerance,
+            "threads": args.threads, "highlight_guard": args.highlight_guard, "budget": args.budget}
+
+
+def check_settings(core, settings: dict) -> None:
+    """Lets the core judge the settings on an empty 1x1 frame before anything is rendered or written."""
+    empty = {"triangles": [], "normals": [], "material": [], "materials": [], "lights": [],
+             "camera": {"world_to_camera": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]],
+                        "projection": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]], "width": 1, "height": 1}}
+    import numpy as np
+
+    empty.update(triangles=np.zeros((0, 3, 3), np.float32), normals=np.zeros((0, 3, 3), np.float32),
+                 material=np.zeros(0, np.int32))
+    try:
+        core.render(empty, settings)
+    except ValueError as e:
+        raise BadInput(str(e)) from None
+
+
+def describe(number, index, count, record, time_ms) -> str:
+    line = (f"[{index}/{count}] frame {number}: sampled {100 * record['sampled_fraction']:.2f} %, "
+            f"cost ratio {record['cost_ratio']:.2f}")
+    if record.get("mean_error") is not None:
+        line += f", mean error {255 * record['mean_error']:.2f}/255, max {255 * record['max_error']:.1f}/255"
+    if record.get("flicker_p99") is not None:
+        line += f", flicker p99 {255 * record['flicker_p99']:.2f}/255"
+    if record.get("popping"):
+        line += f", POPPING {record['popping_pixels']} px"
+    return line + f", {time_ms:.0f} ms"
+
+
+def run(argv: list[str], blender_binary: bool) -> int:
+    pkg = _package()
+    animation = importlib.import_module(f"{pkg.__name__}.animation")
+    parser = build_parser(with_scene=not blender_binary)
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"--out {out} exists and is not a folder")
+    if args.jitter_tolerance is not None:
+        if not args.jitter_tolerance >= 0:
+            raise BadInput("--jitter-tolerance must be a non-negative number")
+        args.reference = True
+    if args.resolution_percent is not None and not 1 <= args.resolution_percent <= 1000:
+        raise BadInput("--resolution-percent must lie in [1, 1000]")
+
+    if args.merge_only:
+        return finish(animation, out, args.jitter_tolerance)
+
+    frame_mod = importlib.import_module(f"{pkg.__name__}.frame")
+    try:
+        core = frame_mod.core()
+    except ImportError as e:
+        raise BadInput(str(e)) from None
+    settings = core_settings(args)
+    check_settings(core, settings)
+
+    import bpy
+
+    engines = {getattr(e, "bl_idname", "") for e in bpy.types.RenderEngine.__subclasses__()}
+    if "ADAPTIVE_SAMPLE_SHADING" not in engines:
+        pkg.register()  # the engine and its settings, so the .blend's own are read as they were saved
+    if not blender_binary:
+        scene_path = Path(args.scene)
+        if not scene_path.is_file():
+            raise BadInput(f"{scene_path}: no such .blend file")
+        try:
+            bpy.ops.wm.open_mainfile(filepath=str(scene_path.resolve()))
+        except RuntimeError as e:
+            raise BadInput(f"{scene_path}: cannot open it ({str(e).strip().splitlines()[-1]})") from None
+    elif not bpy.data.filepath:
+        raise BadInput("no .blend file was opened: run blender -b SCENE.blend --python addon/batch.py -- --out DIR")
+    extraction = importlib.import_module(f"{pkg.__name__}.extraction")
+
+    scene = bpy.context.scene
+    if args.resolution_percent is not None:
+        scene.render.resolution_percentage = args.resolution_percent
+    frames = parse_frames(args.frames, scene.frame_start, scene.frame_end, scene.frame_current)
+    popping = args.jitter_tolerance is not None and settings["local_lighting"]
+    # What the files in `out` depend on; a frame rendered with other settings is never reused.
+    file_settings = {**settings, "reference": args.reference, "popping": popping,
+                     "resolution_percent": scene.render.resolution_percentage,
+                     "scene": Path(bpy.data.filepath).name}
+    out.mkdir(parents=True, exist_ok=True)
+
+    def render(number):
+        scene.frame_set(number)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        try:
+            scene_dict, report = extraction.export_scene(depsgraph)
+        except extraction.ExportError as e:
+            raise BadInput(f"{Path(bpy.data.filepath).name}: {e}") from None
+        frame = frame_mod.shade_frame(scene_dict, settings, reference=args.reference)
+        unculled = core.render(scene_dict, {**settings, "local_lighting": False})["image"] if popping else None
+        return frame, animation.pair_images(frame, unculled), report
+
+    done_pairs = {}
+    print(f"batch.py: {Path(bpy.data.filepath).name}, {len(frames)} frame(s) "
+          f"{frames[0]}..{frames[-1]} into {out}", flush=True)
+    for index, number in enumerate(frames, 1):
+        if not args.overwrite and animation.finished(out, number, file_settings):
+            done_pairs[number] = animation.read_pair_images(out, number, file_settings)
+            print(f"[{index}/{len(frames)}] frame {number}: already in {out} with these settings, kept", flush=True)
+            continue
+        started = time.perf_counter()
+        frame, current, report = render(number)
+        for warning in report.warnings:
+            print(f"  frame {number}: {warning}", flush=True)
+        previous = None
+        if args.reference and number - 1 >= scene.frame_start:
+            previous = done_pairs.get(number - 1) or animation.read_pair_images(out, number - 1, file_settings)
+            if previous is None:  # a chunk's first frame: its predecessor belongs to another chunk
+                previous = render(number - 1)[1]
+        record, flicker, popping_map = animation.frame_record(number, frame, current, previous)
+        time_ms = dict(frame.result["stats"]["time_ms"], wall=1000 * (time.perf_counter() - started))
+        animation.write_frame(out, number, frame, current, record, file_settings, flicker, popping_map, time_ms)
+        done_pairs = {number: current}
+        print(describe(number, index, len(frames), record, time_ms["wall"]), flush=True)
+    return finish(animation, out, args.jitter_tolerance)
+
+
+def finish(animation, out: Path, jitter_tolerance) -> int:
+    try:
+        stats = animation.merge(out, jitter_tolerance)
+    except animation.OutputError as e:
+        raise BadInput(str(e)) from None
+    jitter = stats["jitter"]
+    print(f"batch.py: {stats['summary']['frames']} frame(s) in {out}/stats.json", flush=True)
+    if jitter["passed"] is False:
+        print(f"batch.py: jitter check FAILED: 99th-percentile flicker above {jitter_tolerance} in frames "
+              f"{jitter['frames_over_tolerance']}", file=sys.stderr, flush=True)
+        return EXIT_JITTER
+    if jitter["passed"]:
+        print(f"batch.py: jitter check passed ({jitter['frames_checked']} frame pairs, tolerance {jitter_tolerance})",
+              flush=True)
+    return EXIT_OK
+
+
+def main() -> int:
+    blender_binary = "--" in sys.argv
+    argv = sys.argv[sys.argv.index("--") + 1:] if blender_binary else sys.argv[1:]
+    try:
+        return run(argv, blender_binary)
+    except BadInput as e:
+        print(f"batch.py: error: {e}", file=sys.stderr, flush=True)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print("batch.py: interrupted; the frames already written are kept", file=sys.stderr, flush=True)
+        return 130
+
+
+if __name__ == "__main__":
+    status = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # Exit without tearing the interpreter down: Blender and OpenImageIO's bindings otherwise print
+    # reference-leak noise at shutdown, which is no concern of a finished batch run.
+    os._exit(status)

@@ -55,11 +55,10 @@ RUNTIMES = [
     Runtime(".venv311", "3.11", "py311.txt", ["tests/core", "tests/blender"]),
 ]
 
-APT_PACKAGES = {
-    "cmake": "cmake",
-    "g++": "g++",
-    "ninja": "ninja-build",
-}
+# Debian packages: the compilers for the core, and Debian's Blender 3.4 (a real `blender -b`) with
+# what its system Python needs to run the batch tool.
+APT_PACKAGES = ["cmake", "g++", "ninja-build", "blender", "python3-numpy", "python3-openimageio",
+                "python3-matplotlib"]
 
 
 def log(message: str) -> None:
@@ -84,20 +83,29 @@ def sha256_of(paths, extra: str = "") -> str:
 # ---- system packages
 
 
+def installed(package: str) -> bool:
+    probe = subprocess.run(["dpkg-query", "-W", "-f=${Status}", package], capture_output=True, text=True)
+    return probe.returncode == 0 and "install ok installed" in probe.stdout
+
+
 def ensure_system_packages() -> None:
-    missing = [pkg for tool, pkg in APT_PACKAGES.items() if shutil.which(tool) is None]
+    if shutil.which("dpkg-query") is None or shutil.which("apt-get") is None:
+        missing = [tool for tool in ("cmake", "g++", "blender") if shutil.which(tool) is None]
+        if missing:
+            raise SetupError(f"missing {', '.join(missing)}, and this is no Debian system with apt-get: install "
+                             "them (and Blender's Python packages numpy, OpenImageIO, matplotlib) by hand")
+        return
+    missing = [pkg for pkg in APT_PACKAGES if not installed(pkg)]
     if not missing:
         return
-    if shutil.which("apt-get") is None:
-        raise SetupError(f"missing tools {', '.join(missing)}, and there is no apt-get to install them; "
-                         "install them with your system's package manager")
     prefix = [] if os.geteuid() == 0 else (["sudo", "-n"] if shutil.which("sudo") else None)
     if prefix is None:
         raise SetupError(f"missing packages {', '.join(missing)}: run `apt-get install -y {' '.join(missing)}` as root")
-    log(f"installing system packages: {' '.join(missing)}")
+    log(f"installing system packages: {' '.join(missing)} (Debian's Blender is about 800 MB)")
     env = dict(os.environ, DEBIAN_FRONTEND="noninteractive")
-    run(prefix + ["apt-get", "update", "-q"], env=env)
-    run(prefix + ["apt-get", "install", "-y", "-q", *missing], env=env)
+    run(prefix + ["apt-get", "update", "-q"], env=env, stdout=subprocess.DEVNULL)
+    run(prefix + ["apt-get", "install", "-y", "-q", *missing], env=env,
+        stdout=subprocess.DEVNULL)
 
 
 # ---- Pythons and virtual environments

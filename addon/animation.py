@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from .frame import Frame
-from .image_files import json_safe, read_exr_channels, write_display_png, write_json, write_linear_exr
+from .image_files import (json_safe, read_exr_channels, temporary_beside, write_display_png, write_json,
+                          write_linear_exr)
 from .metrics import flicker_map, flicker_stats, flip_mean, popping_map
 from .overlay import class_overlay, error_heatmap
 
@@ -220,6 +221,6 @@ def _write_csv(path: Path, records: list, times: dict) -> None:
     for r in records:
         row = dict(r, time_total_ms=times.get(r["frame"], {}).get("total"))
         writer.writerow(["" if row.get(c) is None else row.get(c) for c in CSV_COLUMNS])
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial = temporary_beside(path)
     partial.write_text(buffer.getvalue())
     os.replace(partial, path)

@@ -183,6 +183,10 @@ def run(argv: list[str], blender_binary: bool) -> int:
                      "resolution_percent": scene.render.resolution_percentage,
                      "scene": Path(bpy.data.filepath).name}
     out.mkdir(parents=True, exist_ok=True)
+    image_files = importlib.import_module(f"{pkg.__name__}.image_files")
+    stale = image_files.remove_stale_partials(out) + image_files.remove_stale_partials(out / animation.RECORDS)
+    if stale:
+        print(f"batch.py: removed {stale} unfinished file(s) a stopped run left in {out}", flush=True)
 
     def render(number):
         scene.frame_set(number)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import socket
 from pathlib import Path
 
 import numpy as np
@@ -16,9 +17,47 @@ import numpy as np
 from .overlay import to_display_uint8
 
 
-def _temporary_beside(path: Path) -> Path:
-    # Keep the extension: OpenImageIO picks the format from it.
-    return path.with_name(f".{path.stem}.{os.getpid()}.partial{path.suffix}")
+PARTIAL = ".partial"
+
+
+def _writer_tag() -> str:
+    return f"{socket.gethostname()}-{os.getpid()}"
+
+
+def temporary_beside(path: Path) -> Path:
+    """A hidden name beside `path` for writing it before the rename; it names the host and process,
+    so that farm workers sharing a folder never touch each other's. Keeps the extension (OpenImageIO
+    picks the format from it)."""
+    path = Path(path)
+    return path.with_name(f".{path.stem}.{_writer_tag()}{PARTIAL}{path.suffix}")
+
+
+def remove_stale_partials(folder) -> int:
+    """Deletes the unfinished files that processes of this host which are no longer running left in
+    `folder` (a killed worker's), and returns how many."""
+    folder = Path(folder)
+    host = socket.gethostname()
+    removed = 0
+    for path in folder.glob(f".*.{host}-*{PARTIAL}*") if folder.is_dir() else []:
+        try:
+            pid = int(path.name.split(f".{host}-", 1)[1].split(PARTIAL, 1)[0])
+        except (IndexError, ValueError):
+            continue
+        if pid == os.getpid() or _running(pid):
+            continue
+        path.unlink(missing_ok=True)
+        removed += 1
+    return removed
+
+
+def _running(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names=None) -> None:
@@ -32,7 +71,7 @@ def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names
     spec = oiio.ImageSpec(width, height, channels, pixel_type)
     if channel_names:
         spec.channelnames = tuple(channel_names)
-    temporary = _temporary_beside(path)
+    temporary = temporary_beside(path)
     out = oiio.ImageOutput.create(str(temporary))
     if out is None:
         raise OSError(f"OpenImageIO cannot write {path.suffix} files: {oiio.geterror()}")
@@ -75,7 +114,7 @@ def json_safe(value):
 def write_json(path, data) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    temporary = _temporary_beside(path)
+    temporary = temporary_beside(path)
     temporary.write_text(json.dumps(json_safe(data), indent=2, allow_nan=False) + "\n")
     os.replace(temporary, path)
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from .image_files import temporary_beside
+
 
 def plot_frames(path: Path, records: list, jitter_tolerance: float | None = None) -> None:
     """stats.png: sampled %, cost ratio, errors and flicker per frame, worst flicker frames marked."""
@@ -38,7 +40,7 @@ def plot_frames(path: Path, records: list, jitter_tolerance: float | None = None
         ax.grid(alpha=0.3)
     axes[0].set_title("Adaptive Sample Shading, per frame")
     path = Path(path)
-    partial = path.with_name(f".{path.stem}.{os.getpid()}.partial.png")
-    fig.savefig(partial, dpi=80)
+    partial = temporary_beside(path)
+    fig.savefig(partial, dpi=80, format="png")
     plt.close(fig)
     os.replace(partial, path)

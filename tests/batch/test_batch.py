@@ -1,0 +1,218 @@
+"""addon/batch.py with the bpy module (`.venv/bin/python addon/batch.py SCENE.blend --out DIR ...`): files,
+exit statuses, chunk merges, a killed worker, jitter checks and bad input."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import OpenImageIO as oiio
+import pytest
+
+from addon.overlay import to_display_uint8
+
+ROOT = Path(__file__).resolve().parents[2]
+BATCH = ROOT / "addon" / "batch.py"
+ANIMATED = ROOT / "blend_scenes" / "animated_lights.blend"
+SMALL = ["--resolution-percent", "25"]
+
+
+def batch(*args, home, timeout=600):
+    return subprocess.run([sys.executable, str(BATCH), *map(str, args)], capture_output=True, text=True,
+                          env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")}, timeout=timeout)
+
+
+@pytest.fixture
+def home(tmp_path):
+    h = tmp_path / "home"
+    h.mkdir()
+    return h
+
+
+def error_lines(run):
+    return [l for l in run.stderr.splitlines() if l.strip()]
+
+
+def test_files_frame_counts_and_exit_zero(tmp_path, home):
+    out = tmp_path / "out"
+    run = batch(ANIMATED, "--out", out, "--frames", "2-5", "--reference", *SMALL, home=home)
+    assert run.returncode == 0, run.stderr
+    progress = [l for l in run.stdout.splitlines() if l.startswith("[")]
+    assert len(progress) == 4 and progress[0].startswith("[1/4] frame 2:")
+    for n in range(2, 6):
+        for suffix in (".png", "_classes.png", ".exr"):
+            assert (out / f"{n:04d}{suffix}").is_file()
+        assert (out / "frames" / f"{n:04d}.json").is_file()
+    for name in ("stats.json", "stats.csv", "stats.png", "timings.json", "flicker_worst.png"):
+        assert (out / name).is_file(), name
+    stats = json.loads((out / "stats.json").read_text())
+    assert [f["frame"] for f in stats["frames"]] == [2, 3, 4, 5]
+    assert stats["settings"]["mode"] == "adaptive_1d" and stats["summary"]["frames"] == 4
+    first = stats["frames"][0]
+    assert first["flicker_p99"] is not None  # frame 2 pairs with frame 1, rendered for the pair only
+    assert not (out / "0001.png").exists()
+    assert {"max_error", "mean_error", "psnr_db", "over_threshold", "over_8bit", "flip_mean"} <= first.keys()
+    assert "time_ms" not in first
+    rows = (out / "stats.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("frame,sampled_fraction")
+
+    # The EXR is linear and holds result, reference, error and sample class; the PNG is its result
+    # display-encoded.
+    exr = oiio.ImageInput.open(str(out / "0003.exr"))
+    names = exr.spec().channelnames
+    pixels = exr.read_image("float")
+    exr.close()
+    assert {"R", "G", "B", "reference.R", "reference.G", "reference.B", "error", "sample_class", "flicker"} <= set(names)
+    result = pixels[..., [names.index(c) for c in "RGB"]]
+    png = oiio.ImageBuf(str(out / "0003.png")).get_pixels(oiio.UINT8)
+    assert np.array_equal(png[..., :3], to_display_uint8(result))
+    assert set(np.unique(pixels[..., names.index("sample_class")])) <= {0, 1, 2, 3, 4}
+
+
+def test_jitter_tolerance_exceeded_exits_three_and_still_writes_the_report(tmp_path, home):
+    out = tmp_path / "out"
+    run = batch(ANIMATED, "--out", out, "--frames", "1-3", "--jitter-tolerance", "1e-6", *SMALL, home=home)
+    assert run.returncode == 3, run.stderr
+    assert "jitter check FAILED" in run.stderr
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["jitter"]["passed"] is False and stats["jitter"]["frames_over_tolerance"] == [2, 3]
+    assert (out / "flicker_worst.png").is_file()
+
+
+def test_disjoint_chunks_merge_into_the_stats_of_one_full_run(tmp_path, home):
+    full, chunked = tmp_path / "full", tmp_path / "chunked"
+    args = ["--jitter-tolerance", "0.5", *SMALL]
+    assert batch(ANIMATED, "--out", full, "--frames", "1-6", *args, home=home).returncode == 0
+    # Chunks out of order: 4-6 first, whose frame 4 pairs with frame 3 before any chunk has it.
+    assert batch(ANIMATED, "--out", chunked, "--frames", "4-6", *args, home=home).returncode == 0
+    assert batch(ANIMATED, "--out", chunked, "--frames", "1-3", *args, home=home).returncode == 0
+    merged = batch(ANIMATED, "--out", chunked, "--merge-only", "--jitter-tolerance", "0.5", home=home)
+    assert merged.returncode == 0, merged.stderr
+    assert (full / "stats.json").read_bytes() == (chunked / "stats.json").read_bytes()
+    stats = json.loads((full / "stats.json").read_text())
+    assert [f["frame"] for f in stats["frames"] if f.get("flicker_p99") is not None] == [2, 3, 4, 5, 6]
+
+
+def test_a_killed_worker_leaves_no_truncated_result_and_a_rerun_resumes(tmp_path, home):
+    out = tmp_path / "out"
+    clean = tmp_path / "clean"
+    args = ["--frames", "1-12", "--reference", "--resolution-percent", "50"]
+    worker = subprocess.Popen([sys.executable, str(BATCH), str(ANIMATED), "--out", str(out), *args],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+    for line in worker.stdout:  # kill it as soon as it is well into its frames
+        if line.startswith("[3/12]"):
+            break
+    worker.send_signal(signal.SIGKILL)
+    worker.wait()
+    done = sorted(p.stem for p in (out / "frames").glob("*.json"))
+    assert 3 <= len(done) < 12
+    assert not (out / "stats.json").exists()  # nothing pretends the run is complete
+    for name in done:  # a frame with a record has every file, whole
+        for suffix in (".png", "_classes.png", ".exr"):
+            path = out / f"{name}{suffix}"
+            assert path.is_file()
+            assert oiio.ImageInput.open(str(path)) is not None
+    for path in out.iterdir():  # an unfinished file never carries a final name
+        if path.is_file() and not path.name.startswith("."):
+            assert path.stem.split("_")[0] in done or path.suffix == ".json"
+    rerun = batch(ANIMATED, "--out", out, *args, home=home)
+    assert rerun.returncode == 0, rerun.stderr
+    kept = [l for l in rerun.stdout.splitlines() if "kept" in l]
+    assert len(kept) == len(done)
+    assert not list(out.glob(".*partial*"))
+    assert batch(ANIMATED, "--out", clean, *args, home=home).returncode == 0
+    assert (out / "stats.json").read_bytes() == (clean / "stats.json").read_bytes()
+
+
+MAKE_POPPING_SCENE = r"""
+import math, sys
+import bpy
+bpy.ops.wm.read_factory_settings(use_empty=True)
+scene = bpy.context.scene
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 96, 72, 100
+scene.frame_start, scene.frame_end = 1, 8
+bpy.ops.mesh.primitive_plane_add(size=8)
+bpy.ops.object.mode_set(mode="EDIT"); bpy.ops.mesh.subdivide(number_cuts=7); bpy.ops.object.mode_set(mode="OBJECT")
+light = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT"))
+light.data.energy = 40.0
+scene.collection.objects.link(light)
+for frame in range(1, 9):  # rising away from the plane: the light fades through the attenuation cull
+    light.location = (0.0, 0.0, 1.5 + 0.5 * frame)
+    light.keyframe_insert("location", frame=frame)
+cam = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
+cam.location = (0.0, -7.0, 6.0)
+cam.rotation_euler = (math.radians(50), 0.0, 0.0)
+scene.collection.objects.link(cam)
+scene.camera = cam
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
+"""
+
+
+@pytest.fixture
+def popping_scene(tmp_path, home):
+    path = tmp_path / "popping.blend"
+    made = subprocess.run([sys.executable, "-c", MAKE_POPPING_SCENE, str(path)], capture_output=True, text=True,
+                          env={"HOME": str(home), "PATH": "/usr/bin:/bin"})
+    assert made.returncode == 0, made.stderr
+    return path
+
+
+def test_lights_switched_by_culling_are_caught_as_popping(tmp_path, home, popping_scene):
+    out = tmp_path / "culled"
+    run = batch(popping_scene, "--out", out, "--frames", "all", "--cull-tolerance", "0.1", "--jitter-tolerance",
+                "0.01", home=home)
+    assert run.returncode == 3, run.stdout + run.stderr
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["jitter"]["popping_frames"], "the light crossing its attenuation cull pops"
+    assert "POPPING" in run.stdout
+
+
+def test_a_stable_animation_passes(tmp_path, home, popping_scene):
+    out = tmp_path / "stable"
+    run = batch(popping_scene, "--out", out, "--frames", "all", "--no-local-lighting", "--jitter-tolerance", "0.01",
+                home=home)
+    assert run.returncode == 0, run.stdout + run.stderr
+    stats = json.loads((out / "stats.json").read_text())
+    assert stats["jitter"]["passed"] is True and not stats["jitter"]["popping_frames"]
+    assert stats["jitter"]["frames_checked"] == 7
+
+
+@pytest.mark.parametrize("args,message", [
+    (["{missing}", "--out", "{out}"], "no such .blend file"),
+    (["{corrupt}", "--out", "{out}"], "cannot open it"),
+    (["{scene}", "--out", "{out}", "--colour", "red"], "unrecognized arguments"),
+    (["{scene}"], "--out"),
+    (["{scene}", "--out", "{out}", "--frames", "3-1"], "runs backwards"),
+    (["{scene}", "--out", "{out}", "--frames", "one"], "not a frame number"),
+    (["{scene}", "--out", "{out}", "--distance", "0"], "settings.sample_distance"),
+    (["{scene}", "--out", "{out}", "--threshold", "-1"], "settings.threshold"),
+    (["{scene}", "--out", "{out}", "--mode", "gouraud"], "invalid choice"),
+    (["{scene}", "--out", "{out}", "--resolution-percent", "0"], "--resolution-percent"),
+    (["{scene}", "--out", "{file}"], "not a folder"),
+    (["{nocamera}", "--out", "{out}"], "no camera"),
+    (["{scene}", "--out", "{out}", "--merge-only"], "no rendered frames"),
+])
+def test_bad_input_exits_two_with_one_clear_line(tmp_path, home, args, message):
+    corrupt = tmp_path / "corrupt.blend"
+    corrupt.write_bytes(b"BLENDER-v300 this is not a blend file")
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    nocamera = tmp_path / "nocamera.blend"
+    if "{nocamera}" in args:
+        made = subprocess.run([sys.executable, "-c", "import bpy, sys; bpy.ops.wm.read_factory_settings(use_empty=True);"
+                               "bpy.ops.mesh.primitive_cube_add(); bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])",
+                               str(nocamera)], capture_output=True, env={"HOME": str(home), "PATH": "/usr/bin:/bin"})
+        assert made.returncode == 0
+    values = {"missing": tmp_path / "missing.blend", "corrupt": corrupt, "scene": ANIMATED, "out": tmp_path / "out",
+              "file": a_file, "nocamera": nocamera}
+    run = batch(*[a.format(**values) for a in args], home=home)
+    assert run.returncode == 2
+    lines = error_lines(run)
+    assert len(lines) == 1 and lines[0].startswith("batch.py: error:") and message in lines[0], run.stderr
+    assert "Traceback" not in run.stdout + run.stderr
+    assert not (tmp_path / "out" / "stats.json").exists()

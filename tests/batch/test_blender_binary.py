@@ -1,0 +1,65 @@
+"""The real `blender -b` path, with Debian's Blender 3.4 (its scenes built inside it: it cannot open
+files saved by 5.x). build.py's setup installs it with apt."""
+
+import json
+import os
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+BLENDER = shutil.which("blender")
+REGISTER = f"import sys; sys.path.insert(0, {str(ROOT)!r}); import addon; addon.register()"
+
+
+def blender(*args, home, timeout=600):
+    assert BLENDER, "Debian's blender is not installed: `python3 build.py setup` installs it with apt"
+    return subprocess.run([BLENDER, "-b", *map(str, args)], capture_output=True, text=True, timeout=timeout,
+                          env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+
+
+@pytest.fixture(scope="module")
+def scene_34(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("blender34")
+    home = folder / "home"
+    home.mkdir()
+    made = blender("--python", ROOT / "blend_scenes" / "make_scenes.py", "--", "--out", folder, "animated_lights",
+                   home=home)
+    assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
+    return folder / "animated_lights.blend", home
+
+
+def test_batch_tool_runs_in_blender_34(scene_34, tmp_path):
+    scene, home = scene_34
+    assert "Blender 3.4" in blender("--version", home=home).stdout
+    out = tmp_path / "out"
+    run = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", out, "--frames", "1-3",
+                  "--jitter-tolerance", "0.5", "--resolution-percent", "25", home=home)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert len([l for l in run.stdout.splitlines() if l.startswith("[")]) == 3
+    stats = json.loads((out / "stats.json").read_text())
+    assert [f["frame"] for f in stats["frames"]] == [1, 2, 3] and stats["jitter"]["passed"] is True
+    for n in (1, 2, 3):
+        assert (out / f"{n:04d}.png").is_file() and (out / f"{n:04d}.exr").is_file()
+
+
+def test_exit_statuses_in_blender_34(scene_34, tmp_path):
+    scene, home = scene_34
+    failed = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", tmp_path / "a", "--frames", "1-2",
+                     "--jitter-tolerance", "1e-7", "--resolution-percent", "25", home=home)
+    assert failed.returncode == 3 and (tmp_path / "a" / "stats.json").is_file()
+    bad = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", tmp_path / "b", "--distance", "-1",
+                  home=home)
+    assert bad.returncode == 2
+    ours = [l for l in bad.stderr.splitlines() if l.startswith("batch.py")]
+    assert len(ours) == 1 and "settings.sample_distance" in ours[0]
+
+
+def test_engine_renders_an_animation_through_blenders_own_output(scene_34, tmp_path):
+    scene, home = scene_34
+    run = blender(scene, "--python-expr", REGISTER, "-E", "ADAPTIVE_SAMPLE_SHADING", "-o", tmp_path / "frame_####",
+                  "-F", "PNG", "-s", "1", "-e", "2", "-a", home=home)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert sorted(p.name for p in tmp_path.glob("frame_*.png")) == ["frame_0001.png", "frame_0002.png"]

@@ -11,7 +11,7 @@ frame in DIR. Frames already in DIR with the same settings are kept, so a killed
 on disjoint chunks of frames merge into one stats.json.
 
 Exit status: 0 done; 2 bad input or settings (one line on stderr); 3 the jitter check failed (the
-report is still written).
+report is still written); 1 an internal error (with its traceback).
 """
 
 from __future__ import annotations
@@ -252,6 +252,13 @@ def main() -> int:
     except KeyboardInterrupt:
         print("batch.py: interrupted; the frames already written are kept", file=sys.stderr, flush=True)
         return 130
+    except Exception:  # a bug, not bad input: say so, and never let Blender exit 0 after it
+        import traceback
+
+        traceback.print_exc()
+        print("batch.py: internal error (the traceback above); the frames already written are kept",
+              file=sys.stderr, flush=True)
+        return 1
 
 
 if __name__ == "__main__":

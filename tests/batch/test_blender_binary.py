@@ -1,8 +1,10 @@
 """The real `blender -b` path, with Debian's Blender 3.4 (its scenes built inside it: it cannot open
-files saved by 5.x). build.py's setup installs it with apt."""
+files saved by 5.x). build.py's setup installs it with apt.
+
+Debian's Blender takes its Python home from the first python3 on PATH, so a pyenv or virtual
+environment there would hand it a foreign standard library: these runs get the system PATH."""
 
 import json
-import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -11,13 +13,14 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 BLENDER = shutil.which("blender")
+SYSTEM_PATH = "/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
 REGISTER = f"import sys; sys.path.insert(0, {str(ROOT)!r}); import addon; addon.register()"
 
 
 def blender(*args, home, timeout=600):
     assert BLENDER, "Debian's blender is not installed: `python3 build.py setup` installs it with apt"
     return subprocess.run([BLENDER, "-b", *map(str, args)], capture_output=True, text=True, timeout=timeout,
-                          env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+                          env={"HOME": str(home), "PATH": SYSTEM_PATH})
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +28,7 @@ def scene_34(tmp_path_factory):
     folder = tmp_path_factory.mktemp("blender34")
     home = folder / "home"
     home.mkdir()
-    made = blender("--python", ROOT / "blend_scenes" / "make_scenes.py", "--", "--out", folder, "animated_lights",
+    made = blender("--python-exit-code", "1", "--python", ROOT / "blend_scenes" / "make_scenes.py", "--", "--out", folder, "animated_lights",
                    home=home)
     assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
     return folder / "animated_lights.blend", home

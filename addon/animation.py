@@ -131,6 +131,10 @@ def finished(out: Path, number: int, settings: dict) -> bool:
     return same and all((out / f"{name}{suffix}").exists() for suffix in (".png", "_classes.png", ".exr"))
 
 
+def load_record(out: Path, number: int) -> dict:
+    return json.loads((out / RECORDS / f"{stem(number)}.json").read_text())["record"]
+
+
 def load_records(out: Path):
     """(settings, {frame: record}, {frame: time_ms}) of every frame in the folder."""
     folder = out / RECORDS

@@ -20,7 +20,6 @@ import argparse
 import importlib
 import os
 import sys
-import time
 from pathlib import Path
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_JITTER = 0, 2, 3
@@ -172,55 +171,33 @@ def run(argv: list[str], blender_binary: bool) -> int:
     elif not bpy.data.filepath:
         raise BadInput("no .blend file was opened: run blender -b SCENE.blend --python addon/batch.py -- --out DIR")
     extraction = importlib.import_module(f"{pkg.__name__}.extraction")
+    sequence = importlib.import_module(f"{pkg.__name__}.sequence")
 
     scene = bpy.context.scene
     if args.resolution_percent is not None:
         scene.render.resolution_percentage = args.resolution_percent
     frames = parse_frames(args.frames, scene.frame_start, scene.frame_end, scene.frame_current)
-    popping = args.jitter_tolerance is not None and settings["local_lighting"]
-    # What the files in `out` depend on; a frame rendered with other settings is never reused.
-    file_settings = {**settings, "reference": args.reference, "popping": popping,
-                     "resolution_percent": scene.render.resolution_percentage,
-                     "scene": Path(bpy.data.filepath).name}
     out.mkdir(parents=True, exist_ok=True)
     image_files = importlib.import_module(f"{pkg.__name__}.image_files")
     stale = image_files.remove_stale_partials(out) + image_files.remove_stale_partials(out / animation.RECORDS)
     if stale:
         print(f"batch.py: removed {stale} unfinished file(s) a stopped run left in {out}", flush=True)
 
-    def render(number):
-        scene.frame_set(number)
-        depsgraph = bpy.context.evaluated_depsgraph_get()
-        try:
-            scene_dict, report = extraction.export_scene(depsgraph)
-        except extraction.ExportError as e:
-            raise BadInput(f"{Path(bpy.data.filepath).name}: {e}") from None
-        frame = frame_mod.shade_frame(scene_dict, settings, reference=args.reference)
-        unculled = core.render(scene_dict, {**settings, "local_lighting": False})["image"] if popping else None
-        return frame, animation.pair_images(frame, unculled), report
-
-    done_pairs = {}
-    print(f"batch.py: {Path(bpy.data.filepath).name}, {len(frames)} frame(s) "
-          f"{frames[0]}..{frames[-1]} into {out}", flush=True)
+    run_of = sequence.FrameSequence(scene, out, settings, reference=args.reference,
+                                    popping=args.jitter_tolerance is not None, overwrite=args.overwrite)
+    name = Path(bpy.data.filepath).name
+    print(f"batch.py: {name}, {len(frames)} frame(s) {frames[0]}..{frames[-1]} into {out}", flush=True)
     for index, number in enumerate(frames, 1):
-        if not args.overwrite and animation.finished(out, number, file_settings):
-            done_pairs[number] = animation.read_pair_images(out, number, file_settings)
+        try:
+            done = run_of.render_frame(index, number)
+        except extraction.ExportError as e:
+            raise BadInput(f"{name}: {e}") from None
+        if done.kept:
             print(f"[{index}/{len(frames)}] frame {number}: already in {out} with these settings, kept", flush=True)
             continue
-        started = time.perf_counter()
-        frame, current, report = render(number)
-        for warning in report.warnings:
+        for warning in done.warnings:
             print(f"  frame {number}: {warning}", flush=True)
-        previous = None
-        if args.reference and number - 1 >= scene.frame_start:
-            previous = done_pairs.get(number - 1) or animation.read_pair_images(out, number - 1, file_settings)
-            if previous is None:  # a chunk's first frame: its predecessor belongs to another chunk
-                previous = render(number - 1)[1]
-        record, flicker, popping_map = animation.frame_record(number, frame, current, previous)
-        time_ms = dict(frame.result["stats"]["time_ms"], wall=1000 * (time.perf_counter() - started))
-        animation.write_frame(out, number, frame, current, record, file_settings, flicker, popping_map, time_ms)
-        done_pairs = {number: current}
-        print(describe(number, index, len(frames), record, time_ms["wall"]), flush=True)
+        print(describe(number, index, len(frames), done.record, done.wall_ms), flush=True)
     return finish(animation, out, args.jitter_tolerance)
 
 

@@ -1,13 +1,18 @@
 """Operators (uses bpy): adaptive_shading.render_frame renders the current frame into the four Image
-Editor images of SPEC 11 and stores its stats in scene.adaptive_shading.stats."""
+Editor images of SPEC 11 and stores its stats in scene.adaptive_shading.stats; render_animation and
+jitter_check render the frame range into a folder, as the batch tool does, and show per-frame stats."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import bpy
 
-from . import images
+from . import animation, images
 from .extraction import ExportError, export_scene
 from .frame import add_reference, shade_frame
+from .sequence import FrameSequence
 
 
 def frame_stages(context, props):
@@ -105,7 +110,204 @@ class ADAPTIVE_SHADING_OT_render_frame(bpy.types.Operator):
             context.workspace.status_text_set(None)
 
 
-CLASSES = (ADAPTIVE_SHADING_OT_render_frame,)
+PLOT_IMAGE = "Adaptive Shading Frame Stats"
+
+
+def animation_folder(props) -> Path:
+    path = props.animation_output
+    if path.startswith("//") and not bpy.data.filepath:
+        raise ExportError("Save the .blend file first, or set an absolute Animation Output folder")
+    return Path(bpy.path.abspath(path))
+
+
+def clear_folder(out: Path) -> None:
+    """Removes what an earlier run of ours left in the folder (and nothing else)."""
+    if not out.is_dir():
+        return
+    frame_file = re.compile(r"^-?\d+(_classes)?\.(png|exr|json)$")
+    for path in list(out.glob("*")) + list((out / animation.RECORDS).glob("*.json")):
+        ours = frame_file.match(path.name) or path.name in (
+            "stats.json", "stats.csv", "stats.png", "timings.json", "flicker_worst.png")
+        if path.is_file() and ours:
+            path.unlink()
+
+
+def show_animation_stats(context, props, out: Path, stats: dict) -> None:
+    props.frames.clear()
+    for record in stats["frames"]:
+        item = props.frames.add()
+        item.frame = record["frame"]
+        item.sampled_fraction = record["sampled_fraction"]
+        item.cost_ratio = record["cost_ratio"]
+        item.mean_error = record.get("mean_error") or 0.0
+        item.max_error = record.get("max_error") or 0.0
+        item.has_flicker = record.get("flicker_p99") is not None
+        item.flicker_p99 = record.get("flicker_p99") or 0.0
+        item.popping = bool(record.get("popping"))
+    plot = out / "stats.png"
+    if plot.exists():
+        image = bpy.data.images.get(PLOT_IMAGE)
+        if image is None:
+            image = bpy.data.images.load(str(plot))
+            image.name = PLOT_IMAGE
+        else:
+            image.filepath = str(plot)
+            image.reload()
+        image.colorspace_settings.name = "sRGB"
+
+
+class FrameRangeRun:
+    """What render_animation and jitter_check share: the frame range into the Animation Output folder,
+    a frame per timer tick when invoked (Esc stops and keeps the frames done), all at once when executed."""
+
+    bl_options = {"REGISTER"}
+    jitter = False  # jitter_check renders with the reference and popping analysis, and judges
+    _timer = None
+
+    def _start(self, context):
+        props = context.scene.adaptive_shading
+        self.out = animation_folder(props)
+        clear_folder(self.out)
+        self.scene = context.scene
+        self.frame_before = self.scene.frame_current
+        self.numbers = list(range(self.scene.frame_start, self.scene.frame_end + 1, self.scene.frame_step))
+        self.sequence = FrameSequence(self.scene, self.out, props.core_settings(),
+                                      reference=props.reference or self.jitter, popping=self.jitter, overwrite=True)
+        self.position = 0
+
+    def _step(self, context) -> bool:
+        """Renders the next frame; False when all are done."""
+        if self.position >= len(self.numbers):
+            return False
+        number = self.numbers[self.position]
+        self.position += 1
+        done = self.sequence.render_frame(self.position, number)
+        for warning in done.warnings:
+            self.report({"WARNING"}, f"frame {number}: {warning}")
+        return True
+
+    def _finish(self, context, cancelled=False):
+        props = context.scene.adaptive_shading
+        self.scene.frame_set(self.frame_before)
+        if self.position == 0:
+            return
+        tolerance = props.jitter_tolerance if self.jitter else None
+        stats = animation.merge(self.out, tolerance)
+        show_animation_stats(context, props, self.out, stats)
+        done = f"{stats['summary']['frames']} frame(s) in {self.out}"
+        if cancelled:
+            self.report({"WARNING"}, f"Stopped: {done} kept")
+        if self.jitter:
+            jitter = stats["jitter"]
+            props.jitter_passed = bool(jitter["passed"]) and not cancelled
+            worst = jitter["worst_frames"][0] if jitter["worst_frames"] else None
+            worst_text = f"; worst frame {worst['frame']} at {255 * worst['flicker_p99']:.2f}/255" if worst else ""
+            if jitter["passed"]:
+                props.jitter_verdict = (f"Passed: 99th-percentile flicker within {255 * tolerance:.2f}/255 over "
+                                        f"{jitter['frames_checked']} frame pairs{worst_text}")
+            else:
+                props.jitter_verdict = (f"Failed: frames {jitter['frames_over_tolerance']} over "
+                                        f"{255 * tolerance:.2f}/255{worst_text}")
+            if jitter["popping_frames"]:
+                props.jitter_verdict += f"; popping in frames {jitter['popping_frames']}"
+            self.report({"INFO"} if props.jitter_passed else {"WARNING"}, props.jitter_verdict)
+        elif not cancelled:
+            self.report({"INFO"}, f"Rendered {done}")
+
+    def execute(self, context):
+        wm = context.window_manager
+        try:
+            self._start(context)
+            wm.progress_begin(0, len(self.numbers))
+            while self._step(context):
+                wm.progress_update(self.position)
+            self._finish(context)
+        except (ExportError, ValueError, animation.OutputError) as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        return {"FINISHED"}
+
+    def invoke(self, context, event):
+        try:
+            self._start(context)
+        except ExportError as e:
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+        wm = context.window_manager
+        wm.progress_begin(0, len(self.numbers))
+        self._timer = wm.event_timer_add(0.01, window=context.window)
+        wm.modal_handler_add(self)
+        return {"RUNNING_MODAL"}
+
+    def modal(self, context, event):
+        wm = context.window_manager
+        if event.type == "ESC":
+            self._stop(context)
+            self._finish(context, cancelled=True)
+            return {"CANCELLED"}
+        if event.type != "TIMER":
+            return {"PASS_THROUGH"}
+        try:
+            if self._step(context):
+                wm.progress_update(self.position)
+                context.workspace.status_text_set(
+                    f"Adaptive Sample Shading: frame {self.position}/{len(self.numbers)} (Esc to stop)")
+                return {"RUNNING_MODAL"}
+            self._stop(context)
+            self._finish(context)
+            return {"FINISHED"}
+        except (ExportError, ValueError, animation.OutputError) as e:
+            self._stop(context)
+            self.report({"ERROR"}, str(e))
+            return {"CANCELLED"}
+
+    def _stop(self, context):
+        wm = context.window_manager
+        if self._timer is not None:
+            wm.event_timer_remove(self._timer)
+            self._timer = None
+        wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+
+
+class ADAPTIVE_SHADING_OT_render_animation(FrameRangeRun, bpy.types.Operator):
+    """Render the scene's frame range with Adaptive Sample Shading into the Animation Output folder,
+    with per-frame stats, errors and flicker (Esc stops and keeps the frames already done)"""
+
+    bl_idname = "adaptive_shading.render_animation"
+    bl_label = "Render Animation (Adaptive Shading)"
+
+
+class ADAPTIVE_SHADING_OT_jitter_check(FrameRangeRun, bpy.types.Operator):
+    """Check the frame range for flicker, popping and crawling under moving lights against per-pixel
+    Phong; the verdict appears in the Image Editor sidebar"""
+
+    bl_idname = "adaptive_shading.jitter_check"
+    bl_label = "Jitter Check (Adaptive Shading)"
+    jitter = True
+
+
+class ADAPTIVE_SHADING_OT_show_image(bpy.types.Operator):
+    """Show one of the add-on's images in the Image Editor"""
+
+    bl_idname = "adaptive_shading.show_image"
+    bl_label = "Show Image"
+    name: bpy.props.StringProperty()
+
+    def execute(self, context):
+        image = bpy.data.images.get(self.name)
+        if image is None:
+            self.report({"ERROR"}, f"No image named '{self.name}'")
+            return {"CANCELLED"}
+        images.show_in_image_editors(context, image)
+        return {"FINISHED"}
+
+
+CLASSES = (ADAPTIVE_SHADING_OT_render_frame, ADAPTIVE_SHADING_OT_render_animation, ADAPTIVE_SHADING_OT_jitter_check,
+           ADAPTIVE_SHADING_OT_show_image)
 
 
 def register():

@@ -6,6 +6,7 @@ from __future__ import annotations
 import bpy
 
 from .engine import AdaptiveShadingRenderEngine
+from .operators import PLOT_IMAGE
 
 ENGINE = AdaptiveShadingRenderEngine.bl_idname
 SETTING_NAMES = ("mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
@@ -132,8 +133,51 @@ class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
                        f"interpolation {stats.time_interpolation_ms:.1f}")
 
 
+class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
+        row = layout.row(align=True)
+        row.label(text=str(item.frame))
+        row.label(text=f"{100 * item.sampled_fraction:.1f} %")
+        row.label(text=f"x{item.cost_ratio:.1f}")
+        row.label(text=f"{255 * item.mean_error:.2f}")
+        row.label(text=f"{255 * item.flicker_p99:.2f}" if item.has_flicker else "-")
+        row.label(text="", icon="ERROR" if item.popping else "BLANK1")
+
+
+class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
+    bl_label = "Animation"
+    bl_space_type = "IMAGE_EDITOR"
+    bl_region_type = "UI"
+    bl_category = "Adaptive Shading"
+    bl_parent_id = "IMAGE_PT_adaptive_shading"
+
+    def draw(self, context):
+        props = context.scene.adaptive_shading
+        layout = self.layout
+        layout.prop(props, "animation_output")
+        row = layout.row(align=True)
+        row.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
+        row.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
+        layout.prop(props, "jitter_tolerance")
+        if props.jitter_verdict:
+            box = layout.box()
+            box.label(text="Jitter check", icon="CHECKMARK" if props.jitter_passed else "ERROR")
+            for line in props.jitter_verdict.split("; "):
+                box.label(text=line)
+        if len(props.frames):
+            header = layout.row(align=True)
+            for title in ("Frame", "Sampled", "Cost", "Err/255", "Flicker", ""):
+                header.label(text=title)
+            layout.template_list("ADAPTIVE_SHADING_UL_frames", "", props, "frames", props, "frames_index", rows=6)
+            plot = bpy.data.images.get(PLOT_IMAGE)
+            if plot is not None:
+                layout.template_icon(icon_value=plot.preview_ensure().icon_id, scale=10.0)
+                layout.operator("adaptive_shading.show_image", text="Show the Plot", icon="IMAGE_DATA").name = PLOT_IMAGE
+
+
 CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light,
-           IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_stats)
+           IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
+           IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels for materials, lights, world, camera and output show only for the engines
 # they list; list this one too, so artists keep their usual controls.

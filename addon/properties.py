@@ -6,11 +6,14 @@ from __future__ import annotations
 import json
 
 import bpy
-from bpy.props import (BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
 from . import material_mapping
 from .image_files import json_safe
+
+# Blender 5 wants a path property to say that it takes "//" (relative to the .blend).
+BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (5, 0, 0) else set()
 
 MODES = [("phong", "Per-Pixel Phong", "Light every pixel: the reference"),
          ("adaptive_1d", "Adaptive 1D", "Edge, regular and adaptive samples along each scanline span"),
@@ -67,6 +70,19 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
         self.valid = True
 
 
+class AdaptiveShadingFrame(bpy.types.PropertyGroup):
+    """One frame of the latest animation run, for the sidebar's table."""
+
+    frame: IntProperty(name="Frame")
+    sampled_fraction: FloatProperty(name="Sampled", subtype="FACTOR")
+    cost_ratio: FloatProperty(name="Cost Ratio")
+    mean_error: FloatProperty(name="Mean Error")
+    max_error: FloatProperty(name="Max Error")
+    flicker_p99: FloatProperty(name="Flicker p99")
+    has_flicker: BoolProperty()
+    popping: BoolProperty(name="Popping")
+
+
 class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     """Named like the core's settings (SPEC 7)."""
 
@@ -94,6 +110,17 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
                                    description="How strongly the sample classes cover the result in the Samples image")
     stats: PointerProperty(type=AdaptiveShadingStats)
+    animation_output: StringProperty(name="Animation Output", subtype="DIR_PATH", default="//adaptive_shading/",
+                                     options=BLEND_RELATIVE,
+                                     description="Folder for render_animation and jitter_check: frames, stats.json, "
+                                                 "stats.csv and stats.png (as the batch tool writes them)")
+    jitter_tolerance: FloatProperty(name="Jitter Tolerance", default=2.0 / 255.0, min=0.0, max=1.0, precision=4,
+                                    description="The jitter check fails where a frame's 99th-percentile flicker "
+                                                "exceeds this")
+    frames: CollectionProperty(type=AdaptiveShadingFrame)
+    frames_index: IntProperty()
+    jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")
+    jitter_passed: BoolProperty(name="Jitter Check Passed")
 
     def core_settings(self) -> dict:
         """The settings dict of SPEC 7."""
@@ -120,7 +147,7 @@ class AdaptiveShadingLight(bpy.types.PropertyGroup):
                                      description="k0, k1, k2: intensity falls as 1 / (k0 + k1 d + k2 d^2)")
 
 
-CLASSES = (AdaptiveShadingStats, AdaptiveShadingSettings, AdaptiveShadingMaterial, AdaptiveShadingLight)
+CLASSES = (AdaptiveShadingStats, AdaptiveShadingFrame, AdaptiveShadingSettings, AdaptiveShadingMaterial, AdaptiveShadingLight)
 
 
 def register():

@@ -1,0 +1,89 @@
+"""Rendering a sequence of frames into an output folder (uses bpy): the batch tool and the
+render_animation and jitter_check operators share it."""
+
+from __future__ import annotations
+
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import bpy
+
+from . import animation
+from .extraction import export_scene
+from .frame import core, shade_frame
+
+
+def _file_digest(path: str) -> str | None:
+    """The saved .blend's content hash: frames rendered from another version of it are not reused."""
+    if not path or not Path(path).is_file():
+        return None
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@dataclass
+class FrameDone:
+    index: int          # 1-based position in the sequence
+    number: int         # the frame number
+    record: dict
+    wall_ms: float
+    kept: bool = False  # already in the folder with the same settings
+    warnings: list = field(default_factory=list)
+
+
+class FrameSequence:
+    """Frames of `scene` rendered into `out`. With `reference`, each frame also gets per-pixel Phong, its
+    errors and the flicker of its pair with the previous frame; with `popping`, the frame is also
+    rendered with local lighting off, to tell jumps that local light analysis causes."""
+
+    def __init__(self, scene, out: Path, settings: dict, reference: bool, popping: bool, overwrite: bool = False):
+        self.scene = scene
+        self.out = Path(out)
+        self.settings = settings
+        self.reference = reference
+        self.popping = popping and settings.get("local_lighting", True)
+        self.overwrite = overwrite
+        # What the files in `out` depend on; a frame rendered with other settings is never reused.
+        self.file_settings = {**settings, "reference": reference, "popping": self.popping,
+                              "resolution_percent": scene.render.resolution_percentage,
+                              "scene": Path(bpy.data.filepath).name if bpy.data.filepath else scene.name,
+                              "scene_sha256": _file_digest(bpy.data.filepath)}
+        self._last = {}
+
+    def _render(self, number):
+        self.scene.frame_set(number)
+        scene_dict, report = export_scene(bpy.context.evaluated_depsgraph_get())
+        frame = shade_frame(scene_dict, self.settings, reference=self.reference)
+        unculled = None
+        if self.popping:
+            unculled = core().render(scene_dict, {**self.settings, "local_lighting": False})["image"]
+        return frame, animation.pair_images(frame, unculled), report
+
+    def _previous(self, number):
+        if not self.reference or number - 1 < self.scene.frame_start:
+            return None
+        previous = self._last.get(number - 1) or animation.read_pair_images(self.out, number - 1, self.file_settings)
+        if previous is None:  # a chunk's first frame: its predecessor belongs to another chunk
+            previous = self._render(number - 1)[1]
+        return previous
+
+    def render_frame(self, index: int, number: int) -> FrameDone:
+        if not self.overwrite and animation.finished(self.out, number, self.file_settings):
+            self._last = {number: animation.read_pair_images(self.out, number, self.file_settings)}
+            record = animation.load_record(self.out, number)
+            return FrameDone(index, number, record, 0.0, kept=True)
+        started = time.perf_counter()
+        frame, current, report = self._render(number)
+        previous = self._previous(number)
+        record, flicker, popping = animation.frame_record(number, frame, current, previous)
+        wall_ms = 1000 * (time.perf_counter() - started)
+        time_ms = dict(frame.result["stats"]["time_ms"], wall=wall_ms)
+        self.out.mkdir(parents=True, exist_ok=True)
+        animation.write_frame(self.out, number, frame, current, record, self.file_settings, flicker, popping, time_ms)
+        self._last = {number: current}
+        return FrameDone(index, number, record, wall_ms, warnings=list(report.warnings))

@@ -66,3 +66,44 @@ def test_engine_renders_an_animation_through_blenders_own_output(scene_34, tmp_p
                   "-F", "PNG", "-s", "1", "-e", "2", "-a", home=home)
     assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
     assert sorted(p.name for p in tmp_path.glob("frame_*.png")) == ["frame_0001.png", "frame_0002.png"]
+
+
+def flamenco_tasks(settings):
+    """The tasks Flamenco would compile from addon/farm/adaptive_shading_batch.js (run in Node.js)."""
+    node = shutil.which("node")
+    assert node, "Node.js runs the Flamenco job type's compiler"
+    compiled = subprocess.run([node, str(Path(__file__).parent / "flamenco_harness.js"),
+                               str(ROOT / "addon" / "farm" / "adaptive_shading_batch.js"), json.dumps(settings)],
+                              capture_output=True, text=True, check=True)
+    return json.loads(compiled.stdout)
+
+
+def command_line(command):
+    p = command["parameters"]
+    exe = [BLENDER if p["exe"] == "{blender}" else p["exe"]]
+    if command["type"] == "blender-render":
+        return exe + p["exeArgs"].split() + p["argsBefore"] + [p["blendfile"]] + p["args"]
+    assert command["type"] == "exec"
+    return exe + p["args"]
+
+
+def test_flamenco_job_type_chunks_merge_into_one_full_run(scene_34, tmp_path):
+    scene, home = scene_34
+    settings = {"blender_cmd": "{blender}", "blendfile": str(scene), "frames": "1-6", "chunk_size": 2,
+                "batch_script": str(ROOT / "addon" / "batch.py"), "output_dir": str(tmp_path / "farm"),
+                "mode": "adaptive_1d", "sample_distance": 16, "threshold": 0.085, "span": "triangle",
+                "reference": True, "resolution_percent": 25, "jitter_tolerance": 0.5}
+    tasks = flamenco_tasks(settings)
+    chunks, merge = tasks[:-1], tasks[-1]
+    assert len(chunks) == 3 and merge["dependencies"] == [t["name"] for t in chunks]
+    for task in reversed(chunks):  # workers finish in any order
+        run = subprocess.run(command_line(task["commands"][0]), capture_output=True, text=True,
+                             env={"HOME": str(home), "PATH": SYSTEM_PATH}, timeout=600)
+        assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    merged = subprocess.run(command_line(merge["commands"][0]), capture_output=True, text=True,
+                            env={"HOME": str(home), "PATH": SYSTEM_PATH}, timeout=600)
+    assert merged.returncode == 0, merged.stdout[-2000:] + merged.stderr[-2000:]
+    direct = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", tmp_path / "direct", "--frames",
+                     "1-6", "--jitter-tolerance", "0.5", "--resolution-percent", "25", home=home)
+    assert direct.returncode == 0
+    assert (tmp_path / "farm" / "stats.json").read_bytes() == (tmp_path / "direct" / "stats.json").read_bytes()

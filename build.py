@@ -235,10 +235,27 @@ def test(pytest_args: list[str]) -> int:
 
 
 def demo() -> int:
+    """blend_scenes/sphere_4lights.blend through the add-on's batch tool (bpy 5.3), with the reference."""
+    import json
+
     setup()
     build()
-    primary = RUNTIMES[0]
-    return subprocess.run([primary.python, "-m", "addon.demo", "--out", ROOT / "out" / "demo"], cwd=ROOT).returncode
+    out = ROOT / "out" / "demo"
+    scene = ROOT / "blend_scenes" / "sphere_4lights.blend"
+    env = dict(os.environ, HOME=str(ROOT / "build" / "blender-home"))
+    (ROOT / "build" / "blender-home").mkdir(parents=True, exist_ok=True)
+    batch = subprocess.run([RUNTIMES[0].python, ROOT / "addon" / "batch.py", scene, "--out", out, "--reference",
+                            "--overwrite"], cwd=ROOT, env=env)
+    if batch.returncode != 0:
+        return batch.returncode
+    frame = json.loads((out / "stats.json").read_text())["frames"][0]
+    number = f"{frame['frame']:04d}"
+    shutil.copyfile(out / f"{number}.png", out / "result.png")
+    shutil.copyfile(out / f"{number}_classes.png", out / "classes.png")
+    print(f"demo: {scene.name} {frame['width']}x{frame['height']}: sampled {100 * frame['sampled_fraction']:.2f} %, "
+          f"cost ratio {frame['cost_ratio']:.2f}, mean error {255 * frame['mean_error']:.2f}/255 -> "
+          f"{(out / 'result.png').relative_to(ROOT)}, classes.png, stats.json")
+    return 0
 
 
 def manifest_version() -> str:

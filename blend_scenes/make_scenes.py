@@ -32,11 +32,11 @@ import addon  # noqa: E402  (registers the engine so the scenes can select it)
 RESOLUTION = (640, 480)
 
 
-def reset():
+def reset(resolution=RESOLUTION):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     scene.render.engine = "ADAPTIVE_SAMPLE_SHADING"
-    scene.render.resolution_x, scene.render.resolution_y = RESOLUTION
+    scene.render.resolution_x, scene.render.resolution_y = resolution
     scene.render.resolution_percentage = 100
     scene.frame_start = scene.frame_end = scene.frame_current = 1
     world = bpy.data.worlds.new("World")
@@ -137,14 +137,14 @@ def camera(location, target, lens=50.0):
 
 
 def sphere_4lights():
-    scene = reset()
+    scene = reset((1280, 720))
     shiny = material("Shiny", (0.55, 0.55, 0.6), roughness=0.35, specular=0.8)
     sphere("Sphere", (0, 0, 0), 1.0, shiny)
     light("Red", "POINT", (3.0, -3.0, 2.5), 700, (1.0, 0.45, 0.4))
     light("Green", "POINT", (-3.0, -2.5, 2.0), 650, (0.45, 1.0, 0.5))
     light("Blue", "SPOT", (0.0, -3.0, -3.0), 900, (0.45, 0.5, 1.0), aim=(0, 0, 0), spot_degrees=50)
     light("Sun", "SUN", (0, 0, 5), 1.2, (1.0, 1.0, 0.9), aim=(0.3, 1.0, -0.2))
-    camera((0, -4.2, 0), (0, 0, 0), lens=50)
+    camera((0, -4.6, 0), (0, 0, 0), lens=50)
     return scene
 
 

@@ -245,12 +245,12 @@ ass::Settings read_settings(const py::handle& obj) {
     return s;
 }
 
-// Hands a vector's buffer to numpy without copying.
+// Hands a buffer to numpy without copying; numpy frees it.
 template <typename T>
-py::array to_numpy(std::vector<T>&& data, std::vector<py::ssize_t> shape) {
-    auto* owner = new std::vector<T>(std::move(data));
-    py::capsule free_when_done(owner, [](void* p) { delete static_cast<std::vector<T>*>(p); });
-    return py::array_t<T>(shape, owner->data(), free_when_done);
+py::array to_numpy(ass::Buffer<T>&& data, std::vector<py::ssize_t> shape) {
+    T* owned = data.release();
+    py::capsule free_when_done(owned, [](void* p) { delete[] static_cast<T*>(p); });
+    return py::array_t<T>(shape, owned, free_when_done);
 }
 
 py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
@@ -259,6 +259,7 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
     d["height"] = st.height;
     d["triangles"] = st.triangles;
     d["lights"] = st.lights;
+    d["visible_triangles"] = st.visible_triangles;
     d["covered_pixels"] = st.covered_pixels;
     d["edge_samples"] = st.edge_samples;
     d["regular_samples"] = st.regular_samples;

@@ -166,7 +166,8 @@ bool outside_specular_cone(double min_angle, double shininess, double specular_b
 
 }  // namespace
 
-LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, int threads) {
+LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
+                                     int threads) {
     LocalLighting ll;
     ll.light_count = int(scene.lights.size());
     const std::size_t triangle_count = scene.triangles.size();
@@ -174,7 +175,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     ll.masks.assign(triangle_count * light_count, component_all);
     ll.all_components.assign(triangle_count, 1);
     if (settings.highlight_guard) ll.highlight_possible.assign(triangle_count, 0);
-    if ((!settings.local_lighting && !settings.highlight_guard) || light_count == 0 || triangle_count == 0) return ll;
+    if ((!settings.local_lighting && !settings.highlight_guard) || light_count == 0 || visible.empty()) return ll;
     const bool cull = settings.local_lighting;
 
     const double tolerance = settings.cull_tolerance;
@@ -199,13 +200,15 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
         }
 
     constexpr int chunk = 4096;
-    const int chunks = int((triangle_count + chunk - 1) / chunk);
+    const std::size_t visible_count = visible.size();
+    const int chunks = int((visible_count + chunk - 1) / chunk);
     const int workers = std::max(1, std::min(threads, chunks));
     std::vector<CullCounts> counts(workers);
     parallel_for(chunks, workers, [&](int c, int worker) {
         CullCounts& cc = counts[worker];
-        const std::size_t begin = std::size_t(c) * chunk, end = std::min(triangle_count, begin + chunk);
-        for (std::size_t t = begin; t < end; ++t) {
+        const std::size_t begin = std::size_t(c) * chunk, end = std::min(visible_count, begin + chunk);
+        for (std::size_t v = begin; v < end; ++v) {
+            const std::size_t t = std::size_t(visible[v]);
             const Triangle& tri = scene.triangles[t];
             const TriangleFrame f = frame_of(tri, scene.camera);
             const std::size_t m = std::size_t(tri.material);

@@ -35,8 +35,10 @@ struct LocalLighting {
     std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
 };
 
-// With settings.local_lighting off, every component of every light stays on (the highlight guard
-// still gets its flags).
-LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, int threads);
+// Analyses the `visible` triangles (the others are never lit: their masks stay all on). With
+// settings.local_lighting off, every component of every light stays on (the highlight guard still
+// gets its flags).
+LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
+                                     int threads);
 
 }  // namespace ass

@@ -81,6 +81,7 @@ public:
             st.specular_evaluations += t.specular;
             st.adaptive_light_samples += t.adaptive_light_samples;
             st.outside_evaluations += t.outside;
+            st.all_components_pixels += t.all_components;
             for (int l = 0; l < ctx_.local.light_count; ++l) st.light_evaluations_per_light[l] += t.per_light[l];
             lighting += t.lighting_seconds;
             interpolation += t.interpolation_seconds;
@@ -158,23 +159,24 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     validate(settings);
     const int threads = resolve_thread_count(settings.threads);
 
-    const Scene scene = setup_scene(desc, settings.span == Span::surface);
+    const Scene scene = setup_scene(desc, settings.span == Span::surface, threads);
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
-    const LocalLighting local = analyse_local_lighting(scene, settings, threads);
-    const double local_ms = ms_since(stage);
-
-    stage = Clock::now();
     VisibilityBuffer vis = resolve_visibility(scene, threads);
     const double visibility_ms = ms_since(stage);
+
+    // Only triangles that show anywhere are ever lit, so only they are analysed.
+    stage = Clock::now();
+    const LocalLighting local = analyse_local_lighting(scene, settings, vis.visible, threads);
+    const double local_ms = ms_since(stage);
 
     const int width = vis.width, height = vis.height;
     result.width = width;
     result.height = height;
-    result.image.assign(std::size_t(width) * height * 3, 0.f);
-    result.sample_class.assign(std::size_t(width) * height, class_background);
+    result.image = Buffer<float>(std::size_t(width) * height * 3);  // every pixel is written by its row or tile
+    result.sample_class = Buffer<std::uint8_t>(std::size_t(width) * height);
 
     FrameContext ctx{scene, settings, local, vis};
     ctx.threshold = settings.threshold;
@@ -202,6 +204,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stats.height = height;
     stats.triangles = std::int64_t(scene.triangles.size());
     stats.lights = std::int64_t(scene.lights.size());
+    stats.visible_triangles = std::int64_t(vis.visible.size());
     stats.culled = local.culled;
     stats.subdivision_levels = ctx.levels;
     stats.guard_distance = ctx.guard_distance;
@@ -210,9 +213,6 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;
-
-    for (std::int32_t id : vis.triangle_id)
-        if (id >= 0 && local.all_components[std::size_t(id)]) ++stats.all_components_pixels;
 
     result.triangle_id = std::move(vis.triangle_id);
     stats.time_ms.total = ms_since(frame_start);

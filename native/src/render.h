@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "buffer.h"
 #include "local_lighting.h"
 #include "scene.h"
 #include "settings.h"
@@ -19,6 +20,7 @@ struct StageTimes {
 struct RenderStats {
     int width = 0, height = 0;
     std::int64_t triangles = 0, lights = 0;
+    std::int64_t visible_triangles = 0;  // triangles that show in some pixel: the ones analysed and lit
     std::int64_t covered_pixels = 0;
     std::int64_t edge_samples = 0, regular_samples = 0, adaptive_samples = 0, interpolated_pixels = 0;
     std::int64_t light_evaluations = 0;  // (sample, light) pairs lit
@@ -47,9 +49,9 @@ struct RenderStats {
 
 struct RenderResult {
     int width = 0, height = 0;
-    std::vector<float> image;              // height x width x 3, clamped to [0, 1]
-    std::vector<std::uint8_t> sample_class;  // height x width, SampleClass codes
-    std::vector<std::int32_t> triangle_id;   // height x width, -1 for background
+    Buffer<float> image;                // height x width x 3, clamped to [0, 1]
+    Buffer<std::uint8_t> sample_class;  // height x width, SampleClass codes
+    Buffer<std::int32_t> triangle_id;   // height x width, -1 for background
     RenderStats stats;
 };
 

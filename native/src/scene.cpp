@@ -1,5 +1,7 @@
 #include "scene.h"
 
+#include "parallel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -176,10 +178,11 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
     double clip[3][4];
     for (int k = 0; k < 3; ++k)
         cam.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, clip[k]);
+    double depth[3];
     for (int k = 0; k < 3; ++k) {
         double camera_space[4];
         cam.world_to_camera.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, camera_space);
-        tri.depth[k] = -camera_space[2];
+        depth[k] = -camera_space[2];
     }
     const double a = clip[0][0], b = clip[1][0], c = clip[2][0];
     const double d = clip[0][1], e = clip[1][1], f = clip[2][1];
@@ -201,11 +204,15 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
         tri.bary[k][1] = r1 * sy;
         tri.bary[k][2] = r2 - r0 + r1;
     }
+    for (int j = 0; j < 3; ++j) {
+        tri.depth_numerator[j] = tri.bary[0][j] * depth[0] + tri.bary[1][j] * depth[1] + tri.bary[2][j] * depth[2];
+        tri.depth_denominator[j] = tri.bary[0][j] + tri.bary[1][j] + tri.bary[2][j];
+    }
 }
 
 }  // namespace
 
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency) {
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads) {
     validate(desc);
     Scene scene;
     scene.camera = setup_camera(desc.camera);
@@ -243,7 +250,11 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency) {
     }
 
     scene.triangles.resize(desc.triangle_count);
-    for (std::size_t t = 0; t < desc.triangle_count; ++t) {
+    constexpr std::size_t chunk = 16384;
+    const int chunks = int((desc.triangle_count + chunk - 1) / chunk);
+    parallel_for(chunks, threads, [&](int c, int) {
+      const std::size_t end = std::min(desc.triangle_count, (std::size_t(c) + 1) * chunk);
+      for (std::size_t t = std::size_t(c) * chunk; t < end; ++t) {
         Triangle& tri = scene.triangles[t];
         const float* p = desc.triangles + 9 * t;
         const float* n = desc.normals + 9 * t;
@@ -261,7 +272,8 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency) {
         tri.material = desc.material[t];
         tri.object = desc.object ? desc.object[t] : 0;
         setup_barycentric_planes(tri, scene.camera);
-    }
+      }
+    });
     if (surface_adjacency) build_smooth_adjacency(scene);
     return scene;
 }
@@ -275,25 +287,116 @@ std::uint32_t bits_of(float v) {
     return b;
 }
 
-struct EdgeKey {
-    std::uint32_t v[6];  // the two corner positions, smaller first
-    bool operator==(const EdgeKey& o) const { return std::memcmp(v, o.v, sizeof v) == 0; }
-};
-
-std::uint64_t hash_of(const EdgeKey& k) {
-    std::uint64_t h = 1469598103934665603ull;  // FNV-1a over the 24 bytes
-    const unsigned char* p = reinterpret_cast<const unsigned char*>(k.v);
-    for (std::size_t i = 0; i < sizeof k.v; ++i) h = (h ^ p[i]) * 1099511628211ull;
-    return h ^ (h >> 29);
+std::uint64_t mix(std::uint64_t h) {  // splitmix64's finaliser
+    h ^= h >> 30;
+    h *= 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 27;
+    h *= 0x94d049bb133111ebull;
+    return h ^ (h >> 31);
 }
 
-struct EdgeSlot {
-    EdgeKey key;
-    std::int32_t first = -1, second = -1;  // (triangle << 2 | edge) of the triangles on it
-    std::int32_t count = 0;
+bool same_position(const Vec3& a, const Vec3& b) {
+    return bits_of(a.x) == bits_of(b.x) && bits_of(a.y) == bits_of(b.y) && bits_of(a.z) == bits_of(b.z);
+}
+
+// Brings equal 64-bit hashes together (and sorts by them): two counting passes on the top 22 bits,
+// then the short runs that share those bits sorted by the whole hash. Linear time for uniform hashes,
+// with a fraction of a full radix sort's memory traffic.
+template <typename T, typename Hash>
+void group_by_hash(std::vector<T>& items, Hash hash) {
+    constexpr int digit_bits = 11, buckets = 1 << digit_bits;
+    std::vector<T> scratch(items.size());
+    std::vector<std::size_t> count(buckets);
+    for (int shift = 64 - 2 * digit_bits; shift < 64; shift += digit_bits) {
+        std::fill(count.begin(), count.end(), 0);
+        for (const T& item : items) ++count[(hash(item) >> shift) & (buckets - 1)];
+        std::size_t sum = 0;
+        for (std::size_t& c : count) {
+            const std::size_t n = c;
+            c = sum;
+            sum += n;
+        }
+        for (const T& item : items) scratch[count[(hash(item) >> shift) & (buckets - 1)]++] = item;
+        items.swap(scratch);
+    }
+    constexpr int prefix_shift = 64 - 2 * digit_bits;
+    for (std::size_t i = 0; i < items.size();) {
+        std::size_t j = i + 1;
+        while (j < items.size() && (hash(items[j]) >> prefix_shift) == (hash(items[i]) >> prefix_shift)) ++j;
+        if (j - i > 1)
+            std::sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
+                      [&](const T& a, const T& b) { return hash(a) < hash(b); });
+        i = j;
+    }
+}
+
+struct CornerEntry {
+    std::uint64_t hash;
+    std::uint32_t bits[3];  // the position, -0 folded into +0
+    std::uint32_t corner;   // 3 * triangle + k
 };
 
+struct EdgeEntry {
+    std::uint64_t hash;  // of the key
+    std::uint64_t key;   // smaller vertex id << 32 | larger one
+    std::int32_t code;   // triangle << 2 | edge, edge e running from corner e to corner e + 1
+};
+
+// Welds the corners into vertices: equal positions get one id.
+std::vector<std::uint32_t> weld_corners(const Scene& scene) {
+    const std::size_t corners = 3 * scene.triangles.size();
+    std::vector<CornerEntry> entries(corners);
+    for (std::size_t c = 0; c < corners; ++c) {
+        const Vec3& p = scene.triangles[c / 3].corner[c % 3];
+        CornerEntry& e = entries[c];
+        e.bits[0] = bits_of(p.x), e.bits[1] = bits_of(p.y), e.bits[2] = bits_of(p.z);
+        e.hash = mix((std::uint64_t(e.bits[0]) << 32 | e.bits[1]) ^ mix(e.bits[2] + 0x9e3779b97f4a7c15ull));
+        e.corner = std::uint32_t(c);
+    }
+    group_by_hash(entries, [](const CornerEntry& e) { return e.hash; });
+    std::vector<std::uint32_t> vertex(corners);
+    std::uint32_t next = 0;
+    for (std::size_t i = 0; i < corners;) {
+        std::size_t j = i + 1;
+        while (j < corners && entries[j].hash == entries[i].hash) ++j;
+        // A hash shared by different positions (rare) gets one id per distinct position.
+        for (std::size_t a = i; a < j; ++a) {
+            std::size_t first = a;
+            for (std::size_t b = i; b < a; ++b)
+                if (std::memcmp(entries[b].bits, entries[a].bits, sizeof entries[a].bits) == 0) {
+                    first = b;
+                    break;
+                }
+            vertex[entries[a].corner] = first == a ? next++ : vertex[entries[first].corner];
+        }
+        i = j;
+    }
+    return vertex;
+}
+
 bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+// Joins the triangles of edge codes a and b (which share both corners) when the edge is smooth.
+void join_if_smooth(Scene& scene, std::int32_t first, std::int32_t second) {
+    const std::int32_t ta = first >> 2, tb = second >> 2;
+    const int ea = first & 3, eb = second & 3;
+    if (ta == tb) return;
+    const Triangle& A = scene.triangles[std::size_t(ta)];
+    const Triangle& B = scene.triangles[std::size_t(tb)];
+    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return;
+    // Corners of the shared edge in each triangle, matched by position.
+    const int a0 = ea, a1 = (ea + 1) % 3;
+    int b0 = eb, b1 = (eb + 1) % 3;
+    const bool opposite_winding = same_position(A.corner[a0], B.corner[b1]);
+    if (opposite_winding) std::swap(b0, b1);
+    if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) return;
+    // Consistently wound neighbours keep their screen orientation unless the edge is a
+    // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
+    const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
+    if (same_orientation != opposite_winding) return;
+    scene.smooth_neighbours[std::size_t(ta)][ea] = tb;
+    scene.smooth_neighbours[std::size_t(tb)][eb] = ta;
+}
 
 }  // namespace
 
@@ -322,58 +425,38 @@ void build_smooth_adjacency(Scene& scene) {
     const std::size_t n = scene.triangles.size();
     scene.smooth_neighbours.assign(n, {-1, -1, -1});
     if (n == 0) return;
-    std::size_t capacity = 16;
-    while (capacity < 6 * n) capacity <<= 1;
-    std::vector<EdgeSlot> table(capacity);
-    for (std::size_t t = 0; t < n; ++t) {
-        const Triangle& tri = scene.triangles[t];
+    const std::vector<std::uint32_t> vertex = weld_corners(scene);
+    std::vector<EdgeEntry> edges(3 * n);
+    for (std::size_t t = 0; t < n; ++t)
         for (int e = 0; e < 3; ++e) {
-            // Edge e runs from corner e to corner e + 1.
-            std::uint32_t a[3], b[3];
-            const Vec3& p = tri.corner[e];
-            const Vec3& q = tri.corner[(e + 1) % 3];
-            a[0] = bits_of(p.x), a[1] = bits_of(p.y), a[2] = bits_of(p.z);
-            b[0] = bits_of(q.x), b[1] = bits_of(q.y), b[2] = bits_of(q.z);
-            EdgeKey key;
-            const bool a_first = std::lexicographical_compare(a, a + 3, b, b + 3);
-            std::memcpy(key.v, a_first ? a : b, sizeof a);
-            std::memcpy(key.v + 3, a_first ? b : a, sizeof b);
-            std::size_t slot = std::size_t(hash_of(key)) & (capacity - 1);
-            while (table[slot].count > 0 && !(table[slot].key == key)) slot = (slot + 1) & (capacity - 1);
-            EdgeSlot& s = table[slot];
-            const std::int32_t code = std::int32_t(t << 2 | std::size_t(e));
-            if (s.count == 0) {
-                s.key = key;
-                s.first = code;
-            } else if (s.count == 1) {
-                s.second = code;
-            }
-            ++s.count;
+            const std::uint64_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
+            const std::uint64_t key = std::min(a, b) << 32 | std::max(a, b);
+            edges[3 * t + e] = {mix(key), key, std::int32_t(t << 2 | std::size_t(e))};
         }
+    group_by_hash(edges, [](const EdgeEntry& e) { return e.hash; });
+    // An edge two triangles share, and no third: exactly two entries with its key.
+    std::vector<std::int32_t> partner(3 * n, -1);
+    for (std::size_t i = 0; i < edges.size();) {
+        std::size_t j = i + 1;
+        while (j < edges.size() && edges[j].hash == edges[i].hash) ++j;
+        for (std::size_t a = i; a < j; ++a) {
+            std::size_t same = 0, other = a;
+            for (std::size_t b = i; b < j; ++b)
+                if (b != a && edges[b].key == edges[a].key) ++same, other = b;
+            const bool degenerate = (edges[a].key >> 32) == (edges[a].key & 0xffffffffu);
+            if (same == 1 && !degenerate) {
+                const std::int32_t code = edges[a].code;
+                partner[3 * std::size_t(code >> 2) + (code & 3)] = edges[other].code;
+            }
+        }
+        i = j;
     }
-    for (const EdgeSlot& s : table) {
-        if (s.count != 2) continue;  // a boundary or a non-manifold edge ends spans
-        const std::int32_t ta = s.first >> 2, tb = s.second >> 2;
-        const int ea = s.first & 3, eb = s.second & 3;
-        if (ta == tb) continue;
-        const Triangle& A = scene.triangles[std::size_t(ta)];
-        const Triangle& B = scene.triangles[std::size_t(tb)];
-        if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) continue;
-        // Corners of the shared edge in each triangle, matched by position.
-        const int a0 = ea, a1 = (ea + 1) % 3;
-        int b0 = eb, b1 = (eb + 1) % 3;
-        const bool opposite_winding = bits_of(A.corner[a0].x) == bits_of(B.corner[b1].x) &&
-                                      bits_of(A.corner[a0].y) == bits_of(B.corner[b1].y) &&
-                                      bits_of(A.corner[a0].z) == bits_of(B.corner[b1].z);
-        if (opposite_winding) std::swap(b0, b1);
-        if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) continue;
-        // Consistently wound neighbours keep their screen orientation unless the edge is a
-        // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
-        const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
-        if (same_orientation != opposite_winding) continue;
-        scene.smooth_neighbours[std::size_t(ta)][ea] = tb;
-        scene.smooth_neighbours[std::size_t(tb)][s.second & 3] = ta;
-    }
+    // In triangle order, so that neighbours (usually close in memory) are read together.
+    for (std::size_t t = 0; t < n; ++t)
+        for (int e = 0; e < 3; ++e) {
+            const std::int32_t other = partner[3 * t + e];
+            if (other >= 0 && std::size_t(other >> 2) > t) join_if_smooth(scene, std::int32_t(t << 2 | std::size_t(e)), other);
+        }
 }
 
 }  // namespace ass

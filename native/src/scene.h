@@ -113,7 +113,9 @@ struct Triangle {
     std::int32_t object = 0;
     // u_k(px, py) = bary[k][0] * px + bary[k][1] * py + bary[k][2]; barycentric k = u_k / sum(u).
     double bary[3][3] = {};
-    double depth[3] = {};  // camera-space distance along -Z at each corner
+    // The depth at a pixel (camera-space distance along -Z) is (n0 px + n1 py + n2) /
+    // (d0 px + d1 py + d2): the barycentric blend of the corner depths, planes folded in.
+    double depth_numerator[3] = {}, depth_denominator[3] = {};
     bool projectable = false;  // false when the triangle's plane passes through the eye (edge-on)
     bool clockwise_on_screen = false;  // sign of its 2D homogeneous determinant
 };
@@ -141,7 +143,7 @@ struct Scene {
 
 // Validates `desc` and builds the per-frame arrays; with `surface_adjacency`, also the smooth
 // adjacency of surface spans.
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency = false);
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads);
 
 // Fills scene.smooth_neighbours: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same

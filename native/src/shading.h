@@ -50,6 +50,7 @@ struct FrameContext {
 struct WorkerTally {
     std::int64_t edge = 0, regular = 0, adaptive = 0, interpolated = 0, covered = 0;
     std::int64_t light_evaluations = 0, diffuse = 0, specular = 0, adaptive_light_samples = 0, outside = 0;
+    std::int64_t all_components = 0;  // covered pixels whose triangle lost no component to a cull
     std::vector<std::int64_t> per_light;
     double lighting_seconds = 0, interpolation_seconds = 0;
 

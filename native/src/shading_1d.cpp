@@ -35,6 +35,8 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     float* image_row = out.image + std::size_t(row) * width * 3;
     std::uint8_t* class_row = out.classes + std::size_t(row) * width;
 
+    std::fill(image_row, image_row + 3 * std::size_t(width), 0.f);
+    std::fill(class_row, class_row + width, std::uint8_t(class_background));
     find_runs(ids, width, [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
@@ -92,6 +94,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             image_row[3 * x] = colour.x;
             image_row[3 * x + 1] = colour.y;
             image_row[3 * x + 2] = colour.z;
+            tally.all_components += ctx_.local.all_components[std::size_t(ids[x])];
             switch (class_row[x]) {
                 case class_edge: ++tally.edge; break;
                 case class_regular: ++tally.regular; break;

@@ -78,6 +78,11 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
     auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
     auto local = [&](int x, int y) { return (y - y0) * D + (x - x0); };
 
+    for (int ly = 0; ly < th; ++ly) {
+        const std::size_t row = std::size_t(y0 + ly) * W + x0;
+        std::fill(out.image + 3 * row, out.image + 3 * (row + tw), 0.f);
+        std::fill(out.classes + row, out.classes + row + tw, std::uint8_t(class_background));
+    }
     // Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
     for (int ly = 0; ly < th; ++ly)
         for (int lx = 0; lx < tw; ++lx) {
@@ -294,6 +299,7 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
             px[0] = colour.x, px[1] = colour.y, px[2] = colour.z;
             const std::uint8_t klass = ws.kind[i];
             out.classes[std::size_t(y) * W + x] = klass;
+            tally.all_components += ctx_.local.all_components[std::size_t(id_at(x, y))];
             switch (klass) {
                 case class_edge: ++tally.edge; break;
                 case class_regular: ++tally.regular; break;

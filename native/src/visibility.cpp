@@ -8,15 +8,6 @@
 
 namespace ass {
 
-void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]) {
-    const double px = column + 0.5, py = row + 0.5;
-    double u[3];
-    for (int k = 0; k < 3; ++k) u[k] = tri.bary[k][0] * px + tri.bary[k][1] * py + tri.bary[k][2];
-    const double sum = u[0] + u[1] + u[2];
-    const double inv = sum != 0.0 ? 1.0 / sum : 0.0;
-    for (int k = 0; k < 3; ++k) out[k] = u[k] * inv;
-}
-
 namespace {
 
 constexpr int subpixel_bits = 8;
@@ -140,6 +131,10 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
     }
 }
 
+// Floor and ceiling of a / b for b > 0, exact for negative a.
+inline std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+inline std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); }
+
 void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis) {
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
@@ -156,23 +151,30 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
         e_origin[k] = edge_function(st.x[a], st.y[a], st.x[b], st.y[b], px0, py0);
     }
     const int width = vis.width;
+    const double* dn = tri.depth_numerator;
+    const double* dd = tri.depth_denominator;
     for (int row = r0; row <= r1; ++row) {
-        std::int64_t e[3];
-        for (int k = 0; k < 3; ++k) e[k] = e_origin[k] + (row - r0) * step_y[k];
+        // The columns where every edge function passes, solved exactly from e(x) = e + x * step_x.
+        std::int64_t lo = 0, hi = st.column_max - st.column_min;
+        for (int k = 0; k < 3 && lo <= hi; ++k) {
+            const std::int64_t e = e_origin[k] + (row - r0) * step_y[k];
+            if (step_x[k] > 0) lo = std::max(lo, ceil_div(bias[k] - e, step_x[k]));
+            else if (step_x[k] < 0) hi = std::min(hi, floor_div(e - bias[k], -step_x[k]));
+            else if (e < bias[k]) hi = -1;
+        }
+        if (lo > hi) continue;
         std::int32_t* ids = vis.triangle_id.data() + std::size_t(row) * width;
         float* depths = vis.depth.data() + std::size_t(row) * width;
-        for (int col = st.column_min; col <= st.column_max; ++col) {
-            if (e[0] >= bias[0] && e[1] >= bias[1] && e[2] >= bias[2]) {
-                double b[3];
-                pixel_barycentrics(tri, col, row, b);
-                const float depth = float(b[0] * tri.depth[0] + b[1] * tri.depth[1] + b[2] * tri.depth[2]);
-                const std::int32_t current = ids[col];
-                if (current < 0 || depth < depths[col] || (depth == depths[col] && st.triangle < current)) {
-                    ids[col] = st.triangle;
-                    depths[col] = depth;
-                }
+        const double py = row + 0.5;
+        for (int col = st.column_min + int(lo); col <= st.column_min + int(hi); ++col) {
+            const double px = col + 0.5;
+            const double den = dd[0] * px + dd[1] * py + dd[2];
+            const float depth = float(den != 0.0 ? (dn[0] * px + dn[1] * py + dn[2]) / den : 0.0);
+            const std::int32_t current = ids[col];
+            if (current < 0 || depth < depths[col] || (depth == depths[col] && st.triangle < current)) {
+                ids[col] = st.triangle;
+                depths[col] = depth;
             }
-            for (int k = 0; k < 3; ++k) e[k] += step_x[k];
         }
     }
 }
@@ -184,8 +186,8 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;
     const std::size_t pixels = std::size_t(vis.width) * vis.height;
-    vis.triangle_id.assign(pixels, -1);
-    vis.depth.assign(pixels, std::numeric_limits<float>::infinity());
+    vis.triangle_id = Buffer<std::int32_t>(pixels);
+    vis.depth = Buffer<float>(pixels);
 
     // |px| stays below about 2^20 pixels, so snapped products fit in 64 bits.
     ClipPlanes planes;
@@ -193,7 +195,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
     planes.guard_y = double(1 << 20) / vis.height;
 
     std::vector<ScreenTriangle> pieces;
-    pieces.reserve(scene.triangles.size());
+    pieces.reserve(scene.triangles.size() + scene.triangles.size() / 8);
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
         const Triangle& tri = scene.triangles[t];
         if (!tri.projectable) continue;
@@ -216,11 +218,24 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
         for (int b = pieces[i].row_min / band_rows; b <= pieces[i].row_max / band_rows; ++b)
             band_pieces[fill[b]++] = std::uint32_t(i);
 
-    parallel_for(bands, threads, [&](int band, int) {
+    const int workers = std::max(1, std::min(threads, bands));
+    std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
+    parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
+        const std::size_t first = std::size_t(row_begin) * vis.width, last = std::size_t(row_end) * vis.width;
+        std::fill(vis.triangle_id.data() + first, vis.triangle_id.data() + last, -1);
+        std::fill(vis.depth.data() + first, vis.depth.data() + last, std::numeric_limits<float>::infinity());
         for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
             rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis);
+        std::uint8_t* mine = shown[worker].data();
+        for (std::size_t p = first; p < last; ++p)
+            if (vis.triangle_id[p] >= 0) mine[vis.triangle_id[p]] = 1;
     });
+    for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+        bool any = false;
+        for (const auto& flags : shown) any |= flags[t] != 0;
+        if (any) vis.visible.push_back(std::int32_t(t));
+    }
     return vis;
 }
 

@@ -4,14 +4,16 @@
 #include <cstdint>
 #include <vector>
 
+#include "buffer.h"
 #include "scene.h"
 
 namespace ass {
 
 struct VisibilityBuffer {
     int width = 0, height = 0;
-    std::vector<std::int32_t> triangle_id;  // row-major, row 0 at the top; -1 is background
-    std::vector<float> depth;               // camera-space distance along -Z of the visible surface
+    Buffer<std::int32_t> triangle_id;  // row-major, row 0 at the top; -1 is background
+    Buffer<float> depth;               // camera-space distance along -Z of the visible surface
+    std::vector<std::int32_t> visible;  // the triangles that show in at least one pixel, ascending
 };
 
 // Clips every triangle against the near plane (and a guard band far outside the image),
@@ -20,6 +22,13 @@ struct VisibilityBuffer {
 VisibilityBuffer resolve_visibility(const Scene& scene, int threads);
 
 // Perspective-correct barycentrics of the pixel centre (column + 0.5, row + 0.5).
-void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]);
+inline void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]) {
+    const double px = column + 0.5, py = row + 0.5;
+    double u[3];
+    for (int k = 0; k < 3; ++k) u[k] = tri.bary[k][0] * px + tri.bary[k][1] * py + tri.bary[k][2];
+    const double sum = u[0] + u[1] + u[2];
+    const double inv = sum != 0.0 ? 1.0 / sum : 0.0;
+    for (int k = 0; k < 3; ++k) out[k] = u[k] * inv;
+}
 
 }  // namespace ass

@@ -72,8 +72,9 @@ def test_attenuation_sphere_drops_far_lights():
     far = {"type": "point", "position": (0, 0, 40), "attenuation": (1, 0, 2.0), "specular": (1, 1, 1)}
     scene["lights"] = scene["lights"] + [far]
     stats = phong(scene)["stats"]
-    triangles = stats["triangles"]
-    assert stats["culled"]["attenuation"] >= triangles  # the far light on every triangle
+    # Only triangles that show are analysed; the far light is culled on every one of them.
+    assert 0 < stats["visible_triangles"] < stats["triangles"]
+    assert stats["culled"]["attenuation"] >= stats["visible_triangles"]
     assert stats["light_evaluations_per_light"][-1] == 0
 
 

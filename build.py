@@ -8,6 +8,8 @@
     python3 build.py demo    setup and build where needed, then render the built-in four-light sphere
     python3 build.py package setup and build where needed, then write the Blender extension's zip
                              (the add-on with the core's wheels) into dist/
+    python3 build.py bench   setup and build where needed, then run bench/ and write bench/results.md,
+                             bench/results.json and bench/results.png
 
 Every step is idempotent: a second run checks hashes and does nothing that is already done.
 Runs with any Python 3.9 or later; it never imports the project's own modules.
@@ -58,7 +60,9 @@ RUNTIMES = [
 # Debian packages: the compilers for the core, and Debian's Blender 3.4 (a real `blender -b`) with
 # what its system Python needs to run the batch tool.
 APT_PACKAGES = ["cmake", "g++", "ninja-build", "blender", "python3-numpy", "python3-openimageio",
-                "python3-matplotlib"]
+                "python3-matplotlib",
+                # Mesa's EGL and llvmpipe, for the benchmark's OpenGL peer
+                "libegl1", "libgl1-mesa-dri", "libegl-mesa0"]
 
 
 def log(message: str) -> None:
@@ -258,6 +262,14 @@ def demo() -> int:
     return 0
 
 
+def bench(extra: list[str]) -> int:
+    setup()
+    build()
+    # numpy's BLAS threads spin between calls and would steal cores from the renders being timed.
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return subprocess.run([RUNTIMES[0].python, ROOT / "bench" / "run.py", *extra], cwd=ROOT, env=env).returncode
+
+
 def manifest_version() -> str:
     for line in (ROOT / "addon" / "blender_manifest.toml").read_text().splitlines():
         if line.startswith("version"):
@@ -300,6 +312,8 @@ def main(argv=None) -> int:
     t.add_argument("pytest_args", nargs=argparse.REMAINDER)
     sub.add_parser("demo", help="render the built-in four-light sphere into out/demo")
     sub.add_parser("package", help="write the Blender extension zip into dist/")
+    b = sub.add_parser("bench", help="run the benchmarks into bench/results.md; extra arguments go to bench/run.py")
+    b.add_argument("bench_args", nargs=argparse.REMAINDER)
     args = parser.parse_args(argv)
     try:
         if args.command == "setup":
@@ -316,6 +330,8 @@ def main(argv=None) -> int:
         if args.command == "package":
             package()
             return 0
+        if args.command == "bench":
+            return bench(args.bench_args)
     except SetupError as e:
         print(f"build.py: {e}", file=sys.stderr)
         return 2

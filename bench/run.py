@@ -1,0 +1,309 @@
+"""`python3 build.py bench`: the benchmark suite. Writes bench/results.json, bench/results.md and
+bench/results.png.
+
+For every scene and resolution it times, in one run and alternating (so that machine noise hits every
+variant alike), per-pixel Phong, adaptive 1D and 2D with triangle and surface spans, the no-lighting
+floor (the same frame with no lights: setup, visibility and output only) and the peer (the same
+per-pixel Phong as a GLSL shader on Mesa's llvmpipe), with min, median and max over repeats. Then
+it times the export of a 1M-triangle Blender mesh and a 250-frame 720p batch run, and checks the
+goals as ratios within the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import adaptive_shading  # noqa: E402
+
+from bench import scenes  # noqa: E402
+
+VARIANTS = {
+    "phong": {"mode": "phong"},
+    "1d_triangle": {"mode": "adaptive_1d", "span": "triangle"},
+    "1d_surface": {"mode": "adaptive_1d", "span": "surface"},
+    "2d_triangle": {"mode": "adaptive_2d", "span": "triangle"},
+    "2d_surface": {"mode": "adaptive_2d", "span": "surface"},
+    "floor": None,  # no lights
+    "llvmpipe": None,  # the GL peer
+}
+CONFIGS = [("sphere_4", lambda w, h: scenes.sphere(4, w, h)), ("sphere_8", lambda w, h: scenes.sphere(8, w, h)),
+           ("sphere_16", lambda w, h: scenes.sphere(16, w, h)), ("terrain_1M", scenes.terrain),
+           ("room_spots", scenes.room)]
+
+
+def machine() -> dict:
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        memory = int(Path("/proc/meminfo").read_text().split()[1]) // (1024 * 1024)
+    except OSError:
+        memory = 0
+    return {"cpu": cpu, "cores": os.cpu_count(), "memory_gib": memory, "os": platform.platform(),
+            "python": platform.python_version(), "core_version": getattr(adaptive_shading, "__version__", "?")}
+
+
+def time_core(scene, settings):
+    start = time.perf_counter()
+    result = adaptive_shading.render(scene, settings)
+    return 1000 * (time.perf_counter() - start), result["stats"]
+
+
+def bench_config(name, build, resolution, size, repeats, peer):
+    scene = build(*size)
+    no_lights = dict(scene, lights=[])
+    times = {v: [] for v in VARIANTS}
+    stats = {}
+    if peer is not None:
+        peer.load(scene)
+    for _ in range(repeats):
+        for variant, settings in VARIANTS.items():
+            if variant == "floor":
+                ms, st = time_core(no_lights, {"mode": "phong"})
+            elif variant == "llvmpipe":
+                if peer is None:
+                    continue
+                start = time.perf_counter()
+                peer.render()
+                ms, st = 1000 * (time.perf_counter() - start), None
+            else:
+                ms, st = time_core(scene, settings)
+            times[variant].append(ms)
+            if st is not None:
+                stats[variant] = {k: st[k] for k in ("sampled_fraction", "cost_ratio", "light_evaluations",
+                                                     "covered_pixels")}
+    agreement = None
+    if peer is not None:
+        ours = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+        theirs = peer.image()
+        both = (ours["triangle_id"] >= 0) & (theirs.sum(axis=-1) > 0)
+        error = np.abs(theirs - ours["image"]).max(axis=-1)[both]
+        agreement = {"p99_9": float(np.percentile(error, 99.9)) if error.size else 0.0,
+                     "mean": float(error.mean()) if error.size else 0.0}
+    summary = {v: {"min": min(t), "median": statistics.median(t), "max": max(t)} for v, t in times.items() if t}
+    return {"scene": name, "resolution": resolution, "width": size[0], "height": size[1],
+            "triangles": len(scene["triangles"]), "lights": len(scene["lights"]), "ms": summary, "stats": stats,
+            "peer_agreement": agreement}
+
+
+EXPORT_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+import bpy
+sys.path.insert(0, sys.argv[-1])
+from addon.extraction import export_scene
+bpy.ops.wm.read_factory_settings(use_empty=True)
+n = 708
+x, y = np.meshgrid(np.arange(n + 1, dtype=np.float32), np.arange(n + 1, dtype=np.float32), indexing="ij")
+verts = np.stack([x.ravel(), y.ravel(), np.sin(x.ravel() * 0.1) * np.cos(y.ravel() * 0.1)], 1)
+i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+a = (i * (n + 1) + j).ravel()
+quads = np.stack([a, a + n + 1, a + n + 2, a + 1], 1)
+mesh = bpy.data.meshes.new("grid")
+mesh.vertices.add(len(verts)); mesh.vertices.foreach_set("co", verts.ravel())
+mesh.loops.add(quads.size); mesh.loops.foreach_set("vertex_index", quads.ravel().astype(np.int32))
+mesh.polygons.add(len(quads)); mesh.polygons.foreach_set("loop_start", np.arange(0, quads.size, 4, dtype=np.int32))
+mesh.polygons.foreach_set("use_smooth", np.ones(len(quads), bool))
+mesh.update(); mesh.validate()
+obj = bpy.data.objects.new("grid", mesh); bpy.context.scene.collection.objects.link(obj)
+cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam")); cam.location = (354, 354, 600)
+bpy.context.scene.collection.objects.link(cam); bpy.context.scene.camera = cam
+bpy.context.scene.render.resolution_x, bpy.context.scene.render.resolution_y = 1920, 1080
+times = []
+for _ in range(5):
+    dg = bpy.context.evaluated_depsgraph_get()
+    start = time.perf_counter(); scene, report = export_scene(dg); times.append(time.perf_counter() - start)
+print("RESULT " + json.dumps({"triangles": report.triangles, "seconds": times}))
+"""
+
+ANIMATION_SCRIPT = r"""
+import math, sys
+import bpy
+bpy.ops.wm.read_factory_settings(use_empty=True)
+scene = bpy.context.scene
+scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 1280, 720, 100
+scene.frame_start, scene.frame_end = 1, 250
+bpy.ops.mesh.primitive_uv_sphere_add(segments=64, ring_count=32, radius=1.0)
+bpy.ops.object.shade_smooth()
+bpy.ops.mesh.primitive_plane_add(size=10, location=(0, 0, -1))
+lamp = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "POINT")); lamp.data.energy = 600
+scene.collection.objects.link(lamp)
+for f in (1, 125, 250):
+    a = 2 * math.pi * f / 250
+    lamp.location = (3 * math.cos(a), 3 * math.sin(a), 2.5); lamp.keyframe_insert("location", frame=f)
+cam = bpy.data.objects.new("cam", bpy.data.cameras.new("cam")); cam.location = (0, -6, 2.5)
+cam.rotation_euler = (math.radians(70), 0, 0); scene.collection.objects.link(cam); scene.camera = cam
+bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
+"""
+
+
+def bench_export(work: Path) -> dict:
+    run = subprocess.run([sys.executable, "-c", EXPORT_SCRIPT, str(ROOT)], capture_output=True, text=True,
+                         env=dict(os.environ, HOME=str(work)))
+    line = [l for l in run.stdout.splitlines() if l.startswith("RESULT ")]
+    if run.returncode != 0 or not line:
+        raise RuntimeError(f"the export benchmark failed: {run.stderr[-2000:]}")
+    data = json.loads(line[0][7:])
+    s = data["seconds"]
+    return {"triangles": data["triangles"], "seconds": {"min": min(s), "median": statistics.median(s), "max": max(s)}}
+
+
+def bench_batch(work: Path) -> dict:
+    blend = work / "orbit.blend"
+    env = dict(os.environ, HOME=str(work))
+    made = subprocess.run([sys.executable, "-c", ANIMATION_SCRIPT, str(blend)], capture_output=True, text=True, env=env)
+    if made.returncode != 0:
+        raise RuntimeError(f"could not build the animation: {made.stderr[-2000:]}")
+    start = time.perf_counter()
+    run = subprocess.run([sys.executable, str(ROOT / "addon" / "batch.py"), str(blend), "--out", str(work / "frames"),
+                          "--frames", "all"], capture_output=True, text=True, env=env)
+    seconds = time.perf_counter() - start
+    if run.returncode != 0:
+        raise RuntimeError(f"the batch run failed: {run.stderr[-2000:]}")
+    frames = len(json.loads((work / "frames" / "stats.json").read_text())["frames"])
+    return {"frames": frames, "width": 1280, "height": 720, "seconds": seconds}
+
+
+def goals(results: dict) -> list:
+    by = {(r["scene"], r["resolution"]): r for r in results["configs"]}
+    med = lambda scene, res, variant: by[(scene, res)]["ms"][variant]["median"]
+    best = lambda scene, res: min(med(scene, res, v) for v in ("1d_triangle", "1d_surface", "2d_triangle", "2d_surface"))
+    best_name = lambda scene, res: min(("1d_triangle", "1d_surface", "2d_triangle", "2d_surface"),
+                                       key=lambda v: med(scene, res, v))
+    out = []
+
+    def goal(text, value, limit, at_most=True, detail=""):
+        out.append({"goal": text, "value": value, "limit": limit, "met": value <= limit if at_most else value >= limit,
+                    "detail": detail})
+
+    variant = best_name("sphere_8", "1080p")
+    goal("adaptive / per-pixel Phong, sphere, 8 lights, 1080p", best("sphere_8", "1080p") / med("sphere_8", "1080p", "phong"),
+         0.25, detail=variant)
+    goal("adaptive (8 lights) / no-lighting floor, sphere, 1080p", best("sphere_8", "1080p") / med("sphere_8", "1080p", "floor"),
+         1.5, detail=variant)
+    goal("16 lights / 4 lights, adaptive, sphere, 1080p", best("sphere_16", "1080p") / best("sphere_4", "1080p"), 2.0,
+         detail=f"{best_name('sphere_16', '1080p')} vs {best_name('sphere_4', '1080p')}")
+    if "llvmpipe" in by[("sphere_8", "1080p")]["ms"]:
+        goal("llvmpipe per-pixel Phong / adaptive, sphere, 8 lights, 1080p",
+             med("sphere_8", "1080p", "llvmpipe") / best("sphere_8", "1080p"), 3.0, at_most=False, detail=variant)
+    if "export" in results:
+        goal("1M-triangle Blender mesh export (s)", results["export"]["seconds"]["median"], 0.5)
+    if "batch" in results:
+        goal("250-frame 720p batch (s)", results["batch"]["seconds"], 60.0)
+    return out
+
+
+def markdown(results: dict) -> str:
+    m = results["machine"]
+    lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, {m['os']}; Python {m['python']}.",
+             f"Command: `python3 build.py bench` (repeats: {results['repeats']}, alternating). Times in ms, "
+             "median (min-max) of the wall time of one `adaptive_shading.render` call; llvmpipe: draw and finish.", ""]
+    lines += ["| goal | measured | limit | met |", "|---|---|---|---|"]
+    for g in results["goals"]:
+        lines.append(f"| {g['goal']} | {g['value']:.3f} {('(' + g['detail'] + ')') if g['detail'] else ''} | "
+                     f"{'≤' if g['goal'].find('llvmpipe') < 0 else '≥'} {g['limit']} | {'yes' if g['met'] else 'NO'} |")
+    lines.append("")
+    names = list(VARIANTS)
+    lines.append("| scene | res | tris | lights | " + " | ".join(names) + " | sampled (1D surf) | cost ratio (1D surf) |")
+    lines.append("|---|---|---|---|" + "---|" * len(names) + "---|---|")
+    for r in results["configs"]:
+        cells = []
+        for v in names:
+            t = r["ms"].get(v)
+            cells.append(f"{t['median']:.1f} ({t['min']:.1f}-{t['max']:.1f})" if t else "-")
+        s = r["stats"].get("1d_surface", {})
+        lines.append(f"| {r['scene']} | {r['resolution']} | {r['triangles']} | {r['lights']} | " + " | ".join(cells) +
+                     f" | {100 * s.get('sampled_fraction', 0):.1f} % | {s.get('cost_ratio', 0):.1f} |")
+    if results.get("export"):
+        e = results["export"]
+        lines += ["", f"Blender export of a {e['triangles']}-triangle mesh: {e['seconds']['median']:.3f} s median "
+                      f"({e['seconds']['min']:.3f}-{e['seconds']['max']:.3f})."]
+    if results.get("batch"):
+        b = results["batch"]
+        lines += [f"Batch tool, {b['frames']} frames at {b['width']}x{b['height']} (adaptive 1D, PNG + EXR + records, "
+                  f"stats merge and plot): {b['seconds']:.1f} s."]
+    agreement = [r["peer_agreement"]["p99_9"] for r in results["configs"] if r.get("peer_agreement")]
+    if agreement:
+        lines += [f"The llvmpipe peer's image agrees with ours: 99.9th-percentile pixel difference at most "
+                  f"{max(agreement):.2e} over every configuration."]
+    return "\n".join(lines) + "\n"
+
+
+def plot(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    rows = [r for r in results["configs"] if r["resolution"] == "1080p"]
+    names = [v for v in VARIANTS if any(v in r["ms"] for r in rows)]
+    fig, ax = plt.subplots(figsize=(10, 4.5), constrained_layout=True)
+    width = 0.8 / len(names)
+    for i, v in enumerate(names):
+        values = [r["ms"][v]["median"] if v in r["ms"] else 0 for r in rows]
+        ax.bar(np.arange(len(rows)) + i * width, values, width, label=v)
+    ax.set_xticks(np.arange(len(rows)) + 0.4 - width / 2, [r["scene"] for r in rows])
+    ax.set_ylabel("ms per frame (median), 1080p")
+    ax.set_yscale("log")
+    ax.legend(ncol=4, fontsize=8)
+    ax.set_title("Adaptive Sample Shading benchmark, 1080p")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--resolutions", default="720p,1080p,4K")
+    parser.add_argument("--quick", action="store_true", help="skip the Blender export and the 250-frame batch")
+    args = parser.parse_args(argv)
+    try:
+        from bench.peer_gl import GLPeer
+
+        peer = GLPeer()
+    except Exception as e:  # no EGL: the peer is reported missing, the rest still runs
+        print(f"bench: no llvmpipe peer ({e})", flush=True)
+        peer = None
+    results = {"machine": machine(), "repeats": args.repeats, "configs": [],
+               "peer": peer.renderer if peer is not None else None}
+    for resolution in args.resolutions.split(","):
+        size = scenes.RESOLUTIONS[resolution]
+        for name, build in CONFIGS:
+            r = bench_config(name, build, resolution, size, args.repeats, peer)
+            results["configs"].append(r)
+            print(f"bench: {name} {resolution}: " + ", ".join(f"{v} {t['median']:.1f} ms" for v, t in r["ms"].items()),
+                  flush=True)
+    if not args.quick:
+        with tempfile.TemporaryDirectory() as work:
+            results["export"] = bench_export(Path(work))
+            print(f"bench: export {results['export']}", flush=True)
+            results["batch"] = bench_batch(Path(work))
+            print(f"bench: batch {results['batch']}", flush=True)
+    results["goals"] = goals(results)
+    out = ROOT / "bench"
+    (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
+    (out / "results.md").write_text(markdown(results))
+    plot(results, out / "results.png")
+    for g in results["goals"]:
+        print(f"bench: {'met' if g['met'] else 'NOT MET'}: {g['goal']}: {g['value']:.3f} (limit {g['limit']})", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

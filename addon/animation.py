@@ -75,13 +75,12 @@ def frame_record(number: int, frame: Frame, current: PairImages, previous: PairI
     return record, flicker, popping
 
 
-def write_frame(out: Path, number: int, frame: Frame, current: PairImages, record: dict, settings: dict,
-                flicker=None, popping=None, time_ms=None) -> None:
-    """The frame's images, then its record (last: its existence marks the frame done)."""
+def frame_writes(out: Path, number: int, frame: Frame, current: PairImages, record: dict, settings: dict,
+                 flicker=None, popping=None, time_ms=None):
+    """The frame's files as two steps: the image writes (independent of each other, so they may run
+    at once), and the record, to run after all of them: its existence marks the frame done."""
     name = stem(number)
     result = frame.result
-    write_display_png(out / f"{name}.png", result["image"])
-    write_display_png(out / f"{name}_classes.png", class_overlay(result["image"], result["sample_class"]))
     channels = {"R": result["image"][..., 0], "G": result["image"][..., 1], "B": result["image"][..., 2]}
     if frame.reference is not None:
         for i, c in enumerate("RGB"):
@@ -95,8 +94,14 @@ def write_frame(out: Path, number: int, frame: Frame, current: PairImages, recor
         channels["flicker"] = flicker.astype(np.float32)
     if popping is not None:
         channels["popping"] = popping.astype(np.float32)
-    write_linear_exr(out / f"{name}.exr", channels)
-    write_json(out / RECORDS / f"{name}.json", {"settings": settings, "record": record, "time_ms": time_ms or {}})
+    images = [
+        lambda: write_display_png(out / f"{name}.png", result["image"]),
+        lambda: write_display_png(out / f"{name}_classes.png", class_overlay(result["image"], result["sample_class"])),
+        lambda: write_linear_exr(out / f"{name}.exr", channels),
+    ]
+    record_step = lambda: write_json(out / RECORDS / f"{name}.json",
+                                     {"settings": settings, "record": record, "time_ms": time_ms or {}})
+    return images, record_step
 
 
 def read_pair_images(out: Path, number: int, settings: dict) -> PairImages | None:

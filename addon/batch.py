@@ -187,17 +187,20 @@ def run(argv: list[str], blender_binary: bool) -> int:
                                     popping=args.jitter_tolerance is not None, overwrite=args.overwrite)
     name = Path(bpy.data.filepath).name
     print(f"batch.py: {name}, {len(frames)} frame(s) {frames[0]}..{frames[-1]} into {out}", flush=True)
-    for index, number in enumerate(frames, 1):
-        try:
-            done = run_of.render_frame(index, number)
-        except extraction.ExportError as e:
-            raise BadInput(f"{name}: {e}") from None
-        if done.kept:
-            print(f"[{index}/{len(frames)}] frame {number}: already in {out} with these settings, kept", flush=True)
-            continue
-        for warning in done.warnings:
-            print(f"  frame {number}: {warning}", flush=True)
-        print(describe(number, index, len(frames), done.record, done.wall_ms), flush=True)
+    try:
+        for index, number in enumerate(frames, 1):
+            try:
+                done = run_of.render_frame(index, number)
+            except extraction.ExportError as e:
+                raise BadInput(f"{name}: {e}") from None
+            if done.kept:
+                print(f"[{index}/{len(frames)}] frame {number}: already in {out} with these settings, kept", flush=True)
+                continue
+            for warning in done.warnings:
+                print(f"  frame {number}: {warning}", flush=True)
+            print(describe(number, index, len(frames), done.record, done.wall_ms), flush=True)
+    finally:
+        run_of.finish()  # the frames already rendered keep their files, whatever stopped the run
     return finish(animation, out, args.jitter_tolerance)
 
 

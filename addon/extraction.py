@@ -45,26 +45,62 @@ def _array(collection, attribute, count, width, dtype):
     return out.reshape(count, width) if width > 1 else out
 
 
-def _corner_normals(mesh) -> np.ndarray:
-    loops = len(mesh.loops)
-    if hasattr(mesh, "corner_normals"):  # Blender 4.1 and later
-        return _array(mesh.corner_normals, "vector", loops, 3, np.float32)
+@dataclass
+class MeshArrays:
+    """A mesh's loop triangles in object space, indexed: transform the small arrays, then gather."""
+
+    co: np.ndarray             # (V, 3) float32 vertex positions
+    corners: np.ndarray        # (T, 3) int32 vertex index of each triangle corner
+    normals: np.ndarray        # (N, 3) float32 normals, per vertex, face or corner
+    normal_index: np.ndarray   # (T, 3) int32 row of `normals` for each corner
+    slots: np.ndarray          # (T,) int32 material slot
+
+
+def _normals(mesh, count, corners):
+    """The mesh's normals at their own domain (cheapest first), and each corner's row in them."""
+    domain = getattr(mesh, "normals_domain", "CORNER")  # Blender 4.1 and later
+    if domain == "POINT":
+        return _array(mesh.vertex_normals, "vector", len(mesh.vertices), 3, np.float32), corners
+    if domain == "FACE":
+        faces = _array(mesh.loop_triangle_polygons, "value", count, 1, np.int32)
+        normals = _array(mesh.polygon_normals, "vector", len(mesh.polygons), 3, np.float32)
+        return normals, np.repeat(faces[:, None], 3, axis=1)
+    loops = _array(mesh.loop_triangles, "loops", count, 3, np.int32)
+    if hasattr(mesh, "corner_normals"):
+        return _array(mesh.corner_normals, "vector", len(mesh.loops), 3, np.float32), loops
     mesh.calc_normals_split()  # Blender 3.x and 4.0
-    return _array(mesh.loops, "normal", loops, 3, np.float32)
+    return _array(mesh.loops, "normal", len(mesh.loops), 3, np.float32), loops
 
 
-def mesh_arrays(mesh):
-    """Object-space (triangles, corner normals, slot index) of a mesh's loop triangles, as
-    (T, 3, 3), (T, 3, 3) float32 and (T,) int32."""
+def mesh_arrays(mesh) -> MeshArrays:
     mesh.calc_loop_triangles()
     count = len(mesh.loop_triangles)
     if count == 0:
-        return np.zeros((0, 3, 3), np.float32), np.zeros((0, 3, 3), np.float32), np.zeros(0, np.int32)
+        empty = np.zeros((0, 3), np.int32)
+        return MeshArrays(np.zeros((0, 3), np.float32), empty, np.zeros((0, 3), np.float32), empty, np.zeros(0, np.int32))
     co = _array(mesh.vertices, "co", len(mesh.vertices), 3, np.float32)
-    vertices = _array(mesh.loop_triangles, "vertices", count, 3, np.int32)
-    loops = _array(mesh.loop_triangles, "loops", count, 3, np.int32)
-    slots = _array(mesh.loop_triangles, "material_index", count, 1, np.int32)
-    return co[vertices], _corner_normals(mesh)[loops], slots
+    corners = _array(mesh.loop_triangles, "vertices", count, 3, np.int32)
+    # One slot or none: every triangle is slot 0, no need to read them.
+    slots = _array(mesh.loop_triangles, "material_index", count, 1, np.int32) if len(mesh.materials) > 1 \
+        else np.zeros(count, np.int32)
+    normals, normal_index = _normals(mesh, count, corners)
+    return MeshArrays(co, corners, normals, normal_index, slots)
+
+
+def world_triangles(arrays: MeshArrays, matrix: np.ndarray):
+    """World-space (triangles, corner normals) as float32 (T, 3, 3): positions by the matrix, normals by
+    its inverse transpose, renormalised (a zero-scale matrix leaves zero normals: the face normal)."""
+    linear = matrix[:3, :3].astype(np.float32)
+    offset = matrix[:3, 3].astype(np.float32)
+    positions = arrays.co @ linear.T + offset
+    try:
+        normal_matrix = np.linalg.inv(matrix[:3, :3]).astype(np.float32)
+    except np.linalg.LinAlgError:
+        normal_matrix = np.zeros((3, 3), np.float32)
+    n = arrays.normals @ normal_matrix
+    length = np.sqrt(np.einsum("ij,ij->i", n, n))[:, None]
+    n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+    return positions[arrays.corners], n[arrays.normal_index]
 
 
 def _principled_node(material):
@@ -253,24 +289,14 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None)
         finally:
             if owns_mesh:
                 obj.to_mesh_clear()
-        tris, corner_normals, slots = arrays
-        if len(tris) == 0:
+        if len(arrays.corners) == 0:
             continue
-        linear, offset = matrix[:3, :3], matrix[:3, 3]
-        world = tris.reshape(-1, 3).astype(np.float64) @ linear.T + offset
-        # Normals go by the inverse transpose; a singular matrix (zero scale) keeps the face normals.
-        try:
-            normal_matrix = np.linalg.inv(linear)
-        except np.linalg.LinAlgError:
-            normal_matrix = np.zeros((3, 3))
-        n = corner_normals.reshape(-1, 3).astype(np.float64) @ normal_matrix
-        length = np.linalg.norm(n, axis=1, keepdims=True)
-        n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+        world, world_normals = world_triangles(arrays, matrix)
         table = material_slot_table(obj)
-        positions.append(world.astype(np.float32).reshape(-1, 3, 3))
-        normals.append(n.astype(np.float32).reshape(-1, 3, 3))
-        material_ids.append(table[np.clip(slots, 0, len(table) - 1)])
-        object_ids.append(np.full(len(tris), report.instances, dtype=np.int32))
+        positions.append(world)
+        normals.append(world_normals)
+        material_ids.append(table[np.clip(arrays.slots, 0, len(table) - 1)])
+        object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
         report.instances += 1
 
     if not positions:
@@ -279,12 +305,14 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None)
         report.warnings.append("The scene has no lights: only emission and the world's ambient show")
     if report.skipped_unsupported:
         report.warnings.append("Skipped objects this renderer cannot shade: " + ", ".join(report.skipped_unsupported))
-    tris = np.concatenate(positions) if positions else np.zeros((0, 3, 3), np.float32)
+    tris = (positions[0] if len(positions) == 1 else np.concatenate(positions)) if positions else \
+        np.zeros((0, 3, 3), np.float32)
     report.triangles = len(tris)
     report.lights = len(lights)
     scene_dict = {
         "triangles": tris,
-        "normals": np.concatenate(normals) if normals else np.zeros((0, 3, 3), np.float32),
+        "normals": (normals[0] if len(normals) == 1 else np.concatenate(normals)) if normals else
+        np.zeros((0, 3, 3), np.float32),
         "material": np.concatenate(material_ids) if material_ids else np.zeros(0, np.int32),
         "object": np.concatenate(object_ids) if object_ids else np.zeros(0, np.int32),
         "materials": materials or [dict(DEFAULT_MATERIAL)],

@@ -71,6 +71,8 @@ def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names
     spec = oiio.ImageSpec(width, height, channels, pixel_type)
     if channel_names:
         spec.channelnames = tuple(channel_names)
+    if path.suffix.lower() == ".png":
+        spec.attribute("png:compressionLevel", 3)  # a third of the default's time, 1.5x its size
     temporary = temporary_beside(path)
     out = oiio.ImageOutput.create(str(temporary))
     if out is None:

@@ -188,6 +188,7 @@ class FrameRangeRun:
 
     def _finish(self, context, cancelled=False):
         props = context.scene.adaptive_shading
+        self.sequence.finish()
         self.scene.frame_set(self.frame_before)
         if self.position == 0:
             return

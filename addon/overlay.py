@@ -12,16 +12,20 @@ CLASS_COLOURS = {EDGE: (1.0, 0.85, 0.0), REGULAR: (0.1, 0.35, 1.0), ADAPTIVE: (1
 INTERPOLATED_BRIGHTNESS = 0.35
 
 
+_CLASS_RGBA = np.zeros((256, 4), dtype=np.float32)
+for _code, _colour in CLASS_COLOURS.items():
+    _CLASS_RGBA[_code] = (*_colour, 1.0)
+_CLASS_RGBA[INTERPOLATED] = (INTERPOLATED_BRIGHTNESS,) * 3 + (1.0,)
+_SCALES_IMAGE = np.zeros(256, dtype=bool)
+_SCALES_IMAGE[INTERPOLATED] = True
+
+
 def class_overlay(image: np.ndarray, sample_class: np.ndarray) -> np.ndarray:
     """Linear RGBA float32 (H, W, 4): sample colours, interpolated pixels as the result darkened to
     35 %, background transparent black."""
-    h, w = sample_class.shape
-    rgba = np.zeros((h, w, 4), dtype=np.float32)
-    interpolated = sample_class == INTERPOLATED
-    rgba[interpolated, :3] = image[interpolated] * INTERPOLATED_BRIGHTNESS
-    for code, colour in CLASS_COLOURS.items():
-        rgba[sample_class == code, :3] = colour
-    rgba[sample_class != BACKGROUND, 3] = 1.0
+    rgba = _CLASS_RGBA[sample_class]
+    interpolated = _SCALES_IMAGE[sample_class][..., None]
+    rgba[..., :3] *= np.where(interpolated, image, np.float32(1.0))
     return rgba
 
 
@@ -40,11 +44,19 @@ def linear_to_srgb(linear: np.ndarray) -> np.ndarray:
     return encoded.astype(np.float32)
 
 
+# Linear values quantised to 16 bits, then encoded: the 8-bit sRGB value of every 1/65535 step.
+_SRGB_LUT = np.round(linear_to_srgb(np.linspace(0.0, 1.0, 65536)) * 255.0).astype(np.uint8)
+
+
 def to_display_uint8(linear: np.ndarray) -> np.ndarray:
-    """Linear RGB(A) to 8-bit display values; alpha stays linear."""
-    out = np.array(linear, dtype=np.float32, copy=True)
-    out[..., :3] = linear_to_srgb(out[..., :3])
-    return np.round(np.clip(out, 0.0, 1.0) * 255.0).astype(np.uint8)
+    """Linear RGB(A) to 8-bit display values (sRGB-encoded through a 16-bit table, within one step
+    of the exact transfer function); alpha stays linear."""
+    linear = np.asarray(linear, dtype=np.float32)
+    steps = (np.clip(linear, 0.0, 1.0) * np.float32(65535.0) + np.float32(0.5)).astype(np.uint16)
+    out = _SRGB_LUT[steps]
+    if linear.shape[-1] == 4:
+        out[..., 3] = np.round(np.clip(linear[..., 3], 0.0, 1.0) * 255.0).astype(np.uint8)
+    return out
 
 
 # A dark-to-bright ramp (black, purple, orange, pale yellow): linear RGB control points.

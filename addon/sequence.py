@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -54,6 +55,23 @@ class FrameSequence:
                               "scene": Path(bpy.data.filepath).name if bpy.data.filepath else scene.name,
                               "scene_sha256": _file_digest(bpy.data.filepath)}
         self._last = {}
+        # Files are written on two threads (OpenImageIO releases the GIL) while the next frame renders.
+        self._writer = ThreadPoolExecutor(max_workers=2, thread_name_prefix="adaptive-shading-writer")
+        self._pending = []
+
+    def _check_writes(self, wait: bool) -> None:
+        still = []
+        for future in self._pending:
+            if wait or future.done():
+                future.result()  # a failed write surfaces here
+            else:
+                still.append(future)
+        self._pending = still
+
+    def finish(self) -> None:
+        """Waits for every frame's files; call before merging the folder."""
+        self._check_writes(wait=True)
+        self._writer.shutdown(wait=True)
 
     def _render(self, number):
         self.scene.frame_set(number)
@@ -84,6 +102,17 @@ class FrameSequence:
         wall_ms = 1000 * (time.perf_counter() - started)
         time_ms = dict(frame.result["stats"]["time_ms"], wall=wall_ms)
         self.out.mkdir(parents=True, exist_ok=True)
-        animation.write_frame(self.out, number, frame, current, record, self.file_settings, flicker, popping, time_ms)
+        images, record_step = animation.frame_writes(self.out, number, frame, current, record, self.file_settings,
+                                                     flicker, popping, time_ms)
+        self._check_writes(wait=False)
+        written = [self._writer.submit(write) for write in images]
+
+        def record_after_images():
+            for future in written:
+                future.result()  # a failed image leaves the frame without its record: not done
+            record_step()
+
+        # Queued after its images, so a worker that reaches it finds them all started.
+        self._pending += written + [self._writer.submit(record_after_images)]
         self._last = {number: current}
         return FrameDone(index, number, record, wall_ms, warnings=list(report.warnings))

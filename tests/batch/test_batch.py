@@ -105,21 +105,21 @@ def test_a_killed_worker_leaves_no_truncated_result_and_a_rerun_resumes(tmp_path
                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                               env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")})
     for line in worker.stdout:  # kill it as soon as it is well into its frames
-        if line.startswith("[3/12]"):
+        if line.startswith("[5/12]"):
             break
     worker.send_signal(signal.SIGKILL)
     worker.wait()
     done = sorted(p.stem for p in (out / "frames").glob("*.json"))
-    assert 3 <= len(done) < 12
+    assert 1 <= len(done) < 12
     assert not (out / "stats.json").exists()  # nothing pretends the run is complete
-    for name in done:  # a frame with a record has every file, whole
+    for name in done:  # a frame with a record has every file
         for suffix in (".png", "_classes.png", ".exr"):
-            path = out / f"{name}{suffix}"
-            assert path.is_file()
-            assert oiio.ImageInput.open(str(path)) is not None
-    for path in out.iterdir():  # an unfinished file never carries a final name
-        if path.is_file() and not path.name.startswith("."):
-            assert path.stem.split("_")[0] in done or path.suffix == ".json"
+            assert (out / f"{name}{suffix}").is_file()
+    for path in out.iterdir():  # a file under a final name is whole (unfinished ones are hidden)
+        if path.is_file() and not path.name.startswith(".") and path.suffix in (".png", ".exr"):
+            image = oiio.ImageInput.open(str(path))
+            assert image is not None and image.read_image("float") is not None, path
+            image.close()
     rerun = batch(ANIMATED, "--out", out, *args, home=home)
     assert rerun.returncode == 0, rerun.stderr
     kept = [l for l in rerun.stdout.splitlines() if "kept" in l]

@@ -5,6 +5,8 @@
                              on Python 3.11) with pinned packages, and the system packages needed
     python3 build.py build   the native core as a wheel for each of those Pythons, installed into it
     python3 build.py test    setup and build where needed, then every test
+                             (--long: 10,000 cases a property test; --sanitize: the core tests on an
+                             ASan and UBSan build of the core)
     python3 build.py demo    setup and build where needed, then render the built-in four-light sphere
     python3 build.py package setup and build where needed, then write the Blender extension's zip
                              (the add-on with the core's wheels) into dist/
@@ -226,15 +228,53 @@ def build() -> None:
 # ---- commands
 
 
-def test(pytest_args: list[str]) -> int:
+LONG_FUZZ_EXAMPLES = "10000"
+
+
+def test(pytest_args: list[str], long: bool = False) -> int:
     setup()
     build()
+    env = dict(os.environ)
+    if long:
+        env["ASS_FUZZ_EXAMPLES"] = LONG_FUZZ_EXAMPLES
+        log(f"--long: {LONG_FUZZ_EXAMPLES} cases for each property test")
     status = 0
     for rt in RUNTIMES:
         log(f"tests in {rt.name}: {' '.join(rt.test_paths)}")
-        result = subprocess.run([rt.python, "-m", "pytest", "-q", *rt.test_paths, *pytest_args], cwd=ROOT)
+        result = subprocess.run([rt.python, "-m", "pytest", "-q", *rt.test_paths, *pytest_args], cwd=ROOT, env=env)
         status = status or result.returncode
     log("all tests passed" if status == 0 else f"tests failed (exit status {status})")
+    return status
+
+
+def sanitize_test(pytest_args: list[str]) -> int:
+    """The core built with AddressSanitizer and UndefinedBehaviorSanitizer, and the core tests on it."""
+    setup()
+    build()
+    rt = RUNTIMES[0]
+    out = ROOT / "build" / "sanitize"
+    pybind11_dir = subprocess.run([rt.python, "-m", "pybind11", "--cmakedir"], capture_output=True, text=True,
+                                  check=True).stdout.strip()
+    log("building the core with ASan and UBSan")
+    run(["cmake", "-S", NATIVE, "-B", out, "-G", "Ninja", "-DASS_SANITIZE=ON", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
+         f"-Dpybind11_DIR={pybind11_dir}", f"-DPython_EXECUTABLE={rt.python}"], stdout=subprocess.DEVNULL)
+    run(["cmake", "--build", out], stdout=subprocess.DEVNULL)
+    library = lambda name: subprocess.run(["g++", f"-print-file-name={name}"], capture_output=True,
+                                          text=True).stdout.strip()
+    # ASan first; libstdc++ with it, or ASan's exception interceptor finds no __cxa_throw to forward to
+    # (Python itself does not link libstdc++).
+    env = dict(os.environ, PYTHONPATH=str(out), LD_PRELOAD=f"{library('libasan.so')} {library('libstdc++.so')}",
+               # Python itself is not instrumented: its allocations are no leaks of ours.
+               ASAN_OPTIONS="detect_leaks=0:abort_on_error=1:strict_string_checks=1",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    where = subprocess.run([rt.python, "-c", "import adaptive_shading; print(adaptive_shading.__file__)"],
+                           capture_output=True, text=True, env=env, cwd=ROOT)
+    if where.returncode != 0 or not where.stdout.startswith(str(out)):
+        raise SetupError(f"the sanitized core does not load: {where.stderr.strip() or where.stdout.strip()}")
+    log(f"core tests on {where.stdout.strip()}")
+    status = subprocess.run([rt.python, "-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/core", *pytest_args],
+                            cwd=ROOT, env=env).returncode
+    log("sanitizers: clean" if status == 0 else f"sanitizers: tests failed (exit status {status})")
     return status
 
 
@@ -309,6 +349,9 @@ def main(argv=None) -> int:
     sub.add_parser("setup", help="create the virtual environments and install what the project needs")
     sub.add_parser("build", help="build and install the native core (incremental)")
     t = sub.add_parser("test", help="set up, build and run every test; extra arguments go to pytest")
+    t.add_argument("--long", action="store_true", help="10,000 cases for each property test")
+    t.add_argument("--sanitize", action="store_true",
+                   help="build the core with ASan and UBSan and run the core tests on it instead")
     t.add_argument("pytest_args", nargs=argparse.REMAINDER)
     sub.add_parser("demo", help="render the built-in four-light sphere into out/demo")
     sub.add_parser("package", help="write the Blender extension zip into dist/")
@@ -324,7 +367,9 @@ def main(argv=None) -> int:
             build()
             return 0
         if args.command == "test":
-            return test(args.pytest_args)
+            if args.sanitize:
+                return sanitize_test(args.pytest_args)
+            return test(args.pytest_args, long=args.long)
         if args.command == "demo":
             return demo()
         if args.command == "package":

@@ -1,17 +1,16 @@
 """The cp311 and cp313 builds of the core give the same bytes for the same input (each runtime runs
 this test and asks the other)."""
 
-import hashlib
 import json
 import subprocess
 import sys
 from pathlib import Path
 
-
 ROOT = Path(__file__).resolve().parents[2]
 DIGESTS = r"""
 import hashlib, json, sys
 sys.path.insert(0, sys.argv[1])
+import adaptive_shading
 from tests.core.builds_cases import cases
 out = {}
 for name, scene, settings in cases():

@@ -30,7 +30,7 @@ POPPING_LIMIT = 1.0 / 255.0  # a local-lighting jump a display can show
 CSV_COLUMNS = ["frame", "sampled_fraction", "cost_ratio", "light_evaluations", "covered_pixels", "edge_samples",
                "regular_samples", "adaptive_samples", "interpolated_pixels", "threshold", "max_error", "mean_error",
                "psnr_db", "over_threshold", "over_8bit", "flip_mean", "flicker_mean", "flicker_p99", "flicker_max",
-               "popping", "popping_max", "popping_pixels", "time_total_ms"]
+               "popping", "popping_max", "popping_pixels", "pipe_cycles", "fps_at_80mhz", "time_total_ms"]
 
 
 class OutputError(Exception):
@@ -211,9 +211,17 @@ def merge(out: Path, jitter_tolerance: float | None = None) -> dict:
     write_json(out / "stats.json", stats)
     write_json(out / "timings.json", {str(n): times[n] for n in sorted(times)})
     _write_csv(out / "stats.csv", records, times)
-    from .plots import plot_frames
+    from .plots import plot_frames, plot_pipe_timeline
 
     plot_frames(out / "stats.png", records, jitter_tolerance)
+    # The frame that costs the pipe the most clocks, drawn as the paper's Fig. 6.
+    costly = [r for r in records if r.get("hardware") and r["hardware"]["timeline"]]
+    if costly:
+        worst_hw = max(costly, key=lambda r: (r["hardware"]["cycles"], -r["frame"]))
+        plot_pipe_timeline(out / "pipe_timeline.png", worst_hw["hardware"],
+                           f"Frame {worst_hw['frame']}, scanline {worst_hw['hardware']['timeline_row']}: "
+                           f"{worst_hw['hardware']['cycles']} clocks, {worst_hw['hardware']['fps_at_80mhz']:.0f} fps "
+                           f"at 80 MHz on {worst_hw['hardware']['pipes']} pipe(s)")
     worst = jitter["worst_frames"]
     if worst:
         channels = read_exr_channels(out / f"{stem(worst[0]['frame'])}.exr")
@@ -228,7 +236,9 @@ def _write_csv(path: Path, records: list, times: dict) -> None:
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
     for r in records:
-        row = dict(r, time_total_ms=times.get(r["frame"], {}).get("total"))
+        hardware = r.get("hardware") or {}
+        row = dict(r, time_total_ms=times.get(r["frame"], {}).get("total"), pipe_cycles=hardware.get("cycles"),
+                   fps_at_80mhz=hardware.get("fps_at_80mhz"))
         writer.writerow(["" if row.get(c) is None else row.get(c) for c in CSV_COLUMNS])
     partial = temporary_beside(path)
     partial.write_text(buffer.getvalue())

@@ -5,6 +5,7 @@ jitter_check render the frame range into a folder, as the batch tool does, and s
 from __future__ import annotations
 
 import re
+import tempfile
 from pathlib import Path
 
 import bpy
@@ -12,6 +13,7 @@ import bpy
 from . import animation, images
 from .extraction import ExportError, export_scene
 from .frame import add_reference, shade_frame
+from .plots import plot_pipe_timeline
 from .sequence import FrameSequence
 
 
@@ -29,6 +31,11 @@ def frame_stages(context, props):
     yield 0.85, "updating images"
     shown = images.update_images(frame, props.overlay_opacity)
     props.stats.store(context.scene.frame_current, frame.stats)
+    hardware = frame.stats.get("hardware")
+    if hardware and hardware["timeline"]:
+        plot = Path(bpy.app.tempdir or tempfile.gettempdir()) / "adaptive_shading_pipe.png"
+        plot_pipe_timeline(plot, hardware)
+        load_image(PIPE_IMAGE, plot)
     return frame, report, shown
 
 
@@ -111,6 +118,7 @@ class ADAPTIVE_SHADING_OT_render_frame(bpy.types.Operator):
 
 
 PLOT_IMAGE = "Adaptive Shading Frame Stats"
+PIPE_IMAGE = "Adaptive Shading Pipe"
 
 
 def animation_folder(props) -> Path:
@@ -144,16 +152,20 @@ def show_animation_stats(context, props, out: Path, stats: dict) -> None:
         item.has_flicker = record.get("flicker_p99") is not None
         item.flicker_p99 = record.get("flicker_p99") or 0.0
         item.popping = bool(record.get("popping"))
-    plot = out / "stats.png"
-    if plot.exists():
-        image = bpy.data.images.get(PLOT_IMAGE)
-        if image is None:
-            image = bpy.data.images.load(str(plot))
-            image.name = PLOT_IMAGE
-        else:
-            image.filepath = str(plot)
-            image.reload()
-        image.colorspace_settings.name = "sRGB"
+    if (out / "stats.png").exists():
+        load_image(PLOT_IMAGE, out / "stats.png")
+
+
+def load_image(name: str, path: Path) -> None:
+    """Creates or reloads the image `name` from a PNG file (a plot)."""
+    image = bpy.data.images.get(name)
+    if image is None:
+        image = bpy.data.images.load(str(path))
+        image.name = name
+    else:
+        image.filepath = str(path)
+        image.reload()
+    image.colorspace_settings.name = "sRGB"
 
 
 class FrameRangeRun:

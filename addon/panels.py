@@ -6,7 +6,7 @@ from __future__ import annotations
 import bpy
 
 from .engine import AdaptiveShadingRenderEngine
-from .operators import PLOT_IMAGE
+from .operators import PIPE_IMAGE, PLOT_IMAGE
 
 ENGINE = AdaptiveShadingRenderEngine.bl_idname
 SETTING_NAMES = ("mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
@@ -127,6 +127,14 @@ class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
             col.label(text=f"    PSNR: {stats.psnr_db:.1f} dB")
             col.label(text=f"    Over threshold: {100 * stats.over_threshold:.3f} %")
             col.label(text=f"    Over 1/255: {100 * stats.over_8bit:.2f} %")
+        if stats.has_hardware:
+            col = layout.column(align=True)
+            col.label(text="On the paper's lighting pipe (80 MHz)")
+            col.label(text=f"    {stats.pipe_cycles} clocks: {stats.fps_at_80mhz:.1f} fps, "
+                           f"{100 * stats.pipe_utilization:.0f} % busy")
+            col.label(text=f"    Per-pixel Phong needs {stats.pipes_for_phong} pipes for that")
+            if bpy.data.images.get(PIPE_IMAGE) is not None:
+                col.operator("adaptive_shading.show_image", text="Show the Pipe Timeline", icon="SEQ_SEQUENCER").name = PIPE_IMAGE
         col = layout.column(align=True)
         col.label(text=f"Time: {stats.time_total_ms:.1f} ms")
         col.label(text=f"    Visibility {stats.time_visibility_ms:.1f}, lighting {stats.time_lighting_ms:.1f}, "

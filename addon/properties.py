@@ -48,6 +48,11 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
     time_visibility_ms: FloatProperty(name="Visibility (ms)")
     time_lighting_ms: FloatProperty(name="Lighting (ms)")
     time_interpolation_ms: FloatProperty(name="Interpolation (ms)")
+    has_hardware: BoolProperty(default=False)
+    pipe_cycles: IntProperty(name="Pipe Cycles", description="The frame on one DirectPhong lighting pipe")
+    pipe_utilization: FloatProperty(name="Pipe Utilization", subtype="FACTOR")
+    fps_at_80mhz: FloatProperty(name="FPS at 80 MHz")
+    pipes_for_phong: IntProperty(name="Pipes Phong Needs", description="Per-pixel Phong pipes for the same frame rate")
     json: StringProperty(name="All Stats (JSON)", description="Every stat of the latest frame, as JSON")
 
     def as_dict(self) -> dict:
@@ -65,6 +70,13 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
         times = stats["time_ms"]
         self.time_total_ms, self.time_visibility_ms = times["total"], times["visibility"]
         self.time_lighting_ms, self.time_interpolation_ms = times["lighting"], times["interpolation"]
+        hardware = stats.get("hardware")
+        self.has_hardware = bool(hardware)
+        if hardware:
+            self.pipe_cycles = min(hardware["cycles"], 2 ** 31 - 1)
+            self.pipe_utilization = hardware["pipe_utilization"]
+            self.fps_at_80mhz = hardware["fps_at_80mhz"]
+            self.pipes_for_phong = hardware["pipes_for_phong_at_same_fps"]
         self.frame = frame_number
         self.json = json.dumps(json_safe(stats))
         self.valid = True

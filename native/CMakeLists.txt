@@ -26,6 +26,7 @@ add_library(ass_core STATIC
   src/lighting.cpp
   src/interpolation.cpp
   src/render.cpp
+  src/hardware_model.cpp
 )
 target_include_directories(ass_core PUBLIC src)
 target_link_libraries(ass_core PUBLIC Threads::Threads)

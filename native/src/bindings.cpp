@@ -218,12 +218,28 @@ ass::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     return s;
 }
 
+ass::PipeParameters read_pipe_parameters(const py::handle& obj, const std::string& field) {
+    const py::dict d = as_dict(obj, field);
+    reject_unknown_keys(d, {"latency", "interval", "pipes"}, field);
+    ass::PipeParameters p;
+    auto integer = [&](const char* key, int& out) {
+        if (!has(d, key)) return;
+        const long long v = read_integer(d[key], field + "." + key);
+        if (v < INT32_MIN || v > INT32_MAX) throw InputError(field + "." + key, "is out of range");
+        out = int(v);
+    };
+    integer("latency", p.latency);
+    integer("interval", p.interval);
+    integer("pipes", p.pipes);
+    return p;
+}
+
 ass::Settings read_settings(const py::handle& obj) {
     ass::Settings s;
     if (obj.is_none()) return s;
     const py::dict d = as_dict(obj, "settings");
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
-                            "local_lighting", "cull_tolerance", "threads", "highlight_guard", "budget"},
+                            "local_lighting", "cull_tolerance", "threads", "highlight_guard", "budget", "hardware"},
                         "settings");
     auto integer = [&](const char* key, long long lo, long long hi) {
         const std::string field = std::string("settings.") + key;
@@ -242,6 +258,7 @@ ass::Settings read_settings(const py::handle& obj) {
     if (has(d, "threads")) s.threads = integer("threads", 0, 1024);
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
+    if (has(d, "hardware")) s.pipe = read_pipe_parameters(d["hardware"], "settings.hardware");
     return s;
 }
 
@@ -251,6 +268,28 @@ py::array to_numpy(ass::Buffer<T>&& data, std::vector<py::ssize_t> shape) {
     T* owned = data.release();
     py::capsule free_when_done(owned, [](void* p) { delete[] static_cast<T*>(p); });
     return py::array_t<T>(shape, owned, free_when_done);
+}
+
+py::dict pipe_dict(const ass::PipeReport& r) {
+    py::dict d;
+    d["cycles"] = r.cycles;
+    d["phong_cycles"] = r.phong_cycles;
+    d["evaluations"] = r.evaluations;
+    d["pipe_utilization"] = r.pipe_utilization;
+    d["stall_cycles"] = r.stall_cycles;
+    d["sample_buffer_peak"] = r.sample_buffer_peak;
+    d["fps_at_80mhz"] = r.parameters.clock_hz == 80e6 ? r.fps_at_clock : r.fps_at_clock * 80e6 / r.parameters.clock_hz;
+    d["pipes_for_phong_at_same_fps"] = r.pipes_for_phong_at_same_fps;
+    d["gates"] = r.gates;
+    d["latency"] = r.parameters.latency;
+    d["interval"] = r.parameters.interval;
+    d["pipes"] = r.parameters.pipes;
+    d["timeline_row"] = r.timeline_row;
+    py::list timeline;
+    for (const ass::PipeEvent& e : r.timeline)
+        timeline.append(py::make_tuple(e.issue, e.exit, e.x, e.work, int(e.kind)));
+    d["timeline"] = timeline;  // (issue clock, exit clock, column, evaluations, class) per sample of the row
+    return d;
 }
 
 py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
@@ -308,6 +347,46 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
     t["budget_search"] = st.time_ms.budget_search;
     t["total"] = st.time_ms.total;
     d["time_ms"] = t;
+    if (st.hardware) d["hardware"] = pipe_dict(*st.hardware);
+    else d["hardware"] = py::none();
+    return d;
+}
+
+// The hardware model on hand-made samples: a list of (span, x, row, left, right, work, kind).
+py::dict simulate_pipe(const py::list& samples, int latency, int interval, int pipes, long long phong_work,
+                       int timeline_row) {
+    std::vector<ass::PipeSample> in;
+    std::size_t i = 0;
+    for (const py::handle item : samples) {
+        const std::string field = "samples[" + std::to_string(i++) + "]";
+        const py::tuple t = py::reinterpret_borrow<py::object>(item).cast<py::tuple>();
+        if (t.size() != 7) throw py::value_error(field + ": expected (span, x, row, left, right, work, kind)");
+        ass::PipeSample s;
+        s.span = t[0].cast<int>(), s.x = t[1].cast<int>(), s.row = t[2].cast<int>();
+        s.left = t[3].cast<int>(), s.right = t[4].cast<int>(), s.work = t[5].cast<int>();
+        s.kind = std::uint8_t(t[6].cast<int>());
+        const long long n = static_cast<long long>(samples.size());
+        if ((s.left < 0) != (s.right < 0) || s.left >= int(in.size()) || s.right >= int(in.size()))
+            throw py::value_error(field + ": left and right must both be -1 or name earlier samples");
+        if (s.span < 0 || s.work < 0 || s.row < 0 || n < 0) throw py::value_error(field + ": span, row and work must be non-negative");
+        in.push_back(s);
+    }
+    ass::PipeParameters p;
+    p.latency = latency, p.interval = interval, p.pipes = pipes;
+    ass::Settings check;
+    check.pipe = p;
+    try {
+        ass::validate(check);
+    } catch (const InputError& e) {
+        throw py::value_error(e.what());
+    }
+    ass::PipeReport r;
+    {
+        py::gil_scoped_release release;
+        r = ass::simulate_pipe(in, p, phong_work, timeline_row);
+    }
+    py::dict d = pipe_dict(r);
+    d["issue_order"] = r.issue_order;
     return d;
 }
 
@@ -339,6 +418,10 @@ PYBIND11_MODULE(adaptive_shading, m) {
     m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(),
           "Renders one frame. scene and settings are plain dicts (see SPEC section 7); returns a dict with "
           "'image', 'sample_class', 'triangle_id' and 'stats'. Bad input raises ValueError naming the field.");
+    m.def("simulate_pipe", &simulate_pipe, py::arg("samples"), py::arg("latency") = 36, py::arg("interval") = 4,
+          py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
+          "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "
+          "right index the two samples an adaptive one lies between (-1 for edge and regular samples).");
     m.attr("SAMPLE_CLASSES") = py::dict(py::arg("background") = 0, py::arg("edge") = 1, py::arg("regular") = 2,
                                         py::arg("adaptive") = 3, py::arg("interpolated") = 4);
 #ifdef ASS_VERSION

@@ -54,7 +54,11 @@ public:
     RenderStats run(float threshold) {
         ctx_.threshold = threshold;
         for (WorkerTally& t : tallies_) t.reset(ctx_.local.light_count);
-        const FrameOutput out{result_.image.data(), result_.sample_class.data()};
+        FrameOutput out{result_.image.data(), result_.sample_class.data()};
+        if (ctx_.settings.mode == Mode::adaptive_1d) {
+            pipe_rows_.resize(std::size_t(ctx_.vis.height));
+            out.pipe_rows = &pipe_rows_;
+        }
         const auto start = Clock::now();
         if (tiled()) {
             const int d = ctx_.settings.sample_distance;
@@ -96,6 +100,44 @@ public:
         return st;
     }
 
+    // The frame on the lighting pipeline: the recorded samples through the scheduler (1D), or
+    // per-pixel Phong's one evaluation per clock per light per pipe.
+    std::optional<PipeReport> hardware(const RenderStats& st) const {
+        const PipeParameters& p = ctx_.settings.pipe;
+        if (ctx_.settings.mode == Mode::phong) {
+            PipeReport r;
+            r.parameters = p;
+            r.evaluations = st.light_evaluations;
+            r.cycles = (st.light_evaluations + p.pipes - 1) / p.pipes + (st.light_evaluations > 0 ? p.latency : 0);
+            r.phong_cycles = st.phong_light_evaluations;
+            r.pipe_utilization = r.cycles > 0 ? double(r.evaluations) / (double(r.cycles) * p.pipes) : 0.0;
+            r.fps_at_clock = r.cycles > 0 ? p.clock_hz / double(r.cycles) : 0.0;
+            r.pipes_for_phong_at_same_fps = r.cycles > 0 ? (r.phong_cycles + r.cycles - 1) / r.cycles : 0;
+            r.gates = p.gates_per_pipe * p.pipes;
+            return r;
+        }
+        if (ctx_.settings.mode != Mode::adaptive_1d) return std::nullopt;
+        std::vector<PipeSample> samples;
+        std::size_t total = 0;
+        for (const auto& row : pipe_rows_) total += row.size();
+        samples.reserve(total);
+        std::int32_t span_offset = 0;
+        for (const auto& row : pipe_rows_) {
+            const std::int32_t offset = std::int32_t(samples.size());
+            std::int32_t spans = 0;
+            for (PipeSample s : row) {
+                spans = std::max(spans, s.span + 1);
+                s.span += span_offset;
+                if (s.left >= 0) s.left += offset, s.right += offset;
+                samples.push_back(s);
+            }
+            span_offset += spans;
+        }
+        PipeReport r = simulate_pipe(samples, p, st.phong_light_evaluations);
+        r.issue_order.clear();  // the frame's schedule is not kept, only its figures and one scanline
+        return r;
+    }
+
 private:
     FrameContext& ctx_;
     RenderResult& result_;
@@ -104,6 +146,7 @@ private:
     std::vector<SampleShader> shaders_;
     std::vector<std::unique_ptr<ScanlineShader>> rows_;
     std::vector<std::unique_ptr<TileShader>> tiles_;
+    std::vector<std::vector<PipeSample>> pipe_rows_;
 };
 
 // The threshold whose cost ratio lands nearest the budget (paper 2: "the calculation expenses
@@ -199,6 +242,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stage = Clock::now();
     RenderStats stats = budgeted ? shade_under_budget(pass, *settings.budget) : pass.run(settings.threshold);
     const double search_ms = ms_since(stage) - stats.time_ms.lighting - stats.time_ms.interpolation;
+    stats.hardware = pass.hardware(stats);
 
     stats.width = width;
     stats.height = height;

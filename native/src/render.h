@@ -3,9 +3,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "buffer.h"
+#include "hardware_model.h"
 #include "local_lighting.h"
 #include "scene.h"
 #include "settings.h"
@@ -41,6 +43,8 @@ struct RenderStats {
     int budget_passes = 0;
     bool budget_met = false;
     StageTimes time_ms;
+    // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D).
+    std::optional<PipeReport> hardware;
 
     double sampled_fraction() const;
     double cost_ratio() const;

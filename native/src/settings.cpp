@@ -47,6 +47,9 @@ void validate(const Settings& s) {
     if (s.threads < 0 || s.threads > 1024) throw InputError("settings.threads", "must lie in [0, 1024] (0: all cores)");
     if (s.budget && !(std::isfinite(*s.budget) && *s.budget >= 1.0))
         throw InputError("settings.budget", "must be a finite cost ratio of at least 1, or None");
+    if (s.pipe.latency < 0 || s.pipe.latency > 1000000) throw InputError("settings.hardware.latency", "must lie in [0, 1000000]");
+    if (s.pipe.interval < 1 || s.pipe.interval > 1000000) throw InputError("settings.hardware.interval", "must lie in [1, 1000000]");
+    if (s.pipe.pipes < 1 || s.pipe.pipes > 4096) throw InputError("settings.hardware.pipes", "must lie in [1, 4096]");
 }
 
 int subdivision_levels(const Settings& s) {

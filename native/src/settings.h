@@ -4,6 +4,8 @@
 #include <optional>
 #include <string>
 
+#include "hardware_model.h"
+
 namespace ass {
 
 enum class Mode { phong, adaptive_1d, adaptive_2d };
@@ -22,6 +24,7 @@ struct Settings {
     int threads = 0;  // 0: all cores
     bool highlight_guard = false;
     std::optional<double> budget;  // target cost_ratio
+    PipeParameters pipe;           // the hardware model's (SPEC 10)
 };
 
 // The names callers use, both ways.

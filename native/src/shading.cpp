@@ -16,6 +16,14 @@ void SampleShader::count(int c, std::int32_t t, SampleSite site) {
     }
 }
 
+int SampleShader::work(int c, std::int32_t t) const {
+    const int first = ctx_.per_light ? c : 0;
+    const int last = ctx_.per_light ? c + 1 : ctx_.local.light_count;
+    int n = 0;
+    for (int l = first; l < last; ++l) n += ctx_.local.mask(std::size_t(t), l) != 0;
+    return n;
+}
+
 const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
     if (t != point_triangle_ || column != point_column_ || row != point_row_) {
         point_ = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(t)], column, row);

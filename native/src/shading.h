@@ -6,6 +6,7 @@
 #include <memory>
 #include <vector>
 
+#include "hardware_model.h"
 #include "lighting.h"
 #include "local_lighting.h"
 #include "sample_generation.h"
@@ -72,6 +73,9 @@ public:
 
     Vec3 channel(int c, std::int32_t t, int column, int row, SampleSite site = SampleSite::own_pixel);
 
+    // (sample, light) evaluations one sample of channel c takes on triangle t (for the hardware model).
+    int work(int c, std::int32_t t) const;
+
     // Every channel at once into out[c * stride], as an edge or regular sample needs them.
     void all_channels(std::int32_t t, int column, int row, Vec3* out, std::size_t stride,
                       SampleSite site = SampleSite::own_pixel) {
@@ -96,6 +100,9 @@ private:
 struct FrameOutput {
     float* image = nullptr;           // height x width x 3
     std::uint8_t* classes = nullptr;  // height x width
+    // 1D: per row, its samples for the hardware model, spans numbered within the row and
+    // dependencies as indices within the row.
+    std::vector<std::vector<PipeSample>>* pipe_rows = nullptr;
 };
 
 struct ScanlineScratch;

@@ -15,6 +15,7 @@ struct ScanlineScratch {
     std::vector<int> positions;
     std::vector<Gap> stack;
     std::vector<Run> runs;
+    std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
 };
 
 ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch) {
@@ -22,6 +23,7 @@ ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(ne
     scratch_->values.resize(std::size_t(ctx.channels) * width);
     scratch_->computed.resize(std::size_t(ctx.channels) * width);
     scratch_->adaptive.resize(width);
+    scratch_->pipe_index.resize(std::size_t(ctx.channels) * width);
 }
 
 ScanlineShader::~ScanlineShader() = default;
@@ -48,6 +50,9 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance;
     auto is_regular = [&](int x) { return x % distance == 0 || ctx_.guarded(ids[x]); };
 
+    std::vector<PipeSample>* pipe = out.pipe_rows && !phong ? &(*out.pipe_rows)[std::size_t(row)] : nullptr;
+    if (pipe) pipe->clear();
+    std::int32_t span = 0;
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
@@ -62,17 +67,30 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         for (int x : ws.positions) {
             shader.all_channels(ids[x], x, row, values + x, std::size_t(width));
             for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
+            if (pipe) {
+                // An edge or regular sample is lit for every light at once.
+                int work = 0;
+                for (int c = 0; c < channels; ++c) work += shader.work(c, ids[x]);
+                for (int c = 0; c < channels; ++c) ws.pipe_index[std::size_t(c) * width + x] = std::int32_t(pipe->size());
+                pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
+            }
         }
         for (int c = 0; c < channels; ++c) {
             Vec3* v = values + std::size_t(c) * width;
             std::uint8_t* done = computed + std::size_t(c) * width;
-            const int added = subdivide(ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, [&](int x, const Gap&) {
+            std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
+            const int added = subdivide(ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, [&](int x, const Gap& g) {
                 v[x] = shader.channel(c, ids[x], x, row);
                 done[x] = 1;
                 ws.adaptive[x] = 1;
+                if (pipe) {
+                    index[x] = std::int32_t(pipe->size());
+                    pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
+                }
             });
             if (ctx_.per_light) tally.adaptive_light_samples += added;
         }
+        ++span;
         for (int x = run.first; x <= run.last; ++x)
             if (class_row[x] != class_edge && class_row[x] != class_regular)
                 class_row[x] = ws.adaptive[x] ? class_adaptive : class_interpolated;

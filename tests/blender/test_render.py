@@ -140,3 +140,14 @@ def test_render_frame_reports_a_missing_camera_instead_of_failing(scene):
 def test_render_frame_on_an_empty_scene_warns_and_finishes(scene):
     assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
     assert scene.adaptive_shading.stats.covered_pixels == 0
+
+
+def test_render_frame_shows_the_frame_on_the_lighting_pipe(scene):
+    lit_sphere(scene)
+    scene.adaptive_shading.mode = "adaptive_1d"
+    bpy.ops.adaptive_shading.render_frame()
+    stats = scene.adaptive_shading.stats
+    assert stats.has_hardware and stats.pipe_cycles > 0 and stats.fps_at_80mhz > 0
+    assert stats.as_dict()["hardware"]["phong_cycles"] == stats.covered_pixels * 2
+    image = bpy.data.images["Adaptive Shading Pipe"]
+    assert image.size[0] > 0 and image.size[1] > 0

@@ -68,13 +68,25 @@ def main(argv=None) -> int:
     print("| scene | paper | pixels | lights | sampled (triangle / surface spans) | cost ratio | mean error | "
           "max error | over t | all components |")
     print("|---|---|---|---|---|---|---|---|---|---|")
+    table_rows = []
     for name, f in rows:
         t, s = f["triangle"], f["surface"]
-        print(f"| {name} | {PAPER.get(name, '')} | {t['width']}x{t['height']} | {t['lights']} | "
+        table_rows.append(f"| {name} | {PAPER.get(name, '')} | {t['width']}x{t['height']} | {t['lights']} | "
               f"{100 * t['sampled_fraction']:.2f} % / {100 * s['sampled_fraction']:.2f} % | "
               f"{t['cost_ratio']:.1f} / {s['cost_ratio']:.1f} | {255 * t['mean_error']:.2f} / {255 * s['mean_error']:.2f} | "
               f"{255 * t['max_error']:.0f} / {255 * s['max_error']:.0f} | {100 * t['over_threshold']:.2f} % / "
               f"{100 * s['over_threshold']:.2f} % | {100 * t['all_components_fraction']:.1f} % |")
+    print("\n".join(table_rows))
+    print()
+    print("| scene | per-pixel Phong on one pipe | adaptive 1D, triangle spans | adaptive 1D, surface spans | "
+          "Phong pipes for the same fps | gates (adaptive : Phong) |")
+    print("|---|---|---|---|---|---|")
+    for name, f in rows:
+        t, s = f["triangle"]["hardware"], f["surface"]["hardware"]
+        phong_fps = 80e6 / t["phong_cycles"] if t["phong_cycles"] else 0
+        pipes = t["pipes_for_phong_at_same_fps"]
+        print(f"| {name} | {phong_fps:.1f} fps | {t['fps_at_80mhz']:.1f} fps ({100 * t['pipe_utilization']:.0f} % busy) | "
+              f"{s['fps_at_80mhz']:.1f} fps | {pipes} | {t['gates'] / 1e3:.0f}K : {pipes * t['gates'] / 1e3:.0f}K |")
     return 0
 
 

@@ -39,46 +39,47 @@ def frame_stages(context, props):
     return frame, report, shown
 
 
-class ADAPTIVE_SHADING_OT_render_frame(bpy.types.Operator):
-    """Render the current frame with Adaptive Sample Shading into the Image Editor: result, sample
-    classes, per-pixel Phong reference and error"""
+class StagedModal:
+    """An operator whose work is `stages(context)`, a generator yielding (fraction, label) between
+    stages and returning its outcome: all at once when executed (scripts, background mode), a stage
+    per timer tick when invoked from the UI, with progress, and Esc to cancel between stages."""
 
-    bl_idname = "adaptive_shading.render_frame"
-    bl_label = "Render Frame (Adaptive Shading)"
-    bl_options = {"REGISTER"}
-
+    FAILURES = (ExportError, ValueError, animation.OutputError)
     _timer = None
     _stages = None
 
-    def _finish(self, context, outcome):
-        frame, report, shown = outcome
-        for warning in report.warnings:
-            self.report({"WARNING"}, warning)
-        images.show_in_image_editors(context, shown[1] if len(shown) > 1 else shown[0])
-        stats = frame.stats
-        self.report({"INFO"}, f"Sampled {100 * stats['sampled_fraction']:.2f} %, cost ratio "
-                              f"{stats['cost_ratio']:.2f}, {stats['time_ms']['total']:.0f} ms")
+    def stages(self, context):
+        raise NotImplementedError
+
+    def finish(self, context, outcome, cancelled=False):
+        raise NotImplementedError
+
+    def abort(self, context):
+        """After a failure: let go of whatever the stages hold."""
+
+    def fail(self, context, error):
+        self.abort(context)
+        self.report({"ERROR"}, str(error))
+        return {"CANCELLED"}
 
     def execute(self, context):
         wm = context.window_manager
         wm.progress_begin(0, 100)
         try:
-            stages = frame_stages(context, context.scene.adaptive_shading)
+            stages = self.stages(context)
             while True:
                 fraction, _ = next(stages)
                 wm.progress_update(int(100 * fraction))
         except StopIteration as done:
-            self._finish(context, done.value)
+            self.finish(context, done.value)
             return {"FINISHED"}
-        except (ExportError, ValueError) as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
+        except self.FAILURES as e:
+            return self.fail(context, e)
         finally:
             wm.progress_end()
 
     def invoke(self, context, event):
-        # Interactive: one stage per timer tick, so the window stays live and Esc can cancel.
-        self._stages = frame_stages(context, context.scene.adaptive_shading)
+        self._stages = self.stages(context)
         wm = context.window_manager
         wm.progress_begin(0, 100)
         self._timer = wm.event_timer_add(0.01, window=context.window)
@@ -86,26 +87,24 @@ class ADAPTIVE_SHADING_OT_render_frame(bpy.types.Operator):
         return {"RUNNING_MODAL"}
 
     def modal(self, context, event):
-        wm = context.window_manager
         if event.type == "ESC":
             self._stop(context)
-            self.report({"WARNING"}, "Adaptive shading render cancelled")
+            self.finish(context, None, cancelled=True)
             return {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         try:
             fraction, label = next(self._stages)
-            wm.progress_update(int(100 * fraction))
+            context.window_manager.progress_update(int(100 * fraction))
             context.workspace.status_text_set(f"Adaptive Sample Shading: {label} (Esc to cancel)")
             return {"RUNNING_MODAL"}
         except StopIteration as done:
             self._stop(context)
-            self._finish(context, done.value)
+            self.finish(context, done.value)
             return {"FINISHED"}
-        except (ExportError, ValueError) as e:
+        except self.FAILURES as e:
             self._stop(context)
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
+            return self.fail(context, e)
 
     def _stop(self, context):
         wm = context.window_manager
@@ -115,6 +114,30 @@ class ADAPTIVE_SHADING_OT_render_frame(bpy.types.Operator):
         wm.progress_end()
         if context.workspace is not None:
             context.workspace.status_text_set(None)
+
+
+class ADAPTIVE_SHADING_OT_render_frame(StagedModal, bpy.types.Operator):
+    """Render the current frame with Adaptive Sample Shading into the Image Editor: result, sample
+    classes, per-pixel Phong reference and error"""
+
+    bl_idname = "adaptive_shading.render_frame"
+    bl_label = "Render Frame (Adaptive Shading)"
+    bl_options = {"REGISTER"}
+
+    def stages(self, context):
+        return frame_stages(context, context.scene.adaptive_shading)
+
+    def finish(self, context, outcome, cancelled=False):
+        if cancelled:
+            self.report({"WARNING"}, "Adaptive shading render cancelled")
+            return
+        frame, report, shown = outcome
+        for warning in report.warnings:
+            self.report({"WARNING"}, warning)
+        images.show_in_image_editors(context, shown[1] if len(shown) > 1 else shown[0])
+        stats = frame.stats
+        self.report({"INFO"}, f"Sampled {100 * stats['sampled_fraction']:.2f} %, cost ratio "
+                              f"{stats['cost_ratio']:.2f}, {stats['time_ms']['total']:.0f} ms")
 
 
 PLOT_IMAGE = "Adaptive Shading Frame Stats"
@@ -168,41 +191,41 @@ def load_image(name: str, path: Path) -> None:
     image.colorspace_settings.name = "sRGB"
 
 
-class FrameRangeRun:
-    """What render_animation and jitter_check share: the frame range into the Animation Output folder,
-    a frame per timer tick when invoked (Esc stops and keeps the frames done), all at once when executed."""
+class FrameRangeRun(StagedModal):
+    """What render_animation and jitter_check share: the frame range into the Animation Output
+    folder, a frame a stage; stopping keeps the frames done and merges them."""
 
     bl_options = {"REGISTER"}
     jitter = False  # jitter_check renders with the reference and popping analysis, and judges
-    _timer = None
 
-    def _start(self, context):
+    def stages(self, context):
         props = context.scene.adaptive_shading
         self.out = animation_folder(props)
         clear_folder(self.out)
         self.scene = context.scene
         self.frame_before = self.scene.frame_current
-        self.numbers = list(range(self.scene.frame_start, self.scene.frame_end + 1, self.scene.frame_step))
+        numbers = list(range(self.scene.frame_start, self.scene.frame_end + 1, self.scene.frame_step))
         self.sequence = FrameSequence(self.scene, self.out, props.core_settings(),
                                       reference=props.reference or self.jitter, popping=self.jitter, overwrite=True)
-        self.position = 0
+        self.done = 0
+        for index, number in enumerate(numbers, 1):
+            yield (index - 1) / len(numbers), f"frame {index}/{len(numbers)}"
+            done = self.sequence.render_frame(index, number)
+            self.done = index
+            for warning in done.warnings:
+                self.report({"WARNING"}, f"frame {number}: {warning}")
 
-    def _step(self, context) -> bool:
-        """Renders the next frame; False when all are done."""
-        if self.position >= len(self.numbers):
-            return False
-        number = self.numbers[self.position]
-        self.position += 1
-        done = self.sequence.render_frame(self.position, number)
-        for warning in done.warnings:
-            self.report({"WARNING"}, f"frame {number}: {warning}")
-        return True
+    def abort(self, context):
+        if getattr(self, "sequence", None) is not None:
+            self.sequence.finish()  # the frames already rendered keep their files
+            self.scene.frame_set(self.frame_before)
 
-    def _finish(self, context, cancelled=False):
+    def finish(self, context, outcome, cancelled=False):
         props = context.scene.adaptive_shading
-        self.sequence.finish()
-        self.scene.frame_set(self.frame_before)
-        if self.position == 0:
+        if getattr(self, "sequence", None) is None:
+            return
+        self.abort(context)
+        if self.done == 0:
             return
         tolerance = props.jitter_tolerance if self.jitter else None
         stats = animation.merge(self.out, tolerance)
@@ -226,64 +249,6 @@ class FrameRangeRun:
             self.report({"INFO"} if props.jitter_passed else {"WARNING"}, props.jitter_verdict)
         elif not cancelled:
             self.report({"INFO"}, f"Rendered {done}")
-
-    def execute(self, context):
-        wm = context.window_manager
-        try:
-            self._start(context)
-            wm.progress_begin(0, len(self.numbers))
-            while self._step(context):
-                wm.progress_update(self.position)
-            self._finish(context)
-        except (ExportError, ValueError, animation.OutputError) as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        finally:
-            wm.progress_end()
-        return {"FINISHED"}
-
-    def invoke(self, context, event):
-        try:
-            self._start(context)
-        except ExportError as e:
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-        wm = context.window_manager
-        wm.progress_begin(0, len(self.numbers))
-        self._timer = wm.event_timer_add(0.01, window=context.window)
-        wm.modal_handler_add(self)
-        return {"RUNNING_MODAL"}
-
-    def modal(self, context, event):
-        wm = context.window_manager
-        if event.type == "ESC":
-            self._stop(context)
-            self._finish(context, cancelled=True)
-            return {"CANCELLED"}
-        if event.type != "TIMER":
-            return {"PASS_THROUGH"}
-        try:
-            if self._step(context):
-                wm.progress_update(self.position)
-                context.workspace.status_text_set(
-                    f"Adaptive Sample Shading: frame {self.position}/{len(self.numbers)} (Esc to stop)")
-                return {"RUNNING_MODAL"}
-            self._stop(context)
-            self._finish(context)
-            return {"FINISHED"}
-        except (ExportError, ValueError, animation.OutputError) as e:
-            self._stop(context)
-            self.report({"ERROR"}, str(e))
-            return {"CANCELLED"}
-
-    def _stop(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        if context.workspace is not None:
-            context.workspace.status_text_set(None)
 
 
 class ADAPTIVE_SHADING_OT_render_animation(FrameRangeRun, bpy.types.Operator):

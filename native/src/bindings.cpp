@@ -218,19 +218,21 @@ ass::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     return s;
 }
 
+// d[key] as an int in [lo, hi], named field.key in the error.
+int read_bounded_integer(const py::dict& d, const char* key, const std::string& field, long long lo, long long hi) {
+    const std::string name = field + "." + key;
+    const long long v = read_integer(d[key], name);
+    if (v < lo || v > hi) throw InputError(name, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return int(v);
+}
+
 ass::PipeParameters read_pipe_parameters(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
     reject_unknown_keys(d, {"latency", "interval", "pipes"}, field);
-    ass::PipeParameters p;
-    auto integer = [&](const char* key, int& out) {
-        if (!has(d, key)) return;
-        const long long v = read_integer(d[key], field + "." + key);
-        if (v < INT32_MIN || v > INT32_MAX) throw InputError(field + "." + key, "is out of range");
-        out = int(v);
-    };
-    integer("latency", p.latency);
-    integer("interval", p.interval);
-    integer("pipes", p.pipes);
+    ass::PipeParameters p;  // the core checks the ranges
+    if (has(d, "latency")) p.latency = read_bounded_integer(d, "latency", field, INT32_MIN, INT32_MAX);
+    if (has(d, "interval")) p.interval = read_bounded_integer(d, "interval", field, INT32_MIN, INT32_MAX);
+    if (has(d, "pipes")) p.pipes = read_bounded_integer(d, "pipes", field, INT32_MIN, INT32_MAX);
     return p;
 }
 
@@ -241,12 +243,7 @@ ass::Settings read_settings(const py::handle& obj) {
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
                             "local_lighting", "cull_tolerance", "threads", "highlight_guard", "budget", "hardware"},
                         "settings");
-    auto integer = [&](const char* key, long long lo, long long hi) {
-        const std::string field = std::string("settings.") + key;
-        const long long v = read_integer(d[key], field);
-        if (v < lo || v > hi) throw InputError(field, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-        return int(v);
-    };
+    auto integer = [&](const char* key, long long lo, long long hi) { return read_bounded_integer(d, key, "settings", lo, hi); };
     if (has(d, "mode")) s.mode = ass::parse_mode(read_string(d["mode"], "settings.mode"));
     if (has(d, "sample_distance")) s.sample_distance = integer("sample_distance", 1, 1024);
     if (has(d, "threshold")) s.threshold = float(read_real(d["threshold"], "settings.threshold"));
@@ -278,7 +275,7 @@ py::dict pipe_dict(const ass::PipeReport& r) {
     d["pipe_utilization"] = r.pipe_utilization;
     d["stall_cycles"] = r.stall_cycles;
     d["sample_buffer_peak"] = r.sample_buffer_peak;
-    d["fps_at_80mhz"] = r.parameters.clock_hz == 80e6 ? r.fps_at_clock : r.fps_at_clock * 80e6 / r.parameters.clock_hz;
+    d["fps_at_80mhz"] = r.fps_at_clock;  // PipeParameters::clock_hz: the DirectPhong unit's 80 MHz
     d["pipes_for_phong_at_same_fps"] = r.pipes_for_phong_at_same_fps;
     d["gates"] = r.gates;
     d["latency"] = r.parameters.latency;

@@ -56,7 +56,31 @@ struct WorkerTally {
     double lighting_seconds = 0, interpolation_seconds = 0;
 
     void reset(int lights) { *this = WorkerTally{}, per_light.assign(lights, 0); }
+
+    // A covered pixel's class, and whether its triangle lost no lighting component.
+    void count_pixel(std::uint8_t klass, bool all_lit) {
+        all_components += all_lit;
+        switch (klass) {
+            case class_edge: ++edge; break;
+            case class_regular: ++regular; break;
+            case class_adaptive: ++adaptive; break;
+            default: ++interpolated; break;
+        }
+    }
 };
+
+// A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in
+// per-light mode the lights' contributions summed onto the light-independent terms, clamped (SPEC 4).
+inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* channels, std::size_t stride, std::int32_t triangle) {
+    if (!ctx.per_light) return channels[0];
+    Vec3 colour = ctx.material_of(triangle).base;
+    for (int c = 0; c < ctx.channels; ++c) colour += channels[std::size_t(c) * stride];
+    return saturate(colour);
+}
+
+inline void write_pixel(float* rgb, const Vec3& colour) {
+    rgb[0] = colour.x, rgb[1] = colour.y, rgb[2] = colour.z;
+}
 
 // Where a sample lies relative to the triangle it is lit for.
 enum class SampleSite {

@@ -98,27 +98,11 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     const auto sampled = Clock::now();
 
     for (const Run& run : ws.runs) {
-        const int used_channels = phong ? 1 : channels;
-        for (int c = 0; c < used_channels; ++c)
+        for (int c = 0; c < channels; ++c)
             interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
         for (int x = run.first; x <= run.last; ++x) {
-            Vec3 colour = values[x];
-            if (ctx_.per_light && !phong) {
-                // Per light, then summed (SPEC 4).
-                colour = ctx_.material_of(ids[x]).base;
-                for (int c = 0; c < channels; ++c) colour += values[std::size_t(c) * width + x];
-                colour = saturate(colour);
-            }
-            image_row[3 * x] = colour.x;
-            image_row[3 * x + 1] = colour.y;
-            image_row[3 * x + 2] = colour.z;
-            tally.all_components += ctx_.local.all_components[std::size_t(ids[x])];
-            switch (class_row[x]) {
-                case class_edge: ++tally.edge; break;
-                case class_regular: ++tally.regular; break;
-                case class_adaptive: ++tally.adaptive; break;
-                default: ++tally.interpolated; break;
-            }
+            write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
+            tally.count_pixel(class_row[x], ctx_.local.all_components[std::size_t(ids[x])]);
         }
     }
     tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();

@@ -289,23 +289,9 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
     for (int r = 0; r < region_count; ++r) {
         for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
             const int i = ws.region_pixels[k], x = x0 + i % D, y = y0 + i / D;
-            Vec3 colour = ws.values[i];
-            if (ctx_.per_light) {
-                colour = ctx_.material_of(id_at(x, y)).base;
-                for (int c = 0; c < channels; ++c) colour += ws.values[c * tile_pixels + i];
-                colour = saturate(colour);
-            }
-            float* px = out.image + (std::size_t(y) * W + x) * 3;
-            px[0] = colour.x, px[1] = colour.y, px[2] = colour.z;
-            const std::uint8_t klass = ws.kind[i];
-            out.classes[std::size_t(y) * W + x] = klass;
-            tally.all_components += ctx_.local.all_components[std::size_t(id_at(x, y))];
-            switch (klass) {
-                case class_edge: ++tally.edge; break;
-                case class_regular: ++tally.regular; break;
-                case class_adaptive: ++tally.adaptive; break;
-                default: ++tally.interpolated; break;
-            }
+            write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id_at(x, y)));
+            out.classes[std::size_t(y) * W + x] = ws.kind[i];
+            tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id_at(x, y))]);
         }
     }
     tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();

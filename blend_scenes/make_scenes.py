@@ -66,6 +66,32 @@ def material(name, base, roughness=0.4, specular=0.5, metallic=0.0):
     return mat
 
 
+def canonical(obj):
+    """Rebuilds the object's mesh with its vertices and faces in an order fixed by their positions:
+    Blender's primitive operators do not always lay out the same mesh in the same order."""
+    mesh = obj.data
+    co = [tuple(v.co) for v in mesh.vertices]
+    order = sorted(range(len(co)), key=lambda i: co[i])
+    rank = {old: new for new, old in enumerate(order)}
+    faces = []
+    for poly in mesh.polygons:
+        ring = [rank[v] for v in poly.vertices]
+        start = ring.index(min(ring))  # the same loop first, the winding kept
+        faces.append((tuple(ring[start:] + ring[:start]), poly.use_smooth, poly.material_index))
+    faces.sort()
+    rebuilt = bpy.data.meshes.new(mesh.name)
+    rebuilt.from_pydata([co[i] for i in order], [], [f[0] for f in faces])
+    for poly, (_, smooth, material) in zip(rebuilt.polygons, faces):
+        poly.use_smooth = smooth
+        poly.material_index = material
+    for mat in mesh.materials:
+        rebuilt.materials.append(mat)
+    rebuilt.update()
+    obj.data = rebuilt
+    bpy.data.meshes.remove(mesh)
+    return obj
+
+
 def link(obj):
     bpy.context.scene.collection.objects.link(obj)
     return obj
@@ -74,7 +100,7 @@ def link(obj):
 def assign(obj, mat):
     obj.data.materials.clear()
     obj.data.materials.append(mat)
-    return obj
+    return canonical(obj)
 
 
 def sphere(name, location, radius, mat, segments=48, rings=24):

@@ -1,9 +1,10 @@
 """Adaptive Sample Shading for Blender: a render engine, Image Editor inspection and a batch tool.
 
-Modules that import bpy: extraction, properties, engine, images, operators, panels, batch. The
-rest (frame, metrics, overlay, image_files, material_mapping, procedural, paper_scenes, demo,
-paper_table) use numpy only, so tools and tests run them without Blender. Registration imports the
-Blender modules lazily, so importing this package needs no bpy.
+Modules that import bpy: extraction (bpy data to the core's plain arrays), properties, engine,
+images, operators, panels (presentation), sequence (a frame range into a folder) and batch (the
+headless tool). The rest use numpy only, so tools and tests run them without Blender: frame,
+animation, metrics, overlay, image_files, plots, material_mapping, procedural, paper_scenes, demo,
+paper_table. Registration imports the Blender modules lazily, so importing this package needs no bpy.
 """
 
 bl_info = {  # for Blender before 4.2, which loads legacy add-ons

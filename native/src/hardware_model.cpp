@@ -6,6 +6,31 @@
 
 namespace ass {
 
+namespace {
+
+// The figures that follow from the cycles, the evaluations and the per-pixel work.
+void derive_figures(PipeReport& report) {
+    const PipeParameters& p = report.parameters;
+    const double pipe_clocks = double(report.cycles) * p.pipes;
+    report.pipe_utilization = pipe_clocks > 0 ? double(report.evaluations) / pipe_clocks : 0.0;
+    report.fps_at_clock = report.cycles > 0 ? p.clock_hz / double(report.cycles) : 0.0;
+    report.pipes_for_phong_at_same_fps =
+        report.cycles > 0 ? (report.phong_cycles + report.cycles - 1) / report.cycles : 0;
+    report.gates = p.gates_per_pipe * p.pipes;
+}
+
+}  // namespace
+
+PipeReport per_pixel_pipe(std::int64_t evaluations, const PipeParameters& parameters, std::int64_t phong_work) {
+    PipeReport report;
+    report.parameters = parameters;
+    report.evaluations = evaluations;
+    report.cycles = (evaluations + parameters.pipes - 1) / parameters.pipes + (evaluations > 0 ? parameters.latency : 0);
+    report.phong_cycles = phong_work;
+    derive_figures(report);
+    return report;
+}
+
 PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParameters& parameters,
                          std::int64_t phong_work, int timeline_row) {
     PipeReport report;
@@ -101,12 +126,7 @@ PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParam
 
     for (std::size_t i = 0; i < n; ++i) report.cycles = std::max(report.cycles, exit[i]);
     report.phong_cycles = phong_work;
-    const double pipe_clocks = double(report.cycles) * parameters.pipes;
-    report.pipe_utilization = pipe_clocks > 0 ? double(report.evaluations) / pipe_clocks : 0.0;
-    report.fps_at_clock = report.cycles > 0 ? parameters.clock_hz / double(report.cycles) : 0.0;
-    report.pipes_for_phong_at_same_fps =
-        report.cycles > 0 ? (report.phong_cycles + report.cycles - 1) / report.cycles : 0;
-    report.gates = parameters.gates_per_pipe * parameters.pipes;
+    derive_figures(report);
 
     // The sample buffer holds a sample from its result until its span has all of its samples.
     std::vector<std::int64_t> span_done;

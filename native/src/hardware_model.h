@@ -58,4 +58,8 @@ struct PipeReport {
 PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParameters& parameters,
                          std::int64_t phong_work, int timeline_row = -1);
 
+// Per-pixel Phong on the pipes: every evaluation back to back, with no generator in between, and
+// one latency to drain.
+PipeReport per_pixel_pipe(std::int64_t evaluations, const PipeParameters& parameters, std::int64_t phong_work);
+
 }  // namespace ass

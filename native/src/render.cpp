@@ -104,18 +104,7 @@ public:
     // per-pixel Phong's one evaluation per clock per light per pipe.
     std::optional<PipeReport> hardware(const RenderStats& st) const {
         const PipeParameters& p = ctx_.settings.pipe;
-        if (ctx_.settings.mode == Mode::phong) {
-            PipeReport r;
-            r.parameters = p;
-            r.evaluations = st.light_evaluations;
-            r.cycles = (st.light_evaluations + p.pipes - 1) / p.pipes + (st.light_evaluations > 0 ? p.latency : 0);
-            r.phong_cycles = st.phong_light_evaluations;
-            r.pipe_utilization = r.cycles > 0 ? double(r.evaluations) / (double(r.cycles) * p.pipes) : 0.0;
-            r.fps_at_clock = r.cycles > 0 ? p.clock_hz / double(r.cycles) : 0.0;
-            r.pipes_for_phong_at_same_fps = r.cycles > 0 ? (r.phong_cycles + r.cycles - 1) / r.cycles : 0;
-            r.gates = p.gates_per_pipe * p.pipes;
-            return r;
-        }
+        if (ctx_.settings.mode == Mode::phong) return per_pixel_pipe(st.light_evaluations, p, st.phong_light_evaluations);
         if (ctx_.settings.mode != Mode::adaptive_1d) return std::nullopt;
         std::vector<PipeSample> samples;
         std::size_t total = 0;

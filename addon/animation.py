@@ -104,17 +104,24 @@ def frame_writes(out: Path, number: int, frame: Frame, current: PairImages, reco
     return images, record_step
 
 
+def _stored(out: Path, number: int, settings: dict) -> dict | None:
+    """The frame's record file, if the frame is in the folder with these settings."""
+    try:
+        data = json.loads((out / RECORDS / f"{stem(number)}.json").read_text())
+        return data if data["settings"] == json_safe(settings) else None
+    except (OSError, ValueError, KeyError):
+        return None
+
+
 def read_pair_images(out: Path, number: int, settings: dict) -> PairImages | None:
     """The jitter-pair images of a frame already in the folder with the same settings, else None."""
-    record_path = out / RECORDS / f"{stem(number)}.json"
-    exr = out / f"{stem(number)}.exr"
-    if not record_path.exists() or not exr.exists():
-        return None
+    return _pair_from_exr(out / f"{stem(number)}.exr") if _stored(out, number, settings) is not None else None
+
+
+def _pair_from_exr(exr: Path) -> PairImages | None:
     try:
-        if json.loads(record_path.read_text())["settings"] != json_safe(settings):
-            return None
         ch = read_exr_channels(exr)
-    except (OSError, ValueError, KeyError):
+    except OSError:
         return None
     rgb = lambda prefix: np.stack([ch[f"{prefix}{c}"] for c in "RGB"], -1) if f"{prefix}R" in ch else None
     image = rgb("")
@@ -123,21 +130,14 @@ def read_pair_images(out: Path, number: int, settings: dict) -> PairImages | Non
     return PairImages(image, rgb("reference."), rgb("unculled."), ch["sample_class"] > 0)
 
 
-def finished(out: Path, number: int, settings: dict) -> bool:
-    """The frame was rendered into the folder with these settings, and all its files are there."""
+def kept_frame(out: Path, number: int, settings: dict):
+    """(record, PairImages) of a frame rendered into the folder with these settings with all its files
+    there, else None."""
+    data = _stored(out, number, settings)
     name = stem(number)
-    record_path = out / RECORDS / f"{name}.json"
-    if not record_path.exists():
-        return False
-    try:
-        same = json.loads(record_path.read_text())["settings"] == json_safe(settings)
-    except (OSError, ValueError, KeyError):
-        return False
-    return same and all((out / f"{name}{suffix}").exists() for suffix in (".png", "_classes.png", ".exr"))
-
-
-def load_record(out: Path, number: int) -> dict:
-    return json.loads((out / RECORDS / f"{stem(number)}.json").read_text())["record"]
+    if data is None or not all((out / f"{name}{suffix}").exists() for suffix in (".png", "_classes.png", ".exr")):
+        return None
+    return data["record"], _pair_from_exr(out / f"{name}.exr")
 
 
 def load_records(out: Path):

@@ -91,9 +91,10 @@ class FrameSequence:
         return previous
 
     def render_frame(self, index: int, number: int) -> FrameDone:
-        if not self.overwrite and animation.finished(self.out, number, self.file_settings):
-            self._last = {number: animation.read_pair_images(self.out, number, self.file_settings)}
-            record = animation.load_record(self.out, number)
+        kept = None if self.overwrite else animation.kept_frame(self.out, number, self.file_settings)
+        if kept is not None:
+            record, pair = kept
+            self._last = {number: pair}
             return FrameDone(index, number, record, 0.0, kept=True)
         started = time.perf_counter()
         frame, current, report = self._render(number)

@@ -51,6 +51,17 @@ class Runtime:
     def python(self) -> Path:
         return self.venv / "bin" / "python"
 
+    @property
+    def wheel_dir(self) -> Path:
+        return WHEELS / self.name.lstrip(".")
+
+    def wheel(self) -> Path:
+        """The core's wheel built for this runtime."""
+        wheels = sorted(self.wheel_dir.glob("adaptive_shading-*.whl"))
+        if len(wheels) != 1:
+            raise SetupError(f"expected one wheel in {self.wheel_dir}, found {len(wheels)}")
+        return wheels[0]
+
 
 RUNTIMES = [
     # Primary: bpy 5.3 stands for Blender 5.1 and later. Every test runs here.
@@ -172,7 +183,7 @@ def build_runtime(rt: Runtime, extra_cmake_args: str = "") -> None:
     wanted = sha256_of(native_sources(), extra=rt.python_version + extra_cmake_args)
     if stamp.exists() and stamp.read_text() == wanted and core_importable(rt):
         return
-    out = WHEELS / rt.name.lstrip(".")
+    out = rt.wheel_dir
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     log(f"building the core for {rt.name} (Python {rt.python_version})")
@@ -181,11 +192,8 @@ def build_runtime(rt: Runtime, extra_cmake_args: str = "") -> None:
         env["CMAKE_ARGS"] = extra_cmake_args
     run([rt.python, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-build-isolation", "--no-deps",
          "-w", out, NATIVE], env=env)
-    wheels = sorted(out.glob("adaptive_shading-*.whl"))
-    if len(wheels) != 1:
-        raise SetupError(f"expected one wheel in {out}, found {len(wheels)}")
     run([rt.python, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--force-reinstall", "--no-deps",
-         wheels[0]])
+         rt.wheel()])
     if not core_importable(rt):
         raise SetupError(f"the core was built but does not import in {rt.name}")
     stamp.write_text(wanted)
@@ -204,7 +212,7 @@ def blender_site(rt: Runtime) -> Path:
 def unpack_for_blender(rt: Runtime) -> None:
     import zipfile
 
-    wheel = sorted((WHEELS / rt.name.lstrip(".")).glob("adaptive_shading-*.whl"))[0]
+    wheel = rt.wheel()
     site = blender_site(rt)
     stamp = site / ".wheel"
     digest = hashlib.sha256(wheel.read_bytes()).hexdigest()
@@ -323,7 +331,7 @@ def package() -> Path:
 
     setup()
     build()
-    wheels = [sorted((WHEELS / rt.name.lstrip(".")).glob("adaptive_shading-*.whl"))[0] for rt in RUNTIMES]
+    wheels = [rt.wheel() for rt in RUNTIMES]
     addon = ROOT / "addon"
     manifest = (addon / "blender_manifest.toml").read_text()
     listed = ", ".join(f'"./wheels/{w.name}"' for w in wheels)

@@ -178,20 +178,17 @@ def native_sources() -> list[Path]:
     return [p for p in NATIVE.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
 
 
-def build_runtime(rt: Runtime, extra_cmake_args: str = "") -> None:
+def build_runtime(rt: Runtime) -> None:
     stamp = rt.venv / ".core.sha256"
-    wanted = sha256_of(native_sources(), extra=rt.python_version + extra_cmake_args)
+    wanted = sha256_of(native_sources(), extra=rt.python_version)
     if stamp.exists() and stamp.read_text() == wanted and core_importable(rt):
         return
     out = rt.wheel_dir
     shutil.rmtree(out, ignore_errors=True)
     out.mkdir(parents=True)
     log(f"building the core for {rt.name} (Python {rt.python_version})")
-    env = dict(os.environ)
-    if extra_cmake_args:
-        env["CMAKE_ARGS"] = extra_cmake_args
     run([rt.python, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-build-isolation", "--no-deps",
-         "-w", out, NATIVE], env=env)
+         "-w", out, NATIVE])
     run([rt.python, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--force-reinstall", "--no-deps",
          rt.wheel()])
     if not core_importable(rt):

@@ -5,7 +5,6 @@ import math
 import bpy
 import numpy as np
 import pytest
-from mathutils import Matrix
 
 from addon import material_mapping
 from addon.extraction import ExportError
@@ -37,7 +36,7 @@ def test_known_geometry_positions_normals_materials_and_objects(scene):
     blue.diffuse_color = (0.0, 0.0, 1.0, 1.0)  # no Principled BSDF: the viewport colour
     if blue.node_tree is not None:
         blue.node_tree.nodes.clear()
-    quad = add_mesh(scene, "Quad", QUAD, [(0, 1, 2, 3)], location=(0.5, 0, 0.25), materials=[red])
+    add_mesh(scene, "Quad", QUAD, [(0, 1, 2, 3)], location=(0.5, 0, 0.25), materials=[red])
     add_mesh(scene, "Tri", [(0, 0, 0), (1, 0, 0), (0, 0, 1)], [(0, 1, 2)], location=(0, 1, 0), materials=[blue])
     scene_dict, report = export()
     tris, normals = scene_dict["triangles"], scene_dict["normals"]
@@ -173,7 +172,6 @@ def test_every_light_type_is_mapped(scene):
     add_light(scene, "SUN", rotation=(math.radians(45), 0, 0), energy=3.0)
     add_light(scene, "AREA", location=(0, 0, 4), energy=100.0)
     scene_dict, report = export()
-    lights = {l["type"] + str(i): l for i, l in enumerate(scene_dict["lights"])}
     by_kind = {}
     for l in scene_dict["lights"]:
         by_kind.setdefault(l["type"], []).append(l)

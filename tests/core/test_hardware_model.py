@@ -1,7 +1,6 @@
 """The hardware model of SPEC 10 (paper section 3): the Fig. 6 schedule, hand-computed schedules, the
 per-pixel baseline, and the model driven by a rendered frame."""
 
-import numpy as np
 import pytest
 
 import adaptive_shading

@@ -20,6 +20,7 @@ add_library(ass_core STATIC
   src/settings.cpp
   src/local_lighting.cpp
   src/visibility.cpp
+  src/certification.cpp
   src/shading.cpp
   src/shading_1d.cpp
   src/shading_2d.cpp

@@ -241,7 +241,8 @@ ass::Settings read_settings(const py::handle& obj) {
     if (obj.is_none()) return s;
     const py::dict d = as_dict(obj, "settings");
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
-                            "local_lighting", "cull_tolerance", "threads", "highlight_guard", "budget", "hardware"},
+                            "local_lighting", "cull_tolerance", "threads", "highlight_guard", "certify", "budget",
+                            "hardware"},
                         "settings");
     auto integer = [&](const char* key, long long lo, long long hi) { return read_bounded_integer(d, key, "settings", lo, hi); };
     if (has(d, "mode")) s.mode = ass::parse_mode(read_string(d["mode"], "settings.mode"));
@@ -254,6 +255,7 @@ ass::Settings read_settings(const py::handle& obj) {
     if (has(d, "cull_tolerance")) s.cull_tolerance = float(read_real(d["cull_tolerance"], "settings.cull_tolerance"));
     if (has(d, "threads")) s.threads = integer("threads", 0, 1024);
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
+    if (has(d, "certify")) s.certify = read_bool(d["certify"], "settings.certify");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
     if (has(d, "hardware")) s.pipe = read_pipe_parameters(d["hardware"], "settings.hardware");
     return s;
@@ -310,6 +312,9 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
     d["light_evaluations_per_light"] = st.light_evaluations_per_light;
     d["adaptive_light_samples"] = st.adaptive_light_samples;
     d["outside_evaluations"] = st.outside_evaluations;
+    d["border_evaluations"] = st.border_evaluations;
+    d["certify"] = settings.certify;
+    d["certify_splits"] = st.certify_splits;
     py::dict culled;
     culled["outside_spot_cone"] = st.culled.outside_spot_cone;
     culled["attenuation"] = st.culled.attenuation;

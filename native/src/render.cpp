@@ -63,6 +63,7 @@ public:
         if (tiled()) {
             const int d = ctx_.settings.sample_distance;
             const int tiles_x = (ctx_.vis.width + d - 1) / d, tiles_y = (ctx_.vis.height + d - 1) / d;
+            parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             parallel_for(tiles_y, workers_, [&](int ty, int w) {
                 for (int tx = 0; tx < tiles_x; ++tx) tiles_[w]->shade_tile(tx, ty, shaders_[w], tallies_[w], out);
             });
@@ -85,6 +86,8 @@ public:
             st.specular_evaluations += t.specular;
             st.adaptive_light_samples += t.adaptive_light_samples;
             st.outside_evaluations += t.outside;
+            st.border_evaluations += t.border;
+            st.certify_splits += t.certify_splits;
             st.all_components_pixels += t.all_components;
             for (int l = 0; l < ctx_.local.light_count; ++l) st.light_evaluations_per_light[l] += t.per_light[l];
             lighting += t.lighting_seconds;
@@ -216,6 +219,12 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;
     ctx.channels = ctx.per_light ? local.light_count : 1;
     ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong ? std::max(1, settings.sample_distance / 4) : 0;
+
+    std::unique_ptr<GridSamples> grid;
+    if (settings.mode == Mode::adaptive_2d) {
+        grid.reset(new GridSamples(width, height, settings.sample_distance, ctx.channels));
+        ctx.grid = grid.get();
+    }
 
     SampleCache cache;
     const bool budgeted = settings.budget.has_value() && settings.mode != Mode::phong;

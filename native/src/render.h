@@ -31,8 +31,12 @@ struct RenderStats {
     std::vector<std::int64_t> light_evaluations_per_light;
     // Per-light mode: adaptive samples summed over lights (a pixel may be one for several).
     std::int64_t adaptive_light_samples = 0;
-    // 2D mode: evaluations at grid points that no pixel of the shaded triangle covers.
-    std::int64_t outside_evaluations = 0;
+    // 2D mode: evaluations at grid points that no pixel of the shaded triangle covers, and at
+    // pixels of a neighbouring tile's border (quadtree points there, which that tile may light too).
+    // light_evaluations = samples x lights + outside + border with every light on, threshold_on final.
+    std::int64_t outside_evaluations = 0, border_evaluations = 0;
+    // Certified interpolation (SPEC 4.1): subdivisions made because a bound refused what the threshold test passed.
+    std::int64_t certify_splits = 0;
     CullCounts culled;
     std::int64_t all_components_pixels = 0;  // covered pixels whose triangle lost no component to a cull
     float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)

@@ -66,28 +66,39 @@ struct Gap {
     int left, right, level;
 };
 
-// Binary subdivision (paper 2.1.2) of every gap between neighbouring positions: where the two
-// values differ by more than `threshold`, the midpoint is sampled by `sample(x)` (which stores
-// values[x]) and both halves are tested again, at most `levels` deep. Returns how many samples
-// it added.
-template <typename Sample>
-int subdivide(const std::vector<int>& positions, int levels, float threshold, const Vec3* values,
-              std::vector<Gap>& stack, Sample&& sample) {
+// What a subdivision added: samples, and how many of those splits certification alone asked for.
+struct Subdivision {
     int added = 0;
+    int certify_splits = 0;
+};
+
+// Binary subdivision (paper 2.1.2) of every gap between neighbouring positions: where the two
+// values differ by more than `threshold`, the midpoint is sampled by `sample(x, gap)` (which stores
+// values[x]) and both halves are tested again, at most `levels` deep. With `certify` (SPEC 4.1), a
+// gap that passes that test is split all the same, at any depth, until `certified(left, right)`
+// proves it may be interpolated or its ends are neighbours.
+template <typename Sample, typename Certified>
+Subdivision subdivide(const std::vector<int>& positions, int levels, float threshold, const Vec3* values,
+                      std::vector<Gap>& stack, bool certify, Sample&& sample, Certified&& certified) {
+    Subdivision result;
     stack.clear();
     for (std::size_t i = 0; i + 1 < positions.size(); ++i) stack.push_back({positions[i], positions[i + 1], 0});
     while (!stack.empty()) {
         const Gap g = stack.back();
         stack.pop_back();
-        if (g.right - g.left < 2 || g.level >= levels) continue;
-        if (!(max_abs_difference(values[g.left], values[g.right]) > threshold)) continue;
+        if (g.right - g.left < 2) continue;
+        const bool differs = g.level < levels && max_abs_difference(values[g.left], values[g.right]) > threshold;
+        if (!differs) {
+            if (!certify || certified(g.left, g.right)) continue;
+            ++result.certify_splits;
+        }
         const int middle = (g.left + g.right) / 2;
         sample(middle, g);
-        ++added;
+        ++result.added;
         stack.push_back({g.left, middle, g.level + 1});
         stack.push_back({middle, g.right, g.level + 1});
     }
-    return added;
+    return result;
 }
 
 }  // namespace ass

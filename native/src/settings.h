@@ -23,6 +23,7 @@ struct Settings {
     float cull_tolerance = 1.f / 512.f;
     int threads = 0;  // 0: all cores
     bool highlight_guard = false;
+    bool certify = false;          // SPEC 4.1: interpolate only where a bound proves the range <= threshold
     std::optional<double> budget;  // target cost_ratio
     PipeParameters pipe;           // the hardware model's (SPEC 10)
 };

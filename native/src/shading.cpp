@@ -13,6 +13,7 @@ void SampleShader::count(int c, std::int32_t t, SampleSite site) {
         if (mask & component_diffuse) ++tally_.diffuse;
         if (mask & component_specular) ++tally_.specular;
         if (site == SampleSite::outside) ++tally_.outside;
+        if (site == SampleSite::covered_elsewhere) ++tally_.border;
     }
 }
 

@@ -2,6 +2,7 @@
 // and the shader that lights one sample (paper Fig. 5: sample generation feeding the lighting pipe).
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -24,6 +25,24 @@ struct SampleCache {
     std::vector<std::uint8_t> filled;  // channels x pixels
 };
 
+// 2D: the samples a tile shares with its neighbours, lit once per frame before the tiles so that
+// no tile lights again a corner its neighbour owns. They are the pixels on the grid
+// x = y = 0 (mod D) and on the image's last column and row, where the last tiles' far corners lie;
+// each is an edge or regular sample of the tile that owns it.
+struct GridSamples {
+    int distance = 1, width = 0, height = 0, columns = 0, rows = 0, channels = 1;
+    std::vector<Vec3> values;  // channels x rows x columns, for the triangle visible there
+
+    GridSamples(int width_, int height_, int distance_, int channels_);
+    int column_of(int x) const { return x % distance == 0 ? x / distance : (x == width - 1 ? columns - 1 : -1); }
+    int row_of(int y) const { return y % distance == 0 ? y / distance : (y == height - 1 ? rows - 1 : -1); }
+    int x_of(int column) const { return std::min(column * distance, width - 1); }
+    int y_of(int row) const { return std::min(row * distance, height - 1); }
+    std::size_t stride() const { return std::size_t(rows) * columns; }
+    Vec3* at(int column, int row) { return values.data() + std::size_t(row) * columns + column; }
+    const Vec3* at(int column, int row) const { return values.data() + std::size_t(row) * columns + column; }
+};
+
 struct FrameContext {
     const Scene& scene;
     const Settings& settings;
@@ -35,8 +54,10 @@ struct FrameContext {
     bool per_light = false;
     int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
     SampleCache* cache = nullptr;
+    GridSamples* grid = nullptr;  // 2D only
 
     bool surface() const { return settings.span == Span::surface; }
+    bool certify() const { return settings.certify && settings.mode != Mode::phong; }
     // Whether neighbouring pixels of triangles a and b shade as one span.
     bool continues(std::int32_t a, std::int32_t b) const { return a == b || (surface() && scene.joins(a, b)); }
     bool guarded(std::int32_t triangle) const {
@@ -51,6 +72,7 @@ struct FrameContext {
 struct WorkerTally {
     std::int64_t edge = 0, regular = 0, adaptive = 0, interpolated = 0, covered = 0;
     std::int64_t light_evaluations = 0, diffuse = 0, specular = 0, adaptive_light_samples = 0, outside = 0;
+    std::int64_t border = 0, certify_splits = 0;
     std::int64_t all_components = 0;  // covered pixels whose triangle lost no component to a cull
     std::vector<std::int64_t> per_light;
     double lighting_seconds = 0, interpolation_seconds = 0;
@@ -85,7 +107,7 @@ inline void write_pixel(float* rgb, const Vec3& colour) {
 // Where a sample lies relative to the triangle it is lit for.
 enum class SampleSite {
     own_pixel,          // a pixel showing the triangle, shaded by this worker (its value may be cached)
-    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile
+    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (which may light it too)
     outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
 };
 
@@ -140,6 +162,8 @@ public:
     void shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
+    bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b) const;
+
     const FrameContext& ctx_;
     std::unique_ptr<ScanlineScratch> scratch_;
 };
@@ -149,9 +173,22 @@ class TileShader {
 public:
     explicit TileShader(const FrameContext& ctx);
     ~TileShader();
+    // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
+    static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
     void shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
+    struct Tile;
+    struct Span;
+    void find_spans(const Tile& tile);
+    void shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally);
+    void place_exact_samples(const Tile& tile, Span& span, SampleShader& shader);
+    const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
+                             SampleShader& shader, WorkerTally& tally);
+    void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
+    bool certified_cell(const Tile& tile, int c, int x0, int y0, int x1, int y1, int begin, int end) const;
+    void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
+
     const FrameContext& ctx_;
     std::unique_ptr<TileScratch> scratch_;
 };

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "certification.h"
 #include "interpolation.h"
 #include "shading.h"
 
@@ -27,6 +28,25 @@ ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(ne
 }
 
 ScanlineShader::~ScanlineShader() = default;
+
+// SPEC 4.1: whether channel c may be interpolated over pixels a..b of the row. Each triangle piece
+// of the segment is bounded on its own (its pixel centres lie on a segment of the triangle's
+// plane) and the intervals are united.
+bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b) const {
+    ChannelInterval range;
+    for (int first = a; first <= b;) {
+        int last = first;
+        while (last < b && ids[last + 1] == ids[first]) ++last;
+        const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
+        PatchHull hull;
+        hull.add_pixel(tri, first, row), hull.add_pixel(tri, last, row);
+        hull.add_shaded(tri, first, row), hull.add_shaded(tri, last, row);
+        range.unite(bound_channel(ctx_, c, ids[first], hull));
+        if (!(range.widest() <= certified_width(ctx_))) return false;
+        first = last + 1;
+    }
+    return true;
+}
 
 void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
     using Clock = std::chrono::steady_clock;
@@ -79,16 +99,20 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             Vec3* v = values + std::size_t(c) * width;
             std::uint8_t* done = computed + std::size_t(c) * width;
             std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
-            const int added = subdivide(ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, [&](int x, const Gap& g) {
-                v[x] = shader.channel(c, ids[x], x, row);
-                done[x] = 1;
-                ws.adaptive[x] = 1;
-                if (pipe) {
-                    index[x] = std::int32_t(pipe->size());
-                    pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
-                }
-            });
-            if (ctx_.per_light) tally.adaptive_light_samples += added;
+            const Subdivision added = subdivide(
+                ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, ctx_.certify(),
+                [&](int x, const Gap& g) {
+                    v[x] = shader.channel(c, ids[x], x, row);
+                    done[x] = 1;
+                    ws.adaptive[x] = 1;
+                    if (pipe) {
+                        index[x] = std::int32_t(pipe->size());
+                        pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
+                    }
+                },
+                [&](int a, int b) { return certified_segment(c, ids, row, a, b); });
+            if (ctx_.per_light) tally.adaptive_light_samples += added.added;
+            tally.certify_splits += added.certify_splits;
         }
         ++span;
         for (int x = run.first; x <= run.last; ++x)

@@ -1,11 +1,13 @@
 // 2D Adaptive Sample Shading (SPEC 4; paper Figs. 10-12 and its chunk-based future work): per
 // cell of the screen-aligned grid and per span in it, a quadtree that splits where the corner
-// samples differ by more than the threshold, bilinear interpolation in the leaves, and exact
-// samples on every span boundary so that no interpolation crosses an edge.
+// samples differ by more than the threshold (or, with certify, where no bound proves the cell
+// flat), bilinear interpolation in the leaves, and exact samples on every span boundary so that no
+// interpolation crosses an edge.
 #include <algorithm>
 #include <chrono>
-#include <numeric>
+#include <climits>
 
+#include "certification.h"
 #include "interpolation.h"
 #include "shading.h"
 
@@ -29,10 +31,32 @@ int find_root(std::vector<int>& parent, int i) {
 
 }  // namespace
 
+GridSamples::GridSamples(int width_, int height_, int distance_, int channels_)
+    : distance(distance_), width(width_), height(height_), channels(channels_) {
+    columns = width > 0 ? (width - 1) / distance + 1 + ((width - 1) % distance != 0) : 0;
+    rows = height > 0 ? (height - 1) / distance + 1 + ((height - 1) % distance != 0) : 0;
+    values.resize(std::size_t(channels) * stride());
+}
+
+// The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
+struct TileShader::Tile {
+    int x0, y0, tw, th, X1, Y1;
+};
+
+// The span being shaded: its pixels in the tile and what holds for all of them.
+struct TileShader::Span {
+    int region = 0;
+    const int* pixels = nullptr;
+    int count = 0;
+    std::int32_t first_id = -1;
+    bool single_triangle = true, guarded = false;
+};
+
 struct TileScratch {
     int size = 0;                         // D: tile pixels are size x size at most
     std::vector<int> parent;              // union-find over tile pixels
     std::vector<int> region;              // tile pixel -> region index, -1 background
+    int region_count = 0;
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
     std::vector<int> region_start;        // region r owns region_pixels[region_start[r] .. [r + 1])
     std::vector<std::uint8_t> kind;       // per tile pixel: its class once known
@@ -40,6 +64,7 @@ struct TileScratch {
     std::vector<std::uint8_t> computed;   // channels x tile pixels
     std::vector<Vec3> point_values;       // channels x (size + 1)^2 quadtree corner points
     std::vector<std::uint32_t> point_stamp;
+    std::vector<std::int32_t> point_triangle;  // (size + 1)^2: the triangle a corner point was lit with
     std::uint32_t stamp = 0;
     std::vector<int> pending;             // pixels waiting for a leaf
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
@@ -59,241 +84,364 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.computed.resize(std::size_t(ctx.channels) * pixels);
     ws.point_values.resize(std::size_t(ctx.channels) * points);
     ws.point_stamp.assign(std::size_t(ctx.channels) * points, 0);
+    ws.point_triangle.resize(points);
 }
 
 TileShader::~TileShader() = default;
 
-void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
-    using Clock = std::chrono::steady_clock;
-    const auto start = Clock::now();
+void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& shader) {
+    GridSamples& grid = *ctx.grid;
+    const int y = grid.y_of(row);
+    for (int column = 0; column < grid.columns; ++column) {
+        const int x = grid.x_of(column);
+        const std::int32_t id = ctx.vis.triangle_id[std::size_t(y) * ctx.vis.width + x];
+        if (id >= 0) shader.all_channels(id, x, y, grid.at(column, row), grid.stride());
+    }
+}
+
+// Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
+void TileShader::find_spans(const Tile& tile) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
-    const int W = vis.width, H = vis.height, D = ws.size;
-    const int x0 = tile_x * D, y0 = tile_y * D;
-    const int tw = std::min(D, W - x0), th = std::min(D, H - y0);  // owned pixels
-    const int X1 = std::min(x0 + D, W - 1), Y1 = std::min(y0 + D, H - 1);  // corner points
-    const int channels = ctx_.channels;
-    const std::size_t tile_pixels = std::size_t(D) * D;
-    const int point_row = D + 1;
+    const int W = vis.width, D = ws.size;
     auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
-    auto local = [&](int x, int y) { return (y - y0) * D + (x - x0); };
-
-    for (int ly = 0; ly < th; ++ly) {
-        const std::size_t row = std::size_t(y0 + ly) * W + x0;
-        std::fill(out.image + 3 * row, out.image + 3 * (row + tw), 0.f);
-        std::fill(out.classes + row, out.classes + row + tw, std::uint8_t(class_background));
-    }
-    // Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; ++lx) {
+    for (int ly = 0; ly < tile.th; ++ly)
+        for (int lx = 0; lx < tile.tw; ++lx) {
             const int i = ly * D + lx;
             ws.parent[i] = i;
-            const std::int32_t id = id_at(x0 + lx, y0 + ly);
+            const std::int32_t id = id_at(tile.x0 + lx, tile.y0 + ly);
             if (id < 0) continue;
-            if (lx > 0 && id_at(x0 + lx - 1, y0 + ly) >= 0 && ctx_.continues(id_at(x0 + lx - 1, y0 + ly), id))
-                ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
-            if (ly > 0 && id_at(x0 + lx, y0 + ly - 1) >= 0 && ctx_.continues(id_at(x0 + lx, y0 + ly - 1), id))
-                ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
+            const std::int32_t left = lx > 0 ? id_at(tile.x0 + lx - 1, tile.y0 + ly) : -1;
+            const std::int32_t above = ly > 0 ? id_at(tile.x0 + lx, tile.y0 + ly - 1) : -1;
+            if (left >= 0 && ctx_.continues(left, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
+            if (above >= 0 && ctx_.continues(above, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
         }
-    int region_count = 0;
+    ws.region_count = 0;
     std::vector<int>& root_region = ws.pending;  // reused as a root -> region map
-    root_region.assign(tile_pixels, -1);
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; ++lx) {
+    root_region.assign(std::size_t(D) * D, -1);
+    for (int ly = 0; ly < tile.th; ++ly)
+        for (int lx = 0; lx < tile.tw; ++lx) {
             const int i = ly * D + lx;
-            if (id_at(x0 + lx, y0 + ly) < 0) {
+            if (id_at(tile.x0 + lx, tile.y0 + ly) < 0) {
                 ws.region[i] = -1;
                 continue;
             }
             const int root = find_root(ws.parent, i);
-            if (root_region[root] < 0) root_region[root] = region_count++;
+            if (root_region[root] < 0) root_region[root] = ws.region_count++;
             ws.region[i] = root_region[root];
         }
-    ws.region_start.assign(region_count + 1, 0);
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; ++lx)
+    ws.region_start.assign(ws.region_count + 1, 0);
+    for (int ly = 0; ly < tile.th; ++ly)
+        for (int lx = 0; lx < tile.tw; ++lx)
             if (ws.region[ly * D + lx] >= 0) ++ws.region_start[ws.region[ly * D + lx] + 1];
-    for (int r = 0; r < region_count; ++r) ws.region_start[r + 1] += ws.region_start[r];
-    ws.region_pixels.resize(ws.region_start[region_count]);
+    for (int r = 0; r < ws.region_count; ++r) ws.region_start[r + 1] += ws.region_start[r];
+    ws.region_pixels.resize(ws.region_start[ws.region_count]);
     ws.fill.assign(ws.region_start.begin(), ws.region_start.end() - 1);
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; ++lx)
+    for (int ly = 0; ly < tile.th; ++ly)
+        for (int lx = 0; lx < tile.tw; ++lx)
             if (ws.region[ly * D + lx] >= 0) ws.region_pixels[ws.fill[ws.region[ly * D + lx]]++] = ly * D + lx;
+}
 
-    for (int r = 0; r < region_count; ++r) {
-        const int* pix = ws.region_pixels.data() + ws.region_start[r];
-        const int count = ws.region_start[r + 1] - ws.region_start[r];
-        tally.covered += count;
-        bool single_triangle = true, guarded = false;
-        const std::int32_t first_id = id_at(x0 + pix[0] % D, y0 + pix[0] / D);
-        for (int k = 0; k < count; ++k) {
-            const std::int32_t id = id_at(x0 + pix[k] % D, y0 + pix[k] / D);
-            single_triangle &= id == first_id;
-            guarded |= ctx_.guarded(id);
+// Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid
+// points come lit from ctx.grid. Every other pixel waits in ws.pending.
+void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader& shader) {
+    TileScratch& ws = *scratch_;
+    const VisibilityBuffer& vis = ctx_.vis;
+    const int W = vis.width, H = vis.height, D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
+    ws.pending.clear();
+    for (int k = 0; k < span.count; ++k) {
+        const int i = span.pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+        const std::int32_t id = id_at(x, y);
+        bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
+        if (!boundary) {
+            const std::int32_t n[4] = {id_at(x - 1, y), id_at(x + 1, y), id_at(x, y - 1), id_at(x, y + 1)};
+            for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
         }
+        if (!boundary && !(x % D == 0 && y % D == 0)) {
+            ws.kind[i] = class_interpolated;
+            ws.pending.push_back(i);
+            continue;
+        }
+        ws.kind[i] = boundary ? class_edge : class_regular;
+        const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
+        if (gx >= 0 && gy >= 0) {
+            const Vec3* lit = ctx_.grid->at(gx, gy);
+            for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
+        } else {
+            shader.all_channels(id, x, y, ws.values.data() + i, tile_pixels);
+        }
+        for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
+    }
+}
+
+// Channel c at a quadtree corner point, lit once per span. The point is lit with its own triangle
+// if that shows this span, else with the span's triangle nearest to it (at the nearest point of
+// that triangle). `all` lights every channel (grid and guard points are shared by all lights),
+// else only c. `klass` is what the point becomes when it is one of the span's pending pixels.
+const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all,
+                                     std::uint8_t klass, SampleShader& shader, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    const VisibilityBuffer& vis = ctx_.vis;
+    const int W = vis.width, D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    const std::size_t stride = std::size_t(D + 1) * (D + 1);
+    const std::size_t p = std::size_t(py - tile.y0) * (D + 1) + (px - tile.x0);
+    if (ws.point_stamp[c * stride + p] == ws.stamp) return ws.point_values[c * stride + p];
+
+    auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
+    const bool owned = px < tile.x0 + tile.tw && py < tile.y0 + tile.th;
+    const int local = (py - tile.y0) * D + (px - tile.x0);
+    SampleSite site;
+    std::int32_t t = span.first_id;
+    if (owned && ws.region[local] == span.region) {
+        site = SampleSite::own_pixel;
+        t = id_at(px, py);
+    } else {
+        if (!span.single_triangle) {
+            int best = INT_MAX;
+            for (int k = 0; k < span.count; ++k) {
+                const int qx = tile.x0 + span.pixels[k] % D, qy = tile.y0 + span.pixels[k] / D;
+                const int d = std::abs(qx - px) + std::abs(qy - py);
+                if (d < best) best = d, t = id_at(qx, qy);
+            }
+        }
+        site = id_at(px, py) == t ? SampleSite::covered_elsewhere : SampleSite::outside;
+    }
+    ws.point_triangle[p] = t;
+    // A neighbour's grid sample of the same triangle is the same value, already lit.
+    const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);
+    const Vec3* grid = site != SampleSite::outside && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
+    const bool pending_pixel = site == SampleSite::own_pixel && ws.kind[local] == class_interpolated;
+    for (int k = all ? 0 : c; k < (all ? ctx_.channels : c + 1); ++k) {
+        if (ws.point_stamp[k * stride + p] == ws.stamp) continue;
+        Vec3& value = ws.point_values[k * stride + p];
+        const bool known = pending_pixel && ws.computed[k * tile_pixels + local];
+        if (known) value = ws.values[k * tile_pixels + local];
+        else if (grid) value = grid[k * ctx_.grid->stride()];
+        else value = shader.channel(k, t, px, py, site);
+        ws.point_stamp[k * stride + p] = ws.stamp;
+        if (pending_pixel && !known) {
+            ws.values[k * tile_pixels + local] = value;
+            ws.computed[k * tile_pixels + local] = 1;
+            if (klass == class_adaptive && ctx_.per_light) ++tally.adaptive_light_samples;
+        }
+    }
+    if (pending_pixel && klass == class_regular) ws.kind[local] = class_regular;
+    if (pending_pixel && klass == class_adaptive && ws.kind[local] == class_interpolated) ws.kind[local] = class_adaptive;
+    return ws.point_values[c * stride + p];
+}
+
+// SPEC 4.1: whether channel c may be interpolated bilinearly over the cell's pending pixels
+// pending[begin, end) from its corners. Per triangle, the points involved (those pixels, and the
+// corners lit with that triangle at the points they were shaded at) lie in the hull of the
+// pixels' bounding box and those corners; each triangle is bounded on its own and the intervals
+// are united.
+bool TileShader::certified_cell(const Tile& tile, int c, int x0, int y0, int x1, int y1, int begin,
+                                int end) const {
+    const TileScratch& ws = *scratch_;
+    const int W = ctx_.vis.width, D = ws.size;
+    auto id_at = [&](int x, int y) { return ctx_.vis.triangle_id[std::size_t(y) * W + x]; };
+    struct Piece {
+        std::int32_t triangle;
+        int xa, ya, xb, yb;  // bounding box of its pending pixels; xa > xb when it has none
+        PatchHull hull;
+    };
+    constexpr int max_pieces = 8;
+    Piece pieces[max_pieces];
+    int count = 0;
+    auto piece_of = [&](std::int32_t t) -> Piece* {
         for (int k = 0; k < count; ++k)
-            for (int c = 0; c < channels; ++c) ws.computed[c * tile_pixels + pix[k]] = 0;
+            if (pieces[k].triangle == t) return &pieces[k];
+        if (count == max_pieces) return nullptr;
+        pieces[count] = Piece{t, INT_MAX, INT_MAX, INT_MIN, INT_MIN, PatchHull{}};
+        return &pieces[count++];
+    };
+    for (int k = begin; k < end; ++k) {
+        const int i = ws.pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+        Piece* piece = piece_of(id_at(x, y));
+        if (!piece) return false;
+        piece->xa = std::min(piece->xa, x), piece->xb = std::max(piece->xb, x);
+        piece->ya = std::min(piece->ya, y), piece->yb = std::max(piece->yb, y);
+    }
+    const int corners[4][2] = {{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}};
+    for (const auto& corner : corners) {
+        const std::size_t p = std::size_t(corner[1] - tile.y0) * (D + 1) + (corner[0] - tile.x0);
+        const std::int32_t t = ws.point_triangle[p];
+        Piece* piece = piece_of(t);
+        if (!piece) return false;
+        piece->hull.add_shaded(ctx_.scene.triangles[std::size_t(t)], corner[0], corner[1]);
+    }
+    ChannelInterval range;
+    for (int k = 0; k < count; ++k) {
+        Piece& piece = pieces[k];
+        const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
+        if (piece.xa <= piece.xb) {
+            piece.hull.add_pixel(tri, piece.xa, piece.ya), piece.hull.add_pixel(tri, piece.xb, piece.ya);
+            piece.hull.add_pixel(tri, piece.xa, piece.yb), piece.hull.add_pixel(tri, piece.xb, piece.yb);
+        }
+        range.unite(bound_channel(ctx_, c, piece.triangle, piece.hull));
+        if (!(range.widest() <= certified_width(ctx_))) return false;
+    }
+    return true;
+}
 
-        // Exact samples: span boundaries and the image border (edge), the grid point (regular).
-        std::vector<int>& pending = ws.pending;
-        pending.clear();
-        for (int k = 0; k < count; ++k) {
-            const int i = pix[k], x = x0 + i % D, y = y0 + i / D;
-            const std::int32_t id = id_at(x, y);
-            bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
-            if (!boundary) {
-                const std::int32_t n[4] = {id_at(x - 1, y), id_at(x + 1, y), id_at(x, y - 1), id_at(x, y + 1)};
-                for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
+// The quadtree of channel c over the span's pixels that no exact sample covers.
+void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    std::vector<int>& pending = ws.pending;
+    pending.clear();
+    for (int i : ws.pending_all)
+        if (!ws.computed[c * tile_pixels + i]) pending.push_back(i);
+    // Drops the pixels of pending[begin, end) that a split has turned into samples; returns the new end.
+    auto still_pending = [&](int begin, int end) {
+        return int(std::stable_partition(pending.begin() + begin, pending.begin() + end,
+                                         [&](int i) { return !ws.computed[c * tile_pixels + i]; }) -
+                   pending.begin());
+    };
+    auto corner = [&](int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
+        return corner_value(tile, span, c, px, py, all, klass, shader, tally);
+    };
+    ws.stack.clear();
+    ws.stack.push_back({tile.x0, tile.y0, tile.X1, tile.Y1, 0, 0, int(pending.size())});
+    while (!ws.stack.empty()) {
+        Node n = ws.stack.back();
+        ws.stack.pop_back();
+        n.end = still_pending(n.begin, n.end);
+        if (n.begin == n.end) continue;
+        const Vec3 v00 = corner(n.x0, n.y0, false, class_adaptive), v10 = corner(n.x1, n.y0, false, class_adaptive);
+        const Vec3 v01 = corner(n.x0, n.y1, false, class_adaptive), v11 = corner(n.x1, n.y1, false, class_adaptive);
+        n.end = still_pending(n.begin, n.end);  // a corner may have been one of them
+        const int w = n.x1 - n.x0, h = n.y1 - n.y0;
+        const bool divisible = w >= 2 || h >= 2;
+        const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
+        bool split = forced;
+        if (!split && n.level < ctx_.levels && divisible) {
+            const float t = ctx_.threshold;
+            split = max_abs_difference(v00, v10) > t || max_abs_difference(v00, v01) > t ||
+                    max_abs_difference(v00, v11) > t || max_abs_difference(v10, v01) > t ||
+                    max_abs_difference(v10, v11) > t || max_abs_difference(v01, v11) > t;
+        }
+        if (!split && divisible && n.begin < n.end && ctx_.certify() &&
+            !certified_cell(tile, c, n.x0, n.y0, n.x1, n.y1, n.begin, n.end)) {
+            split = true;
+            ++tally.certify_splits;
+        }
+        if (!split || !divisible) {
+            for (int k = n.begin; k < n.end; ++k) {
+                const int i = pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+                ws.values[c * tile_pixels + i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
             }
-            if (boundary || (x % D == 0 && y % D == 0)) {
-                ws.kind[i] = boundary ? class_edge : class_regular;
-                shader.all_channels(id, x, y, ws.values.data() + i, tile_pixels);
-                for (int c = 0; c < channels; ++c) ws.computed[c * tile_pixels + i] = 1;
+            continue;
+        }
+        const int mx = w >= 2 ? (n.x0 + n.x1) / 2 : -1, my = h >= 2 ? (n.y0 + n.y1) / 2 : -1;
+        const int level = forced ? n.level : n.level + 1;
+        const std::uint8_t klass = forced ? class_regular : class_adaptive;
+        // New corner points: the midpoints of the split edges and the centre.
+        if (mx >= 0) corner(mx, n.y0, forced, klass), corner(mx, n.y1, forced, klass);
+        if (my >= 0) corner(n.x0, my, forced, klass), corner(n.x1, my, forced, klass);
+        if (mx >= 0 && my >= 0) corner(mx, my, forced, klass);
+        // Partition the pixels: left of mx / right, then above my / below.
+        auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
+        auto x_split = mx >= 0 ? std::stable_partition(first, last, [&](int i) { return tile.x0 + i % D < mx; }) : last;
+        auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
+            auto y_split = my >= 0 ? std::stable_partition(a, b, [&](int i) { return tile.y0 + i / D < my; }) : b;
+            const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
+            if (my >= 0) {
+                ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
+                ws.stack.push_back({cx0, n.y0, cx1, my, level, ia, iy});
             } else {
-                ws.kind[i] = class_interpolated;
-                pending.push_back(i);
+                ws.stack.push_back({cx0, n.y0, cx1, n.y1, level, ia, ib});
             }
-        }
-        if (pending.empty()) continue;
-
-        // The triangle a corner point is lit with: its own if it shows this span, else the span's
-        // triangle nearest to it.
-        auto triangle_for = [&](int px, int py, SampleSite& site) -> std::int32_t {
-            const bool owned = px < x0 + tw && py < y0 + th;
-            if (owned && ws.region[local(px, py)] == r) {
-                site = SampleSite::own_pixel;
-                return id_at(px, py);
-            }
-            std::int32_t t = first_id;
-            if (!single_triangle) {
-                int best = INT32_MAX;
-                for (int k = 0; k < count; ++k) {
-                    const int d = std::abs(x0 + pix[k] % D - px) + std::abs(y0 + pix[k] / D - py);
-                    if (d < best) best = d, t = id_at(x0 + pix[k] % D, y0 + pix[k] / D);
-                }
-            }
-            site = id_at(px, py) == t ? SampleSite::covered_elsewhere : SampleSite::outside;
-            return t;
         };
-        if (++ws.stamp == 0) {  // wrapped: forget every stamp
-            std::fill(ws.point_stamp.begin(), ws.point_stamp.end(), 0);
-            ws.stamp = 1;
-        }
-        // Channel c at a corner point, lit once per span; `all` lights every channel (grid and
-        // guard points are shared by all lights), else only c. `klass` is what the point becomes
-        // when it is one of the span's pending pixels.
-        auto point = [&](int c, int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
-            const std::size_t p = std::size_t(py - y0) * point_row + (px - x0);
-            const std::size_t stride = std::size_t(point_row) * point_row;
-            if (ws.point_stamp[c * stride + p] != ws.stamp) {
-                SampleSite site;
-                const std::int32_t t = triangle_for(px, py, site);
-                const bool pending_pixel = site == SampleSite::own_pixel && ws.kind[local(px, py)] == class_interpolated;
-                for (int k = all ? 0 : c; k < (all ? channels : c + 1); ++k) {
-                    if (ws.point_stamp[k * stride + p] == ws.stamp) continue;
-                    const std::size_t i = pending_pixel ? std::size_t(local(px, py)) : 0;
-                    const bool known = pending_pixel && ws.computed[k * tile_pixels + i];
-                    ws.point_values[k * stride + p] = known ? ws.values[k * tile_pixels + i] : shader.channel(k, t, px, py, site);
-                    ws.point_stamp[k * stride + p] = ws.stamp;
-                    if (pending_pixel && !known) {
-                        ws.values[k * tile_pixels + i] = ws.point_values[k * stride + p];
-                        ws.computed[k * tile_pixels + i] = 1;
-                        if (klass == class_adaptive && ctx_.per_light) ++tally.adaptive_light_samples;
-                    }
-                }
-                if (pending_pixel && klass == class_regular) ws.kind[local(px, py)] = class_regular;
-                if (pending_pixel && klass == class_adaptive && ws.kind[local(px, py)] == class_interpolated)
-                    ws.kind[local(px, py)] = class_adaptive;
-            }
-            return ws.point_values[c * stride + p];
-        };
-        // Values of the already computed samples become corner points without a second lighting.
-        for (int k = 0; k < count; ++k) {
-            const int i = pix[k];
-            if (ws.kind[i] == class_interpolated) continue;
-            const std::size_t p = std::size_t(i / D) * point_row + (i % D);
-            for (int c = 0; c < channels; ++c) {
-                ws.point_values[c * std::size_t(point_row) * point_row + p] = ws.values[c * tile_pixels + i];
-                ws.point_stamp[c * std::size_t(point_row) * point_row + p] = ws.stamp;
-            }
-        }
-        for (int corner = 0; corner < 4; ++corner) point(0, corner & 1 ? X1 : x0, corner & 2 ? Y1 : y0, true, class_regular);
-
-        ws.pending_all.assign(pending.begin(), pending.end());
-        for (int c = 0; c < channels; ++c) {
-            // Pixels still to interpolate for this channel.
-            pending.clear();
-            for (int i : ws.pending_all)
-                if (!ws.computed[c * tile_pixels + i]) pending.push_back(i);
-            ws.stack.clear();
-            ws.stack.push_back({x0, y0, X1, Y1, 0, 0, int(pending.size())});
-            while (!ws.stack.empty()) {
-                Node n = ws.stack.back();
-                ws.stack.pop_back();
-                // Drop pixels a split has turned into samples.
-                n.end = int(std::stable_partition(pending.begin() + n.begin, pending.begin() + n.end,
-                                                  [&](int i) { return !ws.computed[c * tile_pixels + i]; }) -
-                            pending.begin());
-                if (n.begin == n.end) continue;
-                const Vec3 v00 = point(c, n.x0, n.y0, false, class_adaptive), v10 = point(c, n.x1, n.y0, false, class_adaptive);
-                const Vec3 v01 = point(c, n.x0, n.y1, false, class_adaptive), v11 = point(c, n.x1, n.y1, false, class_adaptive);
-                const int w = n.x1 - n.x0, h = n.y1 - n.y0;
-                const bool forced = guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
-                bool split = forced;
-                if (!split && n.level < ctx_.levels && (w >= 2 || h >= 2)) {
-                    const float t = ctx_.threshold;
-                    split = max_abs_difference(v00, v10) > t || max_abs_difference(v00, v01) > t ||
-                            max_abs_difference(v00, v11) > t || max_abs_difference(v10, v01) > t ||
-                            max_abs_difference(v10, v11) > t || max_abs_difference(v01, v11) > t;
-                }
-                if (!split || (w < 2 && h < 2)) {
-                    for (int k = n.begin; k < n.end; ++k) {
-                        const int i = pending[k], x = x0 + i % D, y = y0 + i / D;
-                        ws.values[c * tile_pixels + i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
-                    }
-                    continue;
-                }
-                const int mx = w >= 2 ? (n.x0 + n.x1) / 2 : -1, my = h >= 2 ? (n.y0 + n.y1) / 2 : -1;
-                const int level = forced ? n.level : n.level + 1;
-                const std::uint8_t klass = forced ? class_regular : class_adaptive;
-                const bool all = forced;
-                // New corner points: the midpoints of the split edges and the centre.
-                if (mx >= 0) point(c, mx, n.y0, all, klass), point(c, mx, n.y1, all, klass);
-                if (my >= 0) point(c, n.x0, my, all, klass), point(c, n.x1, my, all, klass);
-                if (mx >= 0 && my >= 0) point(c, mx, my, all, klass);
-                // Partition the pixels: left of mx / right, then above my / below.
-                auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
-                auto x_split = mx >= 0 ? std::stable_partition(first, last, [&](int i) { return x0 + i % D < mx; }) : last;
-                auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
-                    auto y_split = my >= 0 ? std::stable_partition(a, b, [&](int i) { return y0 + i / D < my; }) : b;
-                    const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
-                    if (my >= 0) {
-                        ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
-                        ws.stack.push_back({cx0, n.y0, cx1, my, level, ia, iy});
-                    } else {
-                        ws.stack.push_back({cx0, n.y0, cx1, n.y1, level, ia, ib});
-                    }
-                };
-                if (mx >= 0) {
-                    push_columns(x_split, last, mx, n.x1);
-                    push_columns(first, x_split, n.x0, mx);
-                } else {
-                    push_columns(first, last, n.x0, n.x1);
-                }
-            }
+        if (mx >= 0) {
+            push_columns(x_split, last, mx, n.x1);
+            push_columns(first, x_split, n.x0, mx);
+        } else {
+            push_columns(first, last, n.x0, n.x1);
         }
     }
-    const auto sampled = Clock::now();
+}
 
-    // Compose and write out the tile.
-    for (int r = 0; r < region_count; ++r) {
+void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    const int W = ctx_.vis.width, D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    auto id_of = [&](int i) { return ctx_.vis.triangle_id[std::size_t(tile.y0 + i / D) * W + tile.x0 + i % D]; };
+    Span span;
+    span.region = region;
+    span.pixels = ws.region_pixels.data() + ws.region_start[region];
+    span.count = ws.region_start[region + 1] - ws.region_start[region];
+    span.first_id = id_of(span.pixels[0]);
+    for (int k = 0; k < span.count; ++k) {
+        span.single_triangle &= id_of(span.pixels[k]) == span.first_id;
+        span.guarded |= ctx_.guarded(id_of(span.pixels[k]));
+    }
+    tally.covered += span.count;
+    for (int k = 0; k < span.count; ++k)
+        for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + span.pixels[k]] = 0;
+
+    place_exact_samples(tile, span, shader);
+    if (ws.pending.empty()) return;
+
+    if (++ws.stamp == 0) {  // wrapped: forget every stamp
+        std::fill(ws.point_stamp.begin(), ws.point_stamp.end(), 0);
+        ws.stamp = 1;
+    }
+    // Values of the already computed samples become corner points without a second lighting.
+    const std::size_t points = std::size_t(D + 1) * (D + 1);
+    for (int k = 0; k < span.count; ++k) {
+        const int i = span.pixels[k];
+        if (ws.kind[i] == class_interpolated) continue;
+        const std::size_t p = std::size_t(i / D) * (D + 1) + (i % D);
+        ws.point_triangle[p] = id_of(i);
+        for (int c = 0; c < ctx_.channels; ++c) {
+            ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
+            ws.point_stamp[c * points + p] = ws.stamp;
+        }
+    }
+    for (int corner = 0; corner < 4; ++corner)
+        corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
+                     shader, tally);
+    ws.pending_all.assign(ws.pending.begin(), ws.pending.end());
+    for (int c = 0; c < ctx_.channels; ++c) subdivide_channel(tile, span, c, shader, tally);
+}
+
+void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out) {
+    TileScratch& ws = *scratch_;
+    const int W = ctx_.vis.width, D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    for (int r = 0; r < ws.region_count; ++r) {
         for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
-            const int i = ws.region_pixels[k], x = x0 + i % D, y = y0 + i / D;
-            write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id_at(x, y)));
+            const int i = ws.region_pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+            const std::int32_t id = ctx_.vis.triangle_id[std::size_t(y) * W + x];
+            write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
             out.classes[std::size_t(y) * W + x] = ws.kind[i];
-            tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id_at(x, y))]);
+            tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id)]);
         }
     }
+}
+
+void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+    using Clock = std::chrono::steady_clock;
+    const auto start = Clock::now();
+    const int W = ctx_.vis.width, H = ctx_.vis.height, D = scratch_->size;
+    Tile tile;
+    tile.x0 = tile_x * D, tile.y0 = tile_y * D;
+    tile.tw = std::min(D, W - tile.x0), tile.th = std::min(D, H - tile.y0);
+    tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
+    for (int ly = 0; ly < tile.th; ++ly) {
+        const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
+        std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);
+        std::fill(out.classes + row, out.classes + row + tile.tw, std::uint8_t(class_background));
+    }
+    find_spans(tile);
+    for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
+    const auto sampled = Clock::now();
+    write_tile(tile, tally, out);
     tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }

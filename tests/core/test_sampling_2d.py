@@ -76,8 +76,9 @@ def test_invariants_on_many_triangles(make_scene, threshold_on):
     assert stats["outside_evaluations"] > 0
     lights = stats["lights"]
     if threshold_on == "final":
-        assert stats["light_evaluations"] >= (stats["edge_samples"] + stats["regular_samples"]
-                                              + stats["adaptive_samples"]) * lights + stats["outside_evaluations"]
+        assert stats["light_evaluations"] == (stats["edge_samples"] + stats["regular_samples"]
+                                              + stats["adaptive_samples"]) * lights + stats["outside_evaluations"] \
+            + stats["border_evaluations"]
     assert sum(stats["light_evaluations_per_light"]) == stats["light_evaluations"]
     assert stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"] + \
         stats["interpolated_pixels"] == stats["covered_pixels"]
@@ -104,3 +105,32 @@ def test_two_d_is_deterministic_across_threads():
         outs.append((r["image"].tobytes(), r["sample_class"].tobytes(),
                      {k: v for k, v in r["stats"].items() if k != "time_ms"}))
     assert all(o == outs[0] for o in outs[1:])
+
+
+def two_quads_three_lights(width=96, height=64):
+    quads = [procedural.quad_grid((-2.2, -1, -4), (2, 0, 0), (0, 2, 0.3)),
+             procedural.quad_grid((0.3, -1.2, -4.5), (2, 0.2, 0), (0, 2.2, 0))]
+    lights = [{"type": "point", "position": (-1, 1, -2), "diffuse": (0.8, 0.6, 0.4), "specular": (1, 1, 1)},
+              {"type": "spot", "position": (1, 0.5, -2), "direction": (0, -0.2, -1), "spot_cutoff": 20.0,
+               "spot_exponent": 4.0, "diffuse": (0.3, 0.6, 0.9)},
+              {"type": "sun", "direction": (0.3, -0.5, -1), "diffuse": (0.2, 0.2, 0.2), "specular": (0.4, 0.4, 0.4)}]
+    return {"triangles": np.concatenate([q[0] for q in quads]).astype(np.float32),
+            "normals": np.concatenate([q[1] for q in quads]).astype(np.float32),
+            "material": np.zeros(4, np.int32), "lights": lights,
+            "materials": [{"diffuse": (0.7, 0.7, 0.7), "specular": (0.6, 0.6, 0.6), "shininess": 20.0}],
+            "camera": procedural.camera((0, 0, 0), (0, 0, -1), width, height, fov=60), "ambient": (0.05, 0.05, 0.05)}
+
+
+@pytest.mark.parametrize("threshold", [0.0, 0.085])
+@pytest.mark.parametrize("span", ["triangle", "surface"])
+def test_every_evaluation_is_one_sample_or_one_counted_extra(span, threshold):
+    """A grid point is lit once per frame, not again by each of the four cells around it: every
+    evaluation is a sample's, or one counted as outside (a point the triangle does not cover) or border
+    (a point of the neighbouring tile's border)."""
+    scene = two_quads_three_lights()
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "local_lighting": False, "threshold": threshold,
+                                             "span": span, "sample_distance": 8})
+    stats = result["stats"]
+    samples = stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
+    assert samples > 0 and stats["outside_evaluations"] > 0 and stats["border_evaluations"] > 0
+    assert stats["light_evaluations"] == samples * 3 + stats["outside_evaluations"] + stats["border_evaluations"]

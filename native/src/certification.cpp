@@ -1,0 +1,222 @@
+#include "certification.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "lighting.h"
+#include "shading.h"
+#include "visibility.h"
+
+namespace ass {
+
+namespace {
+
+constexpr double pi = 3.14159265358979323846;
+// Slack for what float32 shading does that exact geometry does not: the clamping of pixel centres a
+// snapping step outside their triangle, and rounding in normalisation. Both are far below this.
+constexpr double angle_slack = 1e-5;
+constexpr double distance_slack = 1e-6;
+
+struct D3 {
+    double x = 0, y = 0, z = 0;
+};
+D3 operator+(const D3& a, const D3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+D3 operator-(const D3& a, const D3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+D3 operator*(const D3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
+double dot(const D3& a, const D3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+double length(const D3& a) { return std::sqrt(dot(a, a)); }
+D3 widen(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+// All unit vectors within `radius` of `axis`; radius pi stands for every direction.
+struct Cone {
+    D3 axis{0, 0, 1};
+    double radius = pi;
+};
+
+// The smallest cone around the mean direction holding every vectors[k]. Below 90 degrees such a cone
+// is convex, so it also holds every positive combination of them: every direction the points of
+// the hull produce. Wider, or with a zero vector, it says nothing.
+Cone cone_of(const D3* vectors, int n) {
+    Cone cone;
+    D3 sum;
+    D3 unit[PatchHull::capacity];
+    for (int k = 0; k < n; ++k) {
+        const double len = length(vectors[k]);
+        if (!(len > 0.0) || !std::isfinite(len)) return cone;
+        unit[k] = vectors[k] * (1.0 / len);
+        sum = sum + unit[k];
+    }
+    const double len = length(sum);
+    if (!(len > 1e-12)) return cone;
+    cone.axis = sum * (1.0 / len);
+    double radius = 0.0;
+    for (int k = 0; k < n; ++k) radius = std::max(radius, std::acos(std::clamp(dot(cone.axis, unit[k]), -1.0, 1.0)));
+    cone.radius = radius < 0.5 * pi - 1e-6 ? radius + angle_slack : pi;
+    return cone;
+}
+
+// The range of cos(angle) between a direction of cone a and a direction of cone b.
+struct CosRange {
+    double lo, hi;
+};
+CosRange cos_between(const Cone& a, const Cone& b) {
+    if (a.radius >= pi || b.radius >= pi) return {-1.0, 1.0};
+    const double theta = std::acos(std::clamp(dot(a.axis, b.axis), -1.0, 1.0));
+    const double lo = std::max(0.0, theta - a.radius - b.radius), hi = std::min(pi, theta + a.radius + b.radius);
+    return {std::cos(hi), std::cos(lo)};
+}
+
+// x^e for x in [0, 1], e >= 0: non-decreasing in x, with 0^0 = 1 as in the lighting.
+double power(double x, double e) { return std::pow(std::max(x, 0.0), e); }
+
+}  // namespace
+
+void PatchHull::add(const double point[3]) {
+    if (count == capacity) {
+        valid = false;
+        return;
+    }
+    for (int k = 0; k < 3; ++k) b[count][k] = point[k];
+    ++count;
+}
+
+void PatchHull::add_pixel(const Triangle& tri, int column, int row) {
+    const double px = column + 0.5, py = row + 0.5;
+    double u[3];
+    for (int k = 0; k < 3; ++k) u[k] = tri.bary[k][0] * px + tri.bary[k][1] * py + tri.bary[k][2];
+    const double sum = u[0] + u[1] + u[2];
+    // A non-positive sum is a point at or behind the eye on the triangle's plane: no hull.
+    if (!(sum > 0.0) || !std::isfinite(sum)) {
+        valid = false;
+        return;
+    }
+    const double point[3] = {u[0] / sum, u[1] / sum, u[2] / sum};
+    add(point);
+}
+
+void PatchHull::add_shaded(const Triangle& tri, int column, int row) {
+    double b_[3];
+    pixel_barycentrics(tri, column, row, b_);
+    for (double& v : b_) v = std::max(v, 0.0);
+    const double sum = b_[0] + b_[1] + b_[2];
+    if (!(sum > 0.0) || !std::isfinite(sum)) {
+        valid = false;
+        return;
+    }
+    for (double& v : b_) v /= sum;
+    add(b_);
+}
+
+void ChannelInterval::unite(const ChannelInterval& o) {
+    for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], o.lo[k]), hi[k] = std::max(hi[k], o.hi[k]);
+}
+
+double ChannelInterval::widest() const {
+    double w = 0.0;
+    for (int k = 0; k < 3; ++k) w = std::max(w, hi[k] - lo[k]);
+    return w;
+}
+
+float certified_width(const FrameContext& ctx) {
+    return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
+}
+
+ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull) {
+    const Triangle& tri = ctx.scene.triangles[std::size_t(t)];
+    const Material& mat = ctx.material_of(t);
+    const Camera& cam = ctx.scene.camera;
+    const int n = hull.count;
+
+    D3 position[PatchHull::capacity], normal[PatchHull::capacity], view[PatchHull::capacity];
+    for (int k = 0; k < n; ++k) {
+        const double* b = hull.b[k];
+        position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
+        view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position[k];
+    }
+    Cone N, V;
+    if (hull.valid && n > 0) {
+        N = cone_of(normal, n);
+        V = cone_of(view, n);
+    }
+    // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
+    Cone M;
+    if (N.radius < pi && V.radius < pi) {
+        M.axis = N.axis * (2.0 * dot(N.axis, V.axis)) - V.axis;
+        M.radius = std::min(pi, 2.0 * N.radius + V.radius);
+    }
+    D3 centroid;
+    for (int k = 0; k < n; ++k) centroid = centroid + position[k] * (1.0 / n);
+    double spread = 0.0;
+    for (int k = 0; k < n; ++k) spread = std::max(spread, length(position[k] - centroid));
+
+    double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
+    const int first = ctx.per_light ? c : 0;
+    const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
+    for (int l = first; l < last; ++l) {
+        const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
+        if (mask == 0) continue;
+        const Light& light = ctx.scene.lights[std::size_t(l)];
+        Cone L;
+        double att_lo = 1.0, att_hi = 1.0;
+        if (light.type == LightType::sun) {
+            L.axis = widen(light.to_light), L.radius = 0.0;
+        } else {
+            D3 to_light[PatchHull::capacity];
+            double d_max = 0.0;
+            for (int k = 0; k < n; ++k) {
+                to_light[k] = widen(light.position) - position[k];
+                d_max = std::max(d_max, length(to_light[k]));
+            }
+            if (hull.valid && n > 0) L = cone_of(to_light, n);
+            const bool placed = hull.valid && n > 0;
+            const double d_min =
+                placed ? std::max(0.0, length(widen(light.position) - centroid) - spread) * (1.0 - distance_slack) : 0.0;
+            d_max = placed ? d_max * (1.0 + distance_slack) : 1e300;
+            auto attenuation = [&](double d) {
+                const double denominator = double(light.k0) + double(light.k1) * d + double(light.k2) * d * d;
+                return 1.0 / std::max(denominator, 1e-30);
+            };
+            // The denominator grows with distance (its coefficients are non-negative).
+            att_lo = attenuation(d_max), att_hi = attenuation(d_min);
+        }
+        double spot_lo = 1.0, spot_hi = 1.0;
+        if (light.has_cone) {
+            Cone away = L;  // -L, the direction from the light to the point
+            away.axis = L.axis * -1.0;
+            Cone spot_axis;
+            spot_axis.axis = widen(light.spot_direction), spot_axis.radius = 0.0;
+            const CosRange s = cos_between(away, spot_axis);
+            const double cutoff = light.cos_cutoff, e = light.spot_exponent;
+            spot_hi = s.hi >= cutoff ? power(s.hi, e) : 0.0;
+            spot_lo = s.lo >= cutoff ? power(s.lo, e) : 0.0;
+        }
+        const CosRange nl = cos_between(N, L);
+        const double diff_lo = std::max(nl.lo, 0.0), diff_hi = std::max(nl.hi, 0.0);
+        const CosRange ml = cos_between(M, L);
+        // The specular term is gated by N.L > 0.
+        const double spec_hi = nl.hi > 0.0 ? power(ml.hi, mat.shininess) : 0.0;
+        const double spec_lo = nl.lo > 0.0 ? power(ml.lo, mat.shininess) : 0.0;
+        for (int k = 0; k < 3; ++k) {
+            const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;
+            const double diffuse = (mask & component_diffuse) ? double(mat.diffuse[k]) * light.diffuse[k] : 0.0;
+            const double specular = (mask & component_specular) ? double(mat.specular[k]) * light.specular[k] : 0.0;
+            sum_lo[k] += att_lo * spot_lo * (ambient + diffuse * diff_lo + specular * spec_lo);
+            sum_hi[k] += att_hi * spot_hi * (ambient + diffuse * diff_hi + specular * spec_hi);
+        }
+    }
+    ChannelInterval range;
+    for (int k = 0; k < 3; ++k) {
+        if (ctx.per_light) {
+            // Contributions are non-negative, so more than 1 in a channel shows as 1 (SampleShader
+            // keeps them clamped so).
+            range.lo[k] = std::min(sum_lo[k], 1.0), range.hi[k] = std::min(sum_hi[k], 1.0);
+        } else {
+            const double base = mat.base[k];
+            range.lo[k] = std::clamp(base + sum_lo[k], 0.0, 1.0), range.hi[k] = std::clamp(base + sum_hi[k], 0.0, 1.0);
+        }
+    }
+    return range;
+}
+
+}  // namespace ass

@@ -1,0 +1,47 @@
+// Certified interpolation (SPEC 4.1; beyond the paper): a conservative bound, from cones of N, V, L
+// and M and from distance ranges (the paper's 2.2 bounding cones, applied to a segment or cell
+// instead of a triangle), on the range of a channel over the surface points it would fill.
+#pragma once
+
+#include <cstdint>
+
+#include "scene.h"
+
+namespace ass {
+
+struct FrameContext;
+
+// The surface points of one triangle that a segment or cell involves: they lie in the convex hull
+// of these barycentric points (position and normal are affine in the barycentrics).
+struct PatchHull {
+    static constexpr int capacity = 8;
+    double b[capacity][3];
+    int count = 0;
+    bool valid = true;  // false when some point could not be placed (behind the eye, edge-on)
+
+    // The perspective-correct barycentrics of a pixel centre, unclamped: the exact point on the
+    // triangle's plane, inside the triangle or not.
+    void add_pixel(const Triangle& tri, int column, int row);
+    // The point surface_point() shades at a pixel centre: barycentrics clamped into the triangle.
+    void add_shaded(const Triangle& tri, int column, int row);
+    void add(const double point[3]);
+};
+
+// A channel's interval over a segment or cell, per RGB channel, in the units the threshold test
+// compares: the clamped colour, or in per-light mode the light's contribution clamped to 1.
+struct ChannelInterval {
+    double lo[3] = {1e300, 1e300, 1e300};
+    double hi[3] = {-1e300, -1e300, -1e300};
+
+    void unite(const ChannelInterval& o);
+    double widest() const;  // the largest hi - lo over RGB; 0 for an empty interval
+};
+
+// Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
+ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull);
+
+// The largest interval width a channel may have to be interpolated: the threshold, or in
+// per-light mode its share threshold / lights (the lights' errors add up in the final colour).
+float certified_width(const FrameContext& ctx);
+
+}  // namespace ass

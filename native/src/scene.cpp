@@ -404,26 +404,34 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
     const Triangle& A = triangles[std::size_t(a)];
     const Triangle& B = triangles[std::size_t(b)];
     if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return false;
+    // Only triangles that touch at exactly one corner join here: two shared corners are a shared
+    // edge, which joins only when smooth at both ends (smooth_neighbours), never through its one
+    // smooth end.
+    int shared = 0, corner_a = 0, corner_b = 0;
     for (int i = 0; i < 3; ++i)
-        for (int j = 0; j < 3; ++j) {
-            const Vec3& p = A.corner[i];
-            const Vec3& q = B.corner[j];
-            if (bits_of(p.x) != bits_of(q.x) || bits_of(p.y) != bits_of(q.y) || bits_of(p.z) != bits_of(q.z)) continue;
-            const Vec3& n = A.normal[i];
-            if (!same_normal(n, B.normal[j])) return false;
-            // No silhouette through the corner: with their faces turned to the side of the shared
-            // normal, both face the eye or both face away.
-            const Vec3 view = camera.orthographic ? camera.view_axis : camera.eye - p;
-            const Vec3 fa = dot(A.face_normal, n) < 0.f ? -A.face_normal : A.face_normal;
-            const Vec3 fb = dot(B.face_normal, n) < 0.f ? -B.face_normal : B.face_normal;
-            return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
-        }
-    return false;
+        for (int j = 0; j < 3; ++j)
+            if (same_position(A.corner[i], B.corner[j])) ++shared, corner_a = i, corner_b = j;
+    if (shared != 1) return false;
+    // And no crease ends at the corner: neither triangle's edges through it (edge e runs from
+    // corner e to e + 1) is a crease, so a row passing next to the corner crosses none.
+    const auto& na = smooth_neighbours[std::size_t(a)];
+    const auto& nb = smooth_neighbours[std::size_t(b)];
+    for (std::int32_t edge : {na[corner_a], na[(corner_a + 2) % 3], nb[corner_b], nb[(corner_b + 2) % 3]})
+        if (edge == crease_edge) return false;
+    const Vec3& p = A.corner[corner_a];
+    const Vec3& n = A.normal[corner_a];
+    if (!same_normal(n, B.normal[corner_b])) return false;
+    // No silhouette through the corner: with their faces turned to the side of the shared
+    // normal, both face the eye or both face away.
+    const Vec3 view = camera.orthographic ? camera.view_axis : camera.eye - p;
+    const Vec3 fa = dot(A.face_normal, n) < 0.f ? -A.face_normal : A.face_normal;
+    const Vec3 fb = dot(B.face_normal, n) < 0.f ? -B.face_normal : B.face_normal;
+    return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
 }
 
 void build_smooth_adjacency(Scene& scene) {
     const std::size_t n = scene.triangles.size();
-    scene.smooth_neighbours.assign(n, {-1, -1, -1});
+    scene.smooth_neighbours.assign(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
     if (n == 0) return;
     const std::vector<std::uint32_t> vertex = weld_corners(scene);
     std::vector<EdgeEntry> edges(3 * n);
@@ -444,10 +452,10 @@ void build_smooth_adjacency(Scene& scene) {
             for (std::size_t b = i; b < j; ++b)
                 if (b != a && edges[b].key == edges[a].key) ++same, other = b;
             const bool degenerate = (edges[a].key >> 32) == (edges[a].key & 0xffffffffu);
-            if (same == 1 && !degenerate) {
-                const std::int32_t code = edges[a].code;
-                partner[3 * std::size_t(code >> 2) + (code & 3)] = edges[other].code;
-            }
+            const std::int32_t code = edges[a].code;
+            // Shared, but not (yet) known smooth: a crease until join_if_smooth says otherwise.
+            if (same > 0) scene.smooth_neighbours[std::size_t(code >> 2)][code & 3] = Scene::crease_edge;
+            if (same == 1 && !degenerate) partner[3 * std::size_t(code >> 2) + (code & 3)] = edges[other].code;
         }
         i = j;
     }

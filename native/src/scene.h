@@ -126,13 +126,15 @@ struct Scene {
     std::vector<Light> lights;
     Camera camera;
     Vec3 global_ambient;
-    // Per triangle, the triangles across its edges that a surface span continues into (-1: none).
+    // Per triangle, the triangles across its edges that a surface span continues into, or
+    // open_edge (no triangle across) or crease_edge (one that a span may not continue into).
     // Filled only when surface spans are asked for.
+    static constexpr std::int32_t open_edge = -1, crease_edge = -2;
     std::vector<std::array<std::int32_t, 3>> smooth_neighbours;
 
     // Whether a surface span may run on from triangle a into triangle b (a != b): across a
     // smooth shared edge, or, where neighbouring pixels meet at a corner only, across a shared
-    // corner with the same normal.
+    // corner with the same normal that no crease ends at.
     bool joins(std::int32_t a, std::int32_t b) const {
         if (smooth_neighbours.empty()) return false;
         const auto& n = smooth_neighbours[std::size_t(a)];

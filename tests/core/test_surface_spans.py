@@ -33,13 +33,19 @@ def test_tessellated_sphere_needs_half_the_samples_at_the_same_error_bounds(mode
         assert e["mean"] <= 1 / 255 and e["over_threshold"] <= 0.005
 
 
-def roof_scene(materials=(0, 0), objects=(0, 0), flat=True, width=96, height=48):
+def roof_scene(materials=(0, 0), objects=(0, 0), flat=True, half_crease=False, width=96, height=48):
     """Two grids meeting at a vertical ridge at x = 0, seen from the front. With flat normals the ridge is a
-    crease; with smooth ones (the same normal on both sides of the ridge) it is not."""
+    crease; with smooth ones (the same normal on both sides of the ridge) it is not. A half crease is smooth
+    ones except at the ridge's top and bottom corners on the right, so each of the ridge's two edges has one
+    smooth end and one creased end."""
     left, ln = procedural.quad_grid((-2, -1, -4), (2, 0, 0.6), (0, 2, 0), 4, 2)
     right, rn = procedural.quad_grid((0, -1, -3.4), (2, 0, -0.6), (0, 2, 0), 4, 2)
     if not flat:
         ln[:] = rn[:] = (0, 0, 1)
+    if half_crease:
+        ridge_ends = (right[..., 0] == 0) & (right[..., 1] != 0)
+        assert ridge_ends.sum() >= 2 and ((right[..., 0] == 0) & (right[..., 1] == 0)).sum() >= 2
+        rn[ridge_ends] = np.float32([0.6, 0, 0.8])
     tris = np.concatenate([left, right])
     normals = np.concatenate([ln, rn])
     side = np.repeat([0, 1], len(left))
@@ -62,10 +68,10 @@ def ridge_pixels(scene, side):
 
 
 @pytest.mark.parametrize("mode", MODES)
-@pytest.mark.parametrize("case", ["crease", "material", "object"])
+@pytest.mark.parametrize("case", ["crease", "half_crease", "material", "object"])
 def test_runs_end_at_creases_material_and_object_boundaries(mode, case):
-    kwargs = {"crease": {"flat": True}, "material": {"flat": False, "materials": (0, 1)},
-              "object": {"flat": False, "objects": (0, 3)}}[case]
+    kwargs = {"crease": {"flat": True}, "half_crease": {"flat": False, "half_crease": True},
+              "material": {"flat": False, "materials": (0, 1)}, "object": {"flat": False, "objects": (0, 3)}}[case]
     scene, side = roof_scene(**kwargs)
     rows, cols, ids = ridge_pixels(scene, side)
     classes = adaptive_shading.render(scene, {"mode": mode, "span": "surface"})["sample_class"]

@@ -36,8 +36,12 @@ const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
 Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
     const Material& mat = ctx_.material_of(t);
     if (ctx_.per_light) {
+        // Kept clamped to 1 per channel: every term is non-negative, so more cannot show in the final
+        // colour, and an overflowing contribution (attenuation near 1e30) stays finite, not inf - inf
+        // in the interpolation.
         const std::uint8_t mask = ctx_.local.mask(std::size_t(t), c);
-        return mask ? light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(c)], mask) : Vec3{};
+        return mask ? at_most_one(light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(c)], mask))
+                    : Vec3{};
     }
     Vec3 sum = mat.base;
     for (int l = 0; l < ctx_.local.light_count; ++l) {

@@ -49,6 +49,8 @@ inline Vec3 normalize_or(const Vec3& v, const Vec3& fallback) {
 // Clamps to [0, 1]; NaN maps to 0 so that no NaN reaches an image.
 inline float saturate(float v) { return v > 0.f ? (v < 1.f ? v : 1.f) : 0.f; }
 inline Vec3 saturate(const Vec3& v) { return {saturate(v.x), saturate(v.y), saturate(v.z)}; }
+// Clamps a non-negative colour to at most 1 per channel; inf maps to 1.
+inline Vec3 at_most_one(const Vec3& v) { return {std::fmin(v.x, 1.f), std::fmin(v.y, 1.f), std::fmin(v.z, 1.f)}; }
 
 struct Vec3d {
     double x = 0.0, y = 0.0, z = 0.0;

@@ -158,3 +158,21 @@ def test_step_is_found_by_bisection(levels, predicted):
     if levels is None:
         # Sampled down to neighbouring pixels, the step stays sharp: 70 dark, 71 lit, exactly.
         assert np.array_equal(result["image"][:, 68:73], exact["image"][:, 68:73])
+
+
+@pytest.mark.parametrize("mode", ["adaptive_1d", "adaptive_2d"])
+def test_per_light_interpolation_survives_overflowing_contributions(mode):
+    """A light with attenuation near 1e30 overflows float32 to inf; the final colour there is white, and
+    per-light interpolation must not turn inf - inf into NaN (which shows as black)."""
+    from .scenes import sphere_scene
+    scene = sphere_scene()
+    blinding = {"type": "point", "position": (0.0, 3.0, 3.0), "diffuse": (1e9, 1e9, 1e9), "specular": (0, 0, 0),
+                "attenuation": (1e-30, 0.0, 0.0)}
+    scene["lights"] = scene["lights"][:1] + [blinding]
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    result = adaptive_shading.render(scene, {"mode": mode, "threshold_on": "per_light", "local_lighting": False})
+    white = (exact["image"] == 1.0).all(axis=-1)
+    interpolated = white & (result["sample_class"] == 4)
+    assert white.sum() > 1000 and interpolated.sum() > 500
+    assert np.isfinite(result["image"]).all()
+    assert (result["image"][white] == 1.0).all()

@@ -9,7 +9,7 @@ from .engine import AdaptiveShadingRenderEngine
 from .operators import PIPE_IMAGE, PLOT_IMAGE
 
 ENGINE = AdaptiveShadingRenderEngine.bl_idname
-SETTING_NAMES = ("mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
+SETTING_NAMES = ("mode", "sample_distance", "threshold", "certify", "threshold_on", "span", "max_subdivisions",
                  "local_lighting", "cull_tolerance", "highlight_guard", "budget", "threads")
 
 
@@ -115,6 +115,10 @@ class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
         col.label(text=f"Sampled: {100 * stats.sampled_fraction:.2f} % of {stats.covered_pixels} pixels")
         col.label(text=f"Cost ratio: {stats.cost_ratio:.2f}  ({stats.light_evaluations} light evaluations)")
         col.label(text=f"Threshold used: {stats.threshold:.4f}")
+        if stats.certify:
+            col.label(text=f"Certified: {stats.certify_splits} extra splits")
+        else:
+            col.label(text="Not certified: the threshold test alone")
         col = layout.column(align=True)
         col.label(text="Pixels per class")
         for name in ("edge_samples", "regular_samples", "adaptive_samples", "interpolated_pixels"):

@@ -38,6 +38,10 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
     interpolated_pixels: IntProperty(name="Interpolated")
     light_evaluations: IntProperty(name="Light Evaluations")
     threshold: FloatProperty(name="Threshold Used")
+    certify: BoolProperty(name="Certified", description="Whether the frame was rendered with certify on")
+    certify_splits: IntProperty(name="Certify Splits",
+                                description="Subdivisions made because certification refused what the threshold "
+                                            "test passed")
     has_errors: BoolProperty(default=False)
     max_error: FloatProperty(name="Max Error")
     mean_error: FloatProperty(name="Mean Error")
@@ -60,8 +64,9 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
 
     def store(self, frame_number: int, stats: dict) -> None:
         for key in ("sampled_fraction", "cost_ratio", "covered_pixels", "edge_samples", "regular_samples",
-                    "adaptive_samples", "interpolated_pixels", "light_evaluations", "threshold"):
+                    "adaptive_samples", "interpolated_pixels", "light_evaluations", "threshold", "certify"):
             setattr(self, key, stats[key])
+        self.certify_splits = min(stats["certify_splits"], 2 ** 31 - 1)
         self.has_errors = "max_error" in stats
         for key in ("max_error", "mean_error", "over_threshold", "over_8bit"):
             setattr(self, key, stats.get(key, 0.0))
@@ -115,6 +120,10 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     threads: IntProperty(name="Threads", default=0, min=0, max=1024, description="0: all cores")
     highlight_guard: BoolProperty(name="Highlight Guard", default=False,
                                   description="Denser regular samples on triangles where a highlight may hide")
+    certify: BoolProperty(name="Certify", default=True,
+                          description="Interpolate only where a bound proves every pixel within the threshold of "
+                                      "per-pixel Phong; off: the paper's threshold test alone, which can miss "
+                                      "highlights and spot edges between two samples")
     budget: FloatProperty(name="Budget (Cost Ratio)", default=0.0, min=0.0,
                           description="Target cost ratio; the threshold is chosen per frame. 0: off")
     reference: BoolProperty(name="Reference and Error", default=True,
@@ -140,7 +149,7 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                 "threshold_on": self.threshold_on, "span": self.span,
                 "max_subdivisions": None if self.max_subdivisions < 0 else self.max_subdivisions,
                 "local_lighting": self.local_lighting, "cull_tolerance": self.cull_tolerance,
-                "threads": self.threads, "highlight_guard": self.highlight_guard,
+                "threads": self.threads, "highlight_guard": self.highlight_guard, "certify": self.certify,
                 "budget": self.budget if self.budget > 0 else None}
 
 

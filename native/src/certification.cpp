@@ -12,10 +12,16 @@ namespace ass {
 namespace {
 
 constexpr double pi = 3.14159265358979323846;
-// Slack for what float32 shading does that exact geometry does not: the clamping of pixel centres a
-// snapping step outside their triangle, and rounding in normalisation. Both are far below this.
+// The bound is exact geometry; the shading is float32. These widen it by what float32 can add:
+// - a direction's angle: normalising, and the clamping of pixel centres a snapping step outside
+//   their triangle;
+// - a cosine: the rounding of a dot product of float unit vectors (it may even pass 1 slightly);
+// - a position: the float blend of the corners, relative to the largest coordinate involved;
+// - an attenuation or a sum: float rounding, relative.
 constexpr double angle_slack = 1e-5;
-constexpr double distance_slack = 1e-6;
+constexpr double cosine_slack = 2e-6;
+constexpr double position_slack = 4e-6;
+constexpr double relative_slack = 4e-6;
 
 struct D3 {
     double x = 0, y = 0, z = 0;
@@ -36,7 +42,7 @@ struct Cone {
 // The smallest cone around the mean direction holding every vectors[k]. Below 90 degrees such a cone
 // is convex, so it also holds every positive combination of them: every direction the points of
 // the hull produce. Wider, or with a zero vector, it says nothing.
-Cone cone_of(const D3* vectors, int n) {
+Cone cone_of(const D3* vectors, int n, double pad = angle_slack) {
     Cone cone;
     D3 sum;
     D3 unit[PatchHull::capacity];
@@ -51,19 +57,27 @@ Cone cone_of(const D3* vectors, int n) {
     cone.axis = sum * (1.0 / len);
     double radius = 0.0;
     for (int k = 0; k < n; ++k) radius = std::max(radius, std::acos(std::clamp(dot(cone.axis, unit[k]), -1.0, 1.0)));
-    cone.radius = radius < 0.5 * pi - 1e-6 ? radius + angle_slack : pi;
+    cone.radius = radius < 0.5 * pi - 1e-6 && pad < 0.5 ? radius + pad : pi;
     return cone;
 }
 
-// The range of cos(angle) between a direction of cone a and a direction of cone b.
+// The range of the float dot product of a direction of cone a and a direction of cone b.
 struct CosRange {
     double lo, hi;
 };
 CosRange cos_between(const Cone& a, const Cone& b) {
-    if (a.radius >= pi || b.radius >= pi) return {-1.0, 1.0};
+    if (a.radius >= pi || b.radius >= pi) return {-1.0 - cosine_slack, 1.0 + cosine_slack};
     const double theta = std::acos(std::clamp(dot(a.axis, b.axis), -1.0, 1.0));
     const double lo = std::max(0.0, theta - a.radius - b.radius), hi = std::min(pi, theta + a.radius + b.radius);
-    return {std::cos(hi), std::cos(lo)};
+    return {std::cos(hi) - cosine_slack, std::cos(lo) + cosine_slack};
+}
+
+double max_abs_coordinate(const D3& p) { return std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}); }
+
+// The angle by which a direction from the hull's points to `target` can be off in float32, where
+// `error` bounds the float error of the difference vector and `nearest` its length.
+double direction_pad(double error, double nearest) {
+    return nearest > 0.0 ? angle_slack + error / nearest : pi;
 }
 
 // x^e for x in [0, 1], e >= 0: non-decreasing in x, with 0^0 = 1 as in the lighting.
@@ -134,10 +148,21 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
         view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position[k];
     }
+    const bool placed = hull.valid && n > 0;
+    D3 centroid;
+    for (int k = 0; k < n; ++k) centroid = centroid + position[k] * (1.0 / n);
+    double spread = 0.0;
+    for (int k = 0; k < n; ++k) spread = std::max(spread, length(position[k] - centroid));
+    // The nearest any of the hull's points comes to p (the hull lies in the ball around its centroid).
+    auto nearest = [&](const D3& p) { return std::max(0.0, length(p - centroid) - spread); };
+    const double scale = std::max({max_abs_coordinate(widen(tri.corner[0])), max_abs_coordinate(widen(tri.corner[1])),
+                                   max_abs_coordinate(widen(tri.corner[2]))});
+    const double position_error = position_slack * scale;
     Cone N, V;
-    if (hull.valid && n > 0) {
+    if (placed) {
         N = cone_of(normal, n);
-        V = cone_of(view, n);
+        const double eye_error = position_error + position_slack * max_abs_coordinate(widen(cam.eye));
+        V = cone_of(view, n, cam.orthographic ? angle_slack : direction_pad(eye_error, nearest(widen(cam.eye))));
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;
@@ -145,11 +170,6 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         M.axis = N.axis * (2.0 * dot(N.axis, V.axis)) - V.axis;
         M.radius = std::min(pi, 2.0 * N.radius + V.radius);
     }
-    D3 centroid;
-    for (int k = 0; k < n; ++k) centroid = centroid + position[k] * (1.0 / n);
-    double spread = 0.0;
-    for (int k = 0; k < n; ++k) spread = std::max(spread, length(position[k] - centroid));
-
     double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
@@ -162,23 +182,23 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         if (light.type == LightType::sun) {
             L.axis = widen(light.to_light), L.radius = 0.0;
         } else {
+            const D3 origin = widen(light.position);
             D3 to_light[PatchHull::capacity];
             double d_max = 0.0;
             for (int k = 0; k < n; ++k) {
-                to_light[k] = widen(light.position) - position[k];
+                to_light[k] = origin - position[k];
                 d_max = std::max(d_max, length(to_light[k]));
             }
-            if (hull.valid && n > 0) L = cone_of(to_light, n);
-            const bool placed = hull.valid && n > 0;
-            const double d_min =
-                placed ? std::max(0.0, length(widen(light.position) - centroid) - spread) * (1.0 - distance_slack) : 0.0;
-            d_max = placed ? d_max * (1.0 + distance_slack) : 1e300;
+            const double error = position_error + position_slack * max_abs_coordinate(origin);
+            const double d_min = placed ? std::max(0.0, nearest(origin) - error) : 0.0;
+            d_max = placed ? d_max + error : 1e300;
+            if (placed) L = cone_of(to_light, n, direction_pad(error, d_min));
             auto attenuation = [&](double d) {
                 const double denominator = double(light.k0) + double(light.k1) * d + double(light.k2) * d * d;
                 return 1.0 / std::max(denominator, 1e-30);
             };
             // The denominator grows with distance (its coefficients are non-negative).
-            att_lo = attenuation(d_max), att_hi = attenuation(d_min);
+            att_lo = attenuation(d_max) * (1.0 - relative_slack), att_hi = attenuation(d_min) * (1.0 + relative_slack);
         }
         double spot_lo = 1.0, spot_hi = 1.0;
         if (light.has_cone) {
@@ -207,6 +227,7 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
     }
     ChannelInterval range;
     for (int k = 0; k < 3; ++k) {
+        sum_lo[k] *= 1.0 - relative_slack, sum_hi[k] *= 1.0 + relative_slack;
         if (ctx.per_light) {
             // Contributions are non-negative, so more than 1 in a channel shows as 1 (SampleShader
             // keeps them clamped so).

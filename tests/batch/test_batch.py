@@ -215,3 +215,25 @@ def test_bad_input_exits_two_with_one_clear_line(tmp_path, home, args, message):
     assert len(lines) == 1 and lines[0].startswith("batch.py: error:") and message in lines[0], run.stderr
     assert "Traceback" not in run.stdout + run.stderr
     assert not (tmp_path / "out" / "stats.json").exists()
+
+
+def test_certified_animation_flickers_at_most_twice_the_threshold_on_every_frame(tmp_path, home):
+    """SPEC 4.1: each frame is within t (+ lights x cull tolerance) of per-pixel Phong, so the flicker of every
+    frame, its maximum and not only its 99th percentile, is at most twice that. The paper rule alone breaks it."""
+    for certify in (True, False):
+        out = tmp_path / f"certify_{certify}"
+        run = batch(ANIMATED, "--out", out, "--frames", "1-8", "--jitter-tolerance", "0.5", "--distance", "16",
+                    *(["--certify"] if certify else []), *SMALL, home=home)
+        assert run.returncode == 0, run.stderr
+        stats = json.loads((out / "stats.json").read_text())
+        assert stats["settings"]["certify"] is certify
+        frames = [f for f in stats["frames"] if f.get("flicker_max") is not None]
+        assert [f["frame"] for f in frames] == list(range(2, 9))
+        lights = frames[0]["lights"]
+        bound = 2 * (0.085 + lights / 512) + 2e-5
+        worst = max(f["flicker_max"] for f in frames)
+        if certify:
+            assert all(f["max_error"] <= bound / 2 for f in stats["frames"])
+            assert worst <= bound, worst
+        else:
+            assert worst > bound, worst

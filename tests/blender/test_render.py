@@ -69,6 +69,11 @@ def test_engine_render_leaves_its_stats_in_the_scene(scene, tmp_path):
     assert stats.valid and stats.frame == 7 and stats.has_errors
     assert 0 < stats.sampled_fraction < 1 and stats.cost_ratio > 1
     assert stats.as_dict()["covered_pixels"] == stats.covered_pixels > 0
+    # Artists inspect what they will get: the add-on certifies by default, and the error says so.
+    assert scene.adaptive_shading.certify and scene.adaptive_shading.core_settings()["certify"] is True
+    assert stats.certify and stats.as_dict()["certify"] is True
+    props = scene.adaptive_shading
+    assert stats.max_error <= props.threshold + stats.as_dict()["lights"] * props.cull_tolerance + 1e-5
 
 
 def test_render_frame_makes_the_four_images_at_render_resolution(scene):

@@ -131,6 +131,13 @@ double ChannelInterval::widest() const {
     return w;
 }
 
+double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high) {
+    double worst = 0.0;
+    for (int k = 0; k < 3; ++k)
+        worst = std::max({worst, range.hi[k] - double(low[k]), double(high[k]) - range.lo[k]});
+    return worst;
+}
+
 float certified_width(const FrameContext& ctx) {
     return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
 }

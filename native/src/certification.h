@@ -37,11 +37,19 @@ struct ChannelInterval {
     double widest() const;  // the largest hi - lo over RGB; 0 for an empty interval
 };
 
+// The most an interpolated value lying in [low, high] (per RGB channel) can differ from a value of
+// the channel in `range`: the error bound of SPEC 4.1 for pixels filled from such values.
+double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high);
+
+// How far the first bound may miss before a finer one is tried: each part of a segment or cell split
+// in k has about 1/k of its range, so beyond this factor a finer bound rarely succeeds.
+constexpr double refine_factor = 3.0;
+
 // Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
 ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull);
 
-// The largest interval width a channel may have to be interpolated: the threshold, or in
-// per-light mode its share threshold / lights (the lights' errors add up in the final colour).
+// The largest error a channel's interpolation may have: the threshold, or in per-light mode its
+// share threshold / lights (the lights' errors add up in the final colour).
 float certified_width(const FrameContext& ctx);
 
 }  // namespace ass

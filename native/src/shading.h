@@ -162,7 +162,7 @@ public:
     void shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
-    bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b) const;
+    bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va, const Vec3& vb) const;
 
     const FrameContext& ctx_;
     std::unique_ptr<ScanlineScratch> scratch_;
@@ -186,7 +186,9 @@ private:
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
-    bool certified_cell(const Tile& tile, int c, int x0, int y0, int x1, int y1, int begin, int end) const;
+    double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
+                          const int quadrant[4]) const;
+    bool certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
 
     const FrameContext& ctx_;

@@ -29,21 +29,40 @@ ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(ne
 
 ScanlineShader::~ScanlineShader() = default;
 
-// SPEC 4.1: whether channel c may be interpolated over pixels a..b of the row. Each triangle piece
-// of the segment is bounded on its own (its pixel centres lie on a segment of the triangle's
-// plane) and the intervals are united.
-bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b) const {
-    ChannelInterval range;
-    for (int first = a; first <= b;) {
-        int last = first;
-        while (last < b && ids[last + 1] == ids[first]) ++last;
-        const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
-        PatchHull hull;
-        hull.add_pixel(tri, first, row), hull.add_pixel(tri, last, row);
-        hull.add_shaded(tri, first, row), hull.add_shaded(tri, last, row);
-        range.unite(bound_channel(ctx_, c, ids[first], hull));
-        if (!(range.widest() <= certified_width(ctx_))) return false;
-        first = last + 1;
+// SPEC 4.1: whether channel c may be interpolated between the samples at a and b (values va, vb).
+// Over any stretch of the pixels between, the interpolation lies between its values at the
+// stretch's ends, and the channel within the bound of the stretch's triangle pieces (each bounded
+// on its own: its pixel centres lie on a segment of its triangle's plane); the segment is certified
+// when no stretch can be off by more than the allowed error. One stretch first; four if that
+// nearly passed, which bounds a smooth gradient much more tightly than its whole range.
+bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
+                                       const Vec3& vb) const {
+    const double allowed = certified_width(ctx_);
+    auto worst_over = [&](int p, int q) {
+        ChannelInterval range;
+        for (int first = p; first <= q;) {
+            int last = first;
+            while (last < q && ids[last + 1] == ids[first]) ++last;
+            const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
+            PatchHull hull;
+            hull.add_pixel(tri, first, row), hull.add_pixel(tri, last, row);
+            hull.add_shaded(tri, first, row), hull.add_shaded(tri, last, row);
+            range.unite(bound_channel(ctx_, c, ids[first], hull));
+            first = last + 1;
+        }
+        const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
+        const Vec3 low{std::fmin(lp.x, lq.x), std::fmin(lp.y, lq.y), std::fmin(lp.z, lq.z)};
+        const Vec3 high{std::fmax(lp.x, lq.x), std::fmax(lp.y, lq.y), std::fmax(lp.z, lq.z)};
+        return worst_deviation(range, low, high);
+    };
+    const int first = a + 1, last = b - 1, count = last - first + 1;
+    const double whole = worst_over(first, last);
+    if (whole <= allowed) return true;
+    constexpr int parts = 4;
+    if (count < 2 * parts || whole > refine_factor * allowed) return false;
+    for (int k = 0; k < parts; ++k) {
+        const int p = first + k * count / parts, q = first + (k + 1) * count / parts - 1;
+        if (!(worst_over(p, q) <= allowed)) return false;
     }
     return true;
 }
@@ -110,7 +129,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                         pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
                     }
                 },
-                [&](int a, int b) { return certified_segment(c, ids, row, a, b); });
+                [&](int a, int b) { return certified_segment(c, ids, row, a, b, v[a], v[b]); });
             if (ctx_.per_light) tally.adaptive_light_samples += added.added;
             tally.certify_splits += added.certify_splits;
         }

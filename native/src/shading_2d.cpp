@@ -64,7 +64,6 @@ struct TileScratch {
     std::vector<std::uint8_t> computed;   // channels x tile pixels
     std::vector<Vec3> point_values;       // channels x (size + 1)^2 quadtree corner points
     std::vector<std::uint32_t> point_stamp;
-    std::vector<std::int32_t> point_triangle;  // (size + 1)^2: the triangle a corner point was lit with
     std::uint32_t stamp = 0;
     std::vector<int> pending;             // pixels waiting for a leaf
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
@@ -84,7 +83,6 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.computed.resize(std::size_t(ctx.channels) * pixels);
     ws.point_values.resize(std::size_t(ctx.channels) * points);
     ws.point_stamp.assign(std::size_t(ctx.channels) * points, 0);
-    ws.point_triangle.resize(points);
 }
 
 TileShader::~TileShader() = default;
@@ -209,7 +207,6 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
         }
         site = id_at(px, py) == t ? SampleSite::covered_elsewhere : SampleSite::outside;
     }
-    ws.point_triangle[p] = t;
     // A neighbour's grid sample of the same triangle is the same value, already lit.
     const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);
     const Vec3* grid = site != SampleSite::outside && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
@@ -233,57 +230,73 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
     return ws.point_values[c * stride + p];
 }
 
-// SPEC 4.1: whether channel c may be interpolated bilinearly over the cell's pending pixels
-// pending[begin, end) from its corners. Per triangle, the points involved (those pixels, and the
-// corners lit with that triangle at the points they were shaded at) lie in the hull of the
-// pixels' bounding box and those corners; each triangle is bounded on its own and the intervals
-// are united.
-bool TileShader::certified_cell(const Tile& tile, int c, int x0, int y0, int x1, int y1, int begin,
-                                int end) const {
+// SPEC 4.1: the most the bilinear interpolation of the corner values v (v00, v10, v01, v11 of the
+// cell x0..x1, y0..y1) can be off at the cell's pending pixels in pending[begin, end) that lie in
+// [qx0, qx1] x [qy0, qy1]. Per triangle, those pixels lie in the hull of their bounding box on the
+// triangle's plane, so the channel there lies in that hull's bound; the interpolation over the box
+// lies between its values at the box's corners.
+double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
+                                  const int quadrant[4]) const {
     const TileScratch& ws = *scratch_;
     const int W = ctx_.vis.width, D = ws.size;
-    auto id_at = [&](int x, int y) { return ctx_.vis.triangle_id[std::size_t(y) * W + x]; };
     struct Piece {
         std::int32_t triangle;
-        int xa, ya, xb, yb;  // bounding box of its pending pixels; xa > xb when it has none
-        PatchHull hull;
+        int xa, ya, xb, yb;  // bounding box of its pixels
     };
     constexpr int max_pieces = 8;
     Piece pieces[max_pieces];
     int count = 0;
-    auto piece_of = [&](std::int32_t t) -> Piece* {
-        for (int k = 0; k < count; ++k)
-            if (pieces[k].triangle == t) return &pieces[k];
-        if (count == max_pieces) return nullptr;
-        pieces[count] = Piece{t, INT_MAX, INT_MAX, INT_MIN, INT_MIN, PatchHull{}};
-        return &pieces[count++];
-    };
     for (int k = begin; k < end; ++k) {
         const int i = ws.pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
-        Piece* piece = piece_of(id_at(x, y));
-        if (!piece) return false;
+        if (x < quadrant[0] || y < quadrant[1] || x > quadrant[2] || y > quadrant[3]) continue;
+        const std::int32_t t = ctx_.vis.triangle_id[std::size_t(y) * W + x];
+        Piece* piece = nullptr;
+        for (int p = 0; p < count && !piece; ++p)
+            if (pieces[p].triangle == t) piece = &pieces[p];
+        if (!piece) {
+            if (count == max_pieces) return 1e300;
+            piece = &pieces[count++];
+            *piece = Piece{t, x, y, x, y};
+        }
         piece->xa = std::min(piece->xa, x), piece->xb = std::max(piece->xb, x);
         piece->ya = std::min(piece->ya, y), piece->yb = std::max(piece->yb, y);
     }
-    const int corners[4][2] = {{x0, y0}, {x1, y0}, {x0, y1}, {x1, y1}};
-    for (const auto& corner : corners) {
-        const std::size_t p = std::size_t(corner[1] - tile.y0) * (D + 1) + (corner[0] - tile.x0);
-        const std::int32_t t = ws.point_triangle[p];
-        Piece* piece = piece_of(t);
-        if (!piece) return false;
-        piece->hull.add_shaded(ctx_.scene.triangles[std::size_t(t)], corner[0], corner[1]);
-    }
+    if (count == 0) return 0.0;
     ChannelInterval range;
-    for (int k = 0; k < count; ++k) {
-        Piece& piece = pieces[k];
+    int xa = INT_MAX, ya = INT_MAX, xb = INT_MIN, yb = INT_MIN;
+    for (int p = 0; p < count; ++p) {
+        const Piece& piece = pieces[p];
         const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
-        if (piece.xa <= piece.xb) {
-            piece.hull.add_pixel(tri, piece.xa, piece.ya), piece.hull.add_pixel(tri, piece.xb, piece.ya);
-            piece.hull.add_pixel(tri, piece.xa, piece.yb), piece.hull.add_pixel(tri, piece.xb, piece.yb);
-        }
-        range.unite(bound_channel(ctx_, c, piece.triangle, piece.hull));
-        if (!(range.widest() <= certified_width(ctx_))) return false;
+        PatchHull hull;
+        hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
+        hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
+        range.unite(bound_channel(ctx_, c, piece.triangle, hull));
+        xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }
+    Vec3 low{1e30f, 1e30f, 1e30f}, high{-1e30f, -1e30f, -1e30f};
+    const int box[4][2] = {{xa, ya}, {xb, ya}, {xa, yb}, {xb, yb}};
+    for (const auto& corner : box) {
+        const Vec3 l = interpolate_bilinear(v[0], v[1], v[2], v[3], cell[0], cell[1], cell[2], cell[3], corner[0], corner[1]);
+        low = {std::fmin(low.x, l.x), std::fmin(low.y, l.y), std::fmin(low.z, l.z)};
+        high = {std::fmax(high.x, l.x), std::fmax(high.y, l.y), std::fmax(high.z, l.z)};
+    }
+    return worst_deviation(range, low, high);
+}
+
+// Whether the cell's bilinear interpolation is certified for its pending pixels: over the whole
+// cell, or, where that nearly passed, over each of its quarters.
+bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const {
+    const double allowed = certified_width(ctx_);
+    const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
+    const double whole = cell_deviation(tile, c, cell, v, begin, end, whole_box);
+    if (whole <= allowed) return true;
+    const int w = cell[2] - cell[0], h = cell[3] - cell[1];
+    if (whole > refine_factor * allowed || w < 4 || h < 4) return false;
+    const int mx = (cell[0] + cell[2]) / 2, my = (cell[1] + cell[3]) / 2;
+    const int quarters[4][4] = {{cell[0], cell[1], mx - 1, my - 1}, {mx, cell[1], cell[2], my - 1},
+                                {cell[0], my, mx - 1, cell[3]}, {mx, my, cell[2], cell[3]}};
+    for (const auto& quarter : quarters)
+        if (!(cell_deviation(tile, c, cell, v, begin, end, quarter) <= allowed)) return false;
     return true;
 }
 
@@ -325,8 +338,10 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                     max_abs_difference(v00, v11) > t || max_abs_difference(v10, v01) > t ||
                     max_abs_difference(v10, v11) > t || max_abs_difference(v01, v11) > t;
         }
+        const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
+        const Vec3 corners[4] = {v00, v10, v01, v11};
         if (!split && divisible && n.begin < n.end && ctx_.certify() &&
-            !certified_cell(tile, c, n.x0, n.y0, n.x1, n.y1, n.begin, n.end)) {
+            !certified_cell(tile, c, cell, corners, n.begin, n.end)) {
             split = true;
             ++tally.certify_splits;
         }
@@ -397,7 +412,6 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
         const int i = span.pixels[k];
         if (ws.kind[i] == class_interpolated) continue;
         const std::size_t p = std::size_t(i / D) * (D + 1) + (i % D);
-        ws.point_triangle[p] = id_of(i);
         for (int c = 0; c < ctx_.channels; ++c) {
             ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
             ws.point_stamp[c * points + p] = ws.stamp;

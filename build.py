@@ -261,7 +261,7 @@ def sanitize_test(pytest_args: list[str]) -> int:
     pybind11_dir = subprocess.run([rt.python, "-m", "pybind11", "--cmakedir"], capture_output=True, text=True,
                                   check=True).stdout.strip()
     log("building the core with ASan and UBSan")
-    run(["cmake", "-S", NATIVE, "-B", out, "-G", "Ninja", "-DASS_SANITIZE=ON", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
+    run(["cmake", "-S", NATIVE, "-B", out, "-G", "Ninja", "-DADAPTIVE_SANITIZE=ON", "-DCMAKE_BUILD_TYPE=RelWithDebInfo",
          f"-Dpybind11_DIR={pybind11_dir}", f"-DPython_EXECUTABLE={rt.python}"], stdout=subprocess.DEVNULL)
     run(["cmake", "--build", out], stdout=subprocess.DEVNULL)
     library = lambda name: subprocess.run(["g++", f"-print-file-name={name}"], capture_output=True,

@@ -8,15 +8,17 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
 endif()
 
-option(ASS_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ADAPTIVE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 
 find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
 # The pipeline stages of the paper's Fig. 5; bindings.cpp is the only Python-facing file.
-add_library(ass_core STATIC
+add_library(adaptive_core STATIC
+  src/vector_math.cpp
   src/scene.cpp
+  src/surface_adjacency.cpp
   src/settings.cpp
   src/local_lighting.cpp
   src/visibility.cpp
@@ -29,18 +31,18 @@ add_library(ass_core STATIC
   src/render.cpp
   src/hardware_model.cpp
 )
-target_include_directories(ass_core PUBLIC src)
-target_link_libraries(ass_core PUBLIC Threads::Threads)
+target_include_directories(adaptive_core PUBLIC src)
+target_link_libraries(adaptive_core PUBLIC Threads::Threads)
 # No contraction into FMA and no fast-math: the same lighting code gives the same bits in every
 # mode, thread count and build, which the tests rely on. Baseline x86-64: wheels run anywhere.
-target_compile_options(ass_core PUBLIC -ffp-contract=off -fno-fast-math -Wall -Wextra)
-if(ASS_SANITIZE)
-  target_compile_options(ass_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
-  target_link_options(ass_core PUBLIC -fsanitize=address,undefined)
+target_compile_options(adaptive_core PUBLIC -ffp-contract=off -fno-fast-math -Wall -Wextra)
+if(ADAPTIVE_SANITIZE)
+  target_compile_options(adaptive_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(adaptive_core PUBLIC -fsanitize=address,undefined)
 endif()
 
 pybind11_add_module(adaptive_shading src/bindings.cpp)
-target_link_libraries(adaptive_shading PRIVATE ass_core)
-target_compile_definitions(adaptive_shading PRIVATE ASS_VERSION="${PROJECT_VERSION}")
+target_link_libraries(adaptive_shading PRIVATE adaptive_core)
+target_compile_definitions(adaptive_shading PRIVATE ADAPTIVE_SHADING_VERSION="${PROJECT_VERSION}")
 
 install(TARGETS adaptive_shading LIBRARY DESTINATION .)

@@ -16,7 +16,7 @@ namespace py = pybind11;
 
 namespace {
 
-using ass::InputError;
+using adaptive::InputError;
 
 std::string item(const std::string& field, std::size_t i) { return field + "[" + std::to_string(i) + "]"; }
 
@@ -102,7 +102,7 @@ py::array real_array(const py::handle& obj, std::initializer_list<py::ssize_t> s
     return arr;
 }
 
-ass::Vec3 read_vec3(const py::handle& obj, const std::string& field) {
+adaptive::Vec3 read_vec3(const py::handle& obj, const std::string& field) {
     if (py::isinstance<py::str>(obj)) throw InputError(field, "must be 3 numbers");
     const py::array arr = real_array(obj, {3}, field);
     const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
@@ -110,10 +110,10 @@ ass::Vec3 read_vec3(const py::handle& obj, const std::string& field) {
     return {float(d[0]), float(d[1]), float(d[2])};
 }
 
-ass::Mat4 read_mat4(const py::handle& obj, const std::string& field) {
+adaptive::Mat4 read_mat4(const py::handle& obj, const std::string& field) {
     const py::array arr = real_array(obj, {4, 4}, field);
     const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
-    ass::Mat4 m;
+    adaptive::Mat4 m;
     std::memcpy(m.m, v.data(), sizeof(m.m));
     return m;
 }
@@ -136,10 +136,10 @@ std::vector<std::int32_t> read_index_array(const py::handle& obj, py::ssize_t co
     return out;
 }
 
-ass::MaterialDesc read_material(const py::handle& obj, const std::string& field) {
+adaptive::MaterialDesc read_material(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
     reject_unknown_keys(d, {"ambient", "diffuse", "specular", "emission", "shininess"}, field);
-    ass::MaterialDesc m;
+    adaptive::MaterialDesc m;
     if (has(d, "ambient")) m.ambient = read_vec3(d["ambient"], field + ".ambient");
     if (has(d, "diffuse")) m.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
     if (has(d, "specular")) m.specular = read_vec3(d["specular"], field + ".specular");
@@ -148,27 +148,27 @@ ass::MaterialDesc read_material(const py::handle& obj, const std::string& field)
     return m;
 }
 
-ass::LightDesc read_light(const py::handle& obj, const std::string& field) {
+adaptive::LightDesc read_light(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
     reject_unknown_keys(d, {"type", "position", "direction", "ambient", "diffuse", "specular", "attenuation", "spot_cutoff",
                             "spot_exponent"},
                         field);
-    ass::LightDesc l;
+    adaptive::LightDesc l;
     if (!has(d, "type")) throw InputError(field + ".type", "is required ('point', 'spot' or 'sun')");
     const std::string type = read_string(d["type"], field + ".type");
-    if (type == "point") l.type = ass::LightType::point;
-    else if (type == "spot") l.type = ass::LightType::spot;
-    else if (type == "sun") l.type = ass::LightType::sun;
+    if (type == "point") l.type = adaptive::LightType::point;
+    else if (type == "spot") l.type = adaptive::LightType::spot;
+    else if (type == "sun") l.type = adaptive::LightType::sun;
     else throw InputError(field + ".type", "unknown light type '" + type + "' (expected 'point', 'spot' or 'sun')");
-    if (l.type != ass::LightType::sun && !has(d, "position")) throw InputError(field + ".position", "is required for a " + type + " light");
-    if (l.type != ass::LightType::point && !has(d, "direction")) throw InputError(field + ".direction", "is required for a " + type + " light");
+    if (l.type != adaptive::LightType::sun && !has(d, "position")) throw InputError(field + ".position", "is required for a " + type + " light");
+    if (l.type != adaptive::LightType::point && !has(d, "direction")) throw InputError(field + ".direction", "is required for a " + type + " light");
     if (has(d, "position")) l.position = read_vec3(d["position"], field + ".position");
     if (has(d, "direction")) l.direction = read_vec3(d["direction"], field + ".direction");
     if (has(d, "ambient")) l.ambient = read_vec3(d["ambient"], field + ".ambient");
     if (has(d, "diffuse")) l.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
     if (has(d, "specular")) l.specular = read_vec3(d["specular"], field + ".specular");
     if (has(d, "attenuation")) {
-        const ass::Vec3 k = read_vec3(d["attenuation"], field + ".attenuation");
+        const adaptive::Vec3 k = read_vec3(d["attenuation"], field + ".attenuation");
         l.attenuation[0] = k.x, l.attenuation[1] = k.y, l.attenuation[2] = k.z;
     }
     if (has(d, "spot_cutoff")) l.spot_cutoff = float(read_real(d["spot_cutoff"], field + ".spot_cutoff"));
@@ -176,12 +176,12 @@ ass::LightDesc read_light(const py::handle& obj, const std::string& field) {
     return l;
 }
 
-ass::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
+adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     const py::dict d = as_dict(obj, "scene");
     reject_unknown_keys(d, {"triangles", "normals", "material", "object", "materials", "lights", "camera", "ambient"}, "scene");
     for (const char* key : {"triangles", "normals", "material", "materials", "camera"})
         if (!has(d, key)) throw InputError(std::string("scene.") + key, "is required");
-    ass::SceneDesc s;
+    adaptive::SceneDesc s;
 
     const py::array tris = real_array(d["triangles"], {-1, 3, 3}, "scene.triangles");
     const py::ssize_t count = tris.shape(0);
@@ -218,42 +218,43 @@ ass::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     return s;
 }
 
-// d[key] as an int in [lo, hi], named field.key in the error.
-int read_bounded_integer(const py::dict& d, const char* key, const std::string& field, long long lo, long long hi) {
+// d[key] as an int, named field.key in the error. Only what an int holds is checked here; the
+// setting's own range is checked by validate(Settings).
+int read_int(const py::dict& d, const char* key, const std::string& field) {
     const std::string name = field + "." + key;
     const long long v = read_integer(d[key], name);
-    if (v < lo || v > hi) throw InputError(name, "must lie in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    if (v < INT32_MIN || v > INT32_MAX) throw InputError(name, "is out of range");
     return int(v);
 }
 
-ass::PipeParameters read_pipe_parameters(const py::handle& obj, const std::string& field) {
+adaptive::PipeParameters read_pipe_parameters(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
     reject_unknown_keys(d, {"latency", "interval", "pipes"}, field);
-    ass::PipeParameters p;  // the core checks the ranges
-    if (has(d, "latency")) p.latency = read_bounded_integer(d, "latency", field, INT32_MIN, INT32_MAX);
-    if (has(d, "interval")) p.interval = read_bounded_integer(d, "interval", field, INT32_MIN, INT32_MAX);
-    if (has(d, "pipes")) p.pipes = read_bounded_integer(d, "pipes", field, INT32_MIN, INT32_MAX);
+    adaptive::PipeParameters p;  // the core checks the ranges
+    if (has(d, "latency")) p.latency = read_int(d, "latency", field);
+    if (has(d, "interval")) p.interval = read_int(d, "interval", field);
+    if (has(d, "pipes")) p.pipes = read_int(d, "pipes", field);
     return p;
 }
 
-ass::Settings read_settings(const py::handle& obj) {
-    ass::Settings s;
+adaptive::Settings read_settings(const py::handle& obj) {
+    adaptive::Settings s;
     if (obj.is_none()) return s;
     const py::dict d = as_dict(obj, "settings");
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
                             "local_lighting", "cull_tolerance", "threads", "highlight_guard", "certify", "budget",
                             "hardware"},
                         "settings");
-    auto integer = [&](const char* key, long long lo, long long hi) { return read_bounded_integer(d, key, "settings", lo, hi); };
-    if (has(d, "mode")) s.mode = ass::parse_mode(read_string(d["mode"], "settings.mode"));
-    if (has(d, "sample_distance")) s.sample_distance = integer("sample_distance", 1, 1024);
+    auto integer = [&](const char* key) { return read_int(d, key, "settings"); };
+    if (has(d, "mode")) s.mode = adaptive::parse_mode(read_string(d["mode"], "settings.mode"));
+    if (has(d, "sample_distance")) s.sample_distance = integer("sample_distance");
     if (has(d, "threshold")) s.threshold = float(read_real(d["threshold"], "settings.threshold"));
-    if (has(d, "threshold_on")) s.threshold_on = ass::parse_threshold_on(read_string(d["threshold_on"], "settings.threshold_on"));
-    if (has(d, "span")) s.span = ass::parse_span(read_string(d["span"], "settings.span"));
-    if (has(d, "max_subdivisions")) s.max_subdivisions = integer("max_subdivisions", 0, 30);
+    if (has(d, "threshold_on")) s.threshold_on = adaptive::parse_threshold_on(read_string(d["threshold_on"], "settings.threshold_on"));
+    if (has(d, "span")) s.span = adaptive::parse_span(read_string(d["span"], "settings.span"));
+    if (has(d, "max_subdivisions")) s.max_subdivisions = integer("max_subdivisions");
     if (has(d, "local_lighting")) s.local_lighting = read_bool(d["local_lighting"], "settings.local_lighting");
     if (has(d, "cull_tolerance")) s.cull_tolerance = float(read_real(d["cull_tolerance"], "settings.cull_tolerance"));
-    if (has(d, "threads")) s.threads = integer("threads", 0, 1024);
+    if (has(d, "threads")) s.threads = integer("threads");
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
     if (has(d, "certify")) s.certify = read_bool(d["certify"], "settings.certify");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
@@ -263,13 +264,13 @@ ass::Settings read_settings(const py::handle& obj) {
 
 // Hands a buffer to numpy without copying; numpy frees it.
 template <typename T>
-py::array to_numpy(ass::Buffer<T>&& data, std::vector<py::ssize_t> shape) {
+py::array to_numpy(adaptive::Buffer<T>&& data, std::vector<py::ssize_t> shape) {
     T* owned = data.release();
     py::capsule free_when_done(owned, [](void* p) { delete[] static_cast<T*>(p); });
     return py::array_t<T>(shape, owned, free_when_done);
 }
 
-py::dict pipe_dict(const ass::PipeReport& r) {
+py::dict pipe_dict(const adaptive::PipeReport& r) {
     py::dict d;
     d["cycles"] = r.cycles;
     d["phong_cycles"] = r.phong_cycles;
@@ -285,13 +286,13 @@ py::dict pipe_dict(const ass::PipeReport& r) {
     d["pipes"] = r.parameters.pipes;
     d["timeline_row"] = r.timeline_row;
     py::list timeline;
-    for (const ass::PipeEvent& e : r.timeline)
+    for (const adaptive::PipeEvent& e : r.timeline)
         timeline.append(py::make_tuple(e.issue, e.exit, e.x, e.work, int(e.kind)));
     d["timeline"] = timeline;  // (issue clock, exit clock, column, evaluations, class) per sample of the row
     return d;
 }
 
-py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
+py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& settings) {
     py::dict d;
     d["width"] = st.width;
     d["height"] = st.height;
@@ -323,10 +324,10 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
     culled["zero_coefficient"] = st.culled.zero_coefficient;
     d["culled"] = culled;
     d["all_components_fraction"] = st.all_components_fraction();
-    d["mode"] = ass::name_of(settings.mode);
+    d["mode"] = adaptive::name_of(settings.mode);
     d["threshold"] = double(st.threshold);
-    d["threshold_on"] = ass::name_of(settings.threshold_on);
-    d["span"] = ass::name_of(settings.span);
+    d["threshold_on"] = adaptive::name_of(settings.threshold_on);
+    d["span"] = adaptive::name_of(settings.span);
     d["sample_distance"] = settings.sample_distance;
     d["subdivision_levels"] = st.subdivision_levels;
     d["highlight_guard"] = settings.highlight_guard;
@@ -357,35 +358,32 @@ py::dict stats_dict(const ass::RenderStats& st, const ass::Settings& settings) {
 // The hardware model on hand-made samples: a list of (span, x, row, left, right, work, kind).
 py::dict simulate_pipe(const py::list& samples, int latency, int interval, int pipes, long long phong_work,
                        int timeline_row) {
-    std::vector<ass::PipeSample> in;
+    std::vector<adaptive::PipeSample> in;
     std::size_t i = 0;
     for (const py::handle item : samples) {
         const std::string field = "samples[" + std::to_string(i++) + "]";
         const py::tuple t = py::reinterpret_borrow<py::object>(item).cast<py::tuple>();
         if (t.size() != 7) throw py::value_error(field + ": expected (span, x, row, left, right, work, kind)");
-        ass::PipeSample s;
+        adaptive::PipeSample s;
         s.span = t[0].cast<int>(), s.x = t[1].cast<int>(), s.row = t[2].cast<int>();
         s.left = t[3].cast<int>(), s.right = t[4].cast<int>(), s.work = t[5].cast<int>();
         s.kind = std::uint8_t(t[6].cast<int>());
-        const long long n = static_cast<long long>(samples.size());
-        if ((s.left < 0) != (s.right < 0) || s.left >= int(in.size()) || s.right >= int(in.size()))
-            throw py::value_error(field + ": left and right must both be -1 or name earlier samples");
-        if (s.span < 0 || s.work < 0 || s.row < 0 || n < 0) throw py::value_error(field + ": span, row and work must be non-negative");
         in.push_back(s);
     }
-    ass::PipeParameters p;
+    adaptive::PipeParameters p;
     p.latency = latency, p.interval = interval, p.pipes = pipes;
-    ass::Settings check;
+    adaptive::Settings check;
     check.pipe = p;
     try {
-        ass::validate(check);
+        adaptive::validate(check);
+        adaptive::validate_pipe_samples(in);
     } catch (const InputError& e) {
         throw py::value_error(e.what());
     }
-    ass::PipeReport r;
+    adaptive::PipeReport r;
     {
         py::gil_scoped_release release;
-        r = ass::simulate_pipe(in, p, phong_work, timeline_row);
+        r = adaptive::simulate_pipe(in, p, phong_work, timeline_row);
     }
     py::dict d = pipe_dict(r);
     d["issue_order"] = r.issue_order;
@@ -394,13 +392,13 @@ py::dict simulate_pipe(const py::list& samples, int latency, int interval, int p
 
 py::dict render(const py::object& scene, const py::object& settings) {
     SceneArrays keep;
-    ass::RenderResult result;
-    ass::Settings s;
+    adaptive::RenderResult result;
+    adaptive::Settings s;
     try {
         s = read_settings(settings);
-        const ass::SceneDesc desc = read_scene(scene, keep);
+        const adaptive::SceneDesc desc = read_scene(scene, keep);
         py::gil_scoped_release release;
-        result = ass::render(desc, s);
+        result = adaptive::render(desc, s);
     } catch (const InputError& e) {
         throw py::value_error(e.what());
     }
@@ -426,7 +424,7 @@ PYBIND11_MODULE(adaptive_shading, m) {
           "right index the two samples an adaptive one lies between (-1 for edge and regular samples).");
     m.attr("SAMPLE_CLASSES") = py::dict(py::arg("background") = 0, py::arg("edge") = 1, py::arg("regular") = 2,
                                         py::arg("adaptive") = 3, py::arg("interpolated") = 4);
-#ifdef ASS_VERSION
-    m.attr("__version__") = ASS_VERSION;
+#ifdef ADAPTIVE_SHADING_VERSION
+    m.attr("__version__") = ADAPTIVE_SHADING_VERSION;
 #endif
 }

@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <memory>
 
-namespace ass {
+namespace adaptive {
 
 template <typename T>
 class Buffer {
@@ -33,4 +33,4 @@ private:
     std::size_t size_ = 0;
 };
 
-}  // namespace ass
+}  // namespace adaptive

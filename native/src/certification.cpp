@@ -7,7 +7,7 @@
 #include "shading.h"
 #include "visibility.h"
 
-namespace ass {
+namespace adaptive {
 
 namespace {
 
@@ -23,29 +23,19 @@ constexpr double cosine_slack = 2e-6;
 constexpr double position_slack = 4e-6;
 constexpr double relative_slack = 4e-6;
 
-struct D3 {
-    double x = 0, y = 0, z = 0;
-};
-D3 operator+(const D3& a, const D3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-D3 operator-(const D3& a, const D3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-D3 operator*(const D3& a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(const D3& a, const D3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-double length(const D3& a) { return std::sqrt(dot(a, a)); }
-D3 widen(const Vec3& v) { return {v.x, v.y, v.z}; }
-
 // All unit vectors within `radius` of `axis`; radius pi stands for every direction.
 struct Cone {
-    D3 axis{0, 0, 1};
+    Vec3d axis{0, 0, 1};
     double radius = pi;
 };
 
 // The smallest cone around the mean direction holding every vectors[k]. Below 90 degrees such a cone
 // is convex, so it also holds every positive combination of them: every direction the points of
 // the hull produce. Wider, or with a zero vector, it says nothing.
-Cone cone_of(const D3* vectors, int n, double pad = angle_slack) {
+Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     Cone cone;
-    D3 sum;
-    D3 unit[PatchHull::capacity];
+    Vec3d sum;
+    Vec3d unit[PatchHull::capacity];
     for (int k = 0; k < n; ++k) {
         const double len = length(vectors[k]);
         if (!(len > 0.0) || !std::isfinite(len)) return cone;
@@ -71,8 +61,6 @@ CosRange cos_between(const Cone& a, const Cone& b) {
     const double lo = std::max(0.0, theta - a.radius - b.radius), hi = std::min(pi, theta + a.radius + b.radius);
     return {std::cos(hi) - cosine_slack, std::cos(lo) + cosine_slack};
 }
-
-double max_abs_coordinate(const D3& p) { return std::max({std::fabs(p.x), std::fabs(p.y), std::fabs(p.z)}); }
 
 // The angle by which a direction from the hull's points to `target` can be off in float32, where
 // `error` bounds the float error of the difference vector and `nearest` its length.
@@ -148,7 +136,7 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
     const Camera& cam = ctx.scene.camera;
     const int n = hull.count;
 
-    D3 position[PatchHull::capacity], normal[PatchHull::capacity], view[PatchHull::capacity];
+    Vec3d position[PatchHull::capacity], normal[PatchHull::capacity], view[PatchHull::capacity];
     for (int k = 0; k < n; ++k) {
         const double* b = hull.b[k];
         position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
@@ -156,12 +144,12 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position[k];
     }
     const bool placed = hull.valid && n > 0;
-    D3 centroid;
+    Vec3d centroid;
     for (int k = 0; k < n; ++k) centroid = centroid + position[k] * (1.0 / n);
     double spread = 0.0;
     for (int k = 0; k < n; ++k) spread = std::max(spread, length(position[k] - centroid));
     // The nearest any of the hull's points comes to p (the hull lies in the ball around its centroid).
-    auto nearest = [&](const D3& p) { return std::max(0.0, length(p - centroid) - spread); };
+    auto nearest = [&](const Vec3d& p) { return std::max(0.0, length(p - centroid) - spread); };
     const double scale = std::max({max_abs_coordinate(widen(tri.corner[0])), max_abs_coordinate(widen(tri.corner[1])),
                                    max_abs_coordinate(widen(tri.corner[2]))});
     const double position_error = position_slack * scale;
@@ -189,8 +177,8 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         if (light.type == LightType::sun) {
             L.axis = widen(light.to_light), L.radius = 0.0;
         } else {
-            const D3 origin = widen(light.position);
-            D3 to_light[PatchHull::capacity];
+            const Vec3d origin = widen(light.position);
+            Vec3d to_light[PatchHull::capacity];
             double d_max = 0.0;
             for (int k = 0; k < n; ++k) {
                 to_light[k] = origin - position[k];
@@ -247,4 +235,4 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
     return range;
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -7,7 +7,7 @@
 
 #include "scene.h"
 
-namespace ass {
+namespace adaptive {
 
 struct FrameContext;
 
@@ -52,4 +52,4 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
 // share threshold / lights (the lights' errors add up in the final colour).
 float certified_width(const FrameContext& ctx);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -3,8 +3,23 @@
 #include <algorithm>
 #include <limits>
 #include <queue>
+#include <string>
 
-namespace ass {
+#include "scene.h"
+
+namespace adaptive {
+
+void validate_pipe_samples(const std::vector<PipeSample>& samples) {
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+        const PipeSample& s = samples[i];
+        const std::string field = "samples[" + std::to_string(i) + "]";
+        const long long earlier = static_cast<long long>(i);
+        if ((s.left < 0) != (s.right < 0) || s.left >= earlier || s.right >= earlier)
+            throw InputError(field, "left and right must both be -1 or name earlier samples");
+        if (s.span < 0 || s.work < 0 || s.row < 0) throw InputError(field, "span, row and work must be non-negative");
+    }
+}
+
 
 namespace {
 
@@ -164,4 +179,4 @@ PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParam
     return report;
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -5,7 +5,9 @@
 #include <cstdint>
 #include <vector>
 
-namespace ass {
+#include "sample_generation.h"
+
+namespace adaptive {
 
 struct PipeParameters {
     int latency = 36;   // clocks from a sample's last evaluation entering the pipe to its result (DirectPhong)
@@ -24,7 +26,7 @@ struct PipeSample {
     std::int32_t left = -1;  // adaptive: the indices of the samples it lies between; -1 for edge or regular
     std::int32_t right = -1;
     std::int32_t work = 1;   // (sample, light) evaluations it needs
-    std::uint8_t kind = 2;   // SampleClass: edge, regular or adaptive
+    std::uint8_t kind = class_regular;  // SampleClass: edge, regular or adaptive
 };
 
 struct PipeEvent {
@@ -55,6 +57,9 @@ struct PipeReport {
 // delivers a sample `interval` clocks after the previous one entered the pipe. `phong_work` is
 // covered pixels x lights; `timeline_row` (-1: the row with the most adaptive samples) picks the
 // scanline to list.
+// Throws InputError naming the first sample ("samples[i]") whose dependencies or counts are impossible.
+void validate_pipe_samples(const std::vector<PipeSample>& samples);
+
 PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParameters& parameters,
                          std::int64_t phong_work, int timeline_row = -1);
 
@@ -62,4 +67,4 @@ PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParam
 // one latency to drain.
 PipeReport per_pixel_pipe(std::int64_t evaluations, const PipeParameters& parameters, std::int64_t phong_work);
 
-}  // namespace ass
+}  // namespace adaptive

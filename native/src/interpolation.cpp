@@ -1,6 +1,6 @@
 #include "interpolation.h"
 
-namespace ass {
+namespace adaptive {
 
 void interpolate_run(int first, int last, const std::uint8_t* computed, Vec3* values) {
     int a = first;
@@ -12,4 +12,4 @@ void interpolate_run(int first, int last, const std::uint8_t* computed, Vec3* va
     }
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -6,7 +6,7 @@
 
 #include "vector_math.h"
 
-namespace ass {
+namespace adaptive {
 
 // The linear interpolation between samples a (value va) and b (value vb) at column x.
 inline Vec3 interpolate_linear(const Vec3& va, const Vec3& vb, int a, int b, int x) {
@@ -28,4 +28,4 @@ inline Vec3 interpolate_bilinear(const Vec3& v00, const Vec3& v10, const Vec3& v
 // Fills values[x] for every x in [first, last] with computed[x] == 0; both ends are computed.
 void interpolate_run(int first, int last, const std::uint8_t* computed, Vec3* values);
 
-}  // namespace ass
+}  // namespace adaptive

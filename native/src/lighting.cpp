@@ -5,7 +5,7 @@
 
 #include "visibility.h"
 
-namespace ass {
+namespace adaptive {
 
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row) {
     double b[3];
@@ -62,4 +62,4 @@ Vec3 light_contribution(const SurfacePoint& point, const Material& material, con
     return sum * factor;
 }
 
-}  // namespace ass
+}  // namespace adaptive

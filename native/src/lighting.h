@@ -6,7 +6,7 @@
 
 #include "scene.h"
 
-namespace ass {
+namespace adaptive {
 
 // Lighting components a (triangle, light) pair needs (paper 2.2).
 enum Component : std::uint8_t {
@@ -29,4 +29,4 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -5,28 +5,19 @@
 
 #include "parallel.h"
 
-namespace ass {
+namespace adaptive {
 
 namespace {
 
-// Geometry in double: the culls are conservative by small margins, and float rounding
+// Geometry in double (Vec3d): the culls are conservative by small margins, and float rounding
 // in the tests themselves must not eat those margins.
-struct D3 {
-    double x = 0, y = 0, z = 0;
-};
-D3 d3(const Vec3& v) { return {v.x, v.y, v.z}; }
-D3 operator+(D3 a, D3 b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-D3 operator-(D3 a, D3 b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-D3 operator*(D3 a, double s) { return {a.x * s, a.y * s, a.z * s}; }
-double dot(D3 a, D3 b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
-double norm(D3 a) { return std::sqrt(dot(a, a)); }
-bool unit(D3 v, D3& out) {
-    const double n = norm(v);
+bool unit(Vec3d v, Vec3d& out) {
+    const double n = length(v);
     if (!(n > 0.0) || !std::isfinite(n)) return false;
     out = v * (1.0 / n);
     return true;
 }
-double angle(D3 unit_a, D3 unit_b) { return std::acos(std::clamp(dot(unit_a, unit_b), -1.0, 1.0)); }
+double angle(Vec3d unit_a, Vec3d unit_b) { return std::acos(std::clamp(dot(unit_a, unit_b), -1.0, 1.0)); }
 
 constexpr double half_pi = 1.5707963267948966;
 // Angular and relative safety margins that keep exact culls exact under float evaluation.
@@ -36,13 +27,13 @@ constexpr double plane_margin = 1e-4;
 // The circular cone around the normalised mean of unit directions that holds them all. Below
 // a right angle such a cone is convex, so it also holds every positive combination of them.
 struct Cone {
-    D3 axis;
+    Vec3d axis;
     double half_angle = 0.0;
     bool valid = false;
 };
-Cone bounding_cone(const D3* dirs, int n) {
+Cone bounding_cone(const Vec3d* dirs, int n) {
     Cone c;
-    D3 sum;
+    Vec3d sum;
     for (int i = 0; i < n; ++i) sum = sum + dirs[i];
     if (!unit(sum, c.axis)) return c;
     for (int i = 0; i < n; ++i) c.half_angle = std::max(c.half_angle, angle(dirs[i], c.axis));
@@ -73,30 +64,30 @@ double influence_radius(const Light& light, double whole, double tolerance) {
 }
 
 struct TriangleFrame {
-    D3 centroid;
+    Vec3d centroid;
     double radius = 0.0;
-    D3 corner[3];
-    D3 normal[3];  // unit corner normals
+    Vec3d corner[3];
+    Vec3d normal[3];  // unit corner normals
     bool normals_valid = false;
     Cone normals, views;
 };
 
 TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
     TriangleFrame f;
-    for (int k = 0; k < 3; ++k) f.corner[k] = d3(tri.corner[k]);
+    for (int k = 0; k < 3; ++k) f.corner[k] = widen(tri.corner[k]);
     f.centroid = (f.corner[0] + f.corner[1] + f.corner[2]) * (1.0 / 3.0);
-    for (int k = 0; k < 3; ++k) f.radius = std::max(f.radius, norm(f.corner[k] - f.centroid));
+    for (int k = 0; k < 3; ++k) f.radius = std::max(f.radius, length(f.corner[k] - f.centroid));
     f.radius *= 1.0 + 1e-6;
     f.normals_valid = true;
-    for (int k = 0; k < 3; ++k) f.normals_valid &= unit(d3(tri.normal[k]), f.normal[k]);
+    for (int k = 0; k < 3; ++k) f.normals_valid &= unit(widen(tri.normal[k]), f.normal[k]);
     if (f.normals_valid) f.normals = bounding_cone(f.normal, 3);
     if (cam.orthographic) {
-        f.views.valid = unit(d3(cam.view_axis), f.views.axis);
+        f.views.valid = unit(widen(cam.view_axis), f.views.axis);
     } else {
         // eye - P(p) is a positive combination of eye - P_k, so the view vectors stay in their cone.
-        D3 v[3];
+        Vec3d v[3];
         bool ok = true;
-        for (int k = 0; k < 3; ++k) ok &= unit(d3(cam.eye) - f.corner[k], v[k]);
+        for (int k = 0; k < 3; ++k) ok &= unit(widen(cam.eye) - f.corner[k], v[k]);
         if (ok) f.views = bounding_cone(v, 3);
     }
     return f;
@@ -108,12 +99,12 @@ bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
     if (!f.normals_valid) return false;
     for (int k = 0; k < 3; ++k) {
         if (light.type == LightType::sun) {
-            if (!(dot(f.normal[k], d3(light.to_light)) < -plane_margin)) return false;
+            if (!(dot(f.normal[k], widen(light.to_light)) < -plane_margin)) return false;
             continue;
         }
         for (int j = 0; j < 3; ++j) {
-            const D3 to_light = d3(light.position) - f.corner[j];
-            if (!(dot(f.normal[k], to_light) < -plane_margin * norm(to_light))) return false;
+            const Vec3d to_light = widen(light.position) - f.corner[j];
+            if (!(dot(f.normal[k], to_light) < -plane_margin * length(to_light))) return false;
         }
     }
     return true;
@@ -122,12 +113,12 @@ bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
 // The triangle's bounding sphere lies wholly outside the spot cone.
 bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
     if (!light.has_cone) return false;
-    const D3 to_centre = f.centroid - d3(light.position);
-    const double distance = norm(to_centre);
+    const Vec3d to_centre = f.centroid - widen(light.position);
+    const double distance = length(to_centre);
     if (!(distance > f.radius)) return false;
-    D3 dir;
+    Vec3d dir;
     unit(to_centre, dir);
-    const double theta = angle(dir, d3(light.spot_direction));
+    const double theta = angle(dir, widen(light.spot_direction));
     const double cutoff = std::acos(std::clamp(double(light.cos_cutoff), -1.0, 1.0));
     return theta - std::asin(f.radius / distance) > cutoff + angle_margin;
 }
@@ -137,17 +128,17 @@ bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
 double min_reflection_angle(const TriangleFrame& f, const Light& light) {
     if (!f.normals_valid || !f.normals.valid || !f.views.valid) return -1.0;
     // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
-    const D3 n = f.normals.axis, v = f.views.axis;
-    D3 m0;
+    const Vec3d n = f.normals.axis, v = f.views.axis;
+    Vec3d m0;
     if (!unit(n * (2.0 * dot(n, v)) - v, m0)) return -1.0;
     const double spread = f.views.half_angle + 2.0 * f.normals.half_angle;
-    D3 l;
+    Vec3d l;
     double light_spread = 0.0;
     if (light.type == LightType::sun) {
-        l = d3(light.to_light);
+        l = widen(light.to_light);
     } else {
-        const D3 c = d3(light.position) - f.centroid;
-        const double distance = norm(c);
+        const Vec3d c = widen(light.position) - f.centroid;
+        const double distance = length(c);
         if (!(distance > f.radius)) return -1.0;
         unit(c, l);
         light_spread = std::asin(f.radius / distance);
@@ -229,7 +220,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     ++cc.outside_spot_cone;
                 }
                 double nearest = 0.0;
-                if (light.type != LightType::sun) nearest = std::max(0.0, norm(d3(light.position) - f.centroid) - f.radius);
+                if (light.type != LightType::sun) nearest = std::max(0.0, length(widen(light.position) - f.centroid) - f.radius);
                 if (mask != 0 && light.type != LightType::sun && nearest > radius[ml]) {
                     mask = 0;
                     ++cc.attenuation;
@@ -266,4 +257,4 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     return ll;
 }
 
-}  // namespace ass
+}  // namespace adaptive

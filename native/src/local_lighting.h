@@ -10,7 +10,7 @@
 #include "scene.h"
 #include "settings.h"
 
-namespace ass {
+namespace adaptive {
 
 // (triangle, light) pairs culled, by the first reason that applied.
 struct CullCounts {
@@ -41,4 +41,4 @@ struct LocalLighting {
 LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
                                      int threads);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -9,7 +9,7 @@
 #include <thread>
 #include <vector>
 
-namespace ass {
+namespace adaptive {
 
 inline int resolve_thread_count(int requested) {
     if (requested > 0) return requested;
@@ -46,4 +46,4 @@ void parallel_for(int count, int threads, Body&& body) {
     if (failure) std::rethrow_exception(failure);
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -9,7 +9,7 @@
 #include "shading.h"
 #include "visibility.h"
 
-namespace ass {
+namespace adaptive {
 
 double RenderStats::sampled_fraction() const {
     return covered_pixels > 0 ? double(edge_samples + regular_samples + adaptive_samples) / double(covered_pixels) : 0.0;
@@ -262,4 +262,4 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     return result;
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -1,5 +1,6 @@
-// One frame through the whole pipeline (SPEC 1): setup, local light analysis, visibility,
-// sample generation with lighting, interpolation.
+// One frame through the whole pipeline (SPEC 1, paper Fig. 5): scene setup, visibility, local
+// light analysis of the triangles that show, then sample generation with lighting and
+// interpolation, row by row (1D) or tile by tile (2D).
 #pragma once
 
 #include <cstdint>
@@ -12,7 +13,7 @@
 #include "scene.h"
 #include "settings.h"
 
-namespace ass {
+namespace adaptive {
 
 struct StageTimes {
     double setup = 0, local_lighting = 0, visibility = 0, lighting = 0, interpolation = 0, total = 0;  // ms
@@ -66,4 +67,4 @@ struct RenderResult {
 // Throws InputError for any bad scene field or setting.
 RenderResult render(const SceneDesc& scene, const Settings& settings);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -7,7 +7,7 @@
 
 #include "vector_math.h"
 
-namespace ass {
+namespace adaptive {
 
 enum SampleClass : std::uint8_t {
     class_background = 0,
@@ -101,4 +101,4 @@ Subdivision subdivide(const std::vector<int>& positions, int levels, float thres
     return result;
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -11,7 +11,7 @@
 
 #include "vector_math.h"
 
-namespace ass {
+namespace adaptive {
 
 // A bad input: `field` names it the way a Python caller spells it (e.g. "scene.lights[2].spot_cutoff").
 class InputError : public std::invalid_argument {
@@ -153,4 +153,4 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads);
 // Expected linear time (a hash table of edges).
 void build_smooth_adjacency(Scene& scene);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -4,7 +4,7 @@
 
 #include "scene.h"
 
-namespace ass {
+namespace adaptive {
 
 Mode parse_mode(const std::string& name) {
     if (name == "phong") return Mode::phong;
@@ -59,4 +59,4 @@ int subdivision_levels(const Settings& s) {
     return levels;
 }
 
-}  // namespace ass
+}  // namespace adaptive

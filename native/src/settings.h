@@ -6,7 +6,7 @@
 
 #include "hardware_model.h"
 
-namespace ass {
+namespace adaptive {
 
 enum class Mode { phong, adaptive_1d, adaptive_2d };
 enum class ThresholdOn { final_colour, per_light };
@@ -42,4 +42,4 @@ void validate(const Settings& settings);
 // max_subdivisions, or its default: the levels that take a gap of sample_distance down to 1.
 int subdivision_levels(const Settings& settings);
 
-}  // namespace ass
+}  // namespace adaptive

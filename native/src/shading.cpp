@@ -1,6 +1,6 @@
 #include "shading.h"
 
-namespace ass {
+namespace adaptive {
 
 void SampleShader::count(int c, std::int32_t t, SampleSite site) {
     const int first = ctx_.per_light ? c : 0;
@@ -62,4 +62,4 @@ Vec3 SampleShader::channel(int c, std::int32_t t, int column, int row, SampleSit
     return ctx_.cache->values[index];
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -15,7 +15,7 @@
 #include "settings.h"
 #include "visibility.h"
 
-namespace ass {
+namespace adaptive {
 
 // Sample values already lit this frame, per pixel and channel, so a threshold search under a
 // frame budget reuses them instead of lighting again. Each pixel is only ever written by the
@@ -195,4 +195,4 @@ private:
     std::unique_ptr<TileScratch> scratch_;
 };
 
-}  // namespace ass
+}  // namespace adaptive

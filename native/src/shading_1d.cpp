@@ -7,7 +7,7 @@
 #include "interpolation.h"
 #include "shading.h"
 
-namespace ass {
+namespace adaptive {
 
 struct ScanlineScratch {
     std::vector<Vec3> values;            // channels x width
@@ -152,4 +152,4 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }
 
-}  // namespace ass
+}  // namespace adaptive

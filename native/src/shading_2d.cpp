@@ -11,7 +11,7 @@
 #include "interpolation.h"
 #include "shading.h"
 
-namespace ass {
+namespace adaptive {
 
 namespace {
 
@@ -460,4 +460,4 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <cstdint>
 
-namespace ass {
+namespace adaptive {
 
 struct Vec3 {
     float x = 0.f, y = 0.f, z = 0.f;
@@ -52,9 +52,24 @@ inline Vec3 saturate(const Vec3& v) { return {saturate(v.x), saturate(v.y), satu
 // Clamps a non-negative colour to at most 1 per channel; inf maps to 1.
 inline Vec3 at_most_one(const Vec3& v) { return {std::fmin(v.x, 1.f), std::fmin(v.y, 1.f), std::fmin(v.z, 1.f)}; }
 
+// Double precision, for geometry whose bounds must not lose their margins to float rounding
+// (face normals, local light analysis, certification).
 struct Vec3d {
     double x = 0.0, y = 0.0, z = 0.0;
+
+    Vec3d operator+(const Vec3d& o) const { return {x + o.x, y + o.y, z + o.z}; }
+    Vec3d operator-(const Vec3d& o) const { return {x - o.x, y - o.y, z - o.z}; }
+    Vec3d operator*(double s) const { return {x * s, y * s, z * s}; }
 };
+
+inline Vec3d widen(const Vec3& v) { return {v.x, v.y, v.z}; }
+inline Vec3 narrow(const Vec3d& v) { return {float(v.x), float(v.y), float(v.z)}; }
+inline double dot(const Vec3d& a, const Vec3d& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+inline Vec3d cross(const Vec3d& a, const Vec3d& b) {
+    return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
+}
+inline double length(const Vec3d& v) { return std::sqrt(dot(v, v)); }
+inline double max_abs_coordinate(const Vec3d& v) { return std::fmax(std::fabs(v.x), std::fmax(std::fabs(v.y), std::fabs(v.z))); }
 
 // Row-major 4x4 matrix acting on column vectors (SPEC 2).
 struct Mat4 {
@@ -84,4 +99,4 @@ struct Mat4 {
 // Inverse of a general 4x4 matrix by cofactors; returns false when it is singular.
 bool invert(const Mat4& a, Mat4& inverse);
 
-}  // namespace ass
+}  // namespace adaptive

@@ -6,7 +6,7 @@
 
 #include "parallel.h"
 
-namespace ass {
+namespace adaptive {
 
 namespace {
 
@@ -239,4 +239,4 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
     return vis;
 }
 
-}  // namespace ass
+}  // namespace adaptive

@@ -7,7 +7,7 @@
 #include "buffer.h"
 #include "scene.h"
 
-namespace ass {
+namespace adaptive {
 
 struct VisibilityBuffer {
     int width = 0, height = 0;
@@ -31,4 +31,4 @@ inline void pixel_barycentrics(const Triangle& tri, int column, int row, double 
     for (int k = 0; k < 3; ++k) out[k] = u[k] * inv;
 }
 
-}  // namespace ass
+}  // namespace adaptive

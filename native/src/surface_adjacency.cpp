@@ -1,0 +1,199 @@
+// Surface spans' smooth adjacency (SPEC 4, span = "surface"): corners welded by position, edges
+// grouped by a hash of their welded ends, and the rule for which neighbours a span continues into.
+#include <algorithm>
+#include <cstring>
+
+#include "scene.h"
+
+namespace adaptive {
+
+namespace {
+
+std::uint32_t bits_of(float v) {
+    if (v == 0.f) v = 0.f;  // -0 and +0 are the same position
+    std::uint32_t b;
+    std::memcpy(&b, &v, sizeof b);
+    return b;
+}
+
+std::uint64_t mix(std::uint64_t h) {  // splitmix64's finaliser
+    h ^= h >> 30;
+    h *= 0xbf58476d1ce4e5b9ull;
+    h ^= h >> 27;
+    h *= 0x94d049bb133111ebull;
+    return h ^ (h >> 31);
+}
+
+bool same_position(const Vec3& a, const Vec3& b) {
+    return bits_of(a.x) == bits_of(b.x) && bits_of(a.y) == bits_of(b.y) && bits_of(a.z) == bits_of(b.z);
+}
+
+// Brings equal 64-bit hashes together (and sorts by them): two counting passes on the top 22 bits,
+// then the short runs that share those bits sorted by the whole hash. Linear time for uniform hashes,
+// with a fraction of a full radix sort's memory traffic.
+template <typename T, typename Hash>
+void group_by_hash(std::vector<T>& items, Hash hash) {
+    constexpr int digit_bits = 11, buckets = 1 << digit_bits;
+    std::vector<T> scratch(items.size());
+    std::vector<std::size_t> count(buckets);
+    for (int shift = 64 - 2 * digit_bits; shift < 64; shift += digit_bits) {
+        std::fill(count.begin(), count.end(), 0);
+        for (const T& item : items) ++count[(hash(item) >> shift) & (buckets - 1)];
+        std::size_t sum = 0;
+        for (std::size_t& c : count) {
+            const std::size_t n = c;
+            c = sum;
+            sum += n;
+        }
+        for (const T& item : items) scratch[count[(hash(item) >> shift) & (buckets - 1)]++] = item;
+        items.swap(scratch);
+    }
+    constexpr int prefix_shift = 64 - 2 * digit_bits;
+    for (std::size_t i = 0; i < items.size();) {
+        std::size_t j = i + 1;
+        while (j < items.size() && (hash(items[j]) >> prefix_shift) == (hash(items[i]) >> prefix_shift)) ++j;
+        if (j - i > 1)
+            std::sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
+                      [&](const T& a, const T& b) { return hash(a) < hash(b); });
+        i = j;
+    }
+}
+
+struct CornerEntry {
+    std::uint64_t hash;
+    std::uint32_t bits[3];  // the position, -0 folded into +0
+    std::uint32_t corner;   // 3 * triangle + k
+};
+
+struct EdgeEntry {
+    std::uint64_t hash;  // of the key
+    std::uint64_t key;   // smaller vertex id << 32 | larger one
+    std::int32_t code;   // triangle << 2 | edge, edge e running from corner e to corner e + 1
+};
+
+// Welds the corners into vertices: equal positions get one id.
+std::vector<std::uint32_t> weld_corners(const Scene& scene) {
+    const std::size_t corners = 3 * scene.triangles.size();
+    std::vector<CornerEntry> entries(corners);
+    for (std::size_t c = 0; c < corners; ++c) {
+        const Vec3& p = scene.triangles[c / 3].corner[c % 3];
+        CornerEntry& e = entries[c];
+        e.bits[0] = bits_of(p.x), e.bits[1] = bits_of(p.y), e.bits[2] = bits_of(p.z);
+        e.hash = mix((std::uint64_t(e.bits[0]) << 32 | e.bits[1]) ^ mix(e.bits[2] + 0x9e3779b97f4a7c15ull));
+        e.corner = std::uint32_t(c);
+    }
+    group_by_hash(entries, [](const CornerEntry& e) { return e.hash; });
+    std::vector<std::uint32_t> vertex(corners);
+    std::uint32_t next = 0;
+    for (std::size_t i = 0; i < corners;) {
+        std::size_t j = i + 1;
+        while (j < corners && entries[j].hash == entries[i].hash) ++j;
+        // A hash shared by different positions (rare) gets one id per distinct position.
+        for (std::size_t a = i; a < j; ++a) {
+            std::size_t first = a;
+            for (std::size_t b = i; b < a; ++b)
+                if (std::memcmp(entries[b].bits, entries[a].bits, sizeof entries[a].bits) == 0) {
+                    first = b;
+                    break;
+                }
+            vertex[entries[a].corner] = first == a ? next++ : vertex[entries[first].corner];
+        }
+        i = j;
+    }
+    return vertex;
+}
+
+bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
+
+// Joins the triangles of edge codes a and b (which share both corners) when the edge is smooth.
+void join_if_smooth(Scene& scene, std::int32_t first, std::int32_t second) {
+    const std::int32_t ta = first >> 2, tb = second >> 2;
+    const int ea = first & 3, eb = second & 3;
+    if (ta == tb) return;
+    const Triangle& A = scene.triangles[std::size_t(ta)];
+    const Triangle& B = scene.triangles[std::size_t(tb)];
+    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return;
+    // Corners of the shared edge in each triangle, matched by position.
+    const int a0 = ea, a1 = (ea + 1) % 3;
+    int b0 = eb, b1 = (eb + 1) % 3;
+    const bool opposite_winding = same_position(A.corner[a0], B.corner[b1]);
+    if (opposite_winding) std::swap(b0, b1);
+    if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) return;
+    // Consistently wound neighbours keep their screen orientation unless the edge is a
+    // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
+    const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
+    if (same_orientation != opposite_winding) return;
+    scene.smooth_neighbours[std::size_t(ta)][ea] = tb;
+    scene.smooth_neighbours[std::size_t(tb)][eb] = ta;
+}
+
+}  // namespace
+
+bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
+    const Triangle& A = triangles[std::size_t(a)];
+    const Triangle& B = triangles[std::size_t(b)];
+    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return false;
+    // Only triangles that touch at exactly one corner join here: two shared corners are a shared
+    // edge, which joins only when smooth at both ends (smooth_neighbours), never through its one
+    // smooth end.
+    int shared = 0, corner_a = 0, corner_b = 0;
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j)
+            if (same_position(A.corner[i], B.corner[j])) ++shared, corner_a = i, corner_b = j;
+    if (shared != 1) return false;
+    // And no crease ends at the corner: neither triangle's edges through it (edge e runs from
+    // corner e to e + 1) is a crease, so a row passing next to the corner crosses none.
+    const auto& na = smooth_neighbours[std::size_t(a)];
+    const auto& nb = smooth_neighbours[std::size_t(b)];
+    for (std::int32_t edge : {na[corner_a], na[(corner_a + 2) % 3], nb[corner_b], nb[(corner_b + 2) % 3]})
+        if (edge == crease_edge) return false;
+    const Vec3& p = A.corner[corner_a];
+    const Vec3& n = A.normal[corner_a];
+    if (!same_normal(n, B.normal[corner_b])) return false;
+    // No silhouette through the corner: with their faces turned to the side of the shared
+    // normal, both face the eye or both face away.
+    const Vec3 view = camera.orthographic ? camera.view_axis : camera.eye - p;
+    const Vec3 fa = dot(A.face_normal, n) < 0.f ? -A.face_normal : A.face_normal;
+    const Vec3 fb = dot(B.face_normal, n) < 0.f ? -B.face_normal : B.face_normal;
+    return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
+}
+
+void build_smooth_adjacency(Scene& scene) {
+    const std::size_t n = scene.triangles.size();
+    scene.smooth_neighbours.assign(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
+    if (n == 0) return;
+    const std::vector<std::uint32_t> vertex = weld_corners(scene);
+    std::vector<EdgeEntry> edges(3 * n);
+    for (std::size_t t = 0; t < n; ++t)
+        for (int e = 0; e < 3; ++e) {
+            const std::uint64_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
+            const std::uint64_t key = std::min(a, b) << 32 | std::max(a, b);
+            edges[3 * t + e] = {mix(key), key, std::int32_t(t << 2 | std::size_t(e))};
+        }
+    group_by_hash(edges, [](const EdgeEntry& e) { return e.hash; });
+    // An edge two triangles share, and no third: exactly two entries with its key.
+    std::vector<std::int32_t> partner(3 * n, -1);
+    for (std::size_t i = 0; i < edges.size();) {
+        std::size_t j = i + 1;
+        while (j < edges.size() && edges[j].hash == edges[i].hash) ++j;
+        for (std::size_t a = i; a < j; ++a) {
+            std::size_t same = 0, other = a;
+            for (std::size_t b = i; b < j; ++b)
+                if (b != a && edges[b].key == edges[a].key) ++same, other = b;
+            const bool degenerate = (edges[a].key >> 32) == (edges[a].key & 0xffffffffu);
+            const std::int32_t code = edges[a].code;
+            // Shared, but not (yet) known smooth: a crease until join_if_smooth says otherwise.
+            if (same > 0) scene.smooth_neighbours[std::size_t(code >> 2)][code & 3] = Scene::crease_edge;
+            if (same == 1 && !degenerate) partner[3 * std::size_t(code >> 2) + (code & 3)] = edges[other].code;
+        }
+        i = j;
+    }
+    // In triangle order, so that neighbours (usually close in memory) are read together.
+    for (std::size_t t = 0; t < n; ++t)
+        for (int e = 0; e < 3; ++e) {
+            const std::int32_t other = partner[3 * t + e];
+            if (other >= 0 && std::size_t(other >> 2) > t) join_if_smooth(scene, std::int32_t(t << 2 | std::size_t(e)), other);
+        }
+}
+
+}  // namespace adaptive

@@ -185,6 +185,7 @@ adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
 
     const py::array tris = real_array(d["triangles"], {-1, 3, 3}, "scene.triangles");
     const py::ssize_t count = tris.shape(0);
+    adaptive::validate_triangle_count(std::size_t(count));  // before any array is copied
     keep.triangles = decltype(keep.triangles)::ensure(tris);
     keep.normals = decltype(keep.normals)::ensure(real_array(d["normals"], {count, 3, 3}, "scene.normals"));
     keep.material = read_index_array(d["material"], count, "scene.material");

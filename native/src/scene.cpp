@@ -48,9 +48,24 @@ bool is_orthographic(const Mat4& projection) {
            projection.m[3][3] == 1.0;
 }
 
+// OpenGL style: clip w is a positive multiple of the distance in front of the camera (-z).
+bool is_perspective(const Mat4& projection) {
+    return projection.m[3][0] == 0.0 && projection.m[3][1] == 0.0 && projection.m[3][2] < 0.0 &&
+           projection.m[3][3] == 0.0;
+}
+
 }  // namespace
 
+void validate_triangle_count(std::size_t count) {
+    if (count > max_triangles) {
+        std::ostringstream s;
+        s << count << " triangles are more than the " << max_triangles << " the core's indices hold";
+        throw InputError("scene.triangles", s.str());
+    }
+}
+
 void validate(const SceneDesc& desc) {
+    validate_triangle_count(desc.triangle_count);
     const CameraDesc& cam = desc.camera;
     if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
     if (cam.height < 1) throw InputError("scene.camera.height", "must be at least 1");
@@ -67,6 +82,10 @@ void validate(const SceneDesc& desc) {
     Mat4 unused;
     if (!invert(cam.world_to_camera, unused))
         throw InputError("scene.camera.world_to_camera", "must be invertible");
+    if (!is_perspective(cam.projection) && !is_orthographic(cam.projection))
+        throw InputError("scene.camera.projection",
+                         "must be perspective (last row [0, 0, -c, 0] with c > 0) or orthographic (last row [0, 0, 0, 1])");
+    if (!invert(cam.projection, unused)) throw InputError("scene.camera.projection", "must be invertible");
     const Mat4& w2c = cam.world_to_camera;
     if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
         throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");

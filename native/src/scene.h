@@ -73,6 +73,11 @@ void validate(const SceneDesc& desc);
 
 // Images larger than this many pixels are refused before anything is allocated.
 constexpr std::int64_t max_image_pixels = std::int64_t(1) << 28;  // 16384 x 16384
+// Triangle indices are packed with 2 bits of edge or corner number into an int32 (surface
+// adjacency), so more triangles than this are refused.
+constexpr std::size_t max_triangles = (std::size_t(1) << 29) - 1;
+// The triangle count alone, so that a caller can refuse it before converting the arrays.
+void validate_triangle_count(std::size_t count);
 
 // ---- What the pipeline reads (validated, derived once per frame).
 

@@ -127,10 +127,72 @@ def test_bad_scene_field_is_named(path, value, field):
     assert field in str(err.value), str(err.value)
 
 
-def test_too_large_a_frame_is_refused_before_allocation():
+@pytest.mark.parametrize("width,height", [(16384, 16385), (16385, 16384), (65536, 4097)])
+def test_too_large_a_frame_is_refused_before_allocation(width, height):
     scene = good_scene()
-    scene["camera"] = dict(scene["camera"], width=60000, height=60000)
-    with pytest.raises(ValueError, match=r"scene\.camera\.width.*pixels"):
+    scene["camera"] = dict(scene["camera"], width=width, height=height)
+    with pytest.raises(ValueError, match=r"scene\.camera\.width: .* more than the 268435456 pixels"):
+        adaptive_shading.render(scene)
+
+
+@pytest.mark.parametrize("width,height", [(16384, 16384), (65536, 4096), (4096, 65536)])
+def test_a_frame_of_exactly_the_largest_size_passes_the_size_check(width, height):
+    """2^28 pixels is allowed: the check passes and the next field's error shows (nothing is allocated,
+    since a later field is bad)."""
+    scene = good_scene()
+    scene["camera"] = dict(scene["camera"], width=width, height=height)
+    scene["ambient"] = (-1.0, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"^scene\.ambient: must be non-negative"):
+        adaptive_shading.render(scene)
+
+
+def test_more_triangles_than_the_indices_hold_are_refused_by_name_before_any_copy():
+    scene = good_scene()
+    count = 2 ** 29  # a broadcast view: 19 GB if anything copied it
+    scene["triangles"] = np.broadcast_to(scene["triangles"][:1], (count, 3, 3))
+    scene["normals"] = np.broadcast_to(scene["normals"][:1], (count, 3, 3))
+    scene["material"] = np.broadcast_to(scene["material"][:1], (count,))
+    with pytest.raises(ValueError, match=r"scene\.triangles: 536870912 triangles are more than the 536870911"):
+        adaptive_shading.render(scene)
+
+
+ORTHOGRAPHIC_ROW, PERSPECTIVE_ROW = [0, 0, 0, 1], [0, 0, -1, 0]
+
+
+@pytest.mark.parametrize("case", ["zero", "singular_perspective", "singular_orthographic", "w_from_x", "w_behind",
+                                  "w_mixed"])
+def test_a_projection_that_is_singular_or_neither_perspective_nor_orthographic_is_refused(case):
+    scene = good_scene()
+    projection = np.array(scene["camera"]["projection"], float)
+    if case == "zero":
+        projection[:] = 0
+    elif case == "singular_perspective":
+        projection[3] = PERSPECTIVE_ROW
+        projection[1] = 0
+    elif case == "singular_orthographic":
+        projection[3] = ORTHOGRAPHIC_ROW
+        projection[2] = 0
+    elif case == "w_from_x":
+        projection[3] = [1, 0, 0, 0]
+    elif case == "w_behind":
+        projection[3] = [0, 0, 1, 0]
+    else:
+        projection[3] = [0, 0, -1, 1]
+    scene["camera"] = dict(scene["camera"], projection=projection)
+    with pytest.raises(ValueError, match=r"^scene\.camera\.projection: must be"):
+        adaptive_shading.render(scene)
+
+
+@pytest.mark.parametrize("matrix", ["zero", "rank_two"])
+def test_a_singular_world_to_camera_is_refused(matrix):
+    scene = good_scene()
+    w2c = np.eye(4) if matrix == "rank_two" else np.zeros((4, 4))
+    if matrix == "rank_two":
+        w2c[2, 2] = 0.0
+    else:
+        w2c[3, 3] = 1.0
+    scene["camera"] = dict(scene["camera"], world_to_camera=w2c)
+    with pytest.raises(ValueError, match=r"^scene\.camera\.world_to_camera: must be invertible"):
         adaptive_shading.render(scene)
 
 

@@ -31,12 +31,14 @@ def random_material(rng):
 
 
 def random_scene(seed: int, width: int = 48, height: int = 36, lights: int = 3):
-    """Triangles (some smooth spheres, some random with wild normals) under random lights."""
+    """Triangles (some smooth spheres, some random with wild normals) under random lights. The first
+    sphere sits near where every camera looks, so that something always shows."""
     rng = np.random.default_rng(seed)
     parts_t, parts_n = [], []
-    for _ in range(rng.integers(1, 3)):
+    for k in range(rng.integers(1, 3)):
+        box = ([-0.5, -0.5, -4.5], [0.5, 0.5, -3.5]) if k == 0 else ([-2, -1.5, -6], [2, 1.5, -2])
         t, n = procedural.uv_sphere(float(rng.uniform(0.3, 1.5)), int(rng.integers(6, 20)), int(rng.integers(4, 10)),
-                                    center=tuple(rng.uniform([-2, -1.5, -6], [2, 1.5, -2])))
+                                    center=tuple(rng.uniform(*box)))
         parts_t.append(t)
         parts_n.append(n)
     count = int(rng.integers(0, 20))
@@ -90,7 +92,8 @@ def wild_triangles(rng, count, eye):
 
 
 def wild_scene(seed: int, size, tame: bool):
-    """A random scene; `tame` keeps it where a float64 ray caster is a fair reference."""
+    """A random scene; `tame` keeps it where a float64 ray caster is a fair reference, inside a room
+    whose walls fill the rest of the view so that most of the frame can be compared."""
     rng = np.random.default_rng(seed)
     width, height = size
     eye = np.zeros(3)
@@ -136,6 +139,10 @@ def wild_scene(seed: int, size, tame: bool):
         fov = float(rng.choice([0.5, 10.0, 60.0, 120.0, 179.0])) if not tame else float(rng.uniform(20, 100))
         cam = procedural.camera((0, 0, 0), tuple(rng.normal(0, 0.3, 3) + [0, 0, -1]), width, height, fov=fov,
                                 near=float(rng.choice([1e-4, 0.1, 1.0])))
+    if tame:  # a room around everything, made after the lights so that none is placed "inside" a wall
+        walls, wall_normals = procedural.box(size=(60.0, 60.0, 60.0), center=(0.0, 0.0, -4.0))
+        triangles = np.concatenate([triangles, walls.astype(np.float32)])
+        normals = np.concatenate([normals, -wall_normals.astype(np.float32)])  # facing in
     return {"triangles": triangles, "normals": normals,
             "material": rng.integers(0, len(materials), len(triangles)).astype(np.int32),
             "object": rng.integers(0, 3, len(triangles)).astype(np.int32), "materials": materials,

@@ -7,6 +7,8 @@ to the lower index. The hit is shaded with SPEC 3 in float64.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -162,3 +164,22 @@ def interior_mask(ids: np.ndarray, margin: int = 1) -> np.ndarray:
         for dx in range(-margin, margin + 1):
             same &= padded[margin + dy:margin + dy + h, margin + dx:margin + dx + w] == ids
     return same
+
+
+def distance_to_edge_in_pixels(scene: dict, triangle: int, row: int, column: int) -> float:
+    """How far (in pixels) the centre of pixel (row, column) lies from the boundary of the triangle's
+    projection; inf when a corner is behind the eye, where the projection is no triangle."""
+    cam = scene["camera"]
+    clip = (np.asarray(cam["projection"], float) @ np.asarray(cam["world_to_camera"], float)
+            @ np.c_[np.asarray(scene["triangles"][triangle], float), np.ones(3)].T).T
+    if (clip[:, 3] <= 0).any():
+        return math.inf
+    ndc = clip[:, :2] / clip[:, 3:4]
+    corners = np.c_[(ndc[:, 0] + 1) / 2 * cam["width"], (1 - ndc[:, 1]) / 2 * cam["height"]]
+    p = np.array([column + 0.5, row + 0.5])
+    distances = []
+    for a, b in ((0, 1), (1, 2), (2, 0)):
+        e = corners[b] - corners[a]
+        t = np.clip(np.dot(p - corners[a], e) / max(np.dot(e, e), 1e-300), 0.0, 1.0)
+        distances.append(np.linalg.norm(p - (corners[a] + t * e)))
+    return float(min(distances))

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import adaptive_shading
 from .random_scenes import wild_scene
-from .reference import interior_mask, render_reference
+from .reference import distance_to_edge_in_pixels, interior_mask, render_reference
 
 EXAMPLES = int(os.environ.get("ASS_FUZZ_EXAMPLES", "300"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 300,
@@ -63,18 +63,27 @@ def test_wild_scenes_never_crash_and_stay_consistent(seed, size, options):
 
 
 @FUZZ
-@given(seed=st.integers(0, 2 ** 32 - 1), size=st.sampled_from([(24, 18), (32, 24), (17, 13), (40, 8)]),
+@given(seed=st.integers(0, 2 ** 32 - 1), size=st.sampled_from([(48, 36), (64, 48), (40, 30), (80, 20)]),
        local=st.booleans())
 def test_phong_matches_the_reference_wherever_it_is_defined(seed, size, local):
     scene = wild_scene(seed, size, tame=True)
     result = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": local})
     check_consistent(result, scene)
     ref_ids, ref_image, stable = render_reference(scene)
-    defined = interior_mask(ref_ids) & stable & (result["triangle_id"] == ref_ids)
-    if defined.any():
-        tolerance = 2e-3 + (len(scene["lights"]) / 512 if local else 0.0)
-        error = np.abs(result["image"].astype(np.float64) - ref_image).max(axis=-1)[defined]
-        assert error.max() <= tolerance, f"{error.max():.3e} over {defined.sum()} pixels"
+    interior = interior_mask(ref_ids)
+    # The room's walls fill the view: much of the frame is away from every edge (in 1500 drawn
+    # scenes at least 26 %, typically 66 %).
+    assert interior.mean() >= 0.2, f"only {interior.sum()} interior pixels"
+    # Away from edges both find the same visible triangle, but for a pixel centre within the
+    # rasteriser's 1/256-pixel snapping of another triangle's edge (a sliver the ray just misses).
+    ids = result["triangle_id"]
+    for row, column in zip(*np.nonzero(interior & (ids != ref_ids))):
+        assert distance_to_edge_in_pixels(scene, int(ids[row, column]), row, column) <= 2 / 256, (row, column)
+    compared = interior & stable & (ids == ref_ids)
+    assert compared.mean() >= 0.15, f"only {compared.sum()} well-conditioned pixels"
+    tolerance = 2e-3 + (len(scene["lights"]) / 512 if local else 0.0)
+    error = np.abs(result["image"].astype(np.float64) - ref_image).max(axis=-1)[compared]
+    assert error.max() <= tolerance, f"{error.max():.3e} over {compared.sum()} pixels"
 
 
 FIELDS = ["triangles", "normals"]
@@ -87,8 +96,7 @@ def test_nan_and_inf_anywhere_are_refused_by_name(seed, field, value):
     scene = wild_scene(seed, (16, 12), tame=True)
     rng = np.random.default_rng(seed)
     if field in FIELDS:
-        if len(scene[field]) == 0:
-            return
+        assert len(scene[field]) > 0  # the room's walls at least
         array = scene[field].copy()
         array.reshape(-1)[rng.integers(0, array.size)] = value
         scene[field], name = array, f"scene.{field}"

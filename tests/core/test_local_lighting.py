@@ -25,6 +25,7 @@ def test_tolerance_culls_move_no_pixel_by_more_than_lights_times_tolerance(seed,
     scene = random_scene(seed, lights=lights)
     off = phong(scene, local_lighting=False)
     on = phong(scene, local_lighting=True, cull_tolerance=tolerance)
+    assert (off["triangle_id"] >= 0).any()  # something to compare
     assert np.array_equal(on["triangle_id"], off["triangle_id"])
     bound = lights * tolerance
     assert np.abs(on["image"] - off["image"]).max() <= bound + 1e-5
@@ -38,6 +39,7 @@ def test_exact_culls_change_nothing_bit_for_bit(seed):
     scene = random_scene(seed, lights=4)
     off = phong(scene, local_lighting=False)
     exact = phong(scene, local_lighting=True, cull_tolerance=0.0)
+    assert (off["triangle_id"] >= 0).any()
     assert np.array_equal(exact["image"], off["image"])
     assert exact["stats"]["culled"]["attenuation"] == 0
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from .reference import interior_mask, render_reference
+from .reference import distance_to_edge_in_pixels, interior_mask, render_reference
 from .scenes import REFERENCE_SCENES
 
 
@@ -21,10 +21,14 @@ def test_phong_matches_reference_away_from_edges(name):
     error = np.abs(image.astype(np.float64) - ref_image).max(axis=-1)
     assert error[interior].max() <= 2e-3, f"max interior error {error[interior].max():.2e}"
 
-    # Coverage differs from the ray caster only next to an edge (sub-pixel snapping).
+    # Coverage differs from the ray caster only where a pixel centre lies within the rasteriser's
+    # 1/256-pixel snapping of an edge of the triangle it was given to.
     disagree = ids != ref_ids
     assert not (disagree & interior_mask(ref_ids)).any()
-    assert disagree.mean() < 0.01
+    for row, column in zip(*np.nonzero(disagree)):
+        near = [distance_to_edge_in_pixels(scene, int(t), row, column) for t in (ids[row, column], ref_ids[row, column])
+                if t >= 0]
+        assert min(near) <= 2 / 256, (row, column, near)
 
 
 @pytest.mark.parametrize("name", sorted(REFERENCE_SCENES))

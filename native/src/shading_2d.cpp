@@ -175,8 +175,8 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
 }
 
 // Channel c at a quadtree corner point, lit once per span. The point is lit with its own triangle
-// if that shows this span, else with the span's triangle nearest to it (at the nearest point of
-// that triangle). `all` lights every channel (grid and guard points are shared by all lights),
+// if that is the span's or continues it, else with the span's triangle nearest to it (at the
+// nearest point of that triangle). `all` lights every channel (grid and guard points are shared by all lights),
 // else only c. `klass` is what the point becomes when it is one of the span's pending pixels.
 const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all,
                                      std::uint8_t klass, SampleShader& shader, WorkerTally& tally) {
@@ -205,7 +205,11 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
                 if (d < best) best = d, t = id_at(qx, qy);
             }
         }
-        site = id_at(px, py) == t ? SampleSite::covered_elsewhere : SampleSite::outside;
+        // A point showing a triangle the span continues into (its own, or across a smooth edge)
+        // is lit there with that triangle; any other point at the nearest triangle's clamped point.
+        const std::int32_t shown = id_at(px, py);
+        if (shown >= 0 && ctx_.continues(t, shown)) t = shown;
+        site = shown == t ? SampleSite::covered_elsewhere : SampleSite::outside;
     }
     // A neighbour's grid sample of the same triangle is the same value, already lit.
     const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);

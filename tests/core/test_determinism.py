@@ -22,16 +22,32 @@ def test_same_bytes_for_threads_1_2_and_all(make_scene, settings):
     assert all(o == outputs[0] for o in outputs[1:])
 
 
-def test_result_does_not_depend_on_triangle_order():
-    scene = random_triangles_scene(count=60)
-    result = adaptive_shading.render(scene, {"mode": "phong"})
+ORDER_SETTINGS = [{"mode": "phong"}, {"mode": "phong", "local_lighting": False}] + [
+    {"mode": mode, "span": span, "threshold_on": on, **extra}
+    for mode in ("adaptive_1d", "adaptive_2d") for span in ("triangle", "surface") for on in ("final", "per_light")
+    for extra in ({}, {"certify": True, "highlight_guard": True})]
+
+
+@pytest.mark.parametrize("settings", ORDER_SETTINGS, ids=lambda s: "-".join(str(v) for v in s.values()))
+@pytest.mark.parametrize("make_scene", [lambda: random_triangles_scene(count=60), sphere_scene, spot_quads_scene],
+                         ids=["random", "sphere", "spot_quads"])
+def test_result_does_not_depend_on_triangle_order(make_scene, settings):
+    scene = make_scene()
+    result = adaptive_shading.render(scene, settings)
     order = np.random.default_rng(5).permutation(len(scene["triangles"]))
     shuffled = dict(scene, triangles=scene["triangles"][order], normals=scene["normals"][order],
-                    material=scene["material"][order], object=scene["object"][order])
-    again = adaptive_shading.render(shuffled, {"mode": "phong"})
+                    material=scene["material"][order])
+    if "object" in scene:
+        shuffled["object"] = scene["object"][order]
+    again = adaptive_shading.render(shuffled, settings)
     ids = np.where(again["triangle_id"] >= 0, order[np.maximum(again["triangle_id"], 0)], -1)
+    assert (ids >= 0).any()
     assert np.array_equal(ids, result["triangle_id"])
     assert np.array_equal(again["image"], result["image"])
+    assert np.array_equal(again["sample_class"], result["sample_class"])
+    drop = ("time_ms", "hardware")  # the pipe's timeline lists samples in the walk's order, which is the same
+    assert {k: v for k, v in again["stats"].items() if k not in drop} == \
+        {k: v for k, v in result["stats"].items() if k not in drop}
 
 
 def test_gil_is_released_while_rendering():

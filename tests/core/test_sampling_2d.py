@@ -38,6 +38,49 @@ def test_one_surface_equals_rule_rebuilt_from_exact_image(distance, threshold, l
     assert result["stats"]["outside_evaluations"] == 0
 
 
+def bumpy_surface_scene(width=96, height=72, cells=(14, 10)):
+    """A smooth height field of many triangles (one object, one material, equal normals at shared
+    corners, no silhouette) that fills the view: with surface spans every tile is one span over
+    several triangles, and every quadtree point is a pixel of it."""
+    xs = np.linspace(-5.0, 5.0, cells[0] + 1)
+    ys = np.linspace(-4.0, 4.0, cells[1] + 1)
+    gx, gy = np.meshgrid(xs, ys)
+    z = -4.0 + 0.4 * np.sin(0.9 * gx) * np.cos(0.7 * gy)
+    dzdx = 0.4 * 0.9 * np.cos(0.9 * gx) * np.cos(0.7 * gy)
+    dzdy = -0.4 * 0.7 * np.sin(0.9 * gx) * np.sin(0.7 * gy)
+    points = np.stack([gx, gy, z], -1)
+    normals = np.stack([-dzdx, -dzdy, np.ones_like(z)], -1)
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    tris, norms = procedural._grid_mesh(points, normals)
+    lights = [{"type": "spot", "position": (0.5, 0.3, -1.0), "direction": (0.1, 0, -1), "spot_cutoff": 30.0,
+               "spot_exponent": 8.0, "diffuse": (0.9, 0.7, 0.5), "specular": (1, 1, 1)},
+              {"type": "point", "position": (-2, 1.5, -2), "diffuse": (0.2, 0.4, 0.8), "attenuation": (1, 0, 0.1)},
+              {"type": "sun", "direction": (0.3, -0.2, -1), "diffuse": (0.2, 0.2, 0.1), "specular": (0.5, 0.5, 0.5)}]
+    return {"triangles": tris, "normals": norms, "material": np.zeros(len(tris), np.int32),
+            "materials": [{"diffuse": (0.7, 0.7, 0.7), "specular": (0.8, 0.8, 0.8), "shininess": 40.0}],
+            "lights": lights, "camera": procedural.camera((0, 0, 0), (0, 0, -1), width, height, fov=60),
+            "ambient": (0.05, 0.05, 0.05)}
+
+
+@pytest.mark.parametrize("distance,threshold,levels", [(16, 0.085, None), (8, 0.02, None), (16, 0.01, 2), (4, 0.0, None)])
+def test_many_triangles_of_one_surface_equal_the_rule_rebuilt_from_exact_image(distance, threshold, levels):
+    scene = bumpy_surface_scene()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    ids = exact["triangle_id"]
+    assert (ids >= 0).all()
+    # Most tiles hold several triangles.
+    tiles = [np.unique(ids[y:y + distance, x:x + distance]).size
+             for y in range(0, ids.shape[0], distance) for x in range(0, ids.shape[1], distance)]
+    assert sum(t >= 2 for t in tiles) >= len(tiles) / 2 and max(tiles) >= 3
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "local_lighting": False, "sample_distance": distance,
+                                             "threshold": threshold, "max_subdivisions": levels, "span": "surface"})
+    classes, image = rule_2d.rebuild(exact["image"], distance, threshold, levels)
+    assert np.array_equal(result["sample_class"], classes)
+    assert np.array_equal(result["image"], image)
+    assert result["stats"]["outside_evaluations"] == 0
+    assert result["stats"]["adaptive_samples"] > 0
+
+
 def boundary_of(ids):
     """Covered pixels with a 4-neighbour of another triangle or the background, or on the image border."""
     h, w = ids.shape

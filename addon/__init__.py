@@ -1,10 +1,12 @@
 """Adaptive Sample Shading for Blender: a render engine, Image Editor inspection and a batch tool.
 
-Modules that import bpy: extraction (bpy data to the core's plain arrays), properties, engine,
-images, operators, panels (presentation), sequence (a frame range into a folder) and batch (the
-headless tool). The rest use numpy only, so tools and tests run them without Blender: frame,
-animation, metrics, overlay, image_files, plots, material_mapping, procedural, paper_scenes, demo,
-paper_table. Registration imports the Blender modules lazily, so importing this package needs no bpy.
+As in glTF-Blender-IO, the folders show which code touches bpy:
+- `blender/` imports bpy: extraction (the evaluated depsgraph into the core's plain arrays),
+  properties, engine, images, operators, panels, and sequence (a frame range into a folder);
+- `io/` never does: frame (one frame through the core), metrics, animation (per-frame records and
+  their merge), image_files, overlay, plots, material_mapping; tools and tests run it without Blender;
+- `batch.py` is the headless tool (it runs inside Blender), `farm/` the Flamenco job type.
+Registration imports the Blender modules lazily, so importing this package needs no bpy.
 """
 
 bl_info = {  # for Blender before 4.2, which loads legacy add-ons
@@ -21,7 +23,7 @@ _modules = []
 
 
 def register():
-    from . import engine, operators, panels, properties
+    from .blender import engine, operators, panels, properties
 
     _modules[:] = [properties, engine, operators, panels]
     for module in _modules:

@@ -33,6 +33,9 @@ class BadInput(Exception):
 def _package():
     """The add-on package this file belongs to (`addon` in a checkout, `adaptive_sample_shading` as an
     installed extension), imported by folder name so its relative imports work."""
+    # Run as a script, this folder is sys.path[0]: drop it, so that its io/ never stands for Python's io.
+    if sys.path and sys.path[0] and Path(sys.path[0]).resolve() == HERE:
+        sys.path.pop(0)
     if str(HERE.parent) not in sys.path:
         sys.path.insert(0, str(HERE.parent))
     return importlib.import_module(HERE.name)
@@ -134,7 +137,7 @@ def describe(number, index, count, record, time_ms) -> str:
 
 def run(argv: list[str], blender_binary: bool) -> int:
     pkg = _package()
-    animation = importlib.import_module(f"{pkg.__name__}.animation")
+    animation = importlib.import_module(f"{pkg.__name__}.io.animation")
     parser = build_parser(with_scene=not blender_binary)
     args = parser.parse_args(argv)
     out = Path(args.out)
@@ -150,7 +153,7 @@ def run(argv: list[str], blender_binary: bool) -> int:
     if args.merge_only:
         return finish(animation, out, args.jitter_tolerance)
 
-    frame_mod = importlib.import_module(f"{pkg.__name__}.frame")
+    frame_mod = importlib.import_module(f"{pkg.__name__}.io.frame")
     try:
         core = frame_mod.core()
     except ImportError as e:
@@ -173,15 +176,15 @@ def run(argv: list[str], blender_binary: bool) -> int:
             raise BadInput(f"{scene_path}: cannot open it ({str(e).strip().splitlines()[-1]})") from None
     elif not bpy.data.filepath:
         raise BadInput("no .blend file was opened: run blender -b SCENE.blend --python addon/batch.py -- --out DIR")
-    extraction = importlib.import_module(f"{pkg.__name__}.extraction")
-    sequence = importlib.import_module(f"{pkg.__name__}.sequence")
+    extraction = importlib.import_module(f"{pkg.__name__}.blender.extraction")
+    sequence = importlib.import_module(f"{pkg.__name__}.blender.sequence")
 
     scene = bpy.context.scene
     if args.resolution_percent is not None:
         scene.render.resolution_percentage = args.resolution_percent
     frames = parse_frames(args.frames, scene.frame_start, scene.frame_end, scene.frame_current)
     out.mkdir(parents=True, exist_ok=True)
-    image_files = importlib.import_module(f"{pkg.__name__}.image_files")
+    image_files = importlib.import_module(f"{pkg.__name__}.io.image_files")
     stale = image_files.remove_stale_partials(out) + image_files.remove_stale_partials(out / animation.RECORDS)
     if stale:
         print(f"batch.py: removed {stale} unfinished file(s) a stopped run left in {out}", flush=True)

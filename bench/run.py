@@ -107,7 +107,7 @@ import json, sys, time
 import numpy as np
 import bpy
 sys.path.insert(0, sys.argv[-1])
-from addon.extraction import export_scene
+from addon.blender.extraction import export_scene
 bpy.ops.wm.read_factory_settings(use_empty=True)
 n = 708
 x, y = np.meshgrid(np.arange(n + 1, dtype=np.float32), np.arange(n + 1, dtype=np.float32), indexing="ij")

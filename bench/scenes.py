@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from addon import procedural
+from blend_scenes import procedural
 
 
 def ring_lights(count: int, radius: float = 3.5, height: float = 2.0):
@@ -57,7 +57,7 @@ def terrain(width: int, height: int, cells: int = 708) -> dict:
 
 
 def room(width: int, height: int) -> dict:
-    from addon.paper_scenes import cube_room
+    from blend_scenes.paper_scenes import cube_room
 
     return cube_room(width, height)
 

@@ -34,7 +34,7 @@ def blend_scenes():
     import bpy
 
     import addon
-    from addon.extraction import export_scene
+    from addon.blender.extraction import export_scene
 
     addon.register()
     try:
@@ -48,7 +48,7 @@ def blend_scenes():
 
 def measure(name, scene):
     import adaptive_shading
-    from addon.metrics import flip_mean, pixel_error
+    from addon.io.metrics import flip_mean, pixel_error
 
     exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
     covered = exact["triangle_id"] >= 0
@@ -103,7 +103,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", help="also write the rows here")
     args = parser.parse_args(argv)
-    from addon.paper_scenes import four_light_sphere
+    from blend_scenes.paper_scenes import four_light_sphere
 
     rows = []
     for name, scene in blend_scenes():

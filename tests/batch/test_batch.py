@@ -12,7 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from addon.overlay import to_display_uint8
+from addon.io.overlay import to_display_uint8
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "addon" / "batch.py"

@@ -76,6 +76,6 @@ def add_light(sc, kind, location=(0, -3, 3), rotation=(0, 0, 0), energy=100.0, *
 
 
 def export(sc=None):
-    from addon.extraction import export_scene
+    from addon.blender.extraction import export_scene
 
     return export_scene(bpy.context.evaluated_depsgraph_get())

@@ -6,7 +6,7 @@ import json
 import bpy
 import pytest
 
-from addon.operators import PLOT_IMAGE
+from addon.blender.operators import PLOT_IMAGE
 
 from .conftest import add_light, add_mesh
 

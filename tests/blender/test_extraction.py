@@ -6,8 +6,8 @@ import bpy
 import numpy as np
 import pytest
 
-from addon import material_mapping
-from addon.extraction import ExportError
+from addon.io import material_mapping
+from addon.blender.extraction import ExportError
 
 from .conftest import add_camera, add_light, add_mesh, export
 

@@ -51,7 +51,10 @@ def package_zip():
 
 def test_zip_holds_the_manifest_the_add_on_and_both_wheels(package_zip):
     names = zipfile.ZipFile(package_zip).namelist()
-    assert "blender_manifest.toml" in names and "__init__.py" in names and "engine.py" in names
+    assert {"blender_manifest.toml", "__init__.py", "batch.py", "blender/engine.py", "io/frame.py"} <= set(names)
+    # Scene builders, paper tables and tests do not ship.
+    assert not [n for n in names if n.split("/")[-1] in ("procedural.py", "paper_scenes.py", "paper_table.py", "demo.py")
+                or n.startswith("tests/")]
     wheels = [n for n in names if n.startswith("wheels/")]
     assert any("cp311" in w for w in wheels) and any("cp313" in w for w in wheels)
     manifest = zipfile.ZipFile(package_zip).read("blender_manifest.toml").decode()

@@ -8,9 +8,9 @@ import OpenImageIO as oiio
 import pytest
 
 import adaptive_shading
-from addon import images
-from addon.image_files import write_display_png
-from addon.overlay import CLASS_COLOURS, EDGE, to_display_uint8
+from addon.blender import images
+from addon.io.image_files import write_display_png
+from addon.io.overlay import CLASS_COLOURS, EDGE, to_display_uint8
 
 from .conftest import add_light, export
 

@@ -9,7 +9,7 @@ import bpy
 import numpy as np
 import pytest
 
-from addon.extraction import export_scene
+from addon.blender.extraction import export_scene
 
 from .conftest import ROOT
 

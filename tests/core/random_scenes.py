@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from addon import procedural
+from blend_scenes import procedural
 
 
 def random_light(rng, kind=None):

@@ -1,10 +1,10 @@
-"""Small test scenes as SPEC-7 dicts, built on addon.procedural."""
+"""Small test scenes as SPEC-7 dicts, built on blend_scenes.procedural."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from addon import procedural
+from blend_scenes import procedural
 
 
 def assemble(parts, materials, lights, camera, ambient=(0.05, 0.05, 0.05)):

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import adaptive_shading
-from addon import paper_scenes, procedural
+from blend_scenes import paper_scenes, procedural
 from .random_scenes import random_scene, wild_scene
 from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from addon import procedural
+from blend_scenes import procedural
 
 NO_LIGHTS = {"mode": "phong", "local_lighting": False}
 

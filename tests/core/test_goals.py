@@ -4,8 +4,8 @@ cost ratio >= 12, sampled <= 15 %, mean error <= 1/255, at most 0.5 % of pixels 
 import pytest
 
 import adaptive_shading
-from addon.metrics import image_errors
-from addon.paper_scenes import four_light_sphere
+from addon.io.metrics import image_errors
+from blend_scenes.paper_scenes import four_light_sphere
 
 
 @pytest.mark.parametrize("mode", ["adaptive_1d", "adaptive_2d"])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from addon import procedural
+from blend_scenes import procedural
 from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
 
 WIDTH, HEIGHT = 64, 16

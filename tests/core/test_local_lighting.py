@@ -7,7 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import adaptive_shading
-from addon import paper_scenes, procedural
+from blend_scenes import paper_scenes, procedural
 from .random_scenes import random_scene
 from .scenes import sphere_scene, spot_quads_scene
 

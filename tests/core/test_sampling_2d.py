@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from addon import procedural
+from blend_scenes import procedural
 from . import rule_2d
 from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from addon import procedural
+from blend_scenes import procedural
 from .scenes import sphere_scene
 
 MODES = ["adaptive_1d", "adaptive_2d"]

@@ -9,8 +9,8 @@ import bpy
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
-from . import material_mapping
-from .image_files import json_safe
+from ..io import material_mapping
+from ..io.image_files import json_safe
 
 # Blender 5 wants a path property to say that it takes "//" (relative to the .blend).
 BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (5, 0, 0) else set()

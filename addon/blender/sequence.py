@@ -11,9 +11,9 @@ from pathlib import Path
 
 import bpy
 
-from . import animation
+from ..io import animation
 from .extraction import export_scene
-from .frame import core, shade_frame
+from ..io.frame import core, shade_frame
 
 
 def _file_digest(path: str) -> str | None:

@@ -7,7 +7,7 @@ import bpy
 import numpy as np
 
 from .extraction import ExportError, export_scene, render_size
-from .frame import Cancelled, shade_frame
+from ..io.frame import Cancelled, shade_frame
 
 PASSES = (("Sample Class", 1, "X", "VALUE"), ("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
 

@@ -14,8 +14,8 @@ import numpy as np
 
 import adaptive_shading
 
-from .image_files import write_display_png, write_json
-from .overlay import class_overlay
+from addon.io.image_files import write_display_png, write_json
+from addon.io.overlay import class_overlay
 from .procedural import demo_scene
 
 

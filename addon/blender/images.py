@@ -11,8 +11,8 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from .frame import Frame
-from .overlay import blend_over, class_overlay, error_heatmap, to_display_uint8
+from ..io.frame import Frame
+from ..io.overlay import blend_over, class_overlay, error_heatmap, to_display_uint8
 
 RESULT = "Adaptive Shading Result"
 SAMPLES = "Adaptive Shading Samples"

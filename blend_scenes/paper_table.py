@@ -1,6 +1,6 @@
-"""`python -m addon.paper_table`: the paper's figures beside this implementation's, as a Markdown table.
+"""`.venv/bin/python -m blend_scenes.paper_table`: the paper's figures beside this implementation's, as a Markdown table.
 
-For each analog of the paper's scenes (addon.paper_scenes) at D = 8 and 16 with t = 0.085, 1D and 2D,
+For each analog of the paper's scenes (blend_scenes.paper_scenes) at D = 8 and 16 with t = 0.085, 1D and 2D,
 triangle and surface spans: the sampled fraction, the cost ratio, the pixels whose triangle needs
 every component, and the errors of SPEC 8 against per-pixel Phong.
 """
@@ -12,7 +12,7 @@ import sys
 
 import adaptive_shading
 
-from .metrics import image_errors
+from addon.io.metrics import image_errors
 from .paper_scenes import PAPER_SCENES
 
 

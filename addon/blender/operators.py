@@ -10,10 +10,11 @@ from pathlib import Path
 
 import bpy
 
-from . import animation, images
+from . import images
+from ..io import animation
 from .extraction import ExportError, export_scene
-from .frame import add_reference, shade_frame
-from .plots import plot_pipe_timeline
+from ..io.frame import add_reference, shade_frame
+from ..io.plots import plot_pipe_timeline
 from .sequence import FrameSequence
 
 

@@ -44,8 +44,8 @@ def core():
         import adaptive_shading
     except ImportError:
         version = f"python{sys.version_info.major}.{sys.version_info.minor}"
-        here = Path(__file__).resolve().parent
-        places = [os.environ.get(CORE_PATH_VARIABLE), here.parent / "build" / "blender-site" / version]
+        checkout = Path(__file__).resolve().parents[2]  # addon/io/frame.py in a checkout
+        places = [os.environ.get(CORE_PATH_VARIABLE), checkout / "build" / "blender-site" / version]
         for place in places:
             if place and Path(place).is_dir() and str(place) not in sys.path:
                 sys.path.append(str(place))

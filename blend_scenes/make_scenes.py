@@ -292,6 +292,7 @@ def main(argv):
     for name in args.names or SCENES:
         SCENES[name]()
         path = out / f"{name}.blend"
+        bpy.context.preferences.filepaths.save_version = 0  # no .blend1 backup beside it
         bpy.ops.wm.save_as_mainfile(filepath=str(path), compress=True)
         print(f"wrote {path}", flush=True)
     return 0

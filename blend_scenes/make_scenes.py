@@ -7,7 +7,8 @@ Runs in Blender 3.4 to 5.x (Blender 3.4 cannot open files saved by 5.x: build it
 The default output is this folder. Scenes:
 
     sphere_4lights  Figs. 10-12: a shiny sphere under four overlapping lights
-    teapot          Figs. 7-8: Blender's Suzanne (no teapot ships with Blender), subdivided and smooth
+    teapot          Figs. 7-8: Blender's Suzanne, subdivided and smooth (the scene before utah_teapot)
+    utah_teapot     Figs. 7-8: the Utah teapot, Newell's patches tessellated (blend_scenes/newell_teapot.py)
     cube_spots      Fig. 13: a cube on a floor before a wall, four spot lights, large triangles
     room_2lights    Fig. 14: spheres and a box in a room, two lights
     room_4lights    Fig. 15: the same room, four lights
@@ -189,6 +190,28 @@ def teapot():
     return scene
 
 
+def utah_teapot():
+    """Figs. 7-8's own subject: Newell's patches (blend_scenes/newell_teapot.py), 12 x 12 quads a patch."""
+    from blend_scenes.newell_teapot import tessellate
+
+    scene = reset()
+    glossy = material("Glaze", (0.75, 0.72, 0.65), roughness=0.3, specular=0.7)
+    vertices, faces = tessellate(12)
+    mesh = bpy.data.meshes.new("Utah Teapot")
+    mesh.from_pydata([tuple(float(c) for c in v) for v in vertices], [], [[int(i) for i in f] for f in faces])
+    for poly in mesh.polygons:
+        poly.use_smooth = True
+    mesh.update()
+    teapot_object = link(bpy.data.objects.new("Utah Teapot", mesh))
+    teapot_object.scale = (0.5, 0.5, 0.5)
+    teapot_object.location = (-0.15, 0.0, -0.75)
+    assign(teapot_object, glossy)
+    light("Key", "POINT", (3.0, -4.0, 3.0), 900, (1.0, 0.95, 0.9))
+    light("Fill", "SUN", (0, 0, 5), 1.0, (0.6, 0.7, 0.9), aim=(-0.6, 1.0, -0.4))
+    camera((0, -5.5, 1.6), (0, 0, 0.1), lens=50)
+    return scene
+
+
 def cube_spots():
     scene = reset()
     floor_mat = material("Floor", (0.6, 0.6, 0.62), roughness=0.5, specular=0.4)
@@ -276,7 +299,7 @@ def animated_lights():
     return scene
 
 
-SCENES = {f.__name__: f for f in (sphere_4lights, teapot, cube_spots, room_2lights, room_4lights, cone_demo,
+SCENES = {f.__name__: f for f in (sphere_4lights, teapot, utah_teapot, cube_spots, room_2lights, room_4lights, cone_demo,
                                   animated_lights)}
 
 

@@ -180,32 +180,33 @@ def bench_batch(work: Path) -> dict:
     return {"frames": frames, "width": 1280, "height": 720, "seconds": seconds}
 
 
+ADAPTIVE = ("1d_triangle", "1d_surface", "2d_triangle", "2d_surface")
+
+
 def goals(results: dict) -> list:
+    """Every goal for every adaptive variant on its own (no best-of), each naming its scene."""
     by = {(r["scene"], r["resolution"]): r for r in results["configs"]}
-    med = lambda scene, res, variant: by[(scene, res)]["ms"][variant]["median"]
-    best = lambda scene, res: min(med(scene, res, v) for v in ("1d_triangle", "1d_surface", "2d_triangle", "2d_surface"))
-    best_name = lambda scene, res: min(("1d_triangle", "1d_surface", "2d_triangle", "2d_surface"),
-                                       key=lambda v: med(scene, res, v))
+    med = lambda scene, variant: by[(scene, "1080p")]["ms"][variant]["median"]
     out = []
 
-    def goal(text, value, limit, at_most=True, detail=""):
-        out.append({"goal": text, "value": value, "limit": limit, "met": value <= limit if at_most else value >= limit,
-                    "detail": detail})
+    def goal(text, variant, value, limit, at_most=True):
+        out.append({"goal": text, "variant": variant, "value": value, "limit": limit, "at_most": at_most,
+                    "met": value <= limit if at_most else value >= limit})
 
-    variant = best_name("sphere_8", "1080p")
-    goal("adaptive / per-pixel Phong, sphere, 8 lights, 1080p", best("sphere_8", "1080p") / med("sphere_8", "1080p", "phong"),
-         0.25, detail=variant)
-    goal("adaptive (8 lights) / no-lighting floor, sphere, 1080p", best("sphere_8", "1080p") / med("sphere_8", "1080p", "floor"),
-         1.5, detail=variant)
-    goal("16 lights / 4 lights, adaptive, sphere, 1080p", best("sphere_16", "1080p") / best("sphere_4", "1080p"), 2.0,
-         detail=f"{best_name('sphere_16', '1080p')} vs {best_name('sphere_4', '1080p')}")
+    for v in ADAPTIVE:
+        goal("adaptive / per-pixel Phong, sphere_8, 1080p", v, med("sphere_8", v) / med("sphere_8", "phong"), 0.25)
+    for v in ADAPTIVE:
+        goal("adaptive / no-lighting floor, sphere_8, 1080p", v, med("sphere_8", v) / med("sphere_8", "floor"), 1.5)
+    for v in ADAPTIVE:
+        goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p", v, med("sphere_16", v) / med("sphere_4", v), 2.0)
     if "llvmpipe" in by[("sphere_8", "1080p")]["ms"]:
-        goal("llvmpipe per-pixel Phong / adaptive, sphere, 8 lights, 1080p",
-             med("sphere_8", "1080p", "llvmpipe") / best("sphere_8", "1080p"), 3.0, at_most=False, detail=variant)
+        for v in ADAPTIVE:
+            goal("llvmpipe per-pixel Phong / adaptive, sphere_8, 1080p", v, med("sphere_8", "llvmpipe") / med("sphere_8", v),
+                 3.0, at_most=False)
     if "export" in results:
-        goal("1M-triangle Blender mesh export (s)", results["export"]["seconds"]["median"], 0.5)
+        goal("1M-triangle Blender mesh export (s)", "", results["export"]["seconds"]["median"], 0.5)
     if "batch" in results:
-        goal("250-frame 720p batch (s)", results["batch"]["seconds"], 60.0)
+        goal("250-frame 720p batch (s), adaptive 1D, triangle spans", "1d_triangle", results["batch"]["seconds"], 60.0)
     return out
 
 
@@ -214,10 +215,10 @@ def markdown(results: dict) -> str:
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, {m['os']}; Python {m['python']}.",
              f"Command: `python3 build.py bench` (repeats: {results['repeats']}, alternating). Times in ms, "
              "median (min-max) of the wall time of one `adaptive_shading.render` call; llvmpipe: draw and finish.", ""]
-    lines += ["| goal | measured | limit | met |", "|---|---|---|---|"]
+    lines += ["| goal | variant | measured | limit | met |", "|---|---|---|---|---|"]
     for g in results["goals"]:
-        lines.append(f"| {g['goal']} | {g['value']:.3f} {('(' + g['detail'] + ')') if g['detail'] else ''} | "
-                     f"{'≤' if g['goal'].find('llvmpipe') < 0 else '≥'} {g['limit']} | {'yes' if g['met'] else 'NO'} |")
+        lines.append(f"| {g['goal']} | {g['variant'] or '-'} | {g['value']:.3f} | {'≤' if g['at_most'] else '≥'} "
+                     f"{g['limit']} | {'yes' if g['met'] else 'NO'} |")
     lines.append("")
     names = list(VARIANTS)
     lines.append("| scene | res | tris | lights | " + " | ".join(names) + " | sampled (1D surf) | cost ratio (1D surf) |")
@@ -301,7 +302,8 @@ def main(argv=None) -> int:
     (out / "results.md").write_text(markdown(results))
     plot(results, out / "results.png")
     for g in results["goals"]:
-        print(f"bench: {'met' if g['met'] else 'NOT MET'}: {g['goal']}: {g['value']:.3f} (limit {g['limit']})", flush=True)
+        print(f"bench: {'met' if g['met'] else 'NOT MET'}: {g['goal']} [{g['variant'] or '-'}]: {g['value']:.3f} "
+              f"(limit {g['limit']})", flush=True)
     return 0
 
 

@@ -12,6 +12,8 @@
                              (the add-on with the core's wheels) into dist/
     python3 build.py bench   setup and build where needed, then run bench/ and write bench/results.md,
                              bench/results.json and bench/results.png
+    python3 build.py docs    setup and build where needed, then regenerate README.md's measured tables
+                             and docs/scenes/*.png (the benchmark's from its last results)
 
 Every step is idempotent: a second run checks hashes and does nothing that is already done.
 Runs with any Python 3.9 or later; it never imports the project's own modules.
@@ -307,6 +309,15 @@ def demo() -> int:
     return 0
 
 
+def docs(names: list[str]) -> int:
+    """README.md's measured tables and docs/scenes/*.png, regenerated (the bench block from the last bench)."""
+    setup()
+    build()
+    env = dict(os.environ, HOME=str(ROOT / "build" / "blender-home"))
+    (ROOT / "build" / "blender-home").mkdir(parents=True, exist_ok=True)
+    return subprocess.run([RUNTIMES[0].python, ROOT / "docs" / "update_readme.py", *names], cwd=ROOT, env=env).returncode
+
+
 def bench(extra: list[str]) -> int:
     setup()
     build()
@@ -362,6 +373,8 @@ def main(argv=None) -> int:
     sub.add_parser("package", help="write the Blender extension zip into dist/")
     b = sub.add_parser("bench", help="run the benchmarks into bench/results.md; extra arguments go to bench/run.py")
     b.add_argument("bench_args", nargs=argparse.REMAINDER)
+    d = sub.add_parser("docs", help="regenerate every measured table and figure in README.md (docs/update_readme.py)")
+    d.add_argument("names", nargs="*", help="only these blocks (scenes, pipe, paper, goals, certify, bench)")
     args = parser.parse_args(argv)
     try:
         if args.command == "setup":
@@ -382,6 +395,8 @@ def main(argv=None) -> int:
             return 0
         if args.command == "bench":
             return bench(args.bench_args)
+        if args.command == "docs":
+            return docs(args.names)
     except SetupError as e:
         print(f"build.py: {e}", file=sys.stderr)
         return 2

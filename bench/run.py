@@ -69,6 +69,7 @@ def bench_config(name, build, resolution, size, repeats, peer):
     scene = build(*size)
     no_lights = dict(scene, lights=[])
     times = {v: [] for v in VARIANTS}
+    stages = {v: [] for v in VARIANTS}
     stats = {}
     if peer is not None:
         peer.load(scene)
@@ -86,6 +87,7 @@ def bench_config(name, build, resolution, size, repeats, peer):
                 ms, st = time_core(scene, settings)
             times[variant].append(ms)
             if st is not None:
+                stages[variant].append(st["time_ms"])
                 stats[variant] = {k: st[k] for k in ("sampled_fraction", "cost_ratio", "light_evaluations",
                                                      "covered_pixels")}
     agreement = None
@@ -97,8 +99,10 @@ def bench_config(name, build, resolution, size, repeats, peer):
         agreement = {"p99_9": float(np.percentile(error, 99.9)) if error.size else 0.0,
                      "mean": float(error.mean()) if error.size else 0.0}
     summary = {v: {"min": min(t), "median": statistics.median(t), "max": max(t)} for v, t in times.items() if t}
+    stage_medians = {v: {k: statistics.median(s[k] for s in runs) for k in runs[0]} for v, runs in stages.items() if runs}
     return {"scene": name, "resolution": resolution, "width": size[0], "height": size[1],
             "triangles": len(scene["triangles"]), "lights": len(scene["lights"]), "ms": summary, "stats": stats,
+            "stages_ms": stage_medians,
             "peer_agreement": agreement}
 
 
@@ -208,6 +212,20 @@ def goals(results: dict) -> list:
     if "batch" in results:
         goal("250-frame 720p batch (s), adaptive 1D, triangle spans", "1d_triangle", results["batch"]["seconds"], 60.0)
     return out
+
+
+def readme_markdown(results: dict) -> str:
+    """The README's part: the goals, the 1080p table and the one-line figures."""
+    lines = markdown(results).splitlines()
+    keep = [l for l in lines if not (l.startswith("| ") and ("| 720p |" in l or "| 4K |" in l))]
+    text = "\n".join(keep).replace("| scene | res |", "1080p (all resolutions in `bench/results.md`):\n\n| scene | res |", 1)
+    sphere = next(r for r in results["configs"] if r["scene"] == "sphere_8" and r["resolution"] == "1080p")
+    keys = ("setup", "visibility", "local_lighting", "lighting", "interpolation", "total")
+    stages = ["", "Where the time goes: stage medians in ms (`stats[\"time_ms\"]`), sphere_8 at 1080p:", "",
+              "| variant | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
+    for variant, times in sphere.get("stages_ms", {}).items():
+        stages.append(f"| {variant} | " + " | ".join(f"{times.get(k, 0):.1f}" for k in keys) + " |")
+    return text + "\n".join(stages)
 
 
 def markdown(results: dict) -> str:

@@ -1,4 +1,5 @@
-"""`python3 build.py demo`: the built-in four-light sphere through the core (no bpy).
+"""`.venv/bin/python -m blend_scenes.demo`: the procedural four-light sphere through the core, without
+Blender (`python3 build.py demo` renders blend_scenes/sphere_4lights.blend through the batch tool).
 
 Writes result.png, classes.png, overview.png (the two side by side, cropped to the object) and
 stats.json into the output folder, and prints one line.

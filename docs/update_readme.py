@@ -1,0 +1,91 @@
+"""Regenerates every measured table and figure in README.md, so that no number there is edited by
+hand. Each block stands between `<!-- BEGIN GENERATED name -->` and `<!-- END GENERATED name -->`:
+
+    scenes, pipe blend_scenes/figures.py: docs/scenes/*.png, the scene table and the pipe table
+    paper        blend_scenes/paper_table.py: the paper's figures beside the analogs of its scenes
+    goals        blend_scenes/goals.py: the quality goals per scene and variant, met or missed
+    certify      blend_scenes/certify_table.py: certified interpolation, errors and cost
+    bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
+                 re-measured here: the benchmark wants the machine to itself)
+
+    .venv/bin/python docs/update_readme.py [NAME ...]     (python3 build.py docs runs it)
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+# Blender's own log lines ("00:00.386  blend  | Read blend: ...") are not part of a table.
+BLENDER_LOG = re.compile(r"^\d\d:\d\d\.\d{3}\s")
+
+
+def run(script: str, *args: str) -> str:
+    """A script's output (a path), or a module's (a dotted name, run with -m)."""
+    command = [sys.executable, str(ROOT / script)] if script.endswith(".py") else [sys.executable, "-m", script]
+    done = subprocess.run([*command, *args], capture_output=True, text=True, cwd=ROOT)
+    if done.returncode != 0:
+        raise SystemExit(f"update_readme: {script} failed:\n{done.stderr[-3000:]}")
+    return "\n".join(line for line in done.stdout.splitlines() if not BLENDER_LOG.match(line)).strip()
+
+
+def bench() -> str:
+    import json
+
+    sys.path.insert(0, str(ROOT))
+    from bench.run import readme_markdown
+
+    results = ROOT / "bench" / "results.json"
+    if not results.is_file():
+        raise SystemExit("update_readme: bench/results.json is missing: run python3 build.py bench first")
+    return readme_markdown(json.loads(results.read_text())).strip()
+
+
+_figures = []
+
+
+def figures(part: int) -> str:
+    """blend_scenes/figures.py prints the scene table, a blank line, then the pipe table; run it once."""
+    if not _figures:
+        _figures.extend(block.strip() for block in run("blend_scenes/figures.py").split("\n\n"))
+    return _figures[part]
+
+
+GENERATORS = {
+    "scenes": lambda: figures(0),
+    "pipe": lambda: figures(1),
+    "paper": lambda: run("blend_scenes.paper_table"),
+    "goals": lambda: run("blend_scenes/goals.py"),
+    "certify": lambda: run("blend_scenes/certify_table.py"),
+    "bench": bench,
+}
+
+
+def replace_block(text: str, name: str, body: str) -> str:
+    begin, end = f"<!-- BEGIN GENERATED {name} -->", f"<!-- END GENERATED {name} -->"
+    if text.count(begin) != 1 or text.count(end) != 1:
+        raise SystemExit(f"update_readme: README.md needs exactly one {begin} ... {end}")
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    return f"{head}{begin}\n{body}\n{end}{tail}"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", choices=[[], *GENERATORS], default=[])
+    args = parser.parse_args(argv)
+    text = README.read_text()
+    for name in args.names or GENERATORS:
+        print(f"update_readme: {name}", flush=True)
+        text = replace_block(text, name, GENERATORS[name]())
+    README.write_text(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -86,6 +86,9 @@ def build_parser(with_scene: bool) -> argparse.ArgumentParser:
     p.add_argument("--no-local-lighting", action="store_true", help="light every component of every light")
     p.add_argument("--cull-tolerance", type=float, default=1.0 / 512.0)
     p.add_argument("--highlight-guard", action="store_true")
+    p.add_argument("--hardware", action="store_true",
+                   help="also run the frames through the paper's lighting pipe (SPEC 10): per-frame figures and "
+                        "pipe_timeline.png")
     p.add_argument("--certify", action="store_true",
                    help="interpolate only where a bound proves every pixel within the threshold of per-pixel Phong")
     p.add_argument("--budget", type=float, help="target cost ratio; the threshold is chosen per frame")
@@ -105,7 +108,7 @@ def core_settings(args) -> dict:
             "threshold_on": args.threshold_on, "span": args.span, "max_subdivisions": args.max_subdivisions,
             "local_lighting": not args.no_local_lighting, "cull_tolerance": args.cull_tolerance,
             "threads": args.threads, "highlight_guard": args.highlight_guard, "certify": args.certify,
-            "budget": args.budget}
+            "budget": args.budget, **({"hardware": {}} if args.hardware else {})}
 
 
 def check_settings(core, settings: dict) -> None:

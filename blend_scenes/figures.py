@@ -54,7 +54,7 @@ def main(argv=None) -> int:
             for variant, options in VARIANTS.items():
                 folder = Path(work) / blend.stem / variant
                 run = subprocess.run([sys.executable, str(ROOT / "addon" / "batch.py"), str(blend), "--out",
-                                      str(folder), "--frames", "1", "--reference", *options],
+                                      str(folder), "--frames", "1", "--reference", "--hardware", *options],
                                      capture_output=True, text=True, env=env)
                 if run.returncode != 0:
                     print(run.stdout, run.stderr, file=sys.stderr)

@@ -24,7 +24,8 @@ def frame_stages(context, props):
     depsgraph = context.evaluated_depsgraph_get()
     scene_dict, report = export_scene(depsgraph)
     yield 0.15, "shading"
-    settings = props.core_settings()
+    # The inspection shows the frame on the paper's lighting pipe too (SPEC 10: only when asked).
+    settings = dict(props.core_settings(), hardware={})
     frame = shade_frame(scene_dict, settings)
     if props.reference:
         yield 0.5, "per-pixel Phong reference"

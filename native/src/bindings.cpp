@@ -259,7 +259,7 @@ adaptive::Settings read_settings(const py::handle& obj) {
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
     if (has(d, "certify")) s.certify = read_bool(d["certify"], "settings.certify");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
-    if (has(d, "hardware")) s.pipe = read_pipe_parameters(d["hardware"], "settings.hardware");
+    if (has(d, "hardware")) s.pipe = read_pipe_parameters(d["hardware"], "settings.hardware"), s.hardware_model = true;
     return s;
 }
 

@@ -55,7 +55,7 @@ public:
         ctx_.threshold = threshold;
         for (WorkerTally& t : tallies_) t.reset(ctx_.local.light_count);
         FrameOutput out{result_.image.data(), result_.sample_class.data()};
-        if (ctx_.settings.mode == Mode::adaptive_1d) {
+        if (ctx_.settings.mode == Mode::adaptive_1d && ctx_.settings.hardware_model) {
             pipe_rows_.resize(std::size_t(ctx_.vis.height));
             out.pipe_rows = &pipe_rows_;
         }
@@ -240,7 +240,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stage = Clock::now();
     RenderStats stats = budgeted ? shade_under_budget(pass, *settings.budget) : pass.run(settings.threshold);
     const double search_ms = ms_since(stage) - stats.time_ms.lighting - stats.time_ms.interpolation;
-    stats.hardware = pass.hardware(stats);
+    if (settings.hardware_model) stats.hardware = pass.hardware(stats);
 
     stats.width = width;
     stats.height = height;

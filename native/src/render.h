@@ -48,7 +48,8 @@ struct RenderStats {
     int budget_passes = 0;
     bool budget_met = false;
     StageTimes time_ms;
-    // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D).
+    // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D), when
+    // the settings ask for it.
     std::optional<PipeReport> hardware;
 
     double sampled_fraction() const;

@@ -25,7 +25,8 @@ struct Settings {
     bool highlight_guard = false;
     bool certify = false;          // SPEC 4.1: interpolate only where a bound proves the range <= threshold
     std::optional<double> budget;  // target cost_ratio
-    PipeParameters pipe;           // the hardware model's (SPEC 10)
+    bool hardware_model = false;   // SPEC 10: run the model only when asked (settings["hardware"])
+    PipeParameters pipe;           // its parameters
 };
 
 // The names callers use, both ways.

@@ -48,6 +48,7 @@ def test_files_frame_counts_and_exit_zero(tmp_path, home):
         assert (out / "frames" / f"{n:04d}.json").is_file()
     for name in ("stats.json", "stats.csv", "stats.png", "timings.json", "flicker_worst.png"):
         assert (out / name).is_file(), name
+    assert not (out / "pipe_timeline.png").exists()  # the hardware model only with --hardware
     stats = json.loads((out / "stats.json").read_text())
     assert [f["frame"] for f in stats["frames"]] == [2, 3, 4, 5]
     assert stats["settings"]["mode"] == "adaptive_1d" and stats["summary"]["frames"] == 4
@@ -237,3 +238,12 @@ def test_certified_animation_flickers_at_most_twice_the_threshold_on_every_frame
             assert worst <= bound, worst
         else:
             assert worst > bound, worst
+
+
+def test_hardware_model_on_request(tmp_path, home):
+    out = tmp_path / "out"
+    run = batch(ANIMATED, "--out", out, "--frames", "3", "--hardware", *SMALL, home=home)
+    assert run.returncode == 0, run.stderr
+    record = json.loads((out / "stats.json").read_text())["frames"][0]
+    assert record["hardware"]["cycles"] > 0 and record["hardware"]["phong_cycles"] == record["covered_pixels"] * 3
+    assert (out / "pipe_timeline.png").is_file()

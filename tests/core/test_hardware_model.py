@@ -68,7 +68,7 @@ def test_bad_pipe_parameters_are_refused():
 @pytest.mark.parametrize("mode", ["phong", "adaptive_1d"])
 @pytest.mark.parametrize("make_scene", [sphere_scene, spot_quads_scene])
 def test_per_pixel_baseline_costs_pixels_times_lights(make_scene, mode):
-    stats = adaptive_shading.render(make_scene(), {"mode": mode})["stats"]
+    stats = adaptive_shading.render(make_scene(), {"mode": mode, "hardware": {}})["stats"]
     hw = stats["hardware"]
     assert KEYS <= hw.keys()
     assert hw["phong_cycles"] == stats["covered_pixels"] * stats["lights"]
@@ -79,7 +79,7 @@ def test_per_pixel_baseline_costs_pixels_times_lights(make_scene, mode):
 
 def test_model_driven_by_a_rendered_frame():
     scene = sphere_scene(160, 120)
-    one = adaptive_shading.render(scene, {"mode": "adaptive_1d"})["stats"]["hardware"]
+    one = adaptive_shading.render(scene, {"mode": "adaptive_1d", "hardware": {}})["stats"]["hardware"]
     four = adaptive_shading.render(scene, {"mode": "adaptive_1d", "hardware": {"pipes": 4}})["stats"]["hardware"]
     assert one["cycles"] >= one["evaluations"] and four["cycles"] < one["cycles"]
     assert 0 < one["pipe_utilization"] <= 1 and one["sample_buffer_peak"] > 0
@@ -92,4 +92,15 @@ def test_model_driven_by_a_rendered_frame():
     assert len(exits) == len(timeline)
     latency20 = adaptive_shading.render(scene, {"mode": "adaptive_1d", "hardware": {"latency": 20}})["stats"]["hardware"]
     assert latency20["latency"] == 20 and latency20["cycles"] <= one["cycles"]
-    assert adaptive_shading.render(scene, {"mode": "adaptive_2d"})["stats"]["hardware"] is None
+    assert adaptive_shading.render(scene, {"mode": "adaptive_2d", "hardware": {}})["stats"]["hardware"] is None
+
+
+@pytest.mark.parametrize("mode", ["phong", "adaptive_1d", "adaptive_2d"])
+def test_the_model_runs_only_when_asked(mode):
+    """SPEC 10: without settings["hardware"], stats["hardware"] is None and the frame pays nothing for it."""
+    scene = sphere_scene(160, 120)
+    plain = adaptive_shading.render(scene, {"mode": mode})
+    modelled = adaptive_shading.render(scene, {"mode": mode, "hardware": {}})
+    assert plain["stats"]["hardware"] is None
+    assert (modelled["stats"]["hardware"] is None) == (mode == "adaptive_2d")
+    assert plain["image"].tobytes() == modelled["image"].tobytes()

@@ -225,7 +225,7 @@ def readme_markdown(results: dict) -> str:
               "| variant | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for variant, times in sphere.get("stages_ms", {}).items():
         stages.append(f"| {variant} | " + " | ".join(f"{times.get(k, 0):.1f}" for k in keys) + " |")
-    return text + "\n".join(stages)
+    return text + "\n" + "\n".join(stages)
 
 
 def markdown(results: dict) -> str:

@@ -374,7 +374,7 @@ def main(argv=None) -> int:
     b = sub.add_parser("bench", help="run the benchmarks into bench/results.md; extra arguments go to bench/run.py")
     b.add_argument("bench_args", nargs=argparse.REMAINDER)
     d = sub.add_parser("docs", help="regenerate every measured table and figure in README.md (docs/update_readme.py)")
-    d.add_argument("names", nargs="*", help="only these blocks (scenes, pipe, paper, goals, certify, bench)")
+    d.add_argument("names", nargs="*", help="only these blocks (scenes, pipe, paper, goals, certify, jitter, bench)")
     args = parser.parse_args(argv)
     try:
         if args.command == "setup":

@@ -5,6 +5,7 @@ hand. Each block stands between `<!-- BEGIN GENERATED name -->` and `<!-- END GE
     paper        blend_scenes/paper_table.py: the paper's figures beside the analogs of its scenes
     goals        blend_scenes/goals.py: the quality goals per scene and variant, met or missed
     certify      blend_scenes/certify_table.py: certified interpolation, errors and cost
+    jitter       blend_scenes/jitter_table.py: a jitter check over animated_lights, certified or not
     bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
                  re-measured here: the benchmark wants the machine to itself)
 
@@ -62,6 +63,7 @@ GENERATORS = {
     "paper": lambda: run("blend_scenes.paper_table"),
     "goals": lambda: run("blend_scenes/goals.py"),
     "certify": lambda: run("blend_scenes/certify_table.py"),
+    "jitter": lambda: run("blend_scenes/jitter_table.py"),
     "bench": bench,
 }
 

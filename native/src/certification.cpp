@@ -113,11 +113,6 @@ void ChannelInterval::unite(const ChannelInterval& o) {
     for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], o.lo[k]), hi[k] = std::max(hi[k], o.hi[k]);
 }
 
-double ChannelInterval::widest() const {
-    double w = 0.0;
-    for (int k = 0; k < 3; ++k) w = std::max(w, hi[k] - lo[k]);
-    return w;
-}
 
 double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high) {
     double worst = 0.0;
@@ -126,7 +121,7 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     return worst;
 }
 
-float certified_width(const FrameContext& ctx) {
+float allowed_error(const FrameContext& ctx) {
     return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
 }
 

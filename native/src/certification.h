@@ -34,7 +34,6 @@ struct ChannelInterval {
     double hi[3] = {-1e300, -1e300, -1e300};
 
     void unite(const ChannelInterval& o);
-    double widest() const;  // the largest hi - lo over RGB; 0 for an empty interval
 };
 
 // The most an interpolated value lying in [low, high] (per RGB channel) can differ from a value of
@@ -50,6 +49,6 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its
 // share threshold / lights (the lights' errors add up in the final colour).
-float certified_width(const FrameContext& ctx);
+float allowed_error(const FrameContext& ctx);
 
 }  // namespace adaptive

@@ -37,7 +37,7 @@ ScanlineShader::~ScanlineShader() = default;
 // nearly passed, which bounds a smooth gradient much more tightly than its whole range.
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
                                        const Vec3& vb) const {
-    const double allowed = certified_width(ctx_);
+    const double allowed = allowed_error(ctx_);
     auto worst_over = [&](int p, int q) {
         ChannelInterval range;
         for (int first = p; first <= q;) {

@@ -290,7 +290,7 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
 // Whether the cell's bilinear interpolation is certified for its pending pixels: over the whole
 // cell, or, where that nearly passed, over each of its quarters.
 bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const {
-    const double allowed = certified_width(ctx_);
+    const double allowed = allowed_error(ctx_);
     const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
     const double whole = cell_deviation(tile, c, cell, v, begin, end, whole_box);
     if (whole <= allowed) return true;

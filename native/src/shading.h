@@ -69,7 +69,9 @@ struct FrameContext {
 };
 
 // Per-worker counters, summed after the frame; integer sums keep them thread-count independent.
-struct WorkerTally {
+// Each worker's tally and shader sit on their own cache lines: adjacent ones written on every
+// sample would share lines between cores.
+struct alignas(64) WorkerTally {
     std::int64_t edge = 0, regular = 0, adaptive = 0, interpolated = 0, covered = 0;
     std::int64_t light_evaluations = 0, diffuse = 0, specular = 0, adaptive_light_samples = 0, outside = 0;
     std::int64_t border = 0, certify_splits = 0;
@@ -113,7 +115,7 @@ enum class SampleSite {
 
 // Lights one sample: channel c of triangle t at pixel (column, row). Every call is one sample's
 // worth of lighting and is counted as such, whether its value was lit now or taken from the cache.
-class SampleShader {
+class alignas(64) SampleShader {
 public:
     SampleShader(const FrameContext& ctx, WorkerTally& tally) : ctx_(ctx), tally_(tally) {}
 

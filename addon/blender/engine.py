@@ -6,8 +6,8 @@ from __future__ import annotations
 import bpy
 import numpy as np
 
-from .extraction import ExportError, export_scene, render_size
 from ..io.frame import Cancelled, shade_frame
+from .extraction import ExportError, export_scene, render_size
 
 PASSES = (("Sample Class", 1, "X", "VALUE"), ("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
 

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import bpy
 
-from . import images
 from ..io import animation
-from .extraction import ExportError, export_scene
 from ..io.frame import add_reference, shade_frame
 from ..io.plots import plot_pipe_timeline
+from . import images
+from .extraction import ExportError, export_scene
 from .sequence import FrameSequence
 
 

@@ -12,8 +12,8 @@ from pathlib import Path
 import bpy
 
 from ..io import animation
-from .extraction import export_scene
 from ..io.frame import core, shade_frame
+from .extraction import export_scene
 
 
 def _file_digest(path: str) -> str | None:

@@ -17,8 +17,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
@@ -28,22 +26,6 @@ THRESHOLD = 0.085
 DISTANCE = 16
 COST_GOAL = 1.5         # certified light evaluations at most 1.5x the paper rule's (surface spans)
 SPHERE_RATIO_GOAL = 8.0  # certified 1D cost ratio on the smooth 4-light sphere (640x480, surface spans)
-
-
-def blend_scenes():
-    import bpy
-
-    import addon
-    from addon.blender.extraction import export_scene
-
-    addon.register()
-    try:
-        for path in sorted(HERE.glob("*.blend")):
-            bpy.ops.wm.open_mainfile(filepath=str(path))
-            bpy.context.scene.frame_set(1)
-            yield path.stem, export_scene(bpy.context.evaluated_depsgraph_get())[0]
-    finally:
-        addon.unregister()
 
 
 def measure(name, scene):
@@ -103,10 +85,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", help="also write the rows here")
     args = parser.parse_args(argv)
+    from blend_scenes.exported import exported_scenes
     from blend_scenes.paper_scenes import four_light_sphere
 
     rows = []
-    for name, scene in blend_scenes():
+    for name, scene in exported_scenes():
         rows += list(measure(name, scene))
         print(f"measured {name}", file=sys.stderr)
     rows += list(measure("four_light_sphere", four_light_sphere(640, 480)))

@@ -32,19 +32,10 @@ def scenes():
 
     yield "four_light_sphere (goal scene)", four_light_sphere(640, 480)
     yield "held-out sphere (bench sphere_4)", sphere(4, 640, 480)
-    import bpy
+    from blend_scenes.exported import exported_scenes
 
-    import addon
-    from addon.blender.extraction import export_scene
-
-    addon.register()
-    try:
-        for name in ("utah_teapot", "sphere_4lights"):
-            bpy.ops.wm.open_mainfile(filepath=str(HERE / f"{name}.blend"))
-            bpy.context.scene.frame_set(1)
-            yield f"{name}.blend", export_scene(bpy.context.evaluated_depsgraph_get())[0]
-    finally:
-        addon.unregister()
+    for name, scene in exported_scenes(["utah_teapot", "sphere_4lights"]):
+        yield f"{name}.blend", scene
 
 
 def goals_of(scene_name: str, mode: str, span: str):

@@ -51,9 +51,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
             first = last + 1;
         }
         const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
-        const Vec3 low{std::fmin(lp.x, lq.x), std::fmin(lp.y, lq.y), std::fmin(lp.z, lq.z)};
-        const Vec3 high{std::fmax(lp.x, lq.x), std::fmax(lp.y, lq.y), std::fmax(lp.z, lq.z)};
-        return worst_deviation(range, low, high);
+        return worst_deviation(range, min(lp, lq), max(lp, lq));
     };
     const int first = a + 1, last = b - 1, count = last - first + 1;
     const double whole = worst_over(first, last);

@@ -281,8 +281,7 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     const int box[4][2] = {{xa, ya}, {xb, ya}, {xa, yb}, {xb, yb}};
     for (const auto& corner : box) {
         const Vec3 l = interpolate_bilinear(v[0], v[1], v[2], v[3], cell[0], cell[1], cell[2], cell[3], corner[0], corner[1]);
-        low = {std::fmin(low.x, l.x), std::fmin(low.y, l.y), std::fmin(low.z, l.z)};
-        high = {std::fmax(high.x, l.x), std::fmax(high.y, l.y), std::fmax(high.z, l.z)};
+        low = min(low, l), high = max(high, l);
     }
     return worst_deviation(range, low, high);
 }

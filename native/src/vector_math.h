@@ -35,6 +35,9 @@ inline Vec3 cross(const Vec3& a, const Vec3& b) {
 inline float length(const Vec3& v) { return std::sqrt(dot(v, v)); }
 inline float max_component(const Vec3& v) { return std::fmax(v.x, std::fmax(v.y, v.z)); }
 inline Vec3 abs(const Vec3& v) { return {std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)}; }
+// Per-channel minimum and maximum.
+inline Vec3 min(const Vec3& a, const Vec3& b) { return {std::fmin(a.x, b.x), std::fmin(a.y, b.y), std::fmin(a.z, b.z)}; }
+inline Vec3 max(const Vec3& a, const Vec3& b) { return {std::fmax(a.x, b.x), std::fmax(a.y, b.y), std::fmax(a.z, b.z)}; }
 
 // Largest per-channel absolute difference: the sample difference of SPEC 4.
 inline float max_abs_difference(const Vec3& a, const Vec3& b) { return max_component(abs(a - b)); }

@@ -92,7 +92,7 @@ void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& 
     const int y = grid.y_of(row);
     for (int column = 0; column < grid.columns; ++column) {
         const int x = grid.x_of(column);
-        const std::int32_t id = ctx.vis.triangle_id[std::size_t(y) * ctx.vis.width + x];
+        const std::int32_t id = ctx.vis.id_at(x, y);
         if (id >= 0) shader.all_channels(id, x, y, grid.at(column, row), grid.stride());
     }
 }
@@ -101,16 +101,15 @@ void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& 
 void TileShader::find_spans(const Tile& tile) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
-    const int W = vis.width, D = ws.size;
-    auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
+    const int D = ws.size;
     for (int ly = 0; ly < tile.th; ++ly)
         for (int lx = 0; lx < tile.tw; ++lx) {
             const int i = ly * D + lx;
             ws.parent[i] = i;
-            const std::int32_t id = id_at(tile.x0 + lx, tile.y0 + ly);
+            const std::int32_t id = vis.id_at(tile.x0 + lx, tile.y0 + ly);
             if (id < 0) continue;
-            const std::int32_t left = lx > 0 ? id_at(tile.x0 + lx - 1, tile.y0 + ly) : -1;
-            const std::int32_t above = ly > 0 ? id_at(tile.x0 + lx, tile.y0 + ly - 1) : -1;
+            const std::int32_t left = lx > 0 ? vis.id_at(tile.x0 + lx - 1, tile.y0 + ly) : -1;
+            const std::int32_t above = ly > 0 ? vis.id_at(tile.x0 + lx, tile.y0 + ly - 1) : -1;
             if (left >= 0 && ctx_.continues(left, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
             if (above >= 0 && ctx_.continues(above, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
         }
@@ -120,7 +119,7 @@ void TileShader::find_spans(const Tile& tile) {
     for (int ly = 0; ly < tile.th; ++ly)
         for (int lx = 0; lx < tile.tw; ++lx) {
             const int i = ly * D + lx;
-            if (id_at(tile.x0 + lx, tile.y0 + ly) < 0) {
+            if (vis.id_at(tile.x0 + lx, tile.y0 + ly) < 0) {
                 ws.region[i] = -1;
                 continue;
             }
@@ -147,14 +146,13 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
     ws.pending.clear();
     for (int k = 0; k < span.count; ++k) {
         const int i = span.pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
-        const std::int32_t id = id_at(x, y);
+        const std::int32_t id = vis.id_at(x, y);
         bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
         if (!boundary) {
-            const std::int32_t n[4] = {id_at(x - 1, y), id_at(x + 1, y), id_at(x, y - 1), id_at(x, y + 1)};
+            const std::int32_t n[4] = {vis.id_at(x - 1, y), vis.id_at(x + 1, y), vis.id_at(x, y - 1), vis.id_at(x, y + 1)};
             for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
         }
         if (!boundary && !(x % D == 0 && y % D == 0)) {
@@ -182,32 +180,31 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
                                      std::uint8_t klass, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
-    const int W = vis.width, D = ws.size;
+    const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
     const std::size_t stride = std::size_t(D + 1) * (D + 1);
     const std::size_t p = std::size_t(py - tile.y0) * (D + 1) + (px - tile.x0);
     if (ws.point_stamp[c * stride + p] == ws.stamp) return ws.point_values[c * stride + p];
 
-    auto id_at = [&](int x, int y) { return vis.triangle_id[std::size_t(y) * W + x]; };
     const bool owned = px < tile.x0 + tile.tw && py < tile.y0 + tile.th;
     const int local = (py - tile.y0) * D + (px - tile.x0);
     SampleSite site;
     std::int32_t t = span.first_id;
     if (owned && ws.region[local] == span.region) {
         site = SampleSite::own_pixel;
-        t = id_at(px, py);
+        t = vis.id_at(px, py);
     } else {
         if (!span.single_triangle) {
             int best = INT_MAX;
             for (int k = 0; k < span.count; ++k) {
                 const int qx = tile.x0 + span.pixels[k] % D, qy = tile.y0 + span.pixels[k] / D;
                 const int d = std::abs(qx - px) + std::abs(qy - py);
-                if (d < best) best = d, t = id_at(qx, qy);
+                if (d < best) best = d, t = vis.id_at(qx, qy);
             }
         }
         // A point showing a triangle the span continues into (its own, or across a smooth edge)
         // is lit there with that triangle; any other point at the nearest triangle's clamped point.
-        const std::int32_t shown = id_at(px, py);
+        const std::int32_t shown = vis.id_at(px, py);
         if (shown >= 0 && ctx_.continues(t, shown)) t = shown;
         site = shown == t ? SampleSite::covered_elsewhere : SampleSite::outside;
     }
@@ -242,7 +239,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
 double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
                                   const int quadrant[4]) const {
     const TileScratch& ws = *scratch_;
-    const int W = ctx_.vis.width, D = ws.size;
+    const int D = ws.size;
     struct Piece {
         std::int32_t triangle;
         int xa, ya, xb, yb;  // bounding box of its pixels
@@ -253,7 +250,7 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     for (int k = begin; k < end; ++k) {
         const int i = ws.pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
         if (x < quadrant[0] || y < quadrant[1] || x > quadrant[2] || y > quadrant[3]) continue;
-        const std::int32_t t = ctx_.vis.triangle_id[std::size_t(y) * W + x];
+        const std::int32_t t = ctx_.vis.id_at(x, y);
         Piece* piece = nullptr;
         for (int p = 0; p < count && !piece; ++p)
             if (pieces[p].triangle == t) piece = &pieces[p];
@@ -386,9 +383,9 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
 
 void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
-    const int W = ctx_.vis.width, D = ws.size;
+    const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    auto id_of = [&](int i) { return ctx_.vis.triangle_id[std::size_t(tile.y0 + i / D) * W + tile.x0 + i % D]; };
+    auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + i % D, tile.y0 + i / D); };
     Span span;
     span.region = region;
     span.pixels = ws.region_pixels.data() + ws.region_start[region];
@@ -434,7 +431,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     for (int r = 0; r < ws.region_count; ++r) {
         for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
             const int i = ws.region_pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
-            const std::int32_t id = ctx_.vis.triangle_id[std::size_t(y) * W + x];
+            const std::int32_t id = ctx_.vis.id_at(x, y);
             write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
             out.classes[std::size_t(y) * W + x] = ws.kind[i];
             tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id)]);

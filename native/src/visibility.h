@@ -14,6 +14,9 @@ struct VisibilityBuffer {
     Buffer<std::int32_t> triangle_id;  // row-major, row 0 at the top; -1 is background
     Buffer<float> depth;               // camera-space distance along -Z of the visible surface
     std::vector<std::int32_t> visible;  // the triangles that show in at least one pixel, ascending
+
+    // The visible triangle at pixel (x, y), -1 for background.
+    std::int32_t id_at(int x, int y) const { return triangle_id[std::size_t(y) * width + x]; }
 };
 
 // Clips every triangle against the near plane (and a guard band far outside the image),

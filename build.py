@@ -84,10 +84,13 @@ def log(message: str) -> None:
     print(f"[build.py] {message}", flush=True)
 
 
-def run(cmd, **kwargs) -> None:
+def run(cmd, quiet: bool = False, **kwargs) -> None:
+    """cmd, or SetupError; quiet keeps its output unless it fails."""
     cmd = [str(c) for c in cmd]
-    result = subprocess.run(cmd, **kwargs)
+    result = subprocess.run(cmd, **kwargs, **({"capture_output": True, "text": True} if quiet else {}))
     if result.returncode != 0:
+        if quiet:
+            sys.stderr.write(result.stdout + result.stderr)
         raise SetupError(f"command failed with exit status {result.returncode}: {' '.join(cmd)}")
 
 
@@ -180,17 +183,51 @@ def native_sources() -> list[Path]:
     return [p for p in NATIVE.rglob("*") if p.is_file() and "__pycache__" not in p.parts]
 
 
+# The shipped wheels run on glibc 2.28 and later (Blender 4.2+, the VFX Reference Platform, RHEL 8):
+# zig's clang compiles against glibc 2.28's symbol versions and links its own libc++ statically.
+ZIG_TARGET = "x86_64-linux-gnu.2.28"
+MANYLINUX_TAG = "manylinux_2_28_x86_64"
+
+
+def zig_toolchain() -> dict[str, Path]:
+    """build/toolchain/zig-{c++,ar,ranlib}: wrappers around the primary runtime's ziglang (pinned in
+    requirements/py313.txt), since CMake wants a compiler as one executable."""
+    zig = RUNTIMES[0].venv / "lib" / f"python{RUNTIMES[0].python_version}" / "site-packages" / "ziglang" / "zig"
+    if not zig.exists():
+        raise SetupError(f"{zig} is missing: `python3 build.py setup` installs ziglang into {RUNTIMES[0].name}")
+    folder = ROOT / "build" / "toolchain"
+    folder.mkdir(parents=True, exist_ok=True)
+    tools = {}
+    for tool, args in (("c++", f"c++ -target {ZIG_TARGET}"), ("ar", "ar"), ("ranlib", "ranlib")):
+        path = folder / f"zig-{tool}"
+        text = f'#!/bin/sh\nexec "{zig}" {args} "$@"\n'
+        if not path.exists() or path.read_text() != text:
+            path.write_text(text)
+            path.chmod(0o755)
+        tools[tool] = path
+    return tools
+
+
 def build_runtime(rt: Runtime) -> None:
     stamp = rt.venv / ".core.sha256"
-    wanted = sha256_of(native_sources(), extra=rt.python_version)
+    wanted = sha256_of(native_sources(), extra=f"{rt.python_version} {ZIG_TARGET} {MANYLINUX_TAG}")
     if stamp.exists() and stamp.read_text() == wanted and core_importable(rt):
         return
+    tools = zig_toolchain()
     out = rt.wheel_dir
     shutil.rmtree(out, ignore_errors=True)
-    out.mkdir(parents=True)
-    log(f"building the core for {rt.name} (Python {rt.python_version})")
+    unrepaired = out / "linux"
+    unrepaired.mkdir(parents=True)
+    log(f"building the core for {rt.name} (Python {rt.python_version}, zig c++ for glibc 2.28; the first build "
+        "also compiles zig's libc++, about 3 minutes)")
+    defines = {"CMAKE_CXX_COMPILER": tools["c++"], "CMAKE_AR": tools["ar"], "CMAKE_RANLIB": tools["ranlib"]}
     run([rt.python, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-build-isolation", "--no-deps",
-         "-w", out, NATIVE])
+         *[f"--config-settings=cmake.define.{k}={v}" for k, v in defines.items()], "-w", unrepaired, NATIVE])
+    # auditwheel checks every symbol version against the tag and retags the wheel; it refuses if any is newer.
+    tool_path = f"{RUNTIMES[0].venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}"  # its pinned patchelf
+    run([RUNTIMES[0].python, "-m", "auditwheel", "repair", "--plat", MANYLINUX_TAG, "--only-plat",
+         "-w", out, *unrepaired.glob("*.whl")], env=dict(os.environ, PATH=tool_path), quiet=True)
+    shutil.rmtree(unrepaired)
     run([rt.python, "-m", "pip", "install", "-q", "--disable-pip-version-check", "--force-reinstall", "--no-deps",
          rt.wheel()])
     if not core_importable(rt):
@@ -333,29 +370,46 @@ def manifest_version() -> str:
     raise SetupError("addon/blender_manifest.toml has no version")
 
 
-def package() -> Path:
-    """dist/adaptive_sample_shading-<version>.zip: the add-on, its manifest listing the bundled wheels."""
-    import zipfile
+def blender_ext() -> list[str]:
+    """Blender's own extension tool (`blender --command extension`), as the primary runtime's bpy ships it."""
+    rt = RUNTIMES[0]
+    found = sorted(rt.venv.glob(f"lib/python{rt.python_version}/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/"
+                                "blender_ext.py"))
+    if not found:
+        raise SetupError(f"bpy in {rt.name} has no blender_ext.py: `python3 build.py setup` installs bpy")
+    return [str(rt.python), str(found[-1])]
 
+
+def manifest_wheels() -> list[str]:
+    """The wheel names the manifest lists (one per line, as the manifest writes them)."""
+    text = (ROOT / "addon" / "blender_manifest.toml").read_text()
+    return [line.strip().strip('",').rsplit("/", 1)[-1] for line in text.splitlines()
+            if line.strip().startswith('"./wheels/')]
+
+
+def package() -> Path:
+    """dist/adaptive_sample_shading-<version>.zip, built and validated by Blender's blender_ext.py from addon/
+    (its manifest says what ships) with the core's wheels copied into addon/wheels."""
     setup()
     build()
     wheels = [rt.wheel() for rt in RUNTIMES]
-    addon = ROOT / "addon"
-    manifest = (addon / "blender_manifest.toml").read_text()
-    listed = ", ".join(f'"./wheels/{w.name}"' for w in wheels)
-    manifest = manifest.replace("wheels = []", f"wheels = [{listed}]")
+    listed = manifest_wheels()
+    if sorted(w.name for w in wheels) != sorted(listed):
+        raise SetupError(f"addon/blender_manifest.toml lists the wheels {listed}, but the build made "
+                         f"{[w.name for w in wheels]}: update the manifest's version or wheels")
+    staged = ROOT / "addon" / "wheels"
+    shutil.rmtree(staged, ignore_errors=True)
+    staged.mkdir()
+    for wheel in wheels:
+        shutil.copy2(wheel, staged / wheel.name)
     out = ROOT / "dist" / f"adaptive_sample_shading-{manifest_version()}.zip"
     out.parent.mkdir(exist_ok=True)
-    partial = out.with_suffix(".partial")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as z:
-        for path in sorted(addon.rglob("*")):
-            if path.is_file() and "__pycache__" not in path.parts and path.name != "blender_manifest.toml":
-                z.write(path, path.relative_to(addon).as_posix())
-        z.writestr("blender_manifest.toml", manifest)
-        for wheel in wheels:
-            z.write(wheel, f"wheels/{wheel.name}")
+    partial = out.with_name(out.stem + ".partial.zip")
+    partial.unlink(missing_ok=True)
+    run([*blender_ext(), "build", "--source-dir", ROOT / "addon", "--output-filepath", partial], quiet=True)
+    run([*blender_ext(), "validate", partial], quiet=True)
     os.replace(partial, out)
-    log(f"wrote {out.relative_to(ROOT)}")
+    log(f"wrote {out.relative_to(ROOT)} (blender_ext.py build, validated)")
     return out
 
 

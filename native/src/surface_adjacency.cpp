@@ -52,8 +52,9 @@ void group_by_hash(std::vector<T>& items, Hash hash) {
     for (std::size_t i = 0; i < items.size();) {
         std::size_t j = i + 1;
         while (j < items.size() && (hash(items[j]) >> prefix_shift) == (hash(items[i]) >> prefix_shift)) ++j;
+        // Stable: equal hashes keep their scatter order with any C++ standard library.
         if (j - i > 1)
-            std::sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
+            std::stable_sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
                       [&](const T& a, const T& b) { return hash(a) < hash(b); });
         i = j;
     }

@@ -1,10 +1,14 @@
-"""The extension zip of `python3 build.py package` installs into a fresh Blender and renders with its
-bundled core (for this runtime's Python: cp313 under bpy 5.3, cp311 under bpy 5.0.1)."""
+"""The extension zip of `python3 build.py package` passes Blender's own validator, carries
+manylinux_2_28 wheels, and installs into a fresh Blender and renders with its bundled core (for
+this runtime's Python: cp313 under bpy 5.3, cp311 under bpy 5.0.1)."""
 
 import json
+import re
 import subprocess
 import sys
 import zipfile
+
+from pathlib import Path
 
 import pytest
 
@@ -61,6 +65,60 @@ def test_zip_holds_the_manifest_the_add_on_and_both_wheels(package_zip):
     assert 'id = "adaptive_sample_shading"' in manifest and 'blender_version_min = "4.2.0"' in manifest
     for wheel in wheels:
         assert f'"./{wheel}"' in manifest
+
+
+def primary_python() -> Path:
+    return ROOT / ".venv" / "bin" / "python"
+
+
+def blender_ext() -> list[str]:
+    tool = sorted(ROOT.glob(".venv/lib/python3.13/site-packages/bpy/*/scripts/addons_core/bl_pkg/cli/blender_ext.py"))
+    assert tool, "bpy 5.3 in .venv ships blender_ext.py"
+    return [str(primary_python()), str(tool[-1])]
+
+
+def test_blender_ext_validate_accepts_the_zip(package_zip):
+    run = subprocess.run([*blender_ext(), "validate", str(package_zip)], capture_output=True, text=True)
+    assert run.returncode == 0 and "FATAL" not in run.stdout + run.stderr, run.stdout + run.stderr
+    manifest = zipfile.ZipFile(package_zip).read("blender_manifest.toml").decode()
+    tagline = re.search(r'^tagline = "(.*)"$', manifest, re.M).group(1)
+    assert 0 < len(tagline) <= 64
+    # The one platform listed is the one every wheel is for.
+    assert re.search(r'^platforms = \["linux-x64"\]$', manifest, re.M)
+    wheels = [n for n in zipfile.ZipFile(package_zip).namelist() if n.endswith(".whl")]
+    assert len(wheels) == 2 and all(w.endswith("-manylinux_2_28_x86_64.whl") for w in wheels)
+
+
+def test_a_studio_repository_indexes_the_zip(package_zip, tmp_path):
+    (tmp_path / package_zip.name).write_bytes(package_zip.read_bytes())
+    run = subprocess.run([*blender_ext(), "server-generate", f"--repo-dir={tmp_path}"], capture_output=True, text=True)
+    assert run.returncode == 0, run.stdout + run.stderr
+    (entry,) = json.loads((tmp_path / "index.json").read_text())["data"]
+    assert (entry["id"], entry["version"], entry["platforms"]) == ("adaptive_sample_shading", "0.1.0", ["linux-x64"])
+    assert entry["archive_url"].endswith(package_zip.name)
+
+
+def glibc_versions(shared_object: Path) -> set[tuple[int, ...]]:
+    """The GLIBC_ symbol versions the module asks of the dynamic linker."""
+    symbols = subprocess.run(["objdump", "-T", str(shared_object)], capture_output=True, text=True, check=True).stdout
+    return {tuple(int(p) for p in v.split(".")) for v in re.findall(r"\bGLIBC_([0-9.]+)\b", symbols)}
+
+
+@pytest.mark.parametrize("tag", ["cp311", "cp313"])
+def test_each_wheel_is_manylinux_2_28(package_zip, tag, tmp_path):
+    archive = zipfile.ZipFile(package_zip)
+    (wheel,) = [n for n in archive.namelist() if n.startswith(f"wheels/adaptive_shading-0.1.0-{tag}-{tag}-")]
+    path = Path(archive.extract(wheel, tmp_path))
+    shown = subprocess.run([str(primary_python()), "-m", "auditwheel", "show", str(path)], capture_output=True,
+                           text=True)
+    assert shown.returncode == 0, shown.stderr
+    consistent = re.search(r'consistent with\s+the following platform tag: "manylinux_2_(\d+)_x86_64"', shown.stdout)
+    assert consistent and int(consistent.group(1)) <= 28, shown.stdout
+    (module,) = [n for n in zipfile.ZipFile(path).namelist() if n.endswith(".so")]
+    versions = glibc_versions(Path(zipfile.ZipFile(path).extract(module, tmp_path / "so")))
+    assert versions and max(versions) <= (2, 28), sorted(versions)[-3:]
+    needed = subprocess.run(["objdump", "-p", str(tmp_path / "so" / module)], capture_output=True, text=True).stdout
+    assert "libstdc++" not in needed and "libgcc_s" not in needed
 
 
 def test_zip_installs_as_an_extension_and_renders(package_zip, tmp_path):

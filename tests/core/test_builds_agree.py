@@ -1,7 +1,9 @@
-"""The cp311 and cp313 builds of the core give the same bytes for the same input (each runtime runs
-this test and asks the other)."""
+"""Every build of the core gives the same bytes for the same input: the cp311 and cp313 wheels (each
+runtime runs this test and asks the other), and the shipped manylinux_2_28 wheel (zig's clang and
+libc++) against a build with the system's g++ and libstdc++."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,34 +11,52 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-DIGESTS = r"""
-import hashlib, json, sys
-sys.path.insert(0, sys.argv[1])
-import adaptive_shading
-from tests.core.builds_cases import cases
-out = {}
-for name, scene, settings in cases():
-    r = adaptive_shading.render(scene, settings)
-    h = hashlib.sha256()
-    for key in ("image", "sample_class", "triangle_id"):
-        h.update(r[key].tobytes())
-    stats = {k: v for k, v in r["stats"].items() if k != "time_ms"}
-    h.update(json.dumps(stats, sort_keys=True).encode())
-    out[name] = h.hexdigest()
-print(json.dumps(out))
-"""
 
 
-def digests(python: str) -> dict:
-    run = subprocess.run([python, "-c", DIGESTS, str(ROOT)], capture_output=True, text=True, cwd=ROOT)
+def digests(python: str, core_dir: Path | None = None) -> tuple[str, dict]:
+    """The core file that python loads (from core_dir first, if given) and its digest per case."""
+    env = dict(os.environ)
+    if core_dir is not None:
+        env["PYTHONPATH"] = str(core_dir)
+    run = subprocess.run([python, "-m", "tests.core.builds_cases"], capture_output=True, text=True, cwd=ROOT, env=env)
     assert run.returncode == 0, run.stderr[-3000:]
-    return json.loads(run.stdout.strip().splitlines()[-1])
+    report = json.loads(run.stdout.strip().splitlines()[-1])
+    return report["core"], report["digests"]
 
 
 def test_cp311_and_cp313_builds_agree_bit_for_bit():
     other = ROOT / (".venv311" if sys.version_info[:2] == (3, 13) else ".venv") / "bin" / "python"
     if not other.exists():
         pytest.skip(f"the other runtime, {other}, is missing: `python3 build.py setup` makes both")
-    ours, theirs = digests(sys.executable), digests(str(other))
-    assert ours.keys() == theirs.keys() and len(ours) >= 6
+    (_, ours), (_, theirs) = digests(sys.executable), digests(str(other))
+    assert ours.keys() == theirs.keys() and len(ours) >= 20
     assert ours == theirs
+
+
+def system_compiler_build(out: Path) -> Path:
+    """The core built by CMake with the system's g++ (the development toolchain), incrementally."""
+    import pybind11
+
+    configure = ["cmake", "-S", str(ROOT / "native"), "-B", str(out), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
+                 "-DCMAKE_CXX_COMPILER=g++", f"-Dpybind11_DIR={pybind11.get_cmake_dir()}",
+                 f"-DPython_EXECUTABLE={sys.executable}"]
+    for cmd in (configure, ["cmake", "--build", str(out)]):
+        run = subprocess.run(cmd, capture_output=True, text=True)
+        assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+    return out
+
+
+def needed_libraries(shared_object: str) -> list[str]:
+    dynamic = subprocess.run(["objdump", "-p", shared_object], capture_output=True, text=True, check=True).stdout
+    return [line.split()[1] for line in dynamic.splitlines() if line.strip().startswith("NEEDED")]
+
+
+def test_the_manylinux_wheel_renders_the_bytes_of_a_system_compiler_build():
+    tag = f"cp{sys.version_info.major}{sys.version_info.minor}"
+    gcc_dir = system_compiler_build(ROOT / "build" / f"gcc-{tag}")
+    wheel_core, wheel_digests = digests(sys.executable)
+    gcc_core, gcc_digests = digests(sys.executable, gcc_dir)
+    assert "site-packages" in wheel_core and gcc_core.startswith(str(gcc_dir))
+    # Two different C++ standard libraries: a difference in their algorithms would show here.
+    assert "libstdc++.so.6" in needed_libraries(gcc_core) and "libstdc++.so.6" not in needed_libraries(wheel_core)
+    assert len(wheel_digests) >= 20 and wheel_digests == gcc_digests

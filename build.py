@@ -14,6 +14,9 @@
                              bench/results.json and bench/results.png
     python3 build.py docs    setup and build where needed, then regenerate README.md's measured tables
                              and docs/scenes/*.png (the benchmark's from its last results)
+    python3 build.py cluster setup where needed, then start a one-node SLURM cluster on localhost
+                             (munge, slurmctld, slurmd; state in build/cluster/) unless it is up
+                             (--stop: shut it down)
 
 Every step is idempotent: a second run checks hashes and does nothing that is already done.
 Runs with any Python 3.9 or later; it never imports the project's own modules.
@@ -77,7 +80,9 @@ RUNTIMES = [
 APT_PACKAGES = ["cmake", "g++", "ninja-build", "blender", "python3-numpy", "python3-openimageio",
                 "python3-matplotlib",
                 # Mesa's EGL and llvmpipe, for the benchmark's OpenGL peer
-                "libegl1", "libgl1-mesa-dri", "libegl-mesa0"]
+                "libegl1", "libgl1-mesa-dri", "libegl-mesa0",
+                # a one-node SLURM cluster (`build.py cluster`) for the farm path and its tests
+                "slurm-wlm", "munge"]
 
 
 def log(message: str) -> None:
@@ -413,6 +418,138 @@ def package() -> Path:
     return out
 
 
+# ---- a one-node SLURM cluster on this machine
+
+
+CLUSTER = ROOT / "build" / "cluster"
+CLUSTER_CONF = CLUSTER / "slurm.conf"
+
+
+def cluster_env() -> dict:
+    return dict(os.environ, SLURM_CONF=str(CLUSTER_CONF))
+
+
+def cluster_node_state() -> str | None:
+    """The node's state as sinfo reports it (idle, mixed, allocated...), or None if slurmctld does not answer."""
+    if not CLUSTER_CONF.exists():
+        return None
+    try:
+        probe = subprocess.run(["sinfo", "-h", "-N", "-o", "%T"], capture_output=True, text=True, env=cluster_env(),
+                               timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    state = probe.stdout.strip().splitlines()
+    return state[0].rstrip("*~#") if probe.returncode == 0 and state else None
+
+
+def slurm_conf(host: str, cpus: int, memory_mb: int) -> str:
+    state = lambda name: CLUSTER / name
+    return f"""# Written by `python3 build.py cluster`: one node, this machine, on 127.0.0.1 only.
+ClusterName=adaptive-shading
+SlurmctldHost={host}(127.0.0.1)
+SlurmUser=root
+SlurmctldPort=6817
+SlurmdPort=6818
+# Bind to the node's own address (127.0.0.1), never to every interface.
+CommunicationParameters=NoInAddrAny,NoCtldInAddrAny
+AuthType=auth/munge
+# A requeued task waits this long before it runs again (Slurm's default is 120 s).
+AuthInfo=cred_expire=10
+StateSaveLocation={state("state")}
+SlurmdSpoolDir={state("spool")}
+SlurmctldPidFile={state("slurmctld.pid")}
+SlurmdPidFile={state("slurmd.pid")}
+SlurmctldLogFile={state("slurmctld.log")}
+SlurmdLogFile={state("slurmd.log")}
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SchedulerType=sched/backfill
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+JobRequeue=1
+ReturnToService=2
+MinJobAge=600
+SlurmdTimeout=60
+NodeName={host} NodeAddr=127.0.0.1 NodeHostname={host} CPUs={cpus} RealMemory={memory_mb} State=UNKNOWN
+PartitionName=local Nodes={host} Default=YES MaxTime=INFINITE State=UP
+"""
+
+
+def cluster_listening_beyond_loopback() -> list[str]:
+    """The addresses slurmctld or slurmd listen on other than loopback (ss from iproute2)."""
+    if shutil.which("ss") is None:
+        return []
+    sockets = subprocess.run(as_root(["ss", "-ltnpH"]), capture_output=True, text=True).stdout.splitlines()
+    local = [line.split()[3] for line in sockets if "slurmctld" in line or "slurmd" in line]
+    return [a for a in local if not (a.startswith("127.") or a.startswith("[::1]"))]
+
+
+def as_root(cmd: list) -> list:
+    if os.geteuid() == 0:
+        return [str(c) for c in cmd]
+    if shutil.which("sudo"):
+        return ["sudo", "-n", *map(str, cmd)]
+    raise SetupError("the SLURM daemons run as root: run `python3 build.py cluster` as root (or with sudo)")
+
+
+def start_munge() -> None:
+    if subprocess.run(["sh", "-c", "munge -n | unmunge"], capture_output=True).returncode == 0:
+        return
+    log("starting munged")
+    run(as_root(["install", "-d", "-o", "munge", "-g", "munge", "-m", "0755", "/run/munge"]))
+    run(as_root(["runuser", "-u", "munge", "--", "/usr/sbin/munged"]))
+
+
+def cluster(stop: bool = False) -> int:
+    import time
+
+    if stop:
+        if cluster_node_state() is None:
+            log("no cluster of this checkout is running")
+            return 0
+        run(as_root(["scontrol", "shutdown"]), env=cluster_env())
+        log("cluster stopped")
+        return 0
+    setup()
+    state = cluster_node_state()
+    if state is not None:
+        log(f"the cluster is already up: node {state}; export SLURM_CONF={CLUSTER_CONF}")
+        return 0
+    import socket
+
+    host = socket.gethostname().split(".")[0]
+    cpus = os.cpu_count() or 1
+    memory_mb = int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**20 * 0.9)
+    for folder in ("state", "spool"):
+        (CLUSTER / folder).mkdir(parents=True, exist_ok=True)
+    CLUSTER_CONF.write_text(slurm_conf(host, cpus, memory_mb))
+    start_munge()
+    log(f"starting slurmctld and slurmd: one node {host}, {cpus} CPUs, {memory_mb} MB, on 127.0.0.1")
+    # Daemons left by an earlier start (say, slurmd without its controller) go first.
+    for daemon in ("slurmctld", "slurmd"):
+        pid_file = CLUSTER / f"{daemon}.pid"
+        if pid_file.exists():
+            subprocess.run(as_root(["pkill", "-F", pid_file]), capture_output=True)
+    run(as_root(["slurmctld", "-f", CLUSTER_CONF]), env=cluster_env())
+    run(as_root(["slurmd", "-f", CLUSTER_CONF]), env=cluster_env())
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        state = cluster_node_state()
+        if state in ("idle", "mixed", "allocated"):
+            exposed = cluster_listening_beyond_loopback()
+            if exposed:
+                run(as_root(["scontrol", "shutdown"]), env=cluster_env())
+                raise SetupError(f"the daemons listened on {', '.join(exposed)}, beyond localhost, so the cluster "
+                                 f"was shut down: make `{host}` resolve to 127.0.0.1 (/etc/hosts) and start it again")
+            log(f"cluster up: node {host} {state}, listening on 127.0.0.1 only; export SLURM_CONF={CLUSTER_CONF}")
+            return 0
+        time.sleep(0.5)
+    raise SetupError(f"the node did not come up within 60 s (state {state}): see {CLUSTER}/slurmctld.log and "
+                     "slurmd.log")
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -427,6 +564,8 @@ def main(argv=None) -> int:
     sub.add_parser("package", help="write the Blender extension zip into dist/")
     b = sub.add_parser("bench", help="run the benchmarks into bench/results.md; extra arguments go to bench/run.py")
     b.add_argument("bench_args", nargs=argparse.REMAINDER)
+    c = sub.add_parser("cluster", help="start a one-node SLURM cluster on localhost (build/cluster/)")
+    c.add_argument("--stop", action="store_true", help="shut the cluster down")
     d = sub.add_parser("docs", help="regenerate every measured table and figure in README.md (docs/update_readme.py)")
     d.add_argument("names", nargs="*", help="only these blocks (scenes, pipe, paper, goals, certify, jitter, bench)")
     args = parser.parse_args(argv)
@@ -451,6 +590,8 @@ def main(argv=None) -> int:
             return bench(args.bench_args)
         if args.command == "docs":
             return docs(args.names)
+        if args.command == "cluster":
+            return cluster(stop=args.stop)
     except SetupError as e:
         print(f"build.py: {e}", file=sys.stderr)
         return 2

@@ -99,7 +99,8 @@ def build_parser(with_scene: bool) -> argparse.ArgumentParser:
     p.add_argument("--resolution-percent", type=int, help="override the scene's resolution percentage")
     p.add_argument("--overwrite", action="store_true", help="render frames again even if DIR has them")
     p.add_argument("--merge-only", action="store_true",
-                   help="render nothing: rebuild the stats files from the frames in DIR (after farm chunks)")
+                   help="render nothing: rebuild the stats files from the frames in DIR (after farm chunks); "
+                        "with --frames, refuse unless every one of them is there")
     return p
 
 
@@ -154,7 +155,11 @@ def run(argv: list[str], blender_binary: bool) -> int:
         raise BadInput("--resolution-percent must lie in [1, 1000]")
 
     if args.merge_only:
-        return finish(animation, out, args.jitter_tolerance)
+        # With --frames, every one of them must be in DIR (a farm's chunks); 'all' would need the scene.
+        if args.frames and "all" in args.frames:
+            raise BadInput("--merge-only --frames: give the frames as numbers and ranges A-B, not 'all'")
+        expected = parse_frames(args.frames, 0, -1, None) if args.frames else None
+        return finish(animation, out, args.jitter_tolerance, expected)
 
     frame_mod = importlib.import_module(f"{pkg.__name__}.io.frame")
     try:
@@ -213,9 +218,9 @@ def run(argv: list[str], blender_binary: bool) -> int:
     return finish(animation, out, args.jitter_tolerance)
 
 
-def finish(animation, out: Path, jitter_tolerance) -> int:
+def finish(animation, out: Path, jitter_tolerance, expected_frames=None) -> int:
     try:
-        stats = animation.merge(out, jitter_tolerance)
+        stats = animation.merge(out, jitter_tolerance, expected_frames)
     except animation.OutputError as e:
         raise BadInput(str(e)) from None
     jitter = stats["jitter"]

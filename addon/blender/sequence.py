@@ -3,7 +3,6 @@ render_animation and jitter_check operators share it."""
 
 from __future__ import annotations
 
-import hashlib
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -14,17 +13,6 @@ import bpy
 from ..io import animation
 from ..io.frame import core, shade_frame
 from .extraction import export_scene
-
-
-def _file_digest(path: str) -> str | None:
-    """The saved .blend's content hash: frames rendered from another version of it are not reused."""
-    if not path or not Path(path).is_file():
-        return None
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 @dataclass
@@ -50,10 +38,9 @@ class FrameSequence:
         self.popping = popping and settings.get("local_lighting", True)
         self.overwrite = overwrite
         # What the files in `out` depend on; a frame rendered with other settings is never reused.
-        self.file_settings = {**settings, "reference": reference, "popping": self.popping,
-                              "resolution_percent": scene.render.resolution_percentage,
-                              "scene": Path(bpy.data.filepath).name if bpy.data.filepath else scene.name,
-                              "scene_sha256": _file_digest(bpy.data.filepath)}
+        self.file_settings = animation.file_settings(
+            settings, reference, self.popping, scene.render.resolution_percentage,
+            Path(bpy.data.filepath).name if bpy.data.filepath else scene.name, animation.file_sha256(bpy.data.filepath))
         self._last = {}
         # Files are written on two threads (OpenImageIO releases the GIL) while the next frame renders.
         self._writer = ThreadPoolExecutor(max_workers=2, thread_name_prefix="adaptive-shading-writer")

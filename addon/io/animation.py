@@ -11,6 +11,7 @@ merge into the same bytes as one full run (timings go to stats.csv and timings.j
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import os
@@ -39,6 +40,54 @@ class OutputError(Exception):
 
 def stem(frame: int) -> str:
     return f"{frame:04d}" if frame >= 0 else f"-{-frame:04d}"
+
+
+def frame_ranges(frames) -> str:
+    """Frame numbers as the batch tool's --frames reads them: runs as A-B, joined by commas."""
+    numbers = sorted(set(frames))
+    runs = []
+    for n in numbers:
+        if runs and n == runs[-1][1] + 1:
+            runs[-1][1] = n
+        else:
+            runs.append([n, n])
+    return ",".join(str(a) if a == b else f"{a}-{b}" for a, b in runs)
+
+
+def file_sha256(path) -> str | None:
+    """A saved .blend's content hash: frames rendered from another version of it are not reused."""
+    if not path or not Path(path).is_file():
+        return None
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def file_settings(settings: dict, reference: bool, popping: bool, resolution_percent: int | None, scene_name: str,
+                  scene_sha256: str | None) -> dict:
+    """What a frame's files depend on: a frame stored with other file settings is never reused. The thread
+    count is left out, since it changes no byte of the output."""
+    return {**{k: v for k, v in settings.items() if k != "threads"}, "reference": reference, "popping": popping,
+            "resolution_percent": resolution_percent, "scene": scene_name, "scene_sha256": scene_sha256}
+
+
+def frames_done(out: Path, frames, expected: dict) -> list[int]:
+    """The frames of `frames` that `out` holds whole (record and images), stored with file settings that
+    agree with `expected` on every key it has."""
+    wanted = json_safe(expected)
+    done = []
+    for number in frames:
+        try:
+            stored = json.loads((Path(out) / RECORDS / f"{stem(number)}.json").read_text())["settings"]
+        except (OSError, ValueError, KeyError, TypeError):
+            continue
+        name = stem(number)
+        if all(stored.get(k) == v for k, v in wanted.items()) and all(
+                (Path(out) / f"{name}{suffix}").exists() for suffix in (".png", "_classes.png", ".exr")):
+            done.append(number)
+    return done
 
 
 @dataclass
@@ -199,11 +248,16 @@ def summarise(records: list, jitter_tolerance: float | None) -> tuple[dict, dict
     return summary, jitter
 
 
-def merge(out: Path, jitter_tolerance: float | None = None) -> dict:
-    """Rebuilds stats.json, stats.csv, timings.json, stats.png and flicker_worst.png from the records."""
+def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None) -> dict:
+    """Rebuilds stats.json, stats.csv, timings.json, stats.png and flicker_worst.png from the records. With
+    expected_frames, refuses (and writes nothing) unless every one of them has its record."""
     settings, by_frame, times = load_records(out)
     if settings is None:
         raise OutputError(f"{out} holds no rendered frames")
+    missing = sorted(set(expected_frames or ()) - set(by_frame))
+    if missing:
+        raise OutputError(f"{len(missing)} of the {len(set(expected_frames))} frames are missing from {out}: "
+                          f"{frame_ranges(missing)}; nothing was merged (render them, then merge again)")
     records = [by_frame[n] for n in sorted(by_frame)]
     summary, jitter = summarise(records, jitter_tolerance)
     stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance}, "frames": records, "summary": summary,

@@ -13,9 +13,13 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def digests(python: str, core_dir: Path | None = None) -> tuple[str, dict]:
-    """The core file that python loads (from core_dir first, if given) and its digest per case."""
+def digests(python: str, core_dir: Path | None = None, installed: bool = False) -> tuple[str, dict]:
+    """The core file that python loads and its digest per case: the core in core_dir, or with installed
+    the runtime's own wheel (not a sanitizer build's PYTHONPATH), else whichever this process uses."""
     env = dict(os.environ)
+    if core_dir is not None or installed:
+        for name in ("PYTHONPATH", "LD_PRELOAD"):
+            env.pop(name, None)
     if core_dir is not None:
         env["PYTHONPATH"] = str(core_dir)
     run = subprocess.run([python, "-m", "tests.core.builds_cases"], capture_output=True, text=True, cwd=ROOT, env=env)
@@ -54,7 +58,7 @@ def needed_libraries(shared_object: str) -> list[str]:
 def test_the_manylinux_wheel_renders_the_bytes_of_a_system_compiler_build():
     tag = f"cp{sys.version_info.major}{sys.version_info.minor}"
     gcc_dir = system_compiler_build(ROOT / "build" / f"gcc-{tag}")
-    wheel_core, wheel_digests = digests(sys.executable)
+    wheel_core, wheel_digests = digests(sys.executable, installed=True)
     gcc_core, gcc_digests = digests(sys.executable, gcc_dir)
     assert "site-packages" in wheel_core and gcc_core.startswith(str(gcc_dir))
     # Two different C++ standard libraries: a difference in their algorithms would show here.

@@ -8,6 +8,7 @@ hand. Each block stands between `<!-- BEGIN GENERATED name -->` and `<!-- END GE
     jitter       blend_scenes/jitter_table.py: a jitter check over animated_lights, certified or not
     bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
                  re-measured here: the benchmark wants the machine to itself)
+    farm         bench/farm_results.json, as the last `.venv/bin/python bench/farm.py` wrote it
 
     .venv/bin/python docs/update_readme.py [NAME ...]     (python3 build.py docs runs it)
 """
@@ -35,16 +36,17 @@ def run(script: str, *args: str) -> str:
     return "\n".join(line for line in done.stdout.splitlines() if not BLENDER_LOG.match(line)).strip()
 
 
-def bench() -> str:
+def measured(module: str, results: str, how: str) -> str:
+    """A results file that a measuring script wrote (not re-measured here: timings want the machine to
+    themselves), as that script's readme_markdown renders it."""
+    import importlib
     import json
 
     sys.path.insert(0, str(ROOT))
-    from bench.run import readme_markdown
-
-    results = ROOT / "bench" / "results.json"
-    if not results.is_file():
-        raise SystemExit("update_readme: bench/results.json is missing: run python3 build.py bench first")
-    return readme_markdown(json.loads(results.read_text())).strip()
+    path = ROOT / "bench" / results
+    if not path.is_file():
+        raise SystemExit(f"update_readme: bench/{results} is missing: run {how} first")
+    return importlib.import_module(module).readme_markdown(json.loads(path.read_text())).strip()
 
 
 _figures = []
@@ -64,7 +66,8 @@ GENERATORS = {
     "goals": lambda: run("blend_scenes/goals.py"),
     "certify": lambda: run("blend_scenes/certify_table.py"),
     "jitter": lambda: run("blend_scenes/jitter_table.py"),
-    "bench": bench,
+    "bench": lambda: measured("bench.run", "results.json", "python3 build.py bench"),
+    "farm": lambda: measured("bench.farm", "farm_results.json", ".venv/bin/python bench/farm.py"),
 }
 
 

@@ -1,7 +1,8 @@
 """Farm renders on SLURM: one array job (a task per chunk of frames) and a merge job that depends on it.
 
     .venv/bin/python addon/farm/slurm.py submit SCENE.blend --out DIR --frames A-B --chunk N
-        [--blender PATH | --python PATH] [--partition P] [--time T] [--cpus-per-task C] [--wait]
+        [--blender PATH [--blender-threads N] | --python PATH] [--partition P] [--time T]
+        [--cpus-per-task C] [--wait]
         [any batch.py option]
     .venv/bin/python addon/farm/slurm.py status DIR
 
@@ -65,6 +66,9 @@ def build_parser() -> argparse.ArgumentParser:
     worker = s.add_mutually_exclusive_group()
     worker.add_argument("--blender", help="the Blender binary the tasks run (default: blender on PATH)")
     worker.add_argument("--python", help="a Python with bpy the tasks run instead of Blender")
+    s.add_argument("--blender-threads", type=int, default=1,
+                   help="Blender's own threads (blender -t), default 1: Blender 3.x sums smooth normals in an order "
+                        "that depends on thread timing, so only one thread gives the same bits in every run")
     s.add_argument("--partition", help="the SLURM partition (default: the cluster's default)")
     s.add_argument("--time", help="time limit per task, as sbatch --time reads it")
     s.add_argument("--cpus-per-task", type=int, default=1, help="cores per task (default 1); the render threads")
@@ -113,7 +117,9 @@ def worker_command(args, scene: Path) -> tuple[list[str], bool]:
     if blender is None:
         raise BadInput(f"--blender {args.blender}: no such executable" if args.blender else
                        "no blender on PATH: give --blender PATH or --python PATH")
-    return [blender, "-b", str(scene), "--python", batch, "--"], True
+    if args.blender_threads < 1:
+        raise BadInput("--blender-threads must be at least 1")
+    return [blender, "-t", str(args.blender_threads), "-b", str(scene), "--python", batch, "--"], True
 
 
 def check_batch_options(options: list[str], out: Path, frames: str):
@@ -193,9 +199,11 @@ def write_atomically(path: Path, text: str, mode: int = 0o644) -> None:
 
 
 def exit_record_lines(record: str, code_var: str) -> list[str]:
-    """Shell lines that write DIR/slurm/<record> ({"exit", "restarts", "host"}) whole, then exit."""
-    return [f'printf \'{{"exit": %d, "restarts": %d, "host": "%s"}}\\n\' "${code_var}" "${{SLURM_RESTART_COUNT:-0}}" '
-            f'"$(hostname -s)" > "$FARM/{record}.partial" && mv "$FARM/{record}.partial" "$FARM/{record}"',
+    """Shell lines that write DIR/slurm/<record> ({"exit", "restarts", "host", "started", "ended"}) whole, then
+    exit with the status in code_var (the script sets $started at its top)."""
+    fields = '{"exit": %d, "restarts": %d, "host": "%s", "started": %s, "ended": %s}'
+    return [f'printf \'{fields}\\n\' "${code_var}" "${{SLURM_RESTART_COUNT:-0}}" "$(hostname -s)" "$started" '
+            f'"$(date +%s.%N)" > "$FARM/{record}.partial" && mv "$FARM/{record}.partial" "$FARM/{record}"',
             f'exit "${code_var}"']
 
 
@@ -206,6 +214,7 @@ def chunk_script(farm: Path, command: list[str], chunks: list[str], options: lis
     return "\n".join([
         "#!/bin/bash",
         "# Written by slurm.py submit: array task K renders chunk K of the frames with the batch tool.",
+        "started=$(date +%s.%N)",
         f"FARM={shlex.quote(str(farm))}",
         f"CHUNKS=({quoted})",
         'mkdir -p "$FARM/tasks"',
@@ -222,6 +231,7 @@ def merge_script(farm: Path, command: list[str], frames: str, out: Path, jitter_
     return "\n".join([
         "#!/bin/bash",
         "# Written by slurm.py submit: merges every chunk's frames into DIR/stats.json.",
+        "started=$(date +%s.%N)",
         f"FARM={shlex.quote(str(farm))}",
         " ".join(shlex.quote(c) for c in run),
         "code=$?",
@@ -356,7 +366,7 @@ def status(out_arg: str) -> int:
     failed_frames = {n for k in failed for n in batch.parse_frames(job["chunks"][k], 0, -1, None)} - done
     missing = set(frames) - done - failed_frames
     print(f"{out}: {len(frames)} frames {job['frames']} in {len(job['chunks'])} chunk(s); "
-          f"array job {job['array_job']}, merge job {job['merge_job']}")
+          f"array job {job['array_job'] or 'none (every chunk was already done)'}, merge job {job['merge_job']}")
     for label, group in (("done", done), ("missing", missing), ("failed", failed_frames)):
         print(f"  {label:8s}{len(group):5d}  {animation.frame_ranges(group) or '-'}")
     for k, code in sorted(failed.items()):
@@ -393,6 +403,12 @@ def main(argv=None) -> int:
         print("slurm.py: interrupted; the jobs already submitted keep running (scancel to stop them)",
               file=sys.stderr, flush=True)
         return 130
+    except Exception:  # a bug, not bad input: say so with the traceback
+        import traceback
+
+        traceback.print_exc()
+        print("slurm.py: internal error (the traceback above)", file=sys.stderr, flush=True)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

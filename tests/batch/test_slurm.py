@@ -36,7 +36,9 @@ def animation(tmp_path_factory):
     scene = folder / "held_out.blend"
     made = blender("--python", ROOT / "tests" / "batch" / "held_out_animation.py", "--", scene, home=home)
     assert made.returncode == 0 and scene.is_file(), made.stdout[-2000:] + made.stderr[-2000:]
-    direct = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", folder / "direct", "--frames",
+    # One Blender thread, as slurm.py's tasks run: Blender 3.4's smooth normals vary in their last bits
+    # with its thread timing, the core's output does not.
+    direct = blender("-t", "1", scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", folder / "direct", "--frames",
                      "1-6", *OPTIONS, home=home)
     assert direct.returncode == 0, direct.stdout[-2000:] + direct.stderr[-2000:]
     return scene, home, (folder / "direct" / "stats.json").read_bytes()

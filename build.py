@@ -226,8 +226,11 @@ def build_runtime(rt: Runtime) -> None:
     log(f"building the core for {rt.name} (Python {rt.python_version}, zig c++ for glibc 2.28; the first build "
         "also compiles zig's libc++, about 3 minutes)")
     defines = {"CMAKE_CXX_COMPILER": tools["c++"], "CMAKE_AR": tools["ar"], "CMAKE_RANLIB": tools["ranlib"]}
+    # zig's own cache (its libc++ for glibc 2.28) in the checkout, whatever HOME a caller gives.
+    zig_cache = str(ROOT / "build" / "zig-cache")
     run([rt.python, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-build-isolation", "--no-deps",
-         *[f"--config-settings=cmake.define.{k}={v}" for k, v in defines.items()], "-w", unrepaired, NATIVE])
+         *[f"--config-settings=cmake.define.{k}={v}" for k, v in defines.items()], "-w", unrepaired, NATIVE],
+        env=dict(os.environ, ZIG_GLOBAL_CACHE_DIR=zig_cache, ZIG_LOCAL_CACHE_DIR=zig_cache))
     # auditwheel checks every symbol version against the tag and retags the wheel; it refuses if any is newer.
     tool_path = f"{RUNTIMES[0].venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}"  # its pinned patchelf
     run([RUNTIMES[0].python, "-m", "auditwheel", "repair", "--plat", MANYLINUX_TAG, "--only-plat",

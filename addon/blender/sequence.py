@@ -42,6 +42,7 @@ class FrameSequence:
             settings, reference, self.popping, scene.render.resolution_percentage,
             Path(bpy.data.filepath).name if bpy.data.filepath else scene.name, animation.file_sha256(bpy.data.filepath))
         self._last = {}
+        self._geometry = core().GeometryCache()  # static meshes set up once for the whole sequence
         # Files are written on two threads (OpenImageIO releases the GIL) while the next frame renders.
         self._writer = ThreadPoolExecutor(max_workers=2, thread_name_prefix="adaptive-shading-writer")
         self._pending = []
@@ -63,10 +64,10 @@ class FrameSequence:
     def _render(self, number):
         self.scene.frame_set(number)
         scene_dict, report = export_scene(bpy.context.evaluated_depsgraph_get())
-        frame = shade_frame(scene_dict, self.settings, reference=self.reference)
+        frame = shade_frame(scene_dict, self.settings, reference=self.reference, geometry=self._geometry)
         unculled = None
         if self.popping:
-            unculled = core().render(scene_dict, {**self.settings, "local_lighting": False})["image"]
+            unculled = core().render(scene_dict, {**self.settings, "local_lighting": False}, self._geometry)["image"]
         return frame, animation.pair_images(frame, unculled), report
 
     def _previous(self, number):

@@ -58,11 +58,12 @@ def core():
     return adaptive_shading
 
 
-def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None) -> Frame:
-    """`progress(fraction, label)` is called between stages; it may raise Cancelled."""
+def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None, geometry=None) -> Frame:
+    """`progress(fraction, label)` is called between stages; it may raise Cancelled. `geometry`: a
+    core.GeometryCache kept across the frames of a sequence (the same bytes, less setup)."""
     step = progress or (lambda fraction, label: None)
     step(0.0, "shading")
-    frame = Frame(core().render(scene, settings))
+    frame = Frame(core().render(scene, settings, geometry))
     if reference:
         step(0.5, "per-pixel Phong reference")
         add_reference(frame, scene, settings)

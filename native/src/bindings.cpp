@@ -315,6 +315,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["adaptive_light_samples"] = st.adaptive_light_samples;
     d["outside_evaluations"] = st.outside_evaluations;
     d["border_evaluations"] = st.border_evaluations;
+    d["surface_topology_reused"] = st.surface_topology_reused;
     d["certify"] = settings.certify;
     d["certify_splits"] = st.certify_splits;
     py::dict culled;
@@ -391,7 +392,7 @@ py::dict simulate_pipe(const py::list& samples, int latency, int interval, int p
     return d;
 }
 
-py::dict render(const py::object& scene, const py::object& settings) {
+py::dict render(const py::object& scene, const py::object& settings, adaptive::GeometryCache* cache) {
     SceneArrays keep;
     adaptive::RenderResult result;
     adaptive::Settings s;
@@ -399,7 +400,7 @@ py::dict render(const py::object& scene, const py::object& settings) {
         s = read_settings(settings);
         const adaptive::SceneDesc desc = read_scene(scene, keep);
         py::gil_scoped_release release;
-        result = adaptive::render(desc, s);
+        result = adaptive::render(desc, s, cache);
     } catch (const InputError& e) {
         throw py::value_error(e.what());
     }
@@ -416,9 +417,15 @@ py::dict render(const py::object& scene, const py::object& settings) {
 
 PYBIND11_MODULE(adaptive_shading, m) {
     m.doc() = "Adaptive Sample Shading: per-pixel Phong, adaptive 1D and 2D shading of triangle scenes.";
-    m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(),
+    py::class_<adaptive::GeometryCache>(m, "GeometryCache",
+                                        "What frames with unchanged geometry share: pass one to render() for "
+                                        "every frame of an animation, and surface spans skip rebuilding their "
+                                        "topology while the triangle positions stay the same, byte for byte.")
+        .def(py::init<>());
+    m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(), py::arg("cache") = py::none(),
           "Renders one frame. scene and settings are plain dicts (see SPEC section 7); returns a dict with "
-          "'image', 'sample_class', 'triangle_id' and 'stats'. Bad input raises ValueError naming the field.");
+          "'image', 'sample_class', 'triangle_id' and 'stats'. cache: an optional GeometryCache kept between "
+          "frames (the output is the same with or without it). Bad input raises ValueError naming the field.");
     m.def("simulate_pipe", &simulate_pipe, py::arg("samples"), py::arg("latency") = 36, py::arg("interval") = 4,
           py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
           "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "

@@ -189,12 +189,13 @@ RenderStats shade_under_budget(FramePass& pass, double target) {
 
 }  // namespace
 
-RenderResult render(const SceneDesc& desc, const Settings& settings) {
+RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCache* geometry) {
     const auto frame_start = Clock::now();
     validate(settings);
     const int threads = resolve_thread_count(settings.threads);
 
-    const Scene scene = setup_scene(desc, settings.span == Span::surface, threads);
+    bool topology_reused = false;
+    const Scene scene = setup_scene(desc, settings.span == Span::surface, threads, geometry, &topology_reused);
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
@@ -252,6 +253,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings) {
     stats.guard_distance = ctx.guard_distance;
     for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
     stats.time_ms.setup = setup_ms;
+    stats.surface_topology_reused = topology_reused;
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;

@@ -47,6 +47,7 @@ struct RenderStats {
     // Under a budget: the passes the search took and whether the cost ratio landed within 2 %.
     int budget_passes = 0;
     bool budget_met = false;
+    bool surface_topology_reused = false;  // surface spans took their topology from the cache
     StageTimes time_ms;
     // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D), when
     // the settings ask for it.
@@ -65,7 +66,8 @@ struct RenderResult {
     RenderStats stats;
 };
 
-// Throws InputError for any bad scene field or setting.
-RenderResult render(const SceneDesc& scene, const Settings& settings);
+// Throws InputError for any bad scene field or setting. With a cache, surface spans reuse the
+// topology of the previous frame's positions when they have not changed.
+RenderResult render(const SceneDesc& scene, const Settings& settings, GeometryCache* geometry = nullptr);
 
 }  // namespace adaptive

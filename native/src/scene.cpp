@@ -197,7 +197,8 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
 
 }  // namespace
 
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads) {
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, GeometryCache* cache,
+                  bool* topology_reused) {
     validate(desc);
     Scene scene;
     scene.camera = setup_camera(desc.camera);
@@ -259,7 +260,15 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads) {
         setup_barycentric_planes(tri, scene.camera);
       }
     });
-    if (surface_adjacency) build_smooth_adjacency(scene);
+    bool reused = false;
+    if (surface_adjacency) {
+        if (cache != nullptr) {
+            build_smooth_adjacency(scene, *cache->topology(desc, scene, reused));
+        } else {
+            build_smooth_adjacency(scene, build_surface_topology(scene));
+        }
+    }
+    if (topology_reused != nullptr) *topology_reused = reused;
     return scene;
 }
 

@@ -6,6 +6,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <stdexcept>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -148,14 +150,40 @@ struct Scene {
     bool share_smooth_corner(std::int32_t a, std::int32_t b) const;
 };
 
+// Which triangle edges share their corner positions: the part of the smooth adjacency that
+// depends on the positions alone, so that frames whose geometry has not moved reuse it.
+struct SurfaceTopology {
+    static constexpr std::int32_t unshared = -1, shared_by_many = -2;
+    // Per edge 3 * triangle + e: the code (triangle << 2 | edge) of the one other edge with the same
+    // two corner positions, shared_by_many (more than one, or a degenerate edge), or unshared.
+    std::vector<std::int32_t> partner;
+};
+
+// Expected linear time (hash tables of corners and edges).
+SurfaceTopology build_surface_topology(const Scene& scene);
+
+// The surface topology of the last frame's corner positions, kept between frames by the caller
+// (the core holds no state of its own). Safe to share between threads.
+class GeometryCache {
+public:
+    // The topology of desc's positions: the kept one when they equal the last call's byte for byte.
+    std::shared_ptr<const SurfaceTopology> topology(const SceneDesc& desc, const Scene& scene, bool& reused);
+
+private:
+    std::mutex mutex_;
+    std::vector<float> positions_;
+    std::shared_ptr<const SurfaceTopology> topology_;
+};
+
 // Validates `desc` and builds the per-frame arrays; with `surface_adjacency`, also the smooth
-// adjacency of surface spans.
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads);
+// adjacency of surface spans, its topology taken from `cache` where it holds these positions.
+// `topology_reused` says whether it did.
+Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, GeometryCache* cache = nullptr,
+                  bool* topology_reused = nullptr);
 
 // Fills scene.smooth_neighbours: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same
 // material, carry equal corner normals at both shared corners, and the edge is no silhouette.
-// Expected linear time (a hash table of edges).
-void build_smooth_adjacency(Scene& scene);
+void build_smooth_adjacency(Scene& scene, const SurfaceTopology& topology);
 
 }  // namespace adaptive

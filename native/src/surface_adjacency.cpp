@@ -159,10 +159,11 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
     return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
 }
 
-void build_smooth_adjacency(Scene& scene) {
+SurfaceTopology build_surface_topology(const Scene& scene) {
     const std::size_t n = scene.triangles.size();
-    scene.smooth_neighbours.assign(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
-    if (n == 0) return;
+    SurfaceTopology topology;
+    topology.partner.assign(3 * n, SurfaceTopology::unshared);
+    if (n == 0) return topology;
     const std::vector<std::uint32_t> vertex = weld_corners(scene);
     std::vector<EdgeEntry> edges(3 * n);
     for (std::size_t t = 0; t < n; ++t)
@@ -173,7 +174,6 @@ void build_smooth_adjacency(Scene& scene) {
         }
     group_by_hash(edges, [](const EdgeEntry& e) { return e.hash; });
     // An edge two triangles share, and no third: exactly two entries with its key.
-    std::vector<std::int32_t> partner(3 * n, -1);
     for (std::size_t i = 0; i < edges.size();) {
         std::size_t j = i + 1;
         while (j < edges.size() && edges[j].hash == edges[i].hash) ++j;
@@ -183,18 +183,42 @@ void build_smooth_adjacency(Scene& scene) {
                 if (b != a && edges[b].key == edges[a].key) ++same, other = b;
             const bool degenerate = (edges[a].key >> 32) == (edges[a].key & 0xffffffffu);
             const std::int32_t code = edges[a].code;
-            // Shared, but not (yet) known smooth: a crease until join_if_smooth says otherwise.
-            if (same > 0) scene.smooth_neighbours[std::size_t(code >> 2)][code & 3] = Scene::crease_edge;
-            if (same == 1 && !degenerate) partner[3 * std::size_t(code >> 2) + (code & 3)] = edges[other].code;
+            if (same > 0)
+                topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
+                    same == 1 && !degenerate ? edges[other].code : SurfaceTopology::shared_by_many;
         }
         i = j;
     }
-    // In triangle order, so that neighbours (usually close in memory) are read together.
+    return topology;
+}
+
+void build_smooth_adjacency(Scene& scene, const SurfaceTopology& topology) {
+    const std::size_t n = scene.triangles.size();
+    scene.smooth_neighbours.assign(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
+    // A shared edge is a crease until join_if_smooth says otherwise. In triangle order, so that
+    // neighbours (usually close in memory) are read together.
+    for (std::size_t t = 0; t < n; ++t)
+        for (int e = 0; e < 3; ++e)
+            if (topology.partner[3 * t + std::size_t(e)] != SurfaceTopology::unshared)
+                scene.smooth_neighbours[t][std::size_t(e)] = Scene::crease_edge;
     for (std::size_t t = 0; t < n; ++t)
         for (int e = 0; e < 3; ++e) {
-            const std::int32_t other = partner[3 * t + e];
+            const std::int32_t other = topology.partner[3 * t + std::size_t(e)];
             if (other >= 0 && std::size_t(other >> 2) > t) join_if_smooth(scene, std::int32_t(t << 2 | std::size_t(e)), other);
         }
+}
+
+std::shared_ptr<const SurfaceTopology> GeometryCache::topology(const SceneDesc& desc, const Scene& scene,
+                                                              bool& reused) {
+    const std::size_t floats = 9 * desc.triangle_count;
+    std::lock_guard<std::mutex> lock(mutex_);
+    reused = topology_ && positions_.size() == floats &&
+             (floats == 0 || std::memcmp(positions_.data(), desc.triangles, floats * sizeof(float)) == 0);
+    if (!reused) {
+        topology_ = std::make_shared<const SurfaceTopology>(build_surface_topology(scene));
+        positions_.assign(desc.triangles, desc.triangles + floats);
+    }
+    return topology_;
 }
 
 }  // namespace adaptive

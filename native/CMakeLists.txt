@@ -32,10 +32,16 @@ add_library(adaptive_core STATIC
   src/hardware_model.cpp
 )
 target_include_directories(adaptive_core PUBLIC src)
+# Hidden symbols: calls between the core's own functions bind directly (no PLT) and can inline;
+# only the module's init function is exported.
+set_target_properties(adaptive_core PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)
 target_link_libraries(adaptive_core PUBLIC Threads::Threads)
 # No contraction into FMA and no fast-math: the same lighting code gives the same bits in every
 # mode, thread count and build, which the tests rely on. Baseline x86-64: wheels run anywhere.
 target_compile_options(adaptive_core PUBLIC -ffp-contract=off -fno-fast-math -Wall -Wextra)
+# No floating-point traps are ever enabled, so comparisons may run unconditionally: that lets the
+# depth test become vector code. Values are unchanged (IEEE operations, nothing reassociated).
+set_source_files_properties(src/visibility.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 if(ADAPTIVE_SANITIZE)
   target_compile_options(adaptive_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(adaptive_core PUBLIC -fsanitize=address,undefined)

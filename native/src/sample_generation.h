@@ -2,6 +2,8 @@
 // samples by binary subdivision.
 #pragma once
 
+#include <emmintrin.h>
+
 #include <cstdint>
 #include <vector>
 
@@ -24,19 +26,41 @@ struct Run {
 
 // Splits a row of visible-triangle ids into runs; `continues(a, b)` says whether a run may go
 // on from triangle a into the pixel of triangle b (always false for a != b with span=triangle).
+// The first x in [from, width) with ids[x] >= 0 (a covered pixel), or width. Four ids at a time
+// (SSE2, which every x86-64 CPU has): background is skipped by its sign bits.
+inline int next_covered(const std::int32_t* ids, int from, int width) {
+    int x = from;
+    for (; x + 4 <= width; x += 4) {
+        const int background = _mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(ids + x))));
+        if (background != 0xF) return x + __builtin_ctz(~background & 0xF);
+    }
+    while (x < width && ids[x] < 0) ++x;
+    return x;
+}
+
+// The first x in (from, width) whose id differs from ids[from], or width.
+inline int end_of_triangle(const std::int32_t* ids, int from, int width) {
+    const __m128i id = _mm_set1_epi32(ids[from]);
+    int x = from + 1;
+    for (; x + 4 <= width; x += 4) {
+        const int same = _mm_movemask_ps(_mm_castsi128_ps(
+            _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(ids + x)), id)));
+        if (same != 0xF) return x + __builtin_ctz(~same & 0xF);
+    }
+    while (x < width && ids[x] == ids[from]) ++x;
+    return x;
+}
+
 template <typename Continues>
 void find_runs(const std::int32_t* ids, int width, Continues&& continues, std::vector<Run>& runs) {
     runs.clear();
-    int x = 0;
-    while (x < width) {
-        if (ids[x] < 0) {
-            ++x;
-            continue;
-        }
+    for (int x = next_covered(ids, 0, width); x < width; x = next_covered(ids, x, width)) {
         const int first = x;
-        while (x + 1 < width && ids[x + 1] >= 0 && (ids[x + 1] == ids[x] || continues(ids[x], ids[x + 1]))) ++x;
-        runs.push_back({first, x});
-        ++x;
+        int last = end_of_triangle(ids, x, width) - 1;
+        while (last + 1 < width && ids[last + 1] >= 0 && continues(ids[last], ids[last + 1]))
+            last = end_of_triangle(ids, last + 1, width) - 1;
+        runs.push_back({first, last});
+        x = last + 1;
     }
 }
 

@@ -74,9 +74,15 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     float* image_row = out.image + std::size_t(row) * width * 3;
     std::uint8_t* class_row = out.classes + std::size_t(row) * width;
 
-    std::fill(image_row, image_row + 3 * std::size_t(width), 0.f);
     std::fill(class_row, class_row + width, std::uint8_t(class_background));
     find_runs(ids, width, [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
+    // The image row is written once: background here, the runs when they are interpolated.
+    int background_from = 0;
+    for (const Run& run : ws.runs) {
+        std::fill(image_row + 3 * std::size_t(background_from), image_row + 3 * std::size_t(run.first), 0.f);
+        background_from = run.last + 1;
+    }
+    std::fill(image_row + 3 * std::size_t(background_from), image_row + 3 * std::size_t(width), 0.f);
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
     Vec3* values = ws.values.data();

@@ -102,6 +102,21 @@ void TileShader::find_spans(const Tile& tile) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int D = ws.size;
+    // A tile that shows one triangle everywhere is one span: no union-find needed.
+    const std::int32_t first_id = vis.id_at(tile.x0, tile.y0);
+    bool uniform = first_id >= 0;
+    for (int ly = 0; ly < tile.th && uniform; ++ly) {
+        const std::int32_t* ids = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
+        uniform = end_of_triangle(ids, 0, tile.tw) == tile.tw && ids[0] == first_id;
+    }
+    if (uniform) {
+        ws.region_count = 1;
+        ws.region_start.assign({0, tile.tw * tile.th});
+        ws.region_pixels.resize(std::size_t(tile.tw) * tile.th);
+        for (int ly = 0, k = 0; ly < tile.th; ++ly)
+            for (int lx = 0; lx < tile.tw; ++lx) ws.region[ly * D + lx] = 0, ws.region_pixels[k++] = ly * D + lx;
+        return;
+    }
     for (int ly = 0; ly < tile.th; ++ly)
         for (int lx = 0; lx < tile.tw; ++lx) {
             const int i = ly * D + lx;
@@ -452,7 +467,11 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
         std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);
         std::fill(out.classes + row, out.classes + row + tile.tw, std::uint8_t(class_background));
     }
-    find_spans(tile);
+    bool covered = false;  // an all-background tile is done once it is cleared
+    for (int ly = 0; ly < tile.th && !covered; ++ly)
+        covered = next_covered(ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0, 0, tile.tw) < tile.tw;
+    if (covered) find_spans(tile);
+    else scratch_->region_count = 0;
     for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
     const auto sampled = Clock::now();
     write_tile(tile, tally, out);

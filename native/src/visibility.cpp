@@ -135,47 +135,84 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
 inline std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 inline std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); }
 
+// floor(n / d) for d > 0 while n grows by a constant step each row: one division to start, then
+// exact integer stepping (quotient and remainder) instead of a division per row.
+struct SteppedFloor {
+    std::int64_t quotient = 0, remainder = 0, divisor = 1, step_quotient = 0, step_remainder = 0;
+    SteppedFloor(std::int64_t n, std::int64_t d, std::int64_t step) : divisor(d) {
+        quotient = floor_div(n, d), remainder = n - quotient * d;
+        step_quotient = floor_div(step, d), step_remainder = step - step_quotient * d;
+    }
+    void next() {
+        quotient += step_quotient, remainder += step_remainder;
+        if (remainder >= divisor) remainder -= divisor, ++quotient;
+    }
+};
+
+// Depth-tests pixels [first, last] of one row against triangle `id`: the same depth expression for
+// every pixel, and the test without branches, so that the compiler makes vector code of it (one
+// clone per instruction set, the same bits from each).
+__attribute__((target_clones("avx2", "default")))
+void merge_row(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
+               std::int32_t* ids, float* depths) {
+    const double ny = dn[1] * py, dy = dd[1] * py;
+    for (int col = first; col <= last; ++col) {
+        const double px = col + 0.5;
+        const double den = dd[0] * px + dy + dd[2];
+        const double num = dn[0] * px + ny + dn[2];
+        // Dividing by 1 where the plane is edge-on (den == 0, depth 0) keeps the loop free of branches.
+        const double quotient = num / (den != 0.0 ? den : 1.0);
+        const float depth = den != 0.0 ? float(quotient) : 0.f;
+        const std::int32_t current = ids[col];
+        const float nearest = depths[col];
+        const bool take = (current < 0) | (depth < nearest) | ((depth == nearest) & (id < current));
+        ids[col] = take ? id : current;
+        depths[col] = take ? depth : nearest;
+    }
+}
+
 void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis) {
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
-    std::int64_t step_x[3], step_y[3], bias[3], e_origin[3];
+    if (r0 > r1) return;
+    const std::int64_t columns = st.column_max - st.column_min;
     const std::int64_t px0 = st.column_min * subpixel_one + subpixel_one / 2;
     const std::int64_t py0 = r0 * subpixel_one + subpixel_one / 2;
+    // Per edge, the columns where e(x) = e + x * step_x passes (e >= bias) are x >= ceil((bias - e) /
+    // step_x) = -floor((e - bias) / step_x) for step_x > 0, x <= floor((e - bias) / -step_x) for
+    // step_x < 0, and all or none for 0; e grows by step_y a row.
+    SteppedFloor lower[3] = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}}, upper[3] = {{0, 1, 0}, {0, 1, 0}, {0, 1, 0}};
+    std::int64_t flat_e[3] = {}, flat_step[3] = {}, flat_bias[3] = {};
+    int lower_count = 0, upper_count = 0, flat_count = 0;
     for (int k = 0; k < 3; ++k) {
         // Edge k runs from corner k+1 to corner k+2, opposite corner k.
         const int a = (k + 1) % 3, b = (k + 2) % 3;
         const std::int64_t dx = st.x[b] - st.x[a], dy = st.y[b] - st.y[a];
-        step_x[k] = -dy * subpixel_one;
-        step_y[k] = dx * subpixel_one;
-        bias[k] = is_top_left(dx, dy) ? 0 : 1;
-        e_origin[k] = edge_function(st.x[a], st.y[a], st.x[b], st.y[b], px0, py0);
+        const std::int64_t step_x = -dy * subpixel_one, step_y = dx * subpixel_one;
+        const std::int64_t bias = is_top_left(dx, dy) ? 0 : 1;
+        const std::int64_t e = edge_function(st.x[a], st.y[a], st.x[b], st.y[b], px0, py0);
+        if (step_x > 0) {
+            lower[lower_count++] = SteppedFloor(e - bias, step_x, step_y);
+        } else if (step_x < 0) {
+            upper[upper_count++] = SteppedFloor(e - bias, -step_x, step_y);
+        } else {
+            flat_e[flat_count] = e, flat_step[flat_count] = step_y, flat_bias[flat_count] = bias, ++flat_count;
+        }
     }
     const int width = vis.width;
     const double* dn = tri.depth_numerator;
     const double* dd = tri.depth_denominator;
     for (int row = r0; row <= r1; ++row) {
-        // The columns where every edge function passes, solved exactly from e(x) = e + x * step_x.
-        std::int64_t lo = 0, hi = st.column_max - st.column_min;
-        for (int k = 0; k < 3 && lo <= hi; ++k) {
-            const std::int64_t e = e_origin[k] + (row - r0) * step_y[k];
-            if (step_x[k] > 0) lo = std::max(lo, ceil_div(bias[k] - e, step_x[k]));
-            else if (step_x[k] < 0) hi = std::min(hi, floor_div(e - bias[k], -step_x[k]));
-            else if (e < bias[k]) hi = -1;
-        }
+        std::int64_t lo = 0, hi = columns;
+        for (int i = 0; i < lower_count; ++i) lo = std::max(lo, -lower[i].quotient);
+        for (int i = 0; i < upper_count; ++i) hi = std::min(hi, upper[i].quotient);
+        for (int i = 0; i < flat_count; ++i)
+            if (flat_e[i] + (row - r0) * flat_step[i] < flat_bias[i]) hi = -1;
+        for (int i = 0; i < lower_count; ++i) lower[i].next();
+        for (int i = 0; i < upper_count; ++i) upper[i].next();
         if (lo > hi) continue;
-        std::int32_t* ids = vis.triangle_id.data() + std::size_t(row) * width;
-        float* depths = vis.depth.data() + std::size_t(row) * width;
-        const double py = row + 0.5;
-        for (int col = st.column_min + int(lo); col <= st.column_min + int(hi); ++col) {
-            const double px = col + 0.5;
-            const double den = dd[0] * px + dd[1] * py + dd[2];
-            const float depth = float(den != 0.0 ? (dn[0] * px + dn[1] * py + dn[2]) / den : 0.0);
-            const std::int32_t current = ids[col];
-            if (current < 0 || depth < depths[col] || (depth == depths[col] && st.triangle < current)) {
-                ids[col] = st.triangle;
-                depths[col] = depth;
-            }
-        }
+        merge_row(dn, dd, row + 0.5, st.column_min + int(lo), st.column_min + int(hi), st.triangle,
+                  vis.triangle_id.data() + std::size_t(row) * width, vis.depth.data() + std::size_t(row) * width);
     }
 }
 
@@ -228,8 +265,11 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
         for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
             rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis);
         std::uint8_t* mine = shown[worker].data();
-        for (std::size_t p = first; p < last; ++p)
-            if (vis.triangle_id[p] >= 0) mine[vis.triangle_id[p]] = 1;
+        const std::int32_t* ids = vis.triangle_id.data();
+        for (std::size_t p = first; p < last; ++p) {
+            const std::int32_t id = ids[p];
+            if (id >= 0) mine[id] = 1;
+        }
     });
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
         bool any = false;

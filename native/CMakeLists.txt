@@ -17,6 +17,7 @@ find_package(Threads REQUIRED)
 # The pipeline stages of the paper's Fig. 5; bindings.cpp is the only Python-facing file.
 add_library(adaptive_core STATIC
   src/vector_math.cpp
+  src/cpu_features.cpp
   src/scene.cpp
   src/surface_adjacency.cpp
   src/settings.cpp

@@ -244,7 +244,7 @@ adaptive::Settings read_settings(const py::handle& obj) {
     const py::dict d = as_dict(obj, "settings");
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
                             "local_lighting", "cull_tolerance", "threads", "highlight_guard", "certify", "budget",
-                            "hardware"},
+                            "hardware", "instruction_set"},
                         "settings");
     auto integer = [&](const char* key) { return read_int(d, key, "settings"); };
     if (has(d, "mode")) s.mode = adaptive::parse_mode(read_string(d["mode"], "settings.mode"));
@@ -259,6 +259,8 @@ adaptive::Settings read_settings(const py::handle& obj) {
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
     if (has(d, "certify")) s.certify = read_bool(d["certify"], "settings.certify");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
+    if (has(d, "instruction_set"))
+        s.instruction_set = adaptive::parse_instruction_set(read_string(d["instruction_set"], "settings.instruction_set"));
     if (has(d, "hardware")) s.pipe = read_pipe_parameters(d["hardware"], "settings.hardware"), s.hardware_model = true;
     return s;
 }
@@ -316,6 +318,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["outside_evaluations"] = st.outside_evaluations;
     d["border_evaluations"] = st.border_evaluations;
     d["surface_topology_reused"] = st.surface_topology_reused;
+    d["instruction_set"] = adaptive::name_of(st.instruction_set);
     d["certify"] = settings.certify;
     d["certify_splits"] = st.certify_splits;
     py::dict culled;

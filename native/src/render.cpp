@@ -200,7 +200,9 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
-    VisibilityBuffer vis = resolve_visibility(scene, threads);
+    const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
+                                                                                     : settings.instruction_set;
+    VisibilityBuffer vis = resolve_visibility(scene, threads, isa);
     const double visibility_ms = ms_since(stage);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
@@ -254,6 +256,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
     stats.time_ms.setup = setup_ms;
     stats.surface_topology_reused = topology_reused;
+    stats.instruction_set = isa;
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;

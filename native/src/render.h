@@ -48,6 +48,7 @@ struct RenderStats {
     int budget_passes = 0;
     bool budget_met = false;
     bool surface_topology_reused = false;  // surface spans took their topology from the cache
+    InstructionSet instruction_set = InstructionSet::baseline;  // what the vector code ran with
     StageTimes time_ms;
     // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D), when
     // the settings ask for it.

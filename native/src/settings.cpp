@@ -44,6 +44,8 @@ void validate(const Settings& s) {
         throw InputError("settings.max_subdivisions", "must lie in [0, 30], or be None for log2(sample_distance)");
     if (!std::isfinite(s.cull_tolerance) || s.cull_tolerance < 0.f || s.cull_tolerance >= 1.f)
         throw InputError("settings.cull_tolerance", "must lie in [0, 1)");
+    if (!supports(s.instruction_set))
+        throw InputError("settings.instruction_set", std::string(name_of(s.instruction_set)) + " is not supported by this CPU");
     if (s.threads < 0 || s.threads > 1024) throw InputError("settings.threads", "must lie in [0, 1024] (0: all cores)");
     if (s.budget && !(std::isfinite(*s.budget) && *s.budget >= 1.0))
         throw InputError("settings.budget", "must be a finite cost ratio of at least 1, or None");

@@ -4,6 +4,7 @@
 #include <optional>
 #include <string>
 
+#include "cpu_features.h"
 #include "hardware_model.h"
 
 namespace adaptive {
@@ -27,6 +28,9 @@ struct Settings {
     std::optional<double> budget;  // target cost_ratio
     bool hardware_model = false;   // SPEC 10: run the model only when asked (settings["hardware"])
     PipeParameters pipe;           // its parameters
+    // The vector code's instruction set: auto picks the widest this CPU has. Every one gives the
+    // same bytes; a set the CPU lacks is refused.
+    InstructionSet instruction_set = InstructionSet::automatic;
 };
 
 // The names callers use, both ways.

@@ -150,11 +150,10 @@ struct SteppedFloor {
 };
 
 // Depth-tests pixels [first, last] of one row against triangle `id`: the same depth expression for
-// every pixel, and the test without branches, so that the compiler makes vector code of it (one
-// clone per instruction set, the same bits from each).
-__attribute__((target_clones("avx2", "default")))
-void merge_row(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
-               std::int32_t* ids, float* depths) {
+// every pixel, and the test without branches, so that the compiler makes vector code of it. Compiled
+// once per instruction set (below); each gives the same bits.
+__attribute__((always_inline)) inline void merge_row(const double* dn, const double* dd, double py, int first,
+                                                     int last, std::int32_t id, std::int32_t* ids, float* depths) {
     const double ny = dn[1] * py, dy = dd[1] * py;
     for (int col = first; col <= last; ++col) {
         const double px = col + 0.5;
@@ -171,7 +170,20 @@ void merge_row(const double* dn, const double* dd, double py, int first, int las
     }
 }
 
-void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis) {
+using MergeRow = void (*)(const double*, const double*, double, int, int, std::int32_t, std::int32_t*, float*);
+
+void merge_row_baseline(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
+                        std::int32_t* ids, float* depths) {
+    merge_row(dn, dd, py, first, last, id, ids, depths);
+}
+
+__attribute__((target("avx2"))) void merge_row_avx2(const double* dn, const double* dd, double py, int first,
+                                                    int last, std::int32_t id, std::int32_t* ids, float* depths) {
+    merge_row(dn, dd, py, first, last, id, ids, depths);
+}
+
+void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis,
+               MergeRow merge) {
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
@@ -211,14 +223,15 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
         for (int i = 0; i < lower_count; ++i) lower[i].next();
         for (int i = 0; i < upper_count; ++i) upper[i].next();
         if (lo > hi) continue;
-        merge_row(dn, dd, row + 0.5, st.column_min + int(lo), st.column_min + int(hi), st.triangle,
+        merge(dn, dd, row + 0.5, st.column_min + int(lo), st.column_min + int(hi), st.triangle,
                   vis.triangle_id.data() + std::size_t(row) * width, vis.depth.data() + std::size_t(row) * width);
     }
 }
 
 }  // namespace
 
-VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
+VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa) {
+    const MergeRow merge = isa == InstructionSet::avx2 ? merge_row_avx2 : merge_row_baseline;
     VisibilityBuffer vis;
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;
@@ -263,7 +276,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads) {
         std::fill(vis.triangle_id.data() + first, vis.triangle_id.data() + last, -1);
         std::fill(vis.depth.data() + first, vis.depth.data() + last, std::numeric_limits<float>::infinity());
         for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
-            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis);
+            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis, merge);
         std::uint8_t* mine = shown[worker].data();
         const std::int32_t* ids = vis.triangle_id.data();
         for (std::size_t p = first; p < last; ++p) {

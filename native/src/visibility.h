@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "buffer.h"
+#include "cpu_features.h"
 #include "scene.h"
 
 namespace adaptive {
@@ -22,7 +23,8 @@ struct VisibilityBuffer {
 // Clips every triangle against the near plane (and a guard band far outside the image),
 // rasterises it with the top-left fill rule in exact fixed point, and keeps per pixel the
 // smallest depth, ties going to the lower triangle index.
-VisibilityBuffer resolve_visibility(const Scene& scene, int threads);
+// Its vector code runs with `isa` (baseline or avx2; the same bytes either way).
+VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa);
 
 // Perspective-correct barycentrics of the pixel centre (column + 0.5, row + 0.5).
 inline void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]) {

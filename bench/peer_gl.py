@@ -128,7 +128,7 @@ class GLPeer:
         self.program["orthographic"].value = int(np.array_equal(np.asarray(cam["projection"])[3], [0, 0, 0, 1]))
         self.program["global_ambient"].value = tuple(scene.get("ambient", (0.2, 0.2, 0.2)))
         self._set_materials(scene["materials"])
-        self._set_lights(scene.get("lights", []))
+        self.set_lights(scene.get("lights", []))
 
     def _array(self, name, values):
         self.program[name].value = values if len(values) > 1 else values[0]
@@ -142,7 +142,8 @@ class GLPeer:
             self.program[f"mat_{key}"].value = [tuple(m.get(key, default)) for m in padded]
         self.program["mat_shininess"].value = [float(m.get("shininess", 0.0)) for m in padded]
 
-    def _set_lights(self, lights):
+    def set_lights(self, lights):
+        """Replaces the lights of the loaded scene (the no-light frame takes [])."""
         if len(lights) > MAX_LIGHTS:
             raise ValueError(f"the peer takes at most {MAX_LIGHTS} lights")
         rows = []

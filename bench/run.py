@@ -1,12 +1,14 @@
 """`python3 build.py bench`: the benchmark suite. Writes bench/results.json, bench/results.md and
 bench/results.png.
 
-For every scene and resolution it times, in one run and alternating (so that machine noise hits every
-variant alike), per-pixel Phong, adaptive 1D and 2D with triangle and surface spans, the no-lighting
-floor (the same frame with no lights: setup, visibility and output only) and the peer (the same
-per-pixel Phong as a GLSL shader on Mesa's llvmpipe), with min, median and max over repeats. Then
-it times the export of a 1M-triangle Blender mesh and a 250-frame 720p batch run, and checks the
-goals as ratios within the run.
+For every scene at 1080p (and sphere_8 at 4K) it times, in one run and alternating (so that machine
+noise hits every variant alike): per-pixel Phong with and without local lighting, adaptive 1D and 2D
+with triangle and surface spans, 1D with certify, the no-light floors (1D and 2D: the same frame with
+no lights, so setup, visibility, sampling and output only), the peer (the same per-pixel Phong as a
+GLSL shader on Mesa's llvmpipe) with and without lights, and numpy filling arrays of the frame's output
+bytes; min, median and max over repeats. Then the setup of an animation's later frames against its
+first while the geometry stands still (GeometryCache), the export of a 1M-triangle Blender mesh and a
+250-frame 720p batch run. Every goal is a ratio within this run, reported per variant.
 """
 
 from __future__ import annotations
@@ -31,18 +33,29 @@ import adaptive_shading  # noqa: E402
 
 from bench import scenes  # noqa: E402
 
+SURFACE_1D = {"mode": "adaptive_1d", "span": "surface"}
 VARIANTS = {
     "phong": {"mode": "phong"},
+    "phong_no_local": {"mode": "phong", "local_lighting": False},
     "1d_triangle": {"mode": "adaptive_1d", "span": "triangle"},
-    "1d_surface": {"mode": "adaptive_1d", "span": "surface"},
+    "1d_surface": SURFACE_1D,
+    "1d_surface_certify": {**SURFACE_1D, "certify": True},
     "2d_triangle": {"mode": "adaptive_2d", "span": "triangle"},
     "2d_surface": {"mode": "adaptive_2d", "span": "surface"},
-    "floor": None,  # no lights
-    "llvmpipe": None,  # the GL peer
+    # The no-light floor: the same frame with no lights (setup, visibility, sampling, output).
+    "floor_1d": {"mode": "adaptive_1d", "span": "surface", "lights": []},
+    "floor_2d": {"mode": "adaptive_2d", "span": "surface", "lights": []},
+    "llvmpipe": None,            # the GL peer: per-pixel Phong
+    "llvmpipe_no_lights": None,  # the GL peer's no-light frame
+    "numpy_write": None,         # numpy filling arrays of the frame's output bytes, reused
 }
+ADAPTIVE = ("1d_triangle", "1d_surface", "1d_surface_certify", "2d_triangle", "2d_surface")
+FLOORS = ("floor_1d", "floor_2d")
 CONFIGS = [("sphere_4", lambda w, h: scenes.sphere(4, w, h)), ("sphere_8", lambda w, h: scenes.sphere(8, w, h)),
            ("sphere_16", lambda w, h: scenes.sphere(16, w, h)), ("terrain_1M", scenes.terrain),
            ("room_spots", scenes.room)]
+# (scene, resolution) pairs timed; 4K only where a goal needs it (the floor's growth with pixels).
+RUNS = [(name, "1080p") for name, _ in CONFIGS] + [("sphere_8", "4K")]
 
 
 def machine() -> dict:
@@ -73,26 +86,38 @@ def bench_config(name, build, resolution, size, repeats, peer):
     stats = {}
     if peer is not None:
         peer.load(scene)
+    width, height = size
+    written = {"image": np.empty((height, width, 3), np.float32), "sample_class": np.empty((height, width), np.uint8),
+               "triangle_id": np.empty((height, width), np.int32)}
     for _ in range(repeats):
         for variant, settings in VARIANTS.items():
-            if variant == "floor":
-                ms, st = time_core(no_lights, {"mode": "phong"})
-            elif variant == "llvmpipe":
+            st = None
+            if variant.startswith("llvmpipe"):
                 if peer is None:
                     continue
+                peer.set_lights([] if variant == "llvmpipe_no_lights" else scene["lights"])
                 start = time.perf_counter()
                 peer.render()
-                ms, st = 1000 * (time.perf_counter() - start), None
+                ms = 1000 * (time.perf_counter() - start)
+            elif variant == "numpy_write":
+                start = time.perf_counter()
+                for array in written.values():
+                    array.fill(1)
+                ms = 1000 * (time.perf_counter() - start)
             else:
-                ms, st = time_core(scene, settings)
+                core_settings = {k: v for k, v in settings.items() if k != "lights"}
+                ms, st = time_core(no_lights if "lights" in settings else scene, core_settings)
             times[variant].append(ms)
             if st is not None:
                 stages[variant].append(st["time_ms"])
                 stats[variant] = {k: st[k] for k in ("sampled_fraction", "cost_ratio", "light_evaluations",
-                                                     "covered_pixels")}
+                                                     "covered_pixels", "instruction_set")}
+    if peer is not None:
+        peer.set_lights(scene["lights"])
     agreement = None
     if peer is not None:
         ours = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+        peer.render()
         theirs = peer.image()
         both = (ours["triangle_id"] >= 0) & (theirs.sum(axis=-1) > 0)
         error = np.abs(theirs - ours["image"]).max(axis=-1)[both]
@@ -104,6 +129,25 @@ def bench_config(name, build, resolution, size, repeats, peer):
             "triangles": len(scene["triangles"]), "lights": len(scene["lights"]), "ms": summary, "stats": stats,
             "stages_ms": stage_medians,
             "peer_agreement": agreement}
+
+
+def bench_static_geometry(repeats: int) -> dict:
+    """An animation whose geometry stands still while its first light moves: the setup stage of the first
+    frame (fresh GeometryCache) against the frames after it (terrain_1M, 1080p, adaptive 1D surface)."""
+    scene = scenes.terrain(1920, 1080)
+    first, later = [], []
+    for _ in range(repeats):
+        cache = adaptive_shading.GeometryCache()
+        for frame in range(3):
+            lights = [dict(light) for light in scene["lights"]]
+            if "position" in lights[0]:
+                x, y, z = lights[0]["position"]
+                lights[0]["position"] = (x + 0.2 * frame, y, z)
+            stats = adaptive_shading.render(dict(scene, lights=lights), SURFACE_1D, cache)["stats"]
+            (first if frame == 0 else later).append(stats["time_ms"]["setup"])
+            assert stats["surface_topology_reused"] == (frame > 0)
+    return {"scene": "terrain_1M", "resolution": "1080p", "variant": "1d_surface",
+            "first_setup_ms": statistics.median(first), "later_setup_ms": statistics.median(later)}
 
 
 EXPORT_SCRIPT = r"""
@@ -184,29 +228,46 @@ def bench_batch(work: Path) -> dict:
     return {"frames": frames, "width": 1280, "height": 720, "seconds": seconds}
 
 
-ADAPTIVE = ("1d_triangle", "1d_surface", "2d_triangle", "2d_surface")
-
-
 def goals(results: dict) -> list:
-    """Every goal for every adaptive variant on its own (no best-of), each naming its scene."""
+    """Every goal for every variant on its own (no best-of), each naming its scene and resolution."""
     by = {(r["scene"], r["resolution"]): r for r in results["configs"]}
-    med = lambda scene, variant: by[(scene, "1080p")]["ms"][variant]["median"]
+    med = lambda scene, variant, res="1080p": by[(scene, res)]["ms"][variant]["median"]
+    has = lambda scene, variant, res="1080p": variant in by.get((scene, res), {}).get("ms", {})
     out = []
 
     def goal(text, variant, value, limit, at_most=True):
         out.append({"goal": text, "variant": variant, "value": value, "limit": limit, "at_most": at_most,
                     "met": value <= limit if at_most else value >= limit})
 
+    if has("sphere_8", "llvmpipe"):
+        goal("llvmpipe per-pixel Phong / adaptive, sphere_8, 1080p", "1d_surface",
+             med("sphere_8", "llvmpipe") / med("sphere_8", "1d_surface"), 8.0, at_most=False)
+        goal("llvmpipe per-pixel Phong / adaptive with certify, sphere_8, 1080p", "1d_surface_certify",
+             med("sphere_8", "llvmpipe") / med("sphere_8", "1d_surface_certify"), 6.0, at_most=False)
+        for v in FLOORS:
+            goal("no-light floor / llvmpipe no-light frame, sphere_8, 1080p", v,
+                 med("sphere_8", v) / med("sphere_8", "llvmpipe_no_lights"), 0.25)
+        goal("per-pixel Phong, local lighting off / llvmpipe, sphere_8, 1080p", "phong_no_local",
+             med("sphere_8", "phong_no_local") / med("sphere_8", "llvmpipe"), 0.5)
+    for v in FLOORS:
+        goal("no-light floor / numpy writing the output bytes, sphere_8, 1080p", v,
+             med("sphere_8", v) / med("sphere_8", "numpy_write"), 4.0)
+    goal("2D floor / 1D floor, sphere_8, 1080p", "floor_2d", med("sphere_8", "floor_2d") / med("sphere_8", "floor_1d"),
+         1.2)
     for v in ADAPTIVE:
-        goal("adaptive / per-pixel Phong, sphere_8, 1080p", v, med("sphere_8", v) / med("sphere_8", "phong"), 0.25)
-    for v in ADAPTIVE:
-        goal("adaptive / no-lighting floor, sphere_8, 1080p", v, med("sphere_8", v) / med("sphere_8", "floor"), 1.5)
-    for v in ADAPTIVE:
-        goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p", v, med("sphere_16", v) / med("sphere_4", v), 2.0)
-    if "llvmpipe" in by[("sphere_8", "1080p")]["ms"]:
+        goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p", v, med("sphere_16", v) / med("sphere_4", v), 1.5)
+    if has("sphere_8", "floor_1d", "4K"):
+        for v in FLOORS:
+            goal("4K floor / 1080p floor (4x the pixels), sphere_8", v, med("sphere_8", v, "4K") / med("sphere_8", v),
+                 4.8)
+    if "static_geometry" in results:
+        g = results["static_geometry"]
+        goal("setup of later frames / first frame, static geometry, terrain_1M, 1080p", g["variant"],
+             g["later_setup_ms"] / g["first_setup_ms"], 0.1)
+    if has("terrain_1M", "llvmpipe"):
         for v in ADAPTIVE:
-            goal("llvmpipe per-pixel Phong / adaptive, sphere_8, 1080p", v, med("sphere_8", "llvmpipe") / med("sphere_8", v),
-                 3.0, at_most=False)
+            goal("adaptive / llvmpipe per-pixel Phong, terrain_1M, 1080p", v,
+                 med("terrain_1M", v) / med("terrain_1M", "llvmpipe"), 0.5)
     if "export" in results:
         goal("1M-triangle Blender mesh export (s)", "", results["export"]["seconds"]["median"], 0.5)
     if "batch" in results:
@@ -289,7 +350,6 @@ def plot(results: dict, path: Path) -> None:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--resolutions", default="720p,1080p,4K")
     parser.add_argument("--quick", action="store_true", help="skip the Blender export and the 250-frame batch")
     args = parser.parse_args(argv)
     try:
@@ -301,13 +361,14 @@ def main(argv=None) -> int:
         peer = None
     results = {"machine": machine(), "repeats": args.repeats, "configs": [],
                "peer": peer.renderer if peer is not None else None}
-    for resolution in args.resolutions.split(","):
-        size = scenes.RESOLUTIONS[resolution]
-        for name, build in CONFIGS:
-            r = bench_config(name, build, resolution, size, args.repeats, peer)
-            results["configs"].append(r)
-            print(f"bench: {name} {resolution}: " + ", ".join(f"{v} {t['median']:.1f} ms" for v, t in r["ms"].items()),
-                  flush=True)
+    builders = dict(CONFIGS)
+    for name, resolution in RUNS:
+        r = bench_config(name, builders[name], resolution, scenes.RESOLUTIONS[resolution], args.repeats, peer)
+        results["configs"].append(r)
+        print(f"bench: {name} {resolution}: " + ", ".join(f"{v} {t['median']:.1f} ms" for v, t in r["ms"].items()),
+              flush=True)
+    results["static_geometry"] = bench_static_geometry(args.repeats)
+    print(f"bench: static geometry {results['static_geometry']}", flush=True)
     if not args.quick:
         with tempfile.TemporaryDirectory() as work:
             results["export"] = bench_export(Path(work))

@@ -3,6 +3,9 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
+
+#include "cpu_features.h"
 
 #include "scene.h"
 
@@ -28,5 +31,22 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
 // components not in `components` left out.
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components);
+
+// The scene's lights as structure-of-arrays, padded to a multiple of 8, for the vector path.
+struct LightLanes {
+    static constexpr int width = 8;
+    int count = 0, padded = 0;
+    std::vector<float> px, py, pz, tx, ty, tz, sx, sy, sz;  // position, to_light (sun), spot direction
+    std::vector<float> ar, ag, ab, dr, dg, db, sr, sg, sb;  // ambient, diffuse, specular
+    std::vector<float> k0, k1, k2, cos_cutoff, spot_exponent;
+    std::vector<std::int32_t> is_sun, has_cone;  // all ones or zero, as lane masks
+    explicit LightLanes(const std::vector<Light>& lights);
+};
+
+// Every light's contribution at one sample into out[l] (Vec3{} where components[l] is 0): the same
+// bits as light_contribution, eight lights at a time with AVX2 when `isa` says so.
+void light_contributions(InstructionSet isa, const SurfacePoint& point, const Material& material,
+                         const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
+                         Vec3* out);
 
 }  // namespace adaptive

@@ -217,6 +217,9 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     result.sample_class = Buffer<std::uint8_t>(std::size_t(width) * height);
 
     FrameContext ctx{scene, settings, local, vis};
+    const LightLanes lanes(scene.lights);
+    ctx.lanes = &lanes;
+    ctx.isa = isa;
     ctx.threshold = settings.threshold;
     ctx.levels = subdivision_levels(settings);
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;

@@ -55,6 +55,8 @@ struct FrameContext {
     int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
     SampleCache* cache = nullptr;
     GridSamples* grid = nullptr;  // 2D only
+    const LightLanes* lanes = nullptr;  // the lights for the vector path
+    InstructionSet isa = InstructionSet::baseline;
 
     bool surface() const { return settings.span == Span::surface; }
     bool certify() const { return settings.certify && settings.mode != Mode::phong; }
@@ -137,6 +139,9 @@ private:
 
     const FrameContext& ctx_;
     WorkerTally& tally_;
+    // Per light: the components lit and the contributions, for the vector path.
+    std::vector<std::uint8_t> masks_;
+    std::vector<Vec3> contributions_;
     // The last surface point, reused while the channels of one sample are lit one after another.
     std::int32_t point_triangle_ = -1;
     int point_column_ = 0, point_row_ = 0;

@@ -110,8 +110,8 @@ def bench_config(name, build, resolution, size, repeats, peer):
             times[variant].append(ms)
             if st is not None:
                 stages[variant].append(st["time_ms"])
-                stats[variant] = {k: st[k] for k in ("sampled_fraction", "cost_ratio", "light_evaluations",
-                                                     "covered_pixels", "instruction_set")}
+                stats[variant] = {k: st.get(k) for k in ("sampled_fraction", "cost_ratio", "light_evaluations",
+                                                         "covered_pixels", "instruction_set")}
     if peer is not None:
         peer.set_lights(scene["lights"])
     agreement = None
@@ -351,6 +351,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--quick", action="store_true", help="skip the Blender export and the 250-frame batch")
+    parser.add_argument("--save-as", help="write only this JSON file (say, a run of another build of the core, "
+                                          "on PYTHONPATH, for the README's before/after columns)")
     args = parser.parse_args(argv)
     try:
         from bench.peer_gl import GLPeer
@@ -376,6 +378,10 @@ def main(argv=None) -> int:
             results["batch"] = bench_batch(Path(work))
             print(f"bench: batch {results['batch']}", flush=True)
     results["goals"] = goals(results)
+    results["core_file"] = adaptive_shading.__file__
+    if args.save_as:
+        Path(args.save_as).write_text(json.dumps(results, indent=2) + "\n")
+        return 0
     out = ROOT / "bench"
     (out / "results.json").write_text(json.dumps(results, indent=2) + "\n")
     (out / "results.md").write_text(markdown(results))

@@ -159,7 +159,8 @@ def _light_colour(light):
 
 
 def light_terms(light, matrix_world: np.ndarray) -> dict:
-    """The SPEC-7 light of a Blender light placed by its world matrix."""
+    """The SPEC-7 light of a Blender light placed by its world matrix. Its Diffuse and Specular factors
+    scale Ld and Ls: they are exactly OpenGL's separate diffuse and specular light colours."""
     position = tuple(matrix_world[:3, 3])
     axis = matrix_world[:3, :3] @ np.array([0.0, 0.0, -1.0])  # lights shine along their -Z
     axis = tuple(axis / (np.linalg.norm(axis) or 1.0))
@@ -168,20 +169,23 @@ def light_terms(light, matrix_world: np.ndarray) -> dict:
         else material_mapping.DEFAULT_ATTENUATION
     if light.type == "SUN":
         intensity = material_mapping.sun_intensity(colour, light.energy)
-        return {"type": "sun", "direction": axis, "diffuse": intensity, "specular": intensity}
-    if light.type == "SPOT":
+        terms = {"type": "sun", "direction": axis}
+    elif light.type == "SPOT":
         intensity = material_mapping.positional_intensity(colour, light.energy)
         cutoff = material_mapping.spot_cutoff_degrees(light.spot_size)
-        return {"type": "spot", "position": position, "direction": axis, "diffuse": intensity, "specular": intensity,
-                "attenuation": attenuation, "spot_cutoff": cutoff,
-                "spot_exponent": material_mapping.spot_exponent(light.spot_blend, cutoff)}
-    if light.type == "AREA":
+        terms = {"type": "spot", "position": position, "direction": axis, "attenuation": attenuation,
+                 "spot_cutoff": cutoff, "spot_exponent": material_mapping.spot_exponent(light.spot_blend, cutoff)}
+    elif light.type == "AREA":
         intensity = material_mapping.area_intensity(colour, light.energy)
-        return {"type": "spot", "position": position, "direction": axis, "diffuse": intensity, "specular": intensity,
-                "attenuation": attenuation, "spot_cutoff": 90.0, "spot_exponent": 1.0}
-    intensity = material_mapping.positional_intensity(colour, light.energy)
-    return {"type": "point", "position": position, "diffuse": intensity, "specular": intensity,
-            "attenuation": attenuation}
+        terms = {"type": "spot", "position": position, "direction": axis, "attenuation": attenuation,
+                 "spot_cutoff": 90.0, "spot_exponent": 1.0}
+    else:
+        intensity = material_mapping.positional_intensity(colour, light.energy)
+        terms = {"type": "point", "position": position, "attenuation": attenuation}
+    scaled = lambda factor: tuple(float(c) * float(factor) for c in intensity)
+    terms["diffuse"] = scaled(getattr(light, "diffuse_factor", 1.0))
+    terms["specular"] = scaled(getattr(light, "specular_factor", 1.0))
+    return terms
 
 
 def world_ambient(world) -> tuple:

@@ -66,7 +66,7 @@ class MATERIAL_PT_adaptive_shading(bpy.types.Panel):
 
 
 class DATA_PT_adaptive_shading_light(bpy.types.Panel):
-    bl_label = "Adaptive Shading Attenuation"
+    bl_label = "Adaptive Shading Light"
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
     bl_context = "data"
@@ -74,12 +74,110 @@ class DATA_PT_adaptive_shading_light(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context):
-        return context.light is not None and context.light.type != "SUN" and context.engine == ENGINE
+        return context.light is not None and context.engine == ENGINE
+
+    def draw(self, context):
+        light = context.light
+        layout = self.layout
+        layout.use_property_split = True
+        # Blender's generic Light panel shows only the type: colour and power are drawn here.
+        layout.prop(light, "color")
+        for name in ("use_temperature", "temperature", "exposure"):
+            if hasattr(light, name) and (name != "temperature" or light.use_temperature):
+                layout.prop(light, name)
+        layout.prop(light, "energy", text="Strength" if light.type == "SUN" else "Power")
+        # OpenGL's separate diffuse and specular light colours: Ld and Ls scale by these.
+        layout.prop(light, "diffuse_factor", text="Diffuse (Ld)")
+        layout.prop(light, "specular_factor", text="Specular (Ls)")
+        if light.type != "SUN":
+            layout.prop(light.adaptive_shading, "attenuation", text="k0, k1, k2")
+
+
+def _surface_output(tree):
+    """The active output node of a material or world node tree, if it has one."""
+    outputs = [n for n in tree.nodes if n.bl_idname in ("ShaderNodeOutputMaterial", "ShaderNodeOutputWorld")]
+    active = [n for n in outputs if getattr(n, "is_active_output", False)]
+    return (active or outputs or [None])[0]
+
+
+class MATERIAL_PT_adaptive_shading_slots(bpy.types.Panel):
+    """The object's material slots (Blender's own slot panel is EEVEE's)."""
+    bl_label = ""
+    bl_options = {"HIDE_HEADER"}
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "material"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine == ENGINE and (context.material or context.object)
 
     def draw(self, context):
         layout = self.layout
-        layout.use_property_split = True
-        layout.prop(context.light.adaptive_shading, "attenuation", text="k0, k1, k2")
+        obj, slot, space = context.object, context.material_slot, context.space_data
+        if obj:
+            rows = 3 if len(obj.material_slots) < 2 else 5
+            row = layout.row()
+            row.template_list("MATERIAL_UL_matslots", "", obj, "material_slots", obj, "active_material_index", rows=rows)
+            col = row.column(align=True)
+            col.operator("object.material_slot_add", icon="ADD", text="")
+            col.operator("object.material_slot_remove", icon="REMOVE", text="")
+        split = layout.split(factor=0.65)
+        if obj:
+            split.template_ID(obj, "active_material", new="material.new")
+            if slot:
+                split.row().prop(slot, "link", text="")
+        elif context.material:
+            split.template_ID(space, "pin_id")
+
+
+class MATERIAL_PT_adaptive_shading_surface(bpy.types.Panel):
+    """The material's surface shader, as the engine reads it (Principled BSDF, mapped to SPEC 3)."""
+    bl_label = "Surface"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "material"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.material is not None and context.engine == ENGINE
+
+    def draw(self, context):
+        mat = context.material
+        layout = self.layout
+        output = _surface_output(mat.node_tree) if mat.node_tree else None
+        if output is None:
+            layout.use_property_split = True
+            layout.prop(mat, "diffuse_color", text="Base Color")
+            layout.prop(mat, "roughness")
+            layout.prop(mat, "metallic")
+            return
+        layout.template_node_view(mat.node_tree, output, output.inputs["Surface"])
+
+
+class WORLD_PT_adaptive_shading(bpy.types.Panel):
+    """The world colour, which is the global ambient term (Background colour x strength)."""
+    bl_label = "Ambient (World Color)"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "world"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.world is not None and context.engine == ENGINE
+
+    def draw(self, context):
+        world = context.world
+        layout = self.layout
+        output = _surface_output(world.node_tree) if world.node_tree else None
+        if output is None:
+            layout.use_property_split = True
+            layout.prop(world, "color")
+            return
+        layout.template_node_view(world.node_tree, output, output.inputs["Surface"])
 
 
 class IMAGE_PT_adaptive_shading(bpy.types.Panel):
@@ -187,19 +285,43 @@ class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
                 layout.operator("adaptive_shading.show_image", text="Show the Plot", icon="IMAGE_DATA").name = PLOT_IMAGE
 
 
-CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light,
+CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
+           MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, WORLD_PT_adaptive_shading,
            IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
            IMAGE_PT_adaptive_shading_animation)
 
-# Blender's own panels for materials, lights, world, camera and output show only for the engines
-# they list; list this one too, so artists keep their usual controls.
-_BORROWED_FROM = {"BLENDER_EEVEE", "BLENDER_EEVEE_NEXT", "BLENDER_RENDER", "BLENDER_WORKBENCH"}
+# Blender's own panels that this engine honours: output and format, colour management, the camera,
+# a light's colour, power and spot shape, and the generic context, custom-property and animation
+# panels. Every EEVEE, Workbench or Cycles panel stays theirs (ours draw the material surface and
+# the world colour). Names from Blender 3.4 to 5.3; those a version lacks are skipped.
+BORROWED_PANELS = {
+    # Output properties
+    "RENDER_PT_format", "RENDER_PT_format_presets", "RENDER_PT_frame_range", "RENDER_PT_time_stretching",
+    "RENDER_PT_output", "RENDER_PT_output_color_management", "RENDER_PT_encoding", "RENDER_PT_encoding_video",
+    "RENDER_PT_encoding_audio", "RENDER_PT_stamp", "RENDER_PT_stamp_note", "RENDER_PT_stamp_burn",
+    "RENDER_PT_post_processing",
+    # Colour management (Render properties)
+    "RENDER_PT_color_management", "RENDER_PT_color_management_curves", "RENDER_PT_color_management_working_space",
+    "RENDER_PT_color_management_advanced", "RENDER_PT_color_management_display_settings",
+    "RENDER_PT_color_management_white_balance_presets", "RENDER_PT_color_management_white_balance",
+    # Camera
+    "DATA_PT_context_camera", "DATA_PT_lens", "DATA_PT_camera", "DATA_PT_camera_safe_areas",
+    "DATA_PT_camera_safe_areas_center_cut", "DATA_PT_camera_background_image", "DATA_PT_camera_display",
+    "DATA_PT_camera_display_composition_guides", "DATA_PT_camera_display_passepartout", "DATA_PT_custom_props_camera",
+    "DATA_PT_camera_animation",
+    # Light: colour and power, the spot's cone
+    "DATA_PT_context_light", "DATA_PT_light", "NODE_DATA_PT_light", "DATA_PT_spot", "DATA_PT_custom_props_light",
+    "DATA_PT_light_animation",
+    # Material and world: their generic panels
+    "MATERIAL_PT_custom_props", "MATERIAL_PT_animation", "MATERIAL_PT_viewport", "WORLD_PT_context_world",
+    "WORLD_PT_custom_props", "WORLD_PT_animation", "WORLD_PT_viewport_display",
+}
 
 
 def _borrowed_panels():
     for panel in bpy.types.Panel.__subclasses__():
-        engines = getattr(panel, "COMPAT_ENGINES", None)
-        if engines and engines & _BORROWED_FROM and panel.__module__.startswith("bl_ui"):
+        if panel.__name__ in BORROWED_PANELS and panel.__module__.startswith("bl_ui") and \
+                getattr(panel, "COMPAT_ENGINES", None) is not None:
             yield panel
 
 

@@ -1,0 +1,59 @@
+"""Which panels show for this engine: its own, and only those of Blender's that it honours; never an
+EEVEE, Workbench or Cycles one. Real headless Blender (bpy), the add-on registered."""
+
+import bpy
+
+from addon.blender import panels
+
+ENGINE = "ADAPTIVE_SAMPLE_SHADING"
+FOREIGN = ("EEVEE", "WORKBENCH", "CYCLES", "OPENGL", "HYDRA")
+
+
+def panel_classes():
+    return list(bpy.types.Panel.__subclasses__())
+
+
+def test_this_engine_is_listed_only_by_its_own_panels_and_the_generic_ones_it_honours():
+    listed = [p for p in panel_classes() if ENGINE in (getattr(p, "COMPAT_ENGINES", None) or ())]
+    ours = {cls.__name__ for cls in panels.CLASSES}
+    borrowed = [p.__name__ for p in listed if p.__name__ not in ours]
+    assert not [name for name in borrowed if any(word in name.upper() for word in FOREIGN)]
+    assert set(borrowed) <= panels.BORROWED_PANELS
+    # Output, format, colour management, camera, light colour and spot shape are all there.
+    for needed in ("RENDER_PT_format", "RENDER_PT_output", "RENDER_PT_color_management", "DATA_PT_lens",
+                   "DATA_PT_camera", "DATA_PT_light", "DATA_PT_spot", "DATA_PT_context_light"):
+        assert needed in borrowed, needed
+    assert {"MATERIAL_PT_adaptive_shading_surface", "WORLD_PT_adaptive_shading", "DATA_PT_adaptive_shading_light"} <= ours
+
+
+def test_no_eevee_or_workbench_panel_polls_true_for_this_engine(scene):
+    light = bpy.data.objects.new("Lamp", bpy.data.lights.new("Lamp", "SPOT"))
+    scene.collection.objects.link(light)
+    bpy.context.view_layer.objects.active = light
+    assert bpy.context.engine == ENGINE
+    checked = 0
+    for panel in panel_classes():
+        name = panel.__name__.upper()
+        engines = getattr(panel, "COMPAT_ENGINES", None)
+        if not engines or not any(word in name for word in ("EEVEE", "WORKBENCH", "OPENGL")):
+            continue
+        checked += 1
+        try:
+            shown = panel.poll(bpy.context) if hasattr(panel, "poll") else ENGINE in engines
+        except AttributeError:  # a context member only the Properties editor has: judge by its engines
+            shown = ENGINE in engines
+        assert not shown, panel.__name__
+    assert checked >= 30
+
+
+def test_a_lights_diffuse_and_specular_factors_scale_ld_and_ls(scene):
+    from addon.blender.extraction import light_terms
+    import numpy as np
+
+    data = bpy.data.lights.new("Lamp", "POINT")
+    data.energy = 500.0
+    full = light_terms(data, np.eye(4))
+    data.diffuse_factor, data.specular_factor = 0.0, 0.5
+    scaled = light_terms(data, np.eye(4))
+    assert scaled["diffuse"] == (0.0, 0.0, 0.0)
+    assert np.allclose(scaled["specular"], np.array(full["specular"]) * 0.5) and max(full["specular"]) > 0

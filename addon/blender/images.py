@@ -58,6 +58,9 @@ def put_image(name: str, rgba8: np.ndarray) -> bpy.types.Image:
     # Blender's rows run bottom-up; an 8-bit image takes byte / 255 exactly.
     image.pixels.foreach_set((np.flipud(rgba8).astype(np.float32) / 255.0).ravel())
     image.update()
+    # Kept through save and reopen: a fake user, and the pixels packed into the .blend.
+    image.use_fake_user = True
+    image.pack()
     return image
 
 

@@ -92,6 +92,19 @@ def test_render_frame_makes_the_four_images_at_render_resolution(scene):
         == stats.covered_pixels
 
 
+def test_the_inspection_images_survive_save_and_reopen(scene, tmp_path):
+    lit_sphere(scene)
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    before = {name: blender_pixels(name) for name in (images.RESULT, images.SAMPLES, images.REFERENCE, images.ERROR)}
+    assert all(p.any() for p in before.values())
+    path = tmp_path / "saved.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    for name, pixels in before.items():
+        assert name in bpy.data.images and bpy.data.images[name].use_fake_user
+        assert np.array_equal(blender_pixels(name), pixels), name
+
+
 def blender_pixels(name):
     image = bpy.data.images[name]
     w, h = image.size

@@ -225,13 +225,18 @@ def finish(animation, out: Path, jitter_tolerance, expected_frames=None) -> int:
         raise BadInput(str(e)) from None
     jitter = stats["jitter"]
     print(f"batch.py: {stats['summary']['frames']} frame(s) in {out}/stats.json", flush=True)
+    if jitter["passed"] is None:
+        return EXIT_OK
+    # In display levels (/255), with the largest single-pixel flicker beside the 99th percentile.
+    worst = (f"largest p99 {255 * jitter['flicker_p99']['max']:.2f}/255, largest single-pixel flicker "
+             f"{255 * jitter['flicker_max']['max']:.1f}/255") if jitter["flicker_p99"] else "no frame pairs"
+    tolerance = f"{jitter_tolerance} ({255 * jitter_tolerance:.2f}/255)"
     if jitter["passed"] is False:
-        print(f"batch.py: jitter check FAILED: 99th-percentile flicker above {jitter_tolerance} in frames "
-              f"{jitter['frames_over_tolerance']}", file=sys.stderr, flush=True)
+        print(f"batch.py: jitter check FAILED: 99th-percentile flicker above {tolerance} in frames "
+              f"{jitter['frames_over_tolerance']}; {worst}", file=sys.stderr, flush=True)
         return EXIT_JITTER
-    if jitter["passed"]:
-        print(f"batch.py: jitter check passed ({jitter['frames_checked']} frame pairs, tolerance {jitter_tolerance})",
-              flush=True)
+    print(f"batch.py: jitter check passed ({jitter['frames_checked']} frame pairs, tolerance {tolerance}; {worst})",
+          flush=True)
     return EXIT_OK
 
 

@@ -92,7 +92,8 @@ class StagedModal:
         if event.type == "ESC":
             self._stop(context)
             self.finish(context, None, cancelled=True)
-            return {"CANCELLED"}
+            # Frames kept are work done: FINISHED, so that Blender shows the "Stopped: ... kept" report.
+            return {"FINISHED"} if getattr(self, "done", 0) else {"CANCELLED"}
         if event.type != "TIMER":
             return {"PASS_THROUGH"}
         try:
@@ -202,6 +203,7 @@ class FrameRangeRun(StagedModal):
 
     def stages(self, context):
         props = context.scene.adaptive_shading
+        props.jitter_verdict, props.jitter_passed = "", False  # an old verdict never stands above new frames
         self.out = animation_folder(props)
         clear_folder(self.out)
         self.scene = context.scene
@@ -240,6 +242,8 @@ class FrameRangeRun(StagedModal):
             props.jitter_passed = bool(jitter["passed"]) and not cancelled
             worst = jitter["worst_frames"][0] if jitter["worst_frames"] else None
             worst_text = f"; worst frame {worst['frame']} at {255 * worst['flicker_p99']:.2f}/255" if worst else ""
+            if jitter["flicker_max"]:
+                worst_text += f"; largest single-pixel flicker {255 * jitter['flicker_max']['max']:.1f}/255"
             if jitter["passed"]:
                 props.jitter_verdict = (f"Passed: 99th-percentile flicker within {255 * tolerance:.2f}/255 over "
                                         f"{jitter['frames_checked']} frame pairs{worst_text}")

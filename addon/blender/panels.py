@@ -268,7 +268,7 @@ class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
         row.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
-        layout.prop(props, "jitter_tolerance")
+        layout.prop(props, "jitter_tolerance_levels")
         if props.jitter_verdict:
             box = layout.box()
             box.label(text="Jitter check", icon="CHECKMARK" if props.jitter_passed else "ERROR")

@@ -137,7 +137,13 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                                                  "stats.csv and stats.png (as the batch tool writes them)")
     jitter_tolerance: FloatProperty(name="Jitter Tolerance", default=2.0 / 255.0, min=0.0, max=1.0, precision=4,
                                     description="The jitter check fails where a frame's 99th-percentile flicker "
-                                                "exceeds this")
+                                                "exceeds this (0..1)")
+    # The same tolerance in display levels (/255), as every verdict and table speaks.
+    jitter_tolerance_levels: FloatProperty(
+        name="Jitter Tolerance (/255)", min=0.0, max=255.0, precision=2,
+        get=lambda self: self.jitter_tolerance * 255.0,
+        set=lambda self, value: setattr(self, "jitter_tolerance", value / 255.0),
+        description="The jitter check fails where a frame's 99th-percentile flicker exceeds this many levels of 255")
     frames: CollectionProperty(type=AdaptiveShadingFrame)
     frames_index: IntProperty()
     jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")

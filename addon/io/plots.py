@@ -35,6 +35,9 @@ def plot_frames(path: Path, records: list, jitter_tolerance: float | None = None
         axes[3].plot(popping, [0] * len(popping), "v", color="black", label="popping")
     axes[3].set_ylabel("flicker (/255)")
     axes[3].set_xlabel("frame")
+    from matplotlib.ticker import MaxNLocator
+
+    axes[3].xaxis.set_major_locator(MaxNLocator(integer=True))  # frames are whole numbers
     axes[3].legend(loc="upper right")
     for ax in axes:
         ax.grid(alpha=0.3)

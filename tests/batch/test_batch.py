@@ -80,6 +80,10 @@ def test_jitter_tolerance_exceeded_exits_three_and_still_writes_the_report(tmp_p
     assert "jitter check FAILED" in run.stderr
     stats = json.loads((out / "stats.json").read_text())
     assert stats["jitter"]["passed"] is False and stats["jitter"]["frames_over_tolerance"] == [2, 3]
+    # The verdict speaks /255 and gives the largest single-pixel flicker beside the 99th percentile.
+    jitter = stats["jitter"]
+    assert f"largest p99 {255 * jitter['flicker_p99']['max']:.2f}/255" in run.stderr
+    assert f"largest single-pixel flicker {255 * jitter['flicker_max']['max']:.1f}/255" in run.stderr
     assert (out / "flicker_worst.png").is_file()
 
 

@@ -42,14 +42,20 @@ def test_jitter_check_gives_a_verdict(scene, tmp_path):
     animated(scene, frames=3)
     props = scene.adaptive_shading
     props.animation_output = str(tmp_path / "jitter")
-    props.jitter_tolerance = 0.5
+    props.jitter_tolerance_levels = 127.5  # the field speaks /255, as the verdict does
+    assert props.jitter_tolerance == pytest.approx(0.5)
     assert bpy.ops.adaptive_shading.jitter_check() == {"FINISHED"}
     assert props.jitter_passed and props.jitter_verdict.startswith("Passed")
+    assert "127.50/255" in props.jitter_verdict and "largest single-pixel flicker" in props.jitter_verdict
     props.jitter_tolerance = 0.0
+    bpy.ops.adaptive_shading.render_animation()
+    assert props.jitter_verdict == "" and not props.jitter_passed  # the old verdict does not outlive its frames
     bpy.ops.adaptive_shading.jitter_check()
     assert not props.jitter_passed and props.jitter_verdict.startswith("Failed")
     stats = json.loads((tmp_path / "jitter" / "stats.json").read_text())
     assert stats["settings"]["popping"] is True and stats["jitter"]["frames_checked"] == 2
+    flicker_max = 255 * stats["jitter"]["flicker_max"]["max"]
+    assert f"largest single-pixel flicker {flicker_max:.1f}/255" in props.jitter_verdict
 
 
 def test_unsaved_file_with_a_relative_folder_gets_a_clear_error(scene):

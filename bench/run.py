@@ -275,6 +275,20 @@ def goals(results: dict) -> list:
     return out
 
 
+def before_after(before: dict, after: dict) -> str:
+    """Each goal measured on two builds of the core, each run with `--save-as` (bench/results_before.json
+    and bench/results_after.json): the same compiler, each value a ratio within its own run."""
+    earlier = {(g["goal"], g["variant"]): g["value"] for g in before["goals"]}
+    lines = ["Before and after this round of speed work, goal by goal (both builds compiled with the system's "
+             "g++, each run `bench/run.py --quick --save-as`, each value a ratio within its own run):", "",
+             "| goal | variant | before | after | limit |", "|---|---|---|---|---|"]
+    for g in after["goals"]:
+        old = earlier.get((g["goal"], g["variant"]))
+        lines.append(f"| {g['goal']} | {g['variant'] or '-'} | {'-' if old is None else f'{old:.3f}'} | "
+                     f"{g['value']:.3f} | {'≤' if g['at_most'] else '≥'} {g['limit']} |")
+    return "\n".join(lines)
+
+
 def readme_markdown(results: dict) -> str:
     """The README's part: the goals, the 1080p table and the one-line figures."""
     lines = markdown(results).splitlines()
@@ -286,7 +300,9 @@ def readme_markdown(results: dict) -> str:
               "| variant | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for variant, times in sphere.get("stages_ms", {}).items():
         stages.append(f"| {variant} | " + " | ".join(f"{times.get(k, 0):.1f}" for k in keys) + " |")
-    return text + "\n" + "\n".join(stages)
+    runs = [ROOT / "bench" / f"results_{name}.json" for name in ("before", "after")]
+    comparison = ["", before_after(*(json.loads(p.read_text()) for p in runs))] if all(p.is_file() for p in runs) else []
+    return text + "\n" + "\n".join(stages + comparison)
 
 
 def markdown(results: dict) -> str:

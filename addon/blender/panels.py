@@ -40,16 +40,23 @@ class RENDER_PT_adaptive_shading(bpy.types.Panel):
         draw_settings(self.layout, context.scene.adaptive_shading)
 
 
-class MATERIAL_PT_adaptive_shading(bpy.types.Panel):
-    bl_label = "Adaptive Shading Material"
+class EnginePropertiesPanel:
+    """What this engine's Properties panels share (Blender's own panels use such mixins too): they show
+    only for this engine, and only where the context has their `context_member` (a material...)."""
     bl_space_type = "PROPERTIES"
     bl_region_type = "WINDOW"
-    bl_context = "material"
     COMPAT_ENGINES = {ENGINE}
+    context_member = ""
 
     @classmethod
     def poll(cls, context):
-        return context.material is not None and context.engine == ENGINE
+        return context.engine == ENGINE and getattr(context, cls.context_member, None) is not None
+
+
+class MATERIAL_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
+    bl_label = "Adaptive Shading Material"
+    bl_context = "material"
+    context_member = "material"
 
     def draw_header(self, context):
         self.layout.prop(context.material.adaptive_shading, "use_override", text="")
@@ -65,16 +72,10 @@ class MATERIAL_PT_adaptive_shading(bpy.types.Panel):
             layout.label(text="Off: mapped from the Principled BSDF", icon="INFO")
 
 
-class DATA_PT_adaptive_shading_light(bpy.types.Panel):
+class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
     bl_label = "Adaptive Shading Light"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "data"
-    COMPAT_ENGINES = {ENGINE}
-
-    @classmethod
-    def poll(cls, context):
-        return context.light is not None and context.engine == ENGINE
+    context_member = "light"
 
     def draw(self, context):
         light = context.light
@@ -132,52 +133,36 @@ class MATERIAL_PT_adaptive_shading_slots(bpy.types.Panel):
             split.template_ID(space, "pin_id")
 
 
-class MATERIAL_PT_adaptive_shading_surface(bpy.types.Panel):
+def draw_surface_shader(layout, owner, fallback: tuple) -> None:
+    """The shader plugged into the active output of a material's or world's node tree, as node
+    inputs; without nodes, the owner's own `fallback` properties."""
+    output = _surface_output(owner.node_tree) if owner.node_tree else None
+    if output is None:
+        layout.use_property_split = True
+        for name in fallback:
+            layout.prop(owner, name)
+        return
+    layout.template_node_view(owner.node_tree, output, output.inputs["Surface"])
+
+
+class MATERIAL_PT_adaptive_shading_surface(EnginePropertiesPanel, bpy.types.Panel):
     """The material's surface shader, as the engine reads it (Principled BSDF, mapped to SPEC 3)."""
     bl_label = "Surface"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "material"
-    COMPAT_ENGINES = {ENGINE}
-
-    @classmethod
-    def poll(cls, context):
-        return context.material is not None and context.engine == ENGINE
+    context_member = "material"
 
     def draw(self, context):
-        mat = context.material
-        layout = self.layout
-        output = _surface_output(mat.node_tree) if mat.node_tree else None
-        if output is None:
-            layout.use_property_split = True
-            layout.prop(mat, "diffuse_color", text="Base Color")
-            layout.prop(mat, "roughness")
-            layout.prop(mat, "metallic")
-            return
-        layout.template_node_view(mat.node_tree, output, output.inputs["Surface"])
+        draw_surface_shader(self.layout, context.material, ("diffuse_color", "roughness", "metallic"))
 
 
-class WORLD_PT_adaptive_shading(bpy.types.Panel):
+class WORLD_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
     """The world colour, which is the global ambient term (Background colour x strength)."""
     bl_label = "Ambient (World Color)"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "world"
-    COMPAT_ENGINES = {ENGINE}
-
-    @classmethod
-    def poll(cls, context):
-        return context.world is not None and context.engine == ENGINE
+    context_member = "world"
 
     def draw(self, context):
-        world = context.world
-        layout = self.layout
-        output = _surface_output(world.node_tree) if world.node_tree else None
-        if output is None:
-            layout.use_property_split = True
-            layout.prop(world, "color")
-            return
-        layout.template_node_view(world.node_tree, output, output.inputs["Surface"])
+        draw_surface_shader(self.layout, context.world, ("color",))
 
 
 class IMAGE_PT_adaptive_shading(bpy.types.Panel):

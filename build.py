@@ -489,6 +489,13 @@ def cluster_listening_beyond_loopback() -> list[str]:
     return [a for a in local if not (a.startswith("127.") or a.startswith("[::1]"))]
 
 
+def port_in_use(port: int) -> bool:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as probe:
+        return probe.connect_ex(("127.0.0.1", port)) == 0
+
+
 def as_root(cmd: list) -> list:
     if os.geteuid() == 0:
         return [str(c) for c in cmd]
@@ -531,10 +538,15 @@ def cluster(stop: bool = False) -> int:
     start_munge()
     log(f"starting slurmctld and slurmd: one node {host}, {cpus} CPUs, {memory_mb} MB, on 127.0.0.1")
     # Daemons left by an earlier start (say, slurmd without its controller) go first.
-    for daemon in ("slurmctld", "slurmd"):
-        pid_file = CLUSTER / f"{daemon}.pid"
-        if pid_file.exists():
-            subprocess.run(as_root(["pkill", "-F", pid_file]), capture_output=True)
+    stale = [CLUSTER / f"{daemon}.pid" for daemon in ("slurmctld", "slurmd") if (CLUSTER / f"{daemon}.pid").exists()]
+    for pid_file in stale:
+        subprocess.run(as_root(["pkill", "-F", pid_file]), capture_output=True)
+    if stale:
+        time.sleep(0.5)  # their ports free up
+    busy = [port for port in (6817, 6818) if port_in_use(port)]
+    if busy:
+        raise SetupError(f"port(s) {', '.join(map(str, busy))} are in use, by another SLURM cluster or daemon: stop it "
+                         "(`python3 build.py cluster --stop` in its checkout, or `scontrol shutdown`) and run this again")
     run(as_root(["slurmctld", "-f", CLUSTER_CONF]), env=cluster_env())
     run(as_root(["slurmd", "-f", CLUSTER_CONF]), env=cluster_env())
     deadline = time.monotonic() + 60

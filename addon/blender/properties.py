@@ -100,6 +100,15 @@ class AdaptiveShadingFrame(bpy.types.PropertyGroup):
     popping: BoolProperty(name="Popping")
 
 
+def _jump_to_row(settings, context) -> None:
+    """The timeline to the frame of the chosen table row (the scene that owns these settings)."""
+    if 0 <= settings.frames_index < len(settings.frames):
+        scene = settings.id_data
+        frame = settings.frames[settings.frames_index].frame
+        if scene.frame_current != frame:
+            scene.frame_set(frame)
+
+
 class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     """Named like the core's settings (SPEC 7)."""
 
@@ -145,7 +154,8 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
         set=lambda self, value: setattr(self, "jitter_tolerance", value / 255.0),
         description="The jitter check fails where a frame's 99th-percentile flicker exceeds this many levels of 255")
     frames: CollectionProperty(type=AdaptiveShadingFrame)
-    frames_index: IntProperty()
+    # Choosing a row of the per-frame table moves the timeline to that frame.
+    frames_index: IntProperty(update=lambda self, context: _jump_to_row(self, context))
     jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")
     jitter_passed: BoolProperty(name="Jitter Check Passed")
 

@@ -36,6 +36,8 @@ def test_render_animation_writes_frames_and_stats(scene, tmp_path):
     assert props.frames[2].cost_ratio == pytest.approx(stats["frames"][2]["cost_ratio"], rel=1e-6)  # a float32 property
     assert PLOT_IMAGE in bpy.data.images and tuple(bpy.data.images[PLOT_IMAGE].size) != (0, 0)
     assert scene.frame_current == 1
+    props.frames_index = 2  # choosing a table row moves the timeline to its frame
+    assert scene.frame_current == props.frames[2].frame == 3
 
 
 def test_jitter_check_gives_a_verdict(scene, tmp_path):

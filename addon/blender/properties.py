@@ -100,15 +100,6 @@ class AdaptiveShadingFrame(bpy.types.PropertyGroup):
     popping: BoolProperty(name="Popping")
 
 
-def _jump_to_row(settings, context) -> None:
-    """The timeline to the frame of the chosen table row (the scene that owns these settings)."""
-    if 0 <= settings.frames_index < len(settings.frames):
-        scene = settings.id_data
-        frame = settings.frames[settings.frames_index].frame
-        if scene.frame_current != frame:
-            scene.frame_set(frame)
-
-
 class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     """Named like the core's settings (SPEC 7)."""
 
@@ -155,9 +146,17 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
         description="The jitter check fails where a frame's 99th-percentile flicker exceeds this many levels of 255")
     frames: CollectionProperty(type=AdaptiveShadingFrame)
     # Choosing a row of the per-frame table moves the timeline to that frame.
-    frames_index: IntProperty(update=lambda self, context: _jump_to_row(self, context))
+    frames_index: IntProperty(update=lambda self, context: self.jump_to_row())
     jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")
     jitter_passed: BoolProperty(name="Jitter Check Passed")
+
+    def jump_to_row(self) -> None:
+        """The timeline to the frame of the chosen table row (of the scene that owns these settings).
+        A method, since Blender evaluates the annotations without this module's names."""
+        if 0 <= self.frames_index < len(self.frames):
+            frame = self.frames[self.frames_index].frame
+            if self.id_data.frame_current != frame:
+                self.id_data.frame_set(frame)
 
     def core_settings(self) -> dict:
         """The settings dict of SPEC 7."""

@@ -144,6 +144,7 @@ class ADAPTIVE_SHADING_OT_render_frame(StagedModal, bpy.types.Operator):
 
 
 PLOT_IMAGE = "Adaptive Shading Frame Stats"
+FRAMES_IMAGE = "Adaptive Shading Frames"  # the rendered frames, as an image sequence
 PIPE_IMAGE = "Adaptive Shading Pipe"
 
 
@@ -180,6 +181,32 @@ def show_animation_stats(context, props, out: Path, stats: dict) -> None:
         item.popping = bool(record.get("popping"))
     if (out / "stats.png").exists():
         load_image(PLOT_IMAGE, out / "stats.png")
+    if stats["frames"]:
+        show_frame_sequence(context, out, [r["frame"] for r in stats["frames"]])
+
+
+def show_frame_sequence(context, out: Path, frames: list) -> None:
+    """The rendered frames as one image sequence (FRAMES_IMAGE) that follows the timeline in every
+    Image Editor that is not pinned, from the folder's NNNN.png files."""
+    first = out / f"{animation.stem(frames[0])}.png"
+    image = bpy.data.images.get(FRAMES_IMAGE)
+    if image is None:
+        image = bpy.data.images.load(str(first))
+        image.name = FRAMES_IMAGE
+    image.source = "SEQUENCE"
+    image.filepath = str(first)
+    image.colorspace_settings.name = "sRGB"
+    image.reload()
+    screen = getattr(context, "screen", None)
+    for area in screen.areas if screen else ():
+        if area.type == "IMAGE_EDITOR" and not area.spaces.active.use_image_pin:
+            space = area.spaces.active
+            space.image = image
+            user = space.image_user
+            user.frame_start, user.frame_offset = frames[0], frames[0] - 1
+            user.frame_duration = frames[-1] - frames[0] + 1
+            user.use_auto_refresh = True
+            area.tag_redraw()
 
 
 def load_image(name: str, path: Path) -> None:

@@ -2,6 +2,7 @@
 the scene, the plot image and the verdict."""
 
 import json
+from pathlib import Path
 
 import bpy
 import pytest
@@ -38,6 +39,12 @@ def test_render_animation_writes_frames_and_stats(scene, tmp_path):
     assert scene.frame_current == 1
     props.frames_index = 2  # choosing a table row moves the timeline to its frame
     assert scene.frame_current == props.frames[2].frame == 3
+    # The frames as one image sequence, for the Image Editor to scrub with the timeline.
+    from addon.blender.operators import FRAMES_IMAGE
+
+    sequence = bpy.data.images[FRAMES_IMAGE]
+    assert sequence.source == "SEQUENCE" and Path(bpy.path.abspath(sequence.filepath)) == tmp_path / "anim" / "0001.png"
+    assert all((tmp_path / "anim" / f"{n:04d}.png").is_file() for n in (1, 2, 3, 4))
 
 
 def test_jitter_check_gives_a_verdict(scene, tmp_path):

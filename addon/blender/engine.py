@@ -7,9 +7,17 @@ import bpy
 import numpy as np
 
 from ..io.frame import Cancelled, shade_frame
+from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
 
-PASSES = (("Sample Class", 1, "X", "VALUE"), ("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
+# Beside Combined: the class codes (SPEC 4) and, readable in the render window, the sample-class
+# overlay in colour; with "Reference and Error" (on by default), per-pixel Phong and the error too.
+SAMPLE_PASSES = (("Sample Class", 1, "X", "VALUE"), ("Sample Overlay", 4, "RGBA", "COLOR"))
+REFERENCE_PASSES = (("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
+
+
+def render_passes(scene) -> tuple:
+    return SAMPLE_PASSES + (REFERENCE_PASSES if scene.adaptive_shading.reference else ())
 
 
 def stats_line(stats: dict) -> str:
@@ -43,14 +51,15 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
 
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
-        for name, channels, chan_id, kind in PASSES:
+        for name, channels, chan_id, kind in render_passes(scene):
             self.register_pass(scene, renderlayer, name, channels, chan_id, kind)
 
     def render(self, depsgraph):
         scene = depsgraph.scene
         props = scene.adaptive_shading
         width, height = render_size(scene)
-        for name, channels, chan_id, _ in PASSES:
+        passes = render_passes(scene)
+        for name, channels, chan_id, _ in passes:
             self.add_pass(name, channels, chan_id)
 
         def progress(fraction, label):
@@ -64,7 +73,7 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
             scene_dict, report = export_scene(depsgraph, width, height)
             for warning in report.warnings:
                 self.report({"WARNING"}, warning)
-            frame = shade_frame(scene_dict, props.core_settings(), reference=True, progress=progress)
+            frame = shade_frame(scene_dict, props.core_settings(), reference=props.reference, progress=progress)
         except ExportError as e:
             self.report({"ERROR"}, str(e))
             return
@@ -80,8 +89,10 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
         rgba = np.concatenate([frame.result["image"], np.ones((height, width, 1), np.float32)], axis=-1)
         layer.passes["Combined"].rect = flip(rgba)
         layer.passes["Sample Class"].rect = flip(frame.result["sample_class"].astype(np.float32))
-        layer.passes["Reference"].rect = flip(frame.reference["image"])
-        layer.passes["Error"].rect = flip(frame.error_map)
+        layer.passes["Sample Overlay"].rect = flip(class_overlay(frame.result["image"], frame.result["sample_class"]))
+        if frame.reference is not None:
+            layer.passes["Reference"].rect = flip(frame.reference["image"])
+            layer.passes["Error"].rect = flip(frame.error_map)
         self.end_result(result)
         stats = frame.stats
         store_stats_later(scene.name, scene.frame_current, stats)

@@ -10,7 +10,7 @@ import pytest
 import adaptive_shading
 from addon.blender import images
 from addon.io.image_files import write_display_png
-from addon.io.overlay import CLASS_COLOURS, EDGE, to_display_uint8
+from addon.io.overlay import CLASS_COLOURS, EDGE, class_overlay, to_display_uint8
 
 from .conftest import add_light, export
 
@@ -46,7 +46,7 @@ def test_engine_render_writes_its_passes(scene, tmp_path):
     assert len(written) == 1
     parts = read_parts(written[0])
     layer = bpy.context.view_layer.name
-    assert set(parts) == {f"{layer}.{p}" for p in ("Combined", "Sample Class", "Reference", "Error")}
+    assert set(parts) == {f"{layer}.{p}" for p in ("Combined", "Sample Class", "Sample Overlay", "Reference", "Error")}
 
     expected = adaptive_shading.render(export()[0], scene.adaptive_shading.core_settings())
     combined = parts[f"{layer}.Combined"][0]
@@ -58,6 +58,16 @@ def test_engine_render_writes_its_passes(scene, tmp_path):
     error = parts[f"{layer}.Error"][0][..., 0]
     assert np.allclose(error, np.abs(combined[..., :3] - reference[..., :3]).max(axis=-1), atol=1e-6)
     assert (classes[expected["triangle_id"] >= 0] > 0).all()
+    overlay = parts[f"{layer}.Sample Overlay"][0]
+    assert np.allclose(overlay, class_overlay(expected["image"], expected["sample_class"]), atol=1e-6)
+
+    # Without "Reference and Error" the render skips per-pixel Phong and writes neither pass.
+    scene.adaptive_shading.reference = False
+    scene.render.filepath = str(tmp_path / "plain_")
+    bpy.ops.render.render(write_still=True)
+    plain = read_parts(next(tmp_path.glob("plain_*.exr")))
+    assert set(plain) == {f"{layer}.{p}" for p in ("Combined", "Sample Class", "Sample Overlay")}
+    assert "mean_error" not in scene.adaptive_shading.stats.as_dict() or not scene.adaptive_shading.stats.has_errors
 
 
 def test_engine_render_leaves_its_stats_in_the_scene(scene, tmp_path):

@@ -180,6 +180,32 @@ class IMAGE_PT_adaptive_shading(bpy.types.Panel):
         layout.prop(props, "overlay_opacity")
 
 
+class IMAGE_PT_adaptive_shading_legend(bpy.types.Panel):
+    """What the colours of the Samples and Error images mean."""
+    bl_label = "Legend"
+    bl_space_type = "IMAGE_EDITOR"
+    bl_region_type = "UI"
+    bl_category = "Adaptive Shading"
+
+    def draw(self, context):
+        props = context.scene.adaptive_shading
+        layout = self.layout
+        column = layout.column(align=True)
+        column.label(text="Samples image:")
+        for name in ("legend_edge", "legend_regular", "legend_adaptive", "legend_interpolated"):
+            row = column.row()
+            row.enabled = False  # read-only swatches
+            row.prop(props, name)
+        column.label(text="interpolated: the result, darkened")
+        column = layout.column(align=True)
+        column.label(text=f"Error image (full scale: threshold {255 * props.threshold:.1f}/255):")
+        row = column.row(align=True)
+        row.enabled = False
+        for name in ("error_scale_zero", "error_scale_half", "error_scale_full"):
+            row.prop(props, name, text="")
+        column.label(text="0  ...  half  ...  threshold or more")
+
+
 class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
     bl_label = "Latest Frame"
     bl_space_type = "IMAGE_EDITOR"
@@ -272,7 +298,7 @@ class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
 
 CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
            MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, WORLD_PT_adaptive_shading,
-           IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
+           IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
            IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels that this engine honours: output and format, colour management, the camera,

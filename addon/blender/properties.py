@@ -6,10 +6,11 @@ from __future__ import annotations
 import json
 
 import bpy
+import numpy as np
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
-from ..io import material_mapping
+from ..io import material_mapping, overlay
 from ..io.image_files import json_safe
 
 # Blender 5 wants a path property to say that it takes "//" (relative to the .blend).
@@ -149,6 +150,33 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     frames_index: IntProperty(update=lambda self, context: self.jump_to_row())
     jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")
     jitter_passed: BoolProperty(name="Jitter Check Passed")
+
+    # The Image Editor's legend: read-only swatches of the overlay's class colours (SPEC 6) and of
+    # the error map at 0, half the threshold and the threshold (its full scale).
+    legend_edge: FloatVectorProperty(name="Edge", subtype="COLOR", size=3, get=lambda self: self.legend('edge'))
+    legend_regular: FloatVectorProperty(name="Regular", subtype="COLOR", size=3,
+                                        get=lambda self: self.legend('regular'))
+    legend_adaptive: FloatVectorProperty(name="Adaptive", subtype="COLOR", size=3,
+                                         get=lambda self: self.legend('adaptive'))
+    legend_interpolated: FloatVectorProperty(name="Interpolated", subtype="COLOR", size=3,
+                                             get=lambda self: self.legend('interpolated'))
+    error_scale_zero: FloatVectorProperty(name="0", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.0))
+    error_scale_half: FloatVectorProperty(name="Half", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.5))
+    error_scale_full: FloatVectorProperty(name="Threshold", subtype="COLOR", size=3,
+                                          get=lambda self: self.error_swatch(1.0))
+
+    # Getters name the class by string: Blender evaluates these annotations without this module's
+    # names, and an array getter that raises takes Blender down.
+    def legend(self, class_name: str) -> tuple:
+        """A class's overlay colour (interpolated pixels: white darkened as the overlay darkens the result)."""
+        code = {name: code for code, name in overlay.CLASS_NAMES.items()}[class_name]
+        if code == overlay.INTERPOLATED:
+            return (overlay.INTERPOLATED_BRIGHTNESS,) * 3
+        return tuple(overlay.CLASS_COLOURS[code])
+
+    def error_swatch(self, fraction: float) -> tuple:
+        """The error map's colour at this fraction of its full scale (the threshold)."""
+        return tuple(float(c) for c in overlay.error_heatmap(np.array([[fraction]]), 1.0)[0, 0])
 
     def jump_to_row(self) -> None:
         """The timeline to the frame of the chosen table row (of the scene that owns these settings).

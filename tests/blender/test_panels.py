@@ -2,6 +2,7 @@
 EEVEE, Workbench or Cycles one. Real headless Blender (bpy), the add-on registered."""
 
 import bpy
+import pytest
 
 from addon.blender import panels
 
@@ -57,3 +58,20 @@ def test_a_lights_diffuse_and_specular_factors_scale_ld_and_ls(scene):
     scaled = light_terms(data, np.eye(4))
     assert scaled["diffuse"] == (0.0, 0.0, 0.0)
     assert np.allclose(scaled["specular"], np.array(full["specular"]) * 0.5) and max(full["specular"]) > 0
+
+
+def test_the_legend_swatches_are_the_overlay_and_error_map_colours(scene):
+    import numpy as np
+
+    from addon.io import overlay
+
+    props = scene.adaptive_shading
+    assert tuple(props.legend_edge) == pytest.approx(overlay.CLASS_COLOURS[overlay.EDGE])
+    assert tuple(props.legend_regular) == pytest.approx(overlay.CLASS_COLOURS[overlay.REGULAR])
+    assert tuple(props.legend_adaptive) == pytest.approx(overlay.CLASS_COLOURS[overlay.ADAPTIVE])
+    assert tuple(props.legend_interpolated) == pytest.approx((overlay.INTERPOLATED_BRIGHTNESS,) * 3)
+    ramp = overlay.error_heatmap(np.array([[0.0, 0.5, 1.0]]), 1.0)[0]
+    for name, colour in zip(("error_scale_zero", "error_scale_half", "error_scale_full"), ramp):
+        assert tuple(getattr(props, name)) == pytest.approx(tuple(colour))
+    assert tuple(props.error_scale_zero) != tuple(props.error_scale_full)
+    assert "IMAGE_PT_adaptive_shading_legend" in {cls.__name__ for cls in panels.CLASSES}

@@ -64,19 +64,39 @@ def put_image(name: str, rgba8: np.ndarray) -> bpy.types.Image:
     return image
 
 
-def update_images(frame: Frame, overlay_opacity: float) -> list:
+# The last frame shown per scene, so that the Samples image can be blended again when the Overlay
+# Opacity changes, without rendering (the add-on's session state; the core keeps none).
+_last_frames: dict = {}
+
+
+def update_images(frame: Frame, overlay_opacity: float, scene_name: str = "") -> list:
+    _last_frames[scene_name] = frame
     names = [RESULT, SAMPLES] + ([REFERENCE, ERROR] if frame.reference is not None else [])
     return [put_image(name, display_rgba(frame, name, overlay_opacity)) for name in names]
 
 
-def show_in_image_editors(context, image) -> None:
-    """Shows the image in every Image Editor of the window that is not pinned to another image."""
+def reblend_samples(scene_name: str, overlay_opacity: float) -> bool:
+    """The Samples image again at this opacity, from the scene's last frame; False if there is none
+    (or its image was removed)."""
+    frame = _last_frames.get(scene_name)
+    if frame is None or SAMPLES not in bpy.data.images:
+        return False
+    put_image(SAMPLES, display_rgba(frame, SAMPLES, overlay_opacity))
+    return True
+
+
+def show_in_image_editors(context, image, keep_inspection: bool = False) -> None:
+    """Shows the image in every Image Editor of the window that is not pinned to another image; with
+    keep_inspection, not in those already showing one of the four inspection images either (the
+    artist's choice stands across renders)."""
     screen = getattr(context, "screen", None)
     if screen is None:
         return
+    ours = {RESULT, SAMPLES, REFERENCE, ERROR}
     for area in screen.areas:
         if area.type == "IMAGE_EDITOR":
             space = area.spaces.active
-            if not space.use_image_pin:
+            chosen = keep_inspection and space.image is not None and space.image.name in ours
+            if not space.use_image_pin and not chosen:
                 space.image = image
             area.tag_redraw()

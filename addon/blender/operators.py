@@ -31,7 +31,7 @@ def frame_stages(context, props):
         yield 0.5, "per-pixel Phong reference"
         add_reference(frame, scene_dict, settings)
     yield 0.85, "updating images"
-    shown = images.update_images(frame, props.overlay_opacity)
+    shown = images.update_images(frame, props.overlay_opacity, context.scene.name)
     props.stats.store(context.scene.frame_current, frame.stats)
     hardware = frame.stats.get("hardware")
     if hardware and hardware["timeline"]:
@@ -137,7 +137,7 @@ class ADAPTIVE_SHADING_OT_render_frame(StagedModal, bpy.types.Operator):
         frame, report, shown = outcome
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
-        images.show_in_image_editors(context, shown[1] if len(shown) > 1 else shown[0])
+        images.show_in_image_editors(context, shown[1] if len(shown) > 1 else shown[0], keep_inspection=True)
         stats = frame.stats
         self.report({"INFO"}, f"Sampled {100 * stats['sampled_fraction']:.2f} %, cost ratio "
                               f"{stats['cost_ratio']:.2f}, {stats['time_ms']['total']:.0f} ms")

@@ -130,6 +130,7 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     reference: BoolProperty(name="Reference and Error", default=True,
                             description="Also render per-pixel Phong, for the Reference and Error images")
     overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
+                                   update=lambda self, context: self.overlay_opacity_changed(),
                                    description="How strongly the sample classes cover the result in the Samples image")
     stats: PointerProperty(type=AdaptiveShadingStats)
     animation_output: StringProperty(name="Animation Output", subtype="DIR_PATH", default="//adaptive_shading/",
@@ -177,6 +178,12 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     def error_swatch(self, fraction: float) -> tuple:
         """The error map's colour at this fraction of its full scale (the threshold)."""
         return tuple(float(c) for c in overlay.error_heatmap(np.array([[fraction]]), 1.0)[0, 0])
+
+    def overlay_opacity_changed(self) -> None:
+        """The Samples image blended again at once, from the last frame rendered (no new render)."""
+        from . import images
+
+        images.reblend_samples(self.id_data.name, self.overlay_opacity)
 
     def jump_to_row(self) -> None:
         """The timeline to the frame of the chosen table row (of the scene that owns these settings).

@@ -102,6 +102,21 @@ def test_render_frame_makes_the_four_images_at_render_resolution(scene):
         == stats.covered_pixels
 
 
+def test_overlay_opacity_applies_at_once_without_rendering(scene):
+    lit_sphere(scene)
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    stats_time = scene.adaptive_shading.stats.as_dict()["time_ms"]
+    opaque = blender_pixels(images.SAMPLES)
+    scene.adaptive_shading.overlay_opacity = 0.0  # the overlay gone: the result shows where covered
+    clear = blender_pixels(images.SAMPLES)
+    covered = clear[..., 3] > 0
+    assert covered.any() and np.array_equal(clear[covered, :3], blender_pixels(images.RESULT)[covered, :3])
+    assert not np.array_equal(clear, opaque)
+    scene.adaptive_shading.overlay_opacity = 1.0
+    assert np.array_equal(blender_pixels(images.SAMPLES), opaque)
+    assert scene.adaptive_shading.stats.as_dict()["time_ms"] == stats_time  # nothing was rendered again
+
+
 def test_the_inspection_images_survive_save_and_reopen(scene, tmp_path):
     lit_sphere(scene)
     assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}

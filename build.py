@@ -82,7 +82,9 @@ APT_PACKAGES = ["cmake", "g++", "ninja-build", "blender", "python3-numpy", "pyth
                 # Mesa's EGL and llvmpipe, for the benchmark's OpenGL peer
                 "libegl1", "libgl1-mesa-dri", "libegl-mesa0",
                 # a one-node SLURM cluster (`build.py cluster`) for the farm path and its tests
-                "slurm-wlm", "munge"]
+                "slurm-wlm", "munge",
+                # a real Blender window for the GUI tests and the README's screenshots
+                "xvfb", "imagemagick", "xdotool"]
 
 
 def log(message: str) -> None:

@@ -49,6 +49,22 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
     bl_label = "Adaptive Sample Shading"
     bl_use_preview = False
 
+    # ---- the Rendered viewport (viewport.py): rendered off the UI thread, the newest request wins
+
+    def view_update(self, context, depsgraph):
+        from .viewport import ViewportDrawing
+
+        if getattr(self, "_viewport", None) is None:
+            self._viewport = ViewportDrawing(self)
+        self._viewport.request(context, depsgraph, force=True)
+
+    def view_draw(self, context, depsgraph):
+        if getattr(self, "_viewport", None) is None:
+            self.view_update(context, depsgraph)
+        self._viewport.request(context, depsgraph)  # a view that moved or resized asks for a new frame
+        self._viewport.draw(context)
+        self._viewport.draw_stats(context)
+
     def update_render_passes(self, scene=None, renderlayer=None):
         self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
         for name, channels, chan_id, kind in render_passes(scene):

@@ -236,12 +236,14 @@ def camera_terms(depsgraph, width: int, height: int) -> dict:
             "projection": np.array(projection, dtype=np.float64), "width": width, "height": height}
 
 
-def export_scene(depsgraph, width: int | None = None, height: int | None = None):
-    """The scene dict of SPEC 7 and an ExportReport. Raises ExportError when there is no usable camera."""
+def export_scene(depsgraph, width: int | None = None, height: int | None = None, camera: dict | None = None):
+    """The scene dict of SPEC 7 and an ExportReport. Raises ExportError when there is no usable camera.
+    `camera`: a SPEC 7 camera to use instead of the scene's (the 3D view's, say)."""
     scene = depsgraph.scene
     if width is None or height is None:
         width, height = render_size(scene)
-    camera = camera_terms(depsgraph, width, height)
+    if camera is None:
+        camera = camera_terms(depsgraph, width, height)
     report = ExportReport()
     holdouts = _holdout_objects(getattr(depsgraph, "view_layer", None))
 

@@ -13,12 +13,19 @@ SETTING_NAMES = ("mode", "sample_distance", "threshold", "certify", "threshold_o
                  "local_lighting", "cull_tolerance", "highlight_guard", "budget", "threads")
 
 
-def draw_settings(layout, props):
+# Labels that fit a sidebar at its default width (about 230 px); the Properties editor has room for
+# the full names.
+SHORT_LABELS = {"sample_distance": "Distance", "threshold_on": "Test", "max_subdivisions": "Levels",
+                "local_lighting": "Local Lights", "cull_tolerance": "Cull", "highlight_guard": "Guard",
+                "budget": "Budget"}
+
+
+def draw_settings(layout, props, compact: bool = False):
     layout.use_property_split = True
     layout.use_property_decorate = False
     for name in SETTING_NAMES:
         row = layout.row()
-        row.prop(props, name)
+        row.prop(props, name, **({"text": SHORT_LABELS[name]} if compact and name in SHORT_LABELS else {}))
         if name == "cull_tolerance":
             row.enabled = props.local_lighting
         if props.mode == "phong" and name not in ("mode", "local_lighting", "cull_tolerance", "threads"):
@@ -174,10 +181,33 @@ class IMAGE_PT_adaptive_shading(bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.operator("adaptive_shading.render_frame", icon="RENDER_STILL")
-        draw_settings(layout, props)
-        layout.prop(props, "reference")
-        layout.prop(props, "overlay_opacity")
+        layout.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
+        draw_settings(layout, props, compact=True)
+        layout.prop(props, "reference", text="Reference, Error")
+        layout.prop(props, "overlay_opacity", text="Opacity")
+
+
+class VIEW3D_PT_adaptive_shading(bpy.types.Panel):
+    """The Rendered viewport's choices, in the 3D view's sidebar."""
+    bl_label = "Adaptive Sample Shading"
+    bl_space_type = "VIEW_3D"
+    bl_region_type = "UI"
+    bl_category = "Adaptive Shading"
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine == ENGINE
+
+    def draw(self, context):
+        props = context.scene.adaptive_shading
+        layout = self.layout
+        layout.prop(props, "viewport_shows", text="Shows")
+        if props.viewport_shows == "SAMPLES":
+            layout.prop(props, "overlay_opacity")
+        shading = getattr(context.space_data, "shading", None)
+        if shading is not None and shading.type != "RENDERED":
+            layout.label(text="Shows in Rendered shading (Z)", icon="INFO")
+        draw_settings(layout.column(), props, compact=True)
 
 
 class IMAGE_PT_adaptive_shading_legend(bpy.types.Panel):
@@ -298,7 +328,7 @@ class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
 
 CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
            MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, WORLD_PT_adaptive_shading,
-           IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
+           VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
            IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels that this engine honours: output and format, colour management, the camera,

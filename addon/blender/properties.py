@@ -129,6 +129,13 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                           description="Target cost ratio; the threshold is chosen per frame. 0: off")
     reference: BoolProperty(name="Reference and Error", default=True,
                             description="Also render per-pixel Phong, for the Reference and Error images")
+    viewport_shows: EnumProperty(name="Viewport Shows", default="RESULT",
+                                 items=[("RESULT", "Result", "The adaptive frame"),
+                                        ("SAMPLES", "Samples", "The sample-class overlay over the result"),
+                                        ("ERROR", "Error", "The error against per-pixel Phong, full scale at the "
+                                                           "threshold"),
+                                        ("REFERENCE", "Reference", "Per-pixel Phong")],
+                                 description="What the Rendered viewport draws")
     overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
                                    update=lambda self, context: self.overlay_opacity_changed(),
                                    description="How strongly the sample classes cover the result in the Samples image")

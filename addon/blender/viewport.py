@@ -1,0 +1,197 @@
+"""The Rendered viewport (uses bpy and gpu): the 3D view rendered by the core at the region's size,
+off the UI thread, and drawn through Blender's display transform.
+
+view_update and view_draw run on the main thread. They export the view (fast: arrays) and hand it
+to a worker thread; the core releases the GIL, so navigation never waits for a frame. A newer
+request supersedes the one waiting; the frame in flight finishes and is shown only if nothing newer
+has been drawn. A timer redraws the region when a frame lands.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+import weakref
+
+import bpy
+import numpy as np
+
+from ..io.frame import core
+from ..io.overlay import blend_over, class_overlay, error_heatmap
+from .extraction import ExportError, export_scene
+
+
+def view_camera(context, width: int, height: int) -> dict:
+    """The SPEC 7 camera of the 3D view: its view matrix and its OpenGL projection (perspective,
+    orthographic or through the scene camera, as the view shows it)."""
+    rv3d = context.region_data
+    return {"world_to_camera": [list(row) for row in rv3d.view_matrix],
+            "projection": [list(row) for row in rv3d.window_matrix], "width": width, "height": height}
+
+
+class ViewportFrame:
+    """One finished viewport frame: what it shows (linear RGBA float32, row 0 at the bottom, as the
+    GPU wants it), its stats and the request it answers."""
+
+    def __init__(self, generation: int, rgba: np.ndarray, stats: dict, seconds: float):
+        self.generation, self.rgba, self.stats, self.seconds = generation, rgba, stats, seconds
+
+
+def shown_rgba(result: dict, reference: dict | None, shown: str, opacity: float) -> np.ndarray:
+    image = result["image"]
+    if shown == "SAMPLES":
+        image = blend_over(image, class_overlay(image, result["sample_class"]), opacity)
+    elif shown == "REFERENCE" and reference is not None:
+        image = reference["image"]
+    elif shown == "ERROR" and reference is not None:
+        error = np.abs(image - reference["image"]).max(axis=-1)
+        image = error_heatmap(error, float(result["stats"]["threshold"]) or 1.0 / 255.0)
+    alpha = np.ones(image.shape[:2] + (1,), np.float32)
+    return np.ascontiguousarray(np.flipud(np.concatenate([image, alpha], axis=-1)), dtype=np.float32)
+
+
+class ViewportRenderer:
+    """Renders requests on one worker thread, newest first; `latest()` is the newest frame done."""
+
+    def __init__(self, on_frame):
+        self._lock = threading.Lock()
+        self._pending = None
+        self._latest = None
+        self._generation = 0
+        self._busy = False
+        self._on_frame = on_frame
+        self._geometry = core().GeometryCache()  # a moving light does not set the mesh up again
+
+    def request(self, scene: dict, settings: dict, shown: str, opacity: float) -> int:
+        with self._lock:
+            self._generation += 1
+            self._pending = (self._generation, scene, settings, shown, opacity)
+            if not self._busy:
+                self._busy = True
+                threading.Thread(target=self._work, name="adaptive-shading-viewport", daemon=True).start()
+            return self._generation
+
+    def latest(self):
+        with self._lock:
+            return self._latest
+
+    def in_flight(self) -> bool:
+        with self._lock:
+            return self._busy
+
+    def _work(self):
+        while True:
+            with self._lock:
+                job, self._pending = self._pending, None
+                if job is None:
+                    self._busy = False
+                    return
+            generation, scene, settings, shown, opacity = job
+            start = time.perf_counter()
+            try:
+                result = core().render(scene, settings, self._geometry)
+                reference = None
+                if shown in ("ERROR", "REFERENCE"):
+                    reference = core().render(scene, {"mode": "phong", "local_lighting": False,
+                                                      "threads": settings.get("threads", 0)}, self._geometry)
+                frame = ViewportFrame(generation, shown_rgba(result, reference, shown, opacity), result["stats"],
+                                      time.perf_counter() - start)
+            except ValueError as e:  # the core names the bad field or setting
+                frame = ViewportFrame(generation, None, {"error": str(e)}, time.perf_counter() - start)
+            with self._lock:
+                if self._latest is None or frame.generation > self._latest.generation:
+                    self._latest = frame
+            self._on_frame()
+
+
+# When the viewport last showed a new frame, for scripts and tests that measure how fast it follows a
+# change: {"generation", "requested_at", "drawn_at", "width", "height"} (time.perf_counter seconds).
+latest_draw: dict = {}
+
+
+class ViewportDrawing:
+    """The viewport side of the engine: requests on change, draws the newest frame."""
+
+    def __init__(self, engine):
+        self._engine = weakref.ref(engine)
+        self._landed = threading.Event()
+        self.renderer = ViewportRenderer(self._landed.set)
+        self._texture = None
+        self._texture_generation = -1
+        self._key = None
+        self.requested_at = {}  # generation -> perf_counter when requested, for the stats line
+        bpy.app.timers.register(self._poll, first_interval=0.02)
+
+    def _poll(self):
+        engine = self._engine()
+        if engine is None:
+            return None  # the engine is gone: stop
+        if self._landed.is_set():
+            self._landed.clear()
+            try:
+                engine.tag_redraw()
+            except ReferenceError:
+                return None
+        return 0.02
+
+    def request(self, context, depsgraph, force: bool = False) -> None:
+        region, rv3d = context.region, context.region_data
+        props = context.scene.adaptive_shading
+        key = (region.width, region.height, tuple(tuple(r) for r in rv3d.perspective_matrix), props.viewport_shows,
+               round(props.overlay_opacity, 4))
+        if key == self._key and not force:
+            return
+        self._key = key
+        try:
+            scene, _ = export_scene(depsgraph, region.width, region.height,
+                                    camera=view_camera(context, region.width, region.height))
+        except ExportError as e:
+            engine = self._engine()
+            if engine is not None:
+                engine.report({"WARNING"}, str(e))
+            return
+        generation = self.renderer.request(scene, props.core_settings(), props.viewport_shows, props.overlay_opacity)
+        self.requested_at[generation] = time.perf_counter()
+
+    def draw(self, context) -> None:
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+
+        frame = self.renderer.latest()
+        if frame is None or frame.rgba is None:
+            return
+        height, width = frame.rgba.shape[:2]
+        if self._texture is None or self._texture_generation != frame.generation:
+            start = time.perf_counter()
+            buffer = gpu.types.Buffer("FLOAT", width * height * 4, frame.rgba.ravel())
+            self._texture = gpu.types.GPUTexture((width, height), format="RGBA16F", data=buffer)
+            self._texture_generation = frame.generation
+            latest_draw.update(generation=frame.generation, requested_at=self.requested_at.get(frame.generation),
+                               drawn_at=time.perf_counter(), width=width, height=height,
+                               upload_ms=1000 * (time.perf_counter() - start))
+        gpu.state.blend_set("ALPHA_PREMULT")
+        engine = self._engine()
+        engine.bind_display_space_shader(context.scene)
+        draw_texture_2d(self._texture, (0, 0), context.region.width, context.region.height)
+        engine.unbind_display_space_shader()
+        gpu.state.blend_set("NONE")
+
+    def stats_text(self) -> str:
+        frame = self.renderer.latest()
+        if frame is None:
+            return "Adaptive Sample Shading: rendering..."
+        if frame.rgba is None:
+            return f"Adaptive Sample Shading: {frame.stats['error']}"
+        s = frame.stats
+        text = (f"Sampled {100 * s['sampled_fraction']:.1f} % | Cost ratio {s['cost_ratio']:.1f} | "
+                f"{1000 * frame.seconds:.0f} ms")
+        return text + (" | updating" if self.renderer.in_flight() else "")
+
+    def draw_stats(self, context) -> None:
+        import blf
+
+        font = 0
+        blf.size(font, 13) if bpy.app.version >= (4, 0, 0) else blf.size(font, 13, 72)
+        blf.color(font, 1.0, 1.0, 1.0, 0.9)
+        blf.position(font, 12, context.region.height - 52, 0)
+        blf.draw(font, self.stats_text())

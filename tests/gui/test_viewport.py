@@ -1,0 +1,31 @@
+"""The Rendered viewport in a real Blender window: Debian's Blender 3.4 under Xvfb with Mesa's
+llvmpipe, the add-on enabled as a user would, driven by tests/gui/viewport_driver.py."""
+
+import pytest
+
+from .blender_window import run_viewport_driver
+
+
+@pytest.fixture(scope="module")
+def viewport_run(tmp_path_factory):
+    return run_viewport_driver(tmp_path_factory.mktemp("gui"))
+
+
+def test_the_rendered_viewport_draws_the_cores_image(viewport_run):
+    report, out = viewport_run
+    width, height = report["region"]
+    assert width >= 900 and height >= 480
+    compare = report["compare"]
+    assert compare["pixels"] == width * (height - 70) and compare["lit_fraction"] > 0.05
+    # Half-float texture, display transform on the GPU, the region's 1-pixel outline drawn by Blender:
+    # within 2 levels of 255 nearly everywhere.
+    assert compare["within_2"] > 0.98 and compare["mean"] < 1.0, compare
+    assert (out / "viewport.png").stat().st_size > 0 and (out / "sidebar.png").stat().st_size > 0
+
+
+def test_a_moved_light_shows_within_a_bounded_time_and_the_ui_stays_responsive(viewport_run):
+    report, _ = viewport_run
+    moves = report["light_move_ms"]
+    assert len(moves) == 5 and all(m > 0 for m in moves)
+    assert max(moves) < 2000, moves  # a correctness bound; the goal (150 ms) is measured, not asserted
+    assert report["longest_timer_gap_ms"] < 1000, report["longest_timer_gap_ms"]

@@ -56,7 +56,7 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
 
         if getattr(self, "_viewport", None) is None:
             self._viewport = ViewportDrawing(self)
-        self._viewport.request(context, depsgraph, force=True)
+        self._viewport.request(context, depsgraph, updated=True)
 
     def view_draw(self, context, depsgraph):
         if getattr(self, "_viewport", None) is None:

@@ -236,9 +236,12 @@ def camera_terms(depsgraph, width: int, height: int) -> dict:
             "projection": np.array(projection, dtype=np.float64), "width": width, "height": height}
 
 
-def export_scene(depsgraph, width: int | None = None, height: int | None = None, camera: dict | None = None):
+def export_scene(depsgraph, width: int | None = None, height: int | None = None, camera: dict | None = None,
+                 geometry_from: dict | None = None):
     """The scene dict of SPEC 7 and an ExportReport. Raises ExportError when there is no usable camera.
-    `camera`: a SPEC 7 camera to use instead of the scene's (the 3D view's, say)."""
+    `camera`: a SPEC 7 camera to use instead of the scene's (the 3D view's, say). `geometry_from`: an
+    earlier scene dict whose meshes and materials still hold (only lights, world or view changed):
+    they are taken from it, and only the lights, the ambient and the camera are exported again."""
     scene = depsgraph.scene
     if width is None or height is None:
         width, height = render_size(scene)
@@ -275,6 +278,8 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         if obj.type == "LIGHT":
             lights.append(light_terms(obj.data, matrix))
             continue
+        if geometry_from is not None:
+            continue
         if obj.type not in GEOMETRY_TYPES:
             if obj.type not in NON_RENDERED_TYPES:
                 report.skipped_unsupported.append(f"{original.name} ({obj.type.lower()})")
@@ -305,6 +310,12 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
         report.instances += 1
 
+    if geometry_from is not None:
+        positions = [geometry_from["triangles"]] if len(geometry_from["triangles"]) else []
+        normals = [geometry_from["normals"]] if positions else []
+        material_ids = [geometry_from["material"]] if positions else []
+        object_ids = [geometry_from["object"]] if positions else []
+        materials = list(geometry_from["materials"])
     if not positions:
         report.warnings.append("The scene has no visible mesh objects: the frame is empty")
     if not lights:

@@ -21,6 +21,21 @@ from ..io.overlay import blend_over, class_overlay, error_heatmap
 from .extraction import ExportError, export_scene
 
 
+def geometry_may_have_changed(updates) -> bool:
+    """Whether depsgraph updates can touch the meshes or materials: anything but lights (their objects
+    or data), the world, and scene updates without geometry (settings, the 3D cursor...)."""
+    for update in updates:
+        data = update.id
+        if isinstance(data, (bpy.types.Light, bpy.types.World)):
+            continue
+        if isinstance(data, bpy.types.Object) and data.type == "LIGHT":
+            continue
+        if isinstance(data, bpy.types.Scene) and not update.is_updated_geometry:
+            continue
+        return True
+    return False
+
+
 def view_camera(context, width: int, height: int) -> dict:
     """The SPEC 7 camera of the 3D view: its view matrix and its OpenGL projection (perspective,
     orthographic or through the scene camera, as the view shows it)."""
@@ -119,6 +134,8 @@ class ViewportDrawing:
         self._texture = None
         self._texture_generation = -1
         self._key = None
+        self._scene = None  # the last exported view, whose meshes a light-only change reuses
+        self.geometry_reused = False
         self.requested_at = {}  # generation -> perf_counter when requested, for the stats line
         bpy.app.timers.register(self._poll, first_interval=0.02)
 
@@ -134,22 +151,31 @@ class ViewportDrawing:
                 return None
         return 0.02
 
-    def request(self, context, depsgraph, force: bool = False) -> None:
+    def request(self, context, depsgraph, updated: bool = False) -> None:
+        """A new frame when the scene changed (`updated`: from view_update, with the depsgraph's updates)
+        or the view did; meshes are exported again only when they may have changed."""
         region, rv3d = context.region, context.region_data
         props = context.scene.adaptive_shading
         key = (region.width, region.height, tuple(tuple(r) for r in rv3d.perspective_matrix), props.viewport_shows,
                round(props.overlay_opacity, 4))
-        if key == self._key and not force:
+        if key == self._key and not updated:
             return
         self._key = key
+        camera = view_camera(context, region.width, region.height)
+        previous = self._scene
         try:
-            scene, _ = export_scene(depsgraph, region.width, region.height,
-                                    camera=view_camera(context, region.width, region.height))
+            if previous is not None and not updated:
+                scene = dict(previous, camera=camera)  # only the view moved
+            else:
+                keep = previous if previous is not None and not geometry_may_have_changed(depsgraph.updates) else None
+                scene, _ = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep)
+                self.geometry_reused = keep is not None
         except ExportError as e:
             engine = self._engine()
             if engine is not None:
                 engine.report({"WARNING"}, str(e))
             return
+        self._scene = scene
         generation = self.renderer.request(scene, props.core_settings(), props.viewport_shows, props.overlay_opacity)
         self.requested_at[generation] = time.perf_counter()
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from addon.io import material_mapping
-from addon.blender.extraction import ExportError
+from addon.blender.extraction import ExportError, export_scene
 
 from .conftest import add_camera, add_light, add_mesh, export
 
@@ -251,3 +251,38 @@ def test_empty_scene_exports_with_a_warning(scene):
     assert len(scene_dict["triangles"]) == 0
     assert any("no visible mesh" in w for w in report.warnings)
     assert any("no lights" in w for w in report.warnings)
+
+
+def test_a_light_only_change_reuses_the_meshes_and_matches_a_full_export(scene):
+    from addon.blender.viewport import geometry_may_have_changed
+
+    add_mesh(scene, "Quad", [(-1, 0, -1), (1, 0, -1), (1, 0, 1), (-1, 0, 1)], [(0, 1, 2, 3)])
+    lamp = add_light(scene, "POINT", location=(0, -3, 0), energy=100.0)
+    seen = []
+
+    def record(_scene, depsgraph):
+        seen.append(geometry_may_have_changed(depsgraph.updates))
+
+    bpy.app.handlers.depsgraph_update_post.append(record)
+    try:
+        bpy.context.view_layer.update()
+        before, _ = export()
+        seen.clear()
+        lamp.location.x = 0.7
+        bpy.context.view_layer.update()
+        light_only = list(seen)
+        seen.clear()
+        scene.objects["Quad"].location.z = 0.2
+        bpy.context.view_layer.update()
+        mesh_moved = list(seen)
+    finally:
+        bpy.app.handlers.depsgraph_update_post.remove(record)
+    assert light_only == [False] and mesh_moved and any(mesh_moved)
+    reused, report = export_scene(bpy.context.evaluated_depsgraph_get(), 64, 48, geometry_from=before)
+    assert report.meshes == 0  # no mesh was read again
+    scene.objects["Quad"].location.z = 0.0
+    bpy.context.view_layer.update()
+    full, _ = export()
+    for key in ("triangles", "normals", "material", "object"):
+        assert np.array_equal(reused[key], full[key])
+    assert reused["lights"] == full["lights"] and reused["lights"][0]["position"][0] == pytest.approx(0.7)

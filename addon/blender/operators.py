@@ -321,11 +321,25 @@ CLASSES = (ADAPTIVE_SHADING_OT_render_frame, ADAPTIVE_SHADING_OT_render_animatio
            ADAPTIVE_SHADING_OT_show_image)
 
 
+@bpy.app.handlers.persistent
+def mark_stale(scene, depsgraph) -> None:
+    """Any change that can alter the frame (not just a selection or the UI) marks the inspection images
+    and the Latest Frame figures as out of date."""
+    stats = scene.adaptive_shading.stats
+    if stats.valid and not stats.stale and any(
+            u.is_updated_geometry or u.is_updated_transform or not isinstance(u.id, bpy.types.Scene)
+            for u in depsgraph.updates):
+        stats.stale = True
+
+
 def register():
     for cls in CLASSES:
         bpy.utils.register_class(cls)
+    bpy.app.handlers.depsgraph_update_post.append(mark_stale)
 
 
 def unregister():
+    if mark_stale in bpy.app.handlers.depsgraph_update_post:
+        bpy.app.handlers.depsgraph_update_post.remove(mark_stale)
     for cls in reversed(CLASSES):
         bpy.utils.unregister_class(cls)

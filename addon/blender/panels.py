@@ -249,10 +249,14 @@ class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
         if not stats.valid:
             layout.label(text="Render a frame to see its figures")
             return
+        if stats.stale:
+            layout.label(text="Out of date: the scene changed", icon="ERROR")
         col = layout.column(align=True)
         col.label(text=f"Frame {stats.frame}")
-        col.label(text=f"Sampled: {100 * stats.sampled_fraction:.2f} % of {stats.covered_pixels} pixels")
-        col.label(text=f"Cost ratio: {stats.cost_ratio:.2f}  ({stats.light_evaluations} light evaluations)")
+        col.label(text=f"Sampled: {100 * stats.sampled_fraction:.2f} %")
+        col.label(text=f"  of {stats.covered_pixels} pixels")
+        col.label(text=f"Cost ratio: {stats.cost_ratio:.2f}")
+        col.label(text=f"  ({stats.light_evaluations} light evals)")
         col.label(text=f"Threshold used: {stats.threshold:.4f}")
         if stats.certify:
             col.label(text=f"Certified: {stats.certify_splits} extra splits")

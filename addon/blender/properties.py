@@ -29,6 +29,8 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
     """The latest frame's figures; `as_dict()` gives every stat, errors included."""
 
     valid: BoolProperty(default=False, options={"SKIP_SAVE"})
+    stale: BoolProperty(name="Out of Date", default=False,
+                        description="The scene has changed since these figures and the inspection images were made")
     frame: IntProperty(name="Frame")
     sampled_fraction: FloatProperty(name="Sampled", subtype="FACTOR")
     cost_ratio: FloatProperty(name="Cost Ratio", description="Per-pixel Phong light evaluations per adaptive one")
@@ -86,6 +88,7 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
         self.frame = frame_number
         self.json = json.dumps(json_safe(stats))
         self.valid = True
+        self.stale = False
 
 
 class AdaptiveShadingFrame(bpy.types.PropertyGroup):

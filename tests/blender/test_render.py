@@ -102,6 +102,20 @@ def test_render_frame_makes_the_four_images_at_render_resolution(scene):
         == stats.covered_pixels
 
 
+def test_figures_and_images_are_marked_out_of_date_when_the_scene_changes(scene):
+    lit_sphere(scene)
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    stats = scene.adaptive_shading.stats
+    bpy.context.view_layer.update()
+    assert stats.valid and not stats.stale
+    light = next(o for o in scene.objects if o.type == "LIGHT")
+    light.location.x += 1.0
+    bpy.context.view_layer.update()
+    assert stats.stale
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    assert not stats.stale
+
+
 def test_overlay_opacity_applies_at_once_without_rendering(scene):
     lit_sphere(scene)
     assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}

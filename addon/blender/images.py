@@ -20,14 +20,14 @@ REFERENCE = "Adaptive Shading Reference"
 ERROR = "Adaptive Shading Error"
 
 
-def display_rgba(frame: Frame, which: str, overlay_opacity: float = 1.0) -> np.ndarray:
+def display_rgba(frame: Frame, which: str, overlay_opacity: float = 1.0, shown_classes=None) -> np.ndarray:
     """The 8-bit RGBA pixels (row 0 at the top) of one of the four images."""
     image = frame.result["image"]
     opaque = np.ones(image.shape[:2], bool)
     if which == RESULT:
         return to_display_uint8(_with_alpha(image, opaque))
     if which == SAMPLES:
-        overlay = class_overlay(image, frame.result["sample_class"])
+        overlay = class_overlay(image, frame.result["sample_class"], shown_classes)
         shown = blend_over(image, overlay, overlay_opacity)
         return to_display_uint8(_with_alpha(shown, frame.result["triangle_id"] >= 0))
     if which == REFERENCE:
@@ -69,19 +69,19 @@ def put_image(name: str, rgba8: np.ndarray) -> bpy.types.Image:
 _last_frames: dict = {}
 
 
-def update_images(frame: Frame, overlay_opacity: float, scene_name: str = "") -> list:
+def update_images(frame: Frame, overlay_opacity: float, scene_name: str = "", shown_classes=None) -> list:
     _last_frames[scene_name] = frame
     names = [RESULT, SAMPLES] + ([REFERENCE, ERROR] if frame.reference is not None else [])
-    return [put_image(name, display_rgba(frame, name, overlay_opacity)) for name in names]
+    return [put_image(name, display_rgba(frame, name, overlay_opacity, shown_classes)) for name in names]
 
 
-def reblend_samples(scene_name: str, overlay_opacity: float) -> bool:
+def reblend_samples(scene_name: str, overlay_opacity: float, shown_classes=None) -> bool:
     """The Samples image again at this opacity, from the scene's last frame; False if there is none
     (or its image was removed)."""
     frame = _last_frames.get(scene_name)
     if frame is None or SAMPLES not in bpy.data.images:
         return False
-    put_image(SAMPLES, display_rgba(frame, SAMPLES, overlay_opacity))
+    put_image(SAMPLES, display_rgba(frame, SAMPLES, overlay_opacity, shown_classes))
     return True
 
 

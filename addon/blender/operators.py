@@ -31,7 +31,7 @@ def frame_stages(context, props):
         yield 0.5, "per-pixel Phong reference"
         add_reference(frame, scene_dict, settings)
     yield 0.85, "updating images"
-    shown = images.update_images(frame, props.overlay_opacity, context.scene.name)
+    shown = images.update_images(frame, props.overlay_opacity, context.scene.name, props.shown_classes())
     props.stats.store(context.scene.frame_current, frame.stats)
     hardware = frame.stats.get("hardware")
     if hardware and hardware["timeline"]:

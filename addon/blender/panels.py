@@ -182,9 +182,13 @@ class IMAGE_PT_adaptive_shading(bpy.types.Panel):
         props = context.scene.adaptive_shading
         layout = self.layout
         layout.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
+        layout.prop(props, "image_editor_shows", text="Shows")
         draw_settings(layout, props, compact=True)
-        layout.prop(props, "reference", text="Reference, Error")
+        layout.prop(props, "reference", text="Reference")
         layout.prop(props, "overlay_opacity", text="Opacity")
+        grid = layout.grid_flow(columns=2, align=True)
+        for name in ("edge", "regular", "adaptive", "interpolated"):
+            grid.prop(props, f"overlay_{name}", toggle=True)
 
 
 class VIEW3D_PT_adaptive_shading(bpy.types.Panel):

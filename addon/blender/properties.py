@@ -132,6 +132,22 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                           description="Target cost ratio; the threshold is chosen per frame. 0: off")
     reference: BoolProperty(name="Reference and Error", default=True,
                             description="Also render per-pixel Phong, for the Reference and Error images")
+    overlay_edge: BoolProperty(name="Edge", default=True, update=lambda self, context: self.overlay_changed(),
+                               description="Colour the edge samples in the Samples image")
+    overlay_regular: BoolProperty(name="Regular", default=True, update=lambda self, context: self.overlay_changed(),
+                                  description="Colour the regular samples in the Samples image")
+    overlay_adaptive: BoolProperty(name="Adaptive", default=True, update=lambda self, context: self.overlay_changed(),
+                                   description="Colour the adaptive samples in the Samples image")
+    overlay_interpolated: BoolProperty(name="Interpolated", default=True,
+                                       update=lambda self, context: self.overlay_changed(),
+                                       description="Darken the interpolated pixels in the Samples image")
+    image_editor_shows: EnumProperty(name="Shows", default="SAMPLES",
+                                     items=[("RESULT", "Result", "Adaptive Shading Result"),
+                                            ("SAMPLES", "Samples", "Adaptive Shading Samples: the overlay"),
+                                            ("REFERENCE", "Reference", "Adaptive Shading Reference: per-pixel Phong"),
+                                            ("ERROR", "Error", "Adaptive Shading Error: the heat map")],
+                                     update=lambda self, context: self.show_chosen_image(context),
+                                     description="Which inspection image the unpinned Image Editors show")
     viewport_shows: EnumProperty(name="Viewport Shows", default="RESULT",
                                  items=[("RESULT", "Result", "The adaptive frame"),
                                         ("SAMPLES", "Samples", "The sample-class overlay over the result"),
@@ -140,7 +156,7 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                                         ("REFERENCE", "Reference", "Per-pixel Phong")],
                                  description="What the Rendered viewport draws")
     overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
-                                   update=lambda self, context: self.overlay_opacity_changed(),
+                                   update=lambda self, context: self.overlay_changed(),
                                    description="How strongly the sample classes cover the result in the Samples image")
     stats: PointerProperty(type=AdaptiveShadingStats)
     animation_output: StringProperty(name="Animation Output", subtype="DIR_PATH", default="//adaptive_shading/",
@@ -189,11 +205,25 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
         """The error map's colour at this fraction of its full scale (the threshold)."""
         return tuple(float(c) for c in overlay.error_heatmap(np.array([[fraction]]), 1.0)[0, 0])
 
-    def overlay_opacity_changed(self) -> None:
+    def show_chosen_image(self, context) -> None:
+        """Flips the unpinned Image Editors to the chosen inspection image, if it has been rendered."""
+        from . import images
+
+        name = {"RESULT": images.RESULT, "SAMPLES": images.SAMPLES, "REFERENCE": images.REFERENCE,
+                "ERROR": images.ERROR}[self.image_editor_shows]
+        if name in bpy.data.images:
+            images.show_in_image_editors(context, bpy.data.images[name])
+
+    def shown_classes(self) -> tuple:
+        """The class codes the Samples overlay colours (the others show the result)."""
+        return tuple(code for code, name in ((1, "edge"), (2, "regular"), (3, "adaptive"), (4, "interpolated"))
+                     if getattr(self, f"overlay_{name}"))
+
+    def overlay_changed(self) -> None:
         """The Samples image blended again at once, from the last frame rendered (no new render)."""
         from . import images
 
-        images.reblend_samples(self.id_data.name, self.overlay_opacity)
+        images.reblend_samples(self.id_data.name, self.overlay_opacity, self.shown_classes())
 
     def jump_to_row(self) -> None:
         """The timeline to the frame of the chosen table row (of the scene that owns these settings).

@@ -20,12 +20,15 @@ _SCALES_IMAGE = np.zeros(256, dtype=bool)
 _SCALES_IMAGE[INTERPOLATED] = True
 
 
-def class_overlay(image: np.ndarray, sample_class: np.ndarray) -> np.ndarray:
+def class_overlay(image: np.ndarray, sample_class: np.ndarray, shown_classes=None) -> np.ndarray:
     """Linear RGBA float32 (H, W, 4): sample colours, interpolated pixels as the result darkened to
-    35 %, background transparent black."""
+    35 %, background transparent black. With `shown_classes` (class codes), the other classes are
+    transparent too, so the result shows through them."""
     rgba = _CLASS_RGBA[sample_class]
     interpolated = _SCALES_IMAGE[sample_class][..., None]
     rgba[..., :3] *= np.where(interpolated, image, np.float32(1.0))
+    if shown_classes is not None:
+        rgba[~np.isin(sample_class, list(shown_classes)), 3] = 0.0
     return rgba
 
 

@@ -128,6 +128,16 @@ def test_overlay_opacity_applies_at_once_without_rendering(scene):
     assert not np.array_equal(clear, opaque)
     scene.adaptive_shading.overlay_opacity = 1.0
     assert np.array_equal(blender_pixels(images.SAMPLES), opaque)
+    # A class toggled off shows the result through it; the others keep their colours.
+    classes = adaptive_shading.render(export()[0], scene.adaptive_shading.core_settings())["sample_class"]
+    scene.adaptive_shading.overlay_regular = False
+    without_regular = blender_pixels(images.SAMPLES)
+    regular = classes == 2
+    assert regular.any()
+    assert np.array_equal(without_regular[regular, :3], blender_pixels(images.RESULT)[regular, :3])
+    assert np.array_equal(without_regular[~regular], opaque[~regular])
+    scene.adaptive_shading.overlay_regular = True
+    assert np.array_equal(blender_pixels(images.SAMPLES), opaque)
     assert scene.adaptive_shading.stats.as_dict()["time_ms"] == stats_time  # nothing was rendered again
 
 

@@ -23,6 +23,12 @@ def test_the_rendered_viewport_draws_the_cores_image(viewport_run):
     assert (out / "viewport.png").stat().st_size > 0 and (out / "sidebar.png").stat().st_size > 0
 
 
+def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):
+    report, out = viewport_run
+    assert report["samples_image"] and report["image_editor_shows"] == "Adaptive Shading Samples"
+    assert (out / "image_editor.png").stat().st_size > 0
+
+
 def test_a_moved_light_shows_within_a_bounded_time_and_the_ui_stays_responsive(viewport_run):
     report, _ = viewport_run
     moves = report["light_move_ms"]

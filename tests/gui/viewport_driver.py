@@ -41,7 +41,7 @@ def finish():
 def view3d():
     window = bpy.context.window_manager.windows[0]
     for area in window.screen.areas:
-        if area.type == "VIEW_3D":
+        if area.type in ("VIEW_3D", "IMAGE_EDITOR") and area.width > 600:
             region = next(r for r in area.regions if r.type == "WINDOW")
             return window, area, region
     raise RuntimeError("no 3D view on screen")
@@ -64,7 +64,7 @@ def screen_pixels(path, window, region):
 class Steps:
     def __init__(self):
         self.queue = [self.enable, self.full_area, self.rendered, self.wait_first_frame, self.compare,
-                      self.move_light, self.sidebar, self.done]
+                      self.move_light, self.sidebar, self.image_editor, self.done]
         self.started = time.perf_counter()
         self.wait_until = 0.0
         self.moves = []
@@ -200,6 +200,31 @@ class Steps:
         ui = next(r for r in area.regions if r.type == "UI")
         x = ui.x + ui.width - 9
         y = window.height - (ui.y + ui.height) + 250
+        subprocess.run(["xdotool", "mousemove", str(x), str(y), "click", "1"], check=True, timeout=10)
+        self.pause(1.0)
+
+    def image_editor(self):
+        """The view becomes an Image Editor; Render Frame fills it; its sidebar tab is opened."""
+        window, area, region = view3d()
+        area.type = "IMAGE_EDITOR"
+        space = area.spaces.active
+        space.show_region_ui = True
+        region = next(r for r in area.regions if r.type == "WINDOW")
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.adaptive_shading.render_frame()
+            bpy.ops.image.view_all(fit_view=True)
+        from adaptive_sample_shading.blender import images
+
+        report["image_editor_shows"] = space.image.name if space.image else None
+        report["samples_image"] = images.SAMPLES in bpy.data.images
+        self.pause(1.0)
+        self.queue.insert(1, lambda: self.click_tab(area) and False or None)
+        self.queue.insert(2, lambda: screenshot("image_editor.png") and None)
+
+    def click_tab(self, area):
+        window = bpy.context.window_manager.windows[0]
+        ui = next(r for r in area.regions if r.type == "UI")
+        x, y = ui.x + ui.width - 9, window.height - (ui.y + ui.height) + 265  # the last tab: ours
         subprocess.run(["xdotool", "mousemove", str(x), str(y), "click", "1"], check=True, timeout=10)
         self.pause(1.0)
 

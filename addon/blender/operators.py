@@ -321,15 +321,45 @@ CLASSES = (ADAPTIVE_SHADING_OT_render_frame, ADAPTIVE_SHADING_OT_render_animatio
            ADAPTIVE_SHADING_OT_show_image)
 
 
+AUTO_REFRESH_DELAY = 0.3  # seconds without a change before Auto Refresh renders (debounce)
+_refresh_due = {}  # scene name -> perf_counter time when its refresh may run
+
+
 @bpy.app.handlers.persistent
 def mark_stale(scene, depsgraph) -> None:
     """Any change that can alter the frame (not just a selection or the UI) marks the inspection images
-    and the Latest Frame figures as out of date."""
+    and the Latest Frame figures as out of date; with Auto Refresh, a render follows once the changes
+    pause."""
     stats = scene.adaptive_shading.stats
-    if stats.valid and not stats.stale and any(
-            u.is_updated_geometry or u.is_updated_transform or not isinstance(u.id, bpy.types.Scene)
-            for u in depsgraph.updates):
+    if not stats.valid or not any(u.is_updated_geometry or u.is_updated_transform or
+                                  not isinstance(u.id, bpy.types.Scene) for u in depsgraph.updates):
+        return
+    if not stats.stale:
         stats.stale = True
+    if scene.adaptive_shading.auto_refresh and not bpy.app.background:
+        import time
+
+        _refresh_due[scene.name] = time.perf_counter() + AUTO_REFRESH_DELAY
+        if not bpy.app.timers.is_registered(_auto_refresh):
+            bpy.app.timers.register(_auto_refresh, first_interval=AUTO_REFRESH_DELAY)
+
+
+def _auto_refresh():
+    """Renders the inspection images of every scene whose changes have paused (a timer, main thread)."""
+    import time
+
+    now = time.perf_counter()
+    for name, due in list(_refresh_due.items()):
+        if now < due:
+            continue
+        del _refresh_due[name]
+        scene = bpy.data.scenes.get(name)
+        windows = bpy.context.window_manager.windows
+        if scene is None or not windows:
+            continue
+        with bpy.context.temp_override(window=windows[0], scene=scene):
+            bpy.ops.adaptive_shading.render_frame()
+    return min((due - now for due in _refresh_due.values()), default=None) if _refresh_due else None
 
 
 def register():

@@ -181,7 +181,9 @@ class IMAGE_PT_adaptive_shading(bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
+        row = layout.row(align=True)
+        row.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
+        row.prop(props, "auto_refresh", text="", icon="FILE_REFRESH")
         layout.prop(props, "image_editor_shows", text="Shows")
         draw_settings(layout, props, compact=True)
         layout.prop(props, "reference", text="Reference")

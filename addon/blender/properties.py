@@ -141,6 +141,9 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     overlay_interpolated: BoolProperty(name="Interpolated", default=True,
                                        update=lambda self, context: self.overlay_changed(),
                                        description="Darken the interpolated pixels in the Samples image")
+    auto_refresh: BoolProperty(name="Auto Refresh", default=False,
+                               description="Render the inspection images again whenever the scene changes "
+                                           "(once the changes pause for 0.3 s)")
     image_editor_shows: EnumProperty(name="Shows", default="SAMPLES",
                                      items=[("RESULT", "Result", "Adaptive Shading Result"),
                                             ("SAMPLES", "Samples", "Adaptive Shading Samples: the overlay"),

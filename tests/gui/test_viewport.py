@@ -26,6 +26,8 @@ def test_the_rendered_viewport_draws_the_cores_image(viewport_run):
 def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):
     report, out = viewport_run
     assert report["samples_image"] and report["image_editor_shows"] == "Adaptive Shading Samples"
+    # Auto Refresh rendered the moved light's frame by itself, after the 0.3 s pause.
+    assert report["auto_refresh_s"] is not None and 0.3 <= report["auto_refresh_s"] < 10
     assert (out / "image_editor.png").stat().st_size > 0
 
 

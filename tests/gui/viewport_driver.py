@@ -217,9 +217,27 @@ class Steps:
 
         report["image_editor_shows"] = space.image.name if space.image else None
         report["samples_image"] = images.SAMPLES in bpy.data.images
+        # Auto Refresh: a moved light renders the images again by itself, once the change pauses.
+        props = bpy.context.scene.adaptive_shading
+        props.auto_refresh = True
+        self.refresh_from = props.stats.time_total_ms, props.stats.json
+        light = next(o for o in bpy.context.scene.objects if o.type == "LIGHT")
+        light.location.z += 0.5
+        self.refresh_started = time.perf_counter()
+        self.queue.insert(1, self.wait_refresh)
+        self.queue.insert(2, lambda: self.click_tab(area) and False or None)
+        self.queue.insert(3, lambda: screenshot("image_editor.png") and None)
+        self.pause(0.1)
+
+    def wait_refresh(self):
+        stats = bpy.context.scene.adaptive_shading.stats
+        if stats.stale or stats.json == self.refresh_from[1]:
+            if time.perf_counter() - self.refresh_started > 20:
+                report["auto_refresh_s"] = None
+                return None
+            return False
+        report["auto_refresh_s"] = time.perf_counter() - self.refresh_started
         self.pause(1.0)
-        self.queue.insert(1, lambda: self.click_tab(area) and False or None)
-        self.queue.insert(2, lambda: screenshot("image_editor.png") and None)
 
     def click_tab(self, area):
         window = bpy.context.window_manager.windows[0]

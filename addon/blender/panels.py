@@ -172,11 +172,15 @@ class WORLD_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
         draw_surface_shader(self.layout, context.world, ("color",))
 
 
-class IMAGE_PT_adaptive_shading(bpy.types.Panel):
-    bl_label = "Adaptive Sample Shading"
-    bl_space_type = "IMAGE_EDITOR"
+class SidebarPanel:
+    """What this add-on's sidebar panels share: their tab."""
     bl_region_type = "UI"
     bl_category = "Adaptive Shading"
+
+
+class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
+    bl_label = "Adaptive Sample Shading"
+    bl_space_type = "IMAGE_EDITOR"
 
     def draw(self, context):
         props = context.scene.adaptive_shading
@@ -193,12 +197,10 @@ class IMAGE_PT_adaptive_shading(bpy.types.Panel):
             grid.prop(props, f"overlay_{name}", toggle=True)
 
 
-class VIEW3D_PT_adaptive_shading(bpy.types.Panel):
+class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
     """The Rendered viewport's choices, in the 3D view's sidebar."""
     bl_label = "Adaptive Sample Shading"
     bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "Adaptive Shading"
 
     @classmethod
     def poll(cls, context):
@@ -216,12 +218,10 @@ class VIEW3D_PT_adaptive_shading(bpy.types.Panel):
         draw_settings(layout.column(), props, compact=True)
 
 
-class IMAGE_PT_adaptive_shading_legend(bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_legend(SidebarPanel, bpy.types.Panel):
     """What the colours of the Samples and Error images mean."""
     bl_label = "Legend"
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "Adaptive Shading"
 
     def draw(self, context):
         props = context.scene.adaptive_shading
@@ -242,11 +242,9 @@ class IMAGE_PT_adaptive_shading_legend(bpy.types.Panel):
         column.label(text="0  ...  half  ...  threshold or more")
 
 
-class IMAGE_PT_adaptive_shading_stats(bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_stats(SidebarPanel, bpy.types.Panel):
     bl_label = "Latest Frame"
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "Adaptive Shading"
     bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):
@@ -305,11 +303,9 @@ class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
         row.label(text="", icon="ERROR" if item.popping else "BLANK1")
 
 
-class IMAGE_PT_adaptive_shading_animation(bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_animation(SidebarPanel, bpy.types.Panel):
     bl_label = "Animation"
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "Adaptive Shading"
     bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):

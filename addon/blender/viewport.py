@@ -23,7 +23,9 @@ from .extraction import ExportError, export_scene
 
 def geometry_may_have_changed(updates) -> bool:
     """Whether depsgraph updates can touch the meshes or materials: anything but lights (their objects
-    or data), the world, and scene updates without geometry (settings, the 3D cursor...)."""
+    or data), the world, and scene updates without geometry (settings, the 3D cursor...). A material
+    edit counts: Blender flags the objects using it with a geometry update, which a real mesh edit
+    also sets, so the two cannot be told apart."""
     for update in updates:
         data = update.id
         if isinstance(data, (bpy.types.Light, bpy.types.World)):

@@ -189,12 +189,22 @@ class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
         row.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
         row.prop(props, "auto_refresh", text="", icon="FILE_REFRESH")
         layout.prop(props, "image_editor_shows", text="Shows")
-        draw_settings(layout, props, compact=True)
         layout.prop(props, "reference", text="Reference")
         layout.prop(props, "overlay_opacity", text="Opacity")
         grid = layout.grid_flow(columns=2, align=True)
         for name in ("edge", "regular", "adaptive", "interpolated"):
             grid.prop(props, f"overlay_{name}", toggle=True)
+
+
+class IMAGE_PT_adaptive_shading_settings(SidebarPanel, bpy.types.Panel):
+    """The render settings, folded away by default so the legend and the figures stay in view."""
+    bl_label = "Settings"
+    bl_space_type = "IMAGE_EDITOR"
+    bl_parent_id = "IMAGE_PT_adaptive_shading"
+    bl_options = {"DEFAULT_CLOSED"}
+
+    def draw(self, context):
+        draw_settings(self.layout, context.scene.adaptive_shading, compact=True)
 
 
 class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
@@ -222,6 +232,7 @@ class IMAGE_PT_adaptive_shading_legend(SidebarPanel, bpy.types.Panel):
     """What the colours of the Samples and Error images mean."""
     bl_label = "Legend"
     bl_space_type = "IMAGE_EDITOR"
+    bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):
         props = context.scene.adaptive_shading
@@ -232,14 +243,14 @@ class IMAGE_PT_adaptive_shading_legend(SidebarPanel, bpy.types.Panel):
             row = column.row()
             row.enabled = False  # read-only swatches
             row.prop(props, name)
-        column.label(text="interpolated: the result, darkened")
+        column.label(text="Interpolated: darkened result")
         column = layout.column(align=True)
-        column.label(text=f"Error image (full scale: threshold {255 * props.threshold:.1f}/255):")
+        column.label(text=f"Error, full at {255 * props.threshold:.1f}/255:")
         row = column.row(align=True)
         row.enabled = False
         for name in ("error_scale_zero", "error_scale_half", "error_scale_full"):
             row.prop(props, name, text="")
-        column.label(text="0  ...  half  ...  threshold or more")
+        column.label(text="0   ...   half   ...   threshold+")
 
 
 class IMAGE_PT_adaptive_shading_stats(SidebarPanel, bpy.types.Panel):
@@ -334,7 +345,8 @@ class IMAGE_PT_adaptive_shading_animation(SidebarPanel, bpy.types.Panel):
 
 CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
            MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, WORLD_PT_adaptive_shading,
-           VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
+           VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_settings,
+           IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
            IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels that this engine honours: output and format, colour management, the camera,

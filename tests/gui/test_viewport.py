@@ -23,6 +23,11 @@ def test_the_rendered_viewport_draws_the_cores_image(viewport_run):
     assert (out / "viewport.png").stat().st_size > 0 and (out / "sidebar.png").stat().st_size > 0
 
 
+def test_no_eevee_or_workbench_panel_shows_in_a_real_properties_editor(viewport_run):
+    report, _ = viewport_run
+    assert report["foreign_panels_polled"] >= 100 and report["foreign_panels_shown"] == []
+
+
 def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):
     report, out = viewport_run
     assert report["samples_image"] and report["image_editor_shows"] == "Adaptive Shading Samples"

@@ -107,6 +107,29 @@ class Steps:
         scene.view_settings.exposure, scene.view_settings.gamma = 0.0, 1.0
         scene.render.dither_intensity = 0.0
         log("add-on enabled")
+        # Blender's own panels, polled in a real Properties editor of this window, in every context.
+        window = bpy.context.window_manager.windows[0]
+        properties = next(a for a in window.screen.areas if a.type == "PROPERTIES")
+        light = next(o for o in scene.objects if o.type == "LIGHT")
+        bpy.context.view_layer.objects.active = light
+        shown, polled = [], 0
+        for context_name in ("RENDER", "OUTPUT", "WORLD", "DATA", "MATERIAL"):
+            properties.spaces.active.context = context_name
+            with bpy.context.temp_override(window=window, area=properties,
+                                           region=next(r for r in properties.regions if r.type == "WINDOW")):
+                for panel in bpy.types.Panel.__subclasses__():
+                    name = panel.__name__.upper()
+                    if not any(word in name for word in ("EEVEE", "WORKBENCH", "OPENGL")):
+                        continue
+                    if getattr(panel, "bl_space_type", "") != "PROPERTIES" or not hasattr(panel, "poll"):
+                        continue
+                    polled += 1
+                    try:
+                        if panel.poll(bpy.context):
+                            shown.append(panel.__name__)
+                    except Exception as e:  # a poll that needs what this context lacks does not show either
+                        pass
+        report["foreign_panels_polled"], report["foreign_panels_shown"] = polled, shown
 
     def full_area(self):
         window, area, region = view3d()

@@ -24,7 +24,7 @@ def main() -> int:
     target.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="ass-screenshots-") as work:
         report, out = run_viewport_driver(Path(work))
-        for name in ("viewport.png", "sidebar.png", "image_editor.png"):
+        for name in ("viewport.png", "sidebar.png", "image_editor.png", "f12.png"):
             shutil.copyfile(out / name, target / name)
     moves = report["light_move_ms"]
     print(json.dumps({"region": report["region"], "light_move_ms": [round(m) for m in moves],

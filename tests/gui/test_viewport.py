@@ -36,6 +36,12 @@ def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run)
     assert (out / "image_editor.png").stat().st_size > 0
 
 
+def test_f12_renders_in_blenders_render_window(viewport_run):
+    report, out = viewport_run
+    assert report["f12"] is not None and report["f12"]["windows"] == 2  # the render window opened
+    assert (out / "f12.png").stat().st_size > 0
+
+
 def test_a_moved_light_shows_within_a_bounded_time_and_the_ui_stays_responsive(viewport_run):
     report, _ = viewport_run
     moves = report["light_move_ms"]

@@ -64,7 +64,7 @@ def screen_pixels(path, window, region):
 class Steps:
     def __init__(self):
         self.queue = [self.enable, self.full_area, self.rendered, self.wait_first_frame, self.compare,
-                      self.move_light, self.sidebar, self.image_editor, self.done]
+                      self.move_light, self.sidebar, self.image_editor, self.f12, self.done]
         self.started = time.perf_counter()
         self.wait_until = 0.0
         self.moves = []
@@ -268,6 +268,28 @@ class Steps:
         x, y = ui.x + ui.width - 9, window.height - (ui.y + ui.height) + 265  # the last tab: ours
         subprocess.run(["xdotool", "mousemove", str(x), str(y), "click", "1"], check=True, timeout=10)
         self.pause(1.0)
+
+    def f12(self):
+        """F12, as a user presses it: Blender's render window, then its picture."""
+        bpy.context.preferences.view.render_display_type = "WINDOW"
+        bpy.context.scene.render.resolution_percentage = 50
+        window, area, region = view3d()
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.render.render("INVOKE_DEFAULT")
+        self.f12_started = time.perf_counter()
+        self.queue.insert(1, self.wait_f12)
+
+    def wait_f12(self):
+        result = bpy.data.images.get("Render Result")
+        stats = bpy.context.scene.adaptive_shading.stats
+        if result is None or not stats.valid or stats.stale or time.perf_counter() - self.f12_started < 2.0:
+            if time.perf_counter() - self.f12_started > 60:
+                report["f12"] = None
+                return None
+            return False
+        report["f12"] = {"windows": len(bpy.context.window_manager.windows)}
+        self.pause(1.0)
+        self.queue.insert(1, lambda: screenshot("f12.png") and None)
 
     def done(self):
         finish()

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "power.h"
 #include "visibility.h"
@@ -132,7 +133,7 @@ __attribute__((target("avx2"), always_inline)) inline __m128 power_of_4(__m128 x
     __m128 result = _mm256_cvtpd_ps(_mm256_mul_pd(p, scale));
     result = _mm_blendv_ps(result, _mm_setzero_ps(), _mm_cmplt_ps(result, _mm_set1_ps(FLT_MIN)));
     result = _mm_blendv_ps(result, _mm_setzero_ps(), narrow_mask(too_small));
-    result = _mm_blendv_ps(result, _mm_set1_ps(FLT_MAX * 2.f), narrow_mask(too_big));
+    result = _mm_blendv_ps(result, _mm_set1_ps(std::numeric_limits<float>::infinity()), narrow_mask(too_big));
     // y == 0: 1; x <= 0 (or NaN): 0, as power_of.
     result = _mm_blendv_ps(result, _mm_setzero_ps(), _mm_cmp_ps(x, _mm_setzero_ps(), _CMP_NGT_UQ));
     return _mm_blendv_ps(result, _mm_set1_ps(1.f), _mm_cmpeq_ps(y, _mm_setzero_ps()));

@@ -9,6 +9,7 @@
 #include <cfloat>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 namespace adaptive {
 
@@ -54,7 +55,7 @@ inline float power_of(float x, float y) {
     for (int k = 1; k < 7; ++k) series = series * t2 + log_series[k];
     const double z = double(y) * (e + (2.0 * t) * series * inverse_ln2);
     if (z < lowest_exponent) return 0.f;
-    if (z > highest_exponent) return FLT_MAX * 2.f;
+    if (z > highest_exponent) return std::numeric_limits<float>::infinity();
     // 2^z = 2^n e^(f ln 2), n = floor(z), f in [0, 1).
     double n = double(std::int32_t(z));
     if (n > z) n = n - 1.0;

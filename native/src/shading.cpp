@@ -43,24 +43,18 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
         return mask ? at_most_one(light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(c)], mask))
                     : Vec3{};
     }
+    // Every light the triangle keeps, lit by the chosen instruction set, then summed in light order:
+    // the same bits on every path.
     Vec3 sum = mat.base;
-    if (ctx_.isa != InstructionSet::baseline && ctx_.local.light_count > 1) {
-        // Every light at once, then summed in light order as below: the same bits.
-        const int lights = ctx_.local.light_count;
-        masks_.resize(std::size_t(lights)), contributions_.resize(std::size_t(lights));
-        bool any = false;
-        for (int l = 0; l < lights; ++l) any |= (masks_[std::size_t(l)] = ctx_.local.mask(std::size_t(t), l)) != 0;
-        if (!any) return saturate(sum);
-        light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks_.data(),
-                            contributions_.data());
-        for (int l = 0; l < lights; ++l)
-            if (masks_[std::size_t(l)]) sum += contributions_[std::size_t(l)];
-        return saturate(sum);
-    }
-    for (int l = 0; l < ctx_.local.light_count; ++l) {
-        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), l);
-        if (mask) sum += light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(l)], mask);
-    }
+    const int lights = ctx_.local.light_count;
+    masks_.resize(std::size_t(lights)), contributions_.resize(std::size_t(lights));
+    bool any = false;
+    for (int l = 0; l < lights; ++l) any |= (masks_[std::size_t(l)] = ctx_.local.mask(std::size_t(t), l)) != 0;
+    if (!any) return saturate(sum);
+    light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks_.data(),
+                        contributions_.data());
+    for (int l = 0; l < lights; ++l)
+        if (masks_[std::size_t(l)]) sum += contributions_[std::size_t(l)];
     return saturate(sum);
 }
 

@@ -71,6 +71,22 @@ def parse_frames(spec: str | None, start: int, end: int, current: int) -> list[i
     return sorted(frames)
 
 
+def parse_explicit_frames(spec: str, option: str) -> list[int]:
+    """Frames given as numbers and ranges only, for what runs without the scene opened (a merge, a farm
+    submit): 'all' would need its frame range."""
+    if "all" in spec:
+        raise BadInput(f"{option}: give the frames as numbers and ranges A-B, not 'all' (that needs the scene opened)")
+    return parse_frames(spec, 0, -1, None)
+
+
+def check_options(args) -> None:
+    """What the parser cannot judge on its own; slurm.py asks the same before it submits anything."""
+    if args.jitter_tolerance is not None and not args.jitter_tolerance >= 0:
+        raise BadInput("--jitter-tolerance must be a non-negative number")
+    if args.resolution_percent is not None and not 1 <= args.resolution_percent <= 1000:
+        raise BadInput("--resolution-percent must lie in [1, 1000]")
+
+
 def build_parser(with_scene: bool) -> argparse.ArgumentParser:
     p = _Parser(prog="batch.py", description="Adaptive Sample Shading: batch renders and jitter checks.")
     if with_scene:
@@ -147,18 +163,13 @@ def run(argv: list[str], blender_binary: bool) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise BadInput(f"--out {out} exists and is not a folder")
+    check_options(args)
     if args.jitter_tolerance is not None:
-        if not args.jitter_tolerance >= 0:
-            raise BadInput("--jitter-tolerance must be a non-negative number")
         args.reference = True
-    if args.resolution_percent is not None and not 1 <= args.resolution_percent <= 1000:
-        raise BadInput("--resolution-percent must lie in [1, 1000]")
 
     if args.merge_only:
-        # With --frames, every one of them must be in DIR (a farm's chunks); 'all' would need the scene.
-        if args.frames and "all" in args.frames:
-            raise BadInput("--merge-only --frames: give the frames as numbers and ranges A-B, not 'all'")
-        expected = parse_frames(args.frames, 0, -1, None) if args.frames else None
+        # With --frames, every one of them must be in DIR (a farm's chunks).
+        expected = parse_explicit_frames(args.frames, "--merge-only --frames") if args.frames else None
         return finish(animation, out, args.jitter_tolerance, expected)
 
     frame_mod = importlib.import_module(f"{pkg.__name__}.io.frame")

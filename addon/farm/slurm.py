@@ -130,10 +130,7 @@ def check_batch_options(options: list[str], out: Path, frames: str):
             raise BadInput(f"{forbidden} is slurm.py's to set, not an option to pass through")
     try:
         parsed = batch.build_parser(with_scene=False).parse_args(["--out", str(out), "--frames", frames, *options])
-        if parsed.jitter_tolerance is not None and not parsed.jitter_tolerance >= 0:
-            raise batch.BadInput("--jitter-tolerance must be a non-negative number")
-        if parsed.resolution_percent is not None and not 1 <= parsed.resolution_percent <= 1000:
-            raise batch.BadInput("--resolution-percent must lie in [1, 1000]")
+        batch.check_options(parsed)
         try:
             core = _addon_module("io.frame").core()
         except ImportError as e:
@@ -248,10 +245,8 @@ def submit(args, batch_options: list[str]) -> int:
         raise BadInput("--chunk must be at least 1")
     if args.cpus_per_task < 1:
         raise BadInput("--cpus-per-task must be at least 1")
-    if "all" in args.frames:
-        raise BadInput("--frames: give the frames as numbers and ranges A-B; 'all' would need the scene opened here")
     try:
-        frames = batch.parse_frames(args.frames, 0, -1, None)
+        frames = batch.parse_explicit_frames(args.frames, "--frames")
     except batch.BadInput as e:
         raise BadInput(str(e)) from None
     command, _ = worker_command(args, scene)

@@ -359,7 +359,7 @@ def _auto_refresh():
             continue
         with bpy.context.temp_override(window=windows[0], scene=scene):
             bpy.ops.adaptive_shading.render_frame()
-    return min((due - now for due in _refresh_due.values()), default=None) if _refresh_due else None
+    return min((due - now for due in _refresh_due.values()), default=None)
 
 
 def register():

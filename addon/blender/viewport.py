@@ -137,8 +137,7 @@ class ViewportDrawing:
         self._texture_generation = -1
         self._key = None
         self._scene = None  # the last exported view, whose meshes a light-only change reuses
-        self.geometry_reused = False
-        self.requested_at = {}  # generation -> perf_counter when requested, for the stats line
+        self.requested_at = {}  # generation -> perf_counter when requested, until it or a newer one is drawn
         bpy.app.timers.register(self._poll, first_interval=0.02)
 
     def _poll(self):
@@ -171,7 +170,6 @@ class ViewportDrawing:
             else:
                 keep = previous if previous is not None and not geometry_may_have_changed(depsgraph.updates) else None
                 scene, _ = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep)
-                self.geometry_reused = keep is not None
         except ExportError as e:
             engine = self._engine()
             if engine is not None:
@@ -194,7 +192,10 @@ class ViewportDrawing:
             buffer = gpu.types.Buffer("FLOAT", width * height * 4, frame.rgba.ravel())
             self._texture = gpu.types.GPUTexture((width, height), format="RGBA16F", data=buffer)
             self._texture_generation = frame.generation
-            latest_draw.update(generation=frame.generation, requested_at=self.requested_at.get(frame.generation),
+            requested = self.requested_at.pop(frame.generation, None)
+            for superseded in [g for g in self.requested_at if g < frame.generation]:
+                del self.requested_at[superseded]
+            latest_draw.update(generation=frame.generation, requested_at=requested,
                                drawn_at=time.perf_counter(), width=width, height=height,
                                upload_ms=1000 * (time.perf_counter() - start))
         gpu.state.blend_set("ALPHA_PREMULT")
@@ -219,7 +220,10 @@ class ViewportDrawing:
         import blf
 
         font = 0
-        blf.size(font, 13) if bpy.app.version >= (4, 0, 0) else blf.size(font, 13, 72)
+        if bpy.app.version >= (4, 0, 0):
+            blf.size(font, 13)
+        else:  # Blender 3.x also takes the DPI
+            blf.size(font, 13, 72)
         blf.color(font, 1.0, 1.0, 1.0, 0.9)
         blf.position(font, 12, context.region.height - 52, 0)
         blf.draw(font, self.stats_text())

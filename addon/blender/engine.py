@@ -3,12 +3,15 @@
 
 from __future__ import annotations
 
+import queue
+
 import bpy
 import numpy as np
 
 from ..io.frame import Cancelled, shade_frame
 from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
+from .writes import write_blender_data
 
 # Beside Combined: the class codes (SPEC 4) and, readable in the render window, the sample-class
 # overlay in colour; with "Reference and Error" (on by default), per-pixel Phong and the error too.
@@ -28,20 +31,41 @@ def stats_line(stats: dict) -> str:
     return line
 
 
-def store_stats_later(scene_name: str, frame_number: int, stats: dict) -> None:
-    """Keeps the figures in scene.adaptive_shading.stats. An interactive render runs in a job thread,
-    which must not write to Blender data: there the main thread stores them, on a timer."""
+class FinishedStats:
+    """A render's figures on their way into scene.adaptive_shading.stats. An interactive render runs in
+    a job thread, which must neither write Blender data nor register timers (Blender's timer list
+    has no lock): the job thread queues them, and a timer that the main thread registered stores
+    them once no render job runs."""
 
-    def store():
+    interval = 0.25
+
+    def __init__(self):
+        self.waiting = queue.SimpleQueue()
+
+    def put(self, scene_name: str, frame_number: int, stats: dict) -> None:
+        if bpy.app.background:
+            self.store(scene_name, frame_number, stats)
+        else:
+            self.waiting.put((scene_name, frame_number, stats))
+
+    @staticmethod
+    def store(scene_name: str, frame_number: int, stats: dict) -> None:
         scene = bpy.data.scenes.get(scene_name)
         if scene is not None:
             scene.adaptive_shading.stats.store(frame_number, stats)
-        return None
 
-    if bpy.app.background:
-        store()
-    else:
-        bpy.app.timers.register(store, first_interval=0.0)
+    def __call__(self):
+        """The main thread's timer."""
+        while not self.waiting.empty() and not bpy.app.is_job_running("RENDER"):
+            item = self.waiting.get()
+            try:
+                write_blender_data(self.store, *item)
+            except Exception as error:  # a timer that raises is never called again
+                print(f"Adaptive Sample Shading: the figures of frame {item[1]} were not kept: {error}")
+        return self.interval
+
+
+FINISHED_STATS = FinishedStats()
 
 
 class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
@@ -111,14 +135,18 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
             layer.passes["Error"].rect = flip(frame.error_map)
         self.end_result(result)
         stats = frame.stats
-        store_stats_later(scene.name, scene.frame_current, stats)
+        FINISHED_STATS.put(scene.name, scene.frame_current, stats)
         self.update_stats("", stats_line(stats))
         self.update_progress(1.0)
 
 
 def register():
     bpy.utils.register_class(AdaptiveShadingRenderEngine)
+    if not bpy.app.background:
+        bpy.app.timers.register(FINISHED_STATS, first_interval=FinishedStats.interval, persistent=True)
 
 
 def unregister():
+    if bpy.app.timers.is_registered(FINISHED_STATS):
+        bpy.app.timers.unregister(FINISHED_STATS)
     bpy.utils.unregister_class(AdaptiveShadingRenderEngine)

@@ -16,6 +16,7 @@ from ..io.plots import plot_pipe_timeline
 from . import images
 from .extraction import ExportError, export_scene
 from .sequence import FrameSequence
+from .writes import write_blender_data
 
 
 def frame_stages(context, props):
@@ -335,7 +336,7 @@ def mark_stale(scene, depsgraph) -> None:
                                   not isinstance(u.id, bpy.types.Scene) for u in depsgraph.updates):
         return
     if not stats.stale:
-        stats.stale = True
+        write_blender_data(setattr, stats, "stale", True)
     if scene.adaptive_shading.auto_refresh and not bpy.app.background:
         import time
 
@@ -358,7 +359,7 @@ def _auto_refresh():
         if scene is None or not windows:
             continue
         with bpy.context.temp_override(window=windows[0], scene=scene):
-            bpy.ops.adaptive_shading.render_frame()
+            write_blender_data(bpy.ops.adaptive_shading.render_frame)
     return min((due - now for due in _refresh_due.values()), default=None)
 
 

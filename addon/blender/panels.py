@@ -101,6 +101,26 @@ class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
             layout.prop(light.adaptive_shading, "attenuation", text="k0, k1, k2")
 
 
+class DATA_PT_adaptive_shading_spot(EnginePropertiesPanel, bpy.types.Panel):
+    """The spot's cone: the core's spot_cutoff is half of Size, and Blend sets its spot_exponent."""
+    bl_label = "Spot Shape"
+    bl_context = "data"
+    bl_parent_id = "DATA_PT_adaptive_shading_light"
+    context_member = "light"
+
+    @classmethod
+    def poll(cls, context):
+        return super().poll(context) and context.light.type == "SPOT"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        light = context.light
+        layout.prop(light, "spot_size", text="Size")
+        layout.prop(light, "spot_blend", text="Blend", slider=True)
+        layout.prop(light, "show_cone")
+
+
 def _surface_output(tree):
     """The active output node of a material or world node tree, if it has one."""
     outputs = [n for n in tree.nodes if n.bl_idname in ("ShaderNodeOutputMaterial", "ShaderNodeOutputWorld")]
@@ -344,7 +364,8 @@ class IMAGE_PT_adaptive_shading_animation(SidebarPanel, bpy.types.Panel):
 
 
 CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
-           MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, WORLD_PT_adaptive_shading,
+           MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, DATA_PT_adaptive_shading_spot,
+           WORLD_PT_adaptive_shading,
            VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_settings,
            IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
            IMAGE_PT_adaptive_shading_animation)
@@ -368,8 +389,9 @@ BORROWED_PANELS = {
     "DATA_PT_camera_safe_areas_center_cut", "DATA_PT_camera_background_image", "DATA_PT_camera_display",
     "DATA_PT_camera_display_composition_guides", "DATA_PT_camera_display_passepartout", "DATA_PT_custom_props_camera",
     "DATA_PT_camera_animation",
-    # Light: colour and power, the spot's cone
-    "DATA_PT_context_light", "DATA_PT_light", "NODE_DATA_PT_light", "DATA_PT_spot", "DATA_PT_custom_props_light",
+    # Light: its type (ours draw colour, power and the spot's cone: Blender's Spot Shape is a sub-panel
+    # of EEVEE's light panel in every version)
+    "DATA_PT_context_light", "DATA_PT_light", "NODE_DATA_PT_light", "DATA_PT_custom_props_light",
     "DATA_PT_light_animation",
     # Material and world: their generic panels
     "MATERIAL_PT_custom_props", "MATERIAL_PT_animation", "MATERIAL_PT_viewport", "WORLD_PT_context_world",

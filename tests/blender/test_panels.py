@@ -22,9 +22,39 @@ def test_this_engine_is_listed_only_by_its_own_panels_and_the_generic_ones_it_ho
     assert set(borrowed) <= panels.BORROWED_PANELS
     # Output, format, colour management, camera, light colour and spot shape are all there.
     for needed in ("RENDER_PT_format", "RENDER_PT_output", "RENDER_PT_color_management", "DATA_PT_lens",
-                   "DATA_PT_camera", "DATA_PT_light", "DATA_PT_spot", "DATA_PT_context_light"):
+                   "DATA_PT_camera", "DATA_PT_light", "DATA_PT_context_light"):
         assert needed in borrowed, needed
-    assert {"MATERIAL_PT_adaptive_shading_surface", "WORLD_PT_adaptive_shading", "DATA_PT_adaptive_shading_light"} <= ours
+    assert {"MATERIAL_PT_adaptive_shading_surface", "WORLD_PT_adaptive_shading", "DATA_PT_adaptive_shading_light",
+            "DATA_PT_adaptive_shading_spot"} <= ours
+
+
+def test_every_borrowed_sub_panel_has_a_parent_that_shows_for_this_engine():
+    # Blender's Spot Shape is a sub-panel of EEVEE's light panel: borrowing it alone would show nothing.
+    shown = {cls.__name__ for cls in panels.CLASSES} | panels.BORROWED_PANELS
+    checked = 0
+    for name in panels.BORROWED_PANELS:
+        panel = getattr(bpy.types, name, None)
+        parent = getattr(panel, "bl_parent_id", "") if panel is not None else ""
+        if parent:
+            checked += 1
+            assert parent in shown, (name, parent)
+    assert checked >= 5
+
+
+def test_a_spot_lights_cone_shows_in_this_engines_own_sub_panel(scene):
+    spot = bpy.data.objects.new("Spot", bpy.data.lights.new("Spot", "SPOT"))
+    point = bpy.data.objects.new("Point", bpy.data.lights.new("Point", "POINT"))
+    for obj in (spot, point):
+        scene.collection.objects.link(obj)
+    shown = {}
+    for obj in (spot, point):
+        bpy.context.view_layer.objects.active = obj
+        with bpy.context.temp_override(light=obj.data):
+            shown[obj.name] = (panels.DATA_PT_adaptive_shading_spot.poll(bpy.context),
+                               bpy.types.DATA_PT_EEVEE_light.poll(bpy.context))
+    # Ours for the spot only; Blender's Spot Shape hangs under EEVEE's light panel, which never shows for us.
+    assert shown["Spot"] == (True, False) and shown["Point"] == (False, False)
+    assert bpy.types.DATA_PT_spot.bl_parent_id == "DATA_PT_EEVEE_light"
 
 
 def test_no_eevee_or_workbench_panel_polls_true_for_this_engine(scene):

@@ -49,10 +49,15 @@ def run_viewport_driver(work: Path) -> tuple[dict, Path]:
         if made.returncode != 0:
             raise WindowError(made.stdout[-2000:] + made.stderr[-2000:])
         out = work / "out"
-        run = subprocess.run(["blender", "--window-geometry", "0", "0", str(WIDTH), str(HEIGHT), "--no-window-focus",
-                              str(work / "sphere_4lights.blend"), "--python",
-                              str(ROOT / "tests" / "gui" / "viewport_driver.py"), "--", str(out)],
-                             capture_output=True, text=True, env=env, timeout=400)
+        try:
+            run = subprocess.run(["blender", "--window-geometry", "0", "0", str(WIDTH), str(HEIGHT),
+                                  "--no-window-focus", str(work / "sphere_4lights.blend"), "--python",
+                                  str(ROOT / "tests" / "gui" / "viewport_driver.py"), "--", str(out)],
+                                 capture_output=True, text=True, env=env, timeout=400)
+        except subprocess.TimeoutExpired as stuck:
+            raise WindowError("Blender did not finish in 400 s:\n" + (stuck.stdout or b"")[-3000:].decode()
+                              + (stuck.stderr or b"")[-3000:].decode()) from None
+        (out / "blender.log").write_text(run.stdout + run.stderr)
         result = out / "result.json"
         if not result.exists():
             raise WindowError("the driver wrote no result:\n" + run.stdout[-3000:] + run.stderr[-3000:])

@@ -28,12 +28,46 @@ def test_no_eevee_or_workbench_panel_shows_in_a_real_properties_editor(viewport_
     assert report["foreign_panels_polled"] >= 100 and report["foreign_panels_shown"] == []
 
 
+def test_this_engines_panels_come_first_in_a_real_properties_editor(viewport_run):
+    report, _ = viewport_run
+    order = report["panel_order"]
+    assert set(order) == {"RENDER", "MATERIAL", "WORLD", "DATA"}
+    for tab, shown in order.items():
+        ours = [i for i, name in enumerate(shown) if "adaptive_shading" in name]
+        # Only the header panels (which datablock; a light's type) stay above ours.
+        theirs = [i for i, name in enumerate(shown) if "adaptive_shading" not in name
+                  and "_PT_context" not in name and name != "DATA_PT_light"]
+        assert ours and theirs, (tab, shown)
+        assert max(ours) < min(theirs), (tab, shown)
+    assert "RENDER_PT_color_management" in order["RENDER"] and "DATA_PT_adaptive_shading_spot" in order["DATA"]
+
+
 def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):
     report, out = viewport_run
     assert report["samples_image"] and report["image_editor_shows"] == "Adaptive Shading Samples"
     # Auto Refresh rendered the moved light's frame by itself, after the 0.3 s pause.
     assert report["auto_refresh_s"] is not None and 0.3 <= report["auto_refresh_s"] < 10
     assert (out / "image_editor.png").stat().st_size > 0
+
+
+def test_after_render_animation_the_image_editor_scrubs_the_frames_with_the_timeline(viewport_run):
+    report, _ = viewport_run
+    assert report["animation"]["image"] == "Adaptive Shading Frames" and report["animation"]["source"] == "SEQUENCE"
+    assert [s["frame"] for s in report["scrub"]] == [3, 1, 3]
+    for shown in report["scrub"]:
+        differences = shown["mean_difference"]
+        own, other = differences[str(shown["frame"])], differences[str(4 - shown["frame"])]
+        # Where the moving light changed the picture, the screen at 1:1 holds the timeline's frame
+        # (within the display transform's rounding), and not the other one.
+        assert differences["moved_pixels"] > 500 and own < 3.0 and other > 20.0, shown
+
+
+def test_esc_stops_an_animation_and_reports_the_frames_kept(viewport_run):
+    report, _ = viewport_run
+    esc = report["esc"]
+    assert "message" in esc, esc
+    assert "kept" in esc["message"] and 2 <= esc["frames_merged"] < esc["frames_asked"], esc
+    assert f"{esc['frames_merged']} frame(s)" in esc["message"]
 
 
 def test_f12_renders_in_blenders_render_window(viewport_run):

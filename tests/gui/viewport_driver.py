@@ -12,6 +12,7 @@ Then it quits Blender."""
 
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -35,7 +36,23 @@ def log(message):
 
 def finish():
     (OUT / "result.json").write_text(json.dumps(report, indent=1))
-    bpy.ops.wm.quit_blender()
+    started = time.perf_counter()
+
+    def quit_when_allowed():
+        # Through the add-on's own way past Blender bug #114455 (see blender/writes.py), which can
+        # leave bpy.ops refused after F12.
+        from adaptive_sample_shading.blender.writes import write_blender_data
+
+        try:
+            write_blender_data(bpy.ops.wm.quit_blender)
+        except RuntimeError as refused:  # e.g. while a render job still runs
+            if time.perf_counter() - started < 60:
+                return 0.25
+            print(f"driver: Blender refused to quit for 60 s ({refused})", flush=True)
+            os._exit(3)
+        return None
+
+    bpy.app.timers.register(quit_when_allowed, first_interval=0.0)
 
 
 def view3d():
@@ -45,6 +62,16 @@ def view3d():
             region = next(r for r in area.regions if r.type == "WINDOW")
             return window, area, region
     raise RuntimeError("no 3D view on screen")
+
+
+def _registered_panels():
+    found, stack = [], list(bpy.types.Panel.__subclasses__())
+    while stack:
+        panel = stack.pop()
+        stack += panel.__subclasses__()
+        if getattr(panel, "is_registered", False):
+            found.append(panel)
+    return found
 
 
 def screenshot(name):
@@ -61,10 +88,60 @@ def screen_pixels(path, window, region):
     return shot[top:top + region.height, region.x:region.x + region.width]
 
 
+def aligned_crop(shown, image, search=24):
+    """The part of the region's pixels `shown` where `image` lies, at the best offset within `search`
+    pixels of centred (the editor centres an image at 1:1 zoom); None if it does not fit."""
+    h, w = image.shape[:2]
+    top0, left0 = (shown.shape[0] - h) // 2, (shown.shape[1] - w) // 2
+    grey_image = image.astype(np.float32).mean(axis=-1)[::4, ::4]
+    best = None
+    for dy in range(-search, search + 1):
+        for dx in range(-search, search + 1):
+            top, left = top0 + dy, left0 + dx
+            if top < 0 or left < 0 or top + h > shown.shape[0] or left + w > shown.shape[1]:
+                continue
+            crop = shown[top:top + h:4, left:left + w:4].astype(np.float32).mean(axis=-1)
+            score = float(np.abs(crop - grey_image).mean())
+            if best is None or score < best[0]:
+                best = (score, top, left)
+    return None if best is None else shown[best[1]:best[1] + h, best[2]:best[2] + w]
+
+
+def frame_differences(shown, files: dict) -> dict:
+    """For each frame file, the mean difference (levels of 255) between the screen and that file,
+    over the pixels where the files differ by more than 8 levels (the moved light's highlights)."""
+    first, second = files.values()
+    moved = np.abs(first.astype(int) - second.astype(int)).max(axis=-1) > 8
+    result = {}
+    for frame, image in files.items():
+        crop = aligned_crop(shown, image)
+        result[str(frame)] = 255.0 if crop is None else \
+            float(np.abs(crop.astype(int) - image.astype(int)).max(axis=-1)[moved].mean())
+    result["moved_pixels"] = int(moved.sum())
+    return result
+
+
+def info_reports(window) -> list:
+    """The reports as the Info editor lists them: a small area becomes an Info editor for a moment,
+    every report is selected and copied, and the clipboard read."""
+    area = min(window.screen.areas, key=lambda a: a.width * a.height)
+    kind = area.type
+    area.type = "INFO"
+    try:
+        region = next(r for r in area.regions if r.type == "WINDOW")
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.info.select_all(action="SELECT")
+            bpy.ops.info.report_copy()
+        return bpy.context.window_manager.clipboard.splitlines()
+    finally:
+        area.type = kind
+
+
 class Steps:
     def __init__(self):
-        self.queue = [self.enable, self.full_area, self.rendered, self.wait_first_frame, self.compare,
-                      self.move_light, self.sidebar, self.image_editor, self.f12, self.done]
+        self.queue = [self.enable, self.panel_order, self.full_area, self.rendered, self.wait_first_frame, self.compare,
+                      self.move_light, self.sidebar, self.image_editor, self.animation, self.scrub, self.stop_with_esc, self.f12,
+                      self.done]
         self.started = time.perf_counter()
         self.wait_until = 0.0
         self.moves = []
@@ -76,7 +153,7 @@ class Steps:
         if self.last_tick is not None and self.queue and self.queue[0] == self.move_light:
             self.gaps.append(now - self.last_tick)  # while frames are in flight (no screenshot blocks)
         self.last_tick = now
-        if now - self.started > 240:
+        if now - self.started > 300:
             report["error"] = "timed out"
             finish()
             return None
@@ -130,6 +207,63 @@ class Steps:
                     except Exception as e:  # a poll that needs what this context lacks does not show either
                         pass
         report["foreign_panels_polled"], report["foreign_panels_shown"] = polled, shown
+
+    def panel_order(self):
+        """Which panels the Properties editor lays out, in its own order: every panel's poll is wrapped
+        to record its calls while the editor redraws one tab at a time: Blender polls a region's
+        panel types from the last to the first of the list it lays them out by."""
+        window = bpy.context.window_manager.windows[0]
+        properties = next(a for a in window.screen.areas if a.type == "PROPERTIES")
+        scene = bpy.context.scene
+        calls, wrapped = [], []
+
+        def recording_poll(panel):
+            original, name = panel.poll, panel.__name__
+
+            # Exactly (cls, context): Blender 3.4 sizes the call by the function's argument count
+            # and crashes on a wrapper with extra defaulted arguments.
+            def poll(cls, context):
+                shown = original(context)
+                calls.append((name, bool(shown)))
+                return shown
+            return classmethod(poll)
+
+        for panel in _registered_panels():
+            if getattr(panel, "bl_space_type", "") == "PROPERTIES" and "poll" in dir(panel):
+                wrapped.append((panel, panel.__dict__.get("poll")))
+                panel.poll = recording_poll(panel)
+        tabs = [("RENDER", "MESH"), ("MATERIAL", "MESH"), ("WORLD", "MESH"), ("DATA", "LIGHT")]
+        report["panel_order"] = {}
+
+        def show(index):
+            tab, active = tabs[index]
+            obj = next(o for o in scene.objects if o.type == active and (active != "LIGHT" or o.data.type == "SPOT"))
+            bpy.context.view_layer.objects.active = obj
+            properties.spaces.active.context = tab
+            calls.clear()
+            properties.tag_redraw()
+
+        def read(index):
+            # Blender polls a region's panel types from the last to the first; a redraw may poll twice.
+            order = []
+            for name, shown in reversed(calls):
+                if shown and name not in order:
+                    order.append(name)
+            report["panel_order"][tabs[index][0]] = order
+            if index + 1 < len(tabs):
+                show(index + 1)
+                self.queue.insert(1, lambda: read(index + 1))
+                self.pause(0.5)
+            else:
+                for panel, poll in wrapped:
+                    if poll is None:
+                        del panel.poll
+                    else:
+                        panel.poll = poll
+
+        show(0)
+        self.queue.insert(1, lambda: read(0))
+        self.pause(0.5)
 
     def full_area(self):
         window, area, region = view3d()
@@ -269,25 +403,133 @@ class Steps:
         subprocess.run(["xdotool", "mousemove", str(x), str(y), "click", "1"], check=True, timeout=10)
         self.pause(1.0)
 
+    def animation(self):
+        """Render Animation from the Image Editor, as its sidebar button does, over three frames of a
+        moving light."""
+        window, area, region = view3d()
+        scene = bpy.context.scene
+        props = scene.adaptive_shading
+        props.auto_refresh = False
+        props.animation_output = str(OUT / "animation")
+        scene.render.resolution_percentage = 50
+        light = next(o for o in scene.objects if o.type == "LIGHT")
+        for frame, x in ((1, -3.0), (3, 3.0)):
+            light.location.x = x
+            light.keyframe_insert("location", frame=frame)
+        scene.frame_start, scene.frame_end = 1, 3
+        scene.frame_set(1)
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.adaptive_shading.render_animation("INVOKE_DEFAULT")
+        self.animation_started = time.perf_counter()
+        self.queue.insert(1, self.wait_animation)
+
+    def wait_animation(self):
+        from adaptive_sample_shading.blender.operators import FRAMES_IMAGE
+
+        window, area, region = view3d()
+        image = area.spaces.active.image
+        if not (OUT / "animation" / "stats.json").exists() or image is None or image.name != FRAMES_IMAGE:
+            if time.perf_counter() - self.animation_started > 60:
+                raise RuntimeError("Render Animation did not finish in 60 s")
+            return False
+        report["animation"] = {"image": image.name, "source": image.source,
+                               "seconds": time.perf_counter() - self.animation_started}
+        area.spaces.active.show_region_ui = False
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.image.view_zoom_ratio(ratio=1.0)  # 1:1, so the screen holds the file's pixels
+
+    def scrub(self):
+        """The timeline moves to frames 3, 1 and 3 again; each time the editor must show that frame's file."""
+        import OpenImageIO as oiio
+
+        self.scrub_frames = getattr(self, "scrub_frames", [3, 1, 3])
+        if not hasattr(self, "scrub_shown"):
+            self.scrub_shown = []
+            self.files = {f: oiio.ImageBuf(str(OUT / "animation" / f"{f:04d}.png")).get_pixels(oiio.UINT8)[..., :3]
+                          for f in (1, 3)}
+        elif len(self.scrub_shown) < len(self.scrub_frames) and getattr(self, "scrub_set", False):
+            window, area, region = view3d()
+            shown = screen_pixels(screenshot(f"scrub_{len(self.scrub_shown)}.png"), window, region)
+            self.scrub_shown.append(frame_differences(shown, self.files))
+            self.scrub_set = False
+        if len(self.scrub_shown) == len(self.scrub_frames):
+            report["scrub"] = [{"frame": f, "mean_difference": d} for f, d in zip(self.scrub_frames, self.scrub_shown)]
+            log(f"scrubbed {report['scrub']}")
+            return None
+        bpy.context.scene.frame_set(self.scrub_frames[len(self.scrub_shown)])
+        self.scrub_set = True
+        self.pause(1.0)
+        return False
+
+    def stop_with_esc(self):
+        """A long Render Animation, stopped with Esc on the keyboard after two frames: the frames done
+        are kept, merged and reported."""
+        window, area, region = view3d()
+        scene = bpy.context.scene
+        scene.frame_end = 60
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.adaptive_shading.render_animation("INVOKE_DEFAULT")
+        self.esc_started = time.perf_counter()
+        self.queue.insert(1, self.press_esc)
+        self.queue.insert(2, self.wait_stopped)
+
+    def press_esc(self):
+        records = list((OUT / "animation" / "frames").glob("*.json"))
+        if len(records) < 2:
+            if time.perf_counter() - self.esc_started > 60:
+                raise RuntimeError("no two frames of the long animation in 60 s")
+            return False
+        window, area, region = view3d()
+        x, y = region.x + region.width // 2, window.height - (region.y + region.height // 2)
+        subprocess.run(["xdotool", "mousemove", str(x), str(y), "key", "Escape"], check=True, timeout=10)
+        self.esc_pressed = time.perf_counter()
+
+    def wait_stopped(self):
+        lines = info_reports(view3d()[0])
+        stopped = [line for line in lines if "Stopped:" in line]
+        if not stopped:
+            if time.perf_counter() - self.esc_pressed > 30:
+                report["esc"] = {"reports": lines[-10:]}
+                return None
+            return False
+        stats = json.loads((OUT / "animation" / "stats.json").read_text())
+        report["esc"] = {"message": stopped[-1], "frames_merged": stats["summary"]["frames"],
+                         "frames_asked": bpy.context.scene.frame_end}
+        log(f"Esc: {report['esc']}")
+
     def f12(self):
         """F12, as a user presses it: Blender's render window, then its picture."""
         bpy.context.preferences.view.render_display_type = "WINDOW"
         bpy.context.scene.render.resolution_percentage = 50
         window, area, region = view3d()
         with bpy.context.temp_override(window=window, area=area, region=region):
-            bpy.ops.render.render("INVOKE_DEFAULT")
+            self.stats_before = bpy.context.scene.adaptive_shading.stats.json
+            report["f12_invoked"] = sorted(bpy.ops.render.render("INVOKE_DEFAULT"))
         self.f12_started = time.perf_counter()
         self.queue.insert(1, self.wait_f12)
 
     def wait_f12(self):
         result = bpy.data.images.get("Render Result")
         stats = bpy.context.scene.adaptive_shading.stats
-        if result is None or not stats.valid or stats.stale or time.perf_counter() - self.f12_started < 2.0:
+        if result is None or bpy.app.is_job_running("RENDER") or stats.json == self.stats_before or \
+                time.perf_counter() - self.f12_started < 2.0:
             if time.perf_counter() - self.f12_started > 60:
                 report["f12"] = None
+                report["f12_waited_for"] = {"render_result": result is not None,
+                                            "render_job_running": bpy.app.is_job_running("RENDER"),
+                                            "stats_stored": stats.json != self.stats_before,
+                                            "windows": len(bpy.context.window_manager.windows)}
+                log(f"F12 did not finish: {report['f12_waited_for']}")
                 return None
             return False
-        report["f12"] = {"windows": len(bpy.context.window_manager.windows)}
+        try:  # Blender bug #114455 may have left Python writes refused (see blender/writes.py)
+            bpy.context.scene.frame_current = bpy.context.scene.frame_current
+            refused = False
+        except AttributeError:
+            refused = True
+        report["f12"] = {"windows": len(bpy.context.window_manager.windows),
+                         "seconds": time.perf_counter() - self.f12_started, "direct_writes_refused": refused}
+        log(f"F12: {report['f12']}")
         self.pause(1.0)
         self.queue.insert(1, lambda: screenshot("f12.png") and None)
 

@@ -137,6 +137,11 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
         stats = frame.stats
         FINISHED_STATS.put(scene.name, scene.frame_current, stats)
         self.update_stats("", stats_line(stats))
+        if not bpy.app.background and hasattr(self, "error_set"):
+            # Once a render ends, Blender rebuilds the render window's line from the frame, time and
+            # memory, plus the render result's "error" text only: the one place the figures stay.
+            # It raises no report (3.4 to 5.3; checked in a window and from scripts).
+            self.error_set(stats_line(stats))
         self.update_progress(1.0)
 
 

@@ -32,6 +32,7 @@ class ExportReport:
     skipped_hidden: list = field(default_factory=list)
     skipped_unsupported: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    material_keys: list = field(default_factory=list)  # which material each index of "materials" is
 
 
 def render_size(scene) -> tuple[int, int]:
@@ -237,11 +238,13 @@ def camera_terms(depsgraph, width: int, height: int) -> dict:
 
 
 def export_scene(depsgraph, width: int | None = None, height: int | None = None, camera: dict | None = None,
-                 geometry_from: dict | None = None):
+                 geometry_from: dict | None = None, material_keys: list | None = None):
     """The scene dict of SPEC 7 and an ExportReport. Raises ExportError when there is no usable camera.
     `camera`: a SPEC 7 camera to use instead of the scene's (the 3D view's, say). `geometry_from`: an
-    earlier scene dict whose meshes and materials still hold (only lights, world or view changed):
-    they are taken from it, and only the lights, the ambient and the camera are exported again."""
+    earlier scene dict whose meshes still hold: they are taken from it, and only the lights, the
+    ambient and the camera are exported again. With `material_keys` (its report's), the materials
+    are exported again too; if the objects' slots no longer name the same materials, everything is."""
+    materials_changed = geometry_from is not None and material_keys is not None
     scene = depsgraph.scene
     if width is None or height is None:
         width, height = render_size(scene)
@@ -278,7 +281,7 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         if obj.type == "LIGHT":
             lights.append(light_terms(obj.data, matrix))
             continue
-        if geometry_from is not None:
+        if geometry_from is not None and not materials_changed:
             continue
         if obj.type not in GEOMETRY_TYPES:
             if obj.type not in NON_RENDERED_TYPES:
@@ -286,6 +289,9 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
             continue
         if getattr(original, "is_holdout", False) or original.name in holdouts:
             report.skipped_hidden.append(original.name)
+            continue
+        if geometry_from is not None:  # the materials only, in the order a full export meets them
+            material_slot_table(obj)
             continue
         owns_mesh = obj.type != "MESH"
         mesh = obj.to_mesh() if owns_mesh else obj.data
@@ -311,11 +317,14 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         report.instances += 1
 
     if geometry_from is not None:
+        if materials_changed and list(material_index) != list(material_keys):
+            return export_scene(depsgraph, width, height, camera)  # slots were reassigned
         positions = [geometry_from["triangles"]] if len(geometry_from["triangles"]) else []
         normals = [geometry_from["normals"]] if positions else []
         material_ids = [geometry_from["material"]] if positions else []
         object_ids = [geometry_from["object"]] if positions else []
-        materials = list(geometry_from["materials"])
+        if not materials_changed:
+            materials = list(geometry_from["materials"])
     if not positions:
         report.warnings.append("The scene has no visible mesh objects: the frame is empty")
     if not lights:
@@ -337,4 +346,5 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         "camera": camera,
         "ambient": world_ambient(scene.world),
     }
+    report.material_keys = list(material_index) if geometry_from is None or materials_changed else []
     return scene_dict, report

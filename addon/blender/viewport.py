@@ -21,21 +21,37 @@ from ..io.overlay import blend_over, class_overlay, error_heatmap
 from .extraction import ExportError, export_scene
 
 
-def geometry_may_have_changed(updates) -> bool:
-    """Whether depsgraph updates can touch the meshes or materials: anything but lights (their objects
-    or data), the world, and scene updates without geometry (settings, the 3D cursor...). A material
-    edit counts: Blender flags the objects using it with a geometry update, which a real mesh edit
-    also sets, so the two cannot be told apart."""
+GEOMETRY = "geometry"
+MATERIALS = "materials"
+
+
+def what_changed(updates) -> str | None:
+    """What depsgraph updates can touch: GEOMETRY (meshes, their placement, modifiers, geometry
+    nodes), MATERIALS (materials and shader trees only) or None (lights, the world, the view, scene
+    settings). Blender 4.x and 5.x also flag every object using an edited material with a geometry
+    update, which a modifier change sets too; there the mesh data's own geometry flag tells them
+    apart (Blender 3.4 flags only the material)."""
+    materials_edited = any(isinstance(u.id, (bpy.types.Material, bpy.types.ShaderNodeTree)) for u in updates)
+    change = None
     for update in updates:
         data = update.id
-        if isinstance(data, (bpy.types.Light, bpy.types.World)):
+        if isinstance(data, (bpy.types.Light, bpy.types.World)) or \
+                (isinstance(data, bpy.types.Object) and data.type == "LIGHT"):
             continue
-        if isinstance(data, bpy.types.Object) and data.type == "LIGHT":
+        if isinstance(data, bpy.types.Scene):
+            if update.is_updated_geometry:
+                return GEOMETRY
             continue
-        if isinstance(data, bpy.types.Scene) and not update.is_updated_geometry:
+        if isinstance(data, (bpy.types.Material, bpy.types.ShaderNodeTree)):
+            change = MATERIALS
             continue
-        return True
-    return False
+        if isinstance(data, bpy.types.Object):
+            if update.is_updated_transform or (update.is_updated_geometry and not materials_edited):
+                return GEOMETRY
+            continue
+        if update.is_updated_geometry or not materials_edited:  # mesh data, geometry nodes, curves...
+            return GEOMETRY
+    return change
 
 
 def view_camera(context, width: int, height: int) -> dict:
@@ -136,7 +152,8 @@ class ViewportDrawing:
         self._texture = None
         self._texture_generation = -1
         self._key = None
-        self._scene = None  # the last exported view, whose meshes a light-only change reuses
+        self._scene = None  # the last exported view, whose meshes a light or material change reuses
+        self._material_keys = []  # which material each of its materials is
         self.requested_at = {}  # generation -> perf_counter when requested, until it or a newer one is drawn
         bpy.app.timers.register(self._poll, first_interval=0.02)
 
@@ -168,8 +185,12 @@ class ViewportDrawing:
             if previous is not None and not updated:
                 scene = dict(previous, camera=camera)  # only the view moved
             else:
-                keep = previous if previous is not None and not geometry_may_have_changed(depsgraph.updates) else None
-                scene, _ = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep)
+                change = what_changed(depsgraph.updates) if previous is not None else GEOMETRY
+                keep = None if change == GEOMETRY else previous
+                scene, report = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep,
+                                             material_keys=self._material_keys if change == MATERIALS else None)
+                if report.material_keys:
+                    self._material_keys = report.material_keys
         except ExportError as e:
             engine = self._engine()
             if engine is not None:

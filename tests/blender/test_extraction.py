@@ -254,14 +254,14 @@ def test_empty_scene_exports_with_a_warning(scene):
 
 
 def test_a_light_only_change_reuses_the_meshes_and_matches_a_full_export(scene):
-    from addon.blender.viewport import geometry_may_have_changed
+    from addon.blender.viewport import GEOMETRY, what_changed
 
     add_mesh(scene, "Quad", [(-1, 0, -1), (1, 0, -1), (1, 0, 1), (-1, 0, 1)], [(0, 1, 2, 3)])
     lamp = add_light(scene, "POINT", location=(0, -3, 0), energy=100.0)
     seen = []
 
     def record(_scene, depsgraph):
-        seen.append(geometry_may_have_changed(depsgraph.updates))
+        seen.append(what_changed(depsgraph.updates))
 
     bpy.app.handlers.depsgraph_update_post.append(record)
     try:
@@ -277,7 +277,7 @@ def test_a_light_only_change_reuses_the_meshes_and_matches_a_full_export(scene):
         mesh_moved = list(seen)
     finally:
         bpy.app.handlers.depsgraph_update_post.remove(record)
-    assert light_only == [False] and mesh_moved and any(mesh_moved)
+    assert light_only == [None] and GEOMETRY in mesh_moved
     reused, report = export_scene(bpy.context.evaluated_depsgraph_get(), 64, 48, geometry_from=before)
     assert report.meshes == 0  # no mesh was read again
     scene.objects["Quad"].location.z = 0.0
@@ -286,3 +286,58 @@ def test_a_light_only_change_reuses_the_meshes_and_matches_a_full_export(scene):
     for key in ("triangles", "normals", "material", "object"):
         assert np.array_equal(reused[key], full[key])
     assert reused["lights"] == full["lights"] and reused["lights"][0]["position"][0] == pytest.approx(0.7)
+
+
+def test_a_material_only_change_reuses_the_meshes_and_matches_a_full_export(scene):
+    """Blender 4.x and 5.x flag the objects using an edited material with a geometry update; the
+    mesh data's own flag tells it from a modifier or mesh edit."""
+    from addon.blender.extraction import export_scene
+    from addon.blender.viewport import GEOMETRY, MATERIALS, what_changed
+
+    red, blue = bpy.data.materials.new("Red"), bpy.data.materials.new("Blue")
+    quad = add_mesh(scene, "Quad", [(-1, 0, -1), (1, 0, -1), (1, 0, 1), (-1, 0, 1)], [(0, 1, 2, 3)], materials=[red])
+    add_light(scene, "POINT", location=(0, -3, 0), energy=100.0)
+    seen = []
+
+    def record(_scene, depsgraph):
+        seen.append(what_changed(depsgraph.updates))
+
+    def recolour(material, colour):
+        bsdf = next((n for n in material.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None) \
+            if material.node_tree else None
+        if bsdf is not None:
+            bsdf.inputs["Base Color"].default_value = colour
+        else:
+            material.diffuse_color = colour
+
+    def change(edit):
+        seen.clear()
+        edit()
+        bpy.context.view_layer.update()
+        return list(seen)
+
+    bpy.app.handlers.depsgraph_update_post.append(record)
+    try:
+        bpy.context.view_layer.update()
+        before, before_report = export()
+        recoloured = change(lambda: recolour(red, (0.9, 0.1, 0.1, 1.0)))
+        reused, report = export_scene(bpy.context.evaluated_depsgraph_get(), geometry_from=before,
+                                      material_keys=before_report.material_keys)
+        full, _ = export()
+        modifier = change(lambda: quad.modifiers.new("Subdivide", "SUBSURF"))
+        quad.modifiers.clear()
+        bpy.context.view_layer.update()
+        edited = change(lambda: (quad.data.vertices[0].co.__setitem__(2, -1.5), quad.data.update()))
+        quad.data.materials[0] = blue  # the slot now names another material
+        bpy.context.view_layer.update()
+        reassigned, reassigned_report = export_scene(bpy.context.evaluated_depsgraph_get(), geometry_from=full,
+                                                     material_keys=before_report.material_keys)
+    finally:
+        bpy.app.handlers.depsgraph_update_post.remove(record)
+    assert recoloured and set(recoloured) == {MATERIALS}, recoloured
+    assert GEOMETRY in modifier and GEOMETRY in edited
+    assert report.meshes == 0  # no mesh was read again
+    for key in ("triangles", "normals", "material", "object"):
+        assert np.array_equal(reused[key], full[key])
+    assert reused["materials"] == full["materials"] != before["materials"]
+    assert reassigned_report.meshes == 1 and reassigned_report.material_keys == [blue.name_full]

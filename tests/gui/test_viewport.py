@@ -74,6 +74,10 @@ def test_f12_renders_in_blenders_render_window(viewport_run):
     report, out = viewport_run
     assert report["f12"] is not None and report["f12"]["windows"] == 2  # the render window opened
     assert (out / "f12.png").stat().st_size > 0
+    # After the render, the window's info line still carries the figures: "Frame:3 | Time:… |
+    # Mem:… (Peak …)" alone is about 300 px at Blender's default UI scale, and with "| Sampled … % |
+    # Cost ratio … | … ms | Mean error …/255" it is over 600.
+    assert report["f12_line"]["text_extent"] > 550, report["f12_line"]
 
 
 def test_a_moved_light_shows_within_a_bounded_time_and_the_ui_stays_responsive(viewport_run):

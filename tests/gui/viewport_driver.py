@@ -500,7 +500,7 @@ class Steps:
     def f12(self):
         """F12, as a user presses it: Blender's render window, then its picture."""
         bpy.context.preferences.view.render_display_type = "WINDOW"
-        bpy.context.scene.render.resolution_percentage = 50
+        bpy.context.scene.render.resolution_percentage = 100
         window, area, region = view3d()
         with bpy.context.temp_override(window=window, area=area, region=region):
             self.stats_before = bpy.context.scene.adaptive_shading.stats.json
@@ -531,7 +531,37 @@ class Steps:
                          "seconds": time.perf_counter() - self.f12_started, "direct_writes_refused": refused}
         log(f"F12: {report['f12']}")
         self.pause(1.0)
-        self.queue.insert(1, lambda: screenshot("f12.png") and None)
+        self.queue[1:1] = [lambda: screenshot("f12.png") and None, self.f12_zoom_out, self.f12_line]
+
+    def f12_zoom_out(self):
+        window = bpy.context.window_manager.windows[1]
+        area = next(a for a in window.screen.areas if a.type == "IMAGE_EDITOR")
+        region = next(r for r in area.regions if r.type == "WINDOW")
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            bpy.ops.image.view_zoom_ratio(ratio=0.25)  # the picture away from the info line
+        self.pause(0.5)
+
+    def f12_line(self):
+        """How far the render window's info line runs: with the figures (Sampled, Cost ratio, ms,
+        Mean error) after Frame, Time and Mem it is far longer than those three alone."""
+        import OpenImageIO as oiio
+
+        window = bpy.context.window_manager.windows[1]
+        area = next(a for a in window.screen.areas if a.type == "IMAGE_EDITOR")
+        region = next(r for r in area.regions if r.type == "WINDOW")
+        header = next(r for r in area.regions if r.type == "HEADER")
+        shot = oiio.ImageBuf(str(screenshot("f12_line.png"))).get_pixels(oiio.UINT8)[..., :3]
+        top = shot.shape[0] - (window.y + header.y)  # the line sits just below the header
+        band = shot[top:top + 24, window.x + region.x:window.x + region.x + region.width]
+        columns = np.flatnonzero((band.min(axis=-1) > 170).any(axis=0))
+        end = columns[0] if columns.size else 0
+        for column in columns:  # the line's characters, up to the first wide gap (the navigation gizmos)
+            if column - end > 40:
+                break
+            end = column
+        report["f12_line"] = {"region_width": region.width,
+                              "text_extent": int(end - columns[0]) if columns.size else 0}
+        log(f"F12 line: {report['f12_line']}")
 
     def done(self):
         finish()

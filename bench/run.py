@@ -72,9 +72,10 @@ def machine() -> dict:
             "python": platform.python_version(), "core_version": getattr(adaptive_shading, "__version__", "?")}
 
 
-def time_core(scene, settings):
+def time_core(scene, settings, out=None):
+    """One render's wall time; `out`: output arrays reused from frame to frame, as the batch tool does."""
     start = time.perf_counter()
-    result = adaptive_shading.render(scene, settings)
+    result = adaptive_shading.render(scene, settings, out=out)
     return 1000 * (time.perf_counter() - start), result["stats"]
 
 
@@ -89,6 +90,8 @@ def bench_config(name, build, resolution, size, repeats, peer):
     width, height = size
     written = {"image": np.empty((height, width, 3), np.float32), "sample_class": np.empty((height, width), np.uint8),
                "triangle_id": np.empty((height, width), np.int32)}
+    # The core's output arrays, reused as a sequence does (builds from before `out` existed: none).
+    reused = adaptive_shading.frame_arrays(width, height) if hasattr(adaptive_shading, "frame_arrays") else None
     for _ in range(repeats):
         for variant, settings in VARIANTS.items():
             st = None
@@ -106,7 +109,7 @@ def bench_config(name, build, resolution, size, repeats, peer):
                 ms = 1000 * (time.perf_counter() - start)
             else:
                 core_settings = {k: v for k, v in settings.items() if k != "lights"}
-                ms, st = time_core(no_lights if "lights" in settings else scene, core_settings)
+                ms, st = time_core(no_lights if "lights" in settings else scene, core_settings, reused)
             times[variant].append(ms)
             if st is not None:
                 stages[variant].append(st["time_ms"])

@@ -25,6 +25,33 @@ class FrameDone:
     warnings: list = field(default_factory=list)
 
 
+class ReusedArrays:
+    """The core's output arrays for a sequence, reused round robin so that no frame faults in fresh
+    memory: three sets, because while one frame renders the previous one is still the flicker
+    pair's other half and an older one may still be being written to its files. A set is handed out
+    again only once the writes queued with it are done."""
+
+    count = 3
+
+    def __init__(self):
+        self._sets, self._next = [], 0
+
+    def take(self, width: int, height: int, reference: bool) -> dict:
+        if len(self._sets) < self.count:
+            self._sets.append({})
+        arrays = self._sets[self._next]
+        self._next = (self._next + 1) % self.count
+        for future in arrays.get("writes", ()):
+            future.result()  # a failed write surfaces where the sequence waits for it anyway
+        arrays["writes"] = []
+        if arrays.get("size") != (width, height):
+            arrays.clear()
+            arrays.update(size=(width, height), writes=[], result=core().frame_arrays(width, height))
+        if reference and "reference" not in arrays:
+            arrays["reference"] = core().frame_arrays(width, height)
+        return arrays
+
+
 class FrameSequence:
     """Frames of `scene` rendered into `out`. With `reference`, each frame also gets per-pixel Phong, its
     errors and the flicker of its pair with the previous frame; with `popping`, the frame is also
@@ -43,6 +70,7 @@ class FrameSequence:
             Path(bpy.data.filepath).name if bpy.data.filepath else scene.name, animation.file_sha256(bpy.data.filepath))
         self._last = {}
         self._geometry = core().GeometryCache()  # static meshes set up once for the whole sequence
+        self._arrays = ReusedArrays()
         # Files are written on two threads (OpenImageIO releases the GIL) while the next frame renders.
         self._writer = ThreadPoolExecutor(max_workers=2, thread_name_prefix="adaptive-shading-writer")
         self._pending = []
@@ -64,11 +92,14 @@ class FrameSequence:
     def _render(self, number):
         self.scene.frame_set(number)
         scene_dict, report = export_scene(bpy.context.evaluated_depsgraph_get())
-        frame = shade_frame(scene_dict, self.settings, reference=self.reference, geometry=self._geometry)
+        camera = scene_dict["camera"]
+        arrays = self._arrays.take(camera["width"], camera["height"], self.reference)
+        frame = shade_frame(scene_dict, self.settings, reference=self.reference, geometry=self._geometry,
+                            out=arrays["result"], reference_out=arrays.get("reference"))
         unculled = None
         if self.popping:
             unculled = core().render(scene_dict, {**self.settings, "local_lighting": False}, self._geometry)["image"]
-        return frame, animation.pair_images(frame, unculled), report
+        return frame, animation.pair_images(frame, unculled), report, arrays
 
     def _previous(self, number):
         if not self.reference or number - 1 < self.scene.frame_start:
@@ -85,7 +116,7 @@ class FrameSequence:
             self._last = {number: pair}
             return FrameDone(index, number, record, 0.0, kept=True)
         started = time.perf_counter()
-        frame, current, report = self._render(number)
+        frame, current, report, arrays = self._render(number)
         previous = self._previous(number)
         record, flicker, popping = animation.frame_record(number, frame, current, previous)
         wall_ms = 1000 * (time.perf_counter() - started)
@@ -103,5 +134,6 @@ class FrameSequence:
 
         # Queued after its images, so a worker that reaches it finds them all started.
         self._pending += written + [self._writer.submit(record_after_images)]
+        arrays["writes"] = written
         self._last = {number: current}
         return FrameDone(index, number, record, wall_ms, warnings=list(report.warnings))

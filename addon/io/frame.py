@@ -58,23 +58,25 @@ def core():
     return adaptive_shading
 
 
-def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None, geometry=None) -> Frame:
+def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None, geometry=None,
+                out: dict | None = None, reference_out: dict | None = None) -> Frame:
     """`progress(fraction, label)` is called between stages; it may raise Cancelled. `geometry`: a
-    core.GeometryCache kept across the frames of a sequence (the same bytes, less setup)."""
+    core.GeometryCache kept across the frames of a sequence (the same bytes, less setup). `out` and
+    `reference_out`: output arrays (core.frame_arrays) to write in place instead of new ones."""
     step = progress or (lambda fraction, label: None)
     step(0.0, "shading")
-    frame = Frame(core().render(scene, settings, geometry))
+    frame = Frame(core().render(scene, settings, geometry, out=out))
     if reference:
         step(0.5, "per-pixel Phong reference")
-        add_reference(frame, scene, settings)
+        add_reference(frame, scene, settings, reference_out)
     step(1.0, "done")
     return frame
 
 
-def add_reference(frame: Frame, scene: dict, settings: dict) -> None:
+def add_reference(frame: Frame, scene: dict, settings: dict, out: dict | None = None) -> None:
     """Renders the same frame in per-pixel Phong (every light, every component) and measures the errors."""
     reference_settings = {"mode": "phong", "local_lighting": False, "threads": settings.get("threads", 0)}
-    frame.reference = core().render(scene, reference_settings)
+    frame.reference = core().render(scene, reference_settings, out=out)
     result = frame.result
     covered = result["triangle_id"] >= 0
     threshold = float(result["stats"]["threshold"])

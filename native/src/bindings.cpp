@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstdlib>
 #include <cstring>
 #include <initializer_list>
 #include <set>
@@ -269,8 +270,46 @@ adaptive::Settings read_settings(const py::handle& obj) {
 template <typename T>
 py::array to_numpy(adaptive::Buffer<T>&& data, std::vector<py::ssize_t> shape) {
     T* owned = data.release();
-    py::capsule free_when_done(owned, [](void* p) { delete[] static_cast<T*>(p); });
+    py::capsule free_when_done(owned, [](void* p) { std::free(p); });
     return py::array_t<T>(shape, owned, free_when_done);
+}
+
+// The caller's output arrays (render's `out`), checked against the frame's size.
+struct OutputArrays {
+    py::dict given;
+    adaptive::FrameOutputs pointers;
+};
+
+template <typename T>
+T* output_array(const py::dict& out, const char* key, std::vector<py::ssize_t> shape, const char* dtype) {
+    if (!out.contains(key)) return nullptr;
+    const std::string field = std::string("out.") + key;
+    std::string expected = "(";
+    for (std::size_t i = 0; i < shape.size(); ++i) expected += (i ? ", " : "") + std::to_string(shape[i]);
+    expected += ")";
+    const py::handle obj = out[key];
+    if (!py::isinstance<py::array>(obj)) throw InputError(field, std::string("must be a numpy array of ") + dtype);
+    py::array arr = py::reinterpret_borrow<py::array>(obj);
+    if (!arr.dtype().is(py::dtype::of<T>())) throw InputError(field, std::string("must be a numpy array of ") + dtype);
+    bool same_shape = arr.ndim() == py::ssize_t(shape.size());
+    for (std::size_t i = 0; same_shape && i < shape.size(); ++i) same_shape = arr.shape(py::ssize_t(i)) == shape[i];
+    if (!same_shape) throw InputError(field, "must have the frame's shape " + expected);
+    if (!(arr.flags() & py::array::c_style)) throw InputError(field, "must be C-contiguous");
+    if (!arr.writeable()) throw InputError(field, "must be writeable");
+    return static_cast<T*>(arr.mutable_data());
+}
+
+OutputArrays read_outputs(const py::object& out, const adaptive::SceneDesc& desc) {
+    OutputArrays o;
+    if (out.is_none()) return o;
+    if (!py::isinstance<py::dict>(out)) throw InputError("out", "must be a dict of arrays or None");
+    o.given = out.cast<py::dict>();
+    reject_unknown_keys(o.given, {"image", "sample_class", "triangle_id"}, "out");
+    const py::ssize_t h = desc.camera.height, w = desc.camera.width;
+    o.pointers.image = output_array<float>(o.given, "image", {h, w, 3}, "float32");
+    o.pointers.sample_class = output_array<std::uint8_t>(o.given, "sample_class", {h, w}, "uint8");
+    o.pointers.triangle_id = output_array<std::int32_t>(o.given, "triangle_id", {h, w}, "int32");
+    return o;
 }
 
 py::dict pipe_dict(const adaptive::PipeReport& r) {
@@ -395,25 +434,43 @@ py::dict simulate_pipe(const py::list& samples, int latency, int interval, int p
     return d;
 }
 
-py::dict render(const py::object& scene, const py::object& settings, adaptive::GeometryCache* cache) {
+py::dict frame_arrays(int width, int height) {
+    if (width <= 0 || height <= 0) throw py::value_error("width and height must be positive");
+    const std::size_t pixels = std::size_t(width) * std::size_t(height);
+    const py::ssize_t h = height, w = width;
+    py::dict d;
+    d["image"] = to_numpy(adaptive::Buffer<float>(pixels * 3, true), {h, w, 3});
+    d["sample_class"] = to_numpy(adaptive::Buffer<std::uint8_t>(pixels, true), {h, w});
+    d["triangle_id"] = to_numpy(adaptive::Buffer<std::int32_t>(pixels, true), {h, w});
+    return d;
+}
+
+py::dict render(const py::object& scene, const py::object& settings, adaptive::GeometryCache* cache,
+                const py::object& out) {
     SceneArrays keep;
     adaptive::RenderResult result;
     adaptive::Settings s;
+    OutputArrays outputs;
     try {
         s = read_settings(settings);
         const adaptive::SceneDesc desc = read_scene(scene, keep);
+        outputs = read_outputs(out, desc);
         py::gil_scoped_release release;
-        result = adaptive::render(desc, s, cache);
+        result = adaptive::render(desc, s, cache, outputs.pointers);
     } catch (const InputError& e) {
         throw py::value_error(e.what());
     }
     const py::ssize_t h = result.height, w = result.width;
-    py::dict out;
-    out["image"] = to_numpy(std::move(result.image), {h, w, 3});
-    out["sample_class"] = to_numpy(std::move(result.sample_class), {h, w});
-    out["triangle_id"] = to_numpy(std::move(result.triangle_id), {h, w});
-    out["stats"] = stats_dict(result.stats, s);
-    return out;
+    const auto array = [&](const char* key, auto&& buffer, std::vector<py::ssize_t> shape) -> py::object {
+        if (!buffer.owned()) return outputs.given[key];  // the caller's own array, written in place
+        return to_numpy(std::move(buffer), std::move(shape));
+    };
+    py::dict frame;
+    frame["image"] = array("image", std::move(result.image), {h, w, 3});
+    frame["sample_class"] = array("sample_class", std::move(result.sample_class), {h, w});
+    frame["triangle_id"] = array("triangle_id", std::move(result.triangle_id), {h, w});
+    frame["stats"] = stats_dict(result.stats, s);
+    return frame;
 }
 
 }  // namespace
@@ -426,9 +483,16 @@ PYBIND11_MODULE(adaptive_shading, m) {
                                         "topology while the triangle positions stay the same, byte for byte.")
         .def(py::init<>());
     m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(), py::arg("cache") = py::none(),
+          py::kw_only(), py::arg("out") = py::none(),
           "Renders one frame. scene and settings are plain dicts (see SPEC section 7); returns a dict with "
           "'image', 'sample_class', 'triangle_id' and 'stats'. cache: an optional GeometryCache kept between "
-          "frames (the output is the same with or without it). Bad input raises ValueError naming the field.");
+          "frames (the output is the same with or without it). out: an optional dict of arrays kept between "
+          "frames ('image' float32 (H, W, 3), 'sample_class' uint8 and 'triangle_id' int32 (H, W), C-contiguous), "
+          "written in place and returned instead of new ones. Bad input raises ValueError naming the field.");
+    m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"),
+          "Output arrays for render(out=...), to reuse frame after frame: 'image', 'sample_class' and "
+          "'triangle_id' of a width x height frame, uninitialised, on transparent huge pages where the kernel "
+          "offers them (they are filled once and then written in place).");
     m.def("simulate_pipe", &simulate_pipe, py::arg("samples"), py::arg("latency") = 36, py::arg("interval") = 4,
           py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
           "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "

@@ -88,64 +88,45 @@ LightLanes::LightLanes(const std::vector<Light>& lights) : count(int(lights.size
 
 namespace {
 
-// Four double-lane masks as four float-lane masks.
-__attribute__((target("avx2"))) __m128 narrow_mask(__m256d mask) {
-    return _mm_castsi128_ps(_mm256_castsi256_si128(
-        _mm256_permutevar8x32_epi32(_mm256_castpd_si256(mask), _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0))));
-}
-
-// power_of on four lanes: the same double operations in the same order (no FMA).
-__attribute__((target("avx2"), always_inline)) inline __m128 power_of_4(__m128 x, __m128 y) {
+// power_of on eight lanes: the same float operations in the same order (no FMA).
+__attribute__((target("avx2"))) __m256 power_of_8(__m256 x, __m256 y) {
     using namespace power_detail;
-    const __m256d xd = _mm256_cvtps_pd(x);
-    const __m256i bits = _mm256_castpd_si256(xd);
-    // The biased exponent (bits >> 52) of each lane, as int32, then as double.
-    const __m256i biased = _mm256_srli_epi64(bits, 52);
-    const __m128i biased32 = _mm256_castsi256_si128(_mm256_permutevar8x32_epi32(biased, _mm256_setr_epi32(0, 2, 4, 6, 0, 0, 0, 0)));
-    __m256d e = _mm256_cvtepi32_pd(_mm_sub_epi32(biased32, _mm_set1_epi32(1023)));
-    __m256d m = _mm256_castsi256_pd(_mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi64x(0x000FFFFFFFFFFFFFll)),
-                                                    _mm256_set1_epi64x(0x3FF0000000000000ll)));
-    const __m256d big = _mm256_cmp_pd(m, _mm256_set1_pd(sqrt2), _CMP_GT_OQ);
-    m = _mm256_blendv_pd(m, _mm256_mul_pd(m, _mm256_set1_pd(0.5)), big);
-    e = _mm256_blendv_pd(e, _mm256_add_pd(e, _mm256_set1_pd(1.0)), big);
-    const __m256d one = _mm256_set1_pd(1.0);
-    const __m256d t = _mm256_div_pd(_mm256_sub_pd(m, one), _mm256_add_pd(m, one));
-    const __m256d t2 = _mm256_mul_pd(t, t);
-    __m256d series = _mm256_set1_pd(log_series[0]);
-    for (int k = 1; k < 7; ++k) series = _mm256_add_pd(_mm256_mul_pd(series, t2), _mm256_set1_pd(log_series[k]));
-    const __m256d ln_part = _mm256_mul_pd(_mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(2.0), t), series),
-                                          _mm256_set1_pd(inverse_ln2));
-    __m256d z = _mm256_mul_pd(_mm256_cvtps_pd(y), _mm256_add_pd(e, ln_part));
-    const __m256d too_small = _mm256_cmp_pd(z, _mm256_set1_pd(lowest_exponent), _CMP_LT_OQ);
-    const __m256d too_big = _mm256_cmp_pd(z, _mm256_set1_pd(highest_exponent), _CMP_GT_OQ);
-    // Keep z in range where it is not used, so the integer steps below stay defined.
-    z = _mm256_blendv_pd(z, _mm256_setzero_pd(), _mm256_or_pd(too_small, too_big));
-    const __m128i truncated = _mm256_cvttpd_epi32(z);
-    __m256d n = _mm256_cvtepi32_pd(truncated);
-    const __m256d over = _mm256_cmp_pd(n, z, _CMP_GT_OQ);
-    n = _mm256_blendv_pd(n, _mm256_sub_pd(n, one), over);
-    const __m256d g = _mm256_mul_pd(_mm256_sub_pd(z, n), _mm256_set1_pd(ln2));
-    __m256d p = _mm256_set1_pd(exp_series[0]);
-    for (int k = 1; k < 13; ++k) p = _mm256_add_pd(_mm256_mul_pd(p, g), _mm256_set1_pd(exp_series[k]));
-    const __m128i n32 = _mm256_cvttpd_epi32(n);
-    const __m256d scale = _mm256_castsi256_pd(
-        _mm256_slli_epi64(_mm256_cvtepi32_epi64(_mm_add_epi32(n32, _mm_set1_epi32(1023))), 52));
-    __m128 result = _mm256_cvtpd_ps(_mm256_mul_pd(p, scale));
-    result = _mm_blendv_ps(result, _mm_setzero_ps(), _mm_cmplt_ps(result, _mm_set1_ps(FLT_MIN)));
-    result = _mm_blendv_ps(result, _mm_setzero_ps(), narrow_mask(too_small));
-    result = _mm_blendv_ps(result, _mm_set1_ps(std::numeric_limits<float>::infinity()), narrow_mask(too_big));
+    const __m256 one = _mm256_set1_ps(1.f);
+    const __m256 tiny = _mm256_cmp_ps(x, _mm256_set1_ps(FLT_MIN), _CMP_LT_OQ);
+    const __m256 xs = _mm256_blendv_ps(x, _mm256_mul_ps(x, _mm256_set1_ps(subnormal_scale)), tiny);
+    const __m256i bits = _mm256_castps_si256(xs);
+    __m256 e = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_srli_epi32(bits, 23), _mm256_set1_epi32(127)));
+    e = _mm256_blendv_ps(e, _mm256_sub_ps(e, _mm256_set1_ps(23.f)), tiny);
+    __m256 m = _mm256_castsi256_ps(
+        _mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi32(0x007FFFFF)), _mm256_set1_epi32(0x3F800000)));
+    const __m256 big = _mm256_cmp_ps(m, _mm256_set1_ps(sqrt2), _CMP_GT_OQ);
+    m = _mm256_blendv_ps(m, _mm256_mul_ps(m, _mm256_set1_ps(0.5f)), big);
+    e = _mm256_blendv_ps(e, _mm256_add_ps(e, one), big);
+    const __m256 t = _mm256_div_ps(_mm256_sub_ps(m, one), _mm256_add_ps(m, one));
+    const __m256 t2 = _mm256_mul_ps(t, t);
+    __m256 series = _mm256_set1_ps(log_series[0]);
+    for (int k = 1; k < 6; ++k) series = _mm256_add_ps(_mm256_mul_ps(series, t2), _mm256_set1_ps(log_series[k]));
+    const __m256 ln_part =
+        _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(2.f), t), series), _mm256_set1_ps(inverse_ln2));
+    __m256 z = _mm256_mul_ps(y, _mm256_add_ps(e, ln_part));
+    const __m256 too_small = _mm256_cmp_ps(z, _mm256_set1_ps(lowest_exponent), _CMP_LT_OQ);
+    const __m256 too_big = _mm256_cmp_ps(z, _mm256_set1_ps(highest_exponent), _CMP_GE_OQ);
+    // Keep z in range where it is not used (and where x <= 0), so the integer steps stay defined.
+    z = _mm256_blendv_ps(z, _mm256_setzero_ps(), _mm256_or_ps(_mm256_or_ps(too_small, too_big),
+                                                               _mm256_cmp_ps(z, z, _CMP_UNORD_Q)));
+    const __m256 n = _mm256_floor_ps(_mm256_add_ps(z, _mm256_set1_ps(0.5f)));
+    const __m256 g = _mm256_mul_ps(_mm256_sub_ps(z, n), _mm256_set1_ps(ln2));
+    __m256 p = _mm256_set1_ps(exp_series[0]);
+    for (int k = 1; k < 9; ++k) p = _mm256_add_ps(_mm256_mul_ps(p, g), _mm256_set1_ps(exp_series[k]));
+    const __m256 scale =
+        _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(_mm256_cvttps_epi32(n), _mm256_set1_epi32(127)), 23));
+    __m256 result = _mm256_mul_ps(p, scale);
+    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), _mm256_cmp_ps(result, _mm256_set1_ps(FLT_MIN), _CMP_LT_OQ));
+    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), too_small);
+    result = _mm256_blendv_ps(result, _mm256_set1_ps(std::numeric_limits<float>::infinity()), too_big);
     // y == 0: 1; x <= 0 (or NaN): 0, as power_of.
-    result = _mm_blendv_ps(result, _mm_setzero_ps(), _mm_cmp_ps(x, _mm_setzero_ps(), _CMP_NGT_UQ));
-    return _mm_blendv_ps(result, _mm_set1_ps(1.f), _mm_cmpeq_ps(y, _mm_setzero_ps()));
-}
-
-// power_of on the lanes of `needed` (the others are left 0: their results are never used).
-__attribute__((target("avx2"))) __m256 power_of_8(__m256 x, __m256 y, __m256 needed) {
-    const int lanes = _mm256_movemask_ps(needed);
-    const __m128 lo = lanes & 0x0F ? power_of_4(_mm256_castps256_ps128(x), _mm256_castps256_ps128(y)) : _mm_setzero_ps();
-    const __m128 hi = lanes & 0xF0 ? power_of_4(_mm256_extractf128_ps(x, 1), _mm256_extractf128_ps(y, 1))
-                                   : _mm_setzero_ps();
-    return _mm256_insertf128_ps(_mm256_castps128_ps256(lo), hi, 1);
+    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), _mm256_cmp_ps(x, _mm256_setzero_ps(), _CMP_NGT_UQ));
+    return _mm256_blendv_ps(result, one, _mm256_cmp_ps(y, _mm256_setzero_ps(), _CMP_EQ_OQ));
 }
 
 // light_contribution for lights [first, first + 8), lane by lane the same operations.
@@ -191,7 +172,7 @@ __attribute__((target("avx2"))) void light_contributions_8(const SurfacePoint& p
                                                                _mm256_mul_ps(lz, load(L.sz))));
     const __m256 outside = _mm256_and_ps(cone, _mm256_cmp_ps(cos_angle, load(L.cos_cutoff), _CMP_LT_OQ));
     const __m256 facing = _mm256_blendv_ps(cos_angle, zero, _mm256_cmp_ps(cos_angle, zero, _CMP_LT_OQ));
-    const __m256 spot = _mm256_blendv_ps(one, power_of_8(facing, load(L.spot_exponent), _mm256_andnot_ps(outside, cone)),
+    const __m256 spot = _mm256_blendv_ps(one, power_of_8(facing, load(L.spot_exponent)),
                                          cone);
     const __m256 factor = _mm256_mul_ps(attenuation, spot);
     const __m256 nothing = _mm256_or_ps(outside, _mm256_cmp_ps(factor, zero, _CMP_EQ_OQ));
@@ -205,7 +186,7 @@ __attribute__((target("avx2"))) void light_contributions_8(const SurfacePoint& p
                                            _mm256_mul_ps(_mm256_set1_ps(p.reflected.z), lz));
     const __m256 m_dot_l = _mm256_blendv_ps(m_dot_raw, zero, _mm256_cmp_ps(m_dot_raw, zero, _CMP_LT_OQ));
     const __m256 diffuse_on = _mm256_and_ps(lit, use_diffuse), specular_on = _mm256_and_ps(lit, use_specular);
-    const __m256 highlight = power_of_8(m_dot_l, _mm256_set1_ps(mat.shininess), _mm256_andnot_ps(nothing, specular_on));
+    const __m256 highlight = power_of_8(m_dot_l, _mm256_set1_ps(mat.shininess));
 
     // One colour channel: the sum in the scalar order (ambient, diffuse, specular), times the factor.
 #define channel(ka, kd, ks, la, ld, ls)                                                                             \

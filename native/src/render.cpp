@@ -189,7 +189,7 @@ RenderStats shade_under_budget(FramePass& pass, double target) {
 
 }  // namespace
 
-RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCache* geometry) {
+RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCache* geometry, const FrameOutputs& outputs) {
     const auto frame_start = Clock::now();
     validate(settings);
     const int threads = resolve_thread_count(settings.threads);
@@ -202,7 +202,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     auto stage = Clock::now();
     const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
                                                                                      : settings.instruction_set;
-    VisibilityBuffer vis = resolve_visibility(scene, threads, isa);
+    VisibilityBuffer vis = resolve_visibility(scene, threads, isa, outputs.triangle_id);
     const double visibility_ms = ms_since(stage);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
@@ -213,8 +213,11 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const int width = vis.width, height = vis.height;
     result.width = width;
     result.height = height;
-    result.image = Buffer<float>(std::size_t(width) * height * 3);  // every pixel is written by its row or tile
-    result.sample_class = Buffer<std::uint8_t>(std::size_t(width) * height);
+    // Every pixel is written by its row or tile.
+    const std::size_t pixels = std::size_t(width) * height;
+    result.image = outputs.image ? Buffer<float>::borrow(outputs.image, pixels * 3) : Buffer<float>(pixels * 3);
+    result.sample_class = outputs.sample_class ? Buffer<std::uint8_t>::borrow(outputs.sample_class, pixels)
+                                               : Buffer<std::uint8_t>(pixels);
 
     FrameContext ctx{scene, settings, local, vis};
     const LightLanes lanes(scene.lights);

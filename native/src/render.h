@@ -67,8 +67,17 @@ struct RenderResult {
     RenderStats stats;
 };
 
+// Arrays a caller keeps from frame to frame, written instead of fresh ones (any may be null): the
+// image (height x width x 3), the sample classes and the triangle ids (height x width).
+struct FrameOutputs {
+    float* image = nullptr;
+    std::uint8_t* sample_class = nullptr;
+    std::int32_t* triangle_id = nullptr;
+};
+
 // Throws InputError for any bad scene field or setting. With a cache, surface spans reuse the
 // topology of the previous frame's positions when they have not changed.
-RenderResult render(const SceneDesc& scene, const Settings& settings, GeometryCache* geometry = nullptr);
+RenderResult render(const SceneDesc& scene, const Settings& settings, GeometryCache* geometry = nullptr,
+                    const FrameOutputs& outputs = {});
 
 }  // namespace adaptive

@@ -230,13 +230,13 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
 
 }  // namespace
 
-VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa) {
+VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa, std::int32_t* triangle_id_into) {
     const MergeRow merge = isa == InstructionSet::avx2 ? merge_row_avx2 : merge_row_baseline;
     VisibilityBuffer vis;
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;
     const std::size_t pixels = std::size_t(vis.width) * vis.height;
-    vis.triangle_id = Buffer<std::int32_t>(pixels);
+    vis.triangle_id = triangle_id_into ? Buffer<std::int32_t>::borrow(triangle_id_into, pixels) : Buffer<std::int32_t>(pixels);
     vis.depth = Buffer<float>(pixels);
 
     // |px| stays below about 2^20 pixels, so snapped products fit in 64 bits.

@@ -24,7 +24,8 @@ struct VisibilityBuffer {
 // rasterises it with the top-left fill rule in exact fixed point, and keeps per pixel the
 // smallest depth, ties going to the lower triangle index.
 // Its vector code runs with `isa` (baseline or avx2; the same bytes either way).
-VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa);
+VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa,
+                                    std::int32_t* triangle_id_into = nullptr);
 
 // Perspective-correct barycentrics of the pixel centre (column + 0.5, row + 0.5).
 inline void pixel_barycentrics(const Triangle& tri, int column, int row, double out[3]) {

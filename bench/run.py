@@ -75,7 +75,7 @@ def machine() -> dict:
 def time_core(scene, settings, out=None):
     """One render's wall time; `out`: output arrays reused from frame to frame, as the batch tool does."""
     start = time.perf_counter()
-    result = adaptive_shading.render(scene, settings, out=out)
+    result = adaptive_shading.render(scene, settings, **({} if out is None else {"out": out}))
     return 1000 * (time.perf_counter() - start), result["stats"]
 
 
@@ -282,8 +282,9 @@ def before_after(before: dict, after: dict) -> str:
     """Each goal measured on two builds of the core, each run with `--save-as` (bench/results_before.json
     and bench/results_after.json): the same compiler, each value a ratio within its own run."""
     earlier = {(g["goal"], g["variant"]): g["value"] for g in before["goals"]}
-    lines = ["Before and after this round of speed work, goal by goal (both builds compiled with the system's "
-             "g++, each run `bench/run.py --quick --save-as`, each value a ratio within its own run):", "",
+    lines = ["Before and after the latest round of speed work (the single-precision power on eight AVX2 lanes, "
+             "reused output arrays), goal by goal (both builds compiled with the system's g++, each run "
+             "`bench/run.py --quick --save-as`, each value a ratio within its own run):", "",
              "| goal | variant | before | after | limit |", "|---|---|---|---|---|"]
     for g in after["goals"]:
         old = earlier.get((g["goal"], g["variant"]))

@@ -13,33 +13,33 @@ from __future__ import annotations
 
 import bpy
 
-_requests: list = []  # [fn, args, error] while its update callback runs
+_requests: list = []  # [fn, args, kwargs, error] while its update callback runs
 
 
 def _run_requests(_window_manager, _context) -> None:
     for request in _requests:
-        fn, args, _ = request
+        fn, args, kwargs, _ = request
         try:
-            fn(*args)
+            fn(*args, **kwargs)
         except Exception as error:  # raised again by write_blender_data, on its caller's side
-            request[2] = error
+            request[3] = error
 
 
-def write_blender_data(fn, *args) -> None:
-    """Calls fn(*args), which writes Blender data or runs an operator, with writes allowed."""
+def write_blender_data(fn, *args, **kwargs) -> None:
+    """Calls fn(*args, **kwargs), which writes Blender data or runs an operator, with writes allowed."""
     managers = bpy.data.window_managers
     if not managers:
-        fn(*args)
+        fn(*args, **kwargs)
         return
-    request = [fn, args, None]
+    request = [fn, args, kwargs, None]
     _requests.append(request)
     try:
         manager = managers[0]
         manager.adaptive_shading_writes = (manager.adaptive_shading_writes + 1) % 1000
     finally:
         _requests.remove(request)
-    if request[2] is not None:
-        raise request[2]
+    if request[3] is not None:
+        raise request[3]
 
 
 def register():

@@ -537,8 +537,11 @@ class Steps:
         window = bpy.context.window_manager.windows[1]
         area = next(a for a in window.screen.areas if a.type == "IMAGE_EDITOR")
         region = next(r for r in area.regions if r.type == "WINDOW")
+        from adaptive_sample_shading.blender.writes import write_blender_data
+
         with bpy.context.temp_override(window=window, area=area, region=region):
-            bpy.ops.image.view_zoom_ratio(ratio=0.25)  # the picture away from the info line
+            # The picture away from the info line; past Blender bug #114455, as the add-on goes.
+            write_blender_data(bpy.ops.image.view_zoom_ratio, ratio=0.25)
         self.pause(0.5)
 
     def f12_line(self):

@@ -1,0 +1,39 @@
+"""Frames to profile: 21 renders of sphere_8 at 1080p in one variant, with reused output arrays
+where the core has them. Under perf, for the README's profile table:
+
+    PYTHONPATH=<unstripped build> perf record -F 499 -o perf.data .venv/bin/python bench/profile_frames.py 1d_surface
+    perf report -i perf.data --no-children --sort dso,symbol --percent-limit 3
+
+(An unstripped Release build: cmake -S native -B DIR -DCMAKE_BUILD_TYPE=Release -DCMAKE_STRIP=/bin/true ...)
+Variants: 1d_surface, floor (the same without lights), phong_no_local."""
+
+import sys
+import time
+from pathlib import Path
+
+sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
+
+import adaptive_shading as core  # noqa: E402
+import scenes  # noqa: E402
+
+VARIANTS = {"1d_surface": {"mode": "adaptive_1d", "span": "surface"},
+            "floor": {"mode": "adaptive_1d", "span": "surface"},
+            "phong_no_local": {"mode": "phong", "local_lighting": False}}
+
+
+def main(variant: str) -> None:
+    if variant not in VARIANTS:
+        raise SystemExit(f"profile_frames: unknown variant '{variant}' (expected {', '.join(VARIANTS)})")
+    scene = scenes.sphere(8, 1920, 1080)
+    if variant == "floor":
+        scene = dict(scene, lights=[])
+    out = {"out": core.frame_arrays(1920, 1080)} if hasattr(core, "frame_arrays") else {}
+    core.render(scene, VARIANTS[variant], **out)
+    start = time.perf_counter()
+    for _ in range(20):
+        core.render(scene, VARIANTS[variant], **out)
+    print(f"{variant}: {1000 * (time.perf_counter() - start) / 20:.1f} ms a frame")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "1d_surface")

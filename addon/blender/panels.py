@@ -198,6 +198,12 @@ class SidebarPanel:
     bl_category = "Adaptive Shading"
 
 
+class ImageEditorSubPanel(SidebarPanel):
+    """A sub-panel of the Image Editor's Adaptive Sample Shading panel."""
+    bl_space_type = "IMAGE_EDITOR"
+    bl_parent_id = "IMAGE_PT_adaptive_shading"
+
+
 class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
     bl_label = "Adaptive Sample Shading"
     bl_space_type = "IMAGE_EDITOR"
@@ -216,11 +222,9 @@ class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
             grid.prop(props, f"overlay_{name}", toggle=True)
 
 
-class IMAGE_PT_adaptive_shading_settings(SidebarPanel, bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_settings(ImageEditorSubPanel, bpy.types.Panel):
     """The render settings, folded away by default so the legend and the figures stay in view."""
     bl_label = "Settings"
-    bl_space_type = "IMAGE_EDITOR"
-    bl_parent_id = "IMAGE_PT_adaptive_shading"
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
@@ -248,11 +252,9 @@ class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
         draw_settings(layout.column(), props, compact=True)
 
 
-class IMAGE_PT_adaptive_shading_legend(SidebarPanel, bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_legend(ImageEditorSubPanel, bpy.types.Panel):
     """What the colours of the Samples and Error images mean."""
     bl_label = "Legend"
-    bl_space_type = "IMAGE_EDITOR"
-    bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):
         props = context.scene.adaptive_shading
@@ -273,10 +275,8 @@ class IMAGE_PT_adaptive_shading_legend(SidebarPanel, bpy.types.Panel):
         column.label(text="0   ...   half   ...   threshold+")
 
 
-class IMAGE_PT_adaptive_shading_stats(SidebarPanel, bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
     bl_label = "Latest Frame"
-    bl_space_type = "IMAGE_EDITOR"
-    bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):
         stats = context.scene.adaptive_shading.stats
@@ -334,10 +334,8 @@ class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
         row.label(text="", icon="ERROR" if item.popping else "BLANK1")
 
 
-class IMAGE_PT_adaptive_shading_animation(SidebarPanel, bpy.types.Panel):
+class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
     bl_label = "Animation"
-    bl_space_type = "IMAGE_EDITOR"
-    bl_parent_id = "IMAGE_PT_adaptive_shading"
 
     def draw(self, context):
         props = context.scene.adaptive_shading

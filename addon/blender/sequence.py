@@ -43,10 +43,10 @@ class ReusedArrays:
         self._next = (self._next + 1) % self.count
         for future in arrays.get("writes", ()):
             future.result()  # a failed write surfaces where the sequence waits for it anyway
-        arrays["writes"] = []
         if arrays.get("size") != (width, height):
             arrays.clear()
-            arrays.update(size=(width, height), writes=[], result=core().frame_arrays(width, height))
+            arrays.update(size=(width, height), result=core().frame_arrays(width, height))
+        arrays["writes"] = []
         if reference and "reference" not in arrays:
             arrays["reference"] = core().frame_arrays(width, height)
         return arrays

@@ -70,6 +70,25 @@ std::string read_string(const py::handle& obj, const std::string& field) {
     return obj.cast<std::string>();
 }
 
+// A shape as numpy prints it: "(2, 3)", "(4,)"; -1 is any size, "N".
+std::string shape_text(const std::vector<py::ssize_t>& shape) {
+    std::string text = "(";
+    for (std::size_t i = 0; i < shape.size(); ++i)
+        text += (i ? ", " : "") + (shape[i] < 0 ? std::string("N") : std::to_string(shape[i]));
+    return text + (shape.size() == 1 ? ",)" : ")");
+}
+
+std::vector<py::ssize_t> shape_of(const py::array& arr) {
+    return std::vector<py::ssize_t>(arr.shape(), arr.shape() + arr.ndim());
+}
+
+bool has_shape(const py::array& arr, const std::vector<py::ssize_t>& shape) {
+    if (arr.ndim() != py::ssize_t(shape.size())) return false;
+    for (std::size_t i = 0; i < shape.size(); ++i)
+        if (shape[i] >= 0 && arr.shape(py::ssize_t(i)) != shape[i]) return false;
+    return true;
+}
+
 // A numpy array (or anything numpy accepts) of real numbers with the given shape; -1 is any size.
 py::array real_array(const py::handle& obj, std::initializer_list<py::ssize_t> shape, const std::string& field,
                      bool integer = false) {
@@ -85,21 +104,8 @@ py::array real_array(const py::handle& obj, std::initializer_list<py::ssize_t> s
     if (!ok)
         throw InputError(field, std::string("must hold ") + (integer ? "integers" : "real numbers") + " (got dtype '" +
                                     py::str(arr.dtype()).cast<std::string>() + "')");
-    std::string expected = "(";
-    bool match = arr.ndim() == py::ssize_t(shape.size());
-    std::size_t i = 0;
-    for (py::ssize_t s : shape) {
-        expected += (s < 0 ? std::string("N") : std::to_string(s)) + (i + 1 < shape.size() ? ", " : "");
-        if (match && s >= 0 && arr.shape(i) != s) match = false;
-        ++i;
-    }
-    expected += shape.size() == 1 ? ",)" : ")";
-    if (!match) {
-        std::string got = "(";
-        for (py::ssize_t d = 0; d < arr.ndim(); ++d) got += std::to_string(arr.shape(d)) + (d + 1 < arr.ndim() ? ", " : "");
-        got += arr.ndim() == 1 ? ",)" : ")";
-        throw InputError(field, "must have shape " + expected + ", got " + got);
-    }
+    if (!has_shape(arr, shape))
+        throw InputError(field, "must have shape " + shape_text(shape) + ", got " + shape_text(shape_of(arr)));
     return arr;
 }
 
@@ -284,16 +290,12 @@ template <typename T>
 T* output_array(const py::dict& out, const char* key, std::vector<py::ssize_t> shape, const char* dtype) {
     if (!out.contains(key)) return nullptr;
     const std::string field = std::string("out.") + key;
-    std::string expected = "(";
-    for (std::size_t i = 0; i < shape.size(); ++i) expected += (i ? ", " : "") + std::to_string(shape[i]);
-    expected += ")";
     const py::handle obj = out[key];
-    if (!py::isinstance<py::array>(obj)) throw InputError(field, std::string("must be a numpy array of ") + dtype);
+    if (!py::isinstance<py::array>(obj) || !py::reinterpret_borrow<py::array>(obj).dtype().is(py::dtype::of<T>()))
+        throw InputError(field, std::string("must be a numpy array of ") + dtype);
     py::array arr = py::reinterpret_borrow<py::array>(obj);
-    if (!arr.dtype().is(py::dtype::of<T>())) throw InputError(field, std::string("must be a numpy array of ") + dtype);
-    bool same_shape = arr.ndim() == py::ssize_t(shape.size());
-    for (std::size_t i = 0; same_shape && i < shape.size(); ++i) same_shape = arr.shape(py::ssize_t(i)) == shape[i];
-    if (!same_shape) throw InputError(field, "must have the frame's shape " + expected);
+    if (!has_shape(arr, shape))
+        throw InputError(field, "must have the frame's shape " + shape_text(shape) + ", got " + shape_text(shape_of(arr)));
     if (!(arr.flags() & py::array::c_style)) throw InputError(field, "must be C-contiguous");
     if (!arr.writeable()) throw InputError(field, "must be writeable");
     return static_cast<T*>(arr.mutable_data());
@@ -439,9 +441,9 @@ py::dict frame_arrays(int width, int height) {
     const std::size_t pixels = std::size_t(width) * std::size_t(height);
     const py::ssize_t h = height, w = width;
     py::dict d;
-    d["image"] = to_numpy(adaptive::Buffer<float>(pixels * 3, true), {h, w, 3});
-    d["sample_class"] = to_numpy(adaptive::Buffer<std::uint8_t>(pixels, true), {h, w});
-    d["triangle_id"] = to_numpy(adaptive::Buffer<std::int32_t>(pixels, true), {h, w});
+    d["image"] = to_numpy(adaptive::Buffer<float>::long_lived(pixels * 3), {h, w, 3});
+    d["sample_class"] = to_numpy(adaptive::Buffer<std::uint8_t>::long_lived(pixels), {h, w});
+    d["triangle_id"] = to_numpy(adaptive::Buffer<std::int32_t>::long_lived(pixels), {h, w});
     return d;
 }
 

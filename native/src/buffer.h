@@ -46,9 +46,9 @@ class Buffer {
 
 public:
     Buffer() = default;
-    explicit Buffer(std::size_t size, bool long_lived = false)
-        : data_(static_cast<T*>(buffer_detail::allocate_bytes(size * sizeof(T), long_lived))), size_(size),
-          owned_(true) {}
+    explicit Buffer(std::size_t size) : Buffer(size, false) {}
+    // One meant to last many frames: on transparent huge pages where the kernel offers them.
+    static Buffer long_lived(std::size_t size) { return Buffer(size, true); }
     // Memory the caller keeps: written, never freed.
     static Buffer borrow(T* data, std::size_t size) {
         Buffer b;
@@ -87,6 +87,9 @@ public:
     }
 
 private:
+    Buffer(std::size_t size, bool long_lived)
+        : data_(static_cast<T*>(buffer_detail::allocate_bytes(size * sizeof(T), long_lived))), size_(size),
+          owned_(true) {}
     void swap(Buffer& other) noexcept {
         std::swap(data_, other.data_);
         std::swap(size_, other.size_);

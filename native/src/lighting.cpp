@@ -172,8 +172,7 @@ __attribute__((target("avx2"))) void light_contributions_8(const SurfacePoint& p
                                                                _mm256_mul_ps(lz, load(L.sz))));
     const __m256 outside = _mm256_and_ps(cone, _mm256_cmp_ps(cos_angle, load(L.cos_cutoff), _CMP_LT_OQ));
     const __m256 facing = _mm256_blendv_ps(cos_angle, zero, _mm256_cmp_ps(cos_angle, zero, _CMP_LT_OQ));
-    const __m256 spot = _mm256_blendv_ps(one, power_of_8(facing, load(L.spot_exponent)),
-                                         cone);
+    const __m256 spot = _mm256_blendv_ps(one, power_of_8(facing, load(L.spot_exponent)), cone);
     const __m256 factor = _mm256_mul_ps(attenuation, spot);
     const __m256 nothing = _mm256_or_ps(outside, _mm256_cmp_ps(factor, zero, _CMP_EQ_OQ));
 

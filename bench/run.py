@@ -135,10 +135,11 @@ def bench_config(name, build, resolution, size, repeats, peer):
 
 
 def bench_static_geometry(repeats: int) -> dict:
-    """An animation whose geometry stands still while its first light moves: the setup stage of the first
-    frame (fresh GeometryCache) against the frames after it (terrain_1M, 1080p, adaptive 1D surface)."""
+    """An animation whose geometry and camera stand still while its first light moves: the setup stage
+    and the whole frame of the first frame (fresh GeometryCache) against the frames after it, which
+    reuse the triangle setup, adjacency and visibility (terrain_1M, 1080p, adaptive 1D surface)."""
     scene = scenes.terrain(1920, 1080)
-    first, later = [], []
+    first, later, first_total, later_total = [], [], [], []
     for _ in range(repeats):
         cache = adaptive_shading.GeometryCache()
         for frame in range(3):
@@ -148,9 +149,12 @@ def bench_static_geometry(repeats: int) -> dict:
                 lights[0]["position"] = (x + 0.2 * frame, y, z)
             stats = adaptive_shading.render(dict(scene, lights=lights), SURFACE_1D, cache)["stats"]
             (first if frame == 0 else later).append(stats["time_ms"]["setup"])
+            (first_total if frame == 0 else later_total).append(stats["time_ms"]["total"])
             assert stats["surface_topology_reused"] == (frame > 0)
+            assert stats.get("geometry_reused", frame > 0) == (frame > 0)
     return {"scene": "terrain_1M", "resolution": "1080p", "variant": "1d_surface",
-            "first_setup_ms": statistics.median(first), "later_setup_ms": statistics.median(later)}
+            "first_setup_ms": statistics.median(first), "later_setup_ms": statistics.median(later),
+            "first_frame_ms": statistics.median(first_total), "later_frame_ms": statistics.median(later_total)}
 
 
 EXPORT_SCRIPT = r"""

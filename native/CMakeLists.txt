@@ -20,6 +20,7 @@ add_library(adaptive_core STATIC
   src/cpu_features.cpp
   src/scene.cpp
   src/surface_adjacency.cpp
+  src/geometry_cache.cpp
   src/settings.cpp
   src/local_lighting.cpp
   src/visibility.cpp

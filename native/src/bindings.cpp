@@ -359,6 +359,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["outside_evaluations"] = st.outside_evaluations;
     d["border_evaluations"] = st.border_evaluations;
     d["surface_topology_reused"] = st.surface_topology_reused;
+    d["geometry_reused"] = st.geometry_reused;
     d["instruction_set"] = adaptive::name_of(st.instruction_set);
     d["certify"] = settings.certify;
     d["certify_splits"] = st.certify_splits;
@@ -481,8 +482,11 @@ PYBIND11_MODULE(adaptive_shading, m) {
     m.doc() = "Adaptive Sample Shading: per-pixel Phong, adaptive 1D and 2D shading of triangle scenes.";
     py::class_<adaptive::GeometryCache>(m, "GeometryCache",
                                         "What frames with unchanged geometry share: pass one to render() for "
-                                        "every frame of an animation, and surface spans skip rebuilding their "
-                                        "topology while the triangle positions stay the same, byte for byte.")
+                                        "every frame of an animation. While the triangle arrays and the camera "
+                                        "stay the same, byte for byte, a frame reuses the last one's triangle "
+                                        "setup, smooth adjacency and visibility (stats 'geometry_reused'); while "
+                                        "the positions alone do, surface spans reuse their topology "
+                                        "('surface_topology_reused'). It holds a copy of the last frame's arrays.")
         .def(py::init<>());
     m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(), py::arg("cache") = py::none(),
           py::kw_only(), py::arg("out") = py::none(),

@@ -194,16 +194,43 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     validate(settings);
     const int threads = resolve_thread_count(settings.threads);
 
-    bool topology_reused = false;
-    const Scene scene = setup_scene(desc, settings.span == Span::surface, threads, geometry, &topology_reused);
+    // Static geometry: what the kept frame built from the same arrays and camera is used as it is.
+    const GeometryCache::Kept kept = geometry ? geometry->find(desc) : GeometryCache::Kept{};
+    GeometryCache::Kept used = kept;
+    Scene scene = setup_scene(desc, threads, kept.triangles, kept.largest_material);
+    used.triangles = scene.triangles;
+    const bool surface = settings.span == Span::surface;
+    if (surface && kept.smooth_neighbours.set()) {
+        scene.smooth_neighbours = kept.smooth_neighbours;
+    } else if (surface) {
+        if (!used.topology) used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene));
+        scene.smooth_neighbours = SharedArray<SmoothNeighbours>(build_smooth_adjacency(scene, *used.topology));
+        used.smooth_neighbours = scene.smooth_neighbours;
+    }
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
     const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
                                                                                      : settings.instruction_set;
-    VisibilityBuffer vis = resolve_visibility(scene, threads, isa, outputs.triangle_id);
+    const std::size_t pixels = std::size_t(desc.camera.width) * std::size_t(desc.camera.height);
+    VisibilityBuffer fresh;
+    if (!used.visibility && geometry != nullptr) {
+        // Resolved into the core's own buffer, which the cache keeps; the caller's gets a copy.
+        used.visibility = std::make_shared<const VisibilityBuffer>(resolve_visibility(scene, threads, isa));
+    } else if (!used.visibility) {
+        fresh = resolve_visibility(scene, threads, isa, outputs.triangle_id);
+    }
+    const VisibilityBuffer& vis = used.visibility ? *used.visibility : fresh;
+    if (used.visibility) {
+        fresh.triangle_id = outputs.triangle_id ? Buffer<std::int32_t>::borrow(outputs.triangle_id, pixels)
+                                                : Buffer<std::int32_t>(pixels);
+        std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
+    }
     const double visibility_ms = ms_since(stage);
+    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set() ||
+                                !kept.visibility))
+        geometry->keep(desc, kept, used);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
     stage = Clock::now();
@@ -214,7 +241,6 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     result.width = width;
     result.height = height;
     // Every pixel is written by its row or tile.
-    const std::size_t pixels = std::size_t(width) * height;
     result.image = outputs.image ? Buffer<float>::borrow(outputs.image, pixels * 3) : Buffer<float>(pixels * 3);
     result.sample_class = outputs.sample_class ? Buffer<std::uint8_t>::borrow(outputs.sample_class, pixels)
                                                : Buffer<std::uint8_t>(pixels);
@@ -261,13 +287,14 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.guard_distance = ctx.guard_distance;
     for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
     stats.time_ms.setup = setup_ms;
-    stats.surface_topology_reused = topology_reused;
+    stats.surface_topology_reused = surface && kept.topology != nullptr;
+    stats.geometry_reused = kept.same_geometry;
     stats.instruction_set = isa;
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;
 
-    result.triangle_id = std::move(vis.triangle_id);
+    result.triangle_id = std::move(fresh.triangle_id);
     stats.time_ms.total = ms_since(frame_start);
     result.stats = std::move(stats);
     return result;

@@ -10,6 +10,7 @@
 #include "buffer.h"
 #include "hardware_model.h"
 #include "local_lighting.h"
+#include "geometry_cache.h"
 #include "scene.h"
 #include "settings.h"
 
@@ -48,6 +49,7 @@ struct RenderStats {
     int budget_passes = 0;
     bool budget_met = false;
     bool surface_topology_reused = false;  // surface spans took their topology from the cache
+    bool geometry_reused = false;  // the triangles, adjacency and visibility came from the cache
     InstructionSet instruction_set = InstructionSet::baseline;  // what the vector code ran with
     StageTimes time_ms;
     // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D), when
@@ -75,8 +77,9 @@ struct FrameOutputs {
     std::int32_t* triangle_id = nullptr;
 };
 
-// Throws InputError for any bad scene field or setting. With a cache, surface spans reuse the
-// topology of the previous frame's positions when they have not changed.
+// Throws InputError for any bad scene field or setting. With a cache, a frame whose triangle arrays
+// and camera equal the previous frame's, byte for byte, reuses its triangle setup, smooth adjacency
+// and visibility; one whose positions alone are equal reuses the surface topology.
 RenderResult render(const SceneDesc& scene, const Settings& settings, GeometryCache* geometry = nullptr,
                     const FrameOutputs& outputs = {});
 

@@ -65,6 +65,11 @@ void validate_triangle_count(std::size_t count) {
 }
 
 void validate(const SceneDesc& desc) {
+    validate_description(desc);
+    validate_triangle_arrays(desc);
+}
+
+void validate_description(const SceneDesc& desc) {
     validate_triangle_count(desc.triangle_count);
     const CameraDesc& cam = desc.camera;
     if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
@@ -129,6 +134,9 @@ void validate(const SceneDesc& desc) {
         throw InputError("scene.materials", "must hold at least one material when there are triangles");
     if (desc.triangle_count > 0 && (desc.triangles == nullptr || desc.normals == nullptr || desc.material == nullptr))
         throw InputError("scene.triangles", "triangle arrays are missing");
+}
+
+void validate_triangle_arrays(const SceneDesc& desc) {
     check_array_finite(desc.triangles, desc.triangle_count, "scene.triangles");
     check_array_finite(desc.normals, desc.triangle_count, "scene.normals");
     const std::int64_t material_count = std::int64_t(desc.materials.size());
@@ -197,9 +205,11 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
 
 }  // namespace
 
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, GeometryCache* cache,
-                  bool* topology_reused) {
-    validate(desc);
+Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle>& kept, std::int32_t largest_material) {
+    validate_description(desc);
+    // Kept triangles were set up from these very arrays, already checked; their material indices
+    // are checked again against this frame's materials (the whole check names the first bad one).
+    if (!kept.set() || largest_material >= std::int32_t(desc.materials.size())) validate_triangle_arrays(desc);
     Scene scene;
     scene.camera = setup_camera(desc.camera);
     scene.global_ambient = desc.ambient;
@@ -235,13 +245,17 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, Ge
         scene.lights.push_back(light);
     }
 
-    scene.triangles.resize(desc.triangle_count);
+    if (kept.set()) {
+        scene.triangles = kept;
+        return scene;
+    }
+    std::vector<Triangle> triangles(desc.triangle_count);
     constexpr std::size_t chunk = 16384;
     const int chunks = int((desc.triangle_count + chunk - 1) / chunk);
     parallel_for(chunks, threads, [&](int c, int) {
       const std::size_t end = std::min(desc.triangle_count, (std::size_t(c) + 1) * chunk);
       for (std::size_t t = std::size_t(c) * chunk; t < end; ++t) {
-        Triangle& tri = scene.triangles[t];
+        Triangle& tri = triangles[t];
         const float* p = desc.triangles + 9 * t;
         const float* n = desc.normals + 9 * t;
         for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
@@ -260,15 +274,7 @@ Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, Ge
         setup_barycentric_planes(tri, scene.camera);
       }
     });
-    bool reused = false;
-    if (surface_adjacency) {
-        if (cache != nullptr) {
-            build_smooth_adjacency(scene, *cache->topology(desc, scene, reused));
-        } else {
-            build_smooth_adjacency(scene, build_surface_topology(scene));
-        }
-    }
-    if (topology_reused != nullptr) *topology_reused = reused;
+    scene.triangles = SharedArray<Triangle>(std::move(triangles));
     return scene;
 }
 

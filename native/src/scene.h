@@ -5,9 +5,8 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
-#include <stdexcept>
 #include <memory>
-#include <mutex>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -72,6 +71,9 @@ struct SceneDesc {
 
 // Throws InputError naming the first field that is out of range, NaN/inf or inconsistent.
 void validate(const SceneDesc& desc);
+// The same checks in two parts: everything but the per-triangle arrays, and those arrays.
+void validate_description(const SceneDesc& desc);
+void validate_triangle_arrays(const SceneDesc& desc);
 
 // Images larger than this many pixels are refused before anything is allocated.
 constexpr std::int64_t max_image_pixels = std::int64_t(1) << 28;  // 16384 x 16384
@@ -127,8 +129,32 @@ struct Triangle {
     bool clockwise_on_screen = false;  // sign of its 2D homogeneous determinant
 };
 
+// An immutable array that a frame and the GeometryCache share: frames of static geometry
+// read the triangles set up by an earlier frame without copying them.
+template <typename T>
+class SharedArray {
+public:
+    SharedArray() = default;
+    explicit SharedArray(std::vector<T>&& values)
+        : owner_(std::make_shared<const std::vector<T>>(std::move(values))), data_(owner_->data()), size_(owner_->size()) {}
+    const T& operator[](std::size_t i) const { return data_[i]; }
+    std::size_t size() const { return size_; }
+    bool empty() const { return size_ == 0; }
+    const T* begin() const { return data_; }
+    const T* end() const { return data_ + size_; }
+    // Whether an array was set at all (an empty one counts: a scene without triangles).
+    bool set() const { return owner_ != nullptr; }
+
+private:
+    std::shared_ptr<const std::vector<T>> owner_;
+    const T* data_ = nullptr;
+    std::size_t size_ = 0;
+};
+
+using SmoothNeighbours = std::array<std::int32_t, 3>;
+
 struct Scene {
-    std::vector<Triangle> triangles;
+    SharedArray<Triangle> triangles;
     std::vector<Material> materials;
     std::vector<Light> lights;
     Camera camera;
@@ -137,7 +163,7 @@ struct Scene {
     // open_edge (no triangle across) or crease_edge (one that a span may not continue into).
     // Filled only when surface spans are asked for.
     static constexpr std::int32_t open_edge = -1, crease_edge = -2;
-    std::vector<std::array<std::int32_t, 3>> smooth_neighbours;
+    SharedArray<SmoothNeighbours> smooth_neighbours;
 
     // Whether a surface span may run on from triangle a into triangle b (a != b): across a
     // smooth shared edge, or, where neighbouring pixels meet at a corner only, across a shared
@@ -162,28 +188,15 @@ struct SurfaceTopology {
 // Expected linear time (hash tables of corners and edges).
 SurfaceTopology build_surface_topology(const Scene& scene);
 
-// The surface topology of the last frame's corner positions, kept between frames by the caller
-// (the core holds no state of its own). Safe to share between threads.
-class GeometryCache {
-public:
-    // The topology of desc's positions: the kept one when they equal the last call's byte for byte.
-    std::shared_ptr<const SurfaceTopology> topology(const SceneDesc& desc, const Scene& scene, bool& reused);
+// Validates `desc` and builds the per-frame arrays. `triangles`, when set, are the triangles an
+// earlier frame set up from the same arrays and camera (GeometryCache): they are taken as they are,
+// and only what may differ (the material count their indices need) is checked again.
+Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle>& triangles = {},
+                  std::int32_t largest_material = -1);
 
-private:
-    std::mutex mutex_;
-    std::vector<float> positions_;
-    std::shared_ptr<const SurfaceTopology> topology_;
-};
-
-// Validates `desc` and builds the per-frame arrays; with `surface_adjacency`, also the smooth
-// adjacency of surface spans, its topology taken from `cache` where it holds these positions.
-// `topology_reused` says whether it did.
-Scene setup_scene(const SceneDesc& desc, bool surface_adjacency, int threads, GeometryCache* cache = nullptr,
-                  bool* topology_reused = nullptr);
-
-// Fills scene.smooth_neighbours: two triangles join across an edge when they share both its
+// The smooth adjacency of surface spans: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same
 // material, carry equal corner normals at both shared corners, and the edge is no silhouette.
-void build_smooth_adjacency(Scene& scene, const SurfaceTopology& topology);
+std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology);
 
 }  // namespace adaptive

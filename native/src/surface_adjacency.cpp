@@ -107,7 +107,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene) {
 bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
 // Joins the triangles of edge codes a and b (which share both corners) when the edge is smooth.
-void join_if_smooth(Scene& scene, std::int32_t first, std::int32_t second) {
+void join_if_smooth(const Scene& scene, std::vector<SmoothNeighbours>& neighbours, std::int32_t first, std::int32_t second) {
     const std::int32_t ta = first >> 2, tb = second >> 2;
     const int ea = first & 3, eb = second & 3;
     if (ta == tb) return;
@@ -124,8 +124,8 @@ void join_if_smooth(Scene& scene, std::int32_t first, std::int32_t second) {
     // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
     const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
     if (same_orientation != opposite_winding) return;
-    scene.smooth_neighbours[std::size_t(ta)][ea] = tb;
-    scene.smooth_neighbours[std::size_t(tb)][eb] = ta;
+    neighbours[std::size_t(ta)][ea] = tb;
+    neighbours[std::size_t(tb)][eb] = ta;
 }
 
 }  // namespace
@@ -192,33 +192,22 @@ SurfaceTopology build_surface_topology(const Scene& scene) {
     return topology;
 }
 
-void build_smooth_adjacency(Scene& scene, const SurfaceTopology& topology) {
+std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology) {
     const std::size_t n = scene.triangles.size();
-    scene.smooth_neighbours.assign(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
+    std::vector<SmoothNeighbours> neighbours(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
     // A shared edge is a crease until join_if_smooth says otherwise. In triangle order, so that
     // neighbours (usually close in memory) are read together.
     for (std::size_t t = 0; t < n; ++t)
         for (int e = 0; e < 3; ++e)
             if (topology.partner[3 * t + std::size_t(e)] != SurfaceTopology::unshared)
-                scene.smooth_neighbours[t][std::size_t(e)] = Scene::crease_edge;
+                neighbours[t][std::size_t(e)] = Scene::crease_edge;
     for (std::size_t t = 0; t < n; ++t)
         for (int e = 0; e < 3; ++e) {
             const std::int32_t other = topology.partner[3 * t + std::size_t(e)];
-            if (other >= 0 && std::size_t(other >> 2) > t) join_if_smooth(scene, std::int32_t(t << 2 | std::size_t(e)), other);
+            if (other >= 0 && std::size_t(other >> 2) > t)
+                join_if_smooth(scene, neighbours, std::int32_t(t << 2 | std::size_t(e)), other);
         }
-}
-
-std::shared_ptr<const SurfaceTopology> GeometryCache::topology(const SceneDesc& desc, const Scene& scene,
-                                                              bool& reused) {
-    const std::size_t floats = 9 * desc.triangle_count;
-    std::lock_guard<std::mutex> lock(mutex_);
-    reused = topology_ && positions_.size() == floats &&
-             (floats == 0 || std::memcmp(positions_.data(), desc.triangles, floats * sizeof(float)) == 0);
-    if (!reused) {
-        topology_ = std::make_shared<const SurfaceTopology>(build_surface_topology(scene));
-        positions_.assign(desc.triangles, desc.triangles + floats);
-    }
-    return topology_;
+    return neighbours;
 }
 
 }  // namespace adaptive

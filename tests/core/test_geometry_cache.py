@@ -1,9 +1,11 @@
-"""GeometryCache: frames whose triangle positions have not changed reuse the surface topology, and
+"""GeometryCache: frames whose triangle arrays and camera have not changed reuse the triangle setup, the
+smooth adjacency and the visibility; frames whose positions alone have not reuse the surface topology;
 every frame renders the same bytes as without the cache."""
 
 import threading
 
 import numpy as np
+import pytest
 
 import adaptive_shading as core
 
@@ -73,3 +75,75 @@ def test_one_cache_shared_by_threads_gives_each_frame_its_own_bytes():
     for t in threads:
         t.join()
     assert failures == []
+
+
+def reuse_of(result):
+    return result["stats"]["geometry_reused"], result["stats"]["surface_topology_reused"]
+
+
+def test_a_light_animation_sets_the_geometry_up_once_and_any_array_or_camera_change_sets_it_up_again():
+    base = sphere_scene(120, 90)
+    cache = core.GeometryCache()
+    for mode in ("adaptive_1d", "adaptive_2d", "phong"):
+        for span in ("surface", "triangle"):
+            settings = {"mode": mode, "span": span}
+            for step in range(3):
+                scene = moved_light(base, step)
+                cached = core.render(scene, settings, cache)
+                assert same_output(cached, core.render(scene, settings)), (mode, span, step)
+    # Every frame after the very first found its geometry kept (the lights moved, nothing else).
+    assert reuse_of(core.render(moved_light(base, 5), SURFACE, cache)) == (True, True)
+
+    def changed(**arrays):
+        return dict(base, **{k: v for k, v in arrays.items()})
+
+    normals = np.array(base["normals"], np.float32)
+    normals[3, 0] = -normals[3, 0]
+    material = np.array(base["material"], np.int32)
+    material[::2] = 1
+    two_materials = base["materials"] + [dict(base["materials"][0], diffuse=(0.1, 0.9, 0.2))]
+    camera = dict(base["camera"], world_to_camera=np.array(base["camera"]["world_to_camera"], np.float64))
+    camera["world_to_camera"][0, 3] += 0.05
+    cases = [("normals", changed(normals=normals)),
+             ("material indices", changed(material=material, materials=two_materials)),
+             ("object indices", changed(object=np.arange(len(material), dtype=np.int32) % 3)),
+             ("camera", changed(camera=camera)),
+             ("resolution", sphere_scene(100, 90))]
+    for what, scene in cases:
+        core.render(base, SURFACE, cache)
+        first = core.render(scene, SURFACE, cache)
+        assert reuse_of(first) == (False, True), what  # the positions stayed: the topology is kept
+        assert same_output(first, core.render(scene, SURFACE)), what
+        again = core.render(moved_light(scene, 1), SURFACE, cache)
+        assert reuse_of(again) == (True, True), what
+        assert same_output(again, core.render(moved_light(scene, 1), SURFACE)), what
+
+
+def test_kept_triangles_are_checked_against_the_frames_materials():
+    base = sphere_scene(80, 60)
+    material = np.array(base["material"], np.int32)
+    material[7] = 1
+    two = dict(base, material=material, materials=base["materials"] * 2)
+    cache = core.GeometryCache()
+    assert not reuse_of(core.render(two, SURFACE, cache))[0]
+    # The same arrays with one material fewer: index 1 at triangle 7 is out of range, cache or not.
+    with pytest.raises(ValueError, match=r"scene\.material: index 1 at triangle 7 is outside \[0, 1\)"):
+        core.render(dict(two, materials=base["materials"]), SURFACE, cache)
+    assert reuse_of(core.render(two, SURFACE, cache)) == (True, True)
+
+
+def test_reused_visibility_is_copied_into_the_callers_arrays_and_kept_apart_from_them():
+    base = sphere_scene(120, 90)
+    expected = core.render(moved_light(base, 1), SURFACE)
+    cache = core.GeometryCache()
+    out = core.frame_arrays(120, 90)
+    core.render(base, SURFACE, cache, out=out)
+    for array in out.values():
+        array.fill(7)  # the caller scribbles over its arrays between frames
+    result = core.render(moved_light(base, 1), SURFACE, cache, out=out)
+    assert reuse_of(result) == (True, True)
+    assert result["triangle_id"] is out["triangle_id"] and same_output(result, expected)
+    # Without out, each frame gets arrays of its own: changing one leaves the cache as it was.
+    fresh = core.render(moved_light(base, 1), SURFACE, cache)
+    fresh["triangle_id"][:] = -1
+    assert same_output(core.render(moved_light(base, 1), SURFACE, cache), expected)

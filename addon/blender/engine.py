@@ -8,7 +8,7 @@ import queue
 import bpy
 import numpy as np
 
-from ..io.frame import Cancelled, shade_frame
+from ..io.frame import Cancelled, core, shade_frame
 from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
 from .writes import write_blender_data
@@ -29,6 +29,35 @@ def stats_line(stats: dict) -> str:
     if "mean_error" in stats:
         line += f" | Mean error {255 * stats['mean_error']:.2f}/255"
     return line
+
+
+class RenderReuse:
+    """What one F12 or animation render leaves for the next (Blender renders one at a time): the core's
+    output arrays, written in place, and a GeometryCache, so that moving a light or the frame of a
+    light animation does not set the meshes up again. Dropped when another file loads."""
+
+    def __init__(self):
+        self.clear()
+
+    def clear(self, *_args) -> None:
+        self.geometry, self.size, self.arrays = None, None, {}
+
+    def take(self, width: int, height: int, reference: bool):
+        if self.geometry is None:
+            self.geometry = core().GeometryCache()
+        if self.size != (width, height):
+            self.size, self.arrays = (width, height), {"result": core().frame_arrays(width, height)}
+        if reference and "reference" not in self.arrays:
+            self.arrays["reference"] = core().frame_arrays(width, height)
+        return self.geometry, self.arrays["result"], self.arrays.get("reference") if reference else None
+
+
+RENDER_REUSE = RenderReuse()
+
+
+@bpy.app.handlers.persistent
+def drop_render_reuse(*_args):
+    RENDER_REUSE.clear()
 
 
 class FinishedStats:
@@ -113,7 +142,9 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
             scene_dict, report = export_scene(depsgraph, width, height)
             for warning in report.warnings:
                 self.report({"WARNING"}, warning)
-            frame = shade_frame(scene_dict, props.core_settings(), reference=props.reference, progress=progress)
+            geometry, out, reference_out = RENDER_REUSE.take(width, height, props.reference)
+            frame = shade_frame(scene_dict, props.core_settings(), reference=props.reference, progress=progress,
+                                geometry=geometry, out=out, reference_out=reference_out)
         except ExportError as e:
             self.report({"ERROR"}, str(e))
             return
@@ -147,6 +178,7 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
 
 def register():
     bpy.utils.register_class(AdaptiveShadingRenderEngine)
+    bpy.app.handlers.load_pre.append(drop_render_reuse)
     if not bpy.app.background:
         bpy.app.timers.register(FINISHED_STATS, first_interval=FinishedStats.interval, persistent=True)
 
@@ -154,4 +186,7 @@ def register():
 def unregister():
     if bpy.app.timers.is_registered(FINISHED_STATS):
         bpy.app.timers.unregister(FINISHED_STATS)
+    if drop_render_reuse in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(drop_render_reuse)
+    RENDER_REUSE.clear()
     bpy.utils.unregister_class(AdaptiveShadingRenderEngine)

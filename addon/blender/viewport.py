@@ -94,6 +94,9 @@ class ViewportRenderer:
         self._busy = False
         self._on_frame = on_frame
         self._geometry = core().GeometryCache()  # a moving light does not set the mesh up again
+        # The core's output arrays, written in place frame after frame: the worker turns them into the
+        # frame's RGBA before it renders the next, so one set each for the result and the reference.
+        self._arrays = {}
 
     def request(self, scene: dict, settings: dict, shown: str, opacity: float) -> int:
         with self._lock:
@@ -112,6 +115,14 @@ class ViewportRenderer:
         with self._lock:
             return self._busy
 
+    def _output_arrays(self, scene: dict, which: str) -> dict:
+        size = (int(scene["camera"]["width"]), int(scene["camera"]["height"]))
+        if self._arrays.get("size") != size:
+            self._arrays = {"size": size}
+        if which not in self._arrays:
+            self._arrays[which] = core().frame_arrays(*size)
+        return self._arrays[which]
+
     def _work(self):
         while True:
             with self._lock:
@@ -122,11 +133,12 @@ class ViewportRenderer:
             generation, scene, settings, shown, opacity = job
             start = time.perf_counter()
             try:
-                result = core().render(scene, settings, self._geometry)
+                result = core().render(scene, settings, self._geometry, out=self._output_arrays(scene, "result"))
                 reference = None
                 if shown in ("ERROR", "REFERENCE"):
                     reference = core().render(scene, {"mode": "phong", "local_lighting": False,
-                                                      "threads": settings.get("threads", 0)}, self._geometry)
+                                                      "threads": settings.get("threads", 0)}, self._geometry,
+                                              out=self._output_arrays(scene, "reference"))
                 frame = ViewportFrame(generation, shown_rgba(result, reference, shown, opacity), result["stats"],
                                       time.perf_counter() - start)
             except ValueError as e:  # the core names the bad field or setting

@@ -36,7 +36,10 @@ Cone bounding_cone(const Vec3d* dirs, int n) {
     Vec3d sum;
     for (int i = 0; i < n; ++i) sum = sum + dirs[i];
     if (!unit(sum, c.axis)) return c;
-    for (int i = 0; i < n; ++i) c.half_angle = std::max(c.half_angle, angle(dirs[i], c.axis));
+    // The widest direction is the one of least cosine: one arc cosine, not one per direction.
+    double least = 1.0;
+    for (int i = 0; i < n; ++i) least = std::min(least, dot(dirs[i], c.axis));
+    c.half_angle = std::acos(std::clamp(least, -1.0, 1.0));
     c.valid = c.half_angle < half_pi - angle_margin;
     return c;
 }
@@ -70,6 +73,11 @@ struct TriangleFrame {
     Vec3d normal[3];  // unit corner normals
     bool normals_valid = false;
     Cone normals, views;
+    // The eye vector mirrored about the mean normal, and how far the true mirrored vector M(p) may
+    // stray from it over the triangle; reflection_valid false: no useful bound.
+    Vec3d mirrored_view;
+    double mirrored_spread = 0.0;
+    bool reflection_valid = false;
 };
 
 TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
@@ -90,6 +98,12 @@ TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
         for (int k = 0; k < 3; ++k) ok &= unit(widen(cam.eye) - f.corner[k], v[k]);
         if (ok) f.views = bounding_cone(v, 3);
     }
+    if (f.normals_valid && f.normals.valid && f.views.valid) {
+        // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
+        const Vec3d n = f.normals.axis, v = f.views.axis;
+        f.reflection_valid = unit(n * (2.0 * dot(n, v)) - v, f.mirrored_view);
+        f.mirrored_spread = f.views.half_angle + 2.0 * f.normals.half_angle;
+    }
     return f;
 }
 
@@ -103,8 +117,10 @@ bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
             continue;
         }
         for (int j = 0; j < 3; ++j) {
+            // N.L < -margin |L|, squared to spare the square root: N.L < 0 and (N.L)^2 > margin^2 L.L.
             const Vec3d to_light = widen(light.position) - f.corner[j];
-            if (!(dot(f.normal[k], to_light) < -plane_margin * length(to_light))) return false;
+            const double along = dot(f.normal[k], to_light);
+            if (!(along < 0.0 && along * along > plane_margin * plane_margin * dot(to_light, to_light))) return false;
         }
     }
     return true;
@@ -126,12 +142,7 @@ bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
 // the whole triangle, or a negative value when no useful bound exists.
 double min_reflection_angle(const TriangleFrame& f, const Light& light) {
-    if (!f.normals_valid || !f.normals.valid || !f.views.valid) return -1.0;
-    // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
-    const Vec3d n = f.normals.axis, v = f.views.axis;
-    Vec3d m0;
-    if (!unit(n * (2.0 * dot(n, v)) - v, m0)) return -1.0;
-    const double spread = f.views.half_angle + 2.0 * f.normals.half_angle;
+    if (!f.reflection_valid) return -1.0;
     Vec3d l;
     double light_spread = 0.0;
     if (light.type == LightType::sun) {
@@ -143,16 +154,23 @@ double min_reflection_angle(const TriangleFrame& f, const Light& light) {
         unit(c, l);
         light_spread = std::asin(f.radius / distance);
     }
-    return angle(m0, l) - spread - light_spread;
+    return angle(f.mirrored_view, l) - f.mirrored_spread - light_spread;
+}
+
+// The angle between M and L beyond which (M.L)^s * bound < tolerance. It shrinks as the bound does.
+double specular_cutoff(double shininess, double specular_bound, double tolerance) {
+    const double ratio = tolerance / specular_bound;
+    return ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
 }
 
 // Every M(p) and L(p) stay more than the specular cut-off angle apart, so that
-// (M.L)^s * bound < tolerance everywhere on the triangle.
-bool outside_specular_cone(double min_angle, double shininess, double specular_bound, double tolerance) {
+// (M.L)^s * bound < tolerance everywhere on the triangle. `unattenuated_cutoff`: the cut-off for the
+// light's unattenuated bound, which holds for any attenuation of at most 1 without the arc cosine.
+bool outside_specular_cone(double min_angle, double shininess, double specular_bound, double attenuation_bound,
+                           double unattenuated_cutoff, double tolerance) {
     if (shininess <= 0.0 || min_angle < 0.0) return false;  // (M.L)^0 = 1 everywhere
-    const double ratio = tolerance / specular_bound;
-    const double cutoff = ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
-    return min_angle > cutoff + angle_margin;
+    if (attenuation_bound <= 1.0 && min_angle > unattenuated_cutoff + angle_margin) return true;
+    return min_angle > specular_cutoff(shininess, specular_bound, tolerance) + angle_margin;
 }
 
 }  // namespace
@@ -174,6 +192,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     std::vector<LightBound> bounds(material_count * light_count);
     std::vector<double> radius(material_count * light_count);
     std::vector<std::uint8_t> nonzero(material_count * light_count);
+    std::vector<double> unattenuated_cutoff(material_count * light_count, 0.0);
     for (std::size_t m = 0; m < material_count; ++m)
         for (int l = 0; l < light_count; ++l) {
             const Material& mat = scene.materials[m];
@@ -185,6 +204,8 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             b.specular = max_channel(s);
             radius[m * light_count + l] =
                 light.type == LightType::sun ? INFINITY : influence_radius(light, b.whole, tolerance);
+            if (mat.shininess > 0.f && b.specular > 0.0)
+                unattenuated_cutoff[m * light_count + l] = specular_cutoff(mat.shininess, b.specular, tolerance);
             nonzero[m * light_count + l] = std::uint8_t((max_channel(a) > 0 ? component_ambient : 0) |
                                                         (max_channel(d) > 0 ? component_diffuse : 0) |
                                                         (max_channel(s) > 0 ? component_specular : 0));
@@ -235,7 +256,8 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                         attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
                     const double specular_bound = bounds[ml].specular * attenuation_bound;
                     const double min_angle = min_reflection_angle(f, light);
-                    if (outside_specular_cone(min_angle, scene.materials[m].shininess, specular_bound, tolerance)) {
+                    if (outside_specular_cone(min_angle, scene.materials[m].shininess, specular_bound, attenuation_bound,
+                                              unattenuated_cutoff[ml], tolerance)) {
                         mask &= std::uint8_t(~component_specular);
                         ++cc.specular_cone;
                     } else if (settings.highlight_guard && min_angle <= 0.0) {

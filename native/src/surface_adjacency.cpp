@@ -52,10 +52,20 @@ void group_by_hash(std::vector<T>& items, Hash hash) {
     for (std::size_t i = 0; i < items.size();) {
         std::size_t j = i + 1;
         while (j < items.size() && (hash(items[j]) >> prefix_shift) == (hash(items[i]) >> prefix_shift)) ++j;
-        // Stable: equal hashes keep their scatter order with any C++ standard library.
-        if (j - i > 1)
+        // Stable: equal hashes keep their scatter order with any C++ standard library. The runs are
+        // short (a few corners of one vertex, and rare prefix collisions): insertion sort, which
+        // allocates nothing, unless one is long.
+        if (j - i > 32) {
             std::stable_sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
-                      [&](const T& a, const T& b) { return hash(a) < hash(b); });
+                             [&](const T& a, const T& b) { return hash(a) < hash(b); });
+        } else {
+            for (std::size_t k = i + 1; k < j; ++k) {
+                const T item = items[k];
+                std::size_t at = k;
+                for (; at > i && hash(items[at - 1]) > hash(item); --at) items[at] = items[at - 1];
+                items[at] = item;
+            }
+        }
         i = j;
     }
 }

@@ -8,7 +8,7 @@ import OpenImageIO as oiio
 import pytest
 
 import adaptive_shading
-from addon.blender import images
+from addon.blender import engine, images
 from addon.io.image_files import write_display_png
 from addon.io.overlay import CLASS_COLOURS, EDGE, class_overlay, to_display_uint8
 
@@ -84,6 +84,32 @@ def test_engine_render_leaves_its_stats_in_the_scene(scene, tmp_path):
     assert stats.certify and stats.as_dict()["certify"] is True
     props = scene.adaptive_shading
     assert stats.max_error <= props.threshold + stats.as_dict()["lights"] * props.cull_tolerance + 1e-5
+
+
+def test_renders_after_the_first_reuse_the_meshes_and_arrays_and_give_the_same_passes(scene, tmp_path):
+    lit_sphere(scene)
+    scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+    scene.render.image_settings.file_format = "OPEN_EXR_MULTILAYER"
+    light = bpy.data.objects["point"]
+    engine.RENDER_REUSE.clear()
+    reused, written = [], {}
+    for name, x, drop_first in (("first", 2.0, False), ("moved", 1.0, False), ("fresh", 1.0, True)):
+        if drop_first:
+            engine.drop_render_reuse()  # what loading another file does
+        light.location.x = x
+        scene.render.filepath = str(tmp_path / f"{name}_")
+        bpy.ops.render.render(write_still=True)
+        reused.append(scene.adaptive_shading.stats.as_dict()["geometry_reused"])
+        written[name] = read_parts(next(tmp_path.glob(f"{name}_*.exr")))
+    # Only the light moved: the second render took the meshes' setup and visibility from the first.
+    assert reused == [False, True, False]
+    arrays = engine.RENDER_REUSE.arrays
+    assert set(arrays) == {"result", "reference"} and arrays["result"]["image"].shape == (48, 64, 3)
+    assert set(written["moved"]) == set(written["fresh"])
+    for part, (pixels, _) in written["moved"].items():
+        assert np.array_equal(pixels, written["fresh"][part][0]), part
+    assert not np.array_equal(written["first"][f"{bpy.context.view_layer.name}.Combined"][0],
+                              written["moved"][f"{bpy.context.view_layer.name}.Combined"][0])
 
 
 def test_render_frame_makes_the_four_images_at_render_resolution(scene):

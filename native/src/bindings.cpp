@@ -495,6 +495,13 @@ PYBIND11_MODULE(adaptive_shading, m) {
           "frames (the output is the same with or without it). out: an optional dict of arrays kept between "
           "frames ('image' float32 (H, W, 3), 'sample_class' uint8 and 'triangle_id' int32 (H, W), C-contiguous), "
           "written in place and returned instead of new ones. Bad input raises ValueError naming the field.");
+    m.def("instruction_sets", [] {
+              std::vector<std::string> names;
+              for (adaptive::InstructionSet set : adaptive::supported_instruction_sets()) names.push_back(adaptive::name_of(set));
+              return names;
+          },
+          "The settings['instruction_set'] values this CPU supports besides 'auto', narrowest first: 'baseline', "
+          "then 'avx2' and 'avx512' where present. 'auto' takes the last; every one renders the same bytes.");
     m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"),
           "Output arrays for render(out=...), to reuse frame after frame: 'image', 'sample_class' and "
           "'triangle_id' of a width x height frame, uninitialised, on transparent huge pages where the kernel "

@@ -3,14 +3,17 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 namespace adaptive {
 
-enum class InstructionSet { automatic, baseline, avx2 };
+enum class InstructionSet { automatic, baseline, avx2, avx512 };
 
 // The widest set this CPU and its operating system support (asked of CPUID and XGETBV each call).
 InstructionSet best_supported_instruction_set();
 bool supports(InstructionSet set);
+// The sets this CPU supports, narrowest first (baseline always).
+std::vector<InstructionSet> supported_instruction_sets();
 
 InstructionSet parse_instruction_set(const std::string& name);
 const char* name_of(InstructionSet set);

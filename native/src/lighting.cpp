@@ -1,6 +1,10 @@
 #include "lighting.h"
 
+// GCC 12's AVX-512 headers warn about their own deliberately undefined registers (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include <immintrin.h>
+#pragma GCC diagnostic pop
 
 #include <algorithm>
 #include <cmath>
@@ -88,132 +92,120 @@ LightLanes::LightLanes(const std::vector<Light>& lights) : count(int(lights.size
 
 namespace {
 
-// power_of on eight lanes: the same float operations in the same order (no FMA).
-__attribute__((target("avx2"))) __m256 power_of_8(__m256 x, __m256 y) {
-    using namespace power_detail;
-    const __m256 one = _mm256_set1_ps(1.f);
-    const __m256 tiny = _mm256_cmp_ps(x, _mm256_set1_ps(FLT_MIN), _CMP_LT_OQ);
-    const __m256 xs = _mm256_blendv_ps(x, _mm256_mul_ps(x, _mm256_set1_ps(subnormal_scale)), tiny);
-    const __m256i bits = _mm256_castps_si256(xs);
-    __m256 e = _mm256_cvtepi32_ps(_mm256_sub_epi32(_mm256_srli_epi32(bits, 23), _mm256_set1_epi32(127)));
-    e = _mm256_blendv_ps(e, _mm256_sub_ps(e, _mm256_set1_ps(23.f)), tiny);
-    __m256 m = _mm256_castsi256_ps(
-        _mm256_or_si256(_mm256_and_si256(bits, _mm256_set1_epi32(0x007FFFFF)), _mm256_set1_epi32(0x3F800000)));
-    const __m256 big = _mm256_cmp_ps(m, _mm256_set1_ps(sqrt2), _CMP_GT_OQ);
-    m = _mm256_blendv_ps(m, _mm256_mul_ps(m, _mm256_set1_ps(0.5f)), big);
-    e = _mm256_blendv_ps(e, _mm256_add_ps(e, one), big);
-    const __m256 t = _mm256_div_ps(_mm256_sub_ps(m, one), _mm256_add_ps(m, one));
-    const __m256 t2 = _mm256_mul_ps(t, t);
-    __m256 series = _mm256_set1_ps(log_series[0]);
-    for (int k = 1; k < 6; ++k) series = _mm256_add_ps(_mm256_mul_ps(series, t2), _mm256_set1_ps(log_series[k]));
-    const __m256 ln_part =
-        _mm256_mul_ps(_mm256_mul_ps(_mm256_mul_ps(_mm256_set1_ps(2.f), t), series), _mm256_set1_ps(inverse_ln2));
-    __m256 z = _mm256_mul_ps(y, _mm256_add_ps(e, ln_part));
-    const __m256 too_small = _mm256_cmp_ps(z, _mm256_set1_ps(lowest_exponent), _CMP_LT_OQ);
-    const __m256 too_big = _mm256_cmp_ps(z, _mm256_set1_ps(highest_exponent), _CMP_GE_OQ);
-    // Keep z in range where it is not used (and where x <= 0), so the integer steps stay defined.
-    z = _mm256_blendv_ps(z, _mm256_setzero_ps(), _mm256_or_ps(_mm256_or_ps(too_small, too_big),
-                                                               _mm256_cmp_ps(z, z, _CMP_UNORD_Q)));
-    const __m256 n = _mm256_floor_ps(_mm256_add_ps(z, _mm256_set1_ps(0.5f)));
-    const __m256 g = _mm256_mul_ps(_mm256_sub_ps(z, n), _mm256_set1_ps(ln2));
-    __m256 p = _mm256_set1_ps(exp_series[0]);
-    for (int k = 1; k < 9; ++k) p = _mm256_add_ps(_mm256_mul_ps(p, g), _mm256_set1_ps(exp_series[k]));
-    const __m256 scale =
-        _mm256_castsi256_ps(_mm256_slli_epi32(_mm256_add_epi32(_mm256_cvttps_epi32(n), _mm256_set1_epi32(127)), 23));
-    __m256 result = _mm256_mul_ps(p, scale);
-    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), _mm256_cmp_ps(result, _mm256_set1_ps(FLT_MIN), _CMP_LT_OQ));
-    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), too_small);
-    result = _mm256_blendv_ps(result, _mm256_set1_ps(std::numeric_limits<float>::infinity()), too_big);
-    // y == 0: 1; x <= 0 (or NaN): 0, as power_of.
-    result = _mm256_blendv_ps(result, _mm256_setzero_ps(), _mm256_cmp_ps(x, _mm256_setzero_ps(), _CMP_NGT_UQ));
-    return _mm256_blendv_ps(result, one, _mm256_cmp_ps(y, _mm256_setzero_ps(), _CMP_EQ_OQ));
-}
+// The lane types: each operation light_lanes.inc needs, as one instruction of its set. A mask is
+// a lane mask: all-ones lanes for AVX2, a mask register for AVX-512.
 
-// light_contribution for lights [first, first + 8), lane by lane the same operations.
-__attribute__((target("avx2"))) void light_contributions_8(const SurfacePoint& p, const Material& mat,
-                                                           const LightLanes& L, int first,
-                                                           const std::uint8_t* components, Vec3* out) {
-#define load(v) _mm256_loadu_ps((v).data() + first)
-#define mask_of(v) _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>((v).data() + first)))
-    const __m256 zero = _mm256_setzero_ps();
-    const __m256 one = _mm256_set1_ps(1.f);
-    const __m256 sun = mask_of(L.is_sun), cone = mask_of(L.has_cone);
-    // Components per lane: ambient, diffuse and specular bits as lane masks.
-    alignas(32) std::int32_t amb[8], dif[8], spe[8];
-    for (int k = 0; k < 8; ++k) {
-        const std::uint8_t c = first + k < L.count ? components[first + k] : 0;
-        amb[k] = (c & component_ambient) ? -1 : 0, dif[k] = (c & component_diffuse) ? -1 : 0;
-        spe[k] = (c & component_specular) ? -1 : 0;
+#define LANES_TARGET __attribute__((target("avx2")))
+namespace avx2 {
+struct V {
+    static constexpr int width = 8;
+    using F = __m256;
+    using I = __m256i;
+    using M = __m256;
+    LANES_TARGET static F set(float v) { return _mm256_set1_ps(v); }
+    LANES_TARGET static F zero() { return _mm256_setzero_ps(); }
+    LANES_TARGET static F load(const float* p) { return _mm256_loadu_ps(p); }
+    LANES_TARGET static void store(float* p, F v) { _mm256_store_ps(p, v); }
+    LANES_TARGET static M mask_of(const std::int32_t* p) {
+        return _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
     }
-    const __m256 use_ambient = _mm256_castsi256_ps(_mm256_load_si256(reinterpret_cast<const __m256i*>(amb)));
-    const __m256 use_diffuse = _mm256_castsi256_ps(_mm256_load_si256(reinterpret_cast<const __m256i*>(dif)));
-    const __m256 use_specular = _mm256_castsi256_ps(_mm256_load_si256(reinterpret_cast<const __m256i*>(spe)));
+    LANES_TARGET static F add(F a, F b) { return _mm256_add_ps(a, b); }
+    LANES_TARGET static F sub(F a, F b) { return _mm256_sub_ps(a, b); }
+    LANES_TARGET static F mul(F a, F b) { return _mm256_mul_ps(a, b); }
+    LANES_TARGET static F div(F a, F b) { return _mm256_div_ps(a, b); }
+    LANES_TARGET static F sqrt(F a) { return _mm256_sqrt_ps(a); }
+    LANES_TARGET static F floor(F a) { return _mm256_floor_ps(a); }
+    LANES_TARGET static F negate(F a) { return _mm256_xor_ps(_mm256_set1_ps(-0.f), a); }
+    LANES_TARGET static M lt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_LT_OQ); }
+    LANES_TARGET static M gt(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GT_OQ); }
+    LANES_TARGET static M ge(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_GE_OQ); }
+    LANES_TARGET static M eq(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_EQ_OQ); }
+    LANES_TARGET static M not_greater(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_NGT_UQ); }
+    LANES_TARGET static M unordered(F a, F b) { return _mm256_cmp_ps(a, b, _CMP_UNORD_Q); }
+    LANES_TARGET static M either(M a, M b) { return _mm256_or_ps(a, b); }
+    LANES_TARGET static M both(M a, M b) { return _mm256_and_ps(a, b); }
+    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm256_blendv_ps(otherwise, if_set, m); }
+    LANES_TARGET static F keep(F v, M m) { return _mm256_and_ps(v, m); }     // 0 where m is clear
+    LANES_TARGET static F drop(F v, M m) { return _mm256_andnot_ps(m, v); }  // 0 where m is set
+    LANES_TARGET static I bits(F a) { return _mm256_castps_si256(a); }
+    LANES_TARGET static F from_bits(I a) { return _mm256_castsi256_ps(a); }
+    LANES_TARGET static I set_i(std::int32_t v) { return _mm256_set1_epi32(v); }
+    LANES_TARGET static I add_i(I a, I b) { return _mm256_add_epi32(a, b); }
+    LANES_TARGET static I sub_i(I a, I b) { return _mm256_sub_epi32(a, b); }
+    LANES_TARGET static I and_i(I a, I b) { return _mm256_and_si256(a, b); }
+    LANES_TARGET static I or_i(I a, I b) { return _mm256_or_si256(a, b); }
+    LANES_TARGET static I shift_right_23(I a) { return _mm256_srli_epi32(a, 23); }
+    LANES_TARGET static I shift_left_23(I a) { return _mm256_slli_epi32(a, 23); }
+    LANES_TARGET static F to_float(I a) { return _mm256_cvtepi32_ps(a); }
+    LANES_TARGET static I truncate(F a) { return _mm256_cvttps_epi32(a); }
+};
+#include "light_lanes.inc"
+}  // namespace avx2
+#undef LANES_TARGET
 
-    const __m256 dx = _mm256_sub_ps(load(L.px), _mm256_set1_ps(p.position.x));
-    const __m256 dy = _mm256_sub_ps(load(L.py), _mm256_set1_ps(p.position.y));
-    const __m256 dz = _mm256_sub_ps(load(L.pz), _mm256_set1_ps(p.position.z));
-    const __m256 distance = _mm256_sqrt_ps(
-        _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy)), _mm256_mul_ps(dz, dz)));
-    const __m256 positive = _mm256_cmp_ps(distance, zero, _CMP_GT_OQ);
-    const __m256 inverse = _mm256_div_ps(one, distance);
-    __m256 lx = _mm256_blendv_ps(_mm256_set1_ps(p.normal.x), _mm256_mul_ps(dx, inverse), positive);
-    __m256 ly = _mm256_blendv_ps(_mm256_set1_ps(p.normal.y), _mm256_mul_ps(dy, inverse), positive);
-    __m256 lz = _mm256_blendv_ps(_mm256_set1_ps(p.normal.z), _mm256_mul_ps(dz, inverse), positive);
-    lx = _mm256_blendv_ps(lx, load(L.tx), sun), ly = _mm256_blendv_ps(ly, load(L.ty), sun);
-    lz = _mm256_blendv_ps(lz, load(L.tz), sun);
-    const __m256 denominator = _mm256_add_ps(_mm256_add_ps(load(L.k0), _mm256_mul_ps(load(L.k1), distance)),
-                                             _mm256_mul_ps(_mm256_mul_ps(load(L.k2), distance), distance));
-    const __m256 tiny = _mm256_set1_ps(1e-30f);  // std::max(denominator, tiny), NaN kept as it does
-    const __m256 clamped = _mm256_blendv_ps(denominator, tiny, _mm256_cmp_ps(denominator, tiny, _CMP_LT_OQ));
-    const __m256 attenuation = _mm256_blendv_ps(_mm256_div_ps(one, clamped), one, sun);
-
-    const __m256 cos_angle = _mm256_xor_ps(_mm256_set1_ps(-0.f), _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(lx, load(L.sx)),
-                                                                             _mm256_mul_ps(ly, load(L.sy))),
-                                                               _mm256_mul_ps(lz, load(L.sz))));
-    const __m256 outside = _mm256_and_ps(cone, _mm256_cmp_ps(cos_angle, load(L.cos_cutoff), _CMP_LT_OQ));
-    const __m256 facing = _mm256_blendv_ps(cos_angle, zero, _mm256_cmp_ps(cos_angle, zero, _CMP_LT_OQ));
-    const __m256 spot = _mm256_blendv_ps(one, power_of_8(facing, load(L.spot_exponent)), cone);
-    const __m256 factor = _mm256_mul_ps(attenuation, spot);
-    const __m256 nothing = _mm256_or_ps(outside, _mm256_cmp_ps(factor, zero, _CMP_EQ_OQ));
-
-    const __m256 n_dot_l = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(p.normal.x), lx),
-                                                       _mm256_mul_ps(_mm256_set1_ps(p.normal.y), ly)),
-                                         _mm256_mul_ps(_mm256_set1_ps(p.normal.z), lz));
-    const __m256 lit = _mm256_cmp_ps(n_dot_l, zero, _CMP_GT_OQ);
-    const __m256 m_dot_raw = _mm256_add_ps(_mm256_add_ps(_mm256_mul_ps(_mm256_set1_ps(p.reflected.x), lx),
-                                                         _mm256_mul_ps(_mm256_set1_ps(p.reflected.y), ly)),
-                                           _mm256_mul_ps(_mm256_set1_ps(p.reflected.z), lz));
-    const __m256 m_dot_l = _mm256_blendv_ps(m_dot_raw, zero, _mm256_cmp_ps(m_dot_raw, zero, _CMP_LT_OQ));
-    const __m256 diffuse_on = _mm256_and_ps(lit, use_diffuse), specular_on = _mm256_and_ps(lit, use_specular);
-    const __m256 highlight = power_of_8(m_dot_l, _mm256_set1_ps(mat.shininess));
-
-    // One colour channel: the sum in the scalar order (ambient, diffuse, specular), times the factor.
-#define channel(ka, kd, ks, la, ld, ls)                                                                             \
-    _mm256_andnot_ps(nothing,                                                                                     \
-        _mm256_mul_ps(                                                                                            \
-            _mm256_add_ps(                                                                                        \
-                _mm256_add_ps(_mm256_add_ps(zero, _mm256_and_ps(_mm256_mul_ps(_mm256_set1_ps(ka), load(la)), use_ambient)), \
-                              _mm256_and_ps(_mm256_mul_ps(_mm256_set1_ps(kd), _mm256_mul_ps(load(ld), n_dot_l)), diffuse_on)), \
-                _mm256_and_ps(_mm256_mul_ps(_mm256_set1_ps(ks), _mm256_mul_ps(load(ls), highlight)), specular_on)), \
-            factor))
-    alignas(32) float r[8], g[8], b[8];
-    _mm256_store_ps(r, channel(mat.ambient.x, mat.diffuse.x, mat.specular.x, L.ar, L.dr, L.sr));
-    _mm256_store_ps(g, channel(mat.ambient.y, mat.diffuse.y, mat.specular.y, L.ag, L.dg, L.sg));
-    _mm256_store_ps(b, channel(mat.ambient.z, mat.diffuse.z, mat.specular.z, L.ab, L.db, L.sb));
-#undef channel
-#undef load
-#undef mask_of
-    for (int k = 0; k < 8 && first + k < L.count; ++k) out[first + k] = components[first + k] ? Vec3{r[k], g[k], b[k]} : Vec3{};
-}
+#define LANES_TARGET __attribute__((target("avx512f")))
+namespace avx512 {
+struct V {
+    static constexpr int width = 16;
+    using F = __m512;
+    using I = __m512i;
+    using M = __mmask16;
+    LANES_TARGET static F set(float v) { return _mm512_set1_ps(v); }
+    LANES_TARGET static F zero() { return _mm512_setzero_ps(); }
+    LANES_TARGET static F load(const float* p) { return _mm512_loadu_ps(p); }
+    LANES_TARGET static void store(float* p, F v) { _mm512_store_ps(p, v); }
+    LANES_TARGET static M mask_of(const std::int32_t* p) {
+        return _mm512_cmpneq_epi32_mask(_mm512_loadu_si512(p), _mm512_setzero_si512());
+    }
+    LANES_TARGET static F add(F a, F b) { return _mm512_add_ps(a, b); }
+    LANES_TARGET static F sub(F a, F b) { return _mm512_sub_ps(a, b); }
+    LANES_TARGET static F mul(F a, F b) { return _mm512_mul_ps(a, b); }
+    LANES_TARGET static F div(F a, F b) { return _mm512_div_ps(a, b); }
+    LANES_TARGET static F sqrt(F a) { return _mm512_sqrt_ps(a); }
+    LANES_TARGET static F floor(F a) { return _mm512_roundscale_ps(a, _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC); }
+    LANES_TARGET static F negate(F a) {
+        return _mm512_castsi512_ps(_mm512_xor_si512(_mm512_set1_epi32(std::int32_t(0x80000000u)), _mm512_castps_si512(a)));
+    }
+    LANES_TARGET static M lt(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_LT_OQ); }
+    LANES_TARGET static M gt(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_GT_OQ); }
+    LANES_TARGET static M ge(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_GE_OQ); }
+    LANES_TARGET static M eq(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_EQ_OQ); }
+    LANES_TARGET static M not_greater(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_NGT_UQ); }
+    LANES_TARGET static M unordered(F a, F b) { return _mm512_cmp_ps_mask(a, b, _CMP_UNORD_Q); }
+    LANES_TARGET static M either(M a, M b) { return M(a | b); }
+    LANES_TARGET static M both(M a, M b) { return M(a & b); }
+    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm512_mask_blend_ps(m, otherwise, if_set); }
+    LANES_TARGET static F keep(F v, M m) { return _mm512_maskz_mov_ps(m, v); }
+    LANES_TARGET static F drop(F v, M m) { return _mm512_maskz_mov_ps(M(~m), v); }
+    LANES_TARGET static I bits(F a) { return _mm512_castps_si512(a); }
+    LANES_TARGET static F from_bits(I a) { return _mm512_castsi512_ps(a); }
+    LANES_TARGET static I set_i(std::int32_t v) { return _mm512_set1_epi32(v); }
+    LANES_TARGET static I add_i(I a, I b) { return _mm512_add_epi32(a, b); }
+    LANES_TARGET static I sub_i(I a, I b) { return _mm512_sub_epi32(a, b); }
+    LANES_TARGET static I and_i(I a, I b) { return _mm512_and_si512(a, b); }
+    LANES_TARGET static I or_i(I a, I b) { return _mm512_or_si512(a, b); }
+    LANES_TARGET static I shift_right_23(I a) { return _mm512_srli_epi32(a, 23); }
+    LANES_TARGET static I shift_left_23(I a) { return _mm512_slli_epi32(a, 23); }
+    LANES_TARGET static F to_float(I a) { return _mm512_cvtepi32_ps(a); }
+    LANES_TARGET static I truncate(F a) { return _mm512_cvttps_epi32(a); }
+};
+#include "light_lanes.inc"
+}  // namespace avx512
+#undef LANES_TARGET
 
 }  // namespace
 
 void light_contributions(InstructionSet isa, const SurfacePoint& point, const Material& material,
                          const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                          Vec3* out) {
-    if (isa == InstructionSet::avx2) {
-        for (int first = 0; first < lanes.count; first += LightLanes::width)
-            light_contributions_8(point, material, lanes, first, components, out);
+    if (isa == InstructionSet::avx512 || isa == InstructionSet::avx2) {
+        int first = 0;
+        // Sixteen lights a step with AVX-512 while more than eight are left; the rest eight at a time.
+        if (isa == InstructionSet::avx512)
+            for (; lanes.count - first > avx2::V::width; first += avx512::V::width)
+                avx512::light_contributions_lanes(point, material, lanes, first, components, out);
+        for (; first < lanes.count; first += avx2::V::width)
+            avx2::light_contributions_lanes(point, material, lanes, first, components, out);
         return;
     }
     for (std::size_t l = 0; l < lights.size(); ++l)

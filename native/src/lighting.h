@@ -32,9 +32,9 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components);
 
-// The scene's lights as structure-of-arrays, padded to a multiple of 8, for the vector path.
+// The scene's lights as structure-of-arrays, padded to a multiple of 16, for the vector paths.
 struct LightLanes {
-    static constexpr int width = 8;
+    static constexpr int width = 16;
     int count = 0, padded = 0;
     std::vector<float> px, py, pz, tx, ty, tz, sx, sy, sz;  // position, to_light (sun), spot direction
     std::vector<float> ar, ag, ab, dr, dg, db, sr, sg, sb;  // ambient, diffuse, specular
@@ -44,7 +44,8 @@ struct LightLanes {
 };
 
 // Every light's contribution at one sample into out[l] (Vec3{} where components[l] is 0): the same
-// bits as light_contribution, eight lights at a time with AVX2 when `isa` says so.
+// bits as light_contribution, eight lights at a time with AVX2 and sixteen with AVX-512 when `isa`
+// says so.
 void light_contributions(InstructionSet isa, const SurfacePoint& point, const Material& material,
                          const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                          Vec3* out);

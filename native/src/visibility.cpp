@@ -182,6 +182,11 @@ __attribute__((target("avx2"))) void merge_row_avx2(const double* dn, const doub
     merge_row(dn, dd, py, first, last, id, ids, depths);
 }
 
+__attribute__((target("avx512f"))) void merge_row_avx512(const double* dn, const double* dd, double py, int first,
+                                                        int last, std::int32_t id, std::int32_t* ids, float* depths) {
+    merge_row(dn, dd, py, first, last, id, ids, depths);
+}
+
 void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis,
                MergeRow merge) {
     const Triangle& tri = scene.triangles[st.triangle];
@@ -231,7 +236,9 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
 }  // namespace
 
 VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa, std::int32_t* triangle_id_into) {
-    const MergeRow merge = isa == InstructionSet::avx2 ? merge_row_avx2 : merge_row_baseline;
+    const MergeRow merge = isa == InstructionSet::avx512 ? merge_row_avx512
+                           : isa == InstructionSet::avx2 ? merge_row_avx2
+                                                         : merge_row_baseline;
     VisibilityBuffer vis;
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;

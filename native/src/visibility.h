@@ -23,7 +23,7 @@ struct VisibilityBuffer {
 // Clips every triangle against the near plane (and a guard band far outside the image),
 // rasterises it with the top-left fill rule in exact fixed point, and keeps per pixel the
 // smallest depth, ties going to the lower triangle index.
-// Its vector code runs with `isa` (baseline or avx2; the same bytes either way).
+// Its vector code runs with `isa` (baseline, avx2 or avx512; the same bytes with each).
 VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa,
                                     std::int32_t* triangle_id_into = nullptr);
 

@@ -14,28 +14,59 @@ def outputs(result):
 
 
 def test_every_supported_instruction_set_gives_the_baseline_bytes():
+    supported = core.instruction_sets()
+    assert supported[0] == "baseline" and set(supported) <= {"baseline", "avx2", "avx512"}
     probe = core.render(next(cases())[1], {"instruction_set": "auto"})["stats"]["instruction_set"]
-    assert probe in ("baseline", "avx2")
-    compared = 0
+    assert probe == supported[-1]
+    compared = {isa: 0 for isa in supported[1:]}
     for name, scene, settings in cases():
         baseline = core.render(scene, {**settings, "instruction_set": "baseline"})
         assert baseline["stats"]["instruction_set"] == "baseline"
-        for isa in {"auto", probe}:
+        for isa in ["auto"] + supported[1:]:
             other = core.render(scene, {**settings, "instruction_set": isa})
-            assert other["stats"]["instruction_set"] == probe
+            assert other["stats"]["instruction_set"] == (probe if isa == "auto" else isa)
             assert outputs(other) == outputs(baseline), (name, isa)
-            compared += 1
-    assert compared >= 28
+            if isa != "auto":
+                compared[isa] += 1
+    assert all(n >= 14 for n in compared.values()), compared
+
+
+def test_sixteen_lane_lighting_gives_the_bytes_of_the_scalar_code_for_any_light_count():
+    """AVX-512 lights sixteen at a time while more than eight are left, then eight with AVX2: light
+    counts around those widths, spot cones and suns among them, through both kinds of step."""
+    if "avx512" not in core.instruction_sets():
+        pytest.skip("this CPU has no AVX-512: the avx2 and baseline paths are compared above")
+    scene = next(cases())[1]
+    kinds = [{"type": "point", "position": (2.0, 1.0, 3.0)},
+             {"type": "spot", "position": (-1.0, 2.0, 2.0), "direction": (0.3, -0.6, -1.0), "spot_cutoff": 35.0,
+              "spot_exponent": 12.0},
+             {"type": "sun", "direction": (-0.2, -0.5, -1.0)}]
+    for count in (7, 8, 9, 15, 16, 17, 24, 25, 33):
+        lights = []
+        for i in range(count):
+            light = dict(kinds[i % 3], diffuse=(0.1 + 0.02 * i, 0.3, 0.2), specular=(0.4, 0.1 * (i % 5), 0.3),
+                         attenuation=(1.0, 0.05 * (i % 4), 0.01))
+            if "position" in light:
+                x, y, z = light["position"]
+                light["position"] = (x + 0.15 * i, y - 0.1 * i, z)
+            lights.append(light)
+        lit = dict(scene, lights=lights)
+        for settings in ({"mode": "phong", "local_lighting": False}, {"mode": "adaptive_1d", "span": "surface"}):
+            baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
+            for isa in ("avx2", "avx512"):
+                assert outputs(core.render(lit, {**settings, "instruction_set": isa})) == outputs(baseline), (count, isa)
 
 
 def test_unknown_or_unsupported_instruction_sets_are_refused():
     scene = next(cases())[1]
-    with pytest.raises(ValueError, match="settings.instruction_set: must be 'auto', 'baseline' or 'avx2'"):
+    with pytest.raises(ValueError, match="settings.instruction_set: must be 'auto', 'baseline', 'avx2' or 'avx512'"):
         core.render(scene, {"instruction_set": "sse9"})
     with pytest.raises(ValueError, match="settings.instruction_set"):
         core.render(scene, {"instruction_set": 2})
-    if core.render(scene)["stats"]["instruction_set"] != "avx2":
-        with pytest.raises(ValueError, match="settings.instruction_set: avx2 is not supported by this CPU"):
-            core.render(scene, {"instruction_set": "avx2"})
-    else:
-        assert np.array_equal(core.render(scene, {"instruction_set": "avx2"})["image"], core.render(scene)["image"])
+    supported = core.instruction_sets()
+    for isa in ("avx2", "avx512"):
+        if isa in supported:
+            assert np.array_equal(core.render(scene, {"instruction_set": isa})["image"], core.render(scene)["image"])
+        else:
+            with pytest.raises(ValueError, match=f"settings.instruction_set: {isa} is not supported by this CPU"):
+                core.render(scene, {"instruction_set": isa})

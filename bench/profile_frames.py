@@ -5,7 +5,7 @@ where the core has them. Under perf, for the README's profile table:
     perf report -i perf.data --no-children --sort dso,symbol --percent-limit 3
 
 (An unstripped Release build: cmake -S native -B DIR -DCMAKE_BUILD_TYPE=Release -DCMAKE_STRIP=/bin/true ...)
-Variants: 1d_surface, floor (the same without lights), phong_no_local."""
+Variants: 1d_surface, floor (the same without lights), floor_2d (adaptive 2D without lights), phong_no_local."""
 
 import sys
 import time
@@ -18,6 +18,7 @@ import scenes  # noqa: E402
 
 VARIANTS = {"1d_surface": {"mode": "adaptive_1d", "span": "surface"},
             "floor": {"mode": "adaptive_1d", "span": "surface"},
+            "floor_2d": {"mode": "adaptive_2d", "span": "surface"},
             "phong_no_local": {"mode": "phong", "local_lighting": False}}
 
 
@@ -25,7 +26,7 @@ def main(variant: str) -> None:
     if variant not in VARIANTS:
         raise SystemExit(f"profile_frames: unknown variant '{variant}' (expected {', '.join(VARIANTS)})")
     scene = scenes.sphere(8, 1920, 1080)
-    if variant == "floor":
+    if variant.startswith("floor"):
         scene = dict(scene, lights=[])
     out = {"out": core.frame_arrays(1920, 1080)} if hasattr(core, "frame_arrays") else {}
     core.render(scene, VARIANTS[variant], **out)

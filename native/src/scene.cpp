@@ -249,32 +249,34 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
         scene.triangles = kept;
         return scene;
     }
-    std::vector<Triangle> triangles(desc.triangle_count);
     constexpr std::size_t chunk = 16384;
     const int chunks = int((desc.triangle_count + chunk - 1) / chunk);
-    parallel_for(chunks, threads, [&](int c, int) {
-      const std::size_t end = std::min(desc.triangle_count, (std::size_t(c) + 1) * chunk);
-      for (std::size_t t = std::size_t(c) * chunk; t < end; ++t) {
-        Triangle& tri = triangles[t];
-        const float* p = desc.triangles + 9 * t;
-        const float* n = desc.normals + 9 * t;
-        for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
-        // Double precision: a float cross product of a long thin triangle loses its sign.
-        const Vec3d e1{double(p[3]) - p[0], double(p[4]) - p[1], double(p[5]) - p[2]};
-        const Vec3d e2{double(p[6]) - p[0], double(p[7]) - p[1], double(p[8]) - p[2]};
-        const Vec3d fn = cross(e1, e2);
-        const double fl = length(fn);
-        tri.face_normal = fl > 0.0 ? narrow({fn.x / fl, fn.y / fl, fn.z / fl}) : Vec3{};
-        for (int k = 0; k < 3; ++k) {
-            const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
-            tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
+    // Each thread creates its chunks' triangles where they are filled: the pages of a large array
+    // are first touched once, in parallel, instead of being zeroed in one thread beforehand.
+    scene.triangles = SharedArray<Triangle>::constructed(desc.triangle_count, [&](Triangle* triangles) {
+      parallel_for(chunks, threads, [&](int c, int) {
+        const std::size_t end = std::min(desc.triangle_count, (std::size_t(c) + 1) * chunk);
+        for (std::size_t t = std::size_t(c) * chunk; t < end; ++t) {
+          Triangle& tri = *new (triangles + t) Triangle;
+          const float* p = desc.triangles + 9 * t;
+          const float* n = desc.normals + 9 * t;
+          for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
+          // Double precision: a float cross product of a long thin triangle loses its sign.
+          const Vec3d e1{double(p[3]) - p[0], double(p[4]) - p[1], double(p[5]) - p[2]};
+          const Vec3d e2{double(p[6]) - p[0], double(p[7]) - p[1], double(p[8]) - p[2]};
+          const Vec3d fn = cross(e1, e2);
+          const double fl = length(fn);
+          tri.face_normal = fl > 0.0 ? narrow({fn.x / fl, fn.y / fl, fn.z / fl}) : Vec3{};
+          for (int k = 0; k < 3; ++k) {
+              const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
+              tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
+          }
+          tri.material = desc.material[t];
+          tri.object = desc.object ? desc.object[t] : 0;
+          setup_barycentric_planes(tri, scene.camera);
         }
-        tri.material = desc.material[t];
-        tri.object = desc.object ? desc.object[t] : 0;
-        setup_barycentric_planes(tri, scene.camera);
-      }
+      });
     });
-    scene.triangles = SharedArray<Triangle>(std::move(triangles));
     return scene;
 }
 

@@ -5,8 +5,11 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
+#include <new>
 #include <stdexcept>
+#include <type_traits>
 #include <string>
 #include <vector>
 
@@ -135,8 +138,24 @@ template <typename T>
 class SharedArray {
 public:
     SharedArray() = default;
-    explicit SharedArray(std::vector<T>&& values)
-        : owner_(std::make_shared<const std::vector<T>>(std::move(values))), data_(owner_->data()), size_(owner_->size()) {}
+    explicit SharedArray(std::vector<T>&& values) {
+        auto owner = std::make_shared<const std::vector<T>>(std::move(values));
+        data_ = owner->data(), size_ = owner->size();
+        owner_ = std::move(owner);
+    }
+    // `count` elements that `construct(storage)` creates in place, every one of them (with placement
+    // new, on as many threads as it likes): no pass that value-initialises them first.
+    template <typename Construct>
+    static SharedArray constructed(std::size_t count, Construct&& construct) {
+        static_assert(std::is_trivially_destructible_v<T>, "the storage is freed without destructors");
+        void* storage = std::malloc(count == 0 ? 1 : count * sizeof(T));
+        if (storage == nullptr) throw std::bad_alloc();
+        SharedArray array;
+        array.owner_ = std::shared_ptr<const void>(storage, std::free);
+        construct(static_cast<T*>(storage));
+        array.data_ = static_cast<const T*>(storage), array.size_ = count;
+        return array;
+    }
     const T& operator[](std::size_t i) const { return data_[i]; }
     std::size_t size() const { return size_; }
     bool empty() const { return size_ == 0; }
@@ -146,7 +165,7 @@ public:
     bool set() const { return owner_ != nullptr; }
 
 private:
-    std::shared_ptr<const std::vector<T>> owner_;
+    std::shared_ptr<const void> owner_;
     const T* data_ = nullptr;
     std::size_t size_ = 0;
 };

@@ -56,6 +56,16 @@ ClipVertex intersect(const ClipPlanes& planes, int plane, const ClipVertex& insi
 }
 
 int clip_polygon(const ClipPlanes& planes, ClipVertex* poly, int n) {
+    // Most triangles lie inside every plane (kept as they are) or wholly outside one (gone): what
+    // the clipping loop below gives them too, without its copies.
+    bool inside_all = true;
+    for (int plane = 0; plane < ClipPlanes::count; ++plane) {
+        int inside = 0;
+        for (int i = 0; i < n; ++i) inside += planes.distance(plane, poly[i]) >= 0.0;
+        if (inside == 0) return 0;
+        inside_all &= inside == n;
+    }
+    if (inside_all) return n;
     ClipVertex scratch[16];
     for (int plane = 0; plane < ClipPlanes::count && n > 0; ++plane) {
         int m = 0;
@@ -251,16 +261,36 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     planes.guard_x = double(1 << 20) / vis.width;
     planes.guard_y = double(1 << 20) / vis.height;
 
+    // Clipped and snapped in chunks of triangles on all threads, joined in triangle order.
+    constexpr std::size_t chunk = 16384;
+    const std::size_t triangle_count = scene.triangles.size();
+    const int chunks = int((triangle_count + chunk - 1) / chunk);
+    std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunks));
+    parallel_for(chunks, threads, [&](int c, int) {
+        std::vector<ScreenTriangle>& out = chunk_pieces[std::size_t(c)];
+        const std::size_t begin = std::size_t(c) * chunk, end = std::min(triangle_count, begin + chunk);
+        out.reserve(end - begin);
+        for (std::size_t t = begin; t < end; ++t) {
+            const Triangle& tri = scene.triangles[t];
+            if (!tri.projectable) continue;
+            ClipVertex poly[16];
+            for (int k = 0; k < 3; ++k)
+                scene.camera.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, poly[k].c);
+            const int n = clip_polygon(planes, poly, 3);
+            if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, out);
+        }
+    });
     std::vector<ScreenTriangle> pieces;
-    pieces.reserve(scene.triangles.size() + scene.triangles.size() / 8);
-    for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
-        const Triangle& tri = scene.triangles[t];
-        if (!tri.projectable) continue;
-        ClipVertex poly[16];
-        for (int k = 0; k < 3; ++k)
-            scene.camera.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, poly[k].c);
-        const int n = clip_polygon(planes, poly, 3);
-        if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, pieces);
+    if (chunks == 1) {
+        pieces.swap(chunk_pieces[0]);
+    } else {
+        std::size_t total = 0;
+        for (const auto& part : chunk_pieces) total += part.size();
+        pieces.reserve(total);
+        for (auto& part : chunk_pieces) {
+            pieces.insert(pieces.end(), part.begin(), part.end());
+            std::vector<ScreenTriangle>().swap(part);
+        }
     }
 
     // Bin the pieces into bands of rows; each band is rasterised by one thread.

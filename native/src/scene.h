@@ -204,8 +204,8 @@ struct SurfaceTopology {
     std::vector<std::int32_t> partner;
 };
 
-// Expected linear time (hash tables of corners and edges).
-SurfaceTopology build_surface_topology(const Scene& scene);
+// Expected linear time (corners grouped by hash, edges bucketed by vertex), on `threads` threads.
+SurfaceTopology build_surface_topology(const Scene& scene, int threads);
 
 // Validates `desc` and builds the per-frame arrays. `triangles`, when set, are the triangles an
 // earlier frame set up from the same arrays and camera (GeometryCache): they are taken as they are,

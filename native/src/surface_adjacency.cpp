@@ -2,6 +2,10 @@
 // grouped by a hash of their welded ends, and the rule for which neighbours a span continues into.
 #include <algorithm>
 #include <cstring>
+#include <memory>
+#include <type_traits>
+
+#include "parallel.h"
 
 #include "scene.h"
 
@@ -30,24 +34,47 @@ bool same_position(const Vec3& a, const Vec3& b) {
 
 // Brings equal 64-bit hashes together (and sorts by them): two counting passes on the top 22 bits,
 // then the short runs that share those bits sorted by the whole hash. Linear time for uniform hashes,
-// with a fraction of a full radix sort's memory traffic.
+// with a fraction of a full radix sort's memory traffic. Each pass counts and scatters in `threads`
+// consecutive parts, part p's items placed after part p - 1's in every bucket: the order of one
+// thread, stable, whatever the thread count.
 template <typename T, typename Hash>
-void group_by_hash(std::vector<T>& items, Hash hash) {
+void group_by_hash(std::vector<T>& items, Hash hash, int threads) {
+    static_assert(std::is_trivially_copyable_v<T>, "items are moved as bytes");
     constexpr int digit_bits = 11, buckets = 1 << digit_bits;
-    std::vector<T> scratch(items.size());
-    std::vector<std::size_t> count(buckets);
+    const std::size_t n = items.size();
+    const int parts = n < (std::size_t(1) << 16) ? 1 : std::max(1, threads);
+    std::unique_ptr<T[]> scratch(new T[n]);  // default-initialised: no pass over it before the scatter
+    T* from = items.data();
+    T* to = scratch.get();
+    std::vector<std::size_t> count(std::size_t(parts) * buckets);
+    const auto part_range = [&](int p, std::size_t& begin, std::size_t& end) {
+        begin = n * std::size_t(p) / std::size_t(parts), end = n * std::size_t(p + 1) / std::size_t(parts);
+    };
     for (int shift = 64 - 2 * digit_bits; shift < 64; shift += digit_bits) {
         std::fill(count.begin(), count.end(), 0);
-        for (const T& item : items) ++count[(hash(item) >> shift) & (buckets - 1)];
+        parallel_for(parts, parts, [&](int p, int) {
+            std::size_t begin, end;
+            part_range(p, begin, end);
+            std::size_t* mine = count.data() + std::size_t(p) * buckets;
+            for (std::size_t i = begin; i < end; ++i) ++mine[(hash(from[i]) >> shift) & (buckets - 1)];
+        });
         std::size_t sum = 0;
-        for (std::size_t& c : count) {
-            const std::size_t n = c;
-            c = sum;
-            sum += n;
-        }
-        for (const T& item : items) scratch[count[(hash(item) >> shift) & (buckets - 1)]++] = item;
-        items.swap(scratch);
+        for (int d = 0; d < buckets; ++d)
+            for (int p = 0; p < parts; ++p) {
+                std::size_t& c = count[std::size_t(p) * buckets + std::size_t(d)];
+                const std::size_t here = c;
+                c = sum;
+                sum += here;
+            }
+        parallel_for(parts, parts, [&](int p, int) {
+            std::size_t begin, end;
+            part_range(p, begin, end);
+            std::size_t* mine = count.data() + std::size_t(p) * buckets;
+            for (std::size_t i = begin; i < end; ++i) to[mine[(hash(from[i]) >> shift) & (buckets - 1)]++] = from[i];
+        });
+        std::swap(from, to);
     }
+    // An even number of passes: the result is back in `items`.
     constexpr int prefix_shift = 64 - 2 * digit_bits;
     for (std::size_t i = 0; i < items.size();) {
         std::size_t j = i + 1;
@@ -76,14 +103,14 @@ struct CornerEntry {
     std::uint32_t corner;   // 3 * triangle + k
 };
 
-struct EdgeEntry {
-    std::uint64_t hash;  // of the key
-    std::uint64_t key;   // smaller vertex id << 32 | larger one
-    std::int32_t code;   // triangle << 2 | edge, edge e running from corner e to corner e + 1
+// An edge in the bucket of its smaller vertex: the larger vertex, and which edge it is.
+struct EdgeEnd {
+    std::uint32_t other;  // the larger vertex id (the same as the bucket's for a degenerate edge)
+    std::int32_t code;    // triangle << 2 | edge, edge e running from corner e to corner e + 1
 };
 
-// Welds the corners into vertices: equal positions get one id.
-std::vector<std::uint32_t> weld_corners(const Scene& scene) {
+// Welds the corners into vertices: equal positions get one id, from 0 to vertex_count - 1.
+std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
     const std::size_t corners = 3 * scene.triangles.size();
     std::vector<CornerEntry> entries(corners);
     for (std::size_t c = 0; c < corners; ++c) {
@@ -93,7 +120,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene) {
         e.hash = mix((std::uint64_t(e.bits[0]) << 32 | e.bits[1]) ^ mix(e.bits[2] + 0x9e3779b97f4a7c15ull));
         e.corner = std::uint32_t(c);
     }
-    group_by_hash(entries, [](const CornerEntry& e) { return e.hash; });
+    group_by_hash(entries, [](const CornerEntry& e) { return e.hash; }, threads);
     std::vector<std::uint32_t> vertex(corners);
     std::uint32_t next = 0;
     for (std::size_t i = 0; i < corners;) {
@@ -111,6 +138,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene) {
         }
         i = j;
     }
+    vertex_count = next;
     return vertex;
 }
 
@@ -169,35 +197,72 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
     return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
 }
 
-SurfaceTopology build_surface_topology(const Scene& scene) {
+SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     const std::size_t n = scene.triangles.size();
     SurfaceTopology topology;
     topology.partner.assign(3 * n, SurfaceTopology::unshared);
     if (n == 0) return topology;
-    const std::vector<std::uint32_t> vertex = weld_corners(scene);
-    std::vector<EdgeEntry> edges(3 * n);
-    for (std::size_t t = 0; t < n; ++t)
-        for (int e = 0; e < 3; ++e) {
-            const std::uint64_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
-            const std::uint64_t key = std::min(a, b) << 32 | std::max(a, b);
-            edges[3 * t + e] = {mix(key), key, std::int32_t(t << 2 | std::size_t(e))};
+    std::uint32_t vertex_count = 0;
+    const std::vector<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
+    // Edges bucketed by their smaller vertex (a counting sort): two edges are the same edge when
+    // they sit in one bucket with the same larger vertex.
+    const auto ends_of = [&](std::size_t edge, std::uint32_t& low, std::uint32_t& high) {
+        const std::size_t t = edge / 3, e = edge % 3;
+        const std::uint32_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
+        low = std::min(a, b), high = std::max(a, b);
+    };
+    std::vector<std::uint32_t> start(std::size_t(vertex_count) + 1, 0);
+    for (std::size_t edge = 0; edge < 3 * n; ++edge) {
+        std::uint32_t low, high;
+        ends_of(edge, low, high);
+        ++start[std::size_t(low) + 1];
+    }
+    for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
+    std::vector<EdgeEnd> ends(3 * n);
+    {
+        std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+        for (std::size_t edge = 0; edge < 3 * n; ++edge) {
+            std::uint32_t low, high;
+            ends_of(edge, low, high);
+            ends[fill[low]++] = {high, std::int32_t((edge / 3) << 2 | (edge % 3))};
         }
-    group_by_hash(edges, [](const EdgeEntry& e) { return e.hash; });
-    // An edge two triangles share, and no third: exactly two entries with its key.
-    for (std::size_t i = 0; i < edges.size();) {
-        std::size_t j = i + 1;
-        while (j < edges.size() && edges[j].hash == edges[i].hash) ++j;
-        for (std::size_t a = i; a < j; ++a) {
-            std::size_t same = 0, other = a;
-            for (std::size_t b = i; b < j; ++b)
-                if (b != a && edges[b].key == edges[a].key) ++same, other = b;
-            const bool degenerate = (edges[a].key >> 32) == (edges[a].key & 0xffffffffu);
-            const std::int32_t code = edges[a].code;
-            if (same > 0)
-                topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
-                    same == 1 && !degenerate ? edges[other].code : SurfaceTopology::shared_by_many;
+    }
+    // An edge two triangles share, and no third: exactly two entries with its ends. A bucket is
+    // a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is sorted.
+    std::vector<EdgeEnd> sorted;
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        EdgeEnd* first = ends.data() + start[v];
+        std::size_t count = start[v + 1] - start[v];
+        if (count > 32) {
+            sorted.assign(first, first + count);
+            std::sort(sorted.begin(), sorted.end(),
+                      [](const EdgeEnd& x, const EdgeEnd& y) { return x.other < y.other || (x.other == y.other && x.code < y.code); });
+            first = sorted.data();
         }
-        i = j;
+        for (std::size_t i = 0; i < count;) {
+            // The run of entries [i, j) that share the larger vertex (adjacent when sorted; pairwise otherwise).
+            std::size_t j = i + 1;
+            if (count > 32) {
+                while (j < count && first[j].other == first[i].other) ++j;
+            }
+            const auto settle = [&](std::size_t a, std::size_t lo, std::size_t hi) {
+                std::size_t same = 0, other = a;
+                for (std::size_t b = lo; b < hi; ++b)
+                    if (b != a && first[b].other == first[a].other) ++same, other = b;
+                const bool degenerate = first[a].other == std::uint32_t(v);
+                const std::int32_t code = first[a].code;
+                if (same > 0)
+                    topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
+                        same == 1 && !degenerate ? first[other].code : SurfaceTopology::shared_by_many;
+            };
+            if (count > 32) {
+                for (std::size_t a = i; a < j; ++a) settle(a, i, j);
+                i = j;
+            } else {
+                for (std::size_t a = 0; a < count; ++a) settle(a, 0, count);
+                i = count;
+            }
+        }
     }
     return topology;
 }

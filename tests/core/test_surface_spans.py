@@ -111,3 +111,47 @@ def test_silhouette_and_occlusion_boundaries_end_runs():
     rows, cols = np.nonzero(change)
     assert len(rows) > 20
     assert (classes[rows, cols] == 1).all() and (classes[rows, cols + 1] == 1).all()
+
+
+
+def fan_scene(spokes, width=96, height=96):
+    """A flat disc of `spokes` triangles around one centre vertex, seen from above a patch of its rim
+    where a few of them cross the view, several pixels wide each."""
+    angles = np.linspace(0.0, 2.0 * np.pi, spokes + 1)
+    rim = np.stack([10.0 * np.cos(angles), np.zeros_like(angles), -10.0 * np.sin(angles)], axis=-1)
+    rim[-1] = rim[0]
+    triangles = np.array([[(0.0, 0.0, 0.0), rim[i], rim[i + 1]] for i in range(spokes)], np.float32)
+    normals = np.tile(np.array([0.0, 1.0, 0.0], np.float32), (spokes, 3, 1))
+    return {"triangles": triangles, "normals": normals, "material": np.zeros(spokes, np.int32),
+            "materials": [{"diffuse": (0.7, 0.6, 0.5), "specular": (0.3, 0.3, 0.3), "shininess": 20.0}],
+            "lights": [{"type": "point", "position": (8.0, 2.0, -1.0)}],
+            "camera": procedural.camera((8.0, 2.0, -0.6), (8.0, 0.0, -0.6), width, height, fov=60.0)}
+
+
+def test_runs_cross_every_spoke_of_a_fan_where_many_edges_meet_one_vertex():
+    """400 spoke edges share the centre vertex: far more than the short-bucket search handles, so
+    the sorted path pairs them. Every spoke is a smooth edge, so each row is one run whose only
+    edge samples are at the image border."""
+    scene = fan_scene(400)
+    result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface"})
+    classes, ids = result["sample_class"], result["triangle_id"]
+    assert (ids >= 0).all()
+    shown = len(np.unique(ids))
+    assert shown >= 10
+    for row in classes:
+        assert set(np.flatnonzero(row == 1)) <= {0, len(row) - 1}
+    # With triangle spans every spoke ends a run.
+    per_triangle = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "triangle"})
+    assert (per_triangle["sample_class"] == 1).sum() > 2 * (classes == 1).sum()
+
+def test_a_large_mesh_welds_and_pairs_its_edges_the_same_on_any_thread_count():
+    """Above 2^16 corners the corner grouping counts and scatters on every thread: the frame is the
+    same bytes on one, two and three threads."""
+    scene = sphere_scene(160, 120, 160, 80)
+    assert 3 * len(scene["triangles"]) > 2 ** 16
+    results = [adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface", "threads": n}) for n in (1, 2, 3)]
+    for other in results[1:]:
+        for key in ("image", "sample_class", "triangle_id"):
+            assert np.array_equal(other[key], results[0][key]), key
+    assert results[0]["stats"]["edge_samples"] < 0.5 * adaptive_shading.render(
+        scene, {"mode": "adaptive_1d", "span": "triangle"})["stats"]["edge_samples"]

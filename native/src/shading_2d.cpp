@@ -59,6 +59,7 @@ struct TileScratch {
     int region_count = 0;
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
     std::vector<int> region_start;        // region r owns region_pixels[region_start[r] .. [r + 1])
+    bool continuous = false;              // covered, every neighbouring pixel pair continues: one span
     std::vector<std::uint8_t> kind;       // per tile pixel: its class once known
     std::vector<Vec3> values;             // channels x tile pixels
     std::vector<std::uint8_t> computed;   // channels x tile pixels
@@ -102,13 +103,27 @@ void TileShader::find_spans(const Tile& tile) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int D = ws.size;
-    // A tile that shows one triangle everywhere is one span: no union-find needed.
-    const std::int32_t first_id = vis.id_at(tile.x0, tile.y0);
-    bool uniform = first_id >= 0;
+    // A tile covered everywhere whose neighbouring pixels all continue each other, both ways (one
+    // triangle, or triangles joined by smooth edges) is one span: no union-find needed, and no pixel
+    // off the tile's rim can end it. Each row is checked run by run of one triangle, against its own
+    // next run and the row above.
+    bool uniform = true;
+    const std::int32_t* above = nullptr;
     for (int ly = 0; ly < tile.th && uniform; ++ly) {
         const std::int32_t* ids = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
-        uniform = end_of_triangle(ids, 0, tile.tw) == tile.tw && ids[0] == first_id;
+        for (int x = 0; x < tile.tw && uniform;) {
+            const std::int32_t id = ids[x];
+            const int end = id >= 0 ? end_of_triangle(ids, x, tile.tw) : x;
+            const auto both_ways = [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b) && ctx_.continues(b, a); };
+            uniform = id >= 0 && (end == tile.tw || (ids[end] >= 0 && both_ways(id, ids[end])));
+            // The row above over [x, end): equal ids continue; any other is asked once per change.
+            for (int k = x; k < end && uniform && above; ++k)
+                if (above[k] != id && (k == x || above[k] != above[k - 1])) uniform = above[k] >= 0 && both_ways(above[k], id);
+            x = end;
+        }
+        above = ids;
     }
+    ws.continuous = uniform;
     if (uniform) {
         ws.region_count = 1;
         ws.region_start.assign({0, tile.tw * tile.th});
@@ -166,7 +181,10 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
         const int i = span.pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
         const std::int32_t id = vis.id_at(x, y);
         bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
-        if (!boundary) {
+        // Inside a continuous tile all four neighbours are tile pixels that continue this one.
+        const int lx = i % D, ly = i / D;
+        const bool inner = ws.continuous && lx > 0 && ly > 0 && lx < tile.tw - 1 && ly < tile.th - 1;
+        if (!boundary && !inner) {
             const std::int32_t n[4] = {vis.id_at(x - 1, y), vis.id_at(x + 1, y), vis.id_at(x, y - 1), vis.id_at(x, y + 1)};
             for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
         }

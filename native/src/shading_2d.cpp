@@ -60,6 +60,7 @@ struct TileScratch {
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
     std::vector<int> region_start;        // region r owns region_pixels[region_start[r] .. [r + 1])
     bool continuous = false;              // covered, every neighbouring pixel pair continues: one span
+    std::vector<int> local_x, local_y;    // tile pixel i = local_y * size + local_x: no division per pixel
     std::vector<std::uint8_t> kind;       // per tile pixel: its class once known
     std::vector<Vec3> values;             // channels x tile pixels
     std::vector<std::uint8_t> computed;   // channels x tile pixels
@@ -77,6 +78,8 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.size = ctx.settings.sample_distance;
     const std::size_t pixels = std::size_t(ws.size) * ws.size;
     const std::size_t points = std::size_t(ws.size + 1) * (ws.size + 1);
+    ws.local_x.resize(pixels), ws.local_y.resize(pixels);
+    for (std::size_t i = 0; i < pixels; ++i) ws.local_x[i] = int(i % std::size_t(ws.size)), ws.local_y[i] = int(i / std::size_t(ws.size));
     ws.parent.resize(pixels);
     ws.region.resize(pixels);
     ws.kind.resize(pixels);
@@ -178,17 +181,16 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
     const std::size_t tile_pixels = std::size_t(D) * D;
     ws.pending.clear();
     for (int k = 0; k < span.count; ++k) {
-        const int i = span.pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+        const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
         const std::int32_t id = vis.id_at(x, y);
         bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
         // Inside a continuous tile all four neighbours are tile pixels that continue this one.
-        const int lx = i % D, ly = i / D;
         const bool inner = ws.continuous && lx > 0 && ly > 0 && lx < tile.tw - 1 && ly < tile.th - 1;
         if (!boundary && !inner) {
             const std::int32_t n[4] = {vis.id_at(x - 1, y), vis.id_at(x + 1, y), vis.id_at(x, y - 1), vis.id_at(x, y + 1)};
             for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
         }
-        if (!boundary && !(x % D == 0 && y % D == 0)) {
+        if (!boundary && !(lx == 0 && ly == 0)) {  // tiles start on grid points
             ws.kind[i] = class_interpolated;
             ws.pending.push_back(i);
             continue;
@@ -230,7 +232,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
         if (!span.single_triangle) {
             int best = INT_MAX;
             for (int k = 0; k < span.count; ++k) {
-                const int qx = tile.x0 + span.pixels[k] % D, qy = tile.y0 + span.pixels[k] / D;
+                const int qx = tile.x0 + ws.local_x[span.pixels[k]], qy = tile.y0 + ws.local_y[span.pixels[k]];
                 const int d = std::abs(qx - px) + std::abs(qy - py);
                 if (d < best) best = d, t = vis.id_at(qx, qy);
             }
@@ -272,7 +274,6 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
 double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
                                   const int quadrant[4]) const {
     const TileScratch& ws = *scratch_;
-    const int D = ws.size;
     struct Piece {
         std::int32_t triangle;
         int xa, ya, xb, yb;  // bounding box of its pixels
@@ -281,7 +282,7 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     Piece pieces[max_pieces];
     int count = 0;
     for (int k = begin; k < end; ++k) {
-        const int i = ws.pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+        const int i = ws.pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
         if (x < quadrant[0] || y < quadrant[1] || x > quadrant[2] || y > quadrant[3]) continue;
         const std::int32_t t = ctx_.vis.id_at(x, y);
         Piece* piece = nullptr;
@@ -380,7 +381,7 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         }
         if (!split || !divisible) {
             for (int k = n.begin; k < n.end; ++k) {
-                const int i = pending[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+                const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
                 ws.values[c * tile_pixels + i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
             }
             continue;
@@ -394,9 +395,9 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         if (mx >= 0 && my >= 0) corner(mx, my, forced, klass);
         // Partition the pixels: left of mx / right, then above my / below.
         auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
-        auto x_split = mx >= 0 ? std::stable_partition(first, last, [&](int i) { return tile.x0 + i % D < mx; }) : last;
+        auto x_split = mx >= 0 ? std::stable_partition(first, last, [&](int i) { return tile.x0 + ws.local_x[i] < mx; }) : last;
         auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
-            auto y_split = my >= 0 ? std::stable_partition(a, b, [&](int i) { return tile.y0 + i / D < my; }) : b;
+            auto y_split = my >= 0 ? std::stable_partition(a, b, [&](int i) { return tile.y0 + ws.local_y[i] < my; }) : b;
             const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
             if (my >= 0) {
                 ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
@@ -418,7 +419,7 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + i % D, tile.y0 + i / D); };
+    auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + ws.local_x[i], tile.y0 + ws.local_y[i]); };
     Span span;
     span.region = region;
     span.pixels = ws.region_pixels.data() + ws.region_start[region];
@@ -444,7 +445,7 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     for (int k = 0; k < span.count; ++k) {
         const int i = span.pixels[k];
         if (ws.kind[i] == class_interpolated) continue;
-        const std::size_t p = std::size_t(i / D) * (D + 1) + (i % D);
+        const std::size_t p = std::size_t(ws.local_y[i]) * (D + 1) + std::size_t(ws.local_x[i]);
         for (int c = 0; c < ctx_.channels; ++c) {
             ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
             ws.point_stamp[c * points + p] = ws.stamp;
@@ -463,7 +464,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     const std::size_t tile_pixels = std::size_t(D) * D;
     for (int r = 0; r < ws.region_count; ++r) {
         for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
-            const int i = ws.region_pixels[k], x = tile.x0 + i % D, y = tile.y0 + i / D;
+            const int i = ws.region_pixels[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
             const std::int32_t id = ctx_.vis.id_at(x, y);
             write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
             out.classes[std::size_t(y) * W + x] = ws.kind[i];

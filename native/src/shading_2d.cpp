@@ -229,7 +229,11 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
         site = SampleSite::own_pixel;
         t = vis.id_at(px, py);
     } else {
-        if (!span.single_triangle) {
+        if (!span.single_triangle && ws.continuous) {
+            // The span is the whole tile: its nearest pixel is the point clamped into the tile (the
+            // one at the least distance, as the search below would find).
+            t = vis.id_at(std::clamp(px, tile.x0, tile.x0 + tile.tw - 1), std::clamp(py, tile.y0, tile.y0 + tile.th - 1));
+        } else if (!span.single_triangle) {
             int best = INT_MAX;
             for (int k = 0; k < span.count; ++k) {
                 const int qx = tile.x0 + ws.local_x[span.pixels[k]], qy = tile.y0 + ws.local_y[span.pixels[k]];
@@ -343,10 +347,11 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     pending.clear();
     for (int i : ws.pending_all)
         if (!ws.computed[c * tile_pixels + i]) pending.push_back(i);
-    // Drops the pixels of pending[begin, end) that a split has turned into samples; returns the new end.
+    // Drops the pixels of pending[begin, end) that a split has turned into samples, keeping the order
+    // of the rest (what lies past the new end is never read again); returns the new end.
     auto still_pending = [&](int begin, int end) {
-        return int(std::stable_partition(pending.begin() + begin, pending.begin() + end,
-                                         [&](int i) { return !ws.computed[c * tile_pixels + i]; }) -
+        return int(std::remove_if(pending.begin() + begin, pending.begin() + end,
+                                  [&](int i) { return ws.computed[c * tile_pixels + i] != 0; }) -
                    pending.begin());
     };
     auto corner = [&](int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
@@ -462,6 +467,15 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     TileScratch& ws = *scratch_;
     const int W = ctx_.vis.width, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
+    // Each pixel is written once: the background ones of a covered tile here, the spans' below.
+    if (ws.region_count > 0 && !ws.continuous)
+        for (int ly = 0; ly < tile.th; ++ly)
+            for (int lx = 0; lx < tile.tw; ++lx)
+                if (ws.region[ly * D + lx] < 0) {
+                    const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0 + lx;
+                    out.image[3 * at] = out.image[3 * at + 1] = out.image[3 * at + 2] = 0.f;
+                    out.classes[at] = std::uint8_t(class_background);
+                }
     for (int r = 0; r < ws.region_count; ++r) {
         for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
             const int i = ws.region_pixels[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
@@ -481,16 +495,19 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
     tile.x0 = tile_x * D, tile.y0 = tile_y * D;
     tile.tw = std::min(D, W - tile.x0), tile.th = std::min(D, H - tile.y0);
     tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
-    for (int ly = 0; ly < tile.th; ++ly) {
-        const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
-        std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);
-        std::fill(out.classes + row, out.classes + row + tile.tw, std::uint8_t(class_background));
-    }
     bool covered = false;  // an all-background tile is done once it is cleared
     for (int ly = 0; ly < tile.th && !covered; ++ly)
         covered = next_covered(ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0, 0, tile.tw) < tile.tw;
-    if (covered) find_spans(tile);
-    else scratch_->region_count = 0;
+    if (covered) {
+        find_spans(tile);
+    } else {
+        scratch_->region_count = 0;
+        for (int ly = 0; ly < tile.th; ++ly) {
+            const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
+            std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);
+            std::fill(out.classes + row, out.classes + row + tile.tw, std::uint8_t(class_background));
+        }
+    }
     for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
     const auto sampled = Clock::now();
     write_tile(tile, tally, out);

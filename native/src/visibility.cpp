@@ -197,8 +197,9 @@ __attribute__((target("avx512f"))) void merge_row_avx512(const double* dn, const
     merge_row(dn, dd, py, first, last, id, ids, depths);
 }
 
+// `band_depth`: the depths of rows [row_begin, row_end), width floats a row.
 void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis,
-               MergeRow merge) {
+               float* band_depth, MergeRow merge) {
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
@@ -239,7 +240,7 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
         for (int i = 0; i < upper_count; ++i) upper[i].next();
         if (lo > hi) continue;
         merge(dn, dd, row + 0.5, st.column_min + int(lo), st.column_min + int(hi), st.triangle,
-                  vis.triangle_id.data() + std::size_t(row) * width, vis.depth.data() + std::size_t(row) * width);
+                  vis.triangle_id.data() + std::size_t(row) * width, band_depth + std::size_t(row - row_begin) * width);
     }
 }
 
@@ -254,7 +255,6 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     vis.height = scene.camera.height;
     const std::size_t pixels = std::size_t(vis.width) * vis.height;
     vis.triangle_id = triangle_id_into ? Buffer<std::int32_t>::borrow(triangle_id_into, pixels) : Buffer<std::int32_t>(pixels);
-    vis.depth = Buffer<float>(pixels);
 
     // |px| stays below about 2^20 pixels, so snapped products fit in 64 bits.
     ClipPlanes planes;
@@ -307,13 +307,16 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
 
     const int workers = std::max(1, std::min(threads, bands));
     std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
+    std::vector<float> band_depth(std::size_t(workers) * band_rows * std::size_t(vis.width));
     parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
         const std::size_t first = std::size_t(row_begin) * vis.width, last = std::size_t(row_end) * vis.width;
         std::fill(vis.triangle_id.data() + first, vis.triangle_id.data() + last, -1);
-        std::fill(vis.depth.data() + first, vis.depth.data() + last, std::numeric_limits<float>::infinity());
+        // Depths live only while the band is rasterised: one band's worth a worker, in cache.
+        float* depth = band_depth.data() + std::size_t(worker) * band_rows * vis.width;
+        std::fill(depth, depth + (last - first), std::numeric_limits<float>::infinity());
         for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
-            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis, merge);
+            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis, depth, merge);
         std::uint8_t* mine = shown[worker].data();
         const std::int32_t* ids = vis.triangle_id.data();
         for (std::size_t p = first; p < last; ++p) {

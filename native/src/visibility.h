@@ -13,7 +13,6 @@ namespace adaptive {
 struct VisibilityBuffer {
     int width = 0, height = 0;
     Buffer<std::int32_t> triangle_id;  // row-major, row 0 at the top; -1 is background
-    Buffer<float> depth;               // camera-space distance along -Z of the visible surface
     std::vector<std::int32_t> visible;  // the triangles that show in at least one pixel, ascending
 
     // The visible triangle at pixel (x, y), -1 for background.

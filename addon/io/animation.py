@@ -105,10 +105,16 @@ def pair_images(frame: Frame, unculled: np.ndarray | None) -> PairImages:
     return PairImages(frame.result["image"], ref, unculled, frame.result["triangle_id"] >= 0)
 
 
+# Stats that say how a frame was computed, not what it is: they differ between a run in one piece and
+# the same frames in chunks (a chunk's first frame finds nothing cached), so records leave them out.
+HOW_COMPUTED = ("time_ms", "surface_topology_reused", "geometry_reused")
+
+
 def frame_record(number: int, frame: Frame, current: PairImages, previous: PairImages | None) -> dict:
-    """The figures of one frame: the core's stats (timings apart), errors, FLIP, flicker and popping."""
+    """The figures of one frame: the core's stats (timings and cache use apart), errors, FLIP, flicker
+    and popping."""
     stats = frame.stats
-    record = {"frame": number, **{k: v for k, v in stats.items() if k != "time_ms"}}
+    record = {"frame": number, **{k: v for k, v in stats.items() if k not in HOW_COMPUTED}}
     if frame.reference is not None:
         record["flip_mean"] = flip_mean(frame.result["image"], frame.reference["image"])
     flicker = popping = None

@@ -126,35 +126,41 @@ bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
     return true;
 }
 
-// The triangle's bounding sphere lies wholly outside the spot cone.
-bool outside_spot_cone(const TriangleFrame& f, const Light& light) {
-    if (!light.has_cone) return false;
-    const Vec3d to_centre = f.centroid - widen(light.position);
-    const double distance = length(to_centre);
-    if (!(distance > f.radius)) return false;
-    Vec3d dir;
-    unit(to_centre, dir);
-    const double theta = angle(dir, widen(light.spot_direction));
-    const double cutoff = std::acos(std::clamp(double(light.cos_cutoff), -1.0, 1.0));
-    return theta - std::asin(f.radius / distance) > cutoff + angle_margin;
+// A point or spot light seen from the triangle's bounding sphere, worked out once for all the
+// tests of one triangle and light.
+struct LightSight {
+    double distance = 0.0;  // from the sphere's centre
+    bool clear = false;     // the light lies outside the sphere: then direction and spread hold
+    Vec3d direction;        // unit, from the centre towards the light
+    double spread = 0.0;    // the sphere's angular radius seen from the light
+};
+
+LightSight sight_of(const TriangleFrame& f, const Light& light) {
+    LightSight s;
+    const Vec3d c = widen(light.position) - f.centroid;
+    s.distance = length(c);
+    s.clear = s.distance > f.radius;
+    if (s.clear) {
+        unit(c, s.direction);
+        s.spread = std::asin(f.radius / s.distance);
+    }
+    return s;
+}
+
+// The triangle's bounding sphere lies wholly outside the spot cone (`cutoff`: its half-angle).
+bool outside_spot_cone(const LightSight& sight, const Light& light, double cutoff) {
+    if (!light.has_cone || !sight.clear) return false;
+    const double theta = angle(-sight.direction, widen(light.spot_direction));
+    return theta - sight.spread > cutoff + angle_margin;
 }
 
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
 // the whole triangle, or a negative value when no useful bound exists.
-double min_reflection_angle(const TriangleFrame& f, const Light& light) {
+double min_reflection_angle(const TriangleFrame& f, const Light& light, const LightSight& sight) {
     if (!f.reflection_valid) return -1.0;
-    Vec3d l;
-    double light_spread = 0.0;
-    if (light.type == LightType::sun) {
-        l = widen(light.to_light);
-    } else {
-        const Vec3d c = widen(light.position) - f.centroid;
-        const double distance = length(c);
-        if (!(distance > f.radius)) return -1.0;
-        unit(c, l);
-        light_spread = std::asin(f.radius / distance);
-    }
-    return angle(f.mirrored_view, l) - f.mirrored_spread - light_spread;
+    if (light.type == LightType::sun) return angle(f.mirrored_view, widen(light.to_light)) - f.mirrored_spread;
+    if (!sight.clear) return -1.0;
+    return angle(f.mirrored_view, sight.direction) - f.mirrored_spread - sight.spread;
 }
 
 // The angle between M and L beyond which (M.L)^s * bound < tolerance. It shrinks as the bound does.
@@ -193,6 +199,9 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     std::vector<double> radius(material_count * light_count);
     std::vector<std::uint8_t> nonzero(material_count * light_count);
     std::vector<double> unattenuated_cutoff(material_count * light_count, 0.0);
+    std::vector<double> cone_cutoff(std::size_t(light_count), 0.0);  // a spot cone's half-angle
+    for (int l = 0; l < light_count; ++l)
+        cone_cutoff[std::size_t(l)] = std::acos(std::clamp(double(scene.lights[std::size_t(l)].cos_cutoff), -1.0, 1.0));
     for (std::size_t m = 0; m < material_count; ++m)
         for (int l = 0; l < light_count; ++l) {
             const Material& mat = scene.materials[m];
@@ -217,7 +226,9 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     const int workers = std::max(1, std::min(threads, chunks));
     std::vector<CullCounts> counts(workers);
     parallel_for(chunks, workers, [&](int c, int worker) {
-        CullCounts& cc = counts[worker];
+        // Counted here and added to the worker's counts after the chunk: adjacent workers' counts
+        // share a cache line, which increments from both cores would pass back and forth.
+        CullCounts cc;
         const std::size_t begin = std::size_t(c) * chunk, end = std::min(visible_count, begin + chunk);
         for (std::size_t v = begin; v < end; ++v) {
             const std::size_t t = std::size_t(visible[v]);
@@ -227,21 +238,23 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             for (int l = 0; l < light_count; ++l) {
                 const Light& light = scene.lights[l];
                 const std::size_t ml = m * light_count + l;
+                const LightSight sight = light.type == LightType::sun ? LightSight{} : sight_of(f, light);
+                const double cutoff = cone_cutoff[std::size_t(l)];
                 if (!cull) {
                     // The highlight guard alone: may the centre of this light's highlight lie on it?
-                    if (nonzero[ml] & component_specular && !outside_spot_cone(f, light) &&
-                        min_reflection_angle(f, light) <= 0.0)
+                    if (nonzero[ml] & component_specular && !outside_spot_cone(sight, light, cutoff) &&
+                        min_reflection_angle(f, light, sight) <= 0.0)
                         ll.highlight_possible[t] = 1;
                     continue;
                 }
                 std::uint8_t mask = nonzero[ml];
                 if (mask != component_all) ++cc.zero_coefficient;
-                if (mask != 0 && outside_spot_cone(f, light)) {
+                if (mask != 0 && outside_spot_cone(sight, light, cutoff)) {
                     mask = 0;
                     ++cc.outside_spot_cone;
                 }
                 double nearest = 0.0;
-                if (light.type != LightType::sun) nearest = std::max(0.0, length(widen(light.position) - f.centroid) - f.radius);
+                if (light.type != LightType::sun) nearest = std::max(0.0, sight.distance - f.radius);
                 if (mask != 0 && light.type != LightType::sun && nearest > radius[ml]) {
                     mask = 0;
                     ++cc.attenuation;
@@ -255,7 +268,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     if (light.type != LightType::sun)
                         attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
                     const double specular_bound = bounds[ml].specular * attenuation_bound;
-                    const double min_angle = min_reflection_angle(f, light);
+                    const double min_angle = min_reflection_angle(f, light, sight);
                     if (outside_specular_cone(min_angle, scene.materials[m].shininess, specular_bound, attenuation_bound,
                                               unattenuated_cutoff[ml], tolerance)) {
                         mask &= std::uint8_t(~component_specular);
@@ -268,14 +281,9 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                 if (mask != nonzero[ml]) ll.all_components[t] = 0;
             }
         }
+        counts[worker] += cc;
     });
-    for (const CullCounts& cc : counts) {
-        ll.culled.outside_spot_cone += cc.outside_spot_cone;
-        ll.culled.attenuation += cc.attenuation;
-        ll.culled.behind_surface += cc.behind_surface;
-        ll.culled.specular_cone += cc.specular_cone;
-        ll.culled.zero_coefficient += cc.zero_coefficient;
-    }
+    for (const CullCounts& cc : counts) ll.culled += cc;
     return ll;
 }
 

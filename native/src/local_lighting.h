@@ -19,6 +19,12 @@ struct CullCounts {
     std::int64_t behind_surface = 0;      // exact: diffuse and specular off
     std::int64_t specular_cone = 0;       // tolerance: specular off
     std::int64_t zero_coefficient = 0;    // exact: a component whose colour product is zero
+
+    CullCounts& operator+=(const CullCounts& o) {
+        outside_spot_cone += o.outside_spot_cone, attenuation += o.attenuation, behind_surface += o.behind_surface;
+        specular_cone += o.specular_cone, zero_coefficient += o.zero_coefficient;
+        return *this;
+    }
 };
 
 struct LocalLighting {

@@ -62,6 +62,7 @@ struct Vec3d {
 
     Vec3d operator+(const Vec3d& o) const { return {x + o.x, y + o.y, z + o.z}; }
     Vec3d operator-(const Vec3d& o) const { return {x - o.x, y - o.y, z - o.z}; }
+    Vec3d operator-() const { return {-x, -y, -z}; }
     Vec3d operator*(double s) const { return {x * s, y * s, z * s}; }
 };
 

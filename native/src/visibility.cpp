@@ -261,7 +261,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     planes.guard_x = double(1 << 20) / vis.width;
     planes.guard_y = double(1 << 20) / vis.height;
 
-    // Clipped and snapped in chunks of triangles on all threads, joined in triangle order.
+    // Clipped and snapped in chunks of triangles on all threads; the chunks stay where they are.
     constexpr std::size_t chunk = 16384;
     const std::size_t triangle_count = scene.triangles.size();
     const int chunks = int((triangle_count + chunk - 1) / chunk);
@@ -280,30 +280,19 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
             if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, out);
         }
     });
-    std::vector<ScreenTriangle> pieces;
-    if (chunks == 1) {
-        pieces.swap(chunk_pieces[0]);
-    } else {
-        std::size_t total = 0;
-        for (const auto& part : chunk_pieces) total += part.size();
-        pieces.reserve(total);
-        for (auto& part : chunk_pieces) {
-            pieces.insert(pieces.end(), part.begin(), part.end());
-            std::vector<ScreenTriangle>().swap(part);
-        }
-    }
 
-    // Bin the pieces into bands of rows; each band is rasterised by one thread.
+    // Bin the pieces into bands of rows, in triangle order; each band is rasterised by one thread.
     const int bands = (vis.height + band_rows - 1) / band_rows;
     std::vector<std::size_t> band_start(bands + 1, 0);
-    for (const ScreenTriangle& st : pieces)
-        for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[b + 1];
+    for (const auto& part : chunk_pieces)
+        for (const ScreenTriangle& st : part)
+            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[b + 1];
     for (int b = 0; b < bands; ++b) band_start[b + 1] += band_start[b];
-    std::vector<std::uint32_t> band_pieces(band_start[bands]);
+    std::vector<const ScreenTriangle*> band_pieces(band_start[bands]);
     std::vector<std::size_t> fill(band_start.begin(), band_start.end() - 1);
-    for (std::size_t i = 0; i < pieces.size(); ++i)
-        for (int b = pieces[i].row_min / band_rows; b <= pieces[i].row_max / band_rows; ++b)
-            band_pieces[fill[b]++] = std::uint32_t(i);
+    for (const auto& part : chunk_pieces)
+        for (const ScreenTriangle& st : part)
+            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) band_pieces[fill[b]++] = &st;
 
     const int workers = std::max(1, std::min(threads, bands));
     std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
@@ -316,7 +305,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
         float* depth = band_depth.data() + std::size_t(worker) * band_rows * vis.width;
         std::fill(depth, depth + (last - first), std::numeric_limits<float>::infinity());
         for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
-            rasterize(scene, pieces[band_pieces[i]], row_begin, row_end, vis, depth, merge);
+            rasterize(scene, *band_pieces[i], row_begin, row_end, vis, depth, merge);
         std::uint8_t* mine = shown[worker].data();
         const std::int32_t* ids = vis.triangle_id.data();
         for (std::size_t p = first; p < last; ++p) {

@@ -109,6 +109,15 @@ inline int last_pixel_at_or_before(std::int64_t v) {
     return int(num >= 0 ? num / subpixel_one : -((-num + subpixel_one - 1) / subpixel_one));
 }
 
+// std::llround without the library call, for |v| below 2^52 (the guard band keeps snapped
+// coordinates near 2^28): truncate, then step away from zero when the dropped part is at least a
+// half. v - trunc(v) is exact there, so this rounds exactly as llround does.
+inline std::int64_t round_half_away(double v) {
+    const std::int64_t whole = std::int64_t(v);
+    const double rest = v - double(whole);
+    return whole + (rest >= 0.5 ? 1 : 0) - (rest <= -0.5 ? 1 : 0);
+}
+
 void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex* poly, int n,
                            std::vector<ScreenTriangle>& out) {
     const int width = scene.camera.width, height = scene.camera.height;
@@ -117,8 +126,8 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
         const double inv_w = 1.0 / poly[i].c[3];
         const double px = (poly[i].c[0] * inv_w + 1.0) * 0.5 * width;
         const double py = (1.0 - poly[i].c[1] * inv_w) * 0.5 * height;
-        sx[i] = std::llround(px * double(subpixel_one));
-        sy[i] = std::llround(py * double(subpixel_one));
+        sx[i] = round_half_away(px * double(subpixel_one));
+        sy[i] = round_half_away(py * double(subpixel_one));
     }
     for (int i = 1; i + 1 < n; ++i) {
         ScreenTriangle st;

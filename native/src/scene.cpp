@@ -249,7 +249,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
         scene.triangles = kept;
         return scene;
     }
-    constexpr std::size_t chunk = 16384;
+    constexpr std::size_t chunk = 4096;  // small enough that a 10k-triangle mesh keeps both cores busy
     const int chunks = int((desc.triangle_count + chunk - 1) / chunk);
     // Each thread creates its chunks' triangles where they are filled: the pages of a large array
     // are first touched once, in parallel, instead of being zeroed in one thread beforehand.

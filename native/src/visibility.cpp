@@ -271,7 +271,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     planes.guard_y = double(1 << 20) / vis.height;
 
     // Clipped and snapped in chunks of triangles on all threads; the chunks stay where they are.
-    constexpr std::size_t chunk = 16384;
+    constexpr std::size_t chunk = 4096;  // small enough that a 10k-triangle mesh keeps both cores busy
     const std::size_t triangle_count = scene.triangles.size();
     const int chunks = int((triangle_count + chunk - 1) / chunk);
     std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunks));

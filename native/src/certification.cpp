@@ -45,8 +45,10 @@ Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     const double len = length(sum);
     if (!(len > 1e-12)) return cone;
     cone.axis = sum * (1.0 / len);
-    double radius = 0.0;
-    for (int k = 0; k < n; ++k) radius = std::max(radius, std::acos(std::clamp(dot(cone.axis, unit[k]), -1.0, 1.0)));
+    // The widest vector is the one of least cosine: one arc cosine, not one per vector.
+    double least = 1.0;
+    for (int k = 0; k < n; ++k) least = std::min(least, dot(cone.axis, unit[k]));
+    const double radius = std::acos(std::clamp(least, -1.0, 1.0));
     cone.radius = radius < 0.5 * pi - 1e-6 && pad < 0.5 ? radius + pad : pi;
     return cone;
 }

@@ -197,10 +197,8 @@ void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
         tri.bary[k][1] = r1 * sy;
         tri.bary[k][2] = r2 - r0 + r1;
     }
-    for (int j = 0; j < 3; ++j) {
+    for (int j = 0; j < 3; ++j)
         tri.depth_numerator[j] = tri.bary[0][j] * depth[0] + tri.bary[1][j] * depth[1] + tri.bary[2][j] * depth[2];
-        tri.depth_denominator[j] = tri.bary[0][j] + tri.bary[1][j] + tri.bary[2][j];
-    }
 }
 
 }  // namespace

@@ -238,7 +238,8 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
     }
     const int width = vis.width;
     const double* dn = tri.depth_numerator;
-    const double* dd = tri.depth_denominator;
+    double dd[3];
+    tri.depth_denominator(dd);
     for (int row = r0; row <= r1; ++row) {
         std::int64_t lo = 0, hi = columns;
         for (int i = 0; i < lower_count; ++i) lo = std::max(lo, -lower[i].quotient);

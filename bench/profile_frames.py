@@ -7,9 +7,12 @@ where the core has them. Under perf, for the README's profile table:
 (An unstripped Release build: cmake -S native -B DIR -DCMAKE_BUILD_TYPE=Release -DCMAKE_STRIP=/bin/true ...)
 Variants: 1d_surface, floor (the same without lights), floor_2d (adaptive 2D without lights), phong_no_local."""
 
+import os
 import sys
 import time
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as bench/run.py: no spinning OpenBLAS threads
 
 sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
 

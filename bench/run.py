@@ -24,7 +24,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+# numpy's OpenBLAS keeps its idle threads spinning for a while after every matrix product (the
+# scenes are built with them), and on two cores they took time from whichever renderer ran next:
+# the harness's own numpy runs on one thread.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))

@@ -286,13 +286,18 @@ def goals(results: dict) -> list:
     return out
 
 
+# What the latest round of speed work changed, for the before/after table (say it anew each round).
+LATEST_ROUND = ("from commit 828cdd7: static geometry cached whole, AVX-512 lighting, parallel setup and clipping, "
+                "leaner 2D tiles, no false sharing in the local light analysis")
+
+
 def before_after(before: dict, after: dict) -> str:
     """Each goal measured on two builds of the core, each run with `--save-as` (bench/results_before.json
     and bench/results_after.json): the same compiler, each value a ratio within its own run."""
     earlier = {(g["goal"], g["variant"]): g["value"] for g in before["goals"]}
-    lines = ["Before and after the latest round of speed work (the single-precision power on eight AVX2 lanes, "
-             "reused output arrays), goal by goal (both builds compiled with the system's g++, each run "
-             "`bench/run.py --quick --save-as`, each value a ratio within its own run):", "",
+    lines = [f"Before and after the latest round of speed work ({LATEST_ROUND}), goal by goal (both builds "
+             "compiled with the system's g++, each run `bench/run.py --quick --save-as`, each value a ratio within "
+             "its own run):", "",
              "| goal | variant | before | after | limit |", "|---|---|---|---|---|"]
     for g in after["goals"]:
         old = earlier.get((g["goal"], g["variant"]))

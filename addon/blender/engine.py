@@ -8,7 +8,7 @@ import queue
 import bpy
 import numpy as np
 
-from ..io.frame import Cancelled, core, shade_frame
+from ..io.frame import Cancelled, FrameArrays, core, shade_frame
 from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
 from .writes import write_blender_data
@@ -40,16 +40,13 @@ class RenderReuse:
         self.clear()
 
     def clear(self, *_args) -> None:
-        self.geometry, self.size, self.arrays = None, None, {}
+        self.geometry, self.arrays = None, FrameArrays()
 
     def take(self, width: int, height: int, reference: bool):
         if self.geometry is None:
             self.geometry = core().GeometryCache()
-        if self.size != (width, height):
-            self.size, self.arrays = (width, height), {"result": core().frame_arrays(width, height)}
-        if reference and "reference" not in self.arrays:
-            self.arrays["reference"] = core().frame_arrays(width, height)
-        return self.geometry, self.arrays["result"], self.arrays.get("reference") if reference else None
+        return (self.geometry, self.arrays.get(width, height),
+                self.arrays.get(width, height, "reference") if reference else None)
 
 
 RENDER_REUSE = RenderReuse()

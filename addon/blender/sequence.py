@@ -11,7 +11,7 @@ from pathlib import Path
 import bpy
 
 from ..io import animation
-from ..io.frame import core, shade_frame
+from ..io.frame import FrameArrays, core, shade_frame
 from .extraction import export_scene
 
 
@@ -37,19 +37,18 @@ class ReusedArrays:
         self._sets, self._next = [], 0
 
     def take(self, width: int, height: int, reference: bool) -> dict:
+        """{"result", "reference" (None without one), "writes"}: the caller puts the set's file writes in
+        "writes"."""
         if len(self._sets) < self.count:
-            self._sets.append({})
-        arrays = self._sets[self._next]
+            self._sets.append({"arrays": FrameArrays(), "writes": []})
+        held = self._sets[self._next]
         self._next = (self._next + 1) % self.count
-        for future in arrays.get("writes", ()):
+        for future in held["writes"]:
             future.result()  # a failed write surfaces where the sequence waits for it anyway
-        if arrays.get("size") != (width, height):
-            arrays.clear()
-            arrays.update(size=(width, height), result=core().frame_arrays(width, height))
-        arrays["writes"] = []
-        if reference and "reference" not in arrays:
-            arrays["reference"] = core().frame_arrays(width, height)
-        return arrays
+        held["writes"] = []
+        held["result"] = held["arrays"].get(width, height)
+        held["reference"] = held["arrays"].get(width, height, "reference") if reference else None
+        return held
 
 
 class FrameSequence:

@@ -16,7 +16,7 @@ import weakref
 import bpy
 import numpy as np
 
-from ..io.frame import core
+from ..io.frame import FrameArrays, core
 from ..io.overlay import blend_over, class_overlay, error_heatmap
 from .extraction import ExportError, export_scene
 
@@ -96,7 +96,7 @@ class ViewportRenderer:
         self._geometry = core().GeometryCache()  # a moving light does not set the mesh up again
         # The core's output arrays, written in place frame after frame: the worker turns them into the
         # frame's RGBA before it renders the next, so one set each for the result and the reference.
-        self._arrays = {}
+        self._arrays = FrameArrays()
 
     def request(self, scene: dict, settings: dict, shown: str, opacity: float) -> int:
         with self._lock:
@@ -116,12 +116,7 @@ class ViewportRenderer:
             return self._busy
 
     def _output_arrays(self, scene: dict, which: str) -> dict:
-        size = (int(scene["camera"]["width"]), int(scene["camera"]["height"]))
-        if self._arrays.get("size") != size:
-            self._arrays = {"size": size}
-        if which not in self._arrays:
-            self._arrays[which] = core().frame_arrays(*size)
-        return self._arrays[which]
+        return self._arrays.get(int(scene["camera"]["width"]), int(scene["camera"]["height"]), which)
 
     def _work(self):
         while True:

@@ -58,6 +58,21 @@ def core():
     return adaptive_shading
 
 
+class FrameArrays:
+    """One set of the core's output arrays (core.frame_arrays), reused frame after frame: the result's
+    and, once asked for, the reference's; made anew when the frame size changes."""
+
+    def __init__(self):
+        self.size, self.sets = None, {}
+
+    def get(self, width: int, height: int, which: str = "result") -> dict:
+        if self.size != (width, height):
+            self.size, self.sets = (width, height), {}
+        if which not in self.sets:
+            self.sets[which] = core().frame_arrays(width, height)
+        return self.sets[which]
+
+
 def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=None, geometry=None,
                 out: dict | None = None, reference_out: dict | None = None) -> Frame:
     """`progress(fraction, label)` is called between stages; it may raise Cancelled. `geometry`: a

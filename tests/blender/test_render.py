@@ -103,7 +103,7 @@ def test_renders_after_the_first_reuse_the_meshes_and_arrays_and_give_the_same_p
         written[name] = read_parts(next(tmp_path.glob(f"{name}_*.exr")))
     # Only the light moved: the second render took the meshes' setup and visibility from the first.
     assert reused == [False, True, False]
-    arrays = engine.RENDER_REUSE.arrays
+    arrays = engine.RENDER_REUSE.arrays.sets
     assert set(arrays) == {"result", "reference"} and arrays["result"]["image"].shape == (48, 64, 3)
     assert set(written["moved"]) == set(written["fresh"])
     for part, (pixels, _) in written["moved"].items():

@@ -220,16 +220,12 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                                                         (max_channel(s) > 0 ? component_specular : 0));
         }
 
-    constexpr int chunk = 4096;
-    const std::size_t visible_count = visible.size();
-    const int chunks = int((visible_count + chunk - 1) / chunk);
-    const int workers = std::max(1, std::min(threads, chunks));
+    const int workers = std::max(1, std::min(threads, chunk_count(visible.size())));
     std::vector<CullCounts> counts(workers);
-    parallel_for(chunks, workers, [&](int c, int worker) {
+    parallel_for_chunks(visible.size(), workers, [&](int, std::size_t begin, std::size_t end, int worker) {
         // Counted here and added to the worker's counts after the chunk: adjacent workers' counts
         // share a cache line, which increments from both cores would pass back and forth.
         CullCounts cc;
-        const std::size_t begin = std::size_t(c) * chunk, end = std::min(visible_count, begin + chunk);
         for (std::size_t v = begin; v < end; ++v) {
             const std::size_t t = std::size_t(visible[v]);
             const Triangle& tri = scene.triangles[t];

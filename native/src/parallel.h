@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cstddef>
 #include <exception>
 #include <mutex>
 #include <thread>
@@ -44,6 +45,21 @@ void parallel_for(int count, int threads, Body&& body) {
     run(0);
     for (std::thread& t : pool) t.join();
     if (failure) std::rethrow_exception(failure);
+}
+
+// Long arrays are shared out in chunks of this many items: small enough that a 10k-item array
+// keeps two cores busy, large enough that handing one out costs nothing beside its work.
+constexpr std::size_t chunk_items = 4096;
+
+inline int chunk_count(std::size_t items) { return int((items + chunk_items - 1) / chunk_items); }
+
+// Calls body(chunk, begin, end, worker) for each chunk [begin, end) of the items [0, items).
+template <typename Body>
+void parallel_for_chunks(std::size_t items, int threads, Body&& body) {
+    parallel_for(chunk_count(items), threads, [&](int c, int worker) {
+        const std::size_t begin = std::size_t(c) * chunk_items, end = std::min(items, begin + chunk_items);
+        body(c, begin, end, worker);
+    });
 }
 
 }  // namespace adaptive

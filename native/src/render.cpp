@@ -228,8 +228,8 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
     }
     const double visibility_ms = ms_since(stage);
-    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set() ||
-                                !kept.visibility))
+    // A kept frame always holds its visibility: only new geometry or a newly built adjacency is news.
+    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set()))
         geometry->keep(desc, kept, used);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.

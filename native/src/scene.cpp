@@ -247,14 +247,11 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
         scene.triangles = kept;
         return scene;
     }
-    constexpr std::size_t chunk = 4096;  // small enough that a 10k-triangle mesh keeps both cores busy
-    const int chunks = int((desc.triangle_count + chunk - 1) / chunk);
     // Each thread creates its chunks' triangles where they are filled: the pages of a large array
     // are first touched once, in parallel, instead of being zeroed in one thread beforehand.
     scene.triangles = SharedArray<Triangle>::constructed(desc.triangle_count, [&](Triangle* triangles) {
-      parallel_for(chunks, threads, [&](int c, int) {
-        const std::size_t end = std::min(desc.triangle_count, (std::size_t(c) + 1) * chunk);
-        for (std::size_t t = std::size_t(c) * chunk; t < end; ++t) {
+      parallel_for_chunks(desc.triangle_count, threads, [&](int, std::size_t begin, std::size_t end, int) {
+        for (std::size_t t = begin; t < end; ++t) {
           Triangle& tri = *new (triangles + t) Triangle;
           const float* p = desc.triangles + 9 * t;
           const float* n = desc.normals + 9 * t;

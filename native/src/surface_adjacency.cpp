@@ -1,5 +1,5 @@
 // Surface spans' smooth adjacency (SPEC 4, span = "surface"): corners welded by position, edges
-// grouped by a hash of their welded ends, and the rule for which neighbours a span continues into.
+// bucketed by their smaller welded end, and the rule for which neighbours a span continues into.
 #include <algorithm>
 #include <cstring>
 #include <memory>
@@ -227,41 +227,36 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
             ends[fill[low]++] = {high, std::int32_t((edge / 3) << 2 | (edge % 3))};
         }
     }
-    // An edge two triangles share, and no third: exactly two entries with its ends. A bucket is
-    // a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is sorted.
+    // An edge two triangles share, and no third: exactly two entries with its ends. Entry a of
+    // entries [lo, hi), all of one bucket and the same larger vertex or searched for it.
+    const auto settle = [&](const EdgeEnd* entries, std::size_t lo, std::size_t hi, std::size_t a, std::size_t v) {
+        std::size_t same = 0, other = a;
+        for (std::size_t b = lo; b < hi; ++b)
+            if (b != a && entries[b].other == entries[a].other) ++same, other = b;
+        const bool degenerate = entries[a].other == std::uint32_t(v);
+        const std::int32_t code = entries[a].code;
+        if (same > 0)
+            topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
+                same == 1 && !degenerate ? entries[other].code : SurfaceTopology::shared_by_many;
+    };
+    // A bucket is a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is
+    // sorted, and then each run of one larger vertex is searched.
     std::vector<EdgeEnd> sorted;
     for (std::size_t v = 0; v < vertex_count; ++v) {
-        EdgeEnd* first = ends.data() + start[v];
-        std::size_t count = start[v + 1] - start[v];
-        if (count > 32) {
-            sorted.assign(first, first + count);
-            std::sort(sorted.begin(), sorted.end(),
-                      [](const EdgeEnd& x, const EdgeEnd& y) { return x.other < y.other || (x.other == y.other && x.code < y.code); });
-            first = sorted.data();
+        const EdgeEnd* bucket = ends.data() + start[v];
+        const std::size_t count = start[v + 1] - start[v];
+        if (count <= 32) {
+            for (std::size_t a = 0; a < count; ++a) settle(bucket, 0, count, a, v);
+            continue;
         }
+        sorted.assign(bucket, bucket + count);
+        std::sort(sorted.begin(), sorted.end(),
+                  [](const EdgeEnd& x, const EdgeEnd& y) { return x.other < y.other || (x.other == y.other && x.code < y.code); });
         for (std::size_t i = 0; i < count;) {
-            // The run of entries [i, j) that share the larger vertex (adjacent when sorted; pairwise otherwise).
             std::size_t j = i + 1;
-            if (count > 32) {
-                while (j < count && first[j].other == first[i].other) ++j;
-            }
-            const auto settle = [&](std::size_t a, std::size_t lo, std::size_t hi) {
-                std::size_t same = 0, other = a;
-                for (std::size_t b = lo; b < hi; ++b)
-                    if (b != a && first[b].other == first[a].other) ++same, other = b;
-                const bool degenerate = first[a].other == std::uint32_t(v);
-                const std::int32_t code = first[a].code;
-                if (same > 0)
-                    topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
-                        same == 1 && !degenerate ? first[other].code : SurfaceTopology::shared_by_many;
-            };
-            if (count > 32) {
-                for (std::size_t a = i; a < j; ++a) settle(a, i, j);
-                i = j;
-            } else {
-                for (std::size_t a = 0; a < count; ++a) settle(a, 0, count);
-                i = count;
-            }
+            while (j < count && sorted[j].other == sorted[i].other) ++j;
+            for (std::size_t a = i; a < j; ++a) settle(sorted.data(), i, j, a, v);
+            i = j;
         }
     }
     return topology;

@@ -272,13 +272,10 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     planes.guard_y = double(1 << 20) / vis.height;
 
     // Clipped and snapped in chunks of triangles on all threads; the chunks stay where they are.
-    constexpr std::size_t chunk = 4096;  // small enough that a 10k-triangle mesh keeps both cores busy
     const std::size_t triangle_count = scene.triangles.size();
-    const int chunks = int((triangle_count + chunk - 1) / chunk);
-    std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunks));
-    parallel_for(chunks, threads, [&](int c, int) {
+    std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunk_count(triangle_count)));
+    parallel_for_chunks(triangle_count, threads, [&](int c, std::size_t begin, std::size_t end, int) {
         std::vector<ScreenTriangle>& out = chunk_pieces[std::size_t(c)];
-        const std::size_t begin = std::size_t(c) * chunk, end = std::min(triangle_count, begin + chunk);
         out.reserve(end - begin);
         for (std::size_t t = begin; t < end; ++t) {
             const Triangle& tri = scene.triangles[t];

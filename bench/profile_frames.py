@@ -5,7 +5,7 @@ where the core has them. Under perf, for the README's profile table:
     perf report -i perf.data --no-children --sort dso,symbol --percent-limit 3
 
 (An unstripped Release build: cmake -S native -B DIR -DCMAKE_BUILD_TYPE=Release -DCMAKE_STRIP=/bin/true ...)
-Variants: 1d_surface, floor (the same without lights), floor_2d (adaptive 2D without lights), phong_no_local."""
+Variants: 1d_surface, 1d_surface_certify, floor (the same without lights), floor_2d (adaptive 2D without lights), phong_no_local."""
 
 import os
 import sys
@@ -22,6 +22,7 @@ import scenes  # noqa: E402
 VARIANTS = {"1d_surface": {"mode": "adaptive_1d", "span": "surface"},
             "floor": {"mode": "adaptive_1d", "span": "surface"},
             "floor_2d": {"mode": "adaptive_2d", "span": "surface"},
+            "1d_surface_certify": {"mode": "adaptive_1d", "span": "surface", "certify": True},
             "phong_no_local": {"mode": "phong", "local_lighting": False}}
 
 

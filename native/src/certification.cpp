@@ -23,45 +23,74 @@ constexpr double cosine_slack = 2e-6;
 constexpr double position_slack = 4e-6;
 constexpr double relative_slack = 4e-6;
 
-// All unit vectors within `radius` of `axis`; radius pi stands for every direction.
+// All unit vectors within an angle r of `axis`, kept as cos r and sin r so that widening a cone
+// and comparing two take no arc cosine or cosine (angle-sum identities instead); `all`: every
+// direction.
 struct Cone {
     Vec3d axis{0, 0, 1};
-    double radius = pi;
+    double cos_r = -1.0, sin_r = 0.0;
+    bool all = true;
+
+    static Cone exact(const Vec3d& axis) { return {axis, 1.0, 0.0, false}; }
 };
 
-// The smallest cone around the mean direction holding every vectors[k]. Below 90 degrees such a cone
-// is convex, so it also holds every positive combination of them: every direction the points of
-// the hull produce. Wider, or with a zero vector, it says nothing.
-Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
+// cos and sin of the sum of two angles given by theirs; false when the sum reaches pi.
+bool add_angles(double ca, double sa, double cb, double sb, double& c, double& s) {
+    c = ca * cb - sa * sb, s = sa * cb + ca * sb;
+    return s > 0.0 || (s == 0.0 && c > 0.0);
+}
+
+// The smallest cone around the mean direction holding every vectors[k] (of lengths lengths[k]),
+// widened by `pad`. Below 90 degrees such a cone is convex, so it also holds every positive
+// combination of them: every direction the points of the hull produce. Wider, or with a zero
+// vector, it says nothing.
+Cone cone_of(const Vec3d* vectors, const double* lengths, int n, double pad = angle_slack) {
     Cone cone;
     Vec3d sum;
     Vec3d unit[PatchHull::capacity];
     for (int k = 0; k < n; ++k) {
-        const double len = length(vectors[k]);
+        const double len = lengths[k];
         if (!(len > 0.0) || !std::isfinite(len)) return cone;
         unit[k] = vectors[k] * (1.0 / len);
         sum = sum + unit[k];
     }
     const double len = length(sum);
-    if (!(len > 1e-12)) return cone;
-    cone.axis = sum * (1.0 / len);
-    // The widest vector is the one of least cosine: one arc cosine, not one per vector.
+    if (!(len > 1e-12) || !(pad < 0.5)) return cone;
+    const Vec3d axis = sum * (1.0 / len);
+    // The widest vector is the one of least cosine.
     double least = 1.0;
-    for (int k = 0; k < n; ++k) least = std::min(least, dot(cone.axis, unit[k]));
-    const double radius = std::acos(std::clamp(least, -1.0, 1.0));
-    cone.radius = radius < 0.5 * pi - 1e-6 && pad < 0.5 ? radius + pad : pi;
+    for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, unit[k]));
+    if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
+    const double c = std::min(least, 1.0), s = std::sqrt(std::max(0.0, 1.0 - c * c));
+    // A pad below 1e-3 widens by asin(pad) >= pad: the same to 2e-10, without sin and cos.
+    const double pad_sin = pad < 1e-3 ? pad : std::sin(pad);
+    const double pad_cos = pad < 1e-3 ? std::sqrt(1.0 - pad * pad) : std::cos(pad);
+    cone.axis = axis;
+    cone.all = !add_angles(c, s, pad_cos, pad_sin, cone.cos_r, cone.sin_r);
     return cone;
 }
 
-// The range of the float dot product of a direction of cone a and a direction of cone b.
+Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
+    double lengths[PatchHull::capacity];
+    for (int k = 0; k < n; ++k) lengths[k] = length(vectors[k]);
+    return cone_of(vectors, lengths, n, pad);
+}
+
+// The range of the float dot product of a direction of cone a and a direction of cone b: the cosines
+// of max(0, theta - ra - rb) and min(pi, theta + ra + rb), theta the angle between the axes.
 struct CosRange {
     double lo, hi;
 };
 CosRange cos_between(const Cone& a, const Cone& b) {
-    if (a.radius >= pi || b.radius >= pi) return {-1.0 - cosine_slack, 1.0 + cosine_slack};
-    const double theta = std::acos(std::clamp(dot(a.axis, b.axis), -1.0, 1.0));
-    const double lo = std::max(0.0, theta - a.radius - b.radius), hi = std::min(pi, theta + a.radius + b.radius);
-    return {std::cos(hi) - cosine_slack, std::cos(lo) + cosine_slack};
+    const CosRange any{-1.0 - cosine_slack, 1.0 + cosine_slack};
+    double cr, sr;  // the radii's sum
+    if (a.all || b.all || !add_angles(a.cos_r, a.sin_r, b.cos_r, b.sin_r, cr, sr)) return any;
+    const double c = std::clamp(dot(a.axis, b.axis), -1.0, 1.0), s = std::sqrt(std::max(0.0, 1.0 - c * c));
+    // theta - r lies in (-pi, pi): it is at most 0 where its sine is.
+    const double hi = s * cr - c * sr <= 0.0 ? 1.0 : c * cr + s * sr;
+    // theta + r lies in [0, 2 pi): past pi where its sine is negative.
+    const double lo = s * cr + c * sr < 0.0 ? -1.0 : c * cr - s * sr;
+    return {lo - cosine_slack, hi + cosine_slack};
 }
 
 // The angle by which a direction from the hull's points to `target` can be off in float32, where
@@ -71,7 +100,7 @@ double direction_pad(double error, double nearest) {
 }
 
 // x^e for x in [0, 1], e >= 0: non-decreasing in x, with 0^0 = 1 as in the lighting.
-double power(double x, double e) { return std::pow(std::max(x, 0.0), e); }
+double power(double x, double e) { return x > 0.0 ? std::pow(x, e) : e == 0.0 ? 1.0 : 0.0; }
 
 }  // namespace
 
@@ -98,6 +127,14 @@ void PatchHull::add_pixel(const Triangle& tri, int column, int row) {
     add(point);
 }
 
+void PatchHull::add_pixel_and_shaded(const Triangle& tri, int column, int row) {
+    const double px = column + 0.5, py = row + 0.5;
+    bool inside = true;
+    for (int k = 0; k < 3; ++k) inside = inside && tri.bary[k][0] * px + tri.bary[k][1] * py + tri.bary[k][2] >= 0.0;
+    add_pixel(tri, column, row);
+    if (!inside) add_shaded(tri, column, row);
+}
+
 void PatchHull::add_shaded(const Triangle& tri, int column, int row) {
     double b_[3];
     pixel_barycentrics(tri, column, row, b_);
@@ -121,6 +158,19 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     for (int k = 0; k < 3; ++k)
         worst = std::max({worst, range.hi[k] - double(low[k]), double(high[k]) - range.lo[k]});
     return worst;
+}
+
+const ChannelInterval& TriangleRanges::range(const FrameContext& ctx, int c, std::int32_t t) {
+    const std::int64_t key = std::int64_t(t) * ctx.channels + c;
+    Slot& slot = slots_[std::size_t(key) % slot_count];
+    if (slot.key != key) {
+        PatchHull hull;
+        const double corners[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        for (const double* corner : corners) hull.add(corner);
+        slot.key = key;
+        slot.range = bound_channel(ctx, c, t, hull);
+    }
+    return slot.range;
 }
 
 float allowed_error(const FrameContext& ctx) {
@@ -158,9 +208,10 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;
-    if (N.radius < pi && V.radius < pi) {
+    if (!N.all && !V.all && N.cos_r > 0.0) {  // 2 r_N < pi
         M.axis = N.axis * (2.0 * dot(N.axis, V.axis)) - V.axis;
-        M.radius = std::min(pi, 2.0 * N.radius + V.radius);
+        const double c2 = 2.0 * N.cos_r * N.cos_r - 1.0, s2 = 2.0 * N.sin_r * N.cos_r;
+        M.all = !add_angles(c2, s2, V.cos_r, V.sin_r, M.cos_r, M.sin_r);
     }
     double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
     const int first = ctx.per_light ? c : 0;
@@ -172,19 +223,21 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         Cone L;
         double att_lo = 1.0, att_hi = 1.0;
         if (light.type == LightType::sun) {
-            L.axis = widen(light.to_light), L.radius = 0.0;
+            L = Cone::exact(widen(light.to_light));
         } else {
             const Vec3d origin = widen(light.position);
             Vec3d to_light[PatchHull::capacity];
+            double distance[PatchHull::capacity];
             double d_max = 0.0;
             for (int k = 0; k < n; ++k) {
                 to_light[k] = origin - position[k];
-                d_max = std::max(d_max, length(to_light[k]));
+                distance[k] = length(to_light[k]);
+                d_max = std::max(d_max, distance[k]);
             }
             const double error = position_error + position_slack * max_abs_coordinate(origin);
             const double d_min = placed ? std::max(0.0, nearest(origin) - error) : 0.0;
             d_max = placed ? d_max + error : 1e300;
-            if (placed) L = cone_of(to_light, n, direction_pad(error, d_min));
+            if (placed) L = cone_of(to_light, distance, n, direction_pad(error, d_min));
             auto attenuation = [&](double d) {
                 const double denominator = double(light.k0) + double(light.k1) * d + double(light.k2) * d * d;
                 return 1.0 / std::max(denominator, 1e-30);
@@ -196,19 +249,20 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         if (light.has_cone) {
             Cone away = L;  // -L, the direction from the light to the point
             away.axis = L.axis * -1.0;
-            Cone spot_axis;
-            spot_axis.axis = widen(light.spot_direction), spot_axis.radius = 0.0;
-            const CosRange s = cos_between(away, spot_axis);
+            const CosRange s = cos_between(away, Cone::exact(widen(light.spot_direction)));
             const double cutoff = light.cos_cutoff, e = light.spot_exponent;
             spot_hi = s.hi >= cutoff ? power(s.hi, e) : 0.0;
             spot_lo = s.lo >= cutoff ? power(s.lo, e) : 0.0;
         }
         const CosRange nl = cos_between(N, L);
         const double diff_lo = std::max(nl.lo, 0.0), diff_hi = std::max(nl.hi, 0.0);
-        const CosRange ml = cos_between(M, L);
         // The specular term is gated by N.L > 0.
-        const double spec_hi = nl.hi > 0.0 ? power(ml.hi, mat.shininess) : 0.0;
-        const double spec_lo = nl.lo > 0.0 ? power(ml.lo, mat.shininess) : 0.0;
+        double spec_lo = 0.0, spec_hi = 0.0;
+        if ((mask & component_specular) && nl.hi > 0.0) {
+            const CosRange ml = cos_between(M, L);
+            spec_hi = power(ml.hi, mat.shininess);
+            spec_lo = nl.lo > 0.0 ? power(ml.lo, mat.shininess) : 0.0;
+        }
         for (int k = 0; k < 3; ++k) {
             const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;
             const double diffuse = (mask & component_diffuse) ? double(mat.diffuse[k]) * light.diffuse[k] : 0.0;

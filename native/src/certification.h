@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <vector>
 
 #include "scene.h"
 
@@ -24,6 +25,9 @@ struct PatchHull {
     void add_pixel(const Triangle& tri, int column, int row);
     // The point surface_point() shades at a pixel centre: barycentrics clamped into the triangle.
     void add_shaded(const Triangle& tri, int column, int row);
+    // Both of the above; the shaded point only where clamping moves it (elsewhere the two agree to
+    // double rounding, far inside the bound's position slack).
+    void add_pixel_and_shaded(const Triangle& tri, int column, int row);
     void add(const double point[3]);
 };
 
@@ -46,6 +50,23 @@ constexpr double refine_factor = 3.0;
 
 // Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
 ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull);
+
+// The range of channel c over the whole of triangle t, remembered per worker (direct-mapped; a pure
+// function of (t, c) within a frame, so a miss only costs time). Every point the shading takes on t
+// lies in the hull of its corners, so this range holds for any piece of t: a cheap first
+// certificate, tried before the pieces' own bounds.
+class TriangleRanges {
+public:
+    const ChannelInterval& range(const FrameContext& ctx, int c, std::int32_t t);
+
+private:
+    struct Slot {
+        std::int64_t key = -1;
+        ChannelInterval range;
+    };
+    static constexpr std::size_t slot_count = 1024;
+    std::vector<Slot> slots_ = std::vector<Slot>(slot_count);
+};
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its
 // share threshold / lights (the lights' errors add up in the final colour).

@@ -194,7 +194,7 @@ private:
                              SampleShader& shader, WorkerTally& tally);
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
     double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
-                          const int quadrant[4]) const;
+                          const int quadrant[4], bool whole_triangles) const;
     bool certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
 

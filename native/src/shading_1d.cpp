@@ -17,6 +17,7 @@ struct ScanlineScratch {
     std::vector<Gap> stack;
     std::vector<Run> runs;
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
+    TriangleRanges triangle_ranges;        // certify: whole-triangle ranges, from row to row
 };
 
 ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch) {
@@ -33,34 +34,41 @@ ScanlineShader::~ScanlineShader() = default;
 // Over any stretch of the pixels between, the interpolation lies between its values at the
 // stretch's ends, and the channel within the bound of the stretch's triangle pieces (each bounded
 // on its own: its pixel centres lie on a segment of its triangle's plane); the segment is certified
-// when no stretch can be off by more than the allowed error. One stretch first; four if that
-// nearly passed, which bounds a smooth gradient much more tightly than its whole range.
+// when no stretch can be off by more than the allowed error. First the ranges of the pieces' whole
+// triangles (remembered from segment to segment), then the pieces' own bounds over one stretch, then
+// over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
+// range.
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
                                        const Vec3& vb) const {
     const double allowed = allowed_error(ctx_);
-    auto worst_over = [&](int p, int q) {
+    auto worst_over = [&](int p, int q, bool whole_triangles) {
         ChannelInterval range;
         for (int first = p; first <= q;) {
             int last = first;
             while (last < q && ids[last + 1] == ids[first]) ++last;
-            const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
-            PatchHull hull;
-            hull.add_pixel(tri, first, row), hull.add_pixel(tri, last, row);
-            hull.add_shaded(tri, first, row), hull.add_shaded(tri, last, row);
-            range.unite(bound_channel(ctx_, c, ids[first], hull));
+            if (whole_triangles) {
+                range.unite(scratch_->triangle_ranges.range(ctx_, c, ids[first]));
+            } else {
+                const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
+                PatchHull hull;
+                hull.add_pixel_and_shaded(tri, first, row);
+                if (last != first) hull.add_pixel_and_shaded(tri, last, row);
+                range.unite(bound_channel(ctx_, c, ids[first], hull));
+            }
             first = last + 1;
         }
         const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
         return worst_deviation(range, min(lp, lq), max(lp, lq));
     };
     const int first = a + 1, last = b - 1, count = last - first + 1;
-    const double whole = worst_over(first, last);
+    if (worst_over(first, last, true) <= allowed) return true;
+    const double whole = worst_over(first, last, false);
     if (whole <= allowed) return true;
     constexpr int parts = 4;
     if (count < 2 * parts || whole > refine_factor * allowed) return false;
     for (int k = 0; k < parts; ++k) {
         const int p = first + k * count / parts, q = first + (k + 1) * count / parts - 1;
-        if (!(worst_over(p, q) <= allowed)) return false;
+        if (!(worst_over(p, q, false) <= allowed)) return false;
     }
     return true;
 }

@@ -71,6 +71,7 @@ struct TileScratch {
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
     std::vector<Node> stack;
+    TriangleRanges triangle_ranges;       // certify: whole-triangle ranges, from tile to tile
 };
 
 TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileScratch) {
@@ -274,10 +275,11 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
 // cell x0..x1, y0..y1) can be off at the cell's pending pixels in pending[begin, end) that lie in
 // [qx0, qx1] x [qy0, qy1]. Per triangle, those pixels lie in the hull of their bounding box on the
 // triangle's plane, so the channel there lies in that hull's bound; the interpolation over the box
-// lies between its values at the box's corners.
+// lies between its values at the box's corners. With `whole_triangles`, the ranges of the pieces'
+// whole triangles instead (remembered from cell to cell): looser, and nearly free.
 double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
-                                  const int quadrant[4]) const {
-    const TileScratch& ws = *scratch_;
+                                  const int quadrant[4], bool whole_triangles) const {
+    TileScratch& ws = *scratch_;
     struct Piece {
         std::int32_t triangle;
         int xa, ya, xb, yb;  // bounding box of its pixels
@@ -305,11 +307,15 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     int xa = INT_MAX, ya = INT_MAX, xb = INT_MIN, yb = INT_MIN;
     for (int p = 0; p < count; ++p) {
         const Piece& piece = pieces[p];
-        const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
-        PatchHull hull;
-        hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
-        hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
-        range.unite(bound_channel(ctx_, c, piece.triangle, hull));
+        if (whole_triangles) {
+            range.unite(ws.triangle_ranges.range(ctx_, c, piece.triangle));
+        } else {
+            const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
+            PatchHull hull;
+            hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
+            hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
+            range.unite(bound_channel(ctx_, c, piece.triangle, hull));
+        }
         xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }
     Vec3 low{1e30f, 1e30f, 1e30f}, high{-1e30f, -1e30f, -1e30f};
@@ -321,12 +327,13 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     return worst_deviation(range, low, high);
 }
 
-// Whether the cell's bilinear interpolation is certified for its pending pixels: over the whole
-// cell, or, where that nearly passed, over each of its quarters.
+// Whether the cell's bilinear interpolation is certified for its pending pixels: by the ranges of
+// their whole triangles, over the whole cell, or, where that nearly passed, over each of its quarters.
 bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const {
     const double allowed = allowed_error(ctx_);
     const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
-    const double whole = cell_deviation(tile, c, cell, v, begin, end, whole_box);
+    if (cell_deviation(tile, c, cell, v, begin, end, whole_box, true) <= allowed) return true;
+    const double whole = cell_deviation(tile, c, cell, v, begin, end, whole_box, false);
     if (whole <= allowed) return true;
     const int w = cell[2] - cell[0], h = cell[3] - cell[1];
     if (whole > refine_factor * allowed || w < 4 || h < 4) return false;
@@ -334,7 +341,7 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
     const int quarters[4][4] = {{cell[0], cell[1], mx - 1, my - 1}, {mx, cell[1], cell[2], my - 1},
                                 {cell[0], my, mx - 1, cell[3]}, {mx, my, cell[2], cell[3]}};
     for (const auto& quarter : quarters)
-        if (!(cell_deviation(tile, c, cell, v, begin, end, quarter) <= allowed)) return false;
+        if (!(cell_deviation(tile, c, cell, v, begin, end, quarter, false) <= allowed)) return false;
     return true;
 }
 

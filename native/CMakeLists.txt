@@ -41,9 +41,12 @@ target_link_libraries(adaptive_core PUBLIC Threads::Threads)
 # No contraction into FMA and no fast-math: the same lighting code gives the same bits in every
 # mode, thread count and build, which the tests rely on. Baseline x86-64: wheels run anywhere.
 target_compile_options(adaptive_core PUBLIC -ffp-contract=off -fno-fast-math -Wall -Wextra)
-# No floating-point traps are ever enabled, so comparisons may run unconditionally: that lets the
-# depth test become vector code. Values are unchanged (IEEE operations, nothing reassociated).
+# No floating-point traps are ever enabled, so comparisons and divisions may run unconditionally,
+# and nothing reads errno, so a square root is one instruction: that lets the depth test and
+# certification's passes over lights become vector code. Values are unchanged (IEEE operations,
+# nothing reassociated).
 set_source_files_properties(src/visibility.cpp PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+set_source_files_properties(src/certification.cpp PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno;-Wno-psabi")
 if(ADAPTIVE_SANITIZE)
   target_compile_options(adaptive_core PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(adaptive_core PUBLIC -fsanitize=address,undefined)

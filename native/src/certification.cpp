@@ -1,7 +1,14 @@
 #include "certification.h"
 
+// GCC 12's AVX-512 headers warn about their own deliberately undefined registers (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include <immintrin.h>
+#pragma GCC diagnostic pop
+
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "lighting.h"
 #include "shading.h"
@@ -40,16 +47,23 @@ bool add_angles(double ca, double sa, double cb, double sb, double& c, double& s
     return s > 0.0 || (s == 0.0 && c > 0.0);
 }
 
-// The smallest cone around the mean direction holding every vectors[k] (of lengths lengths[k]),
-// widened by `pad`. Below 90 degrees such a cone is convex, so it also holds every positive
-// combination of them: every direction the points of the hull produce. Wider, or with a zero
-// vector, it says nothing.
-Cone cone_of(const Vec3d* vectors, const double* lengths, int n, double pad = angle_slack) {
+// Widening a cone by `pad` radians: by the angle whose sine is pad_sin >= sin(pad). sin's Taylor
+// sum to pad^5 lies above sin by more than rounding from 0.01 on; below, pad itself does (within
+// pad^3 / 6 of the angle). No sin or cos, and the same operations in the vector passes.
+inline __attribute__((always_inline)) void pad_angle(double pad, double& pad_cos, double& pad_sin) {
+    pad_sin = pad < 0.01 ? pad : pad - pad * pad * pad / 6.0 + pad * pad * pad * pad * pad / 120.0;
+    pad_cos = std::sqrt(std::max(0.0, 1.0 - pad_sin * pad_sin));
+}
+
+// The smallest cone around the mean direction holding every vectors[k], widened by `pad`. Below 90
+// degrees such a cone is convex, so it also holds every positive combination of them: every
+// direction the points of the hull produce. Wider, or with a zero vector, it says nothing.
+Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     Cone cone;
     Vec3d sum;
     Vec3d unit[PatchHull::capacity];
     for (int k = 0; k < n; ++k) {
-        const double len = lengths[k];
+        const double len = length(vectors[k]);
         if (!(len > 0.0) || !std::isfinite(len)) return cone;
         unit[k] = vectors[k] * (1.0 / len);
         sum = sum + unit[k];
@@ -62,35 +76,11 @@ Cone cone_of(const Vec3d* vectors, const double* lengths, int n, double pad = an
     for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, unit[k]));
     if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
     const double c = std::min(least, 1.0), s = std::sqrt(std::max(0.0, 1.0 - c * c));
-    // A pad below 1e-3 widens by asin(pad) >= pad: the same to 2e-10, without sin and cos.
-    const double pad_sin = pad < 1e-3 ? pad : std::sin(pad);
-    const double pad_cos = pad < 1e-3 ? std::sqrt(1.0 - pad * pad) : std::cos(pad);
+    double pad_cos, pad_sin;
+    pad_angle(pad, pad_cos, pad_sin);
     cone.axis = axis;
     cone.all = !add_angles(c, s, pad_cos, pad_sin, cone.cos_r, cone.sin_r);
     return cone;
-}
-
-Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
-    double lengths[PatchHull::capacity];
-    for (int k = 0; k < n; ++k) lengths[k] = length(vectors[k]);
-    return cone_of(vectors, lengths, n, pad);
-}
-
-// The range of the float dot product of a direction of cone a and a direction of cone b: the cosines
-// of max(0, theta - ra - rb) and min(pi, theta + ra + rb), theta the angle between the axes.
-struct CosRange {
-    double lo, hi;
-};
-CosRange cos_between(const Cone& a, const Cone& b) {
-    const CosRange any{-1.0 - cosine_slack, 1.0 + cosine_slack};
-    double cr, sr;  // the radii's sum
-    if (a.all || b.all || !add_angles(a.cos_r, a.sin_r, b.cos_r, b.sin_r, cr, sr)) return any;
-    const double c = std::clamp(dot(a.axis, b.axis), -1.0, 1.0), s = std::sqrt(std::max(0.0, 1.0 - c * c));
-    // theta - r lies in (-pi, pi): it is at most 0 where its sine is.
-    const double hi = s * cr - c * sr <= 0.0 ? 1.0 : c * cr + s * sr;
-    // theta + r lies in [0, 2 pi): past pi where its sine is negative.
-    const double lo = s * cr + c * sr < 0.0 ? -1.0 : c * cr - s * sr;
-    return {lo - cosine_slack, hi + cosine_slack};
 }
 
 // The angle by which a direction from the hull's points to `target` can be off in float32, where
@@ -160,51 +150,202 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     return worst;
 }
 
-const ChannelInterval& TriangleRanges::range(const FrameContext& ctx, int c, std::int32_t t) {
-    const std::int64_t key = std::int64_t(t) * ctx.channels + c;
+float allowed_error(const FrameContext& ctx) {
+    return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
+}
+
+namespace {
+
+ConeLanes lanes_of(const Cone& cone) { return {cone.axis.x, cone.axis.y, cone.axis.z, cone.cos_r, cone.sin_r, cone.all}; }
+
+// The passes over lights run a block of lights at once, one lane each, written once against a lane
+// type D (plain double, AVX2 or AVX-512): each of its operations is one IEEE operation per lane,
+// so every instruction set gives the bits of the plain one.
+struct ScalarLanes {
+    static constexpr int width = 1;
+    using F = double;
+    using M = bool;
+    static F load(const double* p) { return *p; }
+    static void store(double* p, F v) { *p = v; }
+    static F set(double v) { return v; }
+    static F add(F a, F b) { return a + b; }
+    static F sub(F a, F b) { return a - b; }
+    static F mul(F a, F b) { return a * b; }
+    static F div(F a, F b) { return a / b; }
+    static F sqrt(F a) { return std::sqrt(a); }
+    static M lt(F a, F b) { return a < b; }
+    static M le(F a, F b) { return a <= b; }
+    static M gt(F a, F b) { return a > b; }
+    static M eq(F a, F b) { return a == b; }
+    static M either(M a, M b) { return a || b; }
+    static M both(M a, M b) { return a && b; }
+    static M inverse(M a) { return !a; }
+    static M all(bool v) { return v; }
+    static F select(M m, F if_set, F otherwise) { return m ? if_set : otherwise; }
+};
+
+#define LANES_TARGET __attribute__((target("avx2"), always_inline)) inline
+struct Avx2Lanes {
+    static constexpr int width = 4;
+    using F = __m256d;
+    using M = __m256d;
+    LANES_TARGET static F load(const double* p) { return _mm256_loadu_pd(p); }
+    LANES_TARGET static void store(double* p, F v) { _mm256_storeu_pd(p, v); }
+    LANES_TARGET static F set(double v) { return _mm256_set1_pd(v); }
+    LANES_TARGET static F add(F a, F b) { return _mm256_add_pd(a, b); }
+    LANES_TARGET static F sub(F a, F b) { return _mm256_sub_pd(a, b); }
+    LANES_TARGET static F mul(F a, F b) { return _mm256_mul_pd(a, b); }
+    LANES_TARGET static F div(F a, F b) { return _mm256_div_pd(a, b); }
+    LANES_TARGET static F sqrt(F a) { return _mm256_sqrt_pd(a); }
+    LANES_TARGET static M lt(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
+    LANES_TARGET static M le(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
+    LANES_TARGET static M gt(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
+    LANES_TARGET static M eq(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
+    LANES_TARGET static M either(M a, M b) { return _mm256_or_pd(a, b); }
+    LANES_TARGET static M both(M a, M b) { return _mm256_and_pd(a, b); }
+    LANES_TARGET static M inverse(M a) { return _mm256_xor_pd(a, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))); }
+    LANES_TARGET static M all(bool v) { return _mm256_castsi256_pd(_mm256_set1_epi64x(v ? -1 : 0)); }
+    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm256_blendv_pd(otherwise, if_set, m); }
+};
+#undef LANES_TARGET
+
+#define LANES_TARGET __attribute__((target("avx512f"), always_inline)) inline
+struct Avx512Lanes {
+    static constexpr int width = 8;
+    using F = __m512d;
+    using M = __mmask8;
+    LANES_TARGET static F load(const double* p) { return _mm512_loadu_pd(p); }
+    LANES_TARGET static void store(double* p, F v) { _mm512_storeu_pd(p, v); }
+    LANES_TARGET static F set(double v) { return _mm512_set1_pd(v); }
+    LANES_TARGET static F add(F a, F b) { return _mm512_add_pd(a, b); }
+    LANES_TARGET static F sub(F a, F b) { return _mm512_sub_pd(a, b); }
+    LANES_TARGET static F mul(F a, F b) { return _mm512_mul_pd(a, b); }
+    LANES_TARGET static F div(F a, F b) { return _mm512_div_pd(a, b); }
+    LANES_TARGET static F sqrt(F a) { return _mm512_sqrt_pd(a); }
+    LANES_TARGET static M lt(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
+    LANES_TARGET static M le(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
+    LANES_TARGET static M gt(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
+    LANES_TARGET static M eq(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_EQ_OQ); }
+    LANES_TARGET static M either(M a, M b) { return M(a | b); }
+    LANES_TARGET static M both(M a, M b) { return M(a & b); }
+    LANES_TARGET static M inverse(M a) { return M(~a); }
+    LANES_TARGET static M all(bool v) { return M(v ? 0xFF : 0); }
+    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm512_mask_blend_pd(m, otherwise, if_set); }
+};
+#undef LANES_TARGET
+
+#define LANES_TARGET inline __attribute__((always_inline))
+namespace scalar {
+using D = ScalarLanes;
+#include "certification_lanes.inc"
+}  // namespace scalar
+#undef LANES_TARGET
+#define LANES_TARGET inline __attribute__((target("avx2"), always_inline))
+namespace avx2 {
+using D = Avx2Lanes;
+#include "certification_lanes.inc"
+}  // namespace avx2
+#undef LANES_TARGET
+// The AVX-512 square root's unused pass-through operand is deliberately undefined (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#define LANES_TARGET inline __attribute__((target("avx512f"), always_inline))
+namespace avx512 {
+using D = Avx512Lanes;
+#include "certification_lanes.inc"
+}  // namespace avx512
+#undef LANES_TARGET
+
+// A block of LightRanges::block lights, D::width at a time.
+void light_ranges_baseline(const CertifierLights& in, const HullGeometry& g, int first, LightRanges& out) {
+    for (int lane = 0; lane < LightRanges::block; lane += ScalarLanes::width)
+        scalar::light_ranges_lanes(in, g, first + lane, out, lane);
+}
+__attribute__((target("avx2"))) void light_ranges_avx2(const CertifierLights& in, const HullGeometry& g, int first,
+                                                        LightRanges& out) {
+    for (int lane = 0; lane < LightRanges::block; lane += Avx2Lanes::width)
+        avx2::light_ranges_lanes(in, g, first + lane, out, lane);
+}
+__attribute__((target("avx512f"))) void light_ranges_avx512(const CertifierLights& in, const HullGeometry& g,
+                                                            int first, LightRanges& out) {
+    avx512::light_ranges_lanes(in, g, first, out, 0);
+}
+#pragma GCC diagnostic pop
+
+}  // namespace
+
+Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
+    const std::size_t n = ctx.scene.lights.size();
+    // Whole blocks: the padding is a sun straight up, which nothing reads.
+    const std::size_t padded = (n + LightRanges::block - 1) / LightRanges::block * LightRanges::block;
+    for (auto* v : {&lights_.x, &lights_.y, &lights_.z, &lights_.sun_x, &lights_.sun_y, &lights_.spot_x,
+                    &lights_.spot_y, &lights_.k1, &lights_.k2, &lights_.position_error})
+        v->assign(padded, 0.0);
+    for (auto* v : {&lights_.sun_z, &lights_.spot_z, &lights_.k0}) v->assign(padded, 1.0);
+    lights_.sun.assign(padded, 1.0);
+    lights_.block_has_cone.assign(padded / LightRanges::block, 0);
+    for (std::size_t l = 0; l < n; ++l) {
+        const Light& light = ctx.scene.lights[l];
+        const Vec3d origin = widen(light.position), to_light = widen(light.to_light), spot = widen(light.spot_direction);
+        lights_.sun[l] = light.type == LightType::sun ? 1.0 : 0.0;
+        if (light.has_cone) lights_.block_has_cone[l / LightRanges::block] = 1;
+        lights_.x[l] = origin.x, lights_.y[l] = origin.y, lights_.z[l] = origin.z;
+        lights_.sun_x[l] = to_light.x, lights_.sun_y[l] = to_light.y, lights_.sun_z[l] = to_light.z;
+        lights_.spot_x[l] = spot.x, lights_.spot_y[l] = spot.y, lights_.spot_z[l] = spot.z;
+        lights_.k0[l] = light.k0, lights_.k1[l] = light.k1, lights_.k2[l] = light.k2;
+        lights_.position_error[l] = position_slack * max_abs_coordinate(origin);
+    }
+    light_ranges_ = ctx.isa == InstructionSet::avx512 ? light_ranges_avx512
+                    : ctx.isa == InstructionSet::avx2 ? light_ranges_avx2
+                                                      : light_ranges_baseline;
+}
+
+const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
+    const std::int64_t key = std::int64_t(t) * ctx_.channels + c;
     Slot& slot = slots_[std::size_t(key) % slot_count];
     if (slot.key != key) {
         PatchHull hull;
         const double corners[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
         for (const double* corner : corners) hull.add(corner);
         slot.key = key;
-        slot.range = bound_channel(ctx, c, t, hull);
+        slot.range = bound(c, t, hull);
     }
     return slot.range;
 }
 
-float allowed_error(const FrameContext& ctx) {
-    return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
-}
-
-ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull) {
+ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
+    const FrameContext& ctx = ctx_;
     const Triangle& tri = ctx.scene.triangles[std::size_t(t)];
     const Material& mat = ctx.material_of(t);
     const Camera& cam = ctx.scene.camera;
     const int n = hull.count;
 
-    Vec3d position[PatchHull::capacity], normal[PatchHull::capacity], view[PatchHull::capacity];
+    HullGeometry g;
+    g.n = n;
+    Vec3d normal[PatchHull::capacity], view[PatchHull::capacity];
+    Vec3d centroid;
     for (int k = 0; k < n; ++k) {
         const double* b = hull.b[k];
-        position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        const Vec3d position = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        g.px[k] = position.x, g.py[k] = position.y, g.pz[k] = position.z;
         normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
-        view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position[k];
+        view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position;
+        centroid = centroid + position * (1.0 / n);
     }
-    const bool placed = hull.valid && n > 0;
-    Vec3d centroid;
-    for (int k = 0; k < n; ++k) centroid = centroid + position[k] * (1.0 / n);
-    double spread = 0.0;
-    for (int k = 0; k < n; ++k) spread = std::max(spread, length(position[k] - centroid));
-    // The nearest any of the hull's points comes to p (the hull lies in the ball around its centroid).
-    auto nearest = [&](const Vec3d& p) { return std::max(0.0, length(p - centroid) - spread); };
+    g.placed = hull.valid && n > 0;
+    g.cx = centroid.x, g.cy = centroid.y, g.cz = centroid.z;
+    g.spread = 0.0;
+    for (int k = 0; k < n; ++k) g.spread = std::max(g.spread, length(Vec3d{g.px[k], g.py[k], g.pz[k]} - centroid));
     const double scale = std::max({max_abs_coordinate(widen(tri.corner[0])), max_abs_coordinate(widen(tri.corner[1])),
                                    max_abs_coordinate(widen(tri.corner[2]))});
-    const double position_error = position_slack * scale;
+    g.position_error = position_slack * scale;
     Cone N, V;
-    if (placed) {
+    if (g.placed) {
         N = cone_of(normal, n);
-        const double eye_error = position_error + position_slack * max_abs_coordinate(widen(cam.eye));
-        V = cone_of(view, n, cam.orthographic ? angle_slack : direction_pad(eye_error, nearest(widen(cam.eye))));
+        const Vec3d eye = widen(cam.eye);
+        const double eye_error = g.position_error + position_slack * max_abs_coordinate(eye);
+        const double eye_nearest = std::max(0.0, length(eye - centroid) - g.spread);
+        V = cone_of(view, n, cam.orthographic ? angle_slack : direction_pad(eye_error, eye_nearest));
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;
@@ -213,62 +354,41 @@ ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, co
         const double c2 = 2.0 * N.cos_r * N.cos_r - 1.0, s2 = 2.0 * N.sin_r * N.cos_r;
         M.all = !add_angles(c2, s2, V.cos_r, V.sin_r, M.cos_r, M.sin_r);
     }
+    g.N = lanes_of(N), g.M = lanes_of(M);
+
     double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
-    for (int l = first; l < last; ++l) {
-        const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
-        if (mask == 0) continue;
-        const Light& light = ctx.scene.lights[std::size_t(l)];
-        Cone L;
-        double att_lo = 1.0, att_hi = 1.0;
-        if (light.type == LightType::sun) {
-            L = Cone::exact(widen(light.to_light));
-        } else {
-            const Vec3d origin = widen(light.position);
-            Vec3d to_light[PatchHull::capacity];
-            double distance[PatchHull::capacity];
-            double d_max = 0.0;
-            for (int k = 0; k < n; ++k) {
-                to_light[k] = origin - position[k];
-                distance[k] = length(to_light[k]);
-                d_max = std::max(d_max, distance[k]);
+    LightRanges& r = ranges_;
+    for (int block = first; block < last; block += LightRanges::block) {
+        const int count = std::min(LightRanges::block, last - block);
+        light_ranges_(lights_, g, block, r);
+        for (int j = 0; j < count; ++j) {
+            const int l = block + j;
+            const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
+            if (mask == 0) continue;
+            const Light& light = ctx.scene.lights[std::size_t(l)];
+            double spot_lo = 1.0, spot_hi = 1.0;
+            if (light.has_cone) {
+                const double cutoff = light.cos_cutoff, e = light.spot_exponent;
+                spot_hi = r.spot_hi[j] >= cutoff ? power(r.spot_hi[j], e) : 0.0;
+                spot_lo = r.spot_lo[j] >= cutoff ? power(r.spot_lo[j], e) : 0.0;
             }
-            const double error = position_error + position_slack * max_abs_coordinate(origin);
-            const double d_min = placed ? std::max(0.0, nearest(origin) - error) : 0.0;
-            d_max = placed ? d_max + error : 1e300;
-            if (placed) L = cone_of(to_light, distance, n, direction_pad(error, d_min));
-            auto attenuation = [&](double d) {
-                const double denominator = double(light.k0) + double(light.k1) * d + double(light.k2) * d * d;
-                return 1.0 / std::max(denominator, 1e-30);
-            };
-            // The denominator grows with distance (its coefficients are non-negative).
-            att_lo = attenuation(d_max) * (1.0 - relative_slack), att_hi = attenuation(d_min) * (1.0 + relative_slack);
-        }
-        double spot_lo = 1.0, spot_hi = 1.0;
-        if (light.has_cone) {
-            Cone away = L;  // -L, the direction from the light to the point
-            away.axis = L.axis * -1.0;
-            const CosRange s = cos_between(away, Cone::exact(widen(light.spot_direction)));
-            const double cutoff = light.cos_cutoff, e = light.spot_exponent;
-            spot_hi = s.hi >= cutoff ? power(s.hi, e) : 0.0;
-            spot_lo = s.lo >= cutoff ? power(s.lo, e) : 0.0;
-        }
-        const CosRange nl = cos_between(N, L);
-        const double diff_lo = std::max(nl.lo, 0.0), diff_hi = std::max(nl.hi, 0.0);
-        // The specular term is gated by N.L > 0.
-        double spec_lo = 0.0, spec_hi = 0.0;
-        if ((mask & component_specular) && nl.hi > 0.0) {
-            const CosRange ml = cos_between(M, L);
-            spec_hi = power(ml.hi, mat.shininess);
-            spec_lo = nl.lo > 0.0 ? power(ml.lo, mat.shininess) : 0.0;
-        }
-        for (int k = 0; k < 3; ++k) {
-            const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;
-            const double diffuse = (mask & component_diffuse) ? double(mat.diffuse[k]) * light.diffuse[k] : 0.0;
-            const double specular = (mask & component_specular) ? double(mat.specular[k]) * light.specular[k] : 0.0;
-            sum_lo[k] += att_lo * spot_lo * (ambient + diffuse * diff_lo + specular * spec_lo);
-            sum_hi[k] += att_hi * spot_hi * (ambient + diffuse * diff_hi + specular * spec_hi);
+            const double diff_lo = std::max(r.nl_lo[j], 0.0), diff_hi = std::max(r.nl_hi[j], 0.0);
+            // The specular term is gated by N.L > 0.
+            double spec_lo = 0.0, spec_hi = 0.0;
+            if ((mask & component_specular) && r.nl_hi[j] > 0.0) {
+                spec_hi = power(r.ml_hi[j], mat.shininess);
+                spec_lo = r.nl_lo[j] > 0.0 ? power(r.ml_lo[j], mat.shininess) : 0.0;
+            }
+            const double att_lo = r.att_lo[j] * spot_lo, att_hi = r.att_hi[j] * spot_hi;
+            for (int k = 0; k < 3; ++k) {
+                const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;
+                const double diffuse = (mask & component_diffuse) ? double(mat.diffuse[k]) * light.diffuse[k] : 0.0;
+                const double specular = (mask & component_specular) ? double(mat.specular[k]) * light.specular[k] : 0.0;
+                sum_lo[k] += att_lo * (ambient + diffuse * diff_lo + specular * spec_lo);
+                sum_hi[k] += att_hi * (ambient + diffuse * diff_hi + specular * spec_hi);
+            }
         }
     }
     ChannelInterval range;

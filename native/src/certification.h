@@ -48,24 +48,69 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
 // in k has about 1/k of its range, so beyond this factor a finer bound rarely succeeds.
 constexpr double refine_factor = 3.0;
 
-// Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
-ChannelInterval bound_channel(const FrameContext& ctx, int c, std::int32_t t, const PatchHull& hull);
+// A cone in the form the passes over lights take it: all unit vectors within an angle r of the axis,
+// as cos r and sin r; `all`: every direction.
+struct ConeLanes {
+    double x, y, z, cos_r, sin_r;
+    bool all;
+};
 
-// The range of channel c over the whole of triangle t, remembered per worker (direct-mapped; a pure
-// function of (t, c) within a frame, so a miss only costs time). Every point the shading takes on t
-// lies in the hull of its corners, so this range holds for any piece of t: a cheap first
-// certificate, tried before the pieces' own bounds.
-class TriangleRanges {
+// What every light's bound shares: the hull's points in world space, the ball around them, the
+// float32 position error, and the cones of N and of M (V reflected about N).
+struct HullGeometry {
+    int n = 0;
+    double px[PatchHull::capacity], py[PatchHull::capacity], pz[PatchHull::capacity];
+    double cx = 0, cy = 0, cz = 0, spread = 0;
+    double position_error = 0;
+    bool placed = false;
+    ConeLanes N, M;
+};
+
+// The frame's lights as arrays (structure of arrays), in double, padded to whole blocks.
+struct CertifierLights {
+    std::vector<double> x, y, z;                 // position
+    std::vector<double> sun_x, sun_y, sun_z;     // sun: towards the light
+    std::vector<double> spot_x, spot_y, spot_z;  // spot axis
+    std::vector<double> k0, k1, k2;
+    std::vector<double> position_error;          // what float32 may add to a difference with the position
+    std::vector<double> sun;                     // 1: a sun
+    std::vector<std::uint8_t> block_has_cone;    // per block of LightRanges::block lights
+};
+
+// Per light of a block, over a hull: the attenuation's range, and the cosine ranges of the spot
+// angle, N.L and M.L.
+struct LightRanges {
+    static constexpr int block = 8;
+    double att_lo[block], att_hi[block], spot_lo[block], spot_hi[block];
+    double nl_lo[block], nl_hi[block], ml_lo[block], ml_hi[block];
+};
+
+// One worker's certification bounds. The light part of a bound runs eight lights at a time with the
+// frame's instruction set, in the same operations and order for every set.
+class Certifier {
 public:
-    const ChannelInterval& range(const FrameContext& ctx, int c, std::int32_t t);
+    explicit Certifier(const FrameContext& ctx);
+    // Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
+    ChannelInterval bound(int c, std::int32_t t, const PatchHull& hull);
+    // The range of channel c over the whole of triangle t, remembered (direct-mapped; a pure function
+    // of (t, c) within a frame, so a miss only costs time). Every point the shading takes on t lies
+    // in the hull of its corners, so this range holds for any piece of t: a cheap first certificate,
+    // tried before the pieces' own bounds.
+    const ChannelInterval& triangle_range(int c, std::int32_t t);
 
 private:
+    using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, LightRanges&);
     struct Slot {
         std::int64_t key = -1;
         ChannelInterval range;
     };
     static constexpr std::size_t slot_count = 1024;
-    std::vector<Slot> slots_ = std::vector<Slot>(slot_count);
+
+    const FrameContext& ctx_;
+    CertifierLights lights_;
+    LightRanges ranges_;
+    LightRangesFn light_ranges_;
+    std::vector<Slot> slots_;
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

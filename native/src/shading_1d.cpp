@@ -17,10 +17,12 @@ struct ScanlineScratch {
     std::vector<Gap> stack;
     std::vector<Run> runs;
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
-    TriangleRanges triangle_ranges;        // certify: whole-triangle ranges, from row to row
+    Certifier certifier;
+
+    explicit ScanlineScratch(const FrameContext& ctx) : certifier(ctx) {}
 };
 
-ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch) {
+ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch(ctx)) {
     const std::size_t width = std::size_t(ctx.vis.width);
     scratch_->values.resize(std::size_t(ctx.channels) * width);
     scratch_->computed.resize(std::size_t(ctx.channels) * width);
@@ -47,13 +49,13 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
             int last = first;
             while (last < q && ids[last + 1] == ids[first]) ++last;
             if (whole_triangles) {
-                range.unite(scratch_->triangle_ranges.range(ctx_, c, ids[first]));
+                range.unite(scratch_->certifier.triangle_range(c, ids[first]));
             } else {
                 const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
                 PatchHull hull;
                 hull.add_pixel_and_shaded(tri, first, row);
                 if (last != first) hull.add_pixel_and_shaded(tri, last, row);
-                range.unite(bound_channel(ctx_, c, ids[first], hull));
+                range.unite(scratch_->certifier.bound(c, ids[first], hull));
             }
             first = last + 1;
         }

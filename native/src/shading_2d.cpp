@@ -71,10 +71,12 @@ struct TileScratch {
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
     std::vector<Node> stack;
-    TriangleRanges triangle_ranges;       // certify: whole-triangle ranges, from tile to tile
+    Certifier certifier;
+
+    explicit TileScratch(const FrameContext& ctx) : certifier(ctx) {}
 };
 
-TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileScratch) {
+TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileScratch(ctx)) {
     TileScratch& ws = *scratch_;
     ws.size = ctx.settings.sample_distance;
     const std::size_t pixels = std::size_t(ws.size) * ws.size;
@@ -308,13 +310,13 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     for (int p = 0; p < count; ++p) {
         const Piece& piece = pieces[p];
         if (whole_triangles) {
-            range.unite(ws.triangle_ranges.range(ctx_, c, piece.triangle));
+            range.unite(ws.certifier.triangle_range(c, piece.triangle));
         } else {
             const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
             PatchHull hull;
             hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
             hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
-            range.unite(bound_channel(ctx_, c, piece.triangle, hull));
+            range.unite(ws.certifier.bound(c, piece.triangle, hull));
         }
         xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }

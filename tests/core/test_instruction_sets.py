@@ -32,8 +32,9 @@ def test_every_supported_instruction_set_gives_the_baseline_bytes():
 
 
 def test_sixteen_lane_lighting_gives_the_bytes_of_the_scalar_code_for_any_light_count():
-    """AVX-512 lights sixteen at a time while more than eight are left, then eight with AVX2: light
-    counts around those widths, spot cones and suns among them, through both kinds of step."""
+    """AVX-512 lights sixteen at a time while more than eight are left, then eight with AVX2 (and
+    certification bounds eight lights a block, in lanes of 8, 4 or 1): light counts around those
+    widths, spot cones and suns among them, through every kind of step."""
     if "avx512" not in core.instruction_sets():
         pytest.skip("this CPU has no AVX-512: the avx2 and baseline paths are compared above")
     scene = next(cases())[1]
@@ -51,10 +52,46 @@ def test_sixteen_lane_lighting_gives_the_bytes_of_the_scalar_code_for_any_light_
                 light["position"] = (x + 0.15 * i, y - 0.1 * i, z)
             lights.append(light)
         lit = dict(scene, lights=lights)
-        for settings in ({"mode": "phong", "local_lighting": False}, {"mode": "adaptive_1d", "span": "surface"}):
+        for settings in ({"mode": "phong", "local_lighting": False}, {"mode": "adaptive_1d", "span": "surface"},
+                         {"mode": "adaptive_1d", "span": "surface", "certify": True},
+                         {"mode": "adaptive_2d", "certify": True, "threshold_on": "per_light"}):
             baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
             for isa in ("avx2", "avx512"):
                 assert outputs(core.render(lit, {**settings, "instruction_set": isa})) == outputs(baseline), (count, isa)
+
+
+def test_certification_bounds_agree_across_instruction_sets_at_their_edges():
+    """Certification bounds eight lights a block, in lanes of 8 (AVX-512), 4 (AVX2) or 1: lights on
+    and just off the surface (no cone of directions: the lanes' "no cone" flags), suns and spots,
+    in two blocks; thresholds from tight to loose, so that many segments and cells sit at the edge
+    of passing and any lane that bounded differently would change a decision."""
+    supported = core.instruction_sets()
+    if len(supported) == 1:
+        pytest.skip("this CPU has no vector instruction set to compare")
+    scene = next(cases())[1]
+    corner = [float(v) for v in np.asarray(scene["triangles"], np.float64).reshape(-1, 3, 3)[0, 0]]
+    lights = [{"type": "point", "position": corner, "attenuation": (1.0, 0.0, 0.3)},
+              {"type": "point", "position": [v * 1.02 for v in corner]},
+              {"type": "spot", "position": [v * 1.3 for v in corner], "direction": [-v for v in corner],
+               "spot_cutoff": 25.0, "spot_exponent": 8.0},
+              {"type": "sun", "direction": (-0.2, -0.5, -1.0)}]
+    for i in range(7):
+        lights.append({"type": ("point", "spot", "sun")[i % 3], "position": (2.0 - 0.5 * i, 1.0 + 0.2 * i, 3.0),
+                       "direction": (0.1 * i - 0.3, -0.6, -1.0), "spot_cutoff": 40.0, "spot_exponent": 4.0,
+                       "diffuse": (0.2, 0.25, 0.1 * (i % 3)), "specular": (0.3, 0.2, 0.3)})
+    lit = dict(scene, lights=lights)
+    splits = 0
+    for threshold in (0.01, 0.03, 0.085, 0.2):
+        for settings in ({"mode": "adaptive_1d", "span": "surface"}, {"mode": "adaptive_1d", "span": "triangle"},
+                         {"mode": "adaptive_2d"}, {"mode": "adaptive_1d", "threshold_on": "per_light"}):
+            settings = {**settings, "certify": True, "threshold": threshold}
+            baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
+            splits += baseline["stats"]["certify_splits"]
+            for isa in supported[1:]:
+                other = core.render(lit, {**settings, "instruction_set": isa})
+                assert outputs(other) == outputs(baseline), (threshold, settings, isa)
+                assert other["stats"]["certify_splits"] == baseline["stats"]["certify_splits"]
+    assert splits > 0  # certification decided something
 
 
 def test_unknown_or_unsupported_instruction_sets_are_refused():

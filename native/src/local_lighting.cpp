@@ -17,18 +17,44 @@ bool unit(Vec3d v, Vec3d& out) {
     out = v * (1.0 / n);
     return true;
 }
-double angle(Vec3d unit_a, Vec3d unit_b) { return std::acos(std::clamp(dot(unit_a, unit_b), -1.0, 1.0)); }
 
-constexpr double half_pi = 1.5707963267948966;
 // Angular and relative safety margins that keep exact culls exact under float evaluation.
 constexpr double angle_margin = 1e-3;
 constexpr double plane_margin = 1e-4;
+
+// An angle in [0, pi] as its cosine and sine: angles are summed and compared without an arc cosine
+// or arc sine per triangle and light (the comparisons below are the angle tests they replace).
+struct Angle {
+    double c = 1.0, s = 0.0;
+
+    static Angle radians(double a) { return {std::cos(a), std::sin(a)}; }
+    static Angle from_cos(double c) {
+        c = std::clamp(c, -1.0, 1.0);
+        return {c, std::sqrt(std::max(0.0, 1.0 - c * c))};
+    }
+    static Angle from_sin(double s) {  // an angle in [0, pi/2]
+        s = std::clamp(s, 0.0, 1.0);
+        return {std::sqrt(std::max(0.0, 1.0 - s * s)), s};
+    }
+    static Angle between(const Vec3d& unit_a, const Vec3d& unit_b) { return from_cos(dot(unit_a, unit_b)); }
+    Angle twice() const { return {2.0 * c * c - 1.0, 2.0 * s * c}; }  // for angles below pi/2
+};
+
+// a + b; false where the sum reaches pi (then it bounds nothing).
+bool add(const Angle& a, const Angle& b, Angle& sum) {
+    sum = {a.c * b.c - a.s * b.s, a.s * b.c + a.c * b.s};
+    return sum.s > 0.0 || (sum.s == 0.0 && sum.c > 0.0);
+}
+// theta > a, for an angle theta in [0, pi] and a below pi.
+bool exceeds(const Angle& theta, const Angle& a) { return theta.c < a.c; }
+
+const Angle margin_angle = Angle::radians(angle_margin);
 
 // The circular cone around the normalised mean of unit directions that holds them all. Below
 // a right angle such a cone is convex, so it also holds every positive combination of them.
 struct Cone {
     Vec3d axis;
-    double half_angle = 0.0;
+    Angle half;
     bool valid = false;
 };
 Cone bounding_cone(const Vec3d* dirs, int n) {
@@ -36,11 +62,12 @@ Cone bounding_cone(const Vec3d* dirs, int n) {
     Vec3d sum;
     for (int i = 0; i < n; ++i) sum = sum + dirs[i];
     if (!unit(sum, c.axis)) return c;
-    // The widest direction is the one of least cosine: one arc cosine, not one per direction.
+    // The widest direction is the one of least cosine.
     double least = 1.0;
     for (int i = 0; i < n; ++i) least = std::min(least, dot(dirs[i], c.axis));
-    c.half_angle = std::acos(std::clamp(least, -1.0, 1.0));
-    c.valid = c.half_angle < half_pi - angle_margin;
+    c.half = Angle::from_cos(least);
+    // Narrower than a right angle less the margin: cos(pi/2 - margin) = sin(margin).
+    c.valid = c.half.c > margin_angle.s;
     return c;
 }
 
@@ -76,7 +103,7 @@ struct TriangleFrame {
     // The eye vector mirrored about the mean normal, and how far the true mirrored vector M(p) may
     // stray from it over the triangle; reflection_valid false: no useful bound.
     Vec3d mirrored_view;
-    double mirrored_spread = 0.0;
+    Angle mirrored_spread;
     bool reflection_valid = false;
 };
 
@@ -101,8 +128,9 @@ TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
     if (f.normals_valid && f.normals.valid && f.views.valid) {
         // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
         const Vec3d n = f.normals.axis, v = f.views.axis;
-        f.reflection_valid = unit(n * (2.0 * dot(n, v)) - v, f.mirrored_view);
-        f.mirrored_spread = f.views.half_angle + 2.0 * f.normals.half_angle;
+        // A spread reaching pi bounds nothing.
+        f.reflection_valid = unit(n * (2.0 * dot(n, v)) - v, f.mirrored_view) &&
+                             add(f.views.half, f.normals.half.twice(), f.mirrored_spread);
     }
     return f;
 }
@@ -132,7 +160,7 @@ struct LightSight {
     double distance = 0.0;  // from the sphere's centre
     bool clear = false;     // the light lies outside the sphere: then direction and spread hold
     Vec3d direction;        // unit, from the centre towards the light
-    double spread = 0.0;    // the sphere's angular radius seen from the light
+    Angle spread;           // the sphere's angular radius seen from the light
 };
 
 LightSight sight_of(const TriangleFrame& f, const Light& light) {
@@ -142,41 +170,65 @@ LightSight sight_of(const TriangleFrame& f, const Light& light) {
     s.clear = s.distance > f.radius;
     if (s.clear) {
         unit(c, s.direction);
-        s.spread = std::asin(f.radius / s.distance);
+        s.spread = Angle::from_sin(f.radius / s.distance);
     }
     return s;
 }
 
-// The triangle's bounding sphere lies wholly outside the spot cone (`cutoff`: its half-angle).
-bool outside_spot_cone(const LightSight& sight, const Light& light, double cutoff) {
-    if (!light.has_cone || !sight.clear) return false;
-    const double theta = angle(-sight.direction, widen(light.spot_direction));
-    return theta - sight.spread > cutoff + angle_margin;
+// The triangle's bounding sphere lies wholly outside the spot cone: the angle from the spot's axis
+// less the sphere's spread exceeds `cutoff` (the cone's half-angle plus the margin; false: none).
+bool outside_spot_cone(const LightSight& sight, const Light& light, const Angle& cutoff, bool cutoff_valid) {
+    if (!light.has_cone || !sight.clear || !cutoff_valid) return false;
+    Angle limit;
+    return add(cutoff, sight.spread, limit) && exceeds(Angle::between(-sight.direction, widen(light.spot_direction)), limit);
 }
 
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
-// the whole triangle, or a negative value when no useful bound exists.
-double min_reflection_angle(const TriangleFrame& f, const Light& light, const LightSight& sight) {
-    if (!f.reflection_valid) return -1.0;
-    if (light.type == LightType::sun) return angle(f.mirrored_view, widen(light.to_light)) - f.mirrored_spread;
-    if (!sight.clear) return -1.0;
-    return angle(f.mirrored_view, sight.direction) - f.mirrored_spread - sight.spread;
+// the whole triangle: the angle between their central directions less `spread`.
+struct ReflectionGap {
+    bool bounded = false;  // false: no useful bound (the angle may be 0)
+    Angle between;
+    Angle spread;
+
+    // The bound is at most 0: M and L may meet.
+    bool may_meet() const { return !bounded || !exceeds(between, spread); }
+    // The bound exceeds `cutoff`.
+    bool beyond(const Angle& cutoff) const {
+        Angle limit;
+        return bounded && add(spread, cutoff, limit) && exceeds(between, limit);
+    }
+};
+
+ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const LightSight& sight) {
+    ReflectionGap g;
+    if (!f.reflection_valid) return g;
+    if (light.type == LightType::sun) {
+        g.bounded = true, g.between = Angle::between(f.mirrored_view, widen(light.to_light)), g.spread = f.mirrored_spread;
+        return g;
+    }
+    if (!sight.clear) return g;
+    g.bounded = add(f.mirrored_spread, sight.spread, g.spread);
+    g.between = Angle::between(f.mirrored_view, sight.direction);
+    return g;
 }
 
-// The angle between M and L beyond which (M.L)^s * bound < tolerance. It shrinks as the bound does.
-double specular_cutoff(double shininess, double specular_bound, double tolerance) {
+// The angle between M and L beyond which (M.L)^s * bound < tolerance, plus the margin. It shrinks
+// as the bound does. False: it reaches pi.
+bool specular_cutoff(double shininess, double specular_bound, double tolerance, Angle& cutoff) {
     const double ratio = tolerance / specular_bound;
-    return ratio >= 1.0 ? 0.0 : std::acos(std::pow(ratio, 1.0 / shininess));
+    const Angle bare = ratio >= 1.0 ? Angle{} : Angle::from_cos(std::pow(ratio, 1.0 / shininess));
+    return add(bare, margin_angle, cutoff);
 }
 
 // Every M(p) and L(p) stay more than the specular cut-off angle apart, so that
-// (M.L)^s * bound < tolerance everywhere on the triangle. `unattenuated_cutoff`: the cut-off for the
-// light's unattenuated bound, which holds for any attenuation of at most 1 without the arc cosine.
-bool outside_specular_cone(double min_angle, double shininess, double specular_bound, double attenuation_bound,
-                           double unattenuated_cutoff, double tolerance) {
-    if (shininess <= 0.0 || min_angle < 0.0) return false;  // (M.L)^0 = 1 everywhere
-    if (attenuation_bound <= 1.0 && min_angle > unattenuated_cutoff + angle_margin) return true;
-    return min_angle > specular_cutoff(shininess, specular_bound, tolerance) + angle_margin;
+// (M.L)^s * bound < tolerance everywhere on the triangle. `unattenuated`: the cut-off (with the
+// margin) for the light's unattenuated bound, which holds for any attenuation of at most 1.
+bool outside_specular_cone(const ReflectionGap& gap, double shininess, double specular_bound, double attenuation_bound,
+                           const Angle& unattenuated, bool unattenuated_valid, double tolerance) {
+    if (shininess <= 0.0 || !gap.bounded) return false;  // (M.L)^0 = 1 everywhere
+    if (attenuation_bound <= 1.0 && unattenuated_valid && gap.beyond(unattenuated)) return true;
+    Angle cutoff;
+    return specular_cutoff(shininess, specular_bound, tolerance, cutoff) && gap.beyond(cutoff);
 }
 
 }  // namespace
@@ -198,10 +250,15 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     std::vector<LightBound> bounds(material_count * light_count);
     std::vector<double> radius(material_count * light_count);
     std::vector<std::uint8_t> nonzero(material_count * light_count);
-    std::vector<double> unattenuated_cutoff(material_count * light_count, 0.0);
-    std::vector<double> cone_cutoff(std::size_t(light_count), 0.0);  // a spot cone's half-angle
+    // Cut-off angles with the margin added (valid: below pi): the specular one for an unattenuated
+    // light, and a spot cone's half-angle.
+    std::vector<Angle> unattenuated_cutoff(material_count * light_count);
+    std::vector<std::uint8_t> unattenuated_valid(material_count * light_count, 0);
+    std::vector<Angle> cone_cutoff(static_cast<std::size_t>(light_count));
+    std::vector<std::uint8_t> cone_cutoff_valid(std::size_t(light_count), 0);
     for (int l = 0; l < light_count; ++l)
-        cone_cutoff[std::size_t(l)] = std::acos(std::clamp(double(scene.lights[std::size_t(l)].cos_cutoff), -1.0, 1.0));
+        cone_cutoff_valid[std::size_t(l)] = add(Angle::from_cos(double(scene.lights[std::size_t(l)].cos_cutoff)), margin_angle,
+                                                cone_cutoff[std::size_t(l)]);
     for (std::size_t m = 0; m < material_count; ++m)
         for (int l = 0; l < light_count; ++l) {
             const Material& mat = scene.materials[m];
@@ -214,7 +271,8 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             radius[m * light_count + l] =
                 light.type == LightType::sun ? INFINITY : influence_radius(light, b.whole, tolerance);
             if (mat.shininess > 0.f && b.specular > 0.0)
-                unattenuated_cutoff[m * light_count + l] = specular_cutoff(mat.shininess, b.specular, tolerance);
+                unattenuated_valid[m * light_count + l] =
+                    specular_cutoff(mat.shininess, b.specular, tolerance, unattenuated_cutoff[m * light_count + l]);
             nonzero[m * light_count + l] = std::uint8_t((max_channel(a) > 0 ? component_ambient : 0) |
                                                         (max_channel(d) > 0 ? component_diffuse : 0) |
                                                         (max_channel(s) > 0 ? component_specular : 0));
@@ -235,17 +293,17 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                 const Light& light = scene.lights[l];
                 const std::size_t ml = m * light_count + l;
                 const LightSight sight = light.type == LightType::sun ? LightSight{} : sight_of(f, light);
-                const double cutoff = cone_cutoff[std::size_t(l)];
+                const bool outside_cone =
+                    outside_spot_cone(sight, light, cone_cutoff[std::size_t(l)], cone_cutoff_valid[std::size_t(l)]);
                 if (!cull) {
                     // The highlight guard alone: may the centre of this light's highlight lie on it?
-                    if (nonzero[ml] & component_specular && !outside_spot_cone(sight, light, cutoff) &&
-                        min_reflection_angle(f, light, sight) <= 0.0)
+                    if (nonzero[ml] & component_specular && !outside_cone && reflection_gap(f, light, sight).may_meet())
                         ll.highlight_possible[t] = 1;
                     continue;
                 }
                 std::uint8_t mask = nonzero[ml];
                 if (mask != component_all) ++cc.zero_coefficient;
-                if (mask != 0 && outside_spot_cone(sight, light, cutoff)) {
+                if (mask != 0 && outside_cone) {
                     mask = 0;
                     ++cc.outside_spot_cone;
                 }
@@ -264,12 +322,12 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     if (light.type != LightType::sun)
                         attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
                     const double specular_bound = bounds[ml].specular * attenuation_bound;
-                    const double min_angle = min_reflection_angle(f, light, sight);
-                    if (outside_specular_cone(min_angle, scene.materials[m].shininess, specular_bound, attenuation_bound,
-                                              unattenuated_cutoff[ml], tolerance)) {
+                    const ReflectionGap gap = reflection_gap(f, light, sight);
+                    if (outside_specular_cone(gap, scene.materials[m].shininess, specular_bound, attenuation_bound,
+                                              unattenuated_cutoff[ml], unattenuated_valid[ml], tolerance)) {
                         mask &= std::uint8_t(~component_specular);
                         ++cc.specular_cone;
-                    } else if (settings.highlight_guard && min_angle <= 0.0) {
+                    } else if (settings.highlight_guard && gap.may_meet()) {
                         ll.highlight_possible[t] = 1;
                     }
                 }

@@ -70,6 +70,7 @@ public:
         } else {
             parallel_for(ctx_.vis.height, workers_, [&](int row, int w) { rows_[w]->shade_row(row, shaders_[w], tallies_[w], out); });
         }
+        for (SampleShader& shader : shaders_) shader.flush_counts();
         const double pass_ms = ms_since(start);
 
         RenderStats st;

@@ -3,18 +3,41 @@
 namespace adaptive {
 
 void SampleShader::count(int c, std::int32_t t, SampleSite site) {
-    const int first = ctx_.per_light ? c : 0;
-    const int last = ctx_.per_light ? c + 1 : ctx_.local.light_count;
-    for (int l = first; l < last; ++l) {
-        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), l);
-        if (mask == 0) continue;
+    if (ctx_.per_light) {
+        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), c);
+        if (mask == 0) return;
         ++tally_.light_evaluations;
-        ++tally_.per_light[l];
+        ++tally_.per_light[c];
         if (mask & component_diffuse) ++tally_.diffuse;
         if (mask & component_specular) ++tally_.specular;
         if (site == SampleSite::outside) ++tally_.outside;
         if (site == SampleSite::covered_elsewhere) ++tally_.border;
+        return;
     }
+    if (t != counted_triangle_) {
+        flush_counts();
+        counted_triangle_ = t;
+    }
+    ++counted_[int(site)];
+}
+
+void SampleShader::flush_counts() {
+    if (counted_triangle_ < 0) return;
+    const std::int64_t outside = counted_[int(SampleSite::outside)];
+    const std::int64_t border = counted_[int(SampleSite::covered_elsewhere)];
+    const std::int64_t n = counted_[int(SampleSite::own_pixel)] + border + outside;
+    for (int l = 0; l < ctx_.local.light_count; ++l) {
+        const std::uint8_t mask = ctx_.local.mask(std::size_t(counted_triangle_), l);
+        if (mask == 0) continue;
+        tally_.light_evaluations += n;
+        tally_.per_light[l] += n;
+        if (mask & component_diffuse) tally_.diffuse += n;
+        if (mask & component_specular) tally_.specular += n;
+        tally_.outside += outside;
+        tally_.border += border;
+    }
+    counted_triangle_ = -1;
+    counted_[0] = counted_[1] = counted_[2] = 0;
 }
 
 int SampleShader::work(int c, std::int32_t t) const {
@@ -47,10 +70,13 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
     // the same bits on every path.
     Vec3 sum = mat.base;
     const int lights = ctx_.local.light_count;
-    masks_.resize(std::size_t(lights)), contributions_.resize(std::size_t(lights));
-    bool any = false;
-    for (int l = 0; l < lights; ++l) any |= (masks_[std::size_t(l)] = ctx_.local.mask(std::size_t(t), l)) != 0;
-    if (!any) return saturate(sum);
+    if (t != masks_triangle_) {
+        masks_.resize(std::size_t(lights)), contributions_.resize(std::size_t(lights));
+        any_lit_ = false;
+        for (int l = 0; l < lights; ++l) any_lit_ |= (masks_[std::size_t(l)] = ctx_.local.mask(std::size_t(t), l)) != 0;
+        masks_triangle_ = t;
+    }
+    if (!any_lit_) return saturate(sum);
     light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks_.data(),
                         contributions_.data());
     for (int l = 0; l < lights; ++l)

@@ -132,6 +132,9 @@ public:
         for (int c = 0; c < ctx_.channels; ++c) out[std::size_t(c) * stride] = channel(c, t, column, row, site);
     }
 
+    // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
+    void flush_counts();
+
 private:
     void count(int c, std::int32_t t, SampleSite site);
     Vec3 light(int c, std::int32_t t, int column, int row);
@@ -139,7 +142,14 @@ private:
 
     const FrameContext& ctx_;
     WorkerTally& tally_;
-    // Per light: the components lit and the contributions, for the vector path.
+    // The samples of one triangle not yet in the tally, by site: its lights' masks are added once
+    // per run of samples on it, not once per sample (a tenth of a Phong frame).
+    std::int32_t counted_triangle_ = -1;
+    std::int64_t counted_[3] = {0, 0, 0};
+    // Per light: the components lit (of triangle masks_triangle_) and the contributions, for the
+    // vector path.
+    std::int32_t masks_triangle_ = -1;
+    bool any_lit_ = false;
     std::vector<std::uint8_t> masks_;
     std::vector<Vec3> contributions_;
     // The last surface point, reused while the channels of one sample are lit one after another.

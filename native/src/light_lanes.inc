@@ -40,68 +40,95 @@ LANES_TARGET inline V::F power_of_lanes(V::F x, V::F y) {
     return V::select(V::eq(y, V::zero()), one, result);
 }
 
-// light_contribution for lights [first, first + V::width).
-LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& mat, const LightLanes& L,
-                                                   int first, const std::uint8_t* components, Vec3* out) {
-    constexpr int width = V::width;
-#define load(v) V::load((v).data() + first)
+// light_contribution on V::width lanes, each with its own point, material, light and components.
+struct LaneInputs {
+    V::F px, py, pz, nx, ny, nz, rx, ry, rz;  // the point: position, normal, reflected eye vector
+    V::F ka[3], kd[3], ks[3], shininess;      // the material
+    V::F lx, ly, lz, tx, ty, tz, sx, sy, sz;  // the light: position, to_light (sun), spot direction
+    V::F la[3], ld[3], ls[3], k0, k1, k2, cos_cutoff, spot_exponent;
+    V::M sun, cone, use_ambient, use_diffuse, use_specular;
+};
+
+// One colour channel k: the sum in the scalar order (ambient, diffuse, specular), times the factor.
+LANES_TARGET inline V::F light_channel(const LaneInputs& in, int k, V::F zero, V::F n_dot_l, V::F highlight, V::F factor,
+                                       V::M diffuse_on, V::M specular_on, V::M nothing) {
+    const V::F ambient = V::keep(V::mul(in.ka[k], in.la[k]), in.use_ambient);
+    const V::F diffuse = V::keep(V::mul(in.kd[k], V::mul(in.ld[k], n_dot_l)), diffuse_on);
+    const V::F specular = V::keep(V::mul(in.ks[k], V::mul(in.ls[k], highlight)), specular_on);
+    return V::drop(V::mul(V::add(V::add(V::add(zero, ambient), diffuse), specular), factor), nothing);
+}
+
+LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float* g, float* b) {
     const V::F zero = V::zero();
     const V::F one = V::set(1.f);
-    const V::M sun = V::mask_of(L.is_sun.data() + first), cone = V::mask_of(L.has_cone.data() + first);
-    // Components per lane: ambient, diffuse and specular bits as lane masks.
-    alignas(64) std::int32_t amb[width], dif[width], spe[width];
-    for (int k = 0; k < width; ++k) {
-        const std::uint8_t c = first + k < L.count ? components[first + k] : 0;
-        amb[k] = (c & component_ambient) ? -1 : 0, dif[k] = (c & component_diffuse) ? -1 : 0;
-        spe[k] = (c & component_specular) ? -1 : 0;
-    }
-    const V::M use_ambient = V::mask_of(amb), use_diffuse = V::mask_of(dif), use_specular = V::mask_of(spe);
-
-    const V::F dx = V::sub(load(L.px), V::set(p.position.x));
-    const V::F dy = V::sub(load(L.py), V::set(p.position.y));
-    const V::F dz = V::sub(load(L.pz), V::set(p.position.z));
+    const V::F dx = V::sub(in.lx, in.px), dy = V::sub(in.ly, in.py), dz = V::sub(in.lz, in.pz);
     const V::F distance = V::sqrt(V::add(V::add(V::mul(dx, dx), V::mul(dy, dy)), V::mul(dz, dz)));
     const V::M positive = V::gt(distance, zero);
     const V::F inverse = V::div(one, distance);
-    V::F lx = V::select(positive, V::mul(dx, inverse), V::set(p.normal.x));
-    V::F ly = V::select(positive, V::mul(dy, inverse), V::set(p.normal.y));
-    V::F lz = V::select(positive, V::mul(dz, inverse), V::set(p.normal.z));
-    lx = V::select(sun, load(L.tx), lx), ly = V::select(sun, load(L.ty), ly), lz = V::select(sun, load(L.tz), lz);
-    const V::F denominator = V::add(V::add(load(L.k0), V::mul(load(L.k1), distance)),
-                                    V::mul(V::mul(load(L.k2), distance), distance));
+    V::F lx = V::select(positive, V::mul(dx, inverse), in.nx);
+    V::F ly = V::select(positive, V::mul(dy, inverse), in.ny);
+    V::F lz = V::select(positive, V::mul(dz, inverse), in.nz);
+    lx = V::select(in.sun, in.tx, lx), ly = V::select(in.sun, in.ty, ly), lz = V::select(in.sun, in.tz, lz);
+    const V::F denominator = V::add(V::add(in.k0, V::mul(in.k1, distance)), V::mul(V::mul(in.k2, distance), distance));
     const V::F tiny = V::set(1e-30f);  // std::max(denominator, tiny), NaN kept as it does
     const V::F clamped = V::select(V::lt(denominator, tiny), tiny, denominator);
-    const V::F attenuation = V::select(sun, one, V::div(one, clamped));
+    const V::F attenuation = V::select(in.sun, one, V::div(one, clamped));
 
-    const V::F cos_angle = V::negate(V::add(V::add(V::mul(lx, load(L.sx)), V::mul(ly, load(L.sy))), V::mul(lz, load(L.sz))));
-    const V::M outside = V::both(cone, V::lt(cos_angle, load(L.cos_cutoff)));
+    const V::F cos_angle = V::negate(V::add(V::add(V::mul(lx, in.sx), V::mul(ly, in.sy)), V::mul(lz, in.sz)));
+    const V::M outside = V::both(in.cone, V::lt(cos_angle, in.cos_cutoff));
     const V::F facing = V::select(V::lt(cos_angle, zero), zero, cos_angle);
-    const V::F spot = V::select(cone, power_of_lanes(facing, load(L.spot_exponent)), one);
+    const V::F spot = V::select(in.cone, power_of_lanes(facing, in.spot_exponent), one);
     const V::F factor = V::mul(attenuation, spot);
     const V::M nothing = V::either(outside, V::eq(factor, zero));
 
-    const V::F n_dot_l = V::add(V::add(V::mul(V::set(p.normal.x), lx), V::mul(V::set(p.normal.y), ly)),
-                                V::mul(V::set(p.normal.z), lz));
+    const V::F n_dot_l = V::add(V::add(V::mul(in.nx, lx), V::mul(in.ny, ly)), V::mul(in.nz, lz));
     const V::M lit = V::gt(n_dot_l, zero);
-    const V::F m_dot_raw = V::add(V::add(V::mul(V::set(p.reflected.x), lx), V::mul(V::set(p.reflected.y), ly)),
-                                  V::mul(V::set(p.reflected.z), lz));
+    const V::F m_dot_raw = V::add(V::add(V::mul(in.rx, lx), V::mul(in.ry, ly)), V::mul(in.rz, lz));
     const V::F m_dot_l = V::select(V::lt(m_dot_raw, zero), zero, m_dot_raw);
-    const V::M diffuse_on = V::both(lit, use_diffuse), specular_on = V::both(lit, use_specular);
-    const V::F highlight = power_of_lanes(m_dot_l, V::set(mat.shininess));
+    const V::M diffuse_on = V::both(lit, in.use_diffuse), specular_on = V::both(lit, in.use_specular);
+    const V::F highlight = power_of_lanes(m_dot_l, in.shininess);
 
-    // One colour channel: the sum in the scalar order (ambient, diffuse, specular), times the factor.
-#define channel(ka, kd, ks, la, ld, ls)                                                                 \
-    V::drop(V::mul(V::add(V::add(V::add(zero, V::keep(V::mul(V::set(ka), load(la)), use_ambient)),         \
-                                 V::keep(V::mul(V::set(kd), V::mul(load(ld), n_dot_l)), diffuse_on)),       \
-                          V::keep(V::mul(V::set(ks), V::mul(load(ls), highlight)), specular_on)),           \
-                   factor),                                                                              \
-            nothing)
+    V::store(r, light_channel(in, 0, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
+    V::store(g, light_channel(in, 1, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
+    V::store(b, light_channel(in, 2, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
+}
+
+// Lane masks of the components bits `bit` of lights [first, first + count) (lanes past count: off).
+inline void component_lanes(const std::uint8_t* components, int first, int count, int lanes, std::uint8_t bit,
+                            std::int32_t* out) {
+    for (int k = 0; k < lanes; ++k) out[k] = first + k < count && (components[first + k] & bit) ? -1 : 0;
+}
+
+// The light arrays behind each light lane of LaneInputs, and the point and material values behind
+// each point lane: `X(lane, source)` for each.
+#define LIGHT_LANES(X)                                                                                   \
+    X(lx, px) X(ly, py) X(lz, pz) X(tx, tx) X(ty, ty) X(tz, tz) X(sx, sx) X(sy, sy) X(sz, sz) X(la[0], ar) \
+    X(la[1], ag) X(la[2], ab) X(ld[0], dr) X(ld[1], dg) X(ld[2], db) X(ls[0], sr) X(ls[1], sg) X(ls[2], sb)    \
+    X(k0, k0) X(k1, k1) X(k2, k2) X(cos_cutoff, cos_cutoff) X(spot_exponent, spot_exponent)
+#define POINT_LANES(X)                                                                                           \
+    X(px, p.position.x) X(py, p.position.y) X(pz, p.position.z) X(nx, p.normal.x) X(ny, p.normal.y)             \
+    X(nz, p.normal.z) X(rx, p.reflected.x) X(ry, p.reflected.y) X(rz, p.reflected.z) X(ka[0], m.ambient.x)      \
+    X(ka[1], m.ambient.y) X(ka[2], m.ambient.z) X(kd[0], m.diffuse.x) X(kd[1], m.diffuse.y) X(kd[2], m.diffuse.z) \
+    X(ks[0], m.specular.x) X(ks[1], m.specular.y) X(ks[2], m.specular.z) X(shininess, m.shininess)
+
+// light_contribution for lights [first, first + V::width) at one point.
+LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
+                                                   int first, const std::uint8_t* components, Vec3* out) {
+    constexpr int width = V::width;
+    LaneInputs in;
+#define X(lane, array) in.lane = V::load(L.array.data() + first);
+    LIGHT_LANES(X)
+#undef X
+#define X(lane, value) in.lane = V::set(value);
+    POINT_LANES(X)
+#undef X
+    in.sun = V::mask_of(L.is_sun.data() + first), in.cone = V::mask_of(L.has_cone.data() + first);
+    alignas(64) std::int32_t bits[width];
+    component_lanes(components, first, L.count, width, component_ambient, bits), in.use_ambient = V::mask_of(bits);
+    component_lanes(components, first, L.count, width, component_diffuse, bits), in.use_diffuse = V::mask_of(bits);
+    component_lanes(components, first, L.count, width, component_specular, bits), in.use_specular = V::mask_of(bits);
     alignas(64) float r[width], g[width], b[width];
-    V::store(r, channel(mat.ambient.x, mat.diffuse.x, mat.specular.x, L.ar, L.dr, L.sr));
-    V::store(g, channel(mat.ambient.y, mat.diffuse.y, mat.specular.y, L.ag, L.dg, L.sg));
-    V::store(b, channel(mat.ambient.z, mat.diffuse.z, mat.specular.z, L.ab, L.db, L.sb));
-#undef channel
-#undef load
+    contributions_of(in, r, g, b);
     for (int k = 0; k < width && first + k < L.count; ++k)
         out[first + k] = components[first + k] ? Vec3{r[k], g[k], b[k]} : Vec3{};
 }

@@ -188,8 +188,61 @@ struct V {
     LANES_TARGET static I shift_left_23(I a) { return _mm512_slli_epi32(a, 23); }
     LANES_TARGET static F to_float(I a) { return _mm512_cvtepi32_ps(a); }
     LANES_TARGET static I truncate(F a) { return _mm512_cvttps_epi32(a); }
+    // Two points' lanes: 8 floats (or lane masks) in both halves, and one value a half.
+    LANES_TARGET static F twice(const float* p) {
+        return _mm512_castpd_ps(_mm512_broadcast_f64x4(_mm256_castps_pd(_mm256_loadu_ps(p))));
+    }
+    LANES_TARGET static M mask_twice(const std::int32_t* p) {
+        const __m512i v = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+        return _mm512_cmpneq_epi32_mask(v, _mm512_setzero_si512());
+    }
+    LANES_TARGET static F halves(float low, float high) {
+        return _mm512_mask_blend_ps(M(0xFF00), _mm512_set1_ps(low), _mm512_set1_ps(high));
+    }
 };
 #include "light_lanes.inc"
+
+// Lights [0, 8) at two points at once: lanes 0-7 for point a, 8-15 for point b (at most 8 lights).
+LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
+                                                  const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
+                                                  const LightLanes& L, Vec3* out_a, Vec3* out_b) {
+    constexpr int half = V::width / 2;
+    LaneInputs in;
+#define X(lane, array) in.lane = V::twice(L.array.data());
+    LIGHT_LANES(X)
+#undef X
+#define X(lane, value)                                       \
+    {                                                        \
+        float low, high;                                     \
+        {                                                    \
+            [[maybe_unused]] const SurfacePoint& p = pa;     \
+            [[maybe_unused]] const Material& m = ma;         \
+            low = value;                                     \
+        }                                                    \
+        {                                                    \
+            [[maybe_unused]] const SurfacePoint& p = pb;     \
+            [[maybe_unused]] const Material& m = mb;         \
+            high = value;                                    \
+        }                                                    \
+        in.lane = V::halves(low, high);                      \
+    }
+    POINT_LANES(X)
+#undef X
+    in.sun = V::mask_twice(L.is_sun.data()), in.cone = V::mask_twice(L.has_cone.data());
+    alignas(64) std::int32_t bits[V::width];
+    const std::uint8_t kinds[3] = {component_ambient, component_diffuse, component_specular};
+    V::M* uses[3] = {&in.use_ambient, &in.use_diffuse, &in.use_specular};
+    for (int k = 0; k < 3; ++k) {
+        component_lanes(ca, 0, L.count, half, kinds[k], bits), component_lanes(cb, 0, L.count, half, kinds[k], bits + half);
+        *uses[k] = V::mask_of(bits);
+    }
+    alignas(64) float r[V::width], g[V::width], b[V::width];
+    contributions_of(in, r, g, b);
+    for (int k = 0; k < L.count; ++k) {
+        out_a[k] = ca[k] ? Vec3{r[k], g[k], b[k]} : Vec3{};
+        out_b[k] = cb[k] ? Vec3{r[half + k], g[half + k], b[half + k]} : Vec3{};
+    }
+}
 }  // namespace avx512
 #undef LANES_TARGET
 
@@ -210,6 +263,19 @@ void light_contributions(InstructionSet isa, const SurfacePoint& point, const Ma
     }
     for (std::size_t l = 0; l < lights.size(); ++l)
         out[l] = components[l] ? light_contribution(point, material, lights[l], components[l]) : Vec3{};
+}
+
+void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,
+                              const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
+                              const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,
+                              Vec3* out_a, Vec3* out_b) {
+    if (isa == InstructionSet::avx512 && lanes.count <= avx512::V::width / 2) {
+        avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b, lanes,
+                                         out_a, out_b);
+        return;
+    }
+    light_contributions(isa, point_a, material_a, lights, lanes, components_a, out_a);
+    light_contributions(isa, point_b, material_b, lights, lanes, components_b, out_b);
 }
 
 }  // namespace adaptive

@@ -132,6 +132,11 @@ public:
         for (int c = 0; c < ctx_.channels; ++c) out[std::size_t(c) * stride] = channel(c, t, column, row, site);
     }
 
+    // Channel 0 of two samples (triangle ta at column xa, tb at xb, both in `row`), as two channel()
+    // calls give them; without per-light channels or a sample cache, both are lit in one set of
+    // vector lanes where the instruction set and the light count allow it.
+    void channel_pair(std::int32_t ta, int xa, std::int32_t tb, int xb, int row, Vec3& va, Vec3& vb);
+
     // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
     void flush_counts();
 
@@ -151,7 +156,7 @@ private:
     std::int32_t masks_triangle_ = -1;
     bool any_lit_ = false;
     std::vector<std::uint8_t> masks_;
-    std::vector<Vec3> contributions_;
+    std::vector<Vec3> contributions_, contributions_b_;
     // The last surface point, reused while the channels of one sample are lit one after another.
     std::int32_t point_triangle_ = -1;
     int point_column_ = 0, point_row_ = 0;

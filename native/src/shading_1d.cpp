@@ -109,16 +109,23 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
-            for (int x = run.first; x <= run.last; ++x) {
-                values[x] = shader.channel(0, ids[x], x, row);
-                computed[x] = 1;
-                class_row[x] = class_regular;
-            }
+            int x = run.first;
+            for (; x < run.last; x += 2) shader.channel_pair(ids[x], x, ids[x + 1], x + 1, row, values[x], values[x + 1]);
+            if (x == run.last) values[x] = shader.channel(0, ids[x], x, row);
+            std::fill(computed + run.first, computed + run.last + 1, std::uint8_t(1));
+            std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
             continue;
         }
         base_samples(run, step, is_regular, ws.positions, class_row);
-        for (int x : ws.positions) {
-            shader.all_channels(ids[x], x, row, values + x, std::size_t(width));
+        // Edge and regular samples two at a time where there is one channel (the lanes hold both).
+        const std::size_t paired = channels == 1 ? ws.positions.size() / 2 * 2 : 0;
+        for (std::size_t i = 0; i < paired; i += 2) {
+            const int xa = ws.positions[i], xb = ws.positions[i + 1];
+            shader.channel_pair(ids[xa], xa, ids[xb], xb, row, values[xa], values[xb]);
+        }
+        for (std::size_t i = 0; i < ws.positions.size(); ++i) {
+            const int x = ws.positions[i];
+            if (i >= paired) shader.all_channels(ids[x], x, row, values + x, std::size_t(width));
             for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
             if (pipe) {
                 // An edge or regular sample is lit for every light at once.

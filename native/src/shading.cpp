@@ -84,7 +84,7 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
     return saturate(sum);
 }
 
-void SampleShader::channel_pair(std::int32_t ta, int xa, std::int32_t tb, int xb, int row, Vec3& va, Vec3& vb) {
+void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb, int xb, int yb, Vec3& va, Vec3& vb) {
     const int lights = ctx_.local.light_count;
     const std::uint8_t* masks_a = ctx_.local.masks.data() + std::size_t(ta) * lights;
     const std::uint8_t* masks_b = ctx_.local.masks.data() + std::size_t(tb) * lights;
@@ -95,14 +95,14 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, std::int32_t tb, int xb
     };
     if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa != InstructionSet::avx512 || !any_lit(masks_a) ||
         !any_lit(masks_b)) {
-        va = channel(0, ta, xa, row), vb = channel(0, tb, xb, row);
+        va = channel(0, ta, xa, ya), vb = channel(0, tb, xb, yb);
         return;
     }
     count(0, ta, SampleSite::own_pixel), count(0, tb, SampleSite::own_pixel);
     const Material& mat_a = ctx_.material_of(ta);
     const Material& mat_b = ctx_.material_of(tb);
-    const SurfacePoint pa = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(ta)], xa, row);
-    const SurfacePoint pb = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(tb)], xb, row);
+    const SurfacePoint pa = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(ta)], xa, ya);
+    const SurfacePoint pb = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(tb)], xb, yb);
     contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
     light_contributions_pair(ctx_.isa, pa, mat_a, masks_a, pb, mat_b, masks_b, ctx_.scene.lights, *ctx_.lanes,
                              contributions_.data(), contributions_b_.data());

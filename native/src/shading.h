@@ -132,10 +132,10 @@ public:
         for (int c = 0; c < ctx_.channels; ++c) out[std::size_t(c) * stride] = channel(c, t, column, row, site);
     }
 
-    // Channel 0 of two samples (triangle ta at column xa, tb at xb, both in `row`), as two channel()
-    // calls give them; without per-light channels or a sample cache, both are lit in one set of
-    // vector lanes where the instruction set and the light count allow it.
-    void channel_pair(std::int32_t ta, int xa, std::int32_t tb, int xb, int row, Vec3& va, Vec3& vb);
+    // Channel 0 of two samples (triangle ta at pixel (xa, ya), tb at (xb, yb)), as two channel() calls
+    // give them; without per-light channels or a sample cache, both are lit in one set of vector
+    // lanes where the instruction set and the light count allow it.
+    void channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb, int xb, int yb, Vec3& va, Vec3& vb);
 
     // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
     void flush_counts();

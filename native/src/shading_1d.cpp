@@ -110,7 +110,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         tally.covered += run.last - run.first + 1;
         if (phong) {
             int x = run.first;
-            for (; x < run.last; x += 2) shader.channel_pair(ids[x], x, ids[x + 1], x + 1, row, values[x], values[x + 1]);
+            for (; x < run.last; x += 2) shader.channel_pair(ids[x], x, row, ids[x + 1], x + 1, row, values[x], values[x + 1]);
             if (x == run.last) values[x] = shader.channel(0, ids[x], x, row);
             std::fill(computed + run.first, computed + run.last + 1, std::uint8_t(1));
             std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
@@ -121,7 +121,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         const std::size_t paired = channels == 1 ? ws.positions.size() / 2 * 2 : 0;
         for (std::size_t i = 0; i < paired; i += 2) {
             const int xa = ws.positions[i], xb = ws.positions[i + 1];
-            shader.channel_pair(ids[xa], xa, ids[xb], xb, row, values[xa], values[xb]);
+            shader.channel_pair(ids[xa], xa, row, ids[xb], xb, row, values[xa], values[xb]);
         }
         for (std::size_t i = 0; i < ws.positions.size(); ++i) {
             const int x = ws.positions[i];

@@ -211,22 +211,41 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
         const std::uint32_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
         low = std::min(a, b), high = std::max(a, b);
     };
+    // In parts of consecutive edges, one a thread: each part counts its edges per bucket, and fills
+    // its share of each bucket after the earlier parts' share, so the buckets hold their edges in
+    // edge order whatever the thread count.
+    const std::size_t edges = 3 * n;
+    const int parts = std::max(1, std::min(threads, int(edges / 65536) + 1));
+    const auto part_begin = [&](int part) { return edges * std::size_t(part) / std::size_t(parts); };
+    std::vector<std::vector<std::uint32_t>> cursor(std::size_t(parts), std::vector<std::uint32_t>(vertex_count, 0));
+    parallel_for(parts, parts, [&](int part, int) {
+        std::uint32_t* count = cursor[std::size_t(part)].data();
+        for (std::size_t edge = part_begin(part); edge < part_begin(part + 1); ++edge) {
+            std::uint32_t low, high;
+            ends_of(edge, low, high);
+            ++count[low];
+        }
+    });
     std::vector<std::uint32_t> start(std::size_t(vertex_count) + 1, 0);
-    for (std::size_t edge = 0; edge < 3 * n; ++edge) {
-        std::uint32_t low, high;
-        ends_of(edge, low, high);
-        ++start[std::size_t(low) + 1];
+    std::uint32_t running = 0;
+    for (std::size_t v = 0; v < vertex_count; ++v) {
+        start[v] = running;
+        for (int part = 0; part < parts; ++part) {
+            const std::uint32_t count = cursor[std::size_t(part)][v];
+            cursor[std::size_t(part)][v] = running;
+            running += count;
+        }
     }
-    for (std::size_t v = 0; v < vertex_count; ++v) start[v + 1] += start[v];
-    std::vector<EdgeEnd> ends(3 * n);
-    {
-        std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
-        for (std::size_t edge = 0; edge < 3 * n; ++edge) {
+    start[vertex_count] = running;
+    std::vector<EdgeEnd> ends(edges);
+    parallel_for(parts, parts, [&](int part, int) {
+        std::uint32_t* fill = cursor[std::size_t(part)].data();
+        for (std::size_t edge = part_begin(part); edge < part_begin(part + 1); ++edge) {
             std::uint32_t low, high;
             ends_of(edge, low, high);
             ends[fill[low]++] = {high, std::int32_t((edge / 3) << 2 | (edge % 3))};
         }
-    }
+    });
     // An edge two triangles share, and no third: exactly two entries with its ends. Entry a of
     // entries [lo, hi), all of one bucket and the same larger vertex or searched for it.
     const auto settle = [&](const EdgeEnd* entries, std::size_t lo, std::size_t hi, std::size_t a, std::size_t v) {
@@ -240,25 +259,30 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
                 same == 1 && !degenerate ? entries[other].code : SurfaceTopology::shared_by_many;
     };
     // A bucket is a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is
-    // sorted, and then each run of one larger vertex is searched.
-    std::vector<EdgeEnd> sorted;
-    for (std::size_t v = 0; v < vertex_count; ++v) {
-        const EdgeEnd* bucket = ends.data() + start[v];
-        const std::size_t count = start[v + 1] - start[v];
-        if (count <= 32) {
-            for (std::size_t a = 0; a < count; ++a) settle(bucket, 0, count, a, v);
-            continue;
+    // sorted, and then each run of one larger vertex is searched. Each edge lies in one bucket, so
+    // buckets settle on any thread.
+    std::vector<std::vector<EdgeEnd>> sorted(std::size_t(std::max(1, threads)));
+    parallel_for_chunks(vertex_count, threads, [&](int, std::size_t begin, std::size_t end, int worker) {
+        std::vector<EdgeEnd>& scratch = sorted[std::size_t(worker)];
+        for (std::size_t v = begin; v < end; ++v) {
+            const EdgeEnd* bucket = ends.data() + start[v];
+            const std::size_t count = start[v + 1] - start[v];
+            if (count <= 32) {
+                for (std::size_t a = 0; a < count; ++a) settle(bucket, 0, count, a, v);
+                continue;
+            }
+            scratch.assign(bucket, bucket + count);
+            std::sort(scratch.begin(), scratch.end(), [](const EdgeEnd& x, const EdgeEnd& y) {
+                return x.other < y.other || (x.other == y.other && x.code < y.code);
+            });
+            for (std::size_t i = 0; i < count;) {
+                std::size_t j = i + 1;
+                while (j < count && scratch[j].other == scratch[i].other) ++j;
+                for (std::size_t a = i; a < j; ++a) settle(scratch.data(), i, j, a, v);
+                i = j;
+            }
         }
-        sorted.assign(bucket, bucket + count);
-        std::sort(sorted.begin(), sorted.end(),
-                  [](const EdgeEnd& x, const EdgeEnd& y) { return x.other < y.other || (x.other == y.other && x.code < y.code); });
-        for (std::size_t i = 0; i < count;) {
-            std::size_t j = i + 1;
-            while (j < count && sorted[j].other == sorted[i].other) ++j;
-            for (std::size_t a = i; a < j; ++a) settle(sorted.data(), i, j, a, v);
-            i = j;
-        }
-    }
+    });
     return topology;
 }
 

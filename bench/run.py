@@ -287,8 +287,9 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 828cdd7: static geometry cached whole, AVX-512 lighting, parallel setup and clipping, "
-                "leaner 2D tiles, no false sharing in the local light analysis")
+LATEST_ROUND = ("from commit 0a6ed24: certification without arc cosines, its light part in vector lanes, whole-triangle "
+                "ranges first; two samples per set of AVX-512 lanes; local light analysis without arc cosines; "
+                "parallel surface topology")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -360,10 +360,10 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
     LightRanges& r = ranges_;
-    for (int block = first; block < last; block += LightRanges::block) {
-        const int count = std::min(LightRanges::block, last - block);
+    // Whole blocks from the one holding `first` (the light arrays are padded to whole blocks).
+    for (int block = first / LightRanges::block * LightRanges::block; block < last; block += LightRanges::block) {
         light_ranges_(lights_, g, block, r);
-        for (int j = 0; j < count; ++j) {
+        for (int j = std::max(0, first - block); j < std::min(LightRanges::block, last - block); ++j) {
             const int l = block + j;
             const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
             if (mask == 0) continue;

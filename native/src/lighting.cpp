@@ -143,6 +143,9 @@ struct V {
 }  // namespace avx2
 #undef LANES_TARGET
 
+// AVX-512 intrinsics fill unused operands with deliberately undefined registers (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #define LANES_TARGET __attribute__((target("avx512f")))
 namespace avx512 {
 struct V {
@@ -244,6 +247,7 @@ LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const 
     }
 }
 }  // namespace avx512
+#pragma GCC diagnostic pop
 #undef LANES_TARGET
 
 }  // namespace

@@ -30,29 +30,20 @@ constexpr double cosine_slack = 2e-6;
 constexpr double position_slack = 4e-6;
 constexpr double relative_slack = 4e-6;
 
-// All unit vectors within an angle r of `axis`, kept as cos r and sin r so that widening a cone
-// and comparing two take no arc cosine or cosine (angle-sum identities instead); `all`: every
-// direction.
+// All unit vectors within `radius` of `axis` (radius as cosine and sine, so that widening a cone
+// and comparing two take angle-sum identities, not arc cosines); `all`: every direction.
 struct Cone {
     Vec3d axis{0, 0, 1};
-    double cos_r = -1.0, sin_r = 0.0;
+    Angle radius{-1.0, 0.0};
     bool all = true;
-
-    static Cone exact(const Vec3d& axis) { return {axis, 1.0, 0.0, false}; }
 };
-
-// cos and sin of the sum of two angles given by theirs; false when the sum reaches pi.
-bool add_angles(double ca, double sa, double cb, double sb, double& c, double& s) {
-    c = ca * cb - sa * sb, s = sa * cb + ca * sb;
-    return s > 0.0 || (s == 0.0 && c > 0.0);
-}
 
 // Widening a cone by `pad` radians: by the angle whose sine is pad_sin >= sin(pad). sin's Taylor
 // sum to pad^5 lies above sin by more than rounding from 0.01 on; below, pad itself does (within
 // pad^3 / 6 of the angle). No sin or cos, and the same operations in the vector passes.
-inline __attribute__((always_inline)) void pad_angle(double pad, double& pad_cos, double& pad_sin) {
-    pad_sin = pad < 0.01 ? pad : pad - pad * pad * pad / 6.0 + pad * pad * pad * pad * pad / 120.0;
-    pad_cos = std::sqrt(std::max(0.0, 1.0 - pad_sin * pad_sin));
+Angle pad_angle(double pad) {
+    const double pad_sin = pad < 0.01 ? pad : pad - pad * pad * pad / 6.0 + pad * pad * pad * pad * pad / 120.0;
+    return {std::sqrt(std::max(0.0, 1.0 - pad_sin * pad_sin)), pad_sin};
 }
 
 // The smallest cone around the mean direction holding every vectors[k], widened by `pad`. Below 90
@@ -75,11 +66,8 @@ Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     double least = 1.0;
     for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, unit[k]));
     if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
-    const double c = std::min(least, 1.0), s = std::sqrt(std::max(0.0, 1.0 - c * c));
-    double pad_cos, pad_sin;
-    pad_angle(pad, pad_cos, pad_sin);
     cone.axis = axis;
-    cone.all = !add_angles(c, s, pad_cos, pad_sin, cone.cos_r, cone.sin_r);
+    cone.all = !add_angles(Angle::from_cos(least), pad_angle(pad), cone.radius);
     return cone;
 }
 
@@ -156,7 +144,9 @@ float allowed_error(const FrameContext& ctx) {
 
 namespace {
 
-ConeLanes lanes_of(const Cone& cone) { return {cone.axis.x, cone.axis.y, cone.axis.z, cone.cos_r, cone.sin_r, cone.all}; }
+ConeLanes lanes_of(const Cone& cone) {
+    return {cone.axis.x, cone.axis.y, cone.axis.z, cone.radius.c, cone.radius.s, cone.all};
+}
 
 // The passes over lights run a block of lights at once, one lane each, written once against a lane
 // type D (plain double, AVX2 or AVX-512): each of its operations is one IEEE operation per lane,
@@ -349,10 +339,9 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;
-    if (!N.all && !V.all && N.cos_r > 0.0) {  // 2 r_N < pi
+    if (!N.all && !V.all && N.radius.c > 0.0) {  // 2 r_N < pi
         M.axis = N.axis * (2.0 * dot(N.axis, V.axis)) - V.axis;
-        const double c2 = 2.0 * N.cos_r * N.cos_r - 1.0, s2 = 2.0 * N.sin_r * N.cos_r;
-        M.all = !add_angles(c2, s2, V.cos_r, V.sin_r, M.cos_r, M.sin_r);
+        M.all = !add_angles(N.radius.twice(), V.radius, M.radius);
     }
     g.N = lanes_of(N), g.M = lanes_of(M);
 

@@ -22,32 +22,6 @@ bool unit(Vec3d v, Vec3d& out) {
 constexpr double angle_margin = 1e-3;
 constexpr double plane_margin = 1e-4;
 
-// An angle in [0, pi] as its cosine and sine: angles are summed and compared without an arc cosine
-// or arc sine per triangle and light (the comparisons below are the angle tests they replace).
-struct Angle {
-    double c = 1.0, s = 0.0;
-
-    static Angle radians(double a) { return {std::cos(a), std::sin(a)}; }
-    static Angle from_cos(double c) {
-        c = std::clamp(c, -1.0, 1.0);
-        return {c, std::sqrt(std::max(0.0, 1.0 - c * c))};
-    }
-    static Angle from_sin(double s) {  // an angle in [0, pi/2]
-        s = std::clamp(s, 0.0, 1.0);
-        return {std::sqrt(std::max(0.0, 1.0 - s * s)), s};
-    }
-    static Angle between(const Vec3d& unit_a, const Vec3d& unit_b) { return from_cos(dot(unit_a, unit_b)); }
-    Angle twice() const { return {2.0 * c * c - 1.0, 2.0 * s * c}; }  // for angles below pi/2
-};
-
-// a + b; false where the sum reaches pi (then it bounds nothing).
-bool add(const Angle& a, const Angle& b, Angle& sum) {
-    sum = {a.c * b.c - a.s * b.s, a.s * b.c + a.c * b.s};
-    return sum.s > 0.0 || (sum.s == 0.0 && sum.c > 0.0);
-}
-// theta > a, for an angle theta in [0, pi] and a below pi.
-bool exceeds(const Angle& theta, const Angle& a) { return theta.c < a.c; }
-
 const Angle margin_angle = Angle::radians(angle_margin);
 
 // The circular cone around the normalised mean of unit directions that holds them all. Below
@@ -130,7 +104,7 @@ TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
         const Vec3d n = f.normals.axis, v = f.views.axis;
         // A spread reaching pi bounds nothing.
         f.reflection_valid = unit(n * (2.0 * dot(n, v)) - v, f.mirrored_view) &&
-                             add(f.views.half, f.normals.half.twice(), f.mirrored_spread);
+                             add_angles(f.views.half, f.normals.half.twice(), f.mirrored_spread);
     }
     return f;
 }
@@ -180,7 +154,7 @@ LightSight sight_of(const TriangleFrame& f, const Light& light) {
 bool outside_spot_cone(const LightSight& sight, const Light& light, const Angle& cutoff, bool cutoff_valid) {
     if (!light.has_cone || !sight.clear || !cutoff_valid) return false;
     Angle limit;
-    return add(cutoff, sight.spread, limit) && exceeds(Angle::between(-sight.direction, widen(light.spot_direction)), limit);
+    return add_angles(cutoff, sight.spread, limit) && exceeds(Angle::between(-sight.direction, widen(light.spot_direction)), limit);
 }
 
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
@@ -195,7 +169,7 @@ struct ReflectionGap {
     // The bound exceeds `cutoff`.
     bool beyond(const Angle& cutoff) const {
         Angle limit;
-        return bounded && add(spread, cutoff, limit) && exceeds(between, limit);
+        return bounded && add_angles(spread, cutoff, limit) && exceeds(between, limit);
     }
 };
 
@@ -207,7 +181,7 @@ ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const L
         return g;
     }
     if (!sight.clear) return g;
-    g.bounded = add(f.mirrored_spread, sight.spread, g.spread);
+    g.bounded = add_angles(f.mirrored_spread, sight.spread, g.spread);
     g.between = Angle::between(f.mirrored_view, sight.direction);
     return g;
 }
@@ -217,7 +191,7 @@ ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const L
 bool specular_cutoff(double shininess, double specular_bound, double tolerance, Angle& cutoff) {
     const double ratio = tolerance / specular_bound;
     const Angle bare = ratio >= 1.0 ? Angle{} : Angle::from_cos(std::pow(ratio, 1.0 / shininess));
-    return add(bare, margin_angle, cutoff);
+    return add_angles(bare, margin_angle, cutoff);
 }
 
 // Every M(p) and L(p) stay more than the specular cut-off angle apart, so that
@@ -257,7 +231,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     std::vector<Angle> cone_cutoff(static_cast<std::size_t>(light_count));
     std::vector<std::uint8_t> cone_cutoff_valid(std::size_t(light_count), 0);
     for (int l = 0; l < light_count; ++l)
-        cone_cutoff_valid[std::size_t(l)] = add(Angle::from_cos(double(scene.lights[std::size_t(l)].cos_cutoff)), margin_angle,
+        cone_cutoff_valid[std::size_t(l)] = add_angles(Angle::from_cos(double(scene.lights[std::size_t(l)].cos_cutoff)), margin_angle,
                                                 cone_cutoff[std::size_t(l)]);
     for (std::size_t m = 0; m < material_count; ++m)
         for (int l = 0; l < light_count; ++l) {

@@ -1,6 +1,7 @@
 // Small vector and matrix types shared by every stage of the pipeline.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -74,6 +75,33 @@ inline Vec3d cross(const Vec3d& a, const Vec3d& b) {
 }
 inline double length(const Vec3d& v) { return std::sqrt(dot(v, v)); }
 inline double max_abs_coordinate(const Vec3d& v) { return std::fmax(std::fabs(v.x), std::fmax(std::fabs(v.y), std::fabs(v.z))); }
+
+// An angle in [0, pi] as its cosine and sine: bounding cones are widened, summed and compared by
+// angle-sum identities, with no arc cosine or arc sine per cone (local light analysis,
+// certification).
+struct Angle {
+    double c = 1.0, s = 0.0;
+
+    static Angle radians(double a) { return {std::cos(a), std::sin(a)}; }
+    static Angle from_cos(double c) {
+        c = std::clamp(c, -1.0, 1.0);
+        return {c, std::sqrt(std::max(0.0, 1.0 - c * c))};
+    }
+    static Angle from_sin(double s) {  // an angle in [0, pi/2]
+        s = std::clamp(s, 0.0, 1.0);
+        return {std::sqrt(std::max(0.0, 1.0 - s * s)), s};
+    }
+    static Angle between(const Vec3d& unit_a, const Vec3d& unit_b) { return from_cos(dot(unit_a, unit_b)); }
+    Angle twice() const { return {2.0 * c * c - 1.0, 2.0 * s * c}; }  // for angles below pi/2
+};
+
+// a + b; false where the sum reaches pi (then it bounds nothing).
+inline bool add_angles(const Angle& a, const Angle& b, Angle& sum) {
+    sum = {a.c * b.c - a.s * b.s, a.s * b.c + a.c * b.s};
+    return sum.s > 0.0 || (sum.s == 0.0 && sum.c > 0.0);
+}
+// theta > a, for an angle theta in [0, pi] and a below pi.
+inline bool exceeds(const Angle& theta, const Angle& a) { return theta.c < a.c; }
 
 // Row-major 4x4 matrix acting on column vectors (SPEC 2).
 struct Mat4 {

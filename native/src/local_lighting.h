@@ -39,6 +39,8 @@ struct LocalLighting {
     std::vector<std::uint8_t> all_components;
 
     std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
+    // Every light's mask for one triangle, light by light.
+    const std::uint8_t* masks_of(std::size_t triangle) const { return masks.data() + triangle * light_count; }
 };
 
 // Analyses the `visible` triangles (the others are never lit: their masks stay all on). With

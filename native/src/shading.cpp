@@ -2,16 +2,19 @@
 
 namespace adaptive {
 
+namespace {
+
+bool any_lit(const std::uint8_t* masks, int lights) {
+    for (int l = 0; l < lights; ++l)
+        if (masks[l]) return true;
+    return false;
+}
+
+}  // namespace
+
 void SampleShader::count(int c, std::int32_t t, SampleSite site) {
     if (ctx_.per_light) {
-        const std::uint8_t mask = ctx_.local.mask(std::size_t(t), c);
-        if (mask == 0) return;
-        ++tally_.light_evaluations;
-        ++tally_.per_light[c];
-        if (mask & component_diffuse) ++tally_.diffuse;
-        if (mask & component_specular) ++tally_.specular;
-        if (site == SampleSite::outside) ++tally_.outside;
-        if (site == SampleSite::covered_elsewhere) ++tally_.border;
+        add_counts(t, c, c + 1, 1, site == SampleSite::outside, site == SampleSite::covered_elsewhere);
         return;
     }
     if (t != counted_triangle_) {
@@ -21,21 +24,26 @@ void SampleShader::count(int c, std::int32_t t, SampleSite site) {
     ++counted_[int(site)];
 }
 
+void SampleShader::add_counts(std::int32_t t, int first, int last, std::int64_t samples, std::int64_t outside,
+                              std::int64_t border) {
+    const std::uint8_t* masks = ctx_.local.masks_of(std::size_t(t));
+    for (int l = first; l < last; ++l) {
+        if (masks[l] == 0) continue;
+        tally_.light_evaluations += samples;
+        tally_.per_light[l] += samples;
+        if (masks[l] & component_diffuse) tally_.diffuse += samples;
+        if (masks[l] & component_specular) tally_.specular += samples;
+        tally_.outside += outside;
+        tally_.border += border;
+    }
+}
+
 void SampleShader::flush_counts() {
     if (counted_triangle_ < 0) return;
     const std::int64_t outside = counted_[int(SampleSite::outside)];
     const std::int64_t border = counted_[int(SampleSite::covered_elsewhere)];
-    const std::int64_t n = counted_[int(SampleSite::own_pixel)] + border + outside;
-    for (int l = 0; l < ctx_.local.light_count; ++l) {
-        const std::uint8_t mask = ctx_.local.mask(std::size_t(counted_triangle_), l);
-        if (mask == 0) continue;
-        tally_.light_evaluations += n;
-        tally_.per_light[l] += n;
-        if (mask & component_diffuse) tally_.diffuse += n;
-        if (mask & component_specular) tally_.specular += n;
-        tally_.outside += outside;
-        tally_.border += border;
-    }
+    add_counts(counted_triangle_, 0, ctx_.local.light_count, counted_[int(SampleSite::own_pixel)] + border + outside,
+               outside, border);
     counted_triangle_ = -1;
     counted_[0] = counted_[1] = counted_[2] = 0;
 }
@@ -68,33 +76,26 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
     }
     // Every light the triangle keeps, lit by the chosen instruction set, then summed in light order:
     // the same bits on every path.
+    const std::uint8_t* masks = ctx_.local.masks_of(std::size_t(t));
+    if (!any_lit(masks, ctx_.local.light_count)) return saturate(mat.base);
+    contributions_.resize(std::size_t(ctx_.local.light_count));
+    light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks, contributions_.data());
+    return summed(mat, masks, contributions_);
+}
+
+Vec3 SampleShader::summed(const Material& mat, const std::uint8_t* masks, const std::vector<Vec3>& contributions) const {
     Vec3 sum = mat.base;
-    const int lights = ctx_.local.light_count;
-    if (t != masks_triangle_) {
-        masks_.resize(std::size_t(lights)), contributions_.resize(std::size_t(lights));
-        any_lit_ = false;
-        for (int l = 0; l < lights; ++l) any_lit_ |= (masks_[std::size_t(l)] = ctx_.local.mask(std::size_t(t), l)) != 0;
-        masks_triangle_ = t;
-    }
-    if (!any_lit_) return saturate(sum);
-    light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks_.data(),
-                        contributions_.data());
-    for (int l = 0; l < lights; ++l)
-        if (masks_[std::size_t(l)]) sum += contributions_[std::size_t(l)];
+    for (int l = 0; l < ctx_.local.light_count; ++l)
+        if (masks[l]) sum += contributions[std::size_t(l)];
     return saturate(sum);
 }
 
 void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb, int xb, int yb, Vec3& va, Vec3& vb) {
     const int lights = ctx_.local.light_count;
-    const std::uint8_t* masks_a = ctx_.local.masks.data() + std::size_t(ta) * lights;
-    const std::uint8_t* masks_b = ctx_.local.masks.data() + std::size_t(tb) * lights;
-    const auto any_lit = [lights](const std::uint8_t* masks) {
-        for (int l = 0; l < lights; ++l)
-            if (masks[l]) return true;
-        return false;
-    };
-    if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa != InstructionSet::avx512 || !any_lit(masks_a) ||
-        !any_lit(masks_b)) {
+    const std::uint8_t* masks_a = ctx_.local.masks_of(std::size_t(ta));
+    const std::uint8_t* masks_b = ctx_.local.masks_of(std::size_t(tb));
+    if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa != InstructionSet::avx512 || !any_lit(masks_a, lights) ||
+        !any_lit(masks_b, lights)) {
         va = channel(0, ta, xa, ya), vb = channel(0, tb, xb, yb);
         return;
     }
@@ -106,12 +107,7 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb
     contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
     light_contributions_pair(ctx_.isa, pa, mat_a, masks_a, pb, mat_b, masks_b, ctx_.scene.lights, *ctx_.lanes,
                              contributions_.data(), contributions_b_.data());
-    Vec3 sum_a = mat_a.base, sum_b = mat_b.base;
-    for (int l = 0; l < lights; ++l) {
-        if (masks_a[l]) sum_a += contributions_[std::size_t(l)];
-        if (masks_b[l]) sum_b += contributions_b_[std::size_t(l)];
-    }
-    va = saturate(sum_a), vb = saturate(sum_b);
+    va = summed(mat_a, masks_a, contributions_), vb = summed(mat_b, masks_b, contributions_b_);
 }
 
 Vec3 SampleShader::channel(int c, std::int32_t t, int column, int row, SampleSite site) {

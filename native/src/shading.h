@@ -142,7 +142,12 @@ public:
 
 private:
     void count(int c, std::int32_t t, SampleSite site);
+    // Adds `samples` samples of triangle t, `outside` and `border` of them at those sites, for lights
+    // [first, last).
+    void add_counts(std::int32_t t, int first, int last, std::int64_t samples, std::int64_t outside, std::int64_t border);
     Vec3 light(int c, std::int32_t t, int column, int row);
+    // The final colour from lights' contributions: the material's base plus each lit one, in light order.
+    Vec3 summed(const Material& mat, const std::uint8_t* masks, const std::vector<Vec3>& contributions) const;
     const SurfacePoint& point(std::int32_t t, int column, int row);
 
     const FrameContext& ctx_;
@@ -151,11 +156,7 @@ private:
     // per run of samples on it, not once per sample (a tenth of a Phong frame).
     std::int32_t counted_triangle_ = -1;
     std::int64_t counted_[3] = {0, 0, 0};
-    // Per light: the components lit (of triangle masks_triangle_) and the contributions, for the
-    // vector path.
-    std::int32_t masks_triangle_ = -1;
-    bool any_lit_ = false;
-    std::vector<std::uint8_t> masks_;
+    // Per light, the contributions of the vector path (of the second sample of a pair in _b).
     std::vector<Vec3> contributions_, contributions_b_;
     // The last surface point, reused while the channels of one sample are lit one after another.
     std::int32_t point_triangle_ = -1;

@@ -164,6 +164,36 @@ private:
     SurfacePoint point_;
 };
 
+// Edge, regular and grid samples, every channel of each, lit in the order they come: two at a
+// time where there is one channel (SampleShader::channel_pair: the vector lanes hold both), else
+// one by one. finish() lights the one left waiting.
+class SamplePairs {
+public:
+    SamplePairs(SampleShader& shader, int channels) : shader_(shader), channels_(channels) {}
+    // Every channel of triangle t at pixel (x, y) into out[c * stride].
+    void add(std::int32_t t, int x, int y, Vec3* out, std::size_t stride) {
+        if (channels_ != 1) {
+            shader_.all_channels(t, x, y, out, stride);
+        } else if (waiting_ == nullptr) {
+            waiting_t_ = t, waiting_x_ = x, waiting_y_ = y, waiting_ = out;
+        } else {
+            shader_.channel_pair(waiting_t_, waiting_x_, waiting_y_, t, x, y, *waiting_, *out);
+            waiting_ = nullptr;
+        }
+    }
+    void finish() {
+        if (waiting_ != nullptr) *waiting_ = shader_.channel(0, waiting_t_, waiting_x_, waiting_y_);
+        waiting_ = nullptr;
+    }
+
+private:
+    SampleShader& shader_;
+    int channels_;
+    Vec3* waiting_ = nullptr;
+    std::int32_t waiting_t_ = -1;
+    int waiting_x_ = 0, waiting_y_ = 0;
+};
+
 // One row (1D, SPEC 4 runs) and one D x D tile (2D quadtree) of the frame: samples, lighting and
 // interpolation, with the results written into the frame's image and class rows.
 struct FrameOutput {

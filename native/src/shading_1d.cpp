@@ -109,23 +109,17 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
-            int x = run.first;
-            for (; x < run.last; x += 2) shader.channel_pair(ids[x], x, row, ids[x + 1], x + 1, row, values[x], values[x + 1]);
-            if (x == run.last) values[x] = shader.channel(0, ids[x], x, row);
+            SamplePairs pairs(shader, channels);
+            for (int x = run.first; x <= run.last; ++x) pairs.add(ids[x], x, row, values + x, std::size_t(width));
+            pairs.finish();
             std::fill(computed + run.first, computed + run.last + 1, std::uint8_t(1));
             std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
             continue;
         }
         base_samples(run, step, is_regular, ws.positions, class_row);
-        // Edge and regular samples two at a time where there is one channel (the lanes hold both).
-        const std::size_t paired = channels == 1 ? ws.positions.size() / 2 * 2 : 0;
-        for (std::size_t i = 0; i < paired; i += 2) {
-            const int xa = ws.positions[i], xb = ws.positions[i + 1];
-            shader.channel_pair(ids[xa], xa, row, ids[xb], xb, row, values[xa], values[xb]);
-        }
-        for (std::size_t i = 0; i < ws.positions.size(); ++i) {
-            const int x = ws.positions[i];
-            if (i >= paired) shader.all_channels(ids[x], x, row, values + x, std::size_t(width));
+        SamplePairs pairs(shader, channels);
+        for (int x : ws.positions) {
+            pairs.add(ids[x], x, row, values + x, std::size_t(width));
             for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
             if (pipe) {
                 // An edge or regular sample is lit for every light at once.
@@ -135,6 +129,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                 pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
             }
         }
+        pairs.finish();
         for (int c = 0; c < channels; ++c) {
             Vec3* v = values + std::size_t(c) * width;
             std::uint8_t* done = computed + std::size_t(c) * width;

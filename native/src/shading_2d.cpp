@@ -97,23 +97,13 @@ TileShader::~TileShader() = default;
 void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& shader) {
     GridSamples& grid = *ctx.grid;
     const int y = grid.y_of(row);
-    // With one channel, covered grid points two at a time (the vector lanes hold both).
-    int waiting = -1;
+    SamplePairs pairs(shader, ctx.channels);
     for (int column = 0; column < grid.columns; ++column) {
         const int x = grid.x_of(column);
         const std::int32_t id = ctx.vis.id_at(x, y);
-        if (id < 0) continue;
-        if (ctx.channels != 1) {
-            shader.all_channels(id, x, y, grid.at(column, row), grid.stride());
-        } else if (waiting < 0) {
-            waiting = column;
-        } else {
-            const int wx = grid.x_of(waiting);
-            shader.channel_pair(ctx.vis.id_at(wx, y), wx, y, id, x, y, *grid.at(waiting, row), *grid.at(column, row));
-            waiting = -1;
-        }
+        if (id >= 0) pairs.add(id, x, y, grid.at(column, row), grid.stride());
     }
-    if (waiting >= 0) shader.all_channels(ctx.vis.id_at(grid.x_of(waiting), y), grid.x_of(waiting), y, grid.at(waiting, row), grid.stride());
+    pairs.finish();
 }
 
 // Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
@@ -195,7 +185,7 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
     const int W = vis.width, H = vis.height, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
     ws.pending.clear();
-    int waiting = -1;  // an edge or regular sample (tile pixel) waiting for a second one
+    SamplePairs pairs(shader, ctx_.channels);
     for (int k = 0; k < span.count; ++k) {
         const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
         const std::int32_t id = vis.id_at(x, y);
@@ -216,22 +206,12 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
         if (gx >= 0 && gy >= 0) {
             const Vec3* lit = ctx_.grid->at(gx, gy);
             for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
-        } else if (ctx_.channels != 1) {
-            shader.all_channels(id, x, y, ws.values.data() + i, tile_pixels);
-        } else if (waiting < 0) {
-            waiting = i;
         } else {
-            // With one channel, two at a time (the vector lanes hold both).
-            const int wx = tile.x0 + ws.local_x[waiting], wy = tile.y0 + ws.local_y[waiting];
-            shader.channel_pair(vis.id_at(wx, wy), wx, wy, id, x, y, ws.values[waiting], ws.values[i]);
-            waiting = -1;
+            pairs.add(id, x, y, ws.values.data() + i, tile_pixels);
         }
         for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
     }
-    if (waiting >= 0) {
-        const int wx = tile.x0 + ws.local_x[waiting], wy = tile.y0 + ws.local_y[waiting];
-        ws.values[waiting] = shader.channel(0, vis.id_at(wx, wy), wx, wy);
-    }
+    pairs.finish();
 }
 
 // Channel c at a quadtree corner point, lit once per span. The point is lit with its own triangle

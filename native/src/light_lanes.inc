@@ -93,10 +93,34 @@ LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float*
     V::store(b, light_channel(in, 2, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
 }
 
-// Lane masks of the components bits `bit` of lights [first, first + count) (lanes past count: off).
-inline void component_lanes(const std::uint8_t* components, int first, int count, int lanes, std::uint8_t bit,
-                            std::int32_t* out) {
-    for (int k = 0; k < lanes; ++k) out[k] = first + k < count && (components[first + k] & bit) ? -1 : 0;
+// The lanes hold `points` points, V::width / points lanes each, lanes j of point g for light first + j.
+
+// in's component masks from each point's components (lanes past the `count` lights: off).
+LANES_TARGET inline void load_components(const std::uint8_t* const* components, int points, int first, int count,
+                                         LaneInputs& in) {
+    const int lanes = V::width / points;
+    const std::uint8_t kinds[3] = {component_ambient, component_diffuse, component_specular};
+    V::M* uses[3] = {&in.use_ambient, &in.use_diffuse, &in.use_specular};
+    alignas(64) std::int32_t bits[V::width];
+    for (int k = 0; k < 3; ++k) {
+        for (int g = 0; g < points; ++g)
+            for (int j = 0; j < lanes; ++j)
+                bits[g * lanes + j] = first + j < count && (components[g][first + j] & kinds[k]) ? -1 : 0;
+        *uses[k] = V::mask_of(bits);
+    }
+}
+
+// contributions_of, into out[g][light] for each point g (Vec3{} where its components are 0).
+LANES_TARGET inline void contributions_into(const LaneInputs& in, const std::uint8_t* const* components, int points,
+                                            int first, int count, Vec3* const* out) {
+    const int lanes = V::width / points;
+    alignas(64) float r[V::width], g[V::width], b[V::width];
+    contributions_of(in, r, g, b);
+    for (int point = 0; point < points; ++point)
+        for (int j = 0; j < lanes && first + j < count; ++j) {
+            const int lane = point * lanes + j;
+            out[point][first + j] = components[point][first + j] ? Vec3{r[lane], g[lane], b[lane]} : Vec3{};
+        }
 }
 
 // The light arrays behind each light lane of LaneInputs, and the point and material values behind
@@ -114,7 +138,6 @@ inline void component_lanes(const std::uint8_t* components, int first, int count
 // light_contribution for lights [first, first + V::width) at one point.
 LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
                                                    int first, const std::uint8_t* components, Vec3* out) {
-    constexpr int width = V::width;
     LaneInputs in;
 #define X(lane, array) in.lane = V::load(L.array.data() + first);
     LIGHT_LANES(X)
@@ -123,12 +146,6 @@ LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const 
     POINT_LANES(X)
 #undef X
     in.sun = V::mask_of(L.is_sun.data() + first), in.cone = V::mask_of(L.has_cone.data() + first);
-    alignas(64) std::int32_t bits[width];
-    component_lanes(components, first, L.count, width, component_ambient, bits), in.use_ambient = V::mask_of(bits);
-    component_lanes(components, first, L.count, width, component_diffuse, bits), in.use_diffuse = V::mask_of(bits);
-    component_lanes(components, first, L.count, width, component_specular, bits), in.use_specular = V::mask_of(bits);
-    alignas(64) float r[width], g[width], b[width];
-    contributions_of(in, r, g, b);
-    for (int k = 0; k < width && first + k < L.count; ++k)
-        out[first + k] = components[first + k] ? Vec3{r[k], g[k], b[k]} : Vec3{};
+    load_components(&components, 1, first, L.count, in);
+    contributions_into(in, &components, 1, first, L.count, &out);
 }

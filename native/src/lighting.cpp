@@ -209,7 +209,6 @@ struct V {
 LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
                                                   const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
                                                   const LightLanes& L, Vec3* out_a, Vec3* out_b) {
-    constexpr int half = V::width / 2;
     LaneInputs in;
 #define X(lane, array) in.lane = V::twice(L.array.data());
     LIGHT_LANES(X)
@@ -232,19 +231,10 @@ LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const 
     POINT_LANES(X)
 #undef X
     in.sun = V::mask_twice(L.is_sun.data()), in.cone = V::mask_twice(L.has_cone.data());
-    alignas(64) std::int32_t bits[V::width];
-    const std::uint8_t kinds[3] = {component_ambient, component_diffuse, component_specular};
-    V::M* uses[3] = {&in.use_ambient, &in.use_diffuse, &in.use_specular};
-    for (int k = 0; k < 3; ++k) {
-        component_lanes(ca, 0, L.count, half, kinds[k], bits), component_lanes(cb, 0, L.count, half, kinds[k], bits + half);
-        *uses[k] = V::mask_of(bits);
-    }
-    alignas(64) float r[V::width], g[V::width], b[V::width];
-    contributions_of(in, r, g, b);
-    for (int k = 0; k < L.count; ++k) {
-        out_a[k] = ca[k] ? Vec3{r[k], g[k], b[k]} : Vec3{};
-        out_b[k] = cb[k] ? Vec3{r[half + k], g[half + k], b[half + k]} : Vec3{};
-    }
+    const std::uint8_t* const components[2] = {ca, cb};
+    Vec3* const out[2] = {out_a, out_b};
+    load_components(components, 2, 0, L.count, in);
+    contributions_into(in, components, 2, 0, L.count, out);
 }
 }  // namespace avx512
 #pragma GCC diagnostic pop

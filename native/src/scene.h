@@ -222,6 +222,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
 // The smooth adjacency of surface spans: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same
 // material, carry equal corner normals at both shared corners, and the edge is no silhouette.
-std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology);
+std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology,
+                                                     int threads);
 
 }  // namespace adaptive

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cstring>
 #include <memory>
-#include <type_traits>
 
 #include "parallel.h"
 
@@ -32,138 +31,128 @@ bool same_position(const Vec3& a, const Vec3& b) {
     return bits_of(a.x) == bits_of(b.x) && bits_of(a.y) == bits_of(b.y) && bits_of(a.z) == bits_of(b.z);
 }
 
-// Brings equal 64-bit hashes together (and sorts by them): two counting passes on the top 22 bits,
-// then the short runs that share those bits sorted by the whole hash. Linear time for uniform hashes,
-// with a fraction of a full radix sort's memory traffic. Each pass counts and scatters in `threads`
-// consecutive parts, part p's items placed after part p - 1's in every bucket: the order of one
-// thread, stable, whatever the thread count.
-template <typename T, typename Hash>
-void group_by_hash(std::vector<T>& items, Hash hash, int threads) {
-    static_assert(std::is_trivially_copyable_v<T>, "items are moved as bytes");
-    constexpr int digit_bits = 11, buckets = 1 << digit_bits;
-    const std::size_t n = items.size();
-    const int parts = n < (std::size_t(1) << 16) ? 1 : std::max(1, threads);
-    std::unique_ptr<T[]> scratch(new T[n]);  // default-initialised: no pass over it before the scatter
-    T* from = items.data();
-    T* to = scratch.get();
-    std::vector<std::size_t> count(std::size_t(parts) * buckets);
-    const auto part_range = [&](int p, std::size_t& begin, std::size_t& end) {
-        begin = n * std::size_t(p) / std::size_t(parts), end = n * std::size_t(p + 1) / std::size_t(parts);
-    };
-    for (int shift = 64 - 2 * digit_bits; shift < 64; shift += digit_bits) {
-        std::fill(count.begin(), count.end(), 0);
-        parallel_for(parts, parts, [&](int p, int) {
-            std::size_t begin, end;
-            part_range(p, begin, end);
-            std::size_t* mine = count.data() + std::size_t(p) * buckets;
-            for (std::size_t i = begin; i < end; ++i) ++mine[(hash(from[i]) >> shift) & (buckets - 1)];
-        });
-        std::size_t sum = 0;
-        for (int d = 0; d < buckets; ++d)
-            for (int p = 0; p < parts; ++p) {
-                std::size_t& c = count[std::size_t(p) * buckets + std::size_t(d)];
-                const std::size_t here = c;
-                c = sum;
-                sum += here;
-            }
-        parallel_for(parts, parts, [&](int p, int) {
-            std::size_t begin, end;
-            part_range(p, begin, end);
-            std::size_t* mine = count.data() + std::size_t(p) * buckets;
-            for (std::size_t i = begin; i < end; ++i) to[mine[(hash(from[i]) >> shift) & (buckets - 1)]++] = from[i];
-        });
-        std::swap(from, to);
-    }
-    // An even number of passes: the result is back in `items`.
-    constexpr int prefix_shift = 64 - 2 * digit_bits;
-    for (std::size_t i = 0; i < items.size();) {
-        std::size_t j = i + 1;
-        while (j < items.size() && (hash(items[j]) >> prefix_shift) == (hash(items[i]) >> prefix_shift)) ++j;
-        // Stable: equal hashes keep their scatter order with any C++ standard library. The runs are
-        // short (a few corners of one vertex, and rare prefix collisions): insertion sort, which
-        // allocates nothing, unless one is long.
-        if (j - i > 32) {
-            std::stable_sort(items.begin() + std::ptrdiff_t(i), items.begin() + std::ptrdiff_t(j),
-                             [&](const T& a, const T& b) { return hash(a) < hash(b); });
-        } else {
-            for (std::size_t k = i + 1; k < j; ++k) {
-                const T item = items[k];
-                std::size_t at = k;
-                for (; at > i && hash(items[at - 1]) > hash(item); --at) items[at] = items[at - 1];
-                items[at] = item;
-            }
-        }
-        i = j;
-    }
-}
-
-struct CornerEntry {
-    std::uint64_t hash;
-    std::uint32_t bits[3];  // the position, -0 folded into +0
-    std::uint32_t corner;   // 3 * triangle + k
-};
-
 // An edge in the bucket of its smaller vertex: the larger vertex, and which edge it is.
 struct EdgeEnd {
     std::uint32_t other;  // the larger vertex id (the same as the bucket's for a degenerate edge)
     std::int32_t code;    // triangle << 2 | edge, edge e running from corner e to corner e + 1
 };
 
-// Welds the corners into vertices: equal positions get one id, from 0 to vertex_count - 1.
+// A corner's position bits, -0 folded into +0, and the corner (3 * triangle + k).
+struct CornerEntry {
+    std::uint32_t bits[3];
+    std::uint32_t corner;
+};
+
+std::uint64_t position_hash(const std::uint32_t bits[3]) {
+    return mix((std::uint64_t(bits[0]) << 32 | bits[1]) ^ mix(bits[2] + 0x9e3779b97f4a7c15ull));
+}
+
+// Welds the corners into vertices: equal positions get one id, from 0 to vertex_count - 1. The
+// corners are scattered once into 2^11 buckets by their hash's top bits (stable, in corner
+// order), so that each bucket, a few thousand corners, is welded in cache by a small hash table
+// keyed on the exact position bits. Ids are numbered bucket by bucket, in first-seen order inside
+// each: the same on any thread count.
 std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
+    constexpr int bucket_bits = 11, buckets = 1 << bucket_bits;
     const std::size_t corners = 3 * scene.triangles.size();
-    std::vector<CornerEntry> entries(corners);
-    for (std::size_t c = 0; c < corners; ++c) {
+    const auto position_bits = [&](std::size_t c, std::uint32_t bits[3]) {
         const Vec3& p = scene.triangles[c / 3].corner[c % 3];
-        CornerEntry& e = entries[c];
-        e.bits[0] = bits_of(p.x), e.bits[1] = bits_of(p.y), e.bits[2] = bits_of(p.z);
-        e.hash = mix((std::uint64_t(e.bits[0]) << 32 | e.bits[1]) ^ mix(e.bits[2] + 0x9e3779b97f4a7c15ull));
-        e.corner = std::uint32_t(c);
-    }
-    group_by_hash(entries, [](const CornerEntry& e) { return e.hash; }, threads);
-    std::vector<std::uint32_t> vertex(corners);
-    std::uint32_t next = 0;
-    for (std::size_t i = 0; i < corners;) {
-        std::size_t j = i + 1;
-        while (j < corners && entries[j].hash == entries[i].hash) ++j;
-        // A hash shared by different positions (rare) gets one id per distinct position.
-        for (std::size_t a = i; a < j; ++a) {
-            std::size_t first = a;
-            for (std::size_t b = i; b < a; ++b)
-                if (std::memcmp(entries[b].bits, entries[a].bits, sizeof entries[a].bits) == 0) {
-                    first = b;
-                    break;
-                }
-            vertex[entries[a].corner] = first == a ? next++ : vertex[entries[first].corner];
+        bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
+    };
+    // Consecutive parts of the corners, one a thread: part p's corners follow part p - 1's in every
+    // bucket, as one thread would place them.
+    const int parts = corners < (std::size_t(1) << 16) ? 1 : std::max(1, threads);
+    const auto part_begin = [&](int p) { return corners * std::size_t(p) / std::size_t(parts); };
+    std::vector<std::uint16_t> bucket_of(corners);
+    std::vector<std::size_t> cursor(std::size_t(parts) * buckets, 0);
+    parallel_for(parts, parts, [&](int p, int) {
+        std::size_t* count = cursor.data() + std::size_t(p) * buckets;
+        for (std::size_t c = part_begin(p); c < part_begin(p + 1); ++c) {
+            std::uint32_t bits[3];
+            position_bits(c, bits);
+            const auto b = std::uint16_t(position_hash(bits) >> (64 - bucket_bits));
+            bucket_of[c] = b;
+            ++count[b];
         }
-        i = j;
+    });
+    std::vector<std::size_t> bucket_start(buckets + 1, 0);
+    std::size_t sum = 0;
+    for (int b = 0; b < buckets; ++b) {
+        bucket_start[std::size_t(b)] = sum;
+        for (int p = 0; p < parts; ++p) {
+            std::size_t& c = cursor[std::size_t(p) * buckets + std::size_t(b)];
+            const std::size_t here = c;
+            c = sum;
+            sum += here;
+        }
     }
-    vertex_count = next;
+    bucket_start[buckets] = sum;
+    std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below
+    parallel_for(parts, parts, [&](int p, int) {
+        std::size_t* fill = cursor.data() + std::size_t(p) * buckets;
+        for (std::size_t c = part_begin(p); c < part_begin(p + 1); ++c) {
+            CornerEntry& e = entries[fill[bucket_of[c]]++];
+            position_bits(c, e.bits);
+            e.corner = std::uint32_t(c);
+        }
+    });
+    // Per bucket, local ids; its vertex count, for the offsets added below.
+    std::vector<std::uint32_t> vertex(corners);
+    std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
+    constexpr int buckets_per_job = 32;
+    std::vector<std::vector<std::int32_t>> tables(std::size_t(std::max(1, threads)));
+    parallel_for(buckets / buckets_per_job, threads, [&](int job, int worker) {
+        std::vector<std::int32_t>& table = tables[std::size_t(worker)];
+        for (int b = job * buckets_per_job; b < (job + 1) * buckets_per_job; ++b) {
+            const CornerEntry* bucket = entries.get() + bucket_start[std::size_t(b)];
+            const std::size_t count = bucket_start[std::size_t(b) + 1] - bucket_start[std::size_t(b)];
+            std::size_t slots = 16;
+            while (slots < 2 * count) slots *= 2;
+            table.assign(slots, -1);  // the entry that first showed a position
+            std::uint32_t next = 0;
+            for (std::size_t k = 0; k < count; ++k) {
+                const CornerEntry& e = bucket[k];
+                std::size_t slot = std::size_t(position_hash(e.bits)) & (slots - 1);
+                while (table[slot] >= 0 && std::memcmp(bucket[table[slot]].bits, e.bits, sizeof e.bits) != 0)
+                    slot = (slot + 1) & (slots - 1);
+                if (table[slot] < 0) {
+                    table[slot] = std::int32_t(k);
+                    vertex[e.corner] = next++;
+                } else {
+                    vertex[e.corner] = vertex[bucket[table[slot]].corner];
+                }
+            }
+            bucket_vertices[std::size_t(b) + 1] = next;
+        }
+    });
+    for (int b = 0; b < buckets; ++b) bucket_vertices[std::size_t(b) + 1] += bucket_vertices[std::size_t(b)];
+    vertex_count = bucket_vertices[buckets];
+    parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
+        for (std::size_t c = begin; c < end; ++c) vertex[c] += bucket_vertices[bucket_of[c]];
+    });
     return vertex;
 }
 
 bool same_normal(const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; }
 
-// Joins the triangles of edge codes a and b (which share both corners) when the edge is smooth.
-void join_if_smooth(const Scene& scene, std::vector<SmoothNeighbours>& neighbours, std::int32_t first, std::int32_t second) {
+// Whether the edge of codes first and second (which share both corners; first's triangle the
+// smaller) joins its two triangles: a smooth edge, no silhouette.
+bool smooth_edge(const Scene& scene, std::int32_t first, std::int32_t second) {
     const std::int32_t ta = first >> 2, tb = second >> 2;
     const int ea = first & 3, eb = second & 3;
-    if (ta == tb) return;
     const Triangle& A = scene.triangles[std::size_t(ta)];
     const Triangle& B = scene.triangles[std::size_t(tb)];
-    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return;
+    if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return false;
     // Corners of the shared edge in each triangle, matched by position.
     const int a0 = ea, a1 = (ea + 1) % 3;
     int b0 = eb, b1 = (eb + 1) % 3;
     const bool opposite_winding = same_position(A.corner[a0], B.corner[b1]);
     if (opposite_winding) std::swap(b0, b1);
-    if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) return;
+    if (!same_normal(A.normal[a0], B.normal[b0]) || !same_normal(A.normal[a1], B.normal[b1])) return false;
     // Consistently wound neighbours keep their screen orientation unless the edge is a
     // silhouette (one faces the eye, the other away); for inconsistent winding the reverse.
     const bool same_orientation = A.clockwise_on_screen == B.clockwise_on_screen;
-    if (same_orientation != opposite_winding) return;
-    neighbours[std::size_t(ta)][ea] = tb;
-    neighbours[std::size_t(tb)][eb] = ta;
+    return same_orientation == opposite_winding;
 }
 
 }  // namespace
@@ -286,21 +275,27 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     return topology;
 }
 
-std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology) {
+std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology, int threads) {
     const std::size_t n = scene.triangles.size();
-    std::vector<SmoothNeighbours> neighbours(n, {Scene::open_edge, Scene::open_edge, Scene::open_edge});
-    // A shared edge is a crease until join_if_smooth says otherwise. In triangle order, so that
-    // neighbours (usually close in memory) are read together.
-    for (std::size_t t = 0; t < n; ++t)
-        for (int e = 0; e < 3; ++e)
-            if (topology.partner[3 * t + std::size_t(e)] != SurfaceTopology::unshared)
-                neighbours[t][std::size_t(e)] = Scene::crease_edge;
-    for (std::size_t t = 0; t < n; ++t)
-        for (int e = 0; e < 3; ++e) {
-            const std::int32_t other = topology.partner[3 * t + std::size_t(e)];
-            if (other >= 0 && std::size_t(other >> 2) > t)
-                join_if_smooth(scene, neighbours, std::int32_t(t << 2 | std::size_t(e)), other);
-        }
+    std::vector<SmoothNeighbours> neighbours(n);
+    // Every entry is written once: an edge shared with a larger triangle by this triangle, for both
+    // sides; one shared with a smaller triangle by that one. So any thread count gives the same.
+    parallel_for_chunks(n, threads, [&](int, std::size_t begin, std::size_t end, int) {
+        for (std::size_t t = begin; t < end; ++t)
+            for (int e = 0; e < 3; ++e) {
+                const std::int32_t other = topology.partner[3 * t + std::size_t(e)];
+                const std::size_t u = other >= 0 ? std::size_t(other >> 2) : t;
+                if (other == SurfaceTopology::unshared) {
+                    neighbours[t][std::size_t(e)] = Scene::open_edge;
+                } else if (u == t) {  // shared by many, or with its own triangle: a crease
+                    neighbours[t][std::size_t(e)] = Scene::crease_edge;
+                } else if (u > t) {
+                    const bool joined = smooth_edge(scene, std::int32_t(t << 2 | std::size_t(e)), other);
+                    neighbours[t][std::size_t(e)] = joined ? std::int32_t(u) : Scene::crease_edge;
+                    neighbours[u][std::size_t(other & 3)] = joined ? std::int32_t(t) : Scene::crease_edge;
+                }
+            }
+    });
     return neighbours;
 }
 

@@ -93,6 +93,13 @@ struct alignas(64) WorkerTally {
             default: ++interpolated; break;
         }
     }
+    // Covered pixels counted by class (by_class[class_edge] .. [class_interpolated]), all_lit of them
+    // on triangles that lost no lighting component.
+    void count_pixels(const std::int64_t* by_class, std::int64_t all_lit) {
+        all_components += all_lit;
+        edge += by_class[class_edge], regular += by_class[class_regular], adaptive += by_class[class_adaptive];
+        interpolated += by_class[class_interpolated];
+    }
 };
 
 // A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in
@@ -235,7 +242,9 @@ private:
     struct Span;
     void find_spans(const Tile& tile);
     void shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally);
-    void place_exact_samples(const Tile& tile, Span& span, SampleShader& shader);
+    bool place_exact_samples(const Tile& tile, const Span& span, SampleShader& shader);
+    template <typename Visit>
+    void for_span_pixels(const Tile& tile, const Span& span, Visit&& visit) const;
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <climits>
+#include <cstring>
 
 #include "certification.h"
 #include "interpolation.h"
@@ -18,7 +19,7 @@ namespace {
 struct Node {
     int x0, y0, x1, y1;  // corner points, inclusive
     int level;           // threshold splits so far
-    int begin, end;      // its pixels in TileScratch::pending
+    int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
 
 int find_root(std::vector<int>& parent, int i) {
@@ -59,7 +60,10 @@ struct TileScratch {
     int region_count = 0;
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
     std::vector<int> region_start;        // region r owns region_pixels[region_start[r] .. [r + 1])
-    bool continuous = false;              // covered, every neighbouring pixel pair continues: one span
+    // Covered, every neighbouring pixel pair continues: one span, the whole tile. Its pixels are
+    // visited row by row, and no region or pixel list is kept.
+    bool continuous = false;
+    bool single_triangle = false, guarded = false;  // of a continuous tile: one triangle; any guarded
     std::vector<int> local_x, local_y;    // tile pixel i = local_y * size + local_x: no division per pixel
     std::vector<std::uint8_t> kind;       // per tile pixel: its class once known
     std::vector<Vec3> values;             // channels x tile pixels
@@ -71,6 +75,7 @@ struct TileScratch {
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
     std::vector<Node> stack;
+    std::vector<Vec3> column_top, column_bottom;  // a leaf's blends along x, per column
     Certifier certifier;
 
     explicit TileScratch(const FrameContext& ctx) : certifier(ctx) {}
@@ -89,6 +94,7 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.values.resize(std::size_t(ctx.channels) * pixels);
     ws.computed.resize(std::size_t(ctx.channels) * pixels);
     ws.point_values.resize(std::size_t(ctx.channels) * points);
+    ws.column_top.resize(std::size_t(ws.size) + 1), ws.column_bottom.resize(std::size_t(ws.size) + 1);
     ws.point_stamp.assign(std::size_t(ctx.channels) * points, 0);
 }
 
@@ -117,15 +123,21 @@ void TileShader::find_spans(const Tile& tile) {
     // next run and the row above.
     bool uniform = true;
     const std::int32_t* above = nullptr;
+    const std::int32_t first = vis.id_at(tile.x0, tile.y0);
+    ws.single_triangle = true, ws.guarded = false;
+    const auto both_ways = [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b) && ctx_.continues(b, a); };
     for (int ly = 0; ly < tile.th && uniform; ++ly) {
         const std::int32_t* ids = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
+        // A row equal to the one above has nothing new to ask of it.
+        const bool same_as_above = above && std::memcmp(ids, above, std::size_t(tile.tw) * sizeof *ids) == 0;
         for (int x = 0; x < tile.tw && uniform;) {
             const std::int32_t id = ids[x];
             const int end = id >= 0 ? end_of_triangle(ids, x, tile.tw) : x;
-            const auto both_ways = [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b) && ctx_.continues(b, a); };
             uniform = id >= 0 && (end == tile.tw || (ids[end] >= 0 && both_ways(id, ids[end])));
+            ws.single_triangle &= id == first;
+            ws.guarded |= uniform && ctx_.guarded(id);
             // The row above over [x, end): equal ids continue; any other is asked once per change.
-            for (int k = x; k < end && uniform && above; ++k)
+            for (int k = x; k < end && uniform && above && !same_as_above; ++k)
                 if (above[k] != id && (k == x || above[k] != above[k - 1])) uniform = above[k] >= 0 && both_ways(above[k], id);
             x = end;
         }
@@ -134,10 +146,6 @@ void TileShader::find_spans(const Tile& tile) {
     ws.continuous = uniform;
     if (uniform) {
         ws.region_count = 1;
-        ws.region_start.assign({0, tile.tw * tile.th});
-        ws.region_pixels.resize(std::size_t(tile.tw) * tile.th);
-        for (int ly = 0, k = 0; ly < tile.th; ++ly)
-            for (int lx = 0; lx < tile.tw; ++lx) ws.region[ly * D + lx] = 0, ws.region_pixels[k++] = ly * D + lx;
         return;
     }
     for (int ly = 0; ly < tile.th; ++ly)
@@ -178,16 +186,18 @@ void TileShader::find_spans(const Tile& tile) {
 }
 
 // Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid
-// points come lit from ctx.grid. Every other pixel waits in ws.pending.
-void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader& shader) {
+// points come lit from ctx.grid. Every other pixel waits: in ws.pending, or in a continuous tile
+// wherever its kind stays interpolated. Returns whether any pixel waits.
+bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
     ws.pending.clear();
+    bool waiting = false;
     SamplePairs pairs(shader, ctx_.channels);
-    for (int k = 0; k < span.count; ++k) {
-        const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
+    const auto place = [&](int i, int lx, int ly) {
+        const int x = tile.x0 + lx, y = tile.y0 + ly;
         const std::int32_t id = vis.id_at(x, y);
         bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
         // Inside a continuous tile all four neighbours are tile pixels that continue this one.
@@ -198,8 +208,9 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
         }
         if (!boundary && !(lx == 0 && ly == 0)) {  // tiles start on grid points
             ws.kind[i] = class_interpolated;
-            ws.pending.push_back(i);
-            continue;
+            if (!ws.continuous) ws.pending.push_back(i);
+            waiting = true;
+            return;
         }
         ws.kind[i] = boundary ? class_edge : class_regular;
         const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
@@ -210,8 +221,25 @@ void TileShader::place_exact_samples(const Tile& tile, Span& span, SampleShader&
             pairs.add(id, x, y, ws.values.data() + i, tile_pixels);
         }
         for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
+    };
+    if (ws.continuous) {
+        // Scan order, as the pixel list would give it; only the rim can hold exact samples.
+        for (int ly = 0; ly < tile.th; ++ly) {
+            const bool rim_row = ly == 0 || ly == tile.th - 1;
+            for (int lx = 0; lx < tile.tw; ++lx) {
+                if (!rim_row && lx == 1 && tile.tw > 2) {
+                    std::fill_n(ws.kind.begin() + (ly * D + 1), tile.tw - 2, std::uint8_t(class_interpolated));
+                    waiting = true;
+                    lx = tile.tw - 1;
+                }
+                place(ly * D + lx, lx, ly);
+            }
+        }
+    } else {
+        for (int k = 0; k < span.count; ++k) place(span.pixels[k], ws.local_x[span.pixels[k]], ws.local_y[span.pixels[k]]);
     }
     pairs.finish();
+    return waiting;
 }
 
 // Channel c at a quadtree corner point, lit once per span. The point is lit with its own triangle
@@ -232,7 +260,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
     const int local = (py - tile.y0) * D + (px - tile.x0);
     SampleSite site;
     std::int32_t t = span.first_id;
-    if (owned && ws.region[local] == span.region) {
+    if (owned && (ws.continuous || ws.region[local] == span.region)) {
         site = SampleSite::own_pixel;
         t = vis.id_at(px, py);
     } else {
@@ -351,21 +379,45 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
     return true;
 }
 
-// The quadtree of channel c over the span's pixels that no exact sample covers.
+// The quadtree of channel c over the span's pixels that no exact sample covers. A node's pixels
+// are its share of pending (split by stable partitions, so in scan order), or in a continuous
+// tile those of its rectangle not yet computed, visited in scan order: the same pixels either way.
 void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
+    const std::uint8_t* computed = ws.computed.data() + c * tile_pixels;
+    const bool dense = ws.continuous;
     std::vector<int>& pending = ws.pending;
     pending.clear();
-    for (int i : ws.pending_all)
-        if (!ws.computed[c * tile_pixels + i]) pending.push_back(i);
-    // Drops the pixels of pending[begin, end) that a split has turned into samples, keeping the order
-    // of the rest (what lies past the new end is never read again); returns the new end.
-    auto still_pending = [&](int begin, int end) {
-        return int(std::remove_if(pending.begin() + begin, pending.begin() + end,
-                                  [&](int i) { return ws.computed[c * tile_pixels + i] != 0; }) -
-                   pending.begin());
+    if (!dense)
+        for (int i : ws.pending_all)
+            if (!computed[i]) pending.push_back(i);
+    // A node's rectangle of pixels: from its first corner up to its far corner, which belongs to the
+    // next node unless it lies on the tile's far side (owned up to the tile's edge).
+    const auto for_rows = [&](const Node& n, auto&& row) {  // row(y, end of its pixels in x)
+        const int xe = n.x1 == tile.X1 ? tile.x0 + tile.tw : n.x1, ye = n.y1 == tile.Y1 ? tile.y0 + tile.th : n.y1;
+        for (int y = n.y0; y < ye; ++y) row(y, xe);
+    };
+    const auto for_rectangle = [&](const Node& n, auto&& visit) {  // until visit(i, x, y) says stop
+        bool more = true;
+        for_rows(n, [&](int y, int xe) {
+            for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe && more; ++x, ++i)
+                if (!computed[i]) more = visit(i, x, y);
+        });
+    };
+    // Drops the node's pixels that a split has turned into samples (keeping the order of the rest:
+    // what lies past the new end is never read again); whether any is left.
+    const auto still_pending = [&](Node& n) {
+        if (dense) {
+            bool any = false;
+            for_rectangle(n, [&](int, int, int) { return !(any = true); });
+            return any;
+        }
+        n.end = int(std::remove_if(pending.begin() + n.begin, pending.begin() + n.end,
+                                   [&](int i) { return computed[i] != 0; }) -
+                    pending.begin());
+        return n.begin < n.end;
     };
     auto corner = [&](int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
         return corner_value(tile, span, c, px, py, all, klass, shader, tally);
@@ -375,11 +427,11 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     while (!ws.stack.empty()) {
         Node n = ws.stack.back();
         ws.stack.pop_back();
-        n.end = still_pending(n.begin, n.end);
-        if (n.begin == n.end) continue;
+        if (!still_pending(n)) continue;
         const Vec3 v00 = corner(n.x0, n.y0, false, class_adaptive), v10 = corner(n.x1, n.y0, false, class_adaptive);
         const Vec3 v01 = corner(n.x0, n.y1, false, class_adaptive), v11 = corner(n.x1, n.y1, false, class_adaptive);
-        n.end = still_pending(n.begin, n.end);  // a corner may have been one of them
+        // A corner may have been one of them (only certify asks, in a continuous tile).
+        const bool left = dense && !ctx_.certify() ? true : still_pending(n);
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
         const bool divisible = w >= 2 || h >= 2;
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
@@ -392,15 +444,40 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         }
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
         const Vec3 corners[4] = {v00, v10, v01, v11};
-        if (!split && divisible && n.begin < n.end && ctx_.certify() &&
-            !certified_cell(tile, c, cell, corners, n.begin, n.end)) {
-            split = true;
-            ++tally.certify_splits;
+        if (!split && divisible && left && ctx_.certify()) {
+            int begin = n.begin, end = n.end;
+            if (dense) {  // certified_cell reads the pixels from pending
+                pending.clear();
+                for_rectangle(n, [&](int i, int, int) { return pending.push_back(i), true; });
+                begin = 0, end = int(pending.size());
+            }
+            if (!certified_cell(tile, c, cell, corners, begin, end)) {
+                split = true;
+                ++tally.certify_splits;
+            }
         }
         if (!split || !divisible) {
-            for (int k = n.begin; k < n.end; ++k) {
-                const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
-                ws.values[c * tile_pixels + i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
+            Vec3* values = ws.values.data() + c * tile_pixels;
+            const auto interpolate = [&](int i, int x, int y) {
+                values[i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
+                return true;
+            };
+            if (dense) {
+                // interpolate_bilinear's arithmetic, its blends along x made once per column.
+                Vec3* top = ws.column_top.data();
+                Vec3* bottom = ws.column_bottom.data();
+                for (int x = n.x0; x <= n.x1; ++x) {
+                    const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
+                    top[x - n.x0] = lerp(v00, v10, fx), bottom[x - n.x0] = lerp(v01, v11, fx);
+                }
+                for_rows(n, [&](int y, int xe) {
+                    const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
+                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i)
+                        if (!computed[i]) values[i] = lerp(top[x - n.x0], bottom[x - n.x0], fy);
+                });
+            } else {
+                for (int k = n.begin; k < n.end; ++k)
+                    interpolate(pending[k], tile.x0 + ws.local_x[pending[k]], tile.y0 + ws.local_y[pending[k]]);
             }
             continue;
         }
@@ -411,11 +488,12 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         if (mx >= 0) corner(mx, n.y0, forced, klass), corner(mx, n.y1, forced, klass);
         if (my >= 0) corner(n.x0, my, forced, klass), corner(n.x1, my, forced, klass);
         if (mx >= 0 && my >= 0) corner(mx, my, forced, klass);
-        // Partition the pixels: left of mx / right, then above my / below.
+        // Partition the pixels: left of mx / right, then above my / below (a continuous tile's
+        // children are their rectangles).
         auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
-        auto x_split = mx >= 0 ? std::stable_partition(first, last, [&](int i) { return tile.x0 + ws.local_x[i] < mx; }) : last;
+        auto x_split = mx >= 0 && !dense ? std::stable_partition(first, last, [&](int i) { return tile.x0 + ws.local_x[i] < mx; }) : last;
         auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
-            auto y_split = my >= 0 ? std::stable_partition(a, b, [&](int i) { return tile.y0 + ws.local_y[i] < my; }) : b;
+            auto y_split = my >= 0 && !dense ? std::stable_partition(a, b, [&](int i) { return tile.y0 + ws.local_y[i] < my; }) : b;
             const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
             if (my >= 0) {
                 ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
@@ -433,26 +511,44 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     }
 }
 
+// Calls visit(i) for each of the span's tile pixels i, in scan order.
+template <typename Visit>
+void TileShader::for_span_pixels(const Tile& tile, const Span& span, Visit&& visit) const {
+    if (scratch_->continuous) {
+        for (int ly = 0; ly < tile.th; ++ly)
+            for (int lx = 0; lx < tile.tw; ++lx) visit(ly * scratch_->size + lx);
+    } else {
+        for (int k = 0; k < span.count; ++k) visit(span.pixels[k]);
+    }
+}
+
 void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + ws.local_x[i], tile.y0 + ws.local_y[i]); };
     Span span;
     span.region = region;
-    span.pixels = ws.region_pixels.data() + ws.region_start[region];
-    span.count = ws.region_start[region + 1] - ws.region_start[region];
-    span.first_id = id_of(span.pixels[0]);
-    for (int k = 0; k < span.count; ++k) {
-        span.single_triangle &= id_of(span.pixels[k]) == span.first_id;
-        span.guarded |= ctx_.guarded(id_of(span.pixels[k]));
+    if (ws.continuous) {
+        span.count = tile.tw * tile.th;
+        span.first_id = ctx_.vis.id_at(tile.x0, tile.y0);
+        span.single_triangle = ws.single_triangle, span.guarded = ws.guarded;
+        for (int c = 0; c < ctx_.channels; ++c)
+            for (int ly = 0; ly < tile.th; ++ly) std::fill_n(ws.computed.begin() + (c * tile_pixels + ly * D), tile.tw, 0);
+    } else {
+        auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + ws.local_x[i], tile.y0 + ws.local_y[i]); };
+        span.pixels = ws.region_pixels.data() + ws.region_start[region];
+        span.count = ws.region_start[region + 1] - ws.region_start[region];
+        span.first_id = id_of(span.pixels[0]);
+        for (int k = 0; k < span.count; ++k) {
+            span.single_triangle &= id_of(span.pixels[k]) == span.first_id;
+            span.guarded |= ctx_.guarded(id_of(span.pixels[k]));
+        }
+        for (int k = 0; k < span.count; ++k)
+            for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + span.pixels[k]] = 0;
     }
     tally.covered += span.count;
-    for (int k = 0; k < span.count; ++k)
-        for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + span.pixels[k]] = 0;
 
-    place_exact_samples(tile, span, shader);
-    if (ws.pending.empty()) return;
+    if (!place_exact_samples(tile, span, shader)) return;
 
     if (++ws.stamp == 0) {  // wrapped: forget every stamp
         std::fill(ws.point_stamp.begin(), ws.point_stamp.end(), 0);
@@ -460,19 +556,18 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     }
     // Values of the already computed samples become corner points without a second lighting.
     const std::size_t points = std::size_t(D + 1) * (D + 1);
-    for (int k = 0; k < span.count; ++k) {
-        const int i = span.pixels[k];
-        if (ws.kind[i] == class_interpolated) continue;
+    for_span_pixels(tile, span, [&](int i) {
+        if (ws.kind[i] == class_interpolated) return;
         const std::size_t p = std::size_t(ws.local_y[i]) * (D + 1) + std::size_t(ws.local_x[i]);
         for (int c = 0; c < ctx_.channels; ++c) {
             ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
             ws.point_stamp[c * points + p] = ws.stamp;
         }
-    }
+    });
     for (int corner = 0; corner < 4; ++corner)
         corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
                      shader, tally);
-    ws.pending_all.assign(ws.pending.begin(), ws.pending.end());
+    if (!ws.continuous) ws.pending_all.assign(ws.pending.begin(), ws.pending.end());
     for (int c = 0; c < ctx_.channels; ++c) subdivide_channel(tile, span, c, shader, tally);
 }
 
@@ -489,14 +584,38 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                     out.image[3 * at] = out.image[3 * at + 1] = out.image[3 * at + 2] = 0.f;
                     out.classes[at] = std::uint8_t(class_background);
                 }
+    if (ws.continuous) {
+        // One span over whole rows: each row's colours and classes copied as they lie in the tile.
+        std::int64_t by_class[class_interpolated + 1] = {}, all_lit = 0;
+        for (int ly = 0; ly < tile.th; ++ly) {
+            const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
+            const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
+            const Vec3* values = ws.values.data() + ly * D;
+            const std::uint8_t* kinds = ws.kind.data() + ly * D;
+            if (ctx_.per_light) {
+                for (int lx = 0; lx < tile.tw; ++lx)
+                    write_pixel(out.image + 3 * (at + lx), compose_pixel(ctx_, values + lx, tile_pixels, ids[lx]));
+            } else {
+                static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
+                std::memcpy(out.image + 3 * at, values, std::size_t(tile.tw) * sizeof(Vec3));
+            }
+            std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
+            for (int lx = 0; lx < tile.tw; ++lx) ++by_class[kinds[lx]], all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
+        }
+        tally.count_pixels(by_class, all_lit);
+        return;
+    }
     for (int r = 0; r < ws.region_count; ++r) {
-        for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
-            const int i = ws.region_pixels[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+        Span span;
+        span.pixels = ws.region_pixels.data() + ws.region_start[r];
+        span.count = ws.region_start[r + 1] - ws.region_start[r];
+        for_span_pixels(tile, span, [&](int i) {
+            const int x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
             const std::int32_t id = ctx_.vis.id_at(x, y);
             write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
             out.classes[std::size_t(y) * W + x] = ws.kind[i];
             tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id)]);
-        }
+        });
     }
 }
 
@@ -514,7 +633,7 @@ void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, Worker
     if (covered) {
         find_spans(tile);
     } else {
-        scratch_->region_count = 0;
+        scratch_->region_count = 0, scratch_->continuous = false;
         for (int ly = 0; ly < tile.th; ++ly) {
             const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
             std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);

@@ -102,6 +102,7 @@ def test_invariants_on_many_triangles(make_scene, threshold_on):
     result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "sample_distance": d, "local_lighting": False,
                                              "threshold_on": threshold_on})
     ids, classes, stats = result["triangle_id"], result["sample_class"], result["stats"]
+    assert np.array_equal(classes == 0, ids < 0) and (result["image"][ids < 0] == 0).all()
     boundary = boundary_of(ids)
     # Every triangle boundary pixel is an exact edge sample: no interpolation crosses an edge.
     assert np.array_equal(classes == 1, boundary)
@@ -127,6 +128,26 @@ def test_invariants_on_many_triangles(make_scene, threshold_on):
         stats["interpolated_pixels"] == stats["covered_pixels"]
     error = np.abs(result["image"] - exact["image"]).max(axis=-1)[ids >= 0]
     assert error.mean() < 2 / 255
+
+
+@pytest.mark.parametrize("distance", [8, 16])
+def test_background_tiles_after_covered_tiles_stay_background(distance):
+    """Tiles are shaded in rows, one worker's after another's: an all-background tile that follows
+    tiles of one span (a surface that continues everywhere across them) is written as background,
+    black, with nothing counted."""
+    scene = sphere_scene(192, 144)
+    result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "span": "surface", "sample_distance": distance,
+                                             "threads": 1})
+    ids, classes, stats = result["triangle_id"], result["sample_class"], result["stats"]
+    covered = ids >= 0
+    assert 0.2 < covered.mean() < 0.9
+    tiles = covered.reshape(ids.shape[0] // distance, distance, ids.shape[1] // distance, distance).any(axis=(1, 3))
+    assert (~tiles).sum() > 4 and tiles.sum() > 4  # both kinds of tile, side by side in rows
+    assert np.array_equal(classes == 0, ~covered)
+    assert (result["image"][~covered] == 0).all()
+    assert stats["covered_pixels"] == covered.sum()
+    assert stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"] + \
+        stats["interpolated_pixels"] == covered.sum()
 
 
 def test_threshold_zero_samples_down_to_single_pixels():

@@ -62,11 +62,9 @@ public:
         const auto start = Clock::now();
         if (tiled()) {
             const int d = ctx_.settings.sample_distance;
-            const int tiles_x = (ctx_.vis.width + d - 1) / d, tiles_y = (ctx_.vis.height + d - 1) / d;
+            const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
-            parallel_for(tiles_y, workers_, [&](int ty, int w) {
-                for (int tx = 0; tx < tiles_x; ++tx) tiles_[w]->shade_tile(tx, ty, shaders_[w], tallies_[w], out);
-            });
+            parallel_for(tiles_y, workers_, [&](int ty, int w) { tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out); });
         } else {
             parallel_for(ctx_.vis.height, workers_, [&](int row, int w) { rows_[w]->shade_row(row, shaders_[w], tallies_[w], out); });
         }

@@ -235,7 +235,8 @@ public:
     ~TileShader();
     // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
     static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
-    void shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+    // The tiles of tile row `tile_y`, left to right.
+    void shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
     struct Tile;

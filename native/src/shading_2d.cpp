@@ -22,6 +22,18 @@ struct Node {
     int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
 
+// The first x in [from, width) where rows a and b differ, or width.
+int first_difference(const std::int32_t* a, const std::int32_t* b, int from, int width) {
+    int x = from;
+    for (; x + 4 <= width; x += 4) {
+        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + x)),
+                                                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + x)))));
+        if (same != 0xF) return x + __builtin_ctz(~same & 0xF);
+    }
+    while (x < width && a[x] == b[x]) ++x;
+    return x;
+}
+
 int find_root(std::vector<int>& parent, int i) {
     while (parent[i] != i) {
         parent[i] = parent[parent[i]];
@@ -125,7 +137,19 @@ void TileShader::find_spans(const Tile& tile) {
     const std::int32_t* above = nullptr;
     const std::int32_t first = vis.id_at(tile.x0, tile.y0);
     ws.single_triangle = true, ws.guarded = false;
-    const auto both_ways = [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b) && ctx_.continues(b, a); };
+    // The same pair comes back row after row along an edge: the last few answers are kept.
+    struct Answer {
+        std::int32_t a = -1, b = -1;
+        bool joined = false;
+    } answers[4];
+    int oldest = 0;
+    const auto both_ways = [&](std::int32_t a, std::int32_t b) {
+        for (const Answer& known : answers)
+            if (known.a == a && known.b == b) return known.joined;
+        const bool joined = ctx_.continues(a, b) && ctx_.continues(b, a);
+        answers[oldest] = {a, b, joined}, oldest = (oldest + 1) % 4;
+        return joined;
+    };
     for (int ly = 0; ly < tile.th && uniform; ++ly) {
         const std::int32_t* ids = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
         // A row equal to the one above has nothing new to ask of it.
@@ -136,11 +160,12 @@ void TileShader::find_spans(const Tile& tile) {
             uniform = id >= 0 && (end == tile.tw || (ids[end] >= 0 && both_ways(id, ids[end])));
             ws.single_triangle &= id == first;
             ws.guarded |= uniform && ctx_.guarded(id);
-            // The row above over [x, end): equal ids continue; any other is asked once per change.
-            for (int k = x; k < end && uniform && above && !same_as_above; ++k)
-                if (above[k] != id && (k == x || above[k] != above[k - 1])) uniform = above[k] >= 0 && both_ways(above[k], id);
             x = end;
         }
+        // Against the row above: equal ids continue; a pair that differs is asked once per change.
+        for (int k = above && !same_as_above ? first_difference(above, ids, 0, tile.tw) : tile.tw; k < tile.tw && uniform;
+             k = first_difference(above, ids, k + 1, tile.tw))
+            if (k == 0 || above[k] != above[k - 1] || ids[k] != ids[k - 1]) uniform = above[k] >= 0 && both_ways(above[k], ids[k]);
         above = ids;
     }
     ws.continuous = uniform;
@@ -196,47 +221,73 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleS
     ws.pending.clear();
     bool waiting = false;
     SamplePairs pairs(shader, ctx_.channels);
-    const auto place = [&](int i, int lx, int ly) {
+    // Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one.
+    const auto exact = [&](int i, int lx, int ly, bool boundary) {
         const int x = tile.x0 + lx, y = tile.y0 + ly;
-        const std::int32_t id = vis.id_at(x, y);
-        bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
-        // Inside a continuous tile all four neighbours are tile pixels that continue this one.
-        const bool inner = ws.continuous && lx > 0 && ly > 0 && lx < tile.tw - 1 && ly < tile.th - 1;
-        if (!boundary && !inner) {
-            const std::int32_t n[4] = {vis.id_at(x - 1, y), vis.id_at(x + 1, y), vis.id_at(x, y - 1), vis.id_at(x, y + 1)};
-            for (std::int32_t q : n) boundary |= q < 0 || !ctx_.continues(id, q);
-        }
-        if (!boundary && !(lx == 0 && ly == 0)) {  // tiles start on grid points
-            ws.kind[i] = class_interpolated;
-            if (!ws.continuous) ws.pending.push_back(i);
-            waiting = true;
-            return;
-        }
         ws.kind[i] = boundary ? class_edge : class_regular;
         const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
         if (gx >= 0 && gy >= 0) {
             const Vec3* lit = ctx_.grid->at(gx, gy);
             for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
         } else {
-            pairs.add(id, x, y, ws.values.data() + i, tile_pixels);
+            pairs.add(vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
         }
         for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
     };
     if (ws.continuous) {
-        // Scan order, as the pixel list would give it; only the rim can hold exact samples.
-        for (int ly = 0; ly < tile.th; ++ly) {
-            const bool rim_row = ly == 0 || ly == tile.th - 1;
-            for (int lx = 0; lx < tile.tw; ++lx) {
-                if (!rim_row && lx == 1 && tile.tw > 2) {
-                    std::fill_n(ws.kind.begin() + (ly * D + 1), tile.tw - 2, std::uint8_t(class_interpolated));
-                    waiting = true;
-                    lx = tile.tw - 1;
-                }
-                place(ly * D + lx, lx, ly);
+        // The tile's own pixels continue each other: only its rim can touch a boundary, where a
+        // neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
+        // edge kinds first, side by side, then the samples are placed in scan order.
+        std::uint8_t* kind = ws.kind.data();
+        for (int ly = 0; ly < tile.th; ++ly) std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_interpolated));
+        const auto row_of = [&](int y) { return vis.triangle_id.data() + std::size_t(y) * W; };
+        const auto mark = [&](int lx, int ly, std::int32_t q) {  // q: the neighbour off the tile
+            if (q < 0 || !ctx_.continues(row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
+        };
+        for (int side = 0; side < 2; ++side) {  // the top row against the row above, the bottom one against below
+            const int ly = side == 0 ? 0 : tile.th - 1, outside = tile.y0 + (side == 0 ? -1 : tile.th);
+            const std::int32_t* own = row_of(tile.y0 + ly) + tile.x0;
+            if (outside < 0 || outside >= H) {
+                std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_edge));
+                continue;
+            }
+            const std::int32_t* other = row_of(outside) + tile.x0;
+            for (int k = first_difference(other, own, 0, tile.tw); k < tile.tw; k = first_difference(other, own, k + 1, tile.tw))
+                mark(k, ly, other[k]);
+        }
+        for (int side = 0; side < 2; ++side) {  // the left column against the one before, the right one against after
+            const int lx = side == 0 ? 0 : tile.tw - 1, outside = tile.x0 + (side == 0 ? -1 : tile.tw);
+            for (int ly = 0; ly < tile.th; ++ly) {
+                const std::int32_t* row = row_of(tile.y0 + ly);
+                if (outside < 0 || outside >= W) kind[ly * D + lx] = class_edge;
+                else if (row[outside] != row[tile.x0 + lx]) mark(lx, ly, row[outside]);
             }
         }
+        for (int ly = 0; ly < tile.th; ++ly) {
+            const bool rim_row = ly == 0 || ly == tile.th - 1;
+            for (int lx = 0; lx < tile.tw; lx += rim_row || tile.tw < 2 ? 1 : tile.tw - 1) {
+                const int i = ly * D + lx;
+                if (kind[i] == class_edge || (lx == 0 && ly == 0)) exact(i, lx, ly, kind[i] == class_edge);  // tiles start on grid points
+                else waiting = true;
+            }
+            waiting |= !rim_row && tile.tw > 2;
+        }
     } else {
-        for (int k = 0; k < span.count; ++k) place(span.pixels[k], ws.local_x[span.pixels[k]], ws.local_y[span.pixels[k]]);
+        for (int k = 0; k < span.count; ++k) {
+            const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
+            const std::int32_t id = vis.id_at(x, y);
+            bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
+            const std::int32_t n[4] = {vis.id_at(std::max(x - 1, 0), y), vis.id_at(std::min(x + 1, W - 1), y),
+                                       vis.id_at(x, std::max(y - 1, 0)), vis.id_at(x, std::min(y + 1, H - 1))};
+            for (int q = 0; q < 4 && !boundary; ++q) boundary = n[q] < 0 || !ctx_.continues(id, n[q]);
+            if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
+                exact(i, lx, ly, boundary);
+            } else {
+                ws.kind[i] = class_interpolated;
+                ws.pending.push_back(i);
+                waiting = true;
+            }
+        }
     }
     pairs.finish();
     return waiting;
@@ -556,14 +607,21 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     }
     // Values of the already computed samples become corner points without a second lighting.
     const std::size_t points = std::size_t(D + 1) * (D + 1);
-    for_span_pixels(tile, span, [&](int i) {
+    const auto known_corner = [&](int i) {
         if (ws.kind[i] == class_interpolated) return;
         const std::size_t p = std::size_t(ws.local_y[i]) * (D + 1) + std::size_t(ws.local_x[i]);
         for (int c = 0; c < ctx_.channels; ++c) {
             ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
             ws.point_stamp[c * points + p] = ws.stamp;
         }
-    });
+    };
+    if (ws.continuous) {  // only its rim holds exact samples
+        for (int ly = 0; ly < tile.th; ++ly)
+            for (int lx = 0; lx < tile.tw; lx += ly == 0 || ly == tile.th - 1 || tile.tw < 2 ? 1 : tile.tw - 1)
+                known_corner(ly * D + lx);
+    } else {
+        for_span_pixels(tile, span, known_corner);
+    }
     for (int corner = 0; corner < 4; ++corner)
         corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
                      shader, tally);
@@ -600,7 +658,26 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                 std::memcpy(out.image + 3 * at, values, std::size_t(tile.tw) * sizeof(Vec3));
             }
             std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
-            for (int lx = 0; lx < tile.tw; ++lx) ++by_class[kinds[lx]], all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
+            if (ws.single_triangle) continue;
+            std::int32_t last = -1;
+            bool lit = false;
+            for (int lx = 0; lx < tile.tw; ++lx) {
+                if (ids[lx] != last) last = ids[lx], lit = ctx_.local.all_components[std::size_t(last)];
+                all_lit += lit;
+            }
+        }
+        if (ws.single_triangle)
+            all_lit = std::int64_t(tile.tw) * tile.th * ctx_.local.all_components[std::size_t(ctx_.vis.id_at(tile.x0, tile.y0))];
+        // Compares rather than a histogram's increments of one counter after another; the tile's kinds
+        // are one run of memory when it is D wide.
+        const int runs = tile.tw == D ? 1 : tile.th, run = tile.tw == D ? D * tile.th : tile.tw;
+        for (int r = 0; r < runs; ++r) {
+            const std::uint8_t* kinds = ws.kind.data() + r * D;
+            for (int klass = class_edge; klass <= class_interpolated; ++klass) {
+                int count = 0;
+                for (int k = 0; k < run; ++k) count += kinds[k] == klass;
+                by_class[klass] += count;
+            }
         }
         tally.count_pixels(by_class, all_lit);
         return;
@@ -619,32 +696,38 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     }
 }
 
-void TileShader::shade_tile(int tile_x, int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
     using Clock = std::chrono::steady_clock;
-    const auto start = Clock::now();
     const int W = ctx_.vis.width, H = ctx_.vis.height, D = scratch_->size;
-    Tile tile;
-    tile.x0 = tile_x * D, tile.y0 = tile_y * D;
-    tile.tw = std::min(D, W - tile.x0), tile.th = std::min(D, H - tile.y0);
-    tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
-    bool covered = false;  // an all-background tile is done once it is cleared
-    for (int ly = 0; ly < tile.th && !covered; ++ly)
-        covered = next_covered(ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0, 0, tile.tw) < tile.tw;
-    if (covered) {
-        find_spans(tile);
-    } else {
-        scratch_->region_count = 0, scratch_->continuous = false;
-        for (int ly = 0; ly < tile.th; ++ly) {
-            const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
-            std::fill(out.image + 3 * row, out.image + 3 * (row + tile.tw), 0.f);
-            std::fill(out.classes + row, out.classes + row + tile.tw, std::uint8_t(class_background));
+    // Each tile's sampling runs from the end of the one before to `sampled`, its writing from there
+    // to its end: two clock reads a tile.
+    auto start = Clock::now();
+    for (int tile_x = 0; tile_x * D < W; ++tile_x) {
+        Tile tile;
+        tile.x0 = tile_x * D, tile.y0 = tile_y * D;
+        tile.tw = std::min(D, W - tile.x0), tile.th = std::min(D, H - tile.y0);
+        tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
+        bool covered = false;  // an all-background tile is done once it is cleared
+        for (int ly = 0; ly < tile.th && !covered; ++ly)
+            covered = next_covered(ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0, 0, tile.tw) < tile.tw;
+        if (covered) {
+            find_spans(tile);
+        } else {
+            scratch_->region_count = 0, scratch_->continuous = false;
+            for (int ly = 0; ly < tile.th; ++ly) {
+                const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
+                std::memset(out.image + 3 * row, 0, 3 * sizeof(float) * std::size_t(tile.tw));  // 0.f is all zero bits
+                std::memset(out.classes + row, class_background, std::size_t(tile.tw));
+            }
         }
+        for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
+        const auto sampled = Clock::now();
+        write_tile(tile, tally, out);
+        const auto end = Clock::now();
+        tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
+        tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
+        start = end;
     }
-    for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
-    const auto sampled = Clock::now();
-    write_tile(tile, tally, out);
-    tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
-    tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }
 
 }  // namespace adaptive

@@ -34,6 +34,38 @@ int first_difference(const std::int32_t* a, const std::int32_t* b, int from, int
     return x;
 }
 
+// Bit k set (k < n <= 64) where a[k] != b[k]; where a[k] != value; where a[k] < 0.
+std::uint64_t difference_mask(const std::int32_t* a, const std::int32_t* b, int n) {
+    std::uint64_t mask = 0;
+    int k = 0;
+    for (; k + 4 <= n; k += 4) {
+        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k)),
+                                                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + k)))));
+        mask |= std::uint64_t(~same & 0xF) << k;
+    }
+    for (; k < n; ++k) mask |= std::uint64_t(a[k] != b[k]) << k;
+    return mask;
+}
+std::uint64_t difference_mask(const std::int32_t* a, std::int32_t value, int n) {
+    std::uint64_t mask = 0;
+    int k = 0;
+    const __m128i v = _mm_set1_epi32(value);
+    for (; k + 4 <= n; k += 4) {
+        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k)), v)));
+        mask |= std::uint64_t(~same & 0xF) << k;
+    }
+    for (; k < n; ++k) mask |= std::uint64_t(a[k] != value) << k;
+    return mask;
+}
+std::uint64_t sign_mask(const std::int32_t* a, int n) {
+    std::uint64_t mask = 0;
+    int k = 0;
+    for (; k + 4 <= n; k += 4)
+        mask |= std::uint64_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k))))) << k;
+    for (; k < n; ++k) mask |= std::uint64_t(a[k] < 0) << k;
+    return mask;
+}
+
 int find_root(std::vector<int>& parent, int i) {
     while (parent[i] != i) {
         parent[i] = parent[parent[i]];
@@ -87,7 +119,7 @@ struct TileScratch {
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
     std::vector<Node> stack;
-    std::vector<Vec3> column_top, column_bottom;  // a leaf's blends along x, per column
+    std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
     Certifier certifier;
 
     explicit TileScratch(const FrameContext& ctx) : certifier(ctx) {}
@@ -106,7 +138,7 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.values.resize(std::size_t(ctx.channels) * pixels);
     ws.computed.resize(std::size_t(ctx.channels) * pixels);
     ws.point_values.resize(std::size_t(ctx.channels) * points);
-    ws.column_top.resize(std::size_t(ws.size) + 1), ws.column_bottom.resize(std::size_t(ws.size) + 1);
+    ws.column_top.resize(std::size_t(ws.size) + 1), ws.column_rise.resize(std::size_t(ws.size) + 1);
     ws.point_stamp.assign(std::size_t(ctx.channels) * points, 0);
 }
 
@@ -150,22 +182,32 @@ void TileShader::find_spans(const Tile& tile) {
         answers[oldest] = {a, b, joined}, oldest = (oldest + 1) % 4;
         return joined;
     };
+    const bool any_guarded = !ctx_.local.highlight_possible.empty();
     for (int ly = 0; ly < tile.th && uniform; ++ly) {
         const std::int32_t* ids = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
-        // A row equal to the one above has nothing new to ask of it.
-        const bool same_as_above = above && std::memcmp(ids, above, std::size_t(tile.tw) * sizeof *ids) == 0;
-        for (int x = 0; x < tile.tw && uniform;) {
-            const std::int32_t id = ids[x];
-            const int end = id >= 0 ? end_of_triangle(ids, x, tile.tw) : x;
-            uniform = id >= 0 && (end == tile.tw || (ids[end] >= 0 && both_ways(id, ids[end])));
-            ws.single_triangle &= id == first;
-            ws.guarded |= uniform && ctx_.guarded(id);
-            x = end;
+        // 64 pixels at a time, as bit masks: background, a change to the right, a change from above.
+        for (int c0 = 0; c0 < tile.tw && uniform; c0 += 64) {
+            const int n = std::min(64, tile.tw - c0), right = std::min(n, tile.tw - 1 - c0);
+            const std::int32_t* row = ids + c0;
+            uniform = sign_mask(row, n) == 0;
+            ws.single_triangle &= difference_mask(row, first, n) == 0;
+            if (any_guarded && uniform) {
+                ws.guarded |= ctx_.guarded(row[0]);
+                for (std::uint64_t m = difference_mask(row, row + 1, right); m != 0; m &= m - 1)
+                    ws.guarded |= ctx_.guarded(row[__builtin_ctzll(m) + 1]);
+            }
+            for (std::uint64_t m = uniform ? difference_mask(row, row + 1, right) : 0; m != 0 && uniform; m &= m - 1) {
+                const int k = __builtin_ctzll(m);
+                uniform = both_ways(row[k], row[k + 1]);
+            }
+            // Against the row above: a pair that differs is asked once per change along the row.
+            const std::uint64_t vertical = above && uniform ? difference_mask(above + c0, row, n) : 0;
+            for (std::uint64_t m = vertical; m != 0 && uniform; m &= m - 1) {
+                const int k = __builtin_ctzll(m);
+                const bool repeated = k > 0 && (vertical >> (k - 1) & 1) && above[c0 + k] == above[c0 + k - 1] && row[k] == row[k - 1];
+                if (!repeated) uniform = above[c0 + k] >= 0 && both_ways(above[c0 + k], row[k]);
+            }
         }
-        // Against the row above: equal ids continue; a pair that differs is asked once per change.
-        for (int k = above && !same_as_above ? first_difference(above, ids, 0, tile.tw) : tile.tw; k < tile.tw && uniform;
-             k = first_difference(above, ids, k + 1, tile.tw))
-            if (k == 0 || above[k] != above[k - 1] || ids[k] != ids[k - 1]) uniform = above[k] >= 0 && both_ways(above[k], ids[k]);
         above = ids;
     }
     ws.continuous = uniform;
@@ -514,17 +556,18 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                 return true;
             };
             if (dense) {
-                // interpolate_bilinear's arithmetic, its blends along x made once per column.
+                // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
+                // and their differences (bottom - top) made once per column.
                 Vec3* top = ws.column_top.data();
-                Vec3* bottom = ws.column_bottom.data();
+                Vec3* rise = ws.column_rise.data();
                 for (int x = n.x0; x <= n.x1; ++x) {
                     const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
-                    top[x - n.x0] = lerp(v00, v10, fx), bottom[x - n.x0] = lerp(v01, v11, fx);
+                    top[x - n.x0] = lerp(v00, v10, fx), rise[x - n.x0] = lerp(v01, v11, fx) - top[x - n.x0];
                 }
                 for_rows(n, [&](int y, int xe) {
                     const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
                     for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i)
-                        if (!computed[i]) values[i] = lerp(top[x - n.x0], bottom[x - n.x0], fy);
+                        if (!computed[i]) values[i] = top[x - n.x0] + rise[x - n.x0] * fy;
                 });
             } else {
                 for (int k = n.begin; k < n.end; ++k)

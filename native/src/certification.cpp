@@ -1,15 +1,10 @@
 #include "certification.h"
 
-// GCC 12's AVX-512 headers warn about their own deliberately undefined registers (GCC bug 105593).
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wuninitialized"
-#include <immintrin.h>
-#pragma GCC diagnostic pop
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
+#include "double_lanes.h"
 #include "lighting.h"
 #include "shading.h"
 #include "visibility.h"
@@ -148,82 +143,7 @@ ConeLanes lanes_of(const Cone& cone) {
     return {cone.axis.x, cone.axis.y, cone.axis.z, cone.radius.c, cone.radius.s, cone.all};
 }
 
-// The passes over lights run a block of lights at once, one lane each, written once against a lane
-// type D (plain double, AVX2 or AVX-512): each of its operations is one IEEE operation per lane,
-// so every instruction set gives the bits of the plain one.
-struct ScalarLanes {
-    static constexpr int width = 1;
-    using F = double;
-    using M = bool;
-    static F load(const double* p) { return *p; }
-    static void store(double* p, F v) { *p = v; }
-    static F set(double v) { return v; }
-    static F add(F a, F b) { return a + b; }
-    static F sub(F a, F b) { return a - b; }
-    static F mul(F a, F b) { return a * b; }
-    static F div(F a, F b) { return a / b; }
-    static F sqrt(F a) { return std::sqrt(a); }
-    static M lt(F a, F b) { return a < b; }
-    static M le(F a, F b) { return a <= b; }
-    static M gt(F a, F b) { return a > b; }
-    static M eq(F a, F b) { return a == b; }
-    static M either(M a, M b) { return a || b; }
-    static M both(M a, M b) { return a && b; }
-    static M inverse(M a) { return !a; }
-    static M all(bool v) { return v; }
-    static F select(M m, F if_set, F otherwise) { return m ? if_set : otherwise; }
-};
-
-#define LANES_TARGET __attribute__((target("avx2"), always_inline)) inline
-struct Avx2Lanes {
-    static constexpr int width = 4;
-    using F = __m256d;
-    using M = __m256d;
-    LANES_TARGET static F load(const double* p) { return _mm256_loadu_pd(p); }
-    LANES_TARGET static void store(double* p, F v) { _mm256_storeu_pd(p, v); }
-    LANES_TARGET static F set(double v) { return _mm256_set1_pd(v); }
-    LANES_TARGET static F add(F a, F b) { return _mm256_add_pd(a, b); }
-    LANES_TARGET static F sub(F a, F b) { return _mm256_sub_pd(a, b); }
-    LANES_TARGET static F mul(F a, F b) { return _mm256_mul_pd(a, b); }
-    LANES_TARGET static F div(F a, F b) { return _mm256_div_pd(a, b); }
-    LANES_TARGET static F sqrt(F a) { return _mm256_sqrt_pd(a); }
-    LANES_TARGET static M lt(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_LT_OQ); }
-    LANES_TARGET static M le(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_LE_OQ); }
-    LANES_TARGET static M gt(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_GT_OQ); }
-    LANES_TARGET static M eq(F a, F b) { return _mm256_cmp_pd(a, b, _CMP_EQ_OQ); }
-    LANES_TARGET static M either(M a, M b) { return _mm256_or_pd(a, b); }
-    LANES_TARGET static M both(M a, M b) { return _mm256_and_pd(a, b); }
-    LANES_TARGET static M inverse(M a) { return _mm256_xor_pd(a, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))); }
-    LANES_TARGET static M all(bool v) { return _mm256_castsi256_pd(_mm256_set1_epi64x(v ? -1 : 0)); }
-    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm256_blendv_pd(otherwise, if_set, m); }
-};
-#undef LANES_TARGET
-
-#define LANES_TARGET __attribute__((target("avx512f"), always_inline)) inline
-struct Avx512Lanes {
-    static constexpr int width = 8;
-    using F = __m512d;
-    using M = __mmask8;
-    LANES_TARGET static F load(const double* p) { return _mm512_loadu_pd(p); }
-    LANES_TARGET static void store(double* p, F v) { _mm512_storeu_pd(p, v); }
-    LANES_TARGET static F set(double v) { return _mm512_set1_pd(v); }
-    LANES_TARGET static F add(F a, F b) { return _mm512_add_pd(a, b); }
-    LANES_TARGET static F sub(F a, F b) { return _mm512_sub_pd(a, b); }
-    LANES_TARGET static F mul(F a, F b) { return _mm512_mul_pd(a, b); }
-    LANES_TARGET static F div(F a, F b) { return _mm512_div_pd(a, b); }
-    LANES_TARGET static F sqrt(F a) { return _mm512_sqrt_pd(a); }
-    LANES_TARGET static M lt(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_LT_OQ); }
-    LANES_TARGET static M le(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_LE_OQ); }
-    LANES_TARGET static M gt(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_GT_OQ); }
-    LANES_TARGET static M eq(F a, F b) { return _mm512_cmp_pd_mask(a, b, _CMP_EQ_OQ); }
-    LANES_TARGET static M either(M a, M b) { return M(a | b); }
-    LANES_TARGET static M both(M a, M b) { return M(a & b); }
-    LANES_TARGET static M inverse(M a) { return M(~a); }
-    LANES_TARGET static M all(bool v) { return M(v ? 0xFF : 0); }
-    LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm512_mask_blend_pd(m, otherwise, if_set); }
-};
-#undef LANES_TARGET
-
+// The passes over lights, once per lane type (double_lanes.h).
 #define LANES_TARGET inline __attribute__((always_inline))
 namespace scalar {
 using D = ScalarLanes;

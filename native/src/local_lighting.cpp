@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "double_lanes.h"
 #include "parallel.h"
 
 namespace adaptive {
@@ -109,25 +110,6 @@ TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
     return f;
 }
 
-// Light behind the plane of every corner normal, placed at every corner: then N.L <= 0 at every
-// point of the triangle, since N(p).(light - P(p)) is a positive combination of those nine terms.
-bool behind_every_corner_plane(const TriangleFrame& f, const Light& light) {
-    if (!f.normals_valid) return false;
-    for (int k = 0; k < 3; ++k) {
-        if (light.type == LightType::sun) {
-            if (!(dot(f.normal[k], widen(light.to_light)) < -plane_margin)) return false;
-            continue;
-        }
-        for (int j = 0; j < 3; ++j) {
-            // N.L < -margin |L|, squared to spare the square root: N.L < 0 and (N.L)^2 > margin^2 L.L.
-            const Vec3d to_light = widen(light.position) - f.corner[j];
-            const double along = dot(f.normal[k], to_light);
-            if (!(along < 0.0 && along * along > plane_margin * plane_margin * dot(to_light, to_light))) return false;
-        }
-    }
-    return true;
-}
-
 // A point or spot light seen from the triangle's bounding sphere, worked out once for all the
 // tests of one triangle and light.
 struct LightSight {
@@ -194,21 +176,68 @@ bool specular_cutoff(double shininess, double specular_bound, double tolerance, 
     return add_angles(bare, margin_angle, cutoff);
 }
 
-// Every M(p) and L(p) stay more than the specular cut-off angle apart, so that
-// (M.L)^s * bound < tolerance everywhere on the triangle. `unattenuated`: the cut-off (with the
-// margin) for the light's unattenuated bound, which holds for any attenuation of at most 1.
-bool outside_specular_cone(const ReflectionGap& gap, double shininess, double specular_bound, double attenuation_bound,
-                           const Angle& unattenuated, bool unattenuated_valid, double tolerance) {
-    if (shininess <= 0.0 || !gap.bounded) return false;  // (M.L)^0 = 1 everywhere
-    if (attenuation_bound <= 1.0 && unattenuated_valid && gap.beyond(unattenuated)) return true;
-    Angle cutoff;
-    return specular_cutoff(shininess, specular_bound, tolerance, cutoff) && gap.beyond(cutoff);
+// The lights' fields the tests read, one array each, padded to whole blocks (padding: no light).
+constexpr int light_block = 8;
+struct CullLights {
+    std::vector<double> x, y, z, sun, sun_x, sun_y, sun_z, spot_x, spot_y, spot_z, cone, cone_c, cone_s, k0, k1, k2;
+};
+// Per material and light (material m's lights from m * padded): the influence radius, the specular
+// bound, which components are non-zero, the unattenuated specular cut-off.
+enum MaterialField {
+    field_radius, field_specular_bound, field_ambient, field_diffuse, field_specular, field_unattenuated_c,
+    field_unattenuated_s, field_unattenuated_valid, material_fields
+};
+// One triangle's verdicts for a block of lights (1 or 0 per lane), and what the specular cut-off
+// that needs a power is tested with, where needs_cutoff.
+struct LaneCulls {
+    double ambient[light_block], diffuse[light_block], specular[light_block];
+    double off_by_cone[light_block], off_by_distance[light_block], behind[light_block], specular_off[light_block];
+    double needs_cutoff[light_block], may_meet[light_block];
+    double specular_bound[light_block], between_c[light_block], gap_c[light_block], gap_s[light_block];
+};
+
+#define LANES_TARGET inline __attribute__((always_inline))
+namespace scalar {
+using D = ScalarLanes;
+#include "local_lighting_lanes.inc"
+}  // namespace scalar
+#undef LANES_TARGET
+#define LANES_TARGET inline __attribute__((target("avx2"), always_inline))
+namespace avx2 {
+using D = Avx2Lanes;
+#include "local_lighting_lanes.inc"
+}  // namespace avx2
+#undef LANES_TARGET
+// The AVX-512 square root's unused pass-through operand is deliberately undefined (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#define LANES_TARGET inline __attribute__((target("avx512f"), always_inline))
+namespace avx512 {
+using D = Avx512Lanes;
+#include "local_lighting_lanes.inc"
+}  // namespace avx512
+#undef LANES_TARGET
+
+// A block of light_block lights, D::width at a time.
+using CullBlock = void (*)(const TriangleFrame&, const CullLights&, const double* const*, bool, int, LaneCulls&);
+void cull_block_baseline(const TriangleFrame& f, const CullLights& in, const double* const* material, bool shiny, int first,
+                         LaneCulls& out) {
+    for (int lane = 0; lane < light_block; lane += ScalarLanes::width) scalar::cull_lanes(f, in, material, shiny, first + lane, out, lane);
 }
+__attribute__((target("avx2"))) void cull_block_avx2(const TriangleFrame& f, const CullLights& in, const double* const* material,
+                                                      bool shiny, int first, LaneCulls& out) {
+    for (int lane = 0; lane < light_block; lane += Avx2Lanes::width) avx2::cull_lanes(f, in, material, shiny, first + lane, out, lane);
+}
+__attribute__((target("avx512f"))) void cull_block_avx512(const TriangleFrame& f, const CullLights& in,
+                                                          const double* const* material, bool shiny, int first, LaneCulls& out) {
+    avx512::cull_lanes(f, in, material, shiny, first, out, 0);
+}
+#pragma GCC diagnostic pop
 
 }  // namespace
 
 LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
-                                     int threads) {
+                                     int threads, InstructionSet isa) {
     LocalLighting ll;
     ll.light_count = int(scene.lights.size());
     const std::size_t triangle_count = scene.triangles.size();
@@ -252,61 +281,98 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                                                         (max_channel(s) > 0 ? component_specular : 0));
         }
 
+    // The lights' and the materials' fields, lane by lane (padding lanes: no light, no component).
+    const int padded = (light_count + light_block - 1) / light_block * light_block;
+    CullLights lanes;
+    for (std::vector<double>* field : {&lanes.x, &lanes.y, &lanes.z, &lanes.sun, &lanes.sun_x, &lanes.sun_y, &lanes.sun_z,
+                                       &lanes.spot_x, &lanes.spot_y, &lanes.spot_z, &lanes.cone, &lanes.cone_c, &lanes.cone_s,
+                                       &lanes.k0, &lanes.k1, &lanes.k2})
+        field->assign(std::size_t(padded), 0.0);
+    for (int l = 0; l < light_count; ++l) {
+        const Light& light = scene.lights[std::size_t(l)];
+        const std::size_t i = std::size_t(l);
+        lanes.x[i] = light.position.x, lanes.y[i] = light.position.y, lanes.z[i] = light.position.z;
+        lanes.sun[i] = light.type == LightType::sun ? 1.0 : 0.0;
+        lanes.sun_x[i] = light.to_light.x, lanes.sun_y[i] = light.to_light.y, lanes.sun_z[i] = light.to_light.z;
+        lanes.spot_x[i] = light.spot_direction.x, lanes.spot_y[i] = light.spot_direction.y, lanes.spot_z[i] = light.spot_direction.z;
+        lanes.cone[i] = light.has_cone && cone_cutoff_valid[i] ? 1.0 : 0.0;
+        lanes.cone_c[i] = cone_cutoff[i].c, lanes.cone_s[i] = cone_cutoff[i].s;
+        lanes.k0[i] = light.k0, lanes.k1[i] = light.k1, lanes.k2[i] = light.k2;
+    }
+    std::vector<double> material_lanes(std::size_t(material_fields) * material_count * std::size_t(padded), 0.0);
+    const auto field_of = [&](int field, std::size_t m) {
+        return material_lanes.data() + (std::size_t(field) * material_count + m) * std::size_t(padded);
+    };
+    for (std::size_t m = 0; m < material_count; ++m)
+        for (int l = 0; l < light_count; ++l) {
+            const std::size_t ml = m * light_count + l;
+            field_of(field_radius, m)[l] = radius[ml];
+            field_of(field_specular_bound, m)[l] = bounds[ml].specular;
+            field_of(field_ambient, m)[l] = nonzero[ml] & component_ambient ? 1.0 : 0.0;
+            field_of(field_diffuse, m)[l] = nonzero[ml] & component_diffuse ? 1.0 : 0.0;
+            field_of(field_specular, m)[l] = nonzero[ml] & component_specular ? 1.0 : 0.0;
+            field_of(field_unattenuated_c, m)[l] = unattenuated_cutoff[ml].c;
+            field_of(field_unattenuated_s, m)[l] = unattenuated_cutoff[ml].s;
+            field_of(field_unattenuated_valid, m)[l] = unattenuated_valid[ml] ? 1.0 : 0.0;
+        }
+    const CullBlock cull_block = isa == InstructionSet::avx512 ? cull_block_avx512
+                                 : isa == InstructionSet::avx2 ? cull_block_avx2
+                                                               : cull_block_baseline;
+
     const int workers = std::max(1, std::min(threads, chunk_count(visible.size())));
     std::vector<CullCounts> counts(workers);
     parallel_for_chunks(visible.size(), workers, [&](int, std::size_t begin, std::size_t end, int worker) {
         // Counted here and added to the worker's counts after the chunk: adjacent workers' counts
         // share a cache line, which increments from both cores would pass back and forth.
         CullCounts cc;
+        LaneCulls verdict;
         for (std::size_t v = begin; v < end; ++v) {
             const std::size_t t = std::size_t(visible[v]);
             const Triangle& tri = scene.triangles[t];
             const TriangleFrame f = frame_of(tri, scene.camera);
             const std::size_t m = std::size_t(tri.material);
-            for (int l = 0; l < light_count; ++l) {
-                const Light& light = scene.lights[l];
-                const std::size_t ml = m * light_count + l;
-                const LightSight sight = light.type == LightType::sun ? LightSight{} : sight_of(f, light);
-                const bool outside_cone =
-                    outside_spot_cone(sight, light, cone_cutoff[std::size_t(l)], cone_cutoff_valid[std::size_t(l)]);
-                if (!cull) {
+            if (!cull) {
+                for (int l = 0; l < light_count; ++l) {
                     // The highlight guard alone: may the centre of this light's highlight lie on it?
-                    if (nonzero[ml] & component_specular && !outside_cone && reflection_gap(f, light, sight).may_meet())
+                    const Light& light = scene.lights[l];
+                    const LightSight sight = light.type == LightType::sun ? LightSight{} : sight_of(f, light);
+                    if (nonzero[m * light_count + l] & component_specular &&
+                        !outside_spot_cone(sight, light, cone_cutoff[std::size_t(l)], cone_cutoff_valid[std::size_t(l)]) &&
+                        reflection_gap(f, light, sight).may_meet())
                         ll.highlight_possible[t] = 1;
-                    continue;
                 }
-                std::uint8_t mask = nonzero[ml];
-                if (mask != component_all) ++cc.zero_coefficient;
-                if (mask != 0 && outside_cone) {
-                    mask = 0;
-                    ++cc.outside_spot_cone;
-                }
-                double nearest = 0.0;
-                if (light.type != LightType::sun) nearest = std::max(0.0, sight.distance - f.radius);
-                if (mask != 0 && light.type != LightType::sun && nearest > radius[ml]) {
-                    mask = 0;
-                    ++cc.attenuation;
-                }
-                if ((mask & (component_diffuse | component_specular)) && behind_every_corner_plane(f, light)) {
-                    mask &= std::uint8_t(~(component_diffuse | component_specular));
-                    ++cc.behind_surface;
-                }
-                if (mask & component_specular) {
-                    double attenuation_bound = 1.0;
-                    if (light.type != LightType::sun)
-                        attenuation_bound = 1.0 / std::max(light.k0 + light.k1 * nearest + light.k2 * nearest * nearest, 1e-30);
-                    const double specular_bound = bounds[ml].specular * attenuation_bound;
-                    const ReflectionGap gap = reflection_gap(f, light, sight);
-                    if (outside_specular_cone(gap, scene.materials[m].shininess, specular_bound, attenuation_bound,
-                                              unattenuated_cutoff[ml], unattenuated_valid[ml], tolerance)) {
-                        mask &= std::uint8_t(~component_specular);
-                        ++cc.specular_cone;
-                    } else if (settings.highlight_guard && gap.may_meet()) {
-                        ll.highlight_possible[t] = 1;
+                continue;
+            }
+            const double shininess = scene.materials[m].shininess;
+            const double* fields[material_fields];
+            for (int field = 0; field < material_fields; ++field) fields[field] = field_of(field, m);
+            for (int block = 0; block < light_count; block += light_block) {
+                cull_block(f, lanes, fields, shininess > 0.0, block, verdict);
+                for (int j = 0; j < std::min(light_block, light_count - block); ++j) {
+                    const int l = block + j;
+                    const std::size_t ml = m * light_count + l;
+                    if (nonzero[ml] != component_all) ++cc.zero_coefficient;
+                    cc.outside_spot_cone += verdict.off_by_cone[j] > 0.0;
+                    cc.attenuation += verdict.off_by_distance[j] > 0.0;
+                    cc.behind_surface += verdict.behind[j] > 0.0;
+                    bool specular = verdict.specular[j] > 0.0, specular_off = verdict.specular_off[j] > 0.0;
+                    if (verdict.needs_cutoff[j] > 0.0) {
+                        // The cut-off for this triangle's own attenuation bound takes a power: per light.
+                        ReflectionGap gap;
+                        gap.bounded = true, gap.between = Angle{verdict.between_c[j], 0.0};
+                        gap.spread = Angle{verdict.gap_c[j], verdict.gap_s[j]};
+                        Angle cutoff;
+                        specular_off = specular_cutoff(shininess, verdict.specular_bound[j], tolerance, cutoff) && gap.beyond(cutoff);
+                        specular = !specular_off;
                     }
+                    if (specular_off) ++cc.specular_cone;
+                    else if (settings.highlight_guard && specular && verdict.may_meet[j] > 0.0) ll.highlight_possible[t] = 1;
+                    const std::uint8_t mask = std::uint8_t((verdict.ambient[j] > 0.0 ? component_ambient : 0) |
+                                                           (verdict.diffuse[j] > 0.0 ? component_diffuse : 0) |
+                                                           (specular ? component_specular : 0));
+                    ll.masks[t * light_count + l] = mask;
+                    if (mask != nonzero[ml]) ll.all_components[t] = 0;
                 }
-                ll.masks[t * light_count + l] = mask;
-                if (mask != nonzero[ml]) ll.all_components[t] = 0;
             }
         }
         counts[worker] += cc;

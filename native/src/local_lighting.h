@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "cpu_features.h"
 #include "lighting.h"
 #include "scene.h"
 #include "settings.h"
@@ -45,8 +46,8 @@ struct LocalLighting {
 
 // Analyses the `visible` triangles (the others are never lit: their masks stay all on). With
 // settings.local_lighting off, every component of every light stays on (the highlight guard still
-// gets its flags).
+// gets its flags). The tests run on `isa`'s vector lanes, a light a lane, with the same culls on any.
 LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
-                                     int threads);
+                                     int threads, InstructionSet isa);
 
 }  // namespace adaptive

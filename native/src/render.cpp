@@ -233,7 +233,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
     stage = Clock::now();
-    const LocalLighting local = analyse_local_lighting(scene, settings, vis.visible, threads);
+    const LocalLighting local = analyse_local_lighting(scene, settings, vis.visible, threads, isa);
     const double local_ms = ms_since(stage);
 
     const int width = vis.width, height = vis.height;

@@ -107,3 +107,35 @@ def test_unknown_or_unsupported_instruction_sets_are_refused():
         else:
             with pytest.raises(ValueError, match=f"settings.instruction_set: {isa} is not supported by this CPU"):
                 core.render(scene, {"instruction_set": isa})
+
+
+def test_local_light_analysis_culls_the_same_on_every_instruction_set():
+    """Local light analysis tests a triangle against a block of lights in vector lanes: every cull
+    reason, counted per (triangle, light), and the highlight guard's flags come out the same on
+    every path, for light counts around the lane widths and for each kind of light."""
+    supported = core.instruction_sets()
+    scene = next(cases())[1]
+    kinds = [{"type": "point", "position": (2.0, 1.0, 3.0), "attenuation": (1.0, 0.0, 0.3)},
+             {"type": "spot", "position": (-1.0, 2.0, 2.0), "direction": (0.3, -0.6, -1.0), "spot_cutoff": 20.0,
+              "spot_exponent": 12.0},
+             {"type": "sun", "direction": (-0.2, -0.5, -1.0)},
+             {"type": "point", "position": (0.0, -3.0, -2.0), "specular": (0.0, 0.0, 0.0)},
+             {"type": "point", "position": (0.0, 2.0, 30.0), "attenuation": (1.0, 1.0, 1.0)}]
+    totals = {}
+    for count in (1, 3, 4, 5, 8, 9, 13):
+        lights = [dict(kinds[i % len(kinds)], diffuse=(0.2 + 0.05 * i, 0.3, 0.2)) for i in range(count)]
+        for i, light in enumerate(lights):
+            if "position" in light:
+                x, y, z = light["position"]
+                light["position"] = (x + 0.3 * i, y, z - 0.2 * i)
+        lit = dict(scene, lights=lights)
+        for settings in ({"mode": "adaptive_1d", "cull_tolerance": 0.05}, {"mode": "adaptive_2d", "highlight_guard": True}):
+            baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
+            for reason, n in baseline["stats"]["culled"].items():
+                totals[reason] = totals.get(reason, 0) + n
+            for isa in supported[1:]:
+                other = core.render(lit, {**settings, "instruction_set": isa})
+                assert other["stats"]["culled"] == baseline["stats"]["culled"], (count, isa)
+                assert outputs(other) == outputs(baseline), (count, isa)
+    assert set(totals) == {"outside_spot_cone", "attenuation", "behind_surface", "specular_cone", "zero_coefficient"}
+    assert all(n > 0 for n in totals.values()), totals

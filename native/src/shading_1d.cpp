@@ -106,12 +106,21 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::vector<PipeSample>* pipe = out.pipe_rows && !phong ? &(*out.pipe_rows)[std::size_t(row)] : nullptr;
     if (pipe) pipe->clear();
     std::int32_t span = 0;
+    // Exact samples are lit in pairs across the row's runs (short runs would leave one waiting
+    // each), except where the hardware model records them run by run.
+    SamplePairs row_pairs(shader, channels);
+    for (const Run& run : ws.runs) {
+        if (phong) {
+            for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+        } else if (!pipe) {
+            base_samples(run, step, is_regular, ws.positions, class_row);
+            for (int x : ws.positions) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+        }
+    }
+    row_pairs.finish();
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
-            SamplePairs pairs(shader, channels);
-            for (int x = run.first; x <= run.last; ++x) pairs.add(ids[x], x, row, values + x, std::size_t(width));
-            pairs.finish();
             std::fill(computed + run.first, computed + run.last + 1, std::uint8_t(1));
             std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
             continue;
@@ -119,7 +128,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         base_samples(run, step, is_regular, ws.positions, class_row);
         SamplePairs pairs(shader, channels);
         for (int x : ws.positions) {
-            pairs.add(ids[x], x, row, values + x, std::size_t(width));
+            if (pipe) pairs.add(ids[x], x, row, values + x, std::size_t(width));
             for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
             if (pipe) {
                 // An edge or regular sample is lit for every light at once.

@@ -242,8 +242,11 @@ private:
     struct Tile;
     struct Span;
     void find_spans(const Tile& tile);
-    void shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally);
-    bool place_exact_samples(const Tile& tile, const Span& span, SampleShader& shader);
+    // Span `region` of the tile into `span`, its exact samples placed (lit through `pairs`).
+    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally);
+    // The quadtree of a placed span, once every exact sample of the tile is lit.
+    void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
+    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
     template <typename Visit>
     void for_span_pixels(const Tile& tile, const Span& span, Visit&& visit) const;
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
@@ -256,6 +259,7 @@ private:
 
     const FrameContext& ctx_;
     std::unique_ptr<TileScratch> scratch_;
+    std::vector<Span> spans_;  // the tile's spans, their exact samples placed
 };
 
 }  // namespace adaptive

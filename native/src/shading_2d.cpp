@@ -95,6 +95,7 @@ struct TileShader::Span {
     int count = 0;
     std::int32_t first_id = -1;
     bool single_triangle = true, guarded = false;
+    bool waiting = false;  // some pixel waits for the quadtree
 };
 
 struct TileScratch {
@@ -255,14 +256,13 @@ void TileShader::find_spans(const Tile& tile) {
 // Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid
 // points come lit from ctx.grid. Every other pixel waits: in ws.pending, or in a continuous tile
 // wherever its kind stays interpolated. Returns whether any pixel waits.
-bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleShader& shader) {
+bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
     ws.pending.clear();
     bool waiting = false;
-    SamplePairs pairs(shader, ctx_.channels);
     // Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one.
     const auto exact = [&](int i, int lx, int ly, bool boundary) {
         const int x = tile.x0 + lx, y = tile.y0 + ly;
@@ -331,7 +331,6 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleS
             }
         }
     }
-    pairs.finish();
     return waiting;
 }
 
@@ -616,11 +615,11 @@ void TileShader::for_span_pixels(const Tile& tile, const Span& span, Visit&& vis
     }
 }
 
-void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, WorkerTally& tally) {
+void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    Span span;
+    span = Span{};
     span.region = region;
     if (ws.continuous) {
         span.count = tile.tw * tile.th;
@@ -642,7 +641,19 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     }
     tally.covered += span.count;
 
-    if (!place_exact_samples(tile, span, shader)) return;
+    span.waiting = place_exact_samples(tile, span, pairs);
+}
+
+void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    if (!span.waiting) return;
+    if (!ws.continuous) {  // its pixels that wait, in span order, as placing them found them
+        ws.pending_all.clear();
+        for (int k = 0; k < span.count; ++k)
+            if (ws.kind[span.pixels[k]] == class_interpolated) ws.pending_all.push_back(span.pixels[k]);
+    }
 
     if (++ws.stamp == 0) {  // wrapped: forget every stamp
         std::fill(ws.point_stamp.begin(), ws.point_stamp.end(), 0);
@@ -668,7 +679,6 @@ void TileShader::shade_span(const Tile& tile, int region, SampleShader& shader, 
     for (int corner = 0; corner < 4; ++corner)
         corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
                      shader, tally);
-    if (!ws.continuous) ws.pending_all.assign(ws.pending.begin(), ws.pending.end());
     for (int c = 0; c < ctx_.channels; ++c) subdivide_channel(tile, span, c, shader, tally);
 }
 
@@ -763,7 +773,14 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
                 std::memset(out.classes + row, class_background, std::size_t(tile.tw));
             }
         }
-        for (int r = 0; r < scratch_->region_count; ++r) shade_span(tile, r, shader, tally);
+        // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
+        // has many spans of a sample or three), then each span's quadtree.
+        std::vector<Span>& spans = spans_;
+        spans.resize(std::size_t(scratch_->region_count));
+        SamplePairs pairs(shader, ctx_.channels);
+        for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], pairs, tally);
+        pairs.finish();
+        for (const Span& span : spans) shade_span(tile, span, shader, tally);
         const auto sampled = Clock::now();
         write_tile(tile, tally, out);
         const auto end = Clock::now();

@@ -73,7 +73,6 @@ double direction_pad(double error, double nearest) {
 }
 
 // x^e for x in [0, 1], e >= 0: non-decreasing in x, with 0^0 = 1 as in the lighting.
-double power(double x, double e) { return x > 0.0 ? std::pow(x, e) : e == 0.0 ? 1.0 : 0.0; }
 
 }  // namespace
 
@@ -166,6 +165,14 @@ using D = Avx512Lanes;
 }  // namespace avx512
 #undef LANES_TARGET
 
+void powers_baseline(const double* x, const double* y, int count, double* out) { scalar::powers_lanes(x, y, count, out); }
+__attribute__((target("avx2"))) void powers_avx2(const double* x, const double* y, int count, double* out) {
+    avx2::powers_lanes(x, y, count, out);
+}
+__attribute__((target("avx512f"))) void powers_avx512(const double* x, const double* y, int count, double* out) {
+    avx512::powers_lanes(x, y, count, out);
+}
+
 // A block of LightRanges::block lights, D::width at a time.
 void light_ranges_baseline(const CertifierLights& in, const HullGeometry& g, int first, LightRanges& out) {
     for (int lane = 0; lane < LightRanges::block; lane += ScalarLanes::width)
@@ -208,6 +215,7 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
     light_ranges_ = ctx.isa == InstructionSet::avx512 ? light_ranges_avx512
                     : ctx.isa == InstructionSet::avx2 ? light_ranges_avx2
                                                       : light_ranges_baseline;
+    powers_ = ctx.isa == InstructionSet::avx512 ? powers_avx512 : ctx.isa == InstructionSet::avx2 ? powers_avx2 : powers_baseline;
 }
 
 const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
@@ -272,24 +280,37 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
     // Whole blocks from the one holding `first` (the light arrays are padded to whole blocks).
     for (int block = first / LightRanges::block * LightRanges::block; block < last; block += LightRanges::block) {
         light_ranges_(lights_, g, block, r);
-        for (int j = std::max(0, first - block); j < std::min(LightRanges::block, last - block); ++j) {
+        // The powers the block's lit lights take, computed together: the spot factor where the
+        // cosine reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold
+        // (its low end only where N.L > 0 throughout; else 0).
+        const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
+        double base[4 * LightRanges::block], exponent[4 * LightRanges::block], power[4 * LightRanges::block];
+        int at[LightRanges::block][4];  // where each power is, or: -1 for 0, -2 for 1
+        int count = 0;
+        const auto take = [&](bool needed, double x, double y, int otherwise) {
+            if (!needed) return otherwise;
+            base[count] = x, exponent[count] = y;
+            return count++;
+        };
+        for (int j = from; j < to; ++j) {
+            const std::uint8_t mask = ctx.local.mask(std::size_t(t), block + j);
+            const Light& light = ctx.scene.lights[std::size_t(block + j)];
+            const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
+            at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
+            at[j][1] = cone ? take(r.spot_hi[j] >= light.cos_cutoff, r.spot_hi[j], light.spot_exponent, -1) : -2;
+            at[j][2] = specular ? take(r.nl_lo[j] > 0.0, r.ml_lo[j], mat.shininess, -1) : -1;
+            at[j][3] = specular ? take(true, r.ml_hi[j], mat.shininess, -1) : -1;
+        }
+        powers_(base, exponent, count, power);
+        const auto power_at = [&](int index) { return index >= 0 ? power[index] : index == -2 ? 1.0 : 0.0; };
+        for (int j = from; j < to; ++j) {
             const int l = block + j;
             const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
             if (mask == 0) continue;
             const Light& light = ctx.scene.lights[std::size_t(l)];
-            double spot_lo = 1.0, spot_hi = 1.0;
-            if (light.has_cone) {
-                const double cutoff = light.cos_cutoff, e = light.spot_exponent;
-                spot_hi = r.spot_hi[j] >= cutoff ? power(r.spot_hi[j], e) : 0.0;
-                spot_lo = r.spot_lo[j] >= cutoff ? power(r.spot_lo[j], e) : 0.0;
-            }
+            const double spot_lo = power_at(at[j][0]), spot_hi = power_at(at[j][1]);
             const double diff_lo = std::max(r.nl_lo[j], 0.0), diff_hi = std::max(r.nl_hi[j], 0.0);
-            // The specular term is gated by N.L > 0.
-            double spec_lo = 0.0, spec_hi = 0.0;
-            if ((mask & component_specular) && r.nl_hi[j] > 0.0) {
-                spec_hi = power(r.ml_hi[j], mat.shininess);
-                spec_lo = r.nl_lo[j] > 0.0 ? power(r.ml_lo[j], mat.shininess) : 0.0;
-            }
+            const double spec_lo = power_at(at[j][2]), spec_hi = power_at(at[j][3]);
             const double att_lo = r.att_lo[j] * spot_lo, att_hi = r.att_hi[j] * spot_hi;
             for (int k = 0; k < 3; ++k) {
                 const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;

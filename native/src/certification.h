@@ -100,6 +100,7 @@ public:
 
 private:
     using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, LightRanges&);
+    using PowersFn = void (*)(const double*, const double*, int, double*);
     struct Slot {
         std::int64_t key = -1;
         ChannelInterval range;
@@ -110,6 +111,7 @@ private:
     CertifierLights lights_;
     LightRanges ranges_;
     LightRangesFn light_ranges_;
+    PowersFn powers_;  // the bound's own x^y (double_power.inc), the same bits on every set
     std::vector<Slot> slots_;
 };
 

@@ -2,6 +2,8 @@
 // included once per instruction set, inside a namespace that defines D and LANES_TARGET. Each of
 // D's operations is one IEEE operation per lane: every set gives the bits of the plain one.
 
+#include "double_power.inc"
+
 // std::max and std::min, in their order of operands.
 LANES_TARGET D::F lane_max(D::F a, D::F b) { return D::select(D::lt(a, b), b, a); }
 LANES_TARGET D::F lane_min(D::F a, D::F b) { return D::select(D::lt(b, a), b, a); }
@@ -105,4 +107,14 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
     }
     cos_range(g.N, lx, ly, lz, lc, ls, l_all, out.nl_lo + lane, out.nl_hi + lane);
     cos_range(g.M, lx, ly, lz, lc, ls, l_all, out.ml_lo + lane, out.ml_hi + lane);
+}
+
+// x[k]^y[k] into out[k] for k in [0, count), D::width at a time (the tail padded with 1^1).
+LANES_TARGET void powers_lanes(const double* x, const double* y, int count, double* out) {
+    for (int k = 0; k < count; k += D::width) {
+        double xs[D::width], ys[D::width], result[D::width];
+        for (int j = 0; j < D::width; ++j) xs[j] = k + j < count ? x[k + j] : 1.0, ys[j] = k + j < count ? y[k + j] : 1.0;
+        D::store(result, power_lanes(D::load(xs), D::load(ys)));
+        for (int j = 0; j < D::width && k + j < count; ++j) out[k + j] = result[j];
+    }
 }

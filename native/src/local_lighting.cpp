@@ -168,13 +168,6 @@ ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const L
     return g;
 }
 
-// The angle between M and L beyond which (M.L)^s * bound < tolerance, plus the margin. It shrinks
-// as the bound does. False: it reaches pi.
-bool specular_cutoff(double shininess, double specular_bound, double tolerance, Angle& cutoff) {
-    const double ratio = tolerance / specular_bound;
-    const Angle bare = ratio >= 1.0 ? Angle{} : Angle::from_cos(std::pow(ratio, 1.0 / shininess));
-    return add_angles(bare, margin_angle, cutoff);
-}
 
 // The lights' fields the tests read, one array each, padded to whole blocks (padding: no light).
 constexpr int light_block = 8;
@@ -217,6 +210,14 @@ using D = Avx512Lanes;
 #include "local_lighting_lanes.inc"
 }  // namespace avx512
 #undef LANES_TARGET
+
+// The angle between M and L beyond which (M.L)^s * bound < tolerance, plus the margin. It shrinks
+// as the bound does. False: it reaches pi.
+bool specular_cutoff(double shininess, double specular_bound, double tolerance, Angle& cutoff) {
+    const double ratio = tolerance / specular_bound;
+    const Angle bare = ratio >= 1.0 ? Angle{} : Angle::from_cos(scalar::power_lanes(ratio, 1.0 / shininess));
+    return add_angles(bare, margin_angle, cutoff);
+}
 
 // A block of light_block lights, D::width at a time.
 using CullBlock = void (*)(const TriangleFrame&, const CullLights&, const double* const*, bool, int, LaneCulls&);

@@ -162,9 +162,10 @@ struct SteppedFloor {
         quotient = floor_div(n, d), remainder = n - quotient * d;
         step_quotient = floor_div(step, d), step_remainder = step - step_quotient * d;
     }
-    void next() {
+    void next() {  // the carry as a select, not a branch: it changes every few rows along an edge
         quotient += step_quotient, remainder += step_remainder;
-        if (remainder >= divisor) remainder -= divisor, ++quotient;
+        const bool carry = remainder >= divisor;
+        remainder -= carry ? divisor : 0, quotient += carry;
     }
 };
 

@@ -171,24 +171,24 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         for (int c = 0; c < channels; ++c)
             interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
         const int n = run.last - run.first + 1;
-        if (ctx_.per_light) {
-            for (int x = run.first; x <= run.last; ++x)
-                write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
-        } else {
+        if (!ctx_.per_light && n >= 8) {
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
             std::memcpy(image_row + 3 * std::size_t(run.first), values + run.first, std::size_t(n) * sizeof(Vec3));
+        } else {
+            for (int x = run.first; x <= run.last; ++x)
+                write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
         }
-        // Compares rather than a histogram's increments of one counter after another.
-        for (int klass = class_edge; klass <= class_interpolated; ++klass) {
-            int count = 0;
-            for (int x = run.first; x <= run.last; ++x) count += class_row[x] == klass;
-            by_class[klass] += count;
-        }
-        std::int32_t last = -1;
-        bool lit = false;
-        for (int x = run.first; x <= run.last; ++x) {
-            if (ids[x] != last) last = ids[x], lit = ctx_.local.all_components[std::size_t(last)];
-            all_lit += lit;
+        for (int x = run.first; x <= run.last; ++x) all_lit += ctx_.local.all_components[std::size_t(ids[x])];
+        // A long run's classes by compares, rather than a histogram's increments of one counter
+        // after another; a short one's by the histogram.
+        if (n >= 16) {
+            for (int klass = class_edge; klass <= class_interpolated; ++klass) {
+                int count = 0;
+                for (int x = run.first; x <= run.last; ++x) count += class_row[x] == klass;
+                by_class[klass] += count;
+            }
+        } else {
+            for (int x = run.first; x <= run.last; ++x) ++by_class[class_row[x]];
         }
     }
     tally.count_pixels(by_class, all_lit);

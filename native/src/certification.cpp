@@ -143,27 +143,10 @@ ConeLanes lanes_of(const Cone& cone) {
 }
 
 // The passes over lights, once per lane type (double_lanes.h).
-#define LANES_TARGET inline __attribute__((always_inline))
-namespace scalar {
-using D = ScalarLanes;
-#include "certification_lanes.inc"
-}  // namespace scalar
-#undef LANES_TARGET
-#define LANES_TARGET inline __attribute__((target("avx2"), always_inline))
-namespace avx2 {
-using D = Avx2Lanes;
-#include "certification_lanes.inc"
-}  // namespace avx2
-#undef LANES_TARGET
-// The AVX-512 square root's unused pass-through operand is deliberately undefined (GCC bug 105593).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#define LANES_TARGET inline __attribute__((target("avx512f"), always_inline))
-namespace avx512 {
-using D = Avx512Lanes;
-#include "certification_lanes.inc"
-}  // namespace avx512
-#undef LANES_TARGET
+#define LANES_FILE "certification_lanes.inc"
+#include "double_lanes_per_set.inc"
 
 void powers_baseline(const double* x, const double* y, int count, double* out) { scalar::powers_lanes(x, y, count, out); }
 __attribute__((target("avx2"))) void powers_avx2(const double* x, const double* y, int count, double* out) {

@@ -189,27 +189,10 @@ struct LaneCulls {
     double specular_bound[light_block], between_c[light_block], gap_c[light_block], gap_s[light_block];
 };
 
-#define LANES_TARGET inline __attribute__((always_inline))
-namespace scalar {
-using D = ScalarLanes;
-#include "local_lighting_lanes.inc"
-}  // namespace scalar
-#undef LANES_TARGET
-#define LANES_TARGET inline __attribute__((target("avx2"), always_inline))
-namespace avx2 {
-using D = Avx2Lanes;
-#include "local_lighting_lanes.inc"
-}  // namespace avx2
-#undef LANES_TARGET
-// The AVX-512 square root's unused pass-through operand is deliberately undefined (GCC bug 105593).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#define LANES_TARGET inline __attribute__((target("avx512f"), always_inline))
-namespace avx512 {
-using D = Avx512Lanes;
-#include "local_lighting_lanes.inc"
-}  // namespace avx512
-#undef LANES_TARGET
+#define LANES_FILE "local_lighting_lanes.inc"
+#include "double_lanes_per_set.inc"
 
 // The angle between M and L beyond which (M.L)^s * bound < tolerance, plus the margin. It shrinks
 // as the bound does. False: it reaches pi.

@@ -287,9 +287,9 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 0a6ed24: certification without arc cosines, its light part in vector lanes, whole-triangle "
-                "ranges first; two samples per set of AVX-512 lanes; local light analysis without arc cosines; "
-                "parallel surface topology")
+LATEST_ROUND = ("from commit 1975731: surface topology welded bucket by bucket in cache; 2D one-span tiles row by row "
+                "without pixel lists; local light analysis in vector lanes; exact samples paired across runs and spans; "
+                "certification's own power; branch-free edge stepping; 1D rows written run by run")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -168,7 +168,6 @@ ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const L
     return g;
 }
 
-
 // The lights' fields the tests read, one array each, padded to whole blocks (padding: no light).
 constexpr int light_block = 8;
 struct CullLights {
@@ -343,6 +342,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                     if (verdict.needs_cutoff[j] > 0.0) {
                         // The cut-off for this triangle's own attenuation bound takes a power: per light.
                         ReflectionGap gap;
+                        // (Of the angle between M and L only its cosine is compared.)
                         gap.bounded = true, gap.between = Angle{verdict.between_c[j], 0.0};
                         gap.spread = Angle{verdict.gap_c[j], verdict.gap_s[j]};
                         Angle cutoff;

@@ -168,14 +168,16 @@ RenderStats shade_under_budget(FramePass& pass, double target) {
             consider(at_hi, hi);
             if (at_hi.cost_ratio() == before) break;
         }
-        double lo_log = std::log(1e-6), hi_log = std::log(double(hi));
+        // Bisection on a log scale: the geometric mean of the ends, by a square root (IEEE, the same
+        // bits on every CPU, where libm's log and exp may differ between CPUs in the last bit).
+        double lo = 1e-6, high = double(hi);
         for (int i = 0; i < 40 && off_by(best) > tolerance / 2 && at_hi.cost_ratio() >= target; ++i) {
-            const float mid = float(std::exp(0.5 * (lo_log + hi_log)));
+            const float mid = float(std::sqrt(lo * high));
             const RenderStats s = shade(mid);
             consider(s, mid);
-            if (s.cost_ratio() < target) lo_log = std::log(double(mid));
-            else hi_log = std::log(double(mid));
-            if (hi_log - lo_log < 1e-7) break;
+            if (s.cost_ratio() < target) lo = double(mid);
+            else high = double(mid);
+            if (high < lo * (1.0 + 1e-7)) break;
         }
     }
     // The image and classes in the result belong to the last pass: end on the chosen threshold

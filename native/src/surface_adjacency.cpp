@@ -31,6 +31,39 @@ bool same_position(const Vec3& a, const Vec3& b) {
     return bits_of(a.x) == bits_of(b.x) && bits_of(a.y) == bits_of(b.y) && bits_of(a.z) == bits_of(b.z);
 }
 
+// A stable counting sort of items [0, n) into `buckets` buckets, in consecutive parts, one a
+// thread: each part counts its items per bucket, then places its share of each bucket after the
+// earlier parts' share, so every bucket holds its items in item order whatever the thread count.
+// place(i, at) puts item i at position `at`. Returns where each bucket starts (buckets + 1 entries).
+template <typename BucketOf, typename Place>
+std::vector<std::uint32_t> scatter_by_bucket(std::size_t n, std::size_t buckets, int threads, BucketOf&& bucket_of,
+                                             Place&& place) {
+    const int parts = std::max(1, std::min(threads, int(n / 65536) + 1));
+    const auto part_begin = [&](int part) { return n * std::size_t(part) / std::size_t(parts); };
+    std::vector<std::uint32_t> cursor(std::size_t(parts) * buckets, 0);  // per part: counts, then next positions
+    parallel_for(parts, parts, [&](int part, int) {
+        std::uint32_t* count = cursor.data() + std::size_t(part) * buckets;
+        for (std::size_t i = part_begin(part); i < part_begin(part + 1); ++i) ++count[bucket_of(i)];
+    });
+    std::vector<std::uint32_t> start(buckets + 1, 0);
+    std::uint32_t running = 0;
+    for (std::size_t b = 0; b < buckets; ++b) {
+        start[b] = running;
+        for (int part = 0; part < parts; ++part) {
+            std::uint32_t& c = cursor[std::size_t(part) * buckets + b];
+            const std::uint32_t count = c;
+            c = running;
+            running += count;
+        }
+    }
+    start[buckets] = running;
+    parallel_for(parts, parts, [&](int part, int) {
+        std::uint32_t* fill = cursor.data() + std::size_t(part) * buckets;
+        for (std::size_t i = part_begin(part); i < part_begin(part + 1); ++i) place(i, fill[bucket_of(i)]++);
+    });
+    return start;
+}
+
 // An edge in the bucket of its smaller vertex: the larger vertex, and which edge it is.
 struct EdgeEnd {
     std::uint32_t other;  // the larger vertex id (the same as the bucket's for a degenerate edge)
@@ -59,43 +92,21 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::ui
         const Vec3& p = scene.triangles[c / 3].corner[c % 3];
         bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
     };
-    // Consecutive parts of the corners, one a thread: part p's corners follow part p - 1's in every
-    // bucket, as one thread would place them.
-    const int parts = corners < (std::size_t(1) << 16) ? 1 : std::max(1, threads);
-    const auto part_begin = [&](int p) { return corners * std::size_t(p) / std::size_t(parts); };
     std::vector<std::uint16_t> bucket_of(corners);
-    std::vector<std::size_t> cursor(std::size_t(parts) * buckets, 0);
-    parallel_for(parts, parts, [&](int p, int) {
-        std::size_t* count = cursor.data() + std::size_t(p) * buckets;
-        for (std::size_t c = part_begin(p); c < part_begin(p + 1); ++c) {
+    parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
+        for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
             position_bits(c, bits);
-            const auto b = std::uint16_t(position_hash(bits) >> (64 - bucket_bits));
-            bucket_of[c] = b;
-            ++count[b];
+            bucket_of[c] = std::uint16_t(position_hash(bits) >> (64 - bucket_bits));
         }
     });
-    std::vector<std::size_t> bucket_start(buckets + 1, 0);
-    std::size_t sum = 0;
-    for (int b = 0; b < buckets; ++b) {
-        bucket_start[std::size_t(b)] = sum;
-        for (int p = 0; p < parts; ++p) {
-            std::size_t& c = cursor[std::size_t(p) * buckets + std::size_t(b)];
-            const std::size_t here = c;
-            c = sum;
-            sum += here;
-        }
-    }
-    bucket_start[buckets] = sum;
     std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below
-    parallel_for(parts, parts, [&](int p, int) {
-        std::size_t* fill = cursor.data() + std::size_t(p) * buckets;
-        for (std::size_t c = part_begin(p); c < part_begin(p + 1); ++c) {
-            CornerEntry& e = entries[fill[bucket_of[c]]++];
-            position_bits(c, e.bits);
-            e.corner = std::uint32_t(c);
-        }
-    });
+    const std::vector<std::uint32_t> bucket_start = scatter_by_bucket(
+        corners, buckets, threads, [&](std::size_t c) { return bucket_of[c]; },
+        [&](std::size_t c, std::uint32_t at) {
+            position_bits(c, entries[at].bits);
+            entries[at].corner = std::uint32_t(c);
+        });
     // Per bucket, local ids; its vertex count, for the offsets added below.
     std::vector<std::uint32_t> vertex(corners);
     std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
@@ -193,48 +204,27 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     if (n == 0) return topology;
     std::uint32_t vertex_count = 0;
     const std::vector<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
-    // Edges bucketed by their smaller vertex (a counting sort): two edges are the same edge when
+    // Edges bucketed by their smaller vertex (scatter_by_bucket): two edges are the same edge when
     // they sit in one bucket with the same larger vertex.
     const auto ends_of = [&](std::size_t edge, std::uint32_t& low, std::uint32_t& high) {
         const std::size_t t = edge / 3, e = edge % 3;
         const std::uint32_t a = vertex[3 * t + e], b = vertex[3 * t + (e + 1) % 3];
         low = std::min(a, b), high = std::max(a, b);
     };
-    // In parts of consecutive edges, one a thread: each part counts its edges per bucket, and fills
-    // its share of each bucket after the earlier parts' share, so the buckets hold their edges in
-    // edge order whatever the thread count.
     const std::size_t edges = 3 * n;
-    const int parts = std::max(1, std::min(threads, int(edges / 65536) + 1));
-    const auto part_begin = [&](int part) { return edges * std::size_t(part) / std::size_t(parts); };
-    std::vector<std::vector<std::uint32_t>> cursor(std::size_t(parts), std::vector<std::uint32_t>(vertex_count, 0));
-    parallel_for(parts, parts, [&](int part, int) {
-        std::uint32_t* count = cursor[std::size_t(part)].data();
-        for (std::size_t edge = part_begin(part); edge < part_begin(part + 1); ++edge) {
-            std::uint32_t low, high;
-            ends_of(edge, low, high);
-            ++count[low];
-        }
-    });
-    std::vector<std::uint32_t> start(std::size_t(vertex_count) + 1, 0);
-    std::uint32_t running = 0;
-    for (std::size_t v = 0; v < vertex_count; ++v) {
-        start[v] = running;
-        for (int part = 0; part < parts; ++part) {
-            const std::uint32_t count = cursor[std::size_t(part)][v];
-            cursor[std::size_t(part)][v] = running;
-            running += count;
-        }
-    }
-    start[vertex_count] = running;
     std::vector<EdgeEnd> ends(edges);
-    parallel_for(parts, parts, [&](int part, int) {
-        std::uint32_t* fill = cursor[std::size_t(part)].data();
-        for (std::size_t edge = part_begin(part); edge < part_begin(part + 1); ++edge) {
+    const std::vector<std::uint32_t> start = scatter_by_bucket(
+        edges, vertex_count, threads,
+        [&](std::size_t edge) {
             std::uint32_t low, high;
             ends_of(edge, low, high);
-            ends[fill[low]++] = {high, std::int32_t((edge / 3) << 2 | (edge % 3))};
-        }
-    });
+            return low;
+        },
+        [&](std::size_t edge, std::uint32_t at) {
+            std::uint32_t low, high;
+            ends_of(edge, low, high);
+            ends[at] = {high, std::int32_t((edge / 3) << 2 | (edge % 3))};
+        });
     // An edge two triangles share, and no third: exactly two entries with its ends. Entry a of
     // entries [lo, hi), all of one bucket and the same larger vertex or searched for it.
     const auto settle = [&](const EdgeEnd* entries, std::size_t lo, std::size_t hi, std::size_t a, std::size_t v) {

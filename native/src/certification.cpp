@@ -195,10 +195,8 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
         lights_.k0[l] = light.k0, lights_.k1[l] = light.k1, lights_.k2[l] = light.k2;
         lights_.position_error[l] = position_slack * max_abs_coordinate(origin);
     }
-    light_ranges_ = ctx.isa == InstructionSet::avx512 ? light_ranges_avx512
-                    : ctx.isa == InstructionSet::avx2 ? light_ranges_avx2
-                                                      : light_ranges_baseline;
-    powers_ = ctx.isa == InstructionSet::avx512 ? powers_avx512 : ctx.isa == InstructionSet::avx2 ? powers_avx2 : powers_baseline;
+    light_ranges_ = for_instruction_set<LightRangesFn>(ctx.isa, light_ranges_baseline, light_ranges_avx2, light_ranges_avx512);
+    powers_ = for_instruction_set<PowersFn>(ctx.isa, powers_baseline, powers_avx2, powers_avx512);
 }
 
 const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {

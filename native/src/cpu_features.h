@@ -18,4 +18,10 @@ std::vector<InstructionSet> supported_instruction_sets();
 InstructionSet parse_instruction_set(const std::string& name);
 const char* name_of(InstructionSet set);
 
+// Of one routine's builds for baseline x86-64, AVX2 and AVX-512, the one for `set`.
+template <typename Fn>
+Fn for_instruction_set(InstructionSet set, Fn baseline, Fn avx2, Fn avx512) {
+    return set == InstructionSet::avx512 ? avx512 : set == InstructionSet::avx2 ? avx2 : baseline;
+}
+
 }  // namespace adaptive

@@ -298,9 +298,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             field_of(field_unattenuated_s, m)[l] = unattenuated_cutoff[ml].s;
             field_of(field_unattenuated_valid, m)[l] = unattenuated_valid[ml] ? 1.0 : 0.0;
         }
-    const CullBlock cull_block = isa == InstructionSet::avx512 ? cull_block_avx512
-                                 : isa == InstructionSet::avx2 ? cull_block_avx2
-                                                               : cull_block_baseline;
+    const CullBlock cull_block = for_instruction_set<CullBlock>(isa, cull_block_baseline, cull_block_avx2, cull_block_avx512);
 
     const int workers = std::max(1, std::min(threads, chunk_count(visible.size())));
     std::vector<CullCounts> counts(workers);

@@ -258,9 +258,7 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
 }  // namespace
 
 VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa, std::int32_t* triangle_id_into) {
-    const MergeRow merge = isa == InstructionSet::avx512 ? merge_row_avx512
-                           : isa == InstructionSet::avx2 ? merge_row_avx2
-                                                         : merge_row_baseline;
+    const MergeRow merge = for_instruction_set<MergeRow>(isa, merge_row_baseline, merge_row_avx2, merge_row_avx512);
     VisibilityBuffer vis;
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;

@@ -102,6 +102,16 @@ struct alignas(64) WorkerTally {
     }
 };
 
+// Adds to by_class[k] how many of kinds[0, n) are class k, for k from edge to interpolated: by
+// compares, which vectorise, rather than a histogram's increments of one counter after another.
+inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_class) {
+    for (int klass = class_edge; klass <= class_interpolated; ++klass) {
+        int count = 0;
+        for (int k = 0; k < n; ++k) count += kinds[k] == klass;
+        by_class[klass] += count;
+    }
+}
+
 // A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in
 // per-light mode the lights' contributions summed onto the light-independent terms, clamped (SPEC 4).
 inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* channels, std::size_t stride, std::int32_t triangle) {
@@ -247,8 +257,6 @@ private:
     // The quadtree of a placed span, once every exact sample of the tile is lit.
     void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
     bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
-    template <typename Visit>
-    void for_span_pixels(const Tile& tile, const Span& span, Visit&& visit) const;
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);

@@ -107,13 +107,13 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::vector<PipeSample>* pipe = out.pipe_rows && !phong ? &(*out.pipe_rows)[std::size_t(row)] : nullptr;
     if (pipe) pipe->clear();
     std::int32_t span = 0;
-    // Exact samples are lit in pairs across the row's runs (short runs would leave one waiting
-    // each), except where the hardware model records them run by run.
+    // Exact samples are lit first, in pairs across the row's runs (short runs would leave one
+    // waiting each); each run's positions are found again below, for its quadtree and its records.
     SamplePairs row_pairs(shader, channels);
     for (const Run& run : ws.runs) {
         if (phong) {
             for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
-        } else if (!pipe) {
+        } else {
             base_samples(run, step, is_regular, ws.positions, class_row);
             for (int x : ws.positions) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
         }
@@ -127,9 +127,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             continue;
         }
         base_samples(run, step, is_regular, ws.positions, class_row);
-        SamplePairs pairs(shader, channels);
         for (int x : ws.positions) {
-            if (pipe) pairs.add(ids[x], x, row, values + x, std::size_t(width));
             for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
             if (pipe) {
                 // An edge or regular sample is lit for every light at once.
@@ -139,7 +137,6 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                 pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
             }
         }
-        pairs.finish();
         for (int c = 0; c < channels; ++c) {
             Vec3* v = values + std::size_t(c) * width;
             std::uint8_t* done = computed + std::size_t(c) * width;
@@ -179,14 +176,9 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                 write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
         }
         for (int x = run.first; x <= run.last; ++x) all_lit += ctx_.local.all_components[std::size_t(ids[x])];
-        // A long run's classes by compares, rather than a histogram's increments of one counter
-        // after another; a short one's by the histogram.
+        // A long run's classes by compares, a short one's (a small triangle's) by the histogram.
         if (n >= 16) {
-            for (int klass = class_edge; klass <= class_interpolated; ++klass) {
-                int count = 0;
-                for (int x = run.first; x <= run.last; ++x) count += class_row[x] == klass;
-                by_class[klass] += count;
-            }
+            count_classes(class_row + run.first, n, by_class);
         } else {
             for (int x = run.first; x <= run.last; ++x) ++by_class[class_row[x]];
         }

@@ -22,18 +22,6 @@ struct Node {
     int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
 
-// The first x in [from, width) where rows a and b differ, or width.
-int first_difference(const std::int32_t* a, const std::int32_t* b, int from, int width) {
-    int x = from;
-    for (; x + 4 <= width; x += 4) {
-        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + x)),
-                                                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + x)))));
-        if (same != 0xF) return x + __builtin_ctz(~same & 0xF);
-    }
-    while (x < width && a[x] == b[x]) ++x;
-    return x;
-}
-
 // Bit k set (k < n <= 64) where a[k] != b[k]; where a[k] != value; where a[k] < 0.
 std::uint64_t difference_mask(const std::int32_t* a, const std::int32_t* b, int n) {
     std::uint64_t mask = 0;
@@ -64,6 +52,13 @@ std::uint64_t sign_mask(const std::int32_t* a, int n) {
         mask |= std::uint64_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k))))) << k;
     for (; k < n; ++k) mask |= std::uint64_t(a[k] < 0) << k;
     return mask;
+}
+
+// Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
+template <typename Visit>
+void for_rim(int tw, int th, Visit&& visit) {
+    for (int ly = 0; ly < th; ++ly)
+        for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
 }
 
 int find_root(std::vector<int>& parent, int i) {
@@ -294,8 +289,9 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
                 continue;
             }
             const std::int32_t* other = row_of(outside) + tile.x0;
-            for (int k = first_difference(other, own, 0, tile.tw); k < tile.tw; k = first_difference(other, own, k + 1, tile.tw))
-                mark(k, ly, other[k]);
+            for (int c0 = 0; c0 < tile.tw; c0 += 64)
+                for (std::uint64_t m = difference_mask(other + c0, own + c0, std::min(64, tile.tw - c0)); m != 0; m &= m - 1)
+                    mark(c0 + __builtin_ctzll(m), ly, other[c0 + __builtin_ctzll(m)]);
         }
         for (int side = 0; side < 2; ++side) {  // the left column against the one before, the right one against after
             const int lx = side == 0 ? 0 : tile.tw - 1, outside = tile.x0 + (side == 0 ? -1 : tile.tw);
@@ -305,15 +301,12 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
                 else if (row[outside] != row[tile.x0 + lx]) mark(lx, ly, row[outside]);
             }
         }
-        for (int ly = 0; ly < tile.th; ++ly) {
-            const bool rim_row = ly == 0 || ly == tile.th - 1;
-            for (int lx = 0; lx < tile.tw; lx += rim_row || tile.tw < 2 ? 1 : tile.tw - 1) {
-                const int i = ly * D + lx;
-                if (kind[i] == class_edge || (lx == 0 && ly == 0)) exact(i, lx, ly, kind[i] == class_edge);  // tiles start on grid points
-                else waiting = true;
-            }
-            waiting |= !rim_row && tile.tw > 2;
-        }
+        for_rim(tile.tw, tile.th, [&](int lx, int ly) {
+            const int i = ly * D + lx;
+            if (kind[i] == class_edge || (lx == 0 && ly == 0)) exact(i, lx, ly, kind[i] == class_edge);  // tiles start on grid points
+            else waiting = true;
+        });
+        waiting |= tile.tw > 2 && tile.th > 2;  // the inner pixels
     } else {
         for (int k = 0; k < span.count; ++k) {
             const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
@@ -523,7 +516,7 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         const Vec3 v00 = corner(n.x0, n.y0, false, class_adaptive), v10 = corner(n.x1, n.y0, false, class_adaptive);
         const Vec3 v01 = corner(n.x0, n.y1, false, class_adaptive), v11 = corner(n.x1, n.y1, false, class_adaptive);
         // A corner may have been one of them (only certify asks, in a continuous tile).
-        const bool left = dense && !ctx_.certify() ? true : still_pending(n);
+        const bool left = (dense && !ctx_.certify()) || still_pending(n);
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
         const bool divisible = w >= 2 || h >= 2;
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
@@ -550,10 +543,6 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         }
         if (!split || !divisible) {
             Vec3* values = ws.values.data() + c * tile_pixels;
-            const auto interpolate = [&](int i, int x, int y) {
-                values[i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
-                return true;
-            };
             if (dense) {
                 // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
                 // and their differences (bottom - top) made once per column.
@@ -569,8 +558,10 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                         if (!computed[i]) values[i] = top[x - n.x0] + rise[x - n.x0] * fy;
                 });
             } else {
-                for (int k = n.begin; k < n.end; ++k)
-                    interpolate(pending[k], tile.x0 + ws.local_x[pending[k]], tile.y0 + ws.local_y[pending[k]]);
+                for (int k = n.begin; k < n.end; ++k) {
+                    const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+                    values[i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
+                }
             }
             continue;
         }
@@ -601,17 +592,6 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         } else {
             push_columns(first, last, n.x0, n.x1);
         }
-    }
-}
-
-// Calls visit(i) for each of the span's tile pixels i, in scan order.
-template <typename Visit>
-void TileShader::for_span_pixels(const Tile& tile, const Span& span, Visit&& visit) const {
-    if (scratch_->continuous) {
-        for (int ly = 0; ly < tile.th; ++ly)
-            for (int lx = 0; lx < tile.tw; ++lx) visit(ly * scratch_->size + lx);
-    } else {
-        for (int k = 0; k < span.count; ++k) visit(span.pixels[k]);
     }
 }
 
@@ -670,11 +650,9 @@ void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& sh
         }
     };
     if (ws.continuous) {  // only its rim holds exact samples
-        for (int ly = 0; ly < tile.th; ++ly)
-            for (int lx = 0; lx < tile.tw; lx += ly == 0 || ly == tile.th - 1 || tile.tw < 2 ? 1 : tile.tw - 1)
-                known_corner(ly * D + lx);
+        for_rim(tile.tw, tile.th, [&](int lx, int ly) { known_corner(ly * D + lx); });
     } else {
-        for_span_pixels(tile, span, known_corner);
+        for (int k = 0; k < span.count; ++k) known_corner(span.pixels[k]);
     }
     for (int corner = 0; corner < 4; ++corner)
         corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
@@ -721,31 +699,21 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
         }
         if (ws.single_triangle)
             all_lit = std::int64_t(tile.tw) * tile.th * ctx_.local.all_components[std::size_t(ctx_.vis.id_at(tile.x0, tile.y0))];
-        // Compares rather than a histogram's increments of one counter after another; the tile's kinds
-        // are one run of memory when it is D wide.
-        const int runs = tile.tw == D ? 1 : tile.th, run = tile.tw == D ? D * tile.th : tile.tw;
-        for (int r = 0; r < runs; ++r) {
-            const std::uint8_t* kinds = ws.kind.data() + r * D;
-            for (int klass = class_edge; klass <= class_interpolated; ++klass) {
-                int count = 0;
-                for (int k = 0; k < run; ++k) count += kinds[k] == klass;
-                by_class[klass] += count;
-            }
-        }
+        // The tile's kinds are one run of memory when it is D wide.
+        if (tile.tw == D) count_classes(ws.kind.data(), D * tile.th, by_class);
+        else
+            for (int ly = 0; ly < tile.th; ++ly) count_classes(ws.kind.data() + ly * D, tile.tw, by_class);
         tally.count_pixels(by_class, all_lit);
         return;
     }
     for (int r = 0; r < ws.region_count; ++r) {
-        Span span;
-        span.pixels = ws.region_pixels.data() + ws.region_start[r];
-        span.count = ws.region_start[r + 1] - ws.region_start[r];
-        for_span_pixels(tile, span, [&](int i) {
-            const int x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+        for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
+            const int i = ws.region_pixels[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
             const std::int32_t id = ctx_.vis.id_at(x, y);
             write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
             out.classes[std::size_t(y) * W + x] = ws.kind[i];
             tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id)]);
-        });
+        }
     }
 }
 

@@ -110,35 +110,6 @@ TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
     return f;
 }
 
-// A point or spot light seen from the triangle's bounding sphere, worked out once for all the
-// tests of one triangle and light.
-struct LightSight {
-    double distance = 0.0;  // from the sphere's centre
-    bool clear = false;     // the light lies outside the sphere: then direction and spread hold
-    Vec3d direction;        // unit, from the centre towards the light
-    Angle spread;           // the sphere's angular radius seen from the light
-};
-
-LightSight sight_of(const TriangleFrame& f, const Light& light) {
-    LightSight s;
-    const Vec3d c = widen(light.position) - f.centroid;
-    s.distance = length(c);
-    s.clear = s.distance > f.radius;
-    if (s.clear) {
-        unit(c, s.direction);
-        s.spread = Angle::from_sin(f.radius / s.distance);
-    }
-    return s;
-}
-
-// The triangle's bounding sphere lies wholly outside the spot cone: the angle from the spot's axis
-// less the sphere's spread exceeds `cutoff` (the cone's half-angle plus the margin; false: none).
-bool outside_spot_cone(const LightSight& sight, const Light& light, const Angle& cutoff, bool cutoff_valid) {
-    if (!light.has_cone || !sight.clear || !cutoff_valid) return false;
-    Angle limit;
-    return add_angles(cutoff, sight.spread, limit) && exceeds(Angle::between(-sight.direction, widen(light.spot_direction)), limit);
-}
-
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
 // the whole triangle: the angle between their central directions less `spread`.
 struct ReflectionGap {
@@ -146,27 +117,12 @@ struct ReflectionGap {
     Angle between;
     Angle spread;
 
-    // The bound is at most 0: M and L may meet.
-    bool may_meet() const { return !bounded || !exceeds(between, spread); }
     // The bound exceeds `cutoff`.
     bool beyond(const Angle& cutoff) const {
         Angle limit;
         return bounded && add_angles(spread, cutoff, limit) && exceeds(between, limit);
     }
 };
-
-ReflectionGap reflection_gap(const TriangleFrame& f, const Light& light, const LightSight& sight) {
-    ReflectionGap g;
-    if (!f.reflection_valid) return g;
-    if (light.type == LightType::sun) {
-        g.bounded = true, g.between = Angle::between(f.mirrored_view, widen(light.to_light)), g.spread = f.mirrored_spread;
-        return g;
-    }
-    if (!sight.clear) return g;
-    g.bounded = add_angles(f.mirrored_spread, sight.spread, g.spread);
-    g.between = Angle::between(f.mirrored_view, sight.direction);
-    return g;
-}
 
 // The lights' fields the tests read, one array each, padded to whole blocks (padding: no light).
 constexpr int light_block = 8;
@@ -312,18 +268,6 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             const Triangle& tri = scene.triangles[t];
             const TriangleFrame f = frame_of(tri, scene.camera);
             const std::size_t m = std::size_t(tri.material);
-            if (!cull) {
-                for (int l = 0; l < light_count; ++l) {
-                    // The highlight guard alone: may the centre of this light's highlight lie on it?
-                    const Light& light = scene.lights[l];
-                    const LightSight sight = light.type == LightType::sun ? LightSight{} : sight_of(f, light);
-                    if (nonzero[m * light_count + l] & component_specular &&
-                        !outside_spot_cone(sight, light, cone_cutoff[std::size_t(l)], cone_cutoff_valid[std::size_t(l)]) &&
-                        reflection_gap(f, light, sight).may_meet())
-                        ll.highlight_possible[t] = 1;
-                }
-                continue;
-            }
             const double shininess = scene.materials[m].shininess;
             const double* fields[material_fields];
             for (int field = 0; field < material_fields; ++field) fields[field] = field_of(field, m);
@@ -332,6 +276,13 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
                 for (int j = 0; j < std::min(light_block, light_count - block); ++j) {
                     const int l = block + j;
                     const std::size_t ml = m * light_count + l;
+                    if (!cull) {
+                        // The highlight guard alone: may the centre of this light's highlight lie on
+                        // it? (A light with a specular term is lit, so off by the cone is outside it.)
+                        if (nonzero[ml] & component_specular && !(verdict.off_by_cone[j] > 0.0) && verdict.may_meet[j] > 0.0)
+                            ll.highlight_possible[t] = 1;
+                        continue;
+                    }
                     if (nonzero[ml] != component_all) ++cc.zero_coefficient;
                     cc.outside_spot_cone += verdict.off_by_cone[j] > 0.0;
                     cc.attenuation += verdict.off_by_distance[j] > 0.0;

@@ -129,7 +129,8 @@ def test_local_light_analysis_culls_the_same_on_every_instruction_set():
                 x, y, z = light["position"]
                 light["position"] = (x + 0.3 * i, y, z - 0.2 * i)
         lit = dict(scene, lights=lights)
-        for settings in ({"mode": "adaptive_1d", "cull_tolerance": 0.05}, {"mode": "adaptive_2d", "highlight_guard": True}):
+        for settings in ({"mode": "adaptive_1d", "cull_tolerance": 0.05}, {"mode": "adaptive_2d", "highlight_guard": True},
+                         {"mode": "adaptive_1d", "local_lighting": False, "highlight_guard": True}):
             baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
             for reason, n in baseline["stats"]["culled"].items():
                 totals[reason] = totals.get(reason, 0) + n

@@ -4,6 +4,12 @@
 #include <cmath>
 #include <limits>
 
+// GCC 12's AVX-512 headers warn about their own deliberately undefined registers (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#include <immintrin.h>
+#pragma GCC diagnostic pop
+
 #include "parallel.h"
 
 namespace adaptive {
@@ -24,7 +30,47 @@ struct ScreenTriangle {
     std::int64_t x[3], y[3];
     std::int32_t triangle;
     int row_min, row_max, column_min, column_max;
+    // Wound on screen as a Blender back face (its front faces run counter-clockwise in NDC): for a
+    // closed mesh seen from outside, a face turned away. Merged after the others, and passed over
+    // where the depths already there are all nearer than depth_floor.
+    bool turned_away;
+    float depth_floor;
 };
+
+// A float no greater than the depth merge_row computes at any pixel centre inside `st`, or -inf
+// where none is proved. The depth there is the ratio of two affine functions of the pixel
+// position, evaluated with three roundings each: within `slack` (far above 3 units in the last
+// place) of the sums of their terms' magnitudes. With the denominator positive over the triangle,
+// the exact ratio's least value is at a corner, and the evaluated one is bounded from it.
+float depth_floor_of(const Triangle& tri, const ScreenTriangle& st) {
+    constexpr double slack = 1e-14;
+    const double* dn = tri.depth_numerator;
+    double dd[3];
+    tri.depth_denominator(dd);
+    double reach_x = 0, reach_y = 0;
+    for (int k = 0; k < 3; ++k) {
+        reach_x = std::max(reach_x, std::fabs(double(st.x[k]) / subpixel_one) + 1.0);
+        reach_y = std::max(reach_y, std::fabs(double(st.y[k]) / subpixel_one) + 1.0);
+    }
+    const double num_error = slack * (std::fabs(dn[0]) * reach_x + std::fabs(dn[1]) * reach_y + std::fabs(dn[2]));
+    const double den_error = slack * (std::fabs(dd[0]) * reach_x + std::fabs(dd[1]) * reach_y + std::fabs(dd[2]));
+    const float none = -std::numeric_limits<float>::infinity();
+    double den_low = std::numeric_limits<double>::infinity(), ratio_low = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+        const double px = double(st.x[k]) / subpixel_one, py = double(st.y[k]) / subpixel_one;
+        const double den = dd[0] * px + dd[1] * py + dd[2], num = dn[0] * px + dn[1] * py + dn[2];
+        if (!(num - num_error > 0.0)) return none;
+        den_low = std::min(den_low, den - den_error);
+        ratio_low = std::min(ratio_low, (num - num_error) / (den + den_error));
+    }
+    // At a pixel, (ratio * den - num_error) / (den + den_error) grows with den and with the ratio.
+    const double least = ratio_low * den_low;
+    if (!(den_low > den_error) || !(num_error < 0.5 * least) || !std::isfinite(least)) return none;
+    const double bound = (least - num_error) / (den_low + den_error) * (1.0 - 1e-12);
+    float f = float(bound);
+    if (double(f) > bound) f = std::nextafter(f, none);
+    return f;
+}
 
 // Clip planes as signed distances: near (z >= -w), w > 0, and a guard band that keeps
 // snapped coordinates small enough for exact 64-bit edge functions. The guard band lies far
@@ -136,6 +182,7 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
         st.x[2] = sx[i + 1], st.y[2] = sy[i + 1];
         const std::int64_t area = edge_function(st.x[0], st.y[0], st.x[1], st.y[1], st.x[2], st.y[2]);
         if (area == 0) continue;
+        st.turned_away = area > 0;
         if (area < 0) {
             std::swap(st.x[1], st.x[2]);
             std::swap(st.y[1], st.y[2]);
@@ -146,6 +193,7 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
         st.row_min = std::max(0, first_pixel_at_or_after(std::min({st.y[0], st.y[1], st.y[2]})));
         st.row_max = std::min(height - 1, last_pixel_at_or_before(std::max({st.y[0], st.y[1], st.y[2]})));
         if (st.column_min > st.column_max || st.row_min > st.row_max) continue;
+        st.depth_floor = st.turned_away ? depth_floor_of(scene.triangles[id], st) : 0.f;
         out.push_back(st);
     }
 }
@@ -169,19 +217,36 @@ struct SteppedFloor {
     }
 };
 
-// Depth-tests pixels [first, last] of one row against triangle `id`: the same depth expression for
-// every pixel, and the test without branches, so that the compiler makes vector code of it. Compiled
-// once per instruction set (below); each gives the same bits.
-__attribute__((always_inline)) inline void merge_row(const double* dn, const double* dd, double py, int first,
-                                                     int last, std::int32_t id, std::int32_t* ids, float* depths) {
+// A worker's band of rows while it is rasterised: depths and triangle ids, `stride` entries a row
+// (the width rounded up to whole blocks of merge_block, so that a block never leaves its row).
+constexpr int merge_block = 8;
+constexpr int scan_block = 16;
+struct Band {
+    int stride = 0;
+    std::vector<float> depth;
+    std::vector<std::int32_t> ids;
+    std::vector<float> farthest;  // per row and block: the farthest depth there once the first pieces are in
+};
+
+// The depth of triangle `id` at column `col` of a row (ny = dn[1] * py, dy = dd[1] * py): the same
+// expression in every lane of every instruction set. Where the plane is edge-on (den == 0) the
+// depth is 0; dividing by 1 there keeps the lanes free of branches.
+__attribute__((always_inline)) inline float depth_at(const double* dn, const double* dd, double ny, double dy, int col) {
+    const double px = col + 0.5;
+    const double den = dd[0] * px + dy + dd[2];
+    const double num = dn[0] * px + ny + dn[2];
+    const double quotient = num / (den != 0.0 ? den : 1.0);
+    return den != 0.0 ? float(quotient) : 0.f;
+}
+
+// Depth-tests pixels [first, last] of one band row against triangle `id`; the nearest depth wins,
+// an exact tie the lower id (a lexicographic minimum, so the order triangles come in never matters).
+// Baseline: one column at a time, without branches.
+void merge_row_baseline(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
+                        std::int32_t* ids, float* depths) {
     const double ny = dn[1] * py, dy = dd[1] * py;
     for (int col = first; col <= last; ++col) {
-        const double px = col + 0.5;
-        const double den = dd[0] * px + dy + dd[2];
-        const double num = dn[0] * px + ny + dn[2];
-        // Dividing by 1 where the plane is edge-on (den == 0, depth 0) keeps the loop free of branches.
-        const double quotient = num / (den != 0.0 ? den : 1.0);
-        const float depth = den != 0.0 ? float(quotient) : 0.f;
+        const float depth = depth_at(dn, dd, ny, dy, col);
         const std::int32_t current = ids[col];
         const float nearest = depths[col];
         const bool take = (current < 0) | (depth < nearest) | ((depth == nearest) & (id < current));
@@ -190,26 +255,77 @@ __attribute__((always_inline)) inline void merge_row(const double* dn, const dou
     }
 }
 
-using MergeRow = void (*)(const double*, const double*, double, int, int, std::int32_t, std::int32_t*, float*);
-
-void merge_row_baseline(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
-                        std::int32_t* ids, float* depths) {
-    merge_row(dn, dd, py, first, last, id, ids, depths);
+// AVX2 and AVX-512: whole blocks of merge_block columns from the block holding `first`, the columns
+// outside [first, last] masked off (the band's rows are padded to whole blocks). The doubles run in
+// two halves of four (AVX2) or one vector of eight (AVX-512), each lane as depth_at.
+#define MERGE_TARGET(set) __attribute__((target(set), always_inline)) inline
+MERGE_TARGET("avx2") __m256d depth_numbers_avx2(const double* c, double row_term, __m256d px) {
+    return _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(_mm256_set1_pd(c[0]), px), _mm256_set1_pd(row_term)),
+                         _mm256_set1_pd(c[2]));
 }
-
-__attribute__((target("avx2"))) void merge_row_avx2(const double* dn, const double* dd, double py, int first,
-                                                    int last, std::int32_t id, std::int32_t* ids, float* depths) {
-    merge_row(dn, dd, py, first, last, id, ids, depths);
+MERGE_TARGET("avx2") __m128 depths_avx2(const double* dn, const double* dd, double ny, double dy, __m256d px) {
+    const __m256d den = depth_numbers_avx2(dd, dy, px), num = depth_numbers_avx2(dn, ny, px);
+    const __m256d flat = _mm256_cmp_pd(den, _mm256_setzero_pd(), _CMP_EQ_OQ);
+    const __m256d quotient = _mm256_div_pd(num, _mm256_blendv_pd(den, _mm256_set1_pd(1.0), flat));
+    return _mm256_cvtpd_ps(_mm256_blendv_pd(quotient, _mm256_setzero_pd(), flat));
 }
-
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC bug 105593, as above
+MERGE_TARGET("avx512f") __m256 depths_avx512(const double* dn, const double* dd, double ny, double dy, __m256i column) {
+    const __m512d px = _mm512_add_pd(_mm512_cvtepi32_pd(column), _mm512_set1_pd(0.5));
+    const __m512d den = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(dd[0]), px), _mm512_set1_pd(dy)),
+                                      _mm512_set1_pd(dd[2]));
+    const __m512d num = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(_mm512_set1_pd(dn[0]), px), _mm512_set1_pd(ny)),
+                                      _mm512_set1_pd(dn[2]));
+    const __mmask8 flat = _mm512_cmp_pd_mask(den, _mm512_setzero_pd(), _CMP_EQ_OQ);
+    const __m512d quotient = _mm512_div_pd(num, _mm512_mask_blend_pd(flat, den, _mm512_set1_pd(1.0)));
+    return _mm512_cvtpd_ps(_mm512_mask_blend_pd(flat, quotient, _mm512_setzero_pd()));
+}
+// The lexicographic minimum of one block, in 8 lanes of AVX2 integer and float compares.
+MERGE_TARGET("avx2") void merge_block_lanes(__m256 depth, __m256i column, int first, int last, std::int32_t id,
+                                            std::int32_t* ids, float* depths) {
+    const __m256i current = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(ids));
+    const __m256 nearest = _mm256_loadu_ps(depths);
+    const __m256i mine = _mm256_set1_epi32(id);
+    const __m256i inside = _mm256_andnot_si256(
+        _mm256_or_si256(_mm256_cmpgt_epi32(_mm256_set1_epi32(first), column), _mm256_cmpgt_epi32(column, _mm256_set1_epi32(last))),
+        _mm256_set1_epi32(-1));
+    const __m256 nearer = _mm256_cmp_ps(depth, nearest, _CMP_LT_OQ);
+    const __m256 tied = _mm256_and_ps(_mm256_cmp_ps(depth, nearest, _CMP_EQ_OQ), _mm256_castsi256_ps(_mm256_cmpgt_epi32(current, mine)));
+    const __m256 empty = _mm256_castsi256_ps(_mm256_cmpgt_epi32(_mm256_setzero_si256(), current));
+    const __m256 take = _mm256_and_ps(_mm256_castsi256_ps(inside), _mm256_or_ps(empty, _mm256_or_ps(nearer, tied)));
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(ids),
+                        _mm256_castps_si256(_mm256_blendv_ps(_mm256_castsi256_ps(current), _mm256_castsi256_ps(mine), take)));
+    _mm256_storeu_ps(depths, _mm256_blendv_ps(nearest, depth, take));
+}
+#define MERGE_BLOCKS(depths_of_block)                                                                   \
+    const double ny = dn[1] * py, dy = dd[1] * py;                                                     \
+    const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);                                   \
+    for (int b = first - first % merge_block; b <= last; b += merge_block) {                            \
+        const __m256i column = _mm256_add_epi32(_mm256_set1_epi32(b), lane);                           \
+        merge_block_lanes(depths_of_block, column, first, last, id, ids + b, depths + b);              \
+    }
+__attribute__((target("avx2"))) void merge_row_avx2(const double* dn, const double* dd, double py, int first, int last,
+                                                    std::int32_t id, std::int32_t* ids, float* depths) {
+    MERGE_BLOCKS(_mm256_set_m128(depths_avx2(dn, dd, ny, dy, _mm256_set_pd(b + 7.5, b + 6.5, b + 5.5, b + 4.5)),
+                                 depths_avx2(dn, dd, ny, dy, _mm256_set_pd(b + 3.5, b + 2.5, b + 1.5, b + 0.5))))
+}
 __attribute__((target("avx512f"))) void merge_row_avx512(const double* dn, const double* dd, double py, int first,
                                                         int last, std::int32_t id, std::int32_t* ids, float* depths) {
-    merge_row(dn, dd, py, first, last, id, ids, depths);
+    MERGE_BLOCKS(depths_avx512(dn, dd, ny, dy, column))
 }
+#pragma GCC diagnostic pop
+#undef MERGE_BLOCKS
+#undef MERGE_TARGET
 
-// `band_depth`: the depths of rows [row_begin, row_end), width floats a row.
-void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int row_end, VisibilityBuffer& vis,
-               float* band_depth, MergeRow merge) {
+using MergeRow = void (*)(const double*, const double*, double, int, int, std::int32_t, std::int32_t*, float*);
+
+// Rasterises the rows of `st` in [row_begin, row_end) into the band that starts at row_begin.
+// Pieces turned away come after the farthest depths are taken, and skip blocks all nearer than they
+// can be: no pixel there would take them, so the ids come out as if they had been merged.
+template <MergeRow merge, bool turned_away>
+__attribute__((always_inline)) inline void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin,
+                                                     int row_end, Band& band) {
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
@@ -237,7 +353,6 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
             flat_e[flat_count] = e, flat_step[flat_count] = step_y, flat_bias[flat_count] = bias, ++flat_count;
         }
     }
-    const int width = vis.width;
     const double* dn = tri.depth_numerator;
     double dd[3];
     tri.depth_denominator(dd);
@@ -250,15 +365,81 @@ void rasterize(const Scene& scene, const ScreenTriangle& st, int row_begin, int 
         for (int i = 0; i < lower_count; ++i) lower[i].next();
         for (int i = 0; i < upper_count; ++i) upper[i].next();
         if (lo > hi) continue;
-        merge(dn, dd, row + 0.5, st.column_min + int(lo), st.column_min + int(hi), st.triangle,
-                  vis.triangle_id.data() + std::size_t(row) * width, band_depth + std::size_t(row - row_begin) * width);
+        int first = st.column_min + int(lo), last = st.column_min + int(hi);
+        if (turned_away) {
+            const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * (band.stride / merge_block);
+            int b0 = first / merge_block, b1 = last / merge_block;
+            while (b0 <= b1 && farthest[b0] < st.depth_floor) ++b0;
+            while (b1 >= b0 && farthest[b1] < st.depth_floor) --b1;
+            if (b0 > b1) continue;
+            first = std::max(first, b0 * merge_block), last = std::min(last, b1 * merge_block + merge_block - 1);
+        }
+        const std::size_t at = std::size_t(row - row_begin) * band.stride;
+        merge(dn, dd, row + 0.5, first, last, st.triangle, band.ids.data() + at, band.depth.data() + at);
     }
 }
+
+// One band: cleared, the pieces that reach it merged in (those turned away last, past the blocks
+// already nearer), then its ids copied to the frame and the triangles they name marked in `shown`.
+template <MergeRow merge>
+__attribute__((always_inline)) inline void resolve_band(const Scene& scene, const ScreenTriangle* const* pieces,
+                                                        std::size_t count, int row_begin, int row_end, Band& band,
+                                                        std::int32_t* frame_ids, std::uint8_t* shown) {
+    const int width = scene.camera.width;
+    const std::size_t entries = std::size_t(row_end - row_begin) * band.stride;
+    std::fill(band.ids.data(), band.ids.data() + entries, -1);
+    std::fill(band.depth.data(), band.depth.data() + entries, std::numeric_limits<float>::infinity());
+    for (std::size_t i = 0; i < count; ++i)
+        if (!pieces[i]->turned_away) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
+    const std::size_t blocks = entries / merge_block;
+    for (std::size_t b = 0; b < blocks; ++b) {
+        const float* d = band.depth.data() + b * merge_block;
+        float farthest = d[0];
+        for (int k = 1; k < merge_block; ++k) farthest = std::max(farthest, d[k]);
+        band.farthest[b] = farthest;
+    }
+    for (std::size_t i = 0; i < count; ++i)
+        if (pieces[i]->turned_away) rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
+    for (int row = row_begin; row < row_end; ++row) {
+        const std::int32_t* ids = band.ids.data() + std::size_t(row - row_begin) * band.stride;
+        std::copy(ids, ids + width, frame_ids + std::size_t(row) * width);
+        // Runs of one id are long: a block that only repeats the last id marked is passed over
+        // whole (the padding past the width holds -1, which marks nothing).
+        std::int32_t marked = -1;
+        for (int x = 0; x < band.stride; x += scan_block) {
+            bool repeats = true;
+            for (int k = 0; k < scan_block; ++k) repeats &= ids[x + k] == marked;
+            if (repeats) continue;
+            for (int k = 0; k < scan_block; ++k) {
+                const std::int32_t id = ids[x + k];
+                if (id == marked) continue;
+                if (id >= 0) shown[id] = 1;
+                marked = id;
+            }
+        }
+    }
+}
+
+using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, int, int, Band&, std::int32_t*,
+                             std::uint8_t*);
+#define RESOLVE_BAND_ARGS                                                                                        \
+    const Scene &scene, const ScreenTriangle *const *pieces, std::size_t count, int row_begin, int row_end, Band &band, \
+        std::int32_t *frame_ids, std::uint8_t *shown
+void resolve_band_baseline(RESOLVE_BAND_ARGS) {
+    resolve_band<merge_row_baseline>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+}
+__attribute__((target("avx2"))) void resolve_band_avx2(RESOLVE_BAND_ARGS) {
+    resolve_band<merge_row_avx2>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+}
+__attribute__((target("avx512f"))) void resolve_band_avx512(RESOLVE_BAND_ARGS) {
+    resolve_band<merge_row_avx512>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+}
+#undef RESOLVE_BAND_ARGS
 
 }  // namespace
 
 VisibilityBuffer resolve_visibility(const Scene& scene, int threads, InstructionSet isa, std::int32_t* triangle_id_into) {
-    const MergeRow merge = for_instruction_set<MergeRow>(isa, merge_row_baseline, merge_row_avx2, merge_row_avx512);
+    const ResolveBand resolve = for_instruction_set<ResolveBand>(isa, resolve_band_baseline, resolve_band_avx2, resolve_band_avx512);
     VisibilityBuffer vis;
     vis.width = scene.camera.width;
     vis.height = scene.camera.height;
@@ -302,22 +483,18 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
 
     const int workers = std::max(1, std::min(threads, bands));
     std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
-    std::vector<float> band_depth(std::size_t(workers) * band_rows * std::size_t(vis.width));
+    // Depths live only while their band is rasterised: one band's worth a worker, in cache.
+    std::vector<Band> band_of(workers);
+    for (Band& b : band_of) {
+        b.stride = (vis.width + scan_block - 1) / scan_block * scan_block;
+        b.depth.resize(std::size_t(band_rows) * b.stride);
+        b.ids.resize(std::size_t(band_rows) * b.stride);
+        b.farthest.resize(std::size_t(band_rows) * b.stride / merge_block);
+    }
     parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
-        const std::size_t first = std::size_t(row_begin) * vis.width, last = std::size_t(row_end) * vis.width;
-        std::fill(vis.triangle_id.data() + first, vis.triangle_id.data() + last, -1);
-        // Depths live only while the band is rasterised: one band's worth a worker, in cache.
-        float* depth = band_depth.data() + std::size_t(worker) * band_rows * vis.width;
-        std::fill(depth, depth + (last - first), std::numeric_limits<float>::infinity());
-        for (std::size_t i = band_start[band]; i < band_start[band + 1]; ++i)
-            rasterize(scene, *band_pieces[i], row_begin, row_end, vis, depth, merge);
-        std::uint8_t* mine = shown[worker].data();
-        const std::int32_t* ids = vis.triangle_id.data();
-        for (std::size_t p = first; p < last; ++p) {
-            const std::int32_t id = ids[p];
-            if (id >= 0) mine[id] = 1;
-        }
+        resolve(scene, band_pieces.data() + band_start[band], band_start[band + 1] - band_start[band], row_begin, row_end,
+                band_of[worker], vis.triangle_id.data(), shown[worker].data());
     });
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
         bool any = false;

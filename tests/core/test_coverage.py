@@ -93,6 +93,26 @@ def test_nearest_surface_wins_and_ties_go_to_the_lower_index():
     assert set(np.unique(ids[ids >= 0])) == {0, 1}
 
 
+@pytest.mark.parametrize("ulps", [-3, -1, 1, 3])
+def test_faces_turned_away_win_wherever_they_are_nearer_even_by_an_ulp(ulps):
+    # Faces turned away from the camera are merged after the others and skipped where everything
+    # already there is nearer: a turned-away copy of a facing sheet, a few float steps in front of
+    # it or behind it, must still win exactly where it is nearer.
+    sheet, n = procedural.quad_grid((-1.5, -1.5, -3), (3, 0, 0), (0, 3, 0), 4, 4, jitter=0.2, seed=5)
+    cam = procedural.camera((0, 0, 0), (0, 0, -1), 48, 48, fov=60)
+    shift = np.float32(ulps) * np.spacing(np.float32(3.0))  # towards the camera for ulps > 0
+    turned_away = (sheet + np.float32([0, 0, 1]) * shift)[:, ::-1]
+    facing = np.einsum("tc,tc->t", np.cross(sheet[:, 1] - sheet[:, 0], sheet[:, 2] - sheet[:, 0]), -sheet.mean(axis=1))
+    assert (facing > 0).all()
+    for order in ("facing_first", "turned_away_first"):
+        parts = [sheet, turned_away] if order == "facing_first" else [turned_away, sheet]
+        ids = adaptive_shading.render(scene_of(np.concatenate(parts), np.concatenate([n, n]), cam), NO_LIGHTS)["triangle_id"]
+        covered = ids >= 0
+        assert covered.mean() > 0.5
+        is_turned_away = (ids[covered] >= len(sheet)) == (order == "facing_first")
+        assert is_turned_away.all() if ulps > 0 else not is_turned_away.any()
+
+
 def test_triangle_behind_the_camera_is_not_drawn():
     quad, n = procedural.quad_grid((-1, -1, 3), (2, 0, 0), (0, 2, 0), 1, 1)
     cam = procedural.camera((0, 0, 0), (0, 0, -1), 32, 32, fov=60)

@@ -24,8 +24,6 @@ struct Run {
     int first, last;
 };
 
-// Splits a row of visible-triangle ids into runs; `continues(a, b)` says whether a run may go
-// on from triangle a into the pixel of triangle b (always false for a != b with span=triangle).
 // The first x in [from, width) with ids[x] >= 0 (a covered pixel), or width. Four ids at a time
 // (SSE2, which every x86-64 CPU has): background is skipped by its sign bits.
 inline int next_covered(const std::int32_t* ids, int from, int width) {
@@ -51,10 +49,14 @@ inline int end_of_triangle(const std::int32_t* ids, int from, int width) {
     return x;
 }
 
+// Splits a row of visible-triangle ids into runs, over [begin, end) (the row's covered extent: no
+// covered pixel lies outside it); `continues(a, b)` says whether a run may go on from triangle a
+// into the pixel of triangle b (always false for a != b with span=triangle).
 template <typename Continues>
-void find_runs(const std::int32_t* ids, int width, Continues&& continues, std::vector<Run>& runs) {
+void find_runs(const std::int32_t* ids, int begin, int end, Continues&& continues, std::vector<Run>& runs) {
     runs.clear();
-    for (int x = next_covered(ids, 0, width); x < width; x = next_covered(ids, x, width)) {
+    const int width = end;
+    for (int x = next_covered(ids, begin, width); x < width; x = next_covered(ids, x, width)) {
         const int first = x;
         int last = end_of_triangle(ids, x, width) - 1;
         while (last + 1 < width && ids[last + 1] >= 0 && continues(ids[last], ids[last + 1]))

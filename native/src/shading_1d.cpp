@@ -86,7 +86,8 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::uint8_t* class_row = out.classes + std::size_t(row) * width;
 
     std::fill(class_row, class_row + width, std::uint8_t(class_background));
-    find_runs(ids, width, [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
+    find_runs(ids, ctx_.vis.covered_begin[std::size_t(row)], ctx_.vis.covered_end[std::size_t(row)],
+              [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
     // The image row is written once: background here, the runs when they are interpolated.
     int background_from = 0;
     for (const Run& run : ws.runs) {
@@ -157,9 +158,11 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             tally.certify_splits += added.certify_splits;
         }
         ++span;
-        for (int x = run.first; x <= run.last; ++x)
-            if (class_row[x] != class_edge && class_row[x] != class_regular)
-                class_row[x] = ws.adaptive[x] ? class_adaptive : class_interpolated;
+        for (int x = run.first; x <= run.last; ++x) {  // without branches, so that it vectorises
+            const std::uint8_t k = class_row[x];
+            const bool exact = (k == class_edge) | (k == class_regular);
+            class_row[x] = exact ? k : ws.adaptive[x] ? std::uint8_t(class_adaptive) : std::uint8_t(class_interpolated);
+        }
     }
     const auto sampled = Clock::now();
 
@@ -175,7 +178,11 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             for (int x = run.first; x <= run.last; ++x)
                 write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
         }
-        for (int x = run.first; x <= run.last; ++x) all_lit += ctx_.local.all_components[std::size_t(ids[x])];
+        for (int x = run.first; x <= run.last;) {  // triangle by triangle
+            const int next = end_of_triangle(ids, x, run.last + 1);
+            all_lit += std::int64_t(next - x) * ctx_.local.all_components[std::size_t(ids[x])];
+            x = next;
+        }
         // A long run's classes by compares, a short one's (a small triangle's) by the histogram.
         if (n >= 16) {
             count_classes(class_row + run.first, n, by_class);

@@ -380,11 +380,13 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
 }
 
 // One band: cleared, the pieces that reach it merged in (those turned away last, past the blocks
-// already nearer), then its ids copied to the frame and the triangles they name marked in `shown`.
+// already nearer), then its ids copied to the frame, the triangles they name marked in `shown` and
+// each row's covered extent noted.
 template <MergeRow merge>
 __attribute__((always_inline)) inline void resolve_band(const Scene& scene, const ScreenTriangle* const* pieces,
                                                         std::size_t count, int row_begin, int row_end, Band& band,
-                                                        std::int32_t* frame_ids, std::uint8_t* shown) {
+                                                        VisibilityBuffer& vis, std::uint8_t* shown) {
+    std::int32_t* frame_ids = vis.triangle_id.data();
     const int width = scene.camera.width;
     const std::size_t entries = std::size_t(row_end - row_begin) * band.stride;
     std::fill(band.ids.data(), band.ids.data() + entries, -1);
@@ -406,6 +408,7 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
         // Runs of one id are long: a block that only repeats the last id marked is passed over
         // whole (the padding past the width holds -1, which marks nothing).
         std::int32_t marked = -1;
+        int begin = -1, end = 0;
         for (int x = 0; x < band.stride; x += scan_block) {
             bool repeats = true;
             for (int k = 0; k < scan_block; ++k) repeats &= ids[x + k] == marked;
@@ -413,26 +416,33 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
             for (int k = 0; k < scan_block; ++k) {
                 const std::int32_t id = ids[x + k];
                 if (id == marked) continue;
-                if (id >= 0) shown[id] = 1;
+                if (id >= 0) {
+                    shown[id] = 1;
+                    if (begin < 0) begin = x + k;
+                } else {
+                    end = x + k;  // a covered stretch ends here
+                }
                 marked = id;
             }
         }
+        if (marked >= 0) end = width;
+        vis.covered_begin[std::size_t(row)] = std::max(begin, 0), vis.covered_end[std::size_t(row)] = end;
     }
 }
 
-using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, int, int, Band&, std::int32_t*,
+using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, int, int, Band&, VisibilityBuffer&,
                              std::uint8_t*);
 #define RESOLVE_BAND_ARGS                                                                                        \
     const Scene &scene, const ScreenTriangle *const *pieces, std::size_t count, int row_begin, int row_end, Band &band, \
-        std::int32_t *frame_ids, std::uint8_t *shown
+        VisibilityBuffer &vis, std::uint8_t *shown
 void resolve_band_baseline(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_baseline>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+    resolve_band<merge_row_baseline>(scene, pieces, count, row_begin, row_end, band, vis, shown);
 }
 __attribute__((target("avx2"))) void resolve_band_avx2(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_avx2>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+    resolve_band<merge_row_avx2>(scene, pieces, count, row_begin, row_end, band, vis, shown);
 }
 __attribute__((target("avx512f"))) void resolve_band_avx512(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_avx512>(scene, pieces, count, row_begin, row_end, band, frame_ids, shown);
+    resolve_band<merge_row_avx512>(scene, pieces, count, row_begin, row_end, band, vis, shown);
 }
 #undef RESOLVE_BAND_ARGS
 
@@ -482,6 +492,8 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
             for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) band_pieces[fill[b]++] = &st;
 
     const int workers = std::max(1, std::min(threads, bands));
+    vis.covered_begin.assign(std::size_t(vis.height), 0);
+    vis.covered_end.assign(std::size_t(vis.height), 0);
     std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
     // Depths live only while their band is rasterised: one band's worth a worker, in cache.
     std::vector<Band> band_of(workers);
@@ -494,7 +506,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
         resolve(scene, band_pieces.data() + band_start[band], band_start[band + 1] - band_start[band], row_begin, row_end,
-                band_of[worker], vis.triangle_id.data(), shown[worker].data());
+                band_of[worker], vis, shown[worker].data());
     });
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
         bool any = false;

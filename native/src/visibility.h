@@ -14,6 +14,8 @@ struct VisibilityBuffer {
     int width = 0, height = 0;
     Buffer<std::int32_t> triangle_id;  // row-major, row 0 at the top; -1 is background
     std::vector<std::int32_t> visible;  // the triangles that show in at least one pixel, ascending
+    // Per row, the columns [covered_begin, covered_end) hold every covered pixel (both 0 on an empty row).
+    std::vector<std::int32_t> covered_begin, covered_end;
 
     // The visible triangle at pixel (x, y), -1 for background.
     std::int32_t id_at(int x, int y) const { return triangle_id[std::size_t(y) * width + x]; }

@@ -81,13 +81,16 @@ std::uint64_t position_hash(const std::uint32_t bits[3]) {
 }
 
 // Welds the corners into vertices: equal positions get one id, from 0 to vertex_count - 1. The
-// corners are scattered once into 2^11 buckets by their hash's top bits (stable, in corner
-// order), so that each bucket, a few thousand corners, is welded in cache by a small hash table
-// keyed on the exact position bits. Ids are numbered bucket by bucket, in first-seen order inside
-// each: the same on any thread count.
+// corners are scattered once into up to 2^11 buckets by their hash's top bits (stable, in corner
+// order), so that each bucket, a thousand corners or a few, is welded in cache by a small hash
+// table keyed on the exact position bits. Ids are numbered bucket by bucket, in first-seen order
+// inside each: the same on any thread count. (The edges found from them do not depend on the
+// numbering.)
 std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
-    constexpr int bucket_bits = 11, buckets = 1 << bucket_bits;
     const std::size_t corners = 3 * scene.triangles.size();
+    int bucket_bits = 0;
+    while (bucket_bits < 11 && (corners >> bucket_bits) > 1024) ++bucket_bits;
+    const int buckets = 1 << bucket_bits;
     const auto position_bits = [&](std::size_t c, std::uint32_t bits[3]) {
         const Vec3& p = scene.triangles[c / 3].corner[c % 3];
         bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
@@ -97,7 +100,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::ui
         for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
             position_bits(c, bits);
-            bucket_of[c] = std::uint16_t(position_hash(bits) >> (64 - bucket_bits));
+            bucket_of[c] = bucket_bits > 0 ? std::uint16_t(position_hash(bits) >> (64 - bucket_bits)) : 0;
         }
     });
     std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below
@@ -110,7 +113,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::ui
     // Per bucket, local ids; its vertex count, for the offsets added below.
     std::vector<std::uint32_t> vertex(corners);
     std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
-    constexpr int buckets_per_job = 32;
+    const int buckets_per_job = std::max(1, std::min(32, buckets / 8));
     std::vector<std::vector<std::int32_t>> tables(std::size_t(std::max(1, threads)));
     parallel_for(buckets / buckets_per_job, threads, [&](int job, int worker) {
         std::vector<std::int32_t>& table = tables[std::size_t(worker)];

@@ -47,7 +47,7 @@ Angle pad_angle(double pad) {
 Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     Cone cone;
     Vec3d sum;
-    Vec3d unit[PatchHull::capacity];
+    Vec3d unit[SurfacePoints::capacity];
     for (int k = 0; k < n; ++k) {
         const double len = length(vectors[k]);
         if (!(len > 0.0) || !std::isfinite(len)) return cone;
@@ -213,34 +213,78 @@ const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
 }
 
 ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
+    const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
+    SurfacePoints points;
+    points.count = hull.count;
+    points.valid = hull.valid;
+    for (int k = 0; k < hull.count; ++k) {
+        const double* b = hull.b[k];
+        points.position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        points.normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
+    }
+    for (const Vec3& corner : tri.corner) points.scale = std::max(points.scale, max_abs_coordinate(widen(corner)));
+    const auto mask = [&](int l) { return ctx_.local.mask(std::size_t(t), l); };
+    return bound_points(c, ctx_.material_of(t), points, mask, mask);
+}
+
+bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, ChannelInterval& range) {
+    const Scene& scene = ctx_.scene;
+    const std::int32_t material = scene.triangles[std::size_t(triangles[0])].material;
+    SurfacePoints points;
+    for (int i = 0; i < count; ++i) {
+        const Triangle& tri = scene.triangles[std::size_t(triangles[i])];
+        if (tri.material != material) return false;
+        for (int k = 0; k < 3; ++k) {
+            const Vec3d p = widen(tri.corner[k]), n = widen(tri.normal[k]);
+            points.scale = std::max(points.scale, max_abs_coordinate(p));
+            bool known = false;  // neighbours share corners: each point once
+            for (int j = 0; j < points.count && !known; ++j)
+                known = points.position[j].x == p.x && points.position[j].y == p.y && points.position[j].z == p.z &&
+                        points.normal[j].x == n.x && points.normal[j].y == n.y && points.normal[j].z == n.z;
+            if (known) continue;
+            if (points.count == SurfacePoints::capacity) return false;
+            points.position[points.count] = p, points.normal[points.count] = n, ++points.count;
+        }
+    }
+    const auto any_mask = [&](int l) {
+        std::uint8_t m = 0;
+        for (int i = 0; i < count; ++i) m |= ctx_.local.mask(std::size_t(triangles[i]), l);
+        return m;
+    };
+    const auto all_mask = [&](int l) {
+        std::uint8_t m = 0xFF;
+        for (int i = 0; i < count; ++i) m &= ctx_.local.mask(std::size_t(triangles[i]), l);
+        return m;
+    };
+    range = bound_points(c, ctx_.material_of(triangles[0]), points, any_mask, all_mask);
+    return true;
+}
+
+template <typename AnyMask, typename AllMask>
+ChannelInterval Certifier::bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
+                                        AllMask&& all_mask) {
     const FrameContext& ctx = ctx_;
-    const Triangle& tri = ctx.scene.triangles[std::size_t(t)];
-    const Material& mat = ctx.material_of(t);
     const Camera& cam = ctx.scene.camera;
-    const int n = hull.count;
+    const int n = points.count;
 
     HullGeometry g;
     g.n = n;
-    Vec3d normal[PatchHull::capacity], view[PatchHull::capacity];
+    Vec3d view[SurfacePoints::capacity];
     Vec3d centroid;
     for (int k = 0; k < n; ++k) {
-        const double* b = hull.b[k];
-        const Vec3d position = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        const Vec3d& position = points.position[k];
         g.px[k] = position.x, g.py[k] = position.y, g.pz[k] = position.z;
-        normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
         view[k] = cam.orthographic ? widen(cam.view_axis) : widen(cam.eye) - position;
         centroid = centroid + position * (1.0 / n);
     }
-    g.placed = hull.valid && n > 0;
+    g.placed = points.valid && n > 0;
     g.cx = centroid.x, g.cy = centroid.y, g.cz = centroid.z;
     g.spread = 0.0;
-    for (int k = 0; k < n; ++k) g.spread = std::max(g.spread, length(Vec3d{g.px[k], g.py[k], g.pz[k]} - centroid));
-    const double scale = std::max({max_abs_coordinate(widen(tri.corner[0])), max_abs_coordinate(widen(tri.corner[1])),
-                                   max_abs_coordinate(widen(tri.corner[2]))});
-    g.position_error = position_slack * scale;
+    for (int k = 0; k < n; ++k) g.spread = std::max(g.spread, length(points.position[k] - centroid));
+    g.position_error = position_slack * points.scale;
     Cone N, V;
     if (g.placed) {
-        N = cone_of(normal, n);
+        N = cone_of(points.normal, n);
         const Vec3d eye = widen(cam.eye);
         const double eye_error = g.position_error + position_slack * max_abs_coordinate(eye);
         const double eye_nearest = std::max(0.0, length(eye - centroid) - g.spread);
@@ -273,8 +317,10 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
             base[count] = x, exponent[count] = y;
             return count++;
         };
+        std::uint8_t any[LightRanges::block], all[LightRanges::block];
         for (int j = from; j < to; ++j) {
-            const std::uint8_t mask = ctx.local.mask(std::size_t(t), block + j);
+            const std::uint8_t mask = any[j] = any_mask(block + j);
+            all[j] = all_mask(block + j);
             const Light& light = ctx.scene.lights[std::size_t(block + j)];
             const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
             at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
@@ -286,19 +332,26 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
         const auto power_at = [&](int index) { return index >= 0 ? power[index] : index == -2 ? 1.0 : 0.0; };
         for (int j = from; j < to; ++j) {
             const int l = block + j;
-            const std::uint8_t mask = ctx.local.mask(std::size_t(t), l);
+            const std::uint8_t mask = any[j], everywhere = all[j];
             if (mask == 0) continue;
             const Light& light = ctx.scene.lights[std::size_t(l)];
             const double spot_lo = power_at(at[j][0]), spot_hi = power_at(at[j][1]);
             const double diff_lo = std::max(r.nl_lo[j], 0.0), diff_hi = std::max(r.nl_hi[j], 0.0);
             const double spec_lo = power_at(at[j][2]), spec_hi = power_at(at[j][3]);
             const double att_lo = r.att_lo[j] * spot_lo, att_hi = r.att_hi[j] * spot_hi;
+            // The low end counts only the components lit everywhere (all are non-negative).
+            const auto term = [&](std::uint8_t lit, std::uint8_t component, double product) {
+                return (lit & component) ? product : 0.0;
+            };
             for (int k = 0; k < 3; ++k) {
-                const double ambient = (mask & component_ambient) ? double(mat.ambient[k]) * light.ambient[k] : 0.0;
-                const double diffuse = (mask & component_diffuse) ? double(mat.diffuse[k]) * light.diffuse[k] : 0.0;
-                const double specular = (mask & component_specular) ? double(mat.specular[k]) * light.specular[k] : 0.0;
-                sum_lo[k] += att_lo * (ambient + diffuse * diff_lo + specular * spec_lo);
-                sum_hi[k] += att_hi * (ambient + diffuse * diff_hi + specular * spec_hi);
+                const double ambient = double(mat.ambient[k]) * light.ambient[k];
+                const double diffuse = double(mat.diffuse[k]) * light.diffuse[k];
+                const double specular = double(mat.specular[k]) * light.specular[k];
+                sum_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) +
+                                       term(everywhere, component_diffuse, diffuse) * diff_lo +
+                                       term(everywhere, component_specular, specular) * spec_lo);
+                sum_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi +
+                                       term(mask, component_specular, specular) * spec_hi);
             }
         }
     }

@@ -55,11 +55,22 @@ struct ConeLanes {
     bool all;
 };
 
-// What every light's bound shares: the hull's points in world space, the ball around them, the
-// float32 position error, and the cones of N and of M (V reflected about N).
+// Surface points for a bound, in world space, with their (unnormalised) normals: a hull's points on
+// one triangle, or the corners of several triangles of one material (every point such a triangle
+// shades lies in the hull of its corners, its normal a positive blend of theirs).
+struct SurfacePoints {
+    static constexpr int capacity = 24;
+    Vec3d position[capacity], normal[capacity];
+    int count = 0;
+    bool valid = true;  // false when some point could not be placed
+    double scale = 0;   // the largest coordinate of the corners the points blend
+};
+
+// What every light's bound shares: the points in world space, the ball around them, the float32
+// position error, and the cones of N and of M (V reflected about N).
 struct HullGeometry {
     int n = 0;
-    double px[PatchHull::capacity], py[PatchHull::capacity], pz[PatchHull::capacity];
+    double px[SurfacePoints::capacity], py[SurfacePoints::capacity], pz[SurfacePoints::capacity];
     double cx = 0, cy = 0, cz = 0, spread = 0;
     double position_error = 0;
     bool placed = false;
@@ -92,6 +103,9 @@ public:
     explicit Certifier(const FrameContext& ctx);
     // Channel c (the final colour, or light c in per-light mode) of triangle t over the hull's points.
     ChannelInterval bound(int c, std::int32_t t, const PatchHull& hull);
+    // The same over every point of triangles[0, count), which share one material: from the hull of
+    // all their corners. False where that says nothing (materials differ, too many corners).
+    bool group_bound(int c, const std::int32_t* triangles, int count, ChannelInterval& range);
     // The range of channel c over the whole of triangle t, remembered (direct-mapped; a pure function
     // of (t, c) within a frame, so a miss only costs time). Every point the shading takes on t lies
     // in the hull of its corners, so this range holds for any piece of t: a cheap first certificate,
@@ -99,6 +113,12 @@ public:
     const ChannelInterval& triangle_range(int c, std::int32_t t);
 
 private:
+    // Channel c over the points, for triangles of material `mat` whose lit components of light l are
+    // some of any_mask(l) and all of all_mask(l) (one triangle: both its own mask).
+    template <typename AnyMask, typename AllMask>
+    ChannelInterval bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
+                                 AllMask&& all_mask);
+
     using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, LightRanges&);
     using PowersFn = void (*)(const double*, const double*, int, double*);
     struct Slot {

@@ -45,7 +45,7 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
     const F zero = D::set(0.0), one = D::set(1.0);
     const F ox = D::load(in.x.data() + first), oy = D::load(in.y.data() + first), oz = D::load(in.z.data() + first);
     // The directions from the hull's points to each light, and their distances.
-    F ux[PatchHull::capacity], uy[PatchHull::capacity], uz[PatchHull::capacity];
+    F ux[SurfacePoints::capacity], uy[SurfacePoints::capacity], uz[SurfacePoints::capacity];
     F sum_x = zero, sum_y = zero, sum_z = zero, farthest = zero;
     M bad = D::all(false);
     for (int k = 0; k < g.n; ++k) {

@@ -2,7 +2,9 @@
 // samples, binary subdivision where neighbouring samples differ, and linear interpolation.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
+#include <limits>
 
 #include "certification.h"
 #include "interpolation.h"
@@ -38,12 +40,17 @@ ScanlineShader::~ScanlineShader() = default;
 // stretch's ends, and the channel within the bound of the stretch's triangle pieces (each bounded
 // on its own: its pixel centres lie on a segment of its triangle's plane); the segment is certified
 // when no stretch can be off by more than the allowed error. First the ranges of the pieces' whole
-// triangles (remembered from segment to segment), then the pieces' own bounds over one stretch, then
-// over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
-// range.
+// triangles (remembered from segment to segment; where the segment crosses many small triangles,
+// first one bound over all their corners, as their ranges are rarely remembered), then the pieces'
+// own bounds over one stretch, then over four if that nearly passed, which bounds a smooth gradient
+// much more tightly than its whole range.
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
                                        const Vec3& vb) const {
     const double allowed = allowed_error(ctx_);
+    const auto deviation = [&](const ChannelInterval& range, int p, int q) {
+        const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
+        return worst_deviation(range, min(lp, lq), max(lp, lq));
+    };
     auto worst_over = [&](int p, int q, bool whole_triangles) {
         ChannelInterval range;
         for (int first = p; first <= q;) {
@@ -60,10 +67,29 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
             }
             first = last + 1;
         }
-        const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
-        return worst_deviation(range, min(lp, lq), max(lp, lq));
+        return deviation(range, p, q);
     };
     const int first = a + 1, last = b - 1, count = last - first + 1;
+    // Over many small triangles (their ranges rarely remembered), one bound over all their corners,
+    // or where that nearly passed, one over each half; fewer are cheaper one by one, and more have
+    // too many corners.
+    constexpr int group_from = 3, group_to = 20;
+    const auto group_deviation = [&](int p, int q, bool fall_back) {
+        std::int32_t group[group_to];
+        int triangles = 0;
+        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1))
+            if (triangles++ < group_to) group[triangles - 1] = ids[x];
+        ChannelInterval range;
+        if (triangles >= group_from && triangles <= group_to && scratch_->certifier.group_bound(c, group, triangles, range))
+            return deviation(range, p, q);
+        return fall_back ? worst_over(p, q, true) : std::numeric_limits<double>::infinity();
+    };
+    const double grouped = group_deviation(first, last, false);
+    if (grouped <= allowed) return true;
+    if (std::isfinite(grouped) && grouped <= refine_factor * allowed && count >= 2) {
+        const int middle = first + count / 2;
+        if (group_deviation(first, middle - 1, true) <= allowed && group_deviation(middle, last, true) <= allowed) return true;
+    }
     if (worst_over(first, last, true) <= allowed) return true;
     const double whole = worst_over(first, last, false);
     if (whole <= allowed) return true;

@@ -27,14 +27,13 @@ struct ClipVertex {
 // A piece of a clipped triangle in snapped screen coordinates, oriented so that its edge
 // functions are positive inside.
 struct ScreenTriangle {
-    std::int64_t x[3], y[3];
+    std::int32_t x[3], y[3];  // within the guard band: below 2^28 in magnitude
     std::int32_t triangle;
     int row_min, row_max, column_min, column_max;
     // Wound on screen as a Blender back face (its front faces run counter-clockwise in NDC): for a
     // closed mesh seen from outside, a face turned away. Merged after the others, and passed over
-    // where the depths already there are all nearer than depth_floor.
+    // where the depths already there are all nearer than it can be (depth_floor_of).
     bool turned_away;
-    float depth_floor;
 };
 
 // A float no greater than the depth merge_row computes at any pixel centre inside `st`, or -inf
@@ -193,7 +192,6 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
         st.row_min = std::max(0, first_pixel_at_or_after(std::min({st.y[0], st.y[1], st.y[2]})));
         st.row_max = std::min(height - 1, last_pixel_at_or_before(std::max({st.y[0], st.y[1], st.y[2]})));
         if (st.column_min > st.column_max || st.row_min > st.row_max) continue;
-        st.depth_floor = st.turned_away ? depth_floor_of(scene.triangles[id], st) : 0.f;
         out.push_back(st);
     }
 }
@@ -242,8 +240,8 @@ __attribute__((always_inline)) inline float depth_at(const double* dn, const dou
 // Depth-tests pixels [first, last] of one band row against triangle `id`; the nearest depth wins,
 // an exact tie the lower id (a lexicographic minimum, so the order triangles come in never matters).
 // Baseline: one column at a time, without branches.
-void merge_row_baseline(const double* dn, const double* dd, double py, int first, int last, std::int32_t id,
-                        std::int32_t* ids, float* depths) {
+__attribute__((always_inline)) inline void merge_row_baseline(const double* dn, const double* dd, double py, int first,
+                                                              int last, std::int32_t id, std::int32_t* ids, float* depths) {
     const double ny = dn[1] * py, dy = dd[1] * py;
     for (int col = first; col <= last; ++col) {
         const float depth = depth_at(dn, dd, ny, dy, col);
@@ -298,7 +296,10 @@ MERGE_TARGET("avx2") void merge_block_lanes(__m256 depth, __m256i column, int fi
                         _mm256_castps_si256(_mm256_blendv_ps(_mm256_castsi256_ps(current), _mm256_castsi256_ps(mine), take)));
     _mm256_storeu_ps(depths, _mm256_blendv_ps(nearest, depth, take));
 }
+// A row of a few pixels (a small triangle's) costs less one column at a time, with the same bits.
+constexpr int short_row = 3;
 #define MERGE_BLOCKS(depths_of_block)                                                                   \
+    if (last - first < short_row) return merge_row_baseline(dn, dd, py, first, last, id, ids, depths); \
     const double ny = dn[1] * py, dy = dd[1] * py;                                                     \
     const __m256i lane = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);                                   \
     for (int b = first - first % merge_block; b <= last; b += merge_block) {                            \
@@ -356,6 +357,9 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     const double* dn = tri.depth_numerator;
     double dd[3];
     tri.depth_denominator(dd);
+    constexpr float infinity = std::numeric_limits<float>::infinity();
+    float depth_floor = -infinity;
+    bool floor_known = false;
     for (int row = r0; row <= r1; ++row) {
         std::int64_t lo = 0, hi = columns;
         for (int i = 0; i < lower_count; ++i) lo = std::max(lo, -lower[i].quotient);
@@ -369,8 +373,11 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
         if (turned_away) {
             const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * (band.stride / merge_block);
             int b0 = first / merge_block, b1 = last / merge_block;
-            while (b0 <= b1 && farthest[b0] < st.depth_floor) ++b0;
-            while (b1 >= b0 && farthest[b1] < st.depth_floor) --b1;
+            // Only a finite depth at an end can be nearer: the floor is worked out when one is met.
+            if (!floor_known && (farthest[b0] < infinity || farthest[b1] < infinity))
+                depth_floor = depth_floor_of(tri, st), floor_known = true;
+            while (b0 <= b1 && farthest[b0] < depth_floor) ++b0;
+            while (b1 >= b0 && farthest[b1] < depth_floor) --b1;
             if (b0 > b1) continue;
             first = std::max(first, b0 * merge_block), last = std::min(last, b1 * merge_block + merge_block - 1);
         }
@@ -384,15 +391,15 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
 // each row's covered extent noted.
 template <MergeRow merge>
 __attribute__((always_inline)) inline void resolve_band(const Scene& scene, const ScreenTriangle* const* pieces,
-                                                        std::size_t count, int row_begin, int row_end, Band& band,
+                                                        std::size_t facing, std::size_t turned_away, int row_begin,
+                                                        int row_end, Band& band,
                                                         VisibilityBuffer& vis, std::uint8_t* shown) {
     std::int32_t* frame_ids = vis.triangle_id.data();
     const int width = scene.camera.width;
     const std::size_t entries = std::size_t(row_end - row_begin) * band.stride;
     std::fill(band.ids.data(), band.ids.data() + entries, -1);
     std::fill(band.depth.data(), band.depth.data() + entries, std::numeric_limits<float>::infinity());
-    for (std::size_t i = 0; i < count; ++i)
-        if (!pieces[i]->turned_away) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
+    for (std::size_t i = 0; i < facing; ++i) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
     const std::size_t blocks = entries / merge_block;
     for (std::size_t b = 0; b < blocks; ++b) {
         const float* d = band.depth.data() + b * merge_block;
@@ -400,8 +407,8 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
         for (int k = 1; k < merge_block; ++k) farthest = std::max(farthest, d[k]);
         band.farthest[b] = farthest;
     }
-    for (std::size_t i = 0; i < count; ++i)
-        if (pieces[i]->turned_away) rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
+    for (std::size_t i = facing; i < facing + turned_away; ++i)
+        rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
     for (int row = row_begin; row < row_end; ++row) {
         const std::int32_t* ids = band.ids.data() + std::size_t(row - row_begin) * band.stride;
         std::copy(ids, ids + width, frame_ids + std::size_t(row) * width);
@@ -430,19 +437,19 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
     }
 }
 
-using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, int, int, Band&, VisibilityBuffer&,
-                             std::uint8_t*);
-#define RESOLVE_BAND_ARGS                                                                                        \
-    const Scene &scene, const ScreenTriangle *const *pieces, std::size_t count, int row_begin, int row_end, Band &band, \
-        VisibilityBuffer &vis, std::uint8_t *shown
+using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, std::size_t, int, int, Band&,
+                             VisibilityBuffer&, std::uint8_t*);
+#define RESOLVE_BAND_ARGS                                                                                    \
+    const Scene &scene, const ScreenTriangle *const *pieces, std::size_t facing, std::size_t turned_away, \
+        int row_begin, int row_end, Band &band, VisibilityBuffer &vis, std::uint8_t *shown
 void resolve_band_baseline(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_baseline>(scene, pieces, count, row_begin, row_end, band, vis, shown);
+    resolve_band<merge_row_baseline>(scene, pieces, facing, turned_away, row_begin, row_end, band, vis, shown);
 }
 __attribute__((target("avx2"))) void resolve_band_avx2(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_avx2>(scene, pieces, count, row_begin, row_end, band, vis, shown);
+    resolve_band<merge_row_avx2>(scene, pieces, facing, turned_away, row_begin, row_end, band, vis, shown);
 }
 __attribute__((target("avx512f"))) void resolve_band_avx512(RESOLVE_BAND_ARGS) {
-    resolve_band<merge_row_avx512>(scene, pieces, count, row_begin, row_end, band, vis, shown);
+    resolve_band<merge_row_avx512>(scene, pieces, facing, turned_away, row_begin, row_end, band, vis, shown);
 }
 #undef RESOLVE_BAND_ARGS
 
@@ -480,16 +487,19 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
 
     // Bin the pieces into bands of rows, in triangle order; each band is rasterised by one thread.
     const int bands = (vis.height + band_rows - 1) / band_rows;
-    std::vector<std::size_t> band_start(bands + 1, 0);
+    // A band's list holds the pieces merged first, then those turned away: slot 2 b + turned_away.
+    const int lists = 2 * bands;
+    std::vector<std::size_t> band_start(lists + 1, 0);
     for (const auto& part : chunk_pieces)
         for (const ScreenTriangle& st : part)
-            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[b + 1];
-    for (int b = 0; b < bands; ++b) band_start[b + 1] += band_start[b];
-    std::vector<const ScreenTriangle*> band_pieces(band_start[bands]);
+            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[2 * b + st.turned_away + 1];
+    for (int l = 0; l < lists; ++l) band_start[l + 1] += band_start[l];
+    std::vector<const ScreenTriangle*> band_pieces(band_start[lists]);
     std::vector<std::size_t> fill(band_start.begin(), band_start.end() - 1);
     for (const auto& part : chunk_pieces)
         for (const ScreenTriangle& st : part)
-            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) band_pieces[fill[b]++] = &st;
+            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b)
+                band_pieces[fill[2 * b + st.turned_away]++] = &st;
 
     const int workers = std::max(1, std::min(threads, bands));
     vis.covered_begin.assign(std::size_t(vis.height), 0);
@@ -505,7 +515,8 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     }
     parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);
-        resolve(scene, band_pieces.data() + band_start[band], band_start[band + 1] - band_start[band], row_begin, row_end,
+        resolve(scene, band_pieces.data() + band_start[2 * band], band_start[2 * band + 1] - band_start[2 * band],
+                band_start[2 * band + 2] - band_start[2 * band + 1], row_begin, row_end,
                 band_of[worker], vis, shown[worker].data());
     });
     for (std::size_t t = 0; t < scene.triangles.size(); ++t) {

@@ -92,3 +92,29 @@ REFERENCE_SCENES = {
     "orthographic": orthographic_scene,
     "near_plane": near_plane_scene,
 }
+
+
+def heightfield_scene(width=320, height=180, cells=120):
+    """A rolling smooth height field of about two pixels a triangle, under four coloured lights."""
+    n = cells + 1
+    x, z = np.meshgrid(np.linspace(-4, 4, n), np.linspace(-4, 4, n), indexing="ij")
+    y = 0.25 * np.sin(1.7 * x) * np.cos(1.3 * z) + 0.1 * np.sin(4.1 * x + 2.3 * z)
+    dydx = 0.25 * 1.7 * np.cos(1.7 * x) * np.cos(1.3 * z) + 0.1 * 4.1 * np.cos(4.1 * x + 2.3 * z)
+    dydz = -0.25 * 1.3 * np.sin(1.7 * x) * np.sin(1.3 * z) + 0.1 * 2.3 * np.cos(4.1 * x + 2.3 * z)
+    normals = np.stack([-dydx, np.ones_like(x), -dydz], -1)
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    tris, norms = procedural._grid_mesh(np.stack([x, y, z], -1), normals)
+    lights = [
+        {"type": "point", "position": (4.0, 0.0, 2.5), "diffuse": (0.65, 0.2, 0.2), "specular": (0.65, 0.2, 0.2),
+         "attenuation": (1.0, 0.0, 0.01)},
+        {"type": "point", "position": (0.0, 0.0, 4.5), "diffuse": (0.35, 0.09, 0.61), "specular": (0.35, 0.09, 0.61),
+         "attenuation": (1.0, 0.0, 0.01)},
+        {"type": "sun", "direction": (4.0, 0.0, -2.5), "diffuse": (0.05, 0.5, 0.5), "specular": (0.05, 0.5, 0.5)},
+        {"type": "spot", "position": (0.0, 0.0, 0.5), "direction": (0.0, 0.0, -0.5), "spot_cutoff": 25.0,
+         "spot_exponent": 6.0, "diffuse": (0.35, 0.61, 0.09), "specular": (0.35, 0.61, 0.09),
+         "attenuation": (1.0, 0.0, 0.01)},
+    ]
+    material = {"ambient": (0.2, 0.2, 0.2), "diffuse": (0.5, 0.6, 0.45), "specular": (0.8, 0.8, 0.8), "shininess": 20.0}
+    return {"triangles": tris, "normals": norms, "material": np.zeros(len(tris), np.int32), "materials": [material],
+            "lights": lights, "ambient": (0.05, 0.05, 0.05),
+            "camera": procedural.camera((0, 3.0, 5.5), (0, -0.3, 0), width, height, fov=55)}

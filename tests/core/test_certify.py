@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import adaptive_shading
 from blend_scenes import paper_scenes, procedural
 from .random_scenes import random_scene, wild_scene
-from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
+from .scenes import heightfield_scene, random_triangles_scene, sphere_scene, spot_quads_scene
 
 EXAMPLES = int(os.environ.get("ASS_FUZZ_EXAMPLES", "300"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 300,
@@ -89,6 +89,20 @@ def test_certified_bound_on_the_procedural_scenes(name, mode, span, threshold_on
                    "threshold": 0.085, "local_lighting": local_lighting}
         result = adaptive_shading.render(scene, dict(options, certify=True))
         assert worst_error(result, exact) <= certified_error_bound(result, scene, options)
+
+
+@pytest.mark.parametrize("threshold_on", ["final", "per_light"])
+def test_certified_bound_over_many_small_triangles_in_a_segment(threshold_on):
+    # Triangles of about two pixels: a 1D segment crosses many, which certification bounds together
+    # from all their corners. The paper rule misses what lies between its samples here.
+    scene = heightfield_scene()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    options = {"mode": "adaptive_1d", "span": "surface", "threshold_on": threshold_on, "sample_distance": 16,
+               "threshold": 0.085, "local_lighting": False}
+    paper_rule = adaptive_shading.render(scene, options)
+    assert worst_error(paper_rule, exact) > certified_error_bound(paper_rule, scene, options)
+    result = adaptive_shading.render(scene, dict(options, certify=True))
+    assert worst_error(result, exact) <= certified_error_bound(result, scene, options)
 
 
 def test_certify_splits_count_what_the_threshold_test_passed():

@@ -47,19 +47,19 @@ Angle pad_angle(double pad) {
 Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     Cone cone;
     Vec3d sum;
-    Vec3d unit[SurfacePoints::capacity];
+    double inverse[SurfacePoints::capacity];  // plain doubles: nothing to clear on every call
     for (int k = 0; k < n; ++k) {
         const double len = length(vectors[k]);
         if (!(len > 0.0) || !std::isfinite(len)) return cone;
-        unit[k] = vectors[k] * (1.0 / len);
-        sum = sum + unit[k];
+        inverse[k] = 1.0 / len;
+        sum = sum + vectors[k] * inverse[k];
     }
     const double len = length(sum);
     if (!(len > 1e-12) || !(pad < 0.5)) return cone;
     const Vec3d axis = sum * (1.0 / len);
     // The widest vector is the one of least cosine.
     double least = 1.0;
-    for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, unit[k]));
+    for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, vectors[k] * inverse[k]));
     if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
     cone.axis = axis;
     cone.all = !add_angles(Angle::from_cos(least), pad_angle(pad), cone.radius);
@@ -199,24 +199,53 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
     powers_ = for_instruction_set<PowersFn>(ctx.isa, powers_baseline, powers_avx2, powers_avx512);
 }
 
-const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
-    const std::int64_t key = std::int64_t(t) * ctx_.channels + c;
+namespace {
+// Part 0: the whole triangle; 1 to 4: its quarters.
+std::int64_t slot_key(int c, std::int32_t t, int part, int channels) { return (std::int64_t(t) * channels + c) * 5 + part; }
+}  // namespace
+
+bool Certifier::remembers_triangle(int c, std::int32_t t) const {
+    const std::int64_t key = slot_key(c, t, 0, ctx_.channels);
+    return slots_[std::size_t(key) % slot_count].key == key;
+}
+
+const ChannelInterval& Certifier::remembered(int c, std::int32_t t, int part, const PatchHull& hull) {
+    const std::int64_t key = slot_key(c, t, part, ctx_.channels);
     Slot& slot = slots_[std::size_t(key) % slot_count];
     if (slot.key != key) {
-        PatchHull hull;
-        const double corners[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-        for (const double* corner : corners) hull.add(corner);
         slot.key = key;
         slot.range = bound(c, t, hull);
     }
     return slot.range;
 }
 
+const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
+    PatchHull hull;
+    const double corners[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (const double* corner : corners) hull.add(corner);
+    return remembered(c, t, 0, hull);
+}
+
+const ChannelInterval& Certifier::quarter_range(int c, std::int32_t t, int quarter) {
+    PatchHull hull;
+    for (int k = 0; k < 3; ++k) {
+        // Corner quarter: its corner and the midpoints of the two edges there; middle: the three midpoints.
+        double point[3] = {0, 0, 0};
+        if (quarter == k) {
+            point[k] = 1.0;
+        } else {
+            const int a = quarter < 3 ? quarter : k, b = quarter < 3 ? k : (k + 1) % 3;
+            point[a] += 0.5, point[b] += 0.5;
+        }
+        hull.add(point);
+    }
+    return remembered(c, t, 1 + quarter, hull);
+}
+
 ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
     const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
-    SurfacePoints points;
-    points.count = hull.count;
-    points.valid = hull.valid;
+    SurfacePoints& points = points_;
+    points.count = hull.count, points.valid = hull.valid, points.scale = 0.0;
     for (int k = 0; k < hull.count; ++k) {
         const double* b = hull.b[k];
         points.position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
@@ -230,7 +259,8 @@ ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
 bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, ChannelInterval& range) {
     const Scene& scene = ctx_.scene;
     const std::int32_t material = scene.triangles[std::size_t(triangles[0])].material;
-    SurfacePoints points;
+    SurfacePoints& points = points_;
+    points.count = 0, points.valid = true, points.scale = 0.0;
     for (int i = 0; i < count; ++i) {
         const Triangle& tri = scene.triangles[std::size_t(triangles[i])];
         if (tri.material != material) return false;
@@ -269,7 +299,7 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
 
     HullGeometry g;
     g.n = n;
-    Vec3d view[SurfacePoints::capacity];
+    Vec3d* view = view_.data();
     Vec3d centroid;
     for (int k = 0; k < n; ++k) {
         const Vec3d& position = points.position[k];
@@ -284,7 +314,7 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     g.position_error = position_slack * points.scale;
     Cone N, V;
     if (g.placed) {
-        N = cone_of(points.normal, n);
+        N = cone_of(points.normal.data(), n);
         const Vec3d eye = widen(cam.eye);
         const double eye_error = g.position_error + position_slack * max_abs_coordinate(eye);
         const double eye_nearest = std::max(0.0, length(eye - centroid) - g.spread);

@@ -60,10 +60,10 @@ struct ConeLanes {
 // shades lies in the hull of its corners, its normal a positive blend of theirs).
 struct SurfacePoints {
     static constexpr int capacity = 24;
-    Vec3d position[capacity], normal[capacity];
     int count = 0;
     bool valid = true;  // false when some point could not be placed
     double scale = 0;   // the largest coordinate of the corners the points blend
+    std::vector<Vec3d> position = std::vector<Vec3d>(capacity), normal = std::vector<Vec3d>(capacity);
 };
 
 // What every light's bound shares: the points in world space, the ball around them, the float32
@@ -111,6 +111,11 @@ public:
     // in the hull of its corners, so this range holds for any piece of t: a cheap first certificate,
     // tried before the pieces' own bounds.
     const ChannelInterval& triangle_range(int c, std::int32_t t);
+    // The same over one quarter of t (its midpoints cut it in four): `quarter` k < 3 the corner
+    // quarter of corner k (barycentric k at least 1/2), 3 the middle one (each at most 1/2).
+    const ChannelInterval& quarter_range(int c, std::int32_t t, int quarter);
+    // Whether triangle_range(c, t) is remembered (then it costs nothing).
+    bool remembers_triangle(int c, std::int32_t t) const;
 
 private:
     // Channel c over the points, for triangles of material `mat` whose lit components of light l are
@@ -125,7 +130,8 @@ private:
         std::int64_t key = -1;
         ChannelInterval range;
     };
-    static constexpr std::size_t slot_count = 1024;
+    static constexpr std::size_t slot_count = 4096;
+    const ChannelInterval& remembered(int c, std::int32_t t, int part, const PatchHull& hull);
 
     const FrameContext& ctx_;
     CertifierLights lights_;
@@ -133,6 +139,8 @@ private:
     LightRangesFn light_ranges_;
     PowersFn powers_;  // the bound's own x^y (double_power.inc), the same bits on every set
     std::vector<Slot> slots_;
+    SurfacePoints points_;                                 // scratch of bound and group_bound
+    std::vector<Vec3d> view_ = std::vector<Vec3d>(SurfacePoints::capacity);  // scratch of bound_points
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

@@ -51,38 +51,64 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
         return worst_deviation(range, min(lp, lq), max(lp, lq));
     };
-    auto worst_over = [&](int p, int q, bool whole_triangles) {
+    // The pixel centres of a piece lie on a segment of its triangle: inside the quarters holding its
+    // ends, and the middle quarter between two corner ones (their union is convex). A piece with an
+    // end outside the triangle (a snapping step) takes the whole triangle's range.
+    const auto quarter_of = [](const double b[3]) {
+        for (int k = 0; k < 3; ++k)
+            if (b[k] >= 0.5) return k;
+        return 3;
+    };
+    Certifier& certifier = scratch_->certifier;
+    const auto unite_quarters = [&](ChannelInterval& range, std::int32_t t, int p, int q) {
+        const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
+        double bp[3], bq[3];
+        pixel_barycentrics(tri, p, row, bp), pixel_barycentrics(tri, q, row, bq);
+        if (!(std::min({bp[0], bp[1], bp[2], bq[0], bq[1], bq[2]}) >= 0.0)) return range.unite(certifier.triangle_range(c, t));
+        const int a = quarter_of(bp), b = quarter_of(bq);
+        range.unite(certifier.quarter_range(c, t, a));
+        if (b != a) range.unite(certifier.quarter_range(c, t, b));
+        if (b != a && a != 3 && b != 3) range.unite(certifier.quarter_range(c, t, 3));
+    };
+    enum class Level { triangles, quarters, pieces };
+    auto worst_over = [&](int p, int q, Level level) {
         ChannelInterval range;
         for (int first = p; first <= q;) {
             int last = first;
             while (last < q && ids[last + 1] == ids[first]) ++last;
-            if (whole_triangles) {
-                range.unite(scratch_->certifier.triangle_range(c, ids[first]));
+            if (level == Level::triangles) {
+                range.unite(certifier.triangle_range(c, ids[first]));
+            } else if (level == Level::quarters) {
+                unite_quarters(range, ids[first], first, last);
             } else {
                 const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
                 PatchHull hull;
                 hull.add_pixel_and_shaded(tri, first, row);
                 if (last != first) hull.add_pixel_and_shaded(tri, last, row);
-                range.unite(scratch_->certifier.bound(c, ids[first], hull));
+                range.unite(certifier.bound(c, ids[first], hull));
             }
             first = last + 1;
         }
         return deviation(range, p, q);
     };
     const int first = a + 1, last = b - 1, count = last - first + 1;
-    // Over many small triangles (their ranges rarely remembered), one bound over all their corners,
-    // or where that nearly passed, one over each half; fewer are cheaper one by one, and more have
-    // too many corners.
-    constexpr int group_from = 3, group_to = 20;
+    // Over many small triangles (pieces of 4 pixels or less on average) whose ranges are not all
+    // remembered (they rarely are), one bound over all their corners, or where that nearly passed,
+    // one over each half; fewer or larger ones are cheaper one by one, and more have too many corners.
+    constexpr int group_from = 3, group_to = 20, group_piece = 4;
     const auto group_deviation = [&](int p, int q, bool fall_back) {
         std::int32_t group[group_to];
         int triangles = 0;
-        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1))
+        bool all_remembered = true;
+        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1)) {
             if (triangles++ < group_to) group[triangles - 1] = ids[x];
+            all_remembered = all_remembered && certifier.remembers_triangle(c, ids[x]);
+        }
         ChannelInterval range;
-        if (triangles >= group_from && triangles <= group_to && scratch_->certifier.group_bound(c, group, triangles, range))
+        if (triangles >= group_from && triangles <= group_to && q - p + 1 <= group_piece * triangles && !all_remembered &&
+            certifier.group_bound(c, group, triangles, range))
             return deviation(range, p, q);
-        return fall_back ? worst_over(p, q, true) : std::numeric_limits<double>::infinity();
+        return fall_back ? worst_over(p, q, Level::triangles) : std::numeric_limits<double>::infinity();
     };
     const double grouped = group_deviation(first, last, false);
     if (grouped <= allowed) return true;
@@ -90,14 +116,15 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         const int middle = first + count / 2;
         if (group_deviation(first, middle - 1, true) <= allowed && group_deviation(middle, last, true) <= allowed) return true;
     }
-    if (worst_over(first, last, true) <= allowed) return true;
-    const double whole = worst_over(first, last, false);
+    if (worst_over(first, last, Level::triangles) <= allowed) return true;
+    if (worst_over(first, last, Level::quarters) <= allowed) return true;
+    const double whole = worst_over(first, last, Level::pieces);
     if (whole <= allowed) return true;
     constexpr int parts = 4;
     if (count < 2 * parts || whole > refine_factor * allowed) return false;
     for (int k = 0; k < parts; ++k) {
         const int p = first + k * count / parts, q = first + (k + 1) * count / parts - 1;
-        if (!(worst_over(p, q, false) <= allowed)) return false;
+        if (!(worst_over(p, q, Level::pieces) <= allowed)) return false;
     }
     return true;
 }

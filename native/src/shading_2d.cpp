@@ -719,28 +719,46 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
 
 void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
     using Clock = std::chrono::steady_clock;
-    const int W = ctx_.vis.width, H = ctx_.vis.height, D = scratch_->size;
-    // Each tile's sampling runs from the end of the one before to `sampled`, its writing from there
-    // to its end: two clock reads a tile.
+    const VisibilityBuffer& vis = ctx_.vis;
+    const int W = vis.width, H = vis.height, D = scratch_->size;
+    const int y0 = tile_y * D, th = std::min(D, H - y0);
+    // A tile is all background when no row of it meets a covered pixel (the rows' covered extents
+    // say where to look).
+    const auto covered = [&](int x0, int tw) {
+        for (int y = y0; y < y0 + th; ++y) {
+            const int from = std::max(x0, int(vis.covered_begin[std::size_t(y)]));
+            const int to = std::min(x0 + tw, int(vis.covered_end[std::size_t(y)]));
+            if (from < to && next_covered(vis.triangle_id.data() + std::size_t(y) * W + from, 0, to - from) < to - from)
+                return true;
+        }
+        return false;
+    };
+    // Runs of background tiles are cleared together, row by row, when the run ends.
+    int background_from = -1;
+    const auto clear_background = [&](int x_end) {
+        if (background_from < 0) return;
+        for (int y = y0; y < y0 + th; ++y) {
+            const std::size_t row = std::size_t(y) * W + std::size_t(background_from);
+            const std::size_t n = std::size_t(x_end - background_from);
+            std::memset(out.image + 3 * row, 0, 3 * sizeof(float) * n);  // 0.f is all zero bits
+            std::memset(out.classes + row, class_background, n);
+        }
+        background_from = -1;
+    };
+    // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
+    // (with the clearing of the background tiles before it) from there to its end: two clock reads
+    // a covered tile.
     auto start = Clock::now();
     for (int tile_x = 0; tile_x * D < W; ++tile_x) {
         Tile tile;
-        tile.x0 = tile_x * D, tile.y0 = tile_y * D;
-        tile.tw = std::min(D, W - tile.x0), tile.th = std::min(D, H - tile.y0);
+        tile.x0 = tile_x * D, tile.y0 = y0;
+        tile.tw = std::min(D, W - tile.x0), tile.th = th;
         tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
-        bool covered = false;  // an all-background tile is done once it is cleared
-        for (int ly = 0; ly < tile.th && !covered; ++ly)
-            covered = next_covered(ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0, 0, tile.tw) < tile.tw;
-        if (covered) {
-            find_spans(tile);
-        } else {
-            scratch_->region_count = 0, scratch_->continuous = false;
-            for (int ly = 0; ly < tile.th; ++ly) {
-                const std::size_t row = std::size_t(tile.y0 + ly) * W + tile.x0;
-                std::memset(out.image + 3 * row, 0, 3 * sizeof(float) * std::size_t(tile.tw));  // 0.f is all zero bits
-                std::memset(out.classes + row, class_background, std::size_t(tile.tw));
-            }
+        if (!covered(tile.x0, tile.tw)) {
+            if (background_from < 0) background_from = tile.x0;
+            continue;
         }
+        find_spans(tile);
         // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.
         std::vector<Span>& spans = spans_;
@@ -750,12 +768,15 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         pairs.finish();
         for (const Span& span : spans) shade_span(tile, span, shader, tally);
         const auto sampled = Clock::now();
+        clear_background(tile.x0);
         write_tile(tile, tally, out);
         const auto end = Clock::now();
         tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
         tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
         start = end;
     }
+    clear_background(W);
+    tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - start).count();
 }
 
 }  // namespace adaptive

@@ -161,6 +161,22 @@ def bench_static_geometry(repeats: int) -> dict:
             "first_frame_ms": statistics.median(first_total), "later_frame_ms": statistics.median(later_total)}
 
 
+def bench_light_scaling(repeats: int) -> dict:
+    """Each adaptive variant on sphere_4 and sphere_16 at 1080p, the two frames one right after the other
+    (alternating), so that the 16-to-4 ratio is not moved by the machine's speed drifting between the
+    two scenes' turns in the main loop (measured: llvmpipe's sphere_4 frame 100 against 131 ms in two
+    runs, its sphere_16 frame 325 against 346)."""
+    size = scenes.RESOLUTIONS["1080p"]
+    pair = {"sphere_4": scenes.sphere(4, *size), "sphere_16": scenes.sphere(16, *size)}
+    reused = adaptive_shading.frame_arrays(*size) if hasattr(adaptive_shading, "frame_arrays") else None
+    times = {v: {name: [] for name in pair} for v in ADAPTIVE}
+    for _ in range(repeats):
+        for v in ADAPTIVE:
+            for name, scene in pair.items():
+                times[v][name].append(time_core(scene, VARIANTS[v], reused)[0])
+    return {v: {name: statistics.median(t) for name, t in by_scene.items()} for v, by_scene in times.items()}
+
+
 EXPORT_SCRIPT = r"""
 import json, sys, time
 import numpy as np
@@ -266,7 +282,12 @@ def goals(results: dict) -> list:
     goal("2D floor / 1D floor, sphere_8, 1080p", "floor_2d", med("sphere_8", "floor_2d") / med("sphere_8", "floor_1d"),
          1.2)
     for v in ADAPTIVE:
-        goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p", v, med("sphere_16", v) / med("sphere_4", v), 1.5)
+        if "light_scaling" in results:  # the two scenes alternated frame by frame
+            scaling = results["light_scaling"][v]
+            goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p, alternated", v,
+                 scaling["sphere_16"] / scaling["sphere_4"], 1.5)
+        else:
+            goal("16 lights / 4 lights, sphere_16 / sphere_4, 1080p", v, med("sphere_16", v) / med("sphere_4", v), 1.5)
     if has("sphere_8", "floor_1d", "4K"):
         for v in FLOORS:
             goal("4K floor / 1080p floor (4x the pixels), sphere_8", v, med("sphere_8", v, "4K") / med("sphere_8", v),
@@ -405,6 +426,8 @@ def main(argv=None) -> int:
               flush=True)
     results["static_geometry"] = bench_static_geometry(args.repeats)
     print(f"bench: static geometry {results['static_geometry']}", flush=True)
+    results["light_scaling"] = bench_light_scaling(args.repeats)
+    print(f"bench: light scaling {results['light_scaling']}", flush=True)
     if not args.quick:
         with tempfile.TemporaryDirectory() as work:
             results["export"] = bench_export(Path(work))

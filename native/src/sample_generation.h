@@ -2,11 +2,10 @@
 // samples by binary subdivision.
 #pragma once
 
-#include <emmintrin.h>
-
 #include <cstdint>
 #include <vector>
 
+#include "id_rows.h"
 #include "vector_math.h"
 
 namespace adaptive {
@@ -23,31 +22,6 @@ enum SampleClass : std::uint8_t {
 struct Run {
     int first, last;
 };
-
-// The first x in [from, width) with ids[x] >= 0 (a covered pixel), or width. Four ids at a time
-// (SSE2, which every x86-64 CPU has): background is skipped by its sign bits.
-inline int next_covered(const std::int32_t* ids, int from, int width) {
-    int x = from;
-    for (; x + 4 <= width; x += 4) {
-        const int background = _mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(ids + x))));
-        if (background != 0xF) return x + __builtin_ctz(~background & 0xF);
-    }
-    while (x < width && ids[x] < 0) ++x;
-    return x;
-}
-
-// The first x in (from, width) whose id differs from ids[from], or width.
-inline int end_of_triangle(const std::int32_t* ids, int from, int width) {
-    const __m128i id = _mm_set1_epi32(ids[from]);
-    int x = from + 1;
-    for (; x + 4 <= width; x += 4) {
-        const int same = _mm_movemask_ps(_mm_castsi128_ps(
-            _mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(ids + x)), id)));
-        if (same != 0xF) return x + __builtin_ctz(~same & 0xF);
-    }
-    while (x < width && ids[x] == ids[from]) ++x;
-    return x;
-}
 
 // Splits a row of visible-triangle ids into runs, over [begin, end) (the row's covered extent: no
 // covered pixel lies outside it); `continues(a, b)` says whether a run may go on from triangle a

@@ -22,38 +22,6 @@ struct Node {
     int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
 
-// Bit k set (k < n <= 64) where a[k] != b[k]; where a[k] != value; where a[k] < 0.
-std::uint64_t difference_mask(const std::int32_t* a, const std::int32_t* b, int n) {
-    std::uint64_t mask = 0;
-    int k = 0;
-    for (; k + 4 <= n; k += 4) {
-        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k)),
-                                                                          _mm_loadu_si128(reinterpret_cast<const __m128i*>(b + k)))));
-        mask |= std::uint64_t(~same & 0xF) << k;
-    }
-    for (; k < n; ++k) mask |= std::uint64_t(a[k] != b[k]) << k;
-    return mask;
-}
-std::uint64_t difference_mask(const std::int32_t* a, std::int32_t value, int n) {
-    std::uint64_t mask = 0;
-    int k = 0;
-    const __m128i v = _mm_set1_epi32(value);
-    for (; k + 4 <= n; k += 4) {
-        const int same = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k)), v)));
-        mask |= std::uint64_t(~same & 0xF) << k;
-    }
-    for (; k < n; ++k) mask |= std::uint64_t(a[k] != value) << k;
-    return mask;
-}
-std::uint64_t sign_mask(const std::int32_t* a, int n) {
-    std::uint64_t mask = 0;
-    int k = 0;
-    for (; k + 4 <= n; k += 4)
-        mask |= std::uint64_t(_mm_movemask_ps(_mm_castsi128_ps(_mm_loadu_si128(reinterpret_cast<const __m128i*>(a + k))))) << k;
-    for (; k < n; ++k) mask |= std::uint64_t(a[k] < 0) << k;
-    return mask;
-}
-
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
 template <typename Visit>
 void for_rim(int tw, int th, Visit&& visit) {

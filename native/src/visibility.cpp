@@ -10,6 +10,7 @@
 #include <immintrin.h>
 #pragma GCC diagnostic pop
 
+#include "id_rows.h"
 #include "parallel.h"
 
 namespace adaptive {
@@ -218,7 +219,6 @@ struct SteppedFloor {
 // A worker's band of rows while it is rasterised: depths and triangle ids, `stride` entries a row
 // (the width rounded up to whole blocks of merge_block, so that a block never leaves its row).
 constexpr int merge_block = 8;
-constexpr int scan_block = 16;
 struct Band {
     int stride = 0;
     std::vector<float> depth;
@@ -397,42 +397,39 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
     std::int32_t* frame_ids = vis.triangle_id.data();
     const int width = scene.camera.width;
     const std::size_t entries = std::size_t(row_end - row_begin) * band.stride;
+    // Only the ids are cleared: a pixel without a triangle (-1) takes the first one whatever its
+    // depth says.
     std::fill(band.ids.data(), band.ids.data() + entries, -1);
-    std::fill(band.depth.data(), band.depth.data() + entries, std::numeric_limits<float>::infinity());
     for (std::size_t i = 0; i < facing; ++i) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
     const std::size_t blocks = entries / merge_block;
     for (std::size_t b = 0; b < blocks; ++b) {
         const float* d = band.depth.data() + b * merge_block;
+        const std::int32_t* id = band.ids.data() + b * merge_block;
         float farthest = d[0];
-        for (int k = 1; k < merge_block; ++k) farthest = std::max(farthest, d[k]);
-        band.farthest[b] = farthest;
+        bool empty = false;
+        for (int k = 0; k < merge_block; ++k) farthest = std::max(farthest, d[k]), empty |= id[k] < 0;
+        band.farthest[b] = empty ? std::numeric_limits<float>::infinity() : farthest;
     }
     for (std::size_t i = facing; i < facing + turned_away; ++i)
         rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
     for (int row = row_begin; row < row_end; ++row) {
         const std::int32_t* ids = band.ids.data() + std::size_t(row - row_begin) * band.stride;
         std::copy(ids, ids + width, frame_ids + std::size_t(row) * width);
-        // Runs of one id are long: a block that only repeats the last id marked is passed over
-        // whole (the padding past the width holds -1, which marks nothing).
-        std::int32_t marked = -1;
-        int begin = -1, end = 0;
-        for (int x = 0; x < band.stride; x += scan_block) {
-            bool repeats = true;
-            for (int k = 0; k < scan_block; ++k) repeats &= ids[x + k] == marked;
-            if (repeats) continue;
-            for (int k = 0; k < scan_block; ++k) {
-                const std::int32_t id = ids[x + k];
-                if (id == marked) continue;
-                if (id >= 0) {
-                    shown[id] = 1;
-                    if (begin < 0) begin = x + k;
+        // Only where the id changes (bit masks of 64 columns against their left neighbours) can a
+        // triangle first show, a covered stretch begin or end.
+        int begin = ids[0] >= 0 ? 0 : -1, end = 0;
+        if (ids[0] >= 0) shown[ids[0]] = 1;
+        for (int x = 1; x < width; x += 64)
+            for (std::uint64_t m = difference_mask(ids + x, ids + x - 1, std::min(64, width - x)); m != 0; m &= m - 1) {
+                const int at = x + __builtin_ctzll(m);
+                if (ids[at] >= 0) {
+                    shown[ids[at]] = 1;
+                    if (begin < 0) begin = at;
                 } else {
-                    end = x + k;  // a covered stretch ends here
+                    end = at;  // a covered stretch ends here
                 }
-                marked = id;
             }
-        }
-        if (marked >= 0) end = width;
+        if (ids[width - 1] >= 0) end = width;
         vis.covered_begin[std::size_t(row)] = std::max(begin, 0), vis.covered_end[std::size_t(row)] = end;
     }
 }
@@ -508,7 +505,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     // Depths live only while their band is rasterised: one band's worth a worker, in cache.
     std::vector<Band> band_of(workers);
     for (Band& b : band_of) {
-        b.stride = (vis.width + scan_block - 1) / scan_block * scan_block;
+        b.stride = (vis.width + merge_block - 1) / merge_block * merge_block;
         b.depth.resize(std::size_t(band_rows) * b.stride);
         b.ids.resize(std::size_t(band_rows) * b.stride);
         b.farthest.resize(std::size_t(band_rows) * b.stride / merge_block);

@@ -74,8 +74,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     auto worst_over = [&](int p, int q, Level level) {
         ChannelInterval range;
         for (int first = p; first <= q;) {
-            int last = first;
-            while (last < q && ids[last + 1] == ids[first]) ++last;
+            const int last = end_of_triangle(ids, first, q + 1) - 1;
             if (level == Level::triangles) {
                 range.unite(certifier.triangle_range(c, ids[first]));
             } else if (level == Level::quarters) {

@@ -308,9 +308,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 1975731: surface topology welded bucket by bucket in cache; 2D one-span tiles row by row "
-                "without pixel lists; local light analysis in vector lanes; exact samples paired across runs and spans; "
-                "certification's own power; branch-free edge stepping; 1D rows written run by run")
+LATEST_ROUND = ("from commit 7935e74: visibility in per-worker padded bands, whole 8-column depth-test blocks, faces "
+                "turned away merged last past blocks proved nearer, id-change scans; rows' covered extents for the "
+                "span walk and 2D background tiles; small meshes welded in fewer buckets; certification of segments "
+                "over many small triangles by one bound of all their corners, and by the quarters of a triangle")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -36,6 +36,8 @@ double ms_since(Clock::time_point start) {
 // A sample cache for the budget search larger than this is not kept; the search then lights again.
 constexpr std::size_t max_cache_bytes = std::size_t(1) << 30;
 
+constexpr int rows_per_item = 8;  // 1D rows handed to a worker at a time
+
 // One shading pass over the whole frame at the context's threshold, on `workers` threads.
 class FramePass {
 public:
@@ -66,7 +68,13 @@ public:
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             parallel_for(tiles_y, workers_, [&](int ty, int w) { tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out); });
         } else {
-            parallel_for(ctx_.vis.height, workers_, [&](int row, int w) { rows_[w]->shade_row(row, shaders_[w], tallies_[w], out); });
+            // Rows go out a few at a time: a triangle spans several rows, and the ranges certification
+            // remembers per worker (a pure function of the triangle) are then mostly one worker's.
+            const int height = ctx_.vis.height, blocks = (height + rows_per_item - 1) / rows_per_item;
+            parallel_for(blocks, workers_, [&](int block, int w) {
+                for (int row = block * rows_per_item; row < std::min(height, (block + 1) * rows_per_item); ++row)
+                    rows_[w]->shade_row(row, shaders_[w], tallies_[w], out);
+            });
         }
         for (SampleShader& shader : shaders_) shader.flush_counts();
         const double pass_ms = ms_since(start);

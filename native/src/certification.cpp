@@ -200,38 +200,16 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
 }
 
 namespace {
-// Part 0: the whole triangle; 1 to 4: its quarters.
 std::int64_t slot_key(int c, std::int32_t t, int part, int channels) { return (std::int64_t(t) * channels + c) * 5 + part; }
-}  // namespace
 
-bool Certifier::remembers_triangle(int c, std::int32_t t) const {
-    const std::int64_t key = slot_key(c, t, 0, ctx_.channels);
-    return slots_[std::size_t(key) % slot_count].key == key;
-}
-
-const ChannelInterval& Certifier::remembered(int c, std::int32_t t, int part, const PatchHull& hull) {
-    const std::int64_t key = slot_key(c, t, part, ctx_.channels);
-    Slot& slot = slots_[std::size_t(key) % slot_count];
-    if (slot.key != key) {
-        slot.key = key;
-        slot.range = bound(c, t, hull);
-    }
-    return slot.range;
-}
-
-const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) {
+// The barycentric corners of a part: the triangle's, or a corner quarter's (its corner and the
+// midpoints of the two edges there), or the middle quarter's (the three midpoints).
+PatchHull part_hull(int part) {
     PatchHull hull;
-    const double corners[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    for (const double* corner : corners) hull.add(corner);
-    return remembered(c, t, 0, hull);
-}
-
-const ChannelInterval& Certifier::quarter_range(int c, std::int32_t t, int quarter) {
-    PatchHull hull;
+    const int quarter = part - 1;
     for (int k = 0; k < 3; ++k) {
-        // Corner quarter: its corner and the midpoints of the two edges there; middle: the three midpoints.
         double point[3] = {0, 0, 0};
-        if (quarter == k) {
+        if (part == 0 || quarter == k) {
             point[k] = 1.0;
         } else {
             const int a = quarter < 3 ? quarter : k, b = quarter < 3 ? k : (k + 1) % 3;
@@ -239,7 +217,40 @@ const ChannelInterval& Certifier::quarter_range(int c, std::int32_t t, int quart
         }
         hull.add(point);
     }
-    return remembered(c, t, 1 + quarter, hull);
+    return hull;
+}
+
+// The quarter holding barycentrics b: k where b[k] >= 1/2, else 3 (the middle one).
+int quarter_of(const double b[3]) {
+    for (int k = 0; k < 3; ++k)
+        if (b[k] >= 0.5) return k;
+    return 3;
+}
+}  // namespace
+
+bool Certifier::remembers_triangle(int c, std::int32_t t) const {
+    const std::int64_t key = slot_key(c, t, 0, ctx_.channels);
+    return slots_[std::size_t(key) % slot_count].key == key;
+}
+
+const ChannelInterval& Certifier::remembered(int c, std::int32_t t, int part) {
+    const std::int64_t key = slot_key(c, t, part, ctx_.channels);
+    Slot& slot = slots_[std::size_t(key) % slot_count];
+    if (slot.key != key) {
+        slot.key = key;
+        slot.range = bound(c, t, part_hull(part));
+    }
+    return slot.range;
+}
+
+const ChannelInterval& Certifier::triangle_range(int c, std::int32_t t) { return remembered(c, t, 0); }
+
+void Certifier::unite_quarters(int c, std::int32_t t, const double from[3], const double to[3], ChannelInterval& range) {
+    if (!(std::min({from[0], from[1], from[2], to[0], to[1], to[2]}) >= 0.0)) return range.unite(triangle_range(c, t));
+    const int a = quarter_of(from), b = quarter_of(to);
+    range.unite(remembered(c, t, 1 + a));
+    if (b != a) range.unite(remembered(c, t, 1 + b));
+    if (b != a && a != 3 && b != 3) range.unite(remembered(c, t, 1 + 3));
 }
 
 ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {

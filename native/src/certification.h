@@ -111,9 +111,11 @@ public:
     // in the hull of its corners, so this range holds for any piece of t: a cheap first certificate,
     // tried before the pieces' own bounds.
     const ChannelInterval& triangle_range(int c, std::int32_t t);
-    // The same over one quarter of t (its midpoints cut it in four): `quarter` k < 3 the corner
-    // quarter of corner k (barycentric k at least 1/2), 3 the middle one (each at most 1/2).
-    const ChannelInterval& quarter_range(int c, std::int32_t t, int quarter);
+    // Unites into `range` the remembered ranges of the quarters of t (its midpoints cut it in four)
+    // that hold the segment from barycentrics `from` to `to` (unclamped): those of its ends, and the
+    // middle one between two corner ones (their union is convex). An end outside t (a snapping
+    // step) takes the whole triangle's range.
+    void unite_quarters(int c, std::int32_t t, const double from[3], const double to[3], ChannelInterval& range);
     // Whether triangle_range(c, t) is remembered (then it costs nothing).
     bool remembers_triangle(int c, std::int32_t t) const;
 
@@ -131,7 +133,9 @@ private:
         ChannelInterval range;
     };
     static constexpr std::size_t slot_count = 4096;
-    const ChannelInterval& remembered(int c, std::int32_t t, int part, const PatchHull& hull);
+    // Part 0: the whole triangle; 1 + k: its quarter k (k < 3 the corner quarter of corner k, 3 the
+    // middle one). Its hull is built only when the range is not remembered.
+    const ChannelInterval& remembered(int c, std::int32_t t, int part);
 
     const FrameContext& ctx_;
     CertifierLights lights_;

@@ -39,11 +39,12 @@ ScanlineShader::~ScanlineShader() = default;
 // Over any stretch of the pixels between, the interpolation lies between its values at the
 // stretch's ends, and the channel within the bound of the stretch's triangle pieces (each bounded
 // on its own: its pixel centres lie on a segment of its triangle's plane); the segment is certified
-// when no stretch can be off by more than the allowed error. First the ranges of the pieces' whole
-// triangles (remembered from segment to segment; where the segment crosses many small triangles,
-// first one bound over all their corners, as their ranges are rarely remembered), then the pieces'
-// own bounds over one stretch, then over four if that nearly passed, which bounds a smooth gradient
-// much more tightly than its whole range.
+// when no stretch can be off by more than the allowed error. Cheapest first: where the segment
+// crosses many small triangles, one bound over all their corners (their ranges are rarely
+// remembered); the ranges of the pieces' whole triangles, then of the quarters of them the pieces
+// lie in (both remembered from segment to segment); the pieces' own bounds over one stretch, then
+// over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
+// range.
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
                                        const Vec3& vb) const {
     const double allowed = allowed_error(ctx_);
@@ -51,25 +52,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
         return worst_deviation(range, min(lp, lq), max(lp, lq));
     };
-    // The pixel centres of a piece lie on a segment of its triangle: inside the quarters holding its
-    // ends, and the middle quarter between two corner ones (their union is convex). A piece with an
-    // end outside the triangle (a snapping step) takes the whole triangle's range.
-    const auto quarter_of = [](const double b[3]) {
-        for (int k = 0; k < 3; ++k)
-            if (b[k] >= 0.5) return k;
-        return 3;
-    };
     Certifier& certifier = scratch_->certifier;
-    const auto unite_quarters = [&](ChannelInterval& range, std::int32_t t, int p, int q) {
-        const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
-        double bp[3], bq[3];
-        pixel_barycentrics(tri, p, row, bp), pixel_barycentrics(tri, q, row, bq);
-        if (!(std::min({bp[0], bp[1], bp[2], bq[0], bq[1], bq[2]}) >= 0.0)) return range.unite(certifier.triangle_range(c, t));
-        const int a = quarter_of(bp), b = quarter_of(bq);
-        range.unite(certifier.quarter_range(c, t, a));
-        if (b != a) range.unite(certifier.quarter_range(c, t, b));
-        if (b != a && a != 3 && b != 3) range.unite(certifier.quarter_range(c, t, 3));
-    };
     enum class Level { triangles, quarters, pieces };
     auto worst_over = [&](int p, int q, Level level) {
         ChannelInterval range;
@@ -78,7 +61,10 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
             if (level == Level::triangles) {
                 range.unite(certifier.triangle_range(c, ids[first]));
             } else if (level == Level::quarters) {
-                unite_quarters(range, ids[first], first, last);
+                const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
+                double from[3], to[3];
+                pixel_barycentrics(tri, first, row, from), pixel_barycentrics(tri, last, row, to);
+                certifier.unite_quarters(c, ids[first], from, to, range);
             } else {
                 const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
                 PatchHull hull;
@@ -97,14 +83,12 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     constexpr int group_from = 3, group_to = 20, group_piece = 4;
     const auto group_deviation = [&](int p, int q, bool fall_back) {
         std::int32_t group[group_to];
-        int triangles = 0;
-        bool all_remembered = true;
-        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1)) {
-            if (triangles++ < group_to) group[triangles - 1] = ids[x];
-            all_remembered = all_remembered && certifier.remembers_triangle(c, ids[x]);
-        }
+        int triangles = 0;  // group_to + 1: too many
+        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1), ++triangles)
+            if (triangles < group_to) group[triangles] = ids[x];
+        const bool small = triangles >= group_from && triangles <= group_to && q - p + 1 <= group_piece * triangles;
         ChannelInterval range;
-        if (triangles >= group_from && triangles <= group_to && q - p + 1 <= group_piece * triangles && !all_remembered &&
+        if (small && !std::all_of(group, group + triangles, [&](std::int32_t t) { return certifier.remembers_triangle(c, t); }) &&
             certifier.group_bound(c, group, triangles, range))
             return deviation(range, p, q);
         return fall_back ? worst_over(p, q, Level::triangles) : std::numeric_limits<double>::infinity();

@@ -401,14 +401,16 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
     // depth says.
     std::fill(band.ids.data(), band.ids.data() + entries, -1);
     for (std::size_t i = 0; i < facing; ++i) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
-    const std::size_t blocks = entries / merge_block;
-    for (std::size_t b = 0; b < blocks; ++b) {
-        const float* d = band.depth.data() + b * merge_block;
-        const std::int32_t* id = band.ids.data() + b * merge_block;
-        float farthest = d[0];
-        bool empty = false;
-        for (int k = 0; k < merge_block; ++k) farthest = std::max(farthest, d[k]), empty |= id[k] < 0;
-        band.farthest[b] = empty ? std::numeric_limits<float>::infinity() : farthest;
+    if (turned_away > 0) {
+        const std::size_t blocks = entries / merge_block;
+        for (std::size_t b = 0; b < blocks; ++b) {
+            const float* d = band.depth.data() + b * merge_block;
+            const std::int32_t* id = band.ids.data() + b * merge_block;
+            float farthest = -std::numeric_limits<float>::infinity();
+            bool empty = false;
+            for (int k = 0; k < merge_block; ++k) farthest = std::max(farthest, d[k]), empty |= id[k] < 0;
+            band.farthest[b] = empty ? std::numeric_limits<float>::infinity() : farthest;
+        }
     }
     for (std::size_t i = facing; i < facing + turned_away; ++i)
         rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);

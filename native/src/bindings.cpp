@@ -4,6 +4,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <initializer_list>
@@ -437,6 +438,33 @@ py::dict simulate_pipe(const py::list& samples, int latency, int interval, int p
     return d;
 }
 
+// SPEC 4.1's bound over the surface points of one triangle (render.h's certified_range).
+py::dict certified_range(const py::object& scene, const py::object& settings, long long triangle,
+                         const py::object& barycentrics) {
+    SceneArrays keep;
+    adaptive::CertifiedRange r;
+    try {
+        const adaptive::Settings s = read_settings(settings);
+        const adaptive::SceneDesc desc = read_scene(scene, keep);
+        const auto points = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(
+            real_array(barycentrics, {-1, 3}, "barycentrics"));
+        const auto b = points.unchecked<2>();
+        std::vector<std::array<double, 3>> in(std::size_t(b.shape(0)));
+        for (py::ssize_t k = 0; k < b.shape(0); ++k) in[std::size_t(k)] = {b(k, 0), b(k, 1), b(k, 2)};
+        if (triangle < INT32_MIN || triangle > INT32_MAX) throw InputError("triangle", "out of range");
+        py::gil_scoped_release release;
+        r = adaptive::certified_range(desc, s, std::int32_t(triangle), reinterpret_cast<const double(*)[3]>(in.data()),
+                                      int(in.size()));
+    } catch (const InputError& e) {
+        throw py::value_error(e.what());
+    }
+    const py::ssize_t channels = py::ssize_t(r.low.size() / 3);
+    py::dict d;
+    d["low"] = py::array_t<double>({channels, py::ssize_t(3)}, r.low.data());
+    d["high"] = py::array_t<double>({channels, py::ssize_t(3)}, r.high.data());
+    return d;
+}
+
 py::dict frame_arrays(int width, int height) {
     if (width <= 0 || height <= 0) throw py::value_error("width and height must be positive");
     const std::size_t pixels = std::size_t(width) * std::size_t(height);
@@ -502,6 +530,13 @@ PYBIND11_MODULE(adaptive_shading, m) {
           },
           "The settings['instruction_set'] values this CPU supports besides 'auto', narrowest first: 'baseline', "
           "then 'avx2' and 'avx512' where present. 'auto' takes the last; every one renders the same bytes.");
+    m.def("certified_range", &certified_range, py::arg("scene"), py::arg("settings"), py::arg("triangle"),
+          py::arg("barycentrics"),
+          "The bound certification (settings['certify'], SPEC 4.1) puts on the colour over the surface points of one "
+          "triangle: those in the convex hull of 1 to 8 barycentric points (an (n, 3) array, each non-negative, "
+          "summing to 1). Returns {'low', 'high'}, float64 (channels, 3): one channel for the final colour, or one a "
+          "light with threshold_on 'per_light' (its contribution, clamped to 1). Every colour the renderer "
+          "computes there lies inside (within float32 rounding); the tighter, the fewer samples certify adds.");
     m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"),
           "Output arrays for render(out=...), to reuse frame after frame: 'image', 'sample_class' and "
           "'triangle_id' of a width x height frame, uninitialised, on transparent huge pages where the kernel "

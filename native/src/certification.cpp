@@ -44,7 +44,8 @@ Angle pad_angle(double pad) {
 // The smallest cone around the mean direction holding every vectors[k], widened by `pad`. Below 90
 // degrees such a cone is convex, so it also holds every positive combination of them: every
 // direction the points of the hull produce. Wider, or with a zero vector, it says nothing.
-Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
+// `least`, where given: the least cosine between the axis and the vectors (before `pad`).
+Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack, double* least_cosine = nullptr) {
     Cone cone;
     Vec3d sum;
     double inverse[SurfacePoints::capacity];  // plain doubles: nothing to clear on every call
@@ -61,6 +62,7 @@ Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack) {
     double least = 1.0;
     for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, vectors[k] * inverse[k]));
     if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
+    if (least_cosine) *least_cosine = least;
     cone.axis = axis;
     cone.all = !add_angles(Angle::from_cos(least), pad_angle(pad), cone.radius);
     return cone;
@@ -253,18 +255,36 @@ void Certifier::unite_quarters(int c, std::int32_t t, const double from[3], cons
     if (b != a && a != 3 && b != 3) range.unite(remembered(c, t, 1 + 3));
 }
 
-ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
-    const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
-    SurfacePoints& points = points_;
-    points.count = hull.count, points.valid = hull.valid, points.scale = 0.0;
-    for (int k = 0; k < hull.count; ++k) {
+bool Certifier::add_hull(const Triangle& tri, const PatchHull& hull, SurfacePoints& points) {
+    if (points.count + hull.count > SurfacePoints::capacity) return false;
+    points.valid = points.valid && hull.valid;
+    for (int k = 0; k < hull.count; ++k, ++points.count) {
         const double* b = hull.b[k];
-        points.position[k] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
-        points.normal[k] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
+        points.position[points.count] = widen(tri.corner[0]) * b[0] + widen(tri.corner[1]) * b[1] + widen(tri.corner[2]) * b[2];
+        points.normal[points.count] = widen(tri.normal[0]) * b[0] + widen(tri.normal[1]) * b[1] + widen(tri.normal[2]) * b[2];
     }
     for (const Vec3& corner : tri.corner) points.scale = std::max(points.scale, max_abs_coordinate(widen(corner)));
-    const auto mask = [&](int l) { return ctx_.local.mask(std::size_t(t), l); };
-    return bound_points(c, ctx_.material_of(t), points, mask, mask);
+    return true;
+}
+
+ChannelInterval Certifier::bound(int c, std::int32_t t, const PatchHull& hull) {
+    SurfacePoints& points = points_;
+    points.count = 0, points.valid = true, points.scale = 0.0;
+    add_hull(ctx_.scene.triangles[std::size_t(t)], hull, points);
+    return bound_triangles(c, &t, 1, points);
+}
+
+bool Certifier::pieces_bound(int c, const std::int32_t* triangles, const PatchHull* pieces, int count, ChannelInterval& range) {
+    const Scene& scene = ctx_.scene;
+    const std::int32_t material = scene.triangles[std::size_t(triangles[0])].material;
+    SurfacePoints& points = points_;
+    points.count = 0, points.valid = true, points.scale = 0.0;
+    for (int i = 0; i < count; ++i) {
+        const Triangle& tri = scene.triangles[std::size_t(triangles[i])];
+        if (tri.material != material || !add_hull(tri, pieces[i], points)) return false;
+    }
+    range = bound_triangles(c, triangles, count, points);
+    return true;
 }
 
 bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, ChannelInterval& range) {
@@ -287,6 +307,15 @@ bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, Cha
             points.position[points.count] = p, points.normal[points.count] = n, ++points.count;
         }
     }
+    range = bound_triangles(c, triangles, count, points);
+    return true;
+}
+
+ChannelInterval Certifier::bound_triangles(int c, const std::int32_t* triangles, int count, const SurfacePoints& points) {
+    if (count == 1) {
+        const auto mask = [&](int l) { return ctx_.local.mask(std::size_t(triangles[0]), l); };
+        return bound_points(c, ctx_.material_of(triangles[0]), points, mask, mask);
+    }
     const auto any_mask = [&](int l) {
         std::uint8_t m = 0;
         for (int i = 0; i < count; ++i) m |= ctx_.local.mask(std::size_t(triangles[i]), l);
@@ -297,8 +326,7 @@ bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, Cha
         for (int i = 0; i < count; ++i) m &= ctx_.local.mask(std::size_t(triangles[i]), l);
         return m;
     };
-    range = bound_points(c, ctx_.material_of(triangles[0]), points, any_mask, all_mask);
-    return true;
+    return bound_points(c, ctx_.material_of(triangles[0]), points, any_mask, all_mask);
 }
 
 template <typename AnyMask, typename AllMask>
@@ -325,11 +353,39 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     g.position_error = position_slack * points.scale;
     Cone N, V;
     if (g.placed) {
-        N = cone_of(points.normal.data(), n);
+        double least = 0.0;
+        N = cone_of(points.normal.data(), n, angle_slack, &least);
+        if (!N.all && n <= HullGeometry::paired) {
+            g.pairs = true;
+            g.normal_least = least - 1e-12;  // less what double rounding may have taken
+            for (int k = 0; k < n; ++k) {
+                const Vec3d unit = points.normal[k] * (1.0 / length(points.normal[k]));
+                g.nx[k] = unit.x, g.ny[k] = unit.y, g.nz[k] = unit.z;
+            }
+        }
         const Vec3d eye = widen(cam.eye);
         const double eye_error = g.position_error + position_slack * max_abs_coordinate(eye);
         const double eye_nearest = std::max(0.0, length(eye - centroid) - g.spread);
-        V = cone_of(view, n, cam.orthographic ? angle_slack : direction_pad(eye_error, eye_nearest));
+        double view_least = 0.0;
+        const double view_pad = cam.orthographic ? angle_slack : direction_pad(eye_error, eye_nearest);
+        V = cone_of(view, n, view_pad, &view_least);
+        double normals_least = 1.0;
+        for (int j = 0; j < n && g.pairs && n <= HullGeometry::quadrupled; ++j)
+            for (int k = 0; k < n; ++k) {
+                const double cosine = g.nx[j] * g.nx[k] + g.ny[j] * g.ny[k] + g.nz[j] * g.nz[k];
+                g.normal_inverse[j][k] = 1.0 / cosine;
+                normals_least = std::min(normals_least, cosine);
+            }
+        if (g.pairs && !V.all && n <= HullGeometry::quadrupled && normals_least > 0.5) {
+            g.quadruples = true;
+            g.normal_spread = 1.0 / (normals_least - 1e-12) - 1.0;
+            g.view_least = view_least - 1e-12, g.view_pad = view_pad;
+            for (int a = 0; a < n; ++a) {
+                const Vec3d unit = view[a] * (1.0 / length(view[a]));
+                g.vx[a] = unit.x, g.vy[a] = unit.y, g.vz[a] = unit.z;
+                for (int j = 0; j < n; ++j) g.normal_view[j][a] = g.nx[j] * unit.x + g.ny[j] * unit.y + g.nz[j] * unit.z;
+            }
+        }
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;

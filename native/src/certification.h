@@ -69,12 +69,29 @@ struct SurfacePoints {
 // What every light's bound shares: the points in world space, the ball around them, the float32
 // position error, and the cones of N and of M (V reflected about N).
 struct HullGeometry {
+    static constexpr int paired = 8;  // N.L from pairs of points (below) for up to this many points
     int n = 0;
     double px[SurfacePoints::capacity], py[SurfacePoints::capacity], pz[SurfacePoints::capacity];
     double cx = 0, cy = 0, cz = 0, spread = 0;
     double position_error = 0;
     bool placed = false;
     ConeLanes N, M;
+    // The points' unit normals and the least cosine between them and N's axis (> 0): every normal
+    // the hull produces is the normalised sum of a positive blend of them. Set when `pairs`.
+    bool pairs = false;
+    double nx[paired], ny[paired], nz[paired];
+    double normal_least = 0;
+    // M.L from quadruples of points (below) for up to this many points: the points' unit view
+    // vectors, the least cosine between them and V's axis, V's float error (the pad of its cone),
+    // normal_view[j][a], the cosine between normal j and view vector a, and of the cosines between
+    // normals j and k, the inverses and 1 / least - 1. Set when `quadruples`.
+    static constexpr int quadrupled = 3;
+    bool quadruples = false;
+    double vx[quadrupled], vy[quadrupled], vz[quadrupled];
+    double view_least = 0, view_pad = 0;
+    double normal_view[quadrupled][quadrupled];
+    double normal_inverse[quadrupled][quadrupled];
+    double normal_spread = 0;
 };
 
 // The frame's lights as arrays (structure of arrays), in double, padded to whole blocks.
@@ -106,6 +123,9 @@ public:
     // The same over every point of triangles[0, count), which share one material: from the hull of
     // all their corners. False where that says nothing (materials differ, too many corners).
     bool group_bound(int c, const std::int32_t* triangles, int count, ChannelInterval& range);
+    // One bound over several pieces, pieces[i] the hull of points on triangles[i] (one material): from
+    // the hull of all their points. False where that says nothing (materials differ, too many points).
+    bool pieces_bound(int c, const std::int32_t* triangles, const PatchHull* pieces, int count, ChannelInterval& range);
     // The range of channel c over the whole of triangle t, remembered (direct-mapped; a pure function
     // of (t, c) within a frame, so a miss only costs time). Every point the shading takes on t lies
     // in the hull of its corners, so this range holds for any piece of t: a cheap first certificate,
@@ -125,6 +145,10 @@ private:
     template <typename AnyMask, typename AllMask>
     ChannelInterval bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
                                  AllMask&& all_mask);
+    // bound_points for points on triangles[0, count), which share a material.
+    ChannelInterval bound_triangles(int c, const std::int32_t* triangles, int count, const SurfacePoints& points);
+    // Adds the points of `hull` on triangle t to `points`; false when they do not fit.
+    static bool add_hull(const Triangle& tri, const PatchHull& hull, SurfacePoints& points);
 
     using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, LightRanges&);
     using PowersFn = void (*)(const double*, const double*, int, double*);

@@ -107,6 +107,72 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
     }
     cos_range(g.N, lx, ly, lz, lc, ls, l_all, out.nl_lo + lane, out.nl_hi + lane);
     cos_range(g.M, lx, ly, lz, lc, ls, l_all, out.ml_lo + lane, out.ml_hi + lane);
+    // N.L once more, from pairs of points: at any point of the hull, N is the normalised sum of a
+    // positive blend of the points' unit normals n_j, and L that of one of their unit directions
+    // u_k (to a point light, weighted by distance; a sun's is fixed), so its unnormalised dot lies
+    // among the n_j.u_k and each sum's length between the least cosine to its axis and 1. Much
+    // tighter than two cones, whose disks hold far more than the points' polygon. Widened by the
+    // float error of N (angle_slack), of L (pad) and of the dot product; the narrower of the two
+    // ranges holds.
+    if (g.pairs) {
+        F lo = D::set(2.0), hi = D::set(-2.0);
+        const F sx = D::load(in.sun_x.data() + first), sy = D::load(in.sun_y.data() + first), sz = D::load(in.sun_z.data() + first);
+        F normal_light[HullGeometry::quadrupled][HullGeometry::quadrupled];  // [j][k]: n_j.u_k, for the quadruples
+        for (int k = 0; k < g.n; ++k) {
+            const F vx = D::select(sun, sx, ux[k]), vy = D::select(sun, sy, uy[k]), vz = D::select(sun, sz, uz[k]);
+            ux[k] = vx, uy[k] = vy, uz[k] = vz;
+            for (int j = 0; j < g.n; ++j) {
+                const F d = D::add(D::add(D::mul(D::set(g.nx[j]), vx), D::mul(D::set(g.ny[j]), vy)), D::mul(D::set(g.nz[j]), vz));
+                if (g.quadruples) normal_light[j][k] = d;
+                lo = lane_min(lo, d), hi = lane_max(hi, d);
+            }
+        }
+        const F light_least = D::select(sun, one, D::sub(least, D::set(1e-12)));
+        const F shortest = D::mul(D::set(g.normal_least), light_least);
+        const F low = D::select(D::lt(lo, zero), D::div(lo, shortest), lo);
+        const F high = D::select(D::lt(hi, zero), hi, D::div(hi, shortest));
+        const F slack = D::add(D::add(D::set(angle_slack), D::select(sun, zero, pad)), D::set(cosine_slack));
+        const M usable = D::inverse(l_all);
+        const F cone_lo = D::load(out.nl_lo + lane), cone_hi = D::load(out.nl_hi + lane);
+        D::store(out.nl_lo + lane, D::select(usable, lane_max(cone_lo, D::sub(low, slack)), cone_lo));
+        D::store(out.nl_hi + lane, D::select(usable, lane_min(cone_hi, D::add(high, slack)), cone_hi));
+        // M.L = 2 (N.V)(N.L) - V.L, N, V and L the normalised sums of positive blends n, v and l of
+        // the n_j, the unit view vectors v_a and the u_b. With W = a_j a_k b_a c_b the blends'
+        // weights over quadruples (j, k, a, b) (they sum to 1): 2 (n.v)(n.l) = sum W s, where
+        // s = (n_j.v_a)(n_k.u_b) + (n_k.v_a)(n_j.u_b), |n|^2 = sum W G with G = n_j.n_k, and
+        // v.l = sum W v_a.u_b. So M.L |v| |l| = sum W s / sum W G - sum W v_a.u_b, and the first
+        // ratio is a blend of s / G with weights W G / sum W G, which differ from W by at most
+        // a share (1 / least G - 1) = normal_spread: M.L |v| |l| lies among s / G - v_a.u_b, give or
+        // take normal_spread times half the spread of v_a.u_b. Then |v| |l| lies in
+        // [view_least light_least, 1]. Near a highlight's peak this is off only to second order,
+        // where cones are off to first. Widened by M's float error (twice N's and once V's: M
+        // reflects V about N) and L's.
+        if (g.quadruples) {
+            F m_lo = D::set(1e300), m_hi = D::set(-1e300), vl_lo = D::set(1e300), vl_hi = D::set(-1e300);
+            for (int a = 0; a < g.n; ++a)
+                for (int b = 0; b < g.n; ++b) {
+                    const F view_light = D::add(D::add(D::mul(D::set(g.vx[a]), ux[b]), D::mul(D::set(g.vy[a]), uy[b])),
+                                                D::mul(D::set(g.vz[a]), uz[b]));
+                    vl_lo = lane_min(vl_lo, view_light), vl_hi = lane_max(vl_hi, view_light);
+                    for (int j = 0; j < g.n; ++j)
+                        for (int k = j; k < g.n; ++k) {
+                            const F s = D::add(D::mul(D::set(g.normal_view[j][a]), normal_light[k][b]),
+                                               D::mul(D::set(g.normal_view[k][a]), normal_light[j][b]));
+                            const F term = D::sub(D::mul(s, D::set(g.normal_inverse[j][k])), view_light);
+                            m_lo = lane_min(m_lo, term), m_hi = lane_max(m_hi, term);
+                        }
+                }
+            const F reweighted = D::mul(D::set(0.5 * g.normal_spread), D::sub(vl_hi, vl_lo));
+            m_lo = D::sub(m_lo, reweighted), m_hi = D::add(m_hi, reweighted);
+            const F lengths = D::mul(D::set(g.view_least), light_least);
+            const F m_low = D::select(D::lt(m_lo, zero), D::div(m_lo, lengths), m_lo);
+            const F m_high = D::select(D::lt(m_hi, zero), m_hi, D::div(m_hi, lengths));
+            const F m_slack = D::add(D::add(D::set(2.0 * angle_slack + g.view_pad), D::select(sun, zero, pad)), D::set(cosine_slack));
+            const F ml_lo = D::load(out.ml_lo + lane), ml_hi = D::load(out.ml_hi + lane);
+            D::store(out.ml_lo + lane, D::select(usable, lane_max(ml_lo, D::sub(m_low, m_slack)), ml_lo));
+            D::store(out.ml_hi + lane, D::select(usable, lane_min(ml_hi, D::add(m_high, m_slack)), ml_hi));
+        }
+    }
 }
 
 // x[k]^y[k] into out[k] for k in [0, count), D::width at a time (the tail padded with 1^1).

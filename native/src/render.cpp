@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "certification.h"
 #include "parallel.h"
 #include "shading.h"
 #include "visibility.h"
@@ -307,6 +308,40 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.time_ms.total = ms_since(frame_start);
     result.stats = std::move(stats);
     return result;
+}
+
+CertifiedRange certified_range(const SceneDesc& desc, const Settings& settings, std::int32_t triangle,
+                               const double (*barycentrics)[3], int count) {
+    validate(settings);
+    const Scene scene = setup_scene(desc, 1);
+    if (triangle < 0 || std::size_t(triangle) >= scene.triangles.size())
+        throw InputError("triangle", "must index one of the scene's " + std::to_string(scene.triangles.size()) + " triangles");
+    if (count < 1 || count > PatchHull::capacity)
+        throw InputError("barycentrics", "expected 1 to " + std::to_string(PatchHull::capacity) + " points");
+    PatchHull hull;
+    for (int k = 0; k < count; ++k) {
+        const double* b = barycentrics[k];
+        const double sum = b[0] + b[1] + b[2];
+        if (!(std::min({b[0], b[1], b[2]}) >= 0.0) || !(std::abs(sum - 1.0) <= 1e-9))
+            throw InputError("barycentrics[" + std::to_string(k) + "]", "must be non-negative and sum to 1");
+        hull.add(b);
+    }
+    const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
+                                                                                     : settings.instruction_set;
+    const LocalLighting local = analyse_local_lighting(scene, settings, {triangle}, 1, isa);
+    const VisibilityBuffer vis;
+    FrameContext ctx{scene, settings, local, vis};
+    ctx.isa = isa;
+    ctx.per_light = settings.threshold_on == ThresholdOn::per_light && local.light_count > 0;
+    ctx.channels = ctx.per_light ? local.light_count : 1;
+    Certifier certifier(ctx);
+    CertifiedRange out;
+    for (int c = 0; c < ctx.channels; ++c) {
+        const ChannelInterval range = certifier.bound(c, triangle, hull);
+        out.low.insert(out.low.end(), range.lo, range.lo + 3);
+        out.high.insert(out.high.end(), range.hi, range.hi + 3);
+    }
+    return out;
 }
 
 }  // namespace adaptive

@@ -83,4 +83,14 @@ struct FrameOutputs {
 RenderResult render(const SceneDesc& scene, const Settings& settings, GeometryCache* geometry = nullptr,
                     const FrameOutputs& outputs = {});
 
+// SPEC 4.1's bound on its own, for inspection and tests: per channel of the frame (the final
+// colour, or each light with threshold_on = per_light) and RGB, the range certification gives over
+// the surface points of `triangle` in the convex hull of the barycentric points (count of them, at
+// most 8). Throws InputError for a bad scene, setting, triangle or point.
+struct CertifiedRange {
+    std::vector<double> low, high;  // channels x 3
+};
+CertifiedRange certified_range(const SceneDesc& scene, const Settings& settings, std::int32_t triangle,
+                               const double (*barycentrics)[3], int count);
+
 }  // namespace adaptive

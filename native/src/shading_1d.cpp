@@ -54,8 +54,33 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     };
     Certifier& certifier = scratch_->certifier;
     enum class Level { triangles, quarters, pieces };
+    const auto piece_hull = [&](int first, int last) {
+        const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
+        PatchHull hull;
+        hull.add_pixel_and_shaded(tri, first, row);
+        if (last != first) hull.add_pixel_and_shaded(tri, last, row);
+        return hull;
+    };
+    // Over a few pieces (of one material), their own bounds start with one over all their points:
+    // where the surface is smooth it is about as tight as theirs, and it costs one.
+    constexpr int merged_pieces = 6;
     auto worst_over = [&](int p, int q, Level level) {
         ChannelInterval range;
+        if (level == Level::pieces && end_of_triangle(ids, p, q + 1) <= q) {
+            std::int32_t triangles[merged_pieces];
+            PatchHull hulls[merged_pieces];
+            int count = 0;  // merged_pieces + 1: too many
+            for (int first = p; first <= q && count <= merged_pieces; ++count) {
+                const int last = end_of_triangle(ids, first, q + 1) - 1;
+                if (count < merged_pieces) triangles[count] = ids[first], hulls[count] = piece_hull(first, last);
+                first = last + 1;
+            }
+            if (count <= merged_pieces && certifier.pieces_bound(c, triangles, hulls, count, range)) {
+                const double merged = deviation(range, p, q);
+                if (merged <= allowed) return merged;
+            }
+            range = ChannelInterval();
+        }
         for (int first = p; first <= q;) {
             const int last = end_of_triangle(ids, first, q + 1) - 1;
             if (level == Level::triangles) {
@@ -66,11 +91,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
                 pixel_barycentrics(tri, first, row, from), pixel_barycentrics(tri, last, row, to);
                 certifier.unite_quarters(c, ids[first], from, to, range);
             } else {
-                const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
-                PatchHull hull;
-                hull.add_pixel_and_shaded(tri, first, row);
-                if (last != first) hull.add_pixel_and_shaded(tri, last, row);
-                range.unite(certifier.bound(c, ids[first], hull));
+                range.unite(certifier.bound(c, ids[first], piece_hull(first, last)));
             }
             first = last + 1;
         }

@@ -118,3 +118,20 @@ def heightfield_scene(width=320, height=180, cells=120):
     return {"triangles": tris, "normals": norms, "material": np.zeros(len(tris), np.int32), "materials": [material],
             "lights": lights, "ambient": (0.05, 0.05, 0.05),
             "camera": procedural.camera((0, 3.0, 5.5), (0, -0.3, 0), width, height, fov=55)}
+
+
+def terminator_scene(width=160, height=120, orthographic=False):
+    """A coarse smooth sphere (its triangles' normals some 20 degrees apart) under a point light close
+    to its surface, a grazing sun and a spot, with a tight highlight: where N.L crosses 0, where the
+    direction to the light turns fast across a triangle and where (M.L)^s peaks inside one."""
+    sphere = procedural.uv_sphere(1.0, 14, 7)
+    cam = procedural.camera((0.4, 0.3, 3.2), (0, 0, 0), width, height, fov=45,
+                            ortho_half_height=1.3 if orthographic else None)
+    shiny = {"ambient": (0.1, 0.1, 0.1), "diffuse": (0.6, 0.5, 0.4), "specular": (0.9, 0.9, 0.9), "shininess": 120.0}
+    lights = [{"type": "point", "position": (1.05, 0.6, 0.9), "diffuse": (0.8, 0.7, 0.5), "specular": (0.9, 0.9, 0.8),
+               "attenuation": (1.0, 0.2, 0.3)},
+              {"type": "sun", "direction": (-1.0, 0.1, 0.15), "diffuse": (0.2, 0.4, 0.7), "specular": (0.5, 0.5, 0.6)},
+              {"type": "spot", "position": (-0.8, 1.6, 2.0), "direction": (0.8, -1.6, -2.0), "spot_cutoff": 12.0,
+               "spot_exponent": 4.0, "diffuse": (0.5, 0.8, 0.3), "specular": (0.6, 0.8, 0.5),
+               "attenuation": (1.0, 0.0, 0.05)}]
+    return assemble([(*sphere, 0)], [shiny], lights, cam)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 import adaptive_shading
 from blend_scenes import paper_scenes, procedural
 from .random_scenes import random_scene, wild_scene
-from .scenes import heightfield_scene, random_triangles_scene, sphere_scene, spot_quads_scene
+from .scenes import heightfield_scene, random_triangles_scene, sphere_scene, spot_quads_scene, terminator_scene
 
 EXAMPLES = int(os.environ.get("ASS_FUZZ_EXAMPLES", "300"))
 FUZZ = settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 300,
@@ -151,3 +151,25 @@ def test_a_highlight_between_two_samples_is_caught():
         assert exact["image"][8, 72].min() == 1.0
         assert worst_error(paper, exact) > 0.5
         assert worst_error(certified, exact) <= 0.085 + FLOAT_SLACK
+
+
+@pytest.mark.parametrize("orthographic", [False, True])
+@pytest.mark.parametrize("mode,span", [("adaptive_1d", "surface"), ("adaptive_1d", "triangle"),
+                                       ("adaptive_2d", "surface")])
+def test_certified_bound_at_the_terminator_and_a_highlight_peak(mode, span, orthographic):
+    # Large curved triangles, a light close to the surface and a tight highlight: the bound's N.L and
+    # M.L ranges (from pairs and quadruples of the points' normals, views and light directions, less
+    # loose than cones) meet negative cosines, fast-turning light directions and a peak inside a
+    # triangle. The paper rule misses something here in 1D; certification must not, in any mode.
+    scene = terminator_scene(orthographic=orthographic)
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    missed = False
+    for threshold in (0.085, 4 / 255):
+        for threshold_on in ("final", "per_light"):
+            options = {"mode": mode, "span": span, "threshold": threshold, "threshold_on": threshold_on,
+                       "sample_distance": 16, "local_lighting": False}
+            paper_rule = adaptive_shading.render(scene, options)
+            missed |= worst_error(paper_rule, exact) > certified_error_bound(paper_rule, scene, options)
+            result = adaptive_shading.render(scene, dict(options, certify=True))
+            assert worst_error(result, exact) <= certified_error_bound(result, scene, options)
+    assert missed or mode == "adaptive_2d"

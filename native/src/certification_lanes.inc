@@ -104,6 +104,23 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
         cos_range(D::load(in.spot_x.data() + first), D::load(in.spot_y.data() + first), D::load(in.spot_z.data() + first),
                   one, zero, D::all(false), D::mul(lx, minus), D::mul(ly, minus), D::mul(lz, minus), lc, ls, l_all,
                   out.spot_lo + lane, out.spot_hi + lane);
+        // And from the points: -L is the normalised sum of a positive blend of the -u_k, so the
+        // cosine lies among -u_k.axis, scaled by the blend's least length, give or take L's float
+        // error. The narrower range holds.
+        const F sx = D::load(in.spot_x.data() + first), sy = D::load(in.spot_y.data() + first), sz = D::load(in.spot_z.data() + first);
+        F lo = D::set(2.0), hi = D::set(-2.0);
+        for (int k = 0; k < g.n; ++k) {
+            const F c = D::sub(zero, D::add(D::add(D::mul(ux[k], sx), D::mul(uy[k], sy)), D::mul(uz[k], sz)));
+            lo = lane_min(lo, c), hi = lane_max(hi, c);
+        }
+        const F shortest = D::sub(least, D::set(1e-12));
+        const F low = D::select(D::lt(lo, zero), D::div(lo, shortest), lo);
+        const F high = D::select(D::lt(hi, zero), hi, D::div(hi, shortest));
+        const F slack = D::add(pad, D::set(cosine_slack));
+        const M usable = D::inverse(D::either(sun, l_all));
+        const F cone_lo = D::load(out.spot_lo + lane), cone_hi = D::load(out.spot_hi + lane);
+        D::store(out.spot_lo + lane, D::select(usable, lane_max(cone_lo, D::sub(low, slack)), cone_lo));
+        D::store(out.spot_hi + lane, D::select(usable, lane_min(cone_hi, D::add(high, slack)), cone_hi));
     }
     cos_range(g.N, lx, ly, lz, lc, ls, l_all, out.nl_lo + lane, out.nl_hi + lane);
     cos_range(g.M, lx, ly, lz, lc, ls, l_all, out.ml_lo + lane, out.ml_hi + lane);

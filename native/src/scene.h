@@ -123,20 +123,22 @@ struct Triangle {
     Vec3 face_normal;
     std::int32_t material = 0;
     std::int32_t object = 0;
+    bool projectable = false;  // false when the triangle's plane passes through the eye (edge-on)
+    bool clockwise_on_screen = false;  // sign of its 2D homogeneous determinant
+    // Everything above (what the smooth adjacency and surface spans' joins read) in 96 bytes.
     // u_k(px, py) = bary[k][0] * px + bary[k][1] * py + bary[k][2]; barycentric k = u_k / sum(u).
     double bary[3][3] = {};
     // The depth at a pixel (camera-space distance along -Z) is (n0 px + n1 py + n2) /
     // (d0 px + d1 py + d2): the barycentric blend of the corner depths, planes folded in. The
     // denominator's d_j = bary[0][j] + bary[1][j] + bary[2][j] is summed where it is used
-    // (depth_denominator), which keeps a triangle at 200 bytes.
+    // (depth_denominator), which keeps a triangle at 192 bytes.
     double depth_numerator[3] = {};
-    bool projectable = false;  // false when the triangle's plane passes through the eye (edge-on)
-    bool clockwise_on_screen = false;  // sign of its 2D homogeneous determinant
 
     void depth_denominator(double out[3]) const {
         for (int j = 0; j < 3; ++j) out[j] = bary[0][j] + bary[1][j] + bary[2][j];
     }
 };
+static_assert(sizeof(Triangle) == 192, "three cache lines a triangle");
 
 // An immutable array that a frame and the GeometryCache share: frames of static geometry
 // read the triangles set up by an earlier frame without copying them.

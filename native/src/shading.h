@@ -70,6 +70,32 @@ struct FrameContext {
     }
 };
 
+// FrameContext::continues for one worker, its answers for triangles that meet at a corner only
+// remembered (direct-mapped): working them out reads both triangles, and the same pair is asked
+// again along their common pixels, from both sides (the answer is symmetric), and by the 2D span
+// search and its boundary test. A pure function of the pair within a frame: a miss costs only time.
+class ContinuesMemo {
+public:
+    bool continues(const FrameContext& ctx, std::int32_t a, std::int32_t b) {
+        if (a == b) return true;
+        if (!ctx.surface() || ctx.scene.smooth_neighbours.empty()) return false;
+        const auto& n = ctx.scene.smooth_neighbours[std::size_t(a)];
+        if (n[0] == b || n[1] == b || n[2] == b) return true;
+        const std::uint64_t key = std::uint64_t(std::uint32_t(std::min(a, b))) << 32 | std::uint32_t(std::max(a, b));
+        Slot& slot = slots_[std::size_t((key * 0x9e3779b97f4a7c15ull) >> (64 - slot_bits))];
+        if (slot.key != key) slot.key = key, slot.joined = ctx.scene.share_smooth_corner(a, b);
+        return slot.joined;
+    }
+
+private:
+    static constexpr int slot_bits = 12;
+    struct Slot {
+        std::uint64_t key = ~std::uint64_t(0);  // no pair: triangle indices are below 2^31
+        bool joined = false;
+    };
+    std::vector<Slot> slots_ = std::vector<Slot>(std::size_t(1) << slot_bits);
+};
+
 // Per-worker counters, summed after the frame; integer sums keep them thread-count independent.
 // Each worker's tally and shader sit on their own cache lines: adjacent ones written on every
 // sample would share lines between cores.

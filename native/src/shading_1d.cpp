@@ -20,6 +20,7 @@ struct ScanlineScratch {
     std::vector<Gap> stack;
     std::vector<Run> runs;
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
+    ContinuesMemo joins;
     Certifier certifier;
 
     explicit ScanlineScratch(const FrameContext& ctx) : certifier(ctx) {}
@@ -144,7 +145,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
 
     std::fill(class_row, class_row + width, std::uint8_t(class_background));
     find_runs(ids, ctx_.vis.covered_begin[std::size_t(row)], ctx_.vis.covered_end[std::size_t(row)],
-              [&](std::int32_t a, std::int32_t b) { return ctx_.continues(a, b); }, ws.runs);
+              [&](std::int32_t a, std::int32_t b) { return ws.joins.continues(ctx_, a, b); }, ws.runs);
     // The image row is written once: background here, the runs when they are interpolated.
     int background_from = 0;
     for (const Run& run : ws.runs) {

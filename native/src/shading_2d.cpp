@@ -84,6 +84,7 @@ struct TileScratch {
     std::vector<int> fill;
     std::vector<Node> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
+    ContinuesMemo joins;
     Certifier certifier;
 
     explicit TileScratch(const FrameContext& ctx) : certifier(ctx) {}
@@ -142,7 +143,7 @@ void TileShader::find_spans(const Tile& tile) {
     const auto both_ways = [&](std::int32_t a, std::int32_t b) {
         for (const Answer& known : answers)
             if (known.a == a && known.b == b) return known.joined;
-        const bool joined = ctx_.continues(a, b) && ctx_.continues(b, a);
+        const bool joined = ws.joins.continues(ctx_, a, b) && ws.joins.continues(ctx_, b, a);
         answers[oldest] = {a, b, joined}, oldest = (oldest + 1) % 4;
         return joined;
     };
@@ -187,8 +188,8 @@ void TileShader::find_spans(const Tile& tile) {
             if (id < 0) continue;
             const std::int32_t left = lx > 0 ? vis.id_at(tile.x0 + lx - 1, tile.y0 + ly) : -1;
             const std::int32_t above = ly > 0 ? vis.id_at(tile.x0 + lx, tile.y0 + ly - 1) : -1;
-            if (left >= 0 && ctx_.continues(left, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
-            if (above >= 0 && ctx_.continues(above, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
+            if (left >= 0 && ws.joins.continues(ctx_, left, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
+            if (above >= 0 && ws.joins.continues(ctx_, above, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
         }
     ws.region_count = 0;
     std::vector<int>& root_region = ws.pending;  // reused as a root -> region map
@@ -247,7 +248,7 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
         for (int ly = 0; ly < tile.th; ++ly) std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_interpolated));
         const auto row_of = [&](int y) { return vis.triangle_id.data() + std::size_t(y) * W; };
         const auto mark = [&](int lx, int ly, std::int32_t q) {  // q: the neighbour off the tile
-            if (q < 0 || !ctx_.continues(row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
+            if (q < 0 || !ws.joins.continues(ctx_, row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
         };
         for (int side = 0; side < 2; ++side) {  // the top row against the row above, the bottom one against below
             const int ly = side == 0 ? 0 : tile.th - 1, outside = tile.y0 + (side == 0 ? -1 : tile.th);
@@ -282,7 +283,7 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
             bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
             const std::int32_t n[4] = {vis.id_at(std::max(x - 1, 0), y), vis.id_at(std::min(x + 1, W - 1), y),
                                        vis.id_at(x, std::max(y - 1, 0)), vis.id_at(x, std::min(y + 1, H - 1))};
-            for (int q = 0; q < 4 && !boundary; ++q) boundary = n[q] < 0 || !ctx_.continues(id, n[q]);
+            for (int q = 0; q < 4 && !boundary; ++q) boundary = n[q] < 0 || !ws.joins.continues(ctx_, id, n[q]);
             if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
                 exact(i, lx, ly, boundary);
             } else {

@@ -292,19 +292,39 @@ bool Certifier::group_bound(int c, const std::int32_t* triangles, int count, Cha
     const std::int32_t material = scene.triangles[std::size_t(triangles[0])].material;
     SurfacePoints& points = points_;
     points.count = 0, points.valid = true, points.scale = 0.0;
+    // Neighbours share corners: each point once, found by a small hash table of its float bits.
+    constexpr int table_size = 64;  // more than twice the points' capacity
+    struct Corner {
+        const Vec3* position;
+        const Vec3* normal;
+    };
+    Corner seen[SurfacePoints::capacity];
+    std::int8_t table[table_size];
+    std::fill(table, table + table_size, std::int8_t(-1));
+    const auto same = [](const Vec3& a, const Vec3& b) { return a.x == b.x && a.y == b.y && a.z == b.z; };
     for (int i = 0; i < count; ++i) {
         const Triangle& tri = scene.triangles[std::size_t(triangles[i])];
         if (tri.material != material) return false;
         for (int k = 0; k < 3; ++k) {
-            const Vec3d p = widen(tri.corner[k]), n = widen(tri.normal[k]);
-            points.scale = std::max(points.scale, max_abs_coordinate(p));
-            bool known = false;  // neighbours share corners: each point once
-            for (int j = 0; j < points.count && !known; ++j)
-                known = points.position[j].x == p.x && points.position[j].y == p.y && points.position[j].z == p.z &&
-                        points.normal[j].x == n.x && points.normal[j].y == n.y && points.normal[j].z == n.z;
+            const Vec3& p = tri.corner[k];
+            std::uint32_t bits[3];
+            std::memcpy(bits, &p, sizeof bits);  // -0 and +0 may take two slots: only a duplicate point
+            int slot = int(((bits[0] * 0x9e3779b1u) ^ (bits[1] * 0x85ebca77u) ^ (bits[2] * 0xc2b2ae3du)) >> 26);
+            bool known = false;
+            for (; table[slot] >= 0; slot = (slot + 1) % table_size) {
+                const Corner& c = seen[table[slot]];
+                if (same(*c.position, p) && same(*c.normal, tri.normal[k])) {
+                    known = true;
+                    break;
+                }
+            }
             if (known) continue;
             if (points.count == SurfacePoints::capacity) return false;
-            points.position[points.count] = p, points.normal[points.count] = n, ++points.count;
+            table[slot] = std::int8_t(points.count);
+            seen[points.count] = {&p, &tri.normal[k]};
+            const Vec3d position = widen(p);
+            points.scale = std::max(points.scale, max_abs_coordinate(position));
+            points.position[points.count] = position, points.normal[points.count] = widen(tri.normal[k]), ++points.count;
         }
     }
     range = bound_triangles(c, triangles, count, points);

@@ -421,11 +421,15 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     LightRanges& r = ranges_;
     // Whole blocks from the one holding `first` (the light arrays are padded to whole blocks).
     for (int block = first / LightRanges::block * LightRanges::block; block < last; block += LightRanges::block) {
+        const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
+        std::uint8_t any[LightRanges::block], all[LightRanges::block], lit = 0;
+        for (int j = from; j < to; ++j) any[j] = any_mask(block + j), all[j] = all_mask(block + j), lit |= any[j];
+        if (lit == 0) continue;  // local lighting culled the whole block here
+        g.specular = (lit & component_specular) != 0;
         light_ranges_(lights_, g, block, r);
         // The powers the block's lit lights take, computed together: the spot factor where the
         // cosine reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold
         // (its low end only where N.L > 0 throughout; else 0).
-        const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
         double base[4 * LightRanges::block], exponent[4 * LightRanges::block], power[4 * LightRanges::block];
         int at[LightRanges::block][4];  // where each power is, or: -1 for 0, -2 for 1
         int count = 0;
@@ -434,10 +438,8 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
             base[count] = x, exponent[count] = y;
             return count++;
         };
-        std::uint8_t any[LightRanges::block], all[LightRanges::block];
         for (int j = from; j < to; ++j) {
-            const std::uint8_t mask = any[j] = any_mask(block + j);
-            all[j] = all_mask(block + j);
+            const std::uint8_t mask = any[j];
             const Light& light = ctx.scene.lights[std::size_t(block + j)];
             const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
             at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;

@@ -92,6 +92,7 @@ struct HullGeometry {
     double normal_view[quadrupled][quadrupled];
     double normal_inverse[quadrupled][quadrupled];
     double normal_spread = 0;
+    bool specular = true;  // some light of the block being bounded has its specular lit: M.L is read
 };
 
 // The frame's lights as arrays (structure of arrays), in double, padded to whole blocks.

@@ -164,7 +164,7 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
         // [view_least light_least, 1]. Near a highlight's peak this is off only to second order,
         // where cones are off to first. Widened by M's float error (twice N's and once V's: M
         // reflects V about N) and L's.
-        if (g.quadruples) {
+        if (g.quadruples && g.specular) {
             F m_lo = D::set(1e300), m_hi = D::set(-1e300), vl_lo = D::set(1e300), vl_hi = D::set(-1e300);
             for (int a = 0; a < g.n; ++a)
                 for (int b = 0; b < g.n; ++b) {

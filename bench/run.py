@@ -308,10 +308,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 7935e74: visibility in per-worker padded bands, whole 8-column depth-test blocks, faces "
-                "turned away merged last past blocks proved nearer, id-change scans; rows' covered extents for the "
-                "span walk and 2D background tiles; small meshes welded in fewer buckets; certification of segments "
-                "over many small triangles by one bound of all their corners, and by the quarters of a triangle")
+LATEST_ROUND = ("from commit 767f56a: certification's N.L, spot and M.L ranges from pairs and quadruples of the hull's "
+                "normals, views and light directions beside the cones, several pieces of a segment bounded together "
+                "first, a block of lights skipped where local lighting culled it, a group's shared corners found by "
+                "hashing; surface-span joins across a corner remembered per worker")
 
 
 def before_after(before: dict, after: dict) -> str:

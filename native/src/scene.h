@@ -156,7 +156,9 @@ public:
     template <typename Construct>
     static SharedArray constructed(std::size_t count, Construct&& construct) {
         static_assert(std::is_trivially_destructible_v<T>, "the storage is freed without destructors");
-        void* storage = std::malloc(count == 0 ? 1 : count * sizeof(T));
+        // On whole cache lines: a 192-byte triangle then takes three, its join fields two.
+        constexpr std::size_t line = 64;
+        void* storage = std::aligned_alloc(line, std::max<std::size_t>(1, (count * sizeof(T) + line - 1) / line) * line);
         if (storage == nullptr) throw std::bad_alloc();
         SharedArray array;
         array.owner_ = std::shared_ptr<const void>(storage, std::free);

@@ -37,7 +37,21 @@ double ms_since(Clock::time_point start) {
 // A sample cache for the budget search larger than this is not kept; the search then lights again.
 constexpr std::size_t max_cache_bytes = std::size_t(1) << 30;
 
-constexpr int rows_per_item = 8;  // 1D rows handed to a worker at a time
+constexpr int least_rows_per_item = 8;  // the smallest block of 1D rows handed to a worker at a time
+
+// The first rows of the 1D blocks: each about the rows left over twice the workers, at least
+// least_rows_per_item ("guided" sharing). Large blocks first keep most triangles, which span
+// several rows, within one worker's rows, so the ranges certification remembers per worker are
+// mostly computed once; the small last blocks keep the workers finishing together.
+std::vector<int> row_blocks(int height, int workers) {
+    std::vector<int> first;
+    for (int row = 0; row < height;) {
+        first.push_back(row);
+        row += std::max(least_rows_per_item, (height - row) / (2 * workers));
+    }
+    first.push_back(height);
+    return first;
+}
 
 // One shading pass over the whole frame at the context's threshold, on `workers` threads.
 class FramePass {
@@ -69,11 +83,9 @@ public:
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             parallel_for(tiles_y, workers_, [&](int ty, int w) { tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out); });
         } else {
-            // Rows go out a few at a time: a triangle spans several rows, and the ranges certification
-            // remembers per worker (a pure function of the triangle) are then mostly one worker's.
-            const int height = ctx_.vis.height, blocks = (height + rows_per_item - 1) / rows_per_item;
-            parallel_for(blocks, workers_, [&](int block, int w) {
-                for (int row = block * rows_per_item; row < std::min(height, (block + 1) * rows_per_item); ++row)
+            const std::vector<int> first = row_blocks(ctx_.vis.height, workers_);
+            parallel_for(int(first.size()) - 1, workers_, [&](int block, int w) {
+                for (int row = first[std::size_t(block)]; row < first[std::size_t(block) + 1]; ++row)
                     rows_[w]->shade_row(row, shaders_[w], tallies_[w], out);
             });
         }

@@ -311,7 +311,8 @@ def goals(results: dict) -> list:
 LATEST_ROUND = ("from commit 767f56a: certification's N.L, spot and M.L ranges from pairs and quadruples of the hull's "
                 "normals, views and light directions beside the cones, several pieces of a segment bounded together "
                 "first, a block of lights skipped where local lighting culled it, a group's shared corners found by "
-                "hashing; surface-span joins across a corner remembered per worker")
+                "hashing, 1D rows to the workers in guided blocks; surface-span joins across a corner remembered per "
+                "worker; triangles on whole cache lines")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -44,8 +44,10 @@ Angle pad_angle(double pad) {
 // The smallest cone around the mean direction holding every vectors[k], widened by `pad`. Below 90
 // degrees such a cone is convex, so it also holds every positive combination of them: every
 // direction the points of the hull produce. Wider, or with a zero vector, it says nothing.
-// `least`, where given: the least cosine between the axis and the vectors (before `pad`).
-Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack, double* least_cosine = nullptr) {
+// Where given, and the cone says something: `least_cosine`, the least cosine between the axis and
+// the vectors (before `pad`), and `units`, the vectors normalised.
+Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack, double* least_cosine = nullptr,
+             Vec3d* units = nullptr) {
     Cone cone;
     Vec3d sum;
     double inverse[SurfacePoints::capacity];  // plain doubles: nothing to clear on every call
@@ -63,6 +65,7 @@ Cone cone_of(const Vec3d* vectors, int n, double pad = angle_slack, double* leas
     for (int k = 0; k < n; ++k) least = std::min(least, dot(axis, vectors[k] * inverse[k]));
     if (!(least > 1e-6)) return cone;  // 90 degrees or wider (cos(pi/2 - 1e-6) > 1e-6)
     if (least_cosine) *least_cosine = least;
+    for (int k = 0; k < n && units; ++k) units[k] = vectors[k] * inverse[k];
     cone.axis = axis;
     cone.all = !add_angles(Angle::from_cos(least), pad_angle(pad), cone.radius);
     return cone;
@@ -373,37 +376,38 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     g.position_error = position_slack * points.scale;
     Cone N, V;
     if (g.placed) {
+        // Unit normals and views, for the pairs and quadruples (few points only).
+        Vec3d* units = n <= HullGeometry::paired ? units_.data() : nullptr;
         double least = 0.0;
-        N = cone_of(points.normal.data(), n, angle_slack, &least);
-        if (!N.all && n <= HullGeometry::paired) {
+        N = cone_of(points.normal.data(), n, angle_slack, &least, units);
+        if (!N.all && units) {
             g.pairs = true;
             g.normal_least = least - 1e-12;  // less what double rounding may have taken
-            for (int k = 0; k < n; ++k) {
-                const Vec3d unit = points.normal[k] * (1.0 / length(points.normal[k]));
-                g.nx[k] = unit.x, g.ny[k] = unit.y, g.nz[k] = unit.z;
-            }
+            for (int k = 0; k < n; ++k) g.nx[k] = units[k].x, g.ny[k] = units[k].y, g.nz[k] = units[k].z;
         }
         const Vec3d eye = widen(cam.eye);
         const double eye_error = g.position_error + position_slack * max_abs_coordinate(eye);
         const double eye_nearest = std::max(0.0, length(eye - centroid) - g.spread);
         double view_least = 0.0;
         const double view_pad = cam.orthographic ? angle_slack : direction_pad(eye_error, eye_nearest);
-        V = cone_of(view, n, view_pad, &view_least);
-        double normals_least = 1.0;
-        for (int j = 0; j < n && g.pairs && n <= HullGeometry::quadrupled; ++j)
-            for (int k = 0; k < n; ++k) {
-                const double cosine = g.nx[j] * g.nx[k] + g.ny[j] * g.ny[k] + g.nz[j] * g.nz[k];
-                g.normal_inverse[j][k] = 1.0 / cosine;
-                normals_least = std::min(normals_least, cosine);
-            }
-        if (g.pairs && !V.all && n <= HullGeometry::quadrupled && normals_least > 0.5) {
-            g.quadruples = true;
-            g.normal_spread = 1.0 / (normals_least - 1e-12) - 1.0;
-            g.view_least = view_least - 1e-12, g.view_pad = view_pad;
-            for (int a = 0; a < n; ++a) {
-                const Vec3d unit = view[a] * (1.0 / length(view[a]));
-                g.vx[a] = unit.x, g.vy[a] = unit.y, g.vz[a] = unit.z;
-                for (int j = 0; j < n; ++j) g.normal_view[j][a] = g.nx[j] * unit.x + g.ny[j] * unit.y + g.nz[j] * unit.z;
+        V = cone_of(view, n, view_pad, &view_least, units);
+        if (g.pairs && !V.all && n <= HullGeometry::quadrupled) {
+            double normals_least = 1.0;
+            for (int j = 0; j < n; ++j)
+                for (int k = 0; k < n; ++k) {
+                    const double cosine = g.nx[j] * g.nx[k] + g.ny[j] * g.ny[k] + g.nz[j] * g.nz[k];
+                    g.normal_inverse[j][k] = 1.0 / cosine;
+                    normals_least = std::min(normals_least, cosine);
+                }
+            if (normals_least > 0.5) {
+                g.quadruples = true;
+                g.normal_spread = 1.0 / (normals_least - 1e-12) - 1.0;
+                g.view_least = view_least - 1e-12, g.view_pad = view_pad;
+                for (int a = 0; a < n; ++a) {
+                    const Vec3d& unit = units[a];
+                    g.vx[a] = unit.x, g.vy[a] = unit.y, g.vz[a] = unit.z;
+                    for (int j = 0; j < n; ++j) g.normal_view[j][a] = g.nx[j] * unit.x + g.ny[j] * unit.y + g.nz[j] * unit.z;
+                }
             }
         }
     }

@@ -170,6 +170,7 @@ private:
     std::vector<Slot> slots_;
     SurfacePoints points_;                                 // scratch of bound and group_bound
     std::vector<Vec3d> view_ = std::vector<Vec3d>(SurfacePoints::capacity);  // scratch of bound_points
+    std::vector<Vec3d> units_ = std::vector<Vec3d>(HullGeometry::paired);   // scratch of bound_points
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

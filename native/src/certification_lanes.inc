@@ -30,6 +30,18 @@ LANES_TARGET void cos_range(D::F ax, D::F ay, D::F az, D::F ac, D::F as, D::M a_
     D::store(hi, D::select(any, D::set(1.0 + cosine_slack), D::add(h, D::set(cosine_slack))));
 }
 
+// Narrows the range [*lo, *hi] a cone gave (where `usable`) to a blend's: the blend's unnormalised
+// cosine lies in [low, high], and the blend's length in [shortest, 1] (so a negative low and a
+// positive high grow by 1 / shortest), give or take `slack`. The narrower of the two holds.
+LANES_TARGET void narrow_to_blend(D::F low, D::F high, D::F shortest, D::F slack, D::M usable, double* lo, double* hi) {
+    const D::F zero = D::set(0.0);
+    const D::F blend_lo = D::select(D::lt(low, zero), D::div(low, shortest), low);
+    const D::F blend_hi = D::select(D::lt(high, zero), high, D::div(high, shortest));
+    const D::F cone_lo = D::load(lo), cone_hi = D::load(hi);
+    D::store(lo, D::select(usable, lane_max(cone_lo, D::sub(blend_lo, slack)), cone_lo));
+    D::store(hi, D::select(usable, lane_min(cone_hi, D::add(blend_hi, slack)), cone_hi));
+}
+
 // The same against a cone shared by every lane.
 LANES_TARGET void cos_range(const ConeLanes& a, D::F lx, D::F ly, D::F lz, D::F lc, D::F ls, D::M l_all, double* lo,
                             double* hi) {
@@ -113,14 +125,8 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
             const F c = D::sub(zero, D::add(D::add(D::mul(ux[k], sx), D::mul(uy[k], sy)), D::mul(uz[k], sz)));
             lo = lane_min(lo, c), hi = lane_max(hi, c);
         }
-        const F shortest = D::sub(least, D::set(1e-12));
-        const F low = D::select(D::lt(lo, zero), D::div(lo, shortest), lo);
-        const F high = D::select(D::lt(hi, zero), hi, D::div(hi, shortest));
-        const F slack = D::add(pad, D::set(cosine_slack));
-        const M usable = D::inverse(D::either(sun, l_all));
-        const F cone_lo = D::load(out.spot_lo + lane), cone_hi = D::load(out.spot_hi + lane);
-        D::store(out.spot_lo + lane, D::select(usable, lane_max(cone_lo, D::sub(low, slack)), cone_lo));
-        D::store(out.spot_hi + lane, D::select(usable, lane_min(cone_hi, D::add(high, slack)), cone_hi));
+        narrow_to_blend(lo, hi, D::sub(least, D::set(1e-12)), D::add(pad, D::set(cosine_slack)),
+                        D::inverse(D::either(sun, l_all)), out.spot_lo + lane, out.spot_hi + lane);
     }
     cos_range(g.N, lx, ly, lz, lc, ls, l_all, out.nl_lo + lane, out.nl_hi + lane);
     cos_range(g.M, lx, ly, lz, lc, ls, l_all, out.ml_lo + lane, out.ml_hi + lane);
@@ -145,14 +151,10 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
             }
         }
         const F light_least = D::select(sun, one, D::sub(least, D::set(1e-12)));
-        const F shortest = D::mul(D::set(g.normal_least), light_least);
-        const F low = D::select(D::lt(lo, zero), D::div(lo, shortest), lo);
-        const F high = D::select(D::lt(hi, zero), hi, D::div(hi, shortest));
-        const F slack = D::add(D::add(D::set(angle_slack), D::select(sun, zero, pad)), D::set(cosine_slack));
         const M usable = D::inverse(l_all);
-        const F cone_lo = D::load(out.nl_lo + lane), cone_hi = D::load(out.nl_hi + lane);
-        D::store(out.nl_lo + lane, D::select(usable, lane_max(cone_lo, D::sub(low, slack)), cone_lo));
-        D::store(out.nl_hi + lane, D::select(usable, lane_min(cone_hi, D::add(high, slack)), cone_hi));
+        narrow_to_blend(lo, hi, D::mul(D::set(g.normal_least), light_least),
+                        D::add(D::add(D::set(angle_slack), D::select(sun, zero, pad)), D::set(cosine_slack)), usable,
+                        out.nl_lo + lane, out.nl_hi + lane);
         // M.L = 2 (N.V)(N.L) - V.L, N, V and L the normalised sums of positive blends n, v and l of
         // the n_j, the unit view vectors v_a and the u_b. With W = a_j a_k b_a c_b the blends'
         // weights over quadruples (j, k, a, b) (they sum to 1): 2 (n.v)(n.l) = sum W s, where
@@ -181,13 +183,9 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
                 }
             const F reweighted = D::mul(D::set(0.5 * g.normal_spread), D::sub(vl_hi, vl_lo));
             m_lo = D::sub(m_lo, reweighted), m_hi = D::add(m_hi, reweighted);
-            const F lengths = D::mul(D::set(g.view_least), light_least);
-            const F m_low = D::select(D::lt(m_lo, zero), D::div(m_lo, lengths), m_lo);
-            const F m_high = D::select(D::lt(m_hi, zero), m_hi, D::div(m_hi, lengths));
-            const F m_slack = D::add(D::add(D::set(2.0 * angle_slack + g.view_pad), D::select(sun, zero, pad)), D::set(cosine_slack));
-            const F ml_lo = D::load(out.ml_lo + lane), ml_hi = D::load(out.ml_hi + lane);
-            D::store(out.ml_lo + lane, D::select(usable, lane_max(ml_lo, D::sub(m_low, m_slack)), ml_lo));
-            D::store(out.ml_hi + lane, D::select(usable, lane_min(ml_hi, D::add(m_high, m_slack)), ml_hi));
+            narrow_to_blend(m_lo, m_hi, D::mul(D::set(g.view_least), light_least),
+                            D::add(D::add(D::set(2.0 * angle_slack + g.view_pad), D::select(sun, zero, pad)), D::set(cosine_slack)),
+                            usable, out.ml_lo + lane, out.ml_hi + lane);
         }
     }
 }

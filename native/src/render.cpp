@@ -37,6 +37,11 @@ double ms_since(Clock::time_point start) {
 // A sample cache for the budget search larger than this is not kept; the search then lights again.
 constexpr std::size_t max_cache_bytes = std::size_t(1) << 30;
 
+// The instruction set the settings ask for, `automatic` the best this CPU has.
+InstructionSet instruction_set_of(const Settings& settings) {
+    return settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set() : settings.instruction_set;
+}
+
 constexpr int least_rows_per_item = 8;  // the smallest block of 1D rows handed to a worker at a time
 
 // The first rows of the 1D blocks: each about the rows left over twice the workers, at least
@@ -233,8 +238,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
-    const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
-                                                                                     : settings.instruction_set;
+    const InstructionSet isa = instruction_set_of(settings);
     const std::size_t pixels = std::size_t(desc.camera.width) * std::size_t(desc.camera.height);
     VisibilityBuffer fresh;
     if (!used.visibility && geometry != nullptr) {
@@ -338,8 +342,7 @@ CertifiedRange certified_range(const SceneDesc& desc, const Settings& settings, 
             throw InputError("barycentrics[" + std::to_string(k) + "]", "must be non-negative and sum to 1");
         hull.add(b);
     }
-    const InstructionSet isa = settings.instruction_set == InstructionSet::automatic ? best_supported_instruction_set()
-                                                                                     : settings.instruction_set;
+    const InstructionSet isa = instruction_set_of(settings);
     const LocalLighting local = analyse_local_lighting(scene, settings, {triangle}, 1, isa);
     const VisibilityBuffer vis;
     FrameContext ctx{scene, settings, local, vis};

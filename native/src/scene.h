@@ -197,10 +197,12 @@ struct Scene {
     // Whether a surface span may run on from triangle a into triangle b (a != b): across a
     // smooth shared edge, or, where neighbouring pixels meet at a corner only, across a shared
     // corner with the same normal that no crease ends at.
-    bool joins(std::int32_t a, std::int32_t b) const {
+    bool joins(std::int32_t a, std::int32_t b) const { return join_by_edge(a, b) || share_smooth_corner(a, b); }
+    // The first way alone, a lookup; the second reads both triangles. (Both false without an adjacency.)
+    bool join_by_edge(std::int32_t a, std::int32_t b) const {
         if (smooth_neighbours.empty()) return false;
         const auto& n = smooth_neighbours[std::size_t(a)];
-        return n[0] == b || n[1] == b || n[2] == b || share_smooth_corner(a, b);
+        return n[0] == b || n[1] == b || n[2] == b;
     }
     bool share_smooth_corner(std::int32_t a, std::int32_t b) const;
 };

@@ -71,16 +71,15 @@ struct FrameContext {
 };
 
 // FrameContext::continues for one worker, its answers for triangles that meet at a corner only
-// remembered (direct-mapped): working them out reads both triangles, and the same pair is asked
+// (Scene::share_smooth_corner) remembered (direct-mapped): working them out reads both triangles, and the same pair is asked
 // again along their common pixels, from both sides (the answer is symmetric), and by the 2D span
 // search and its boundary test. A pure function of the pair within a frame: a miss costs only time.
 class ContinuesMemo {
 public:
     bool continues(const FrameContext& ctx, std::int32_t a, std::int32_t b) {
         if (a == b) return true;
-        if (!ctx.surface() || ctx.scene.smooth_neighbours.empty()) return false;
-        const auto& n = ctx.scene.smooth_neighbours[std::size_t(a)];
-        if (n[0] == b || n[1] == b || n[2] == b) return true;
+        if (!ctx.surface()) return false;
+        if (ctx.scene.join_by_edge(a, b)) return true;
         const std::uint64_t key = std::uint64_t(std::uint32_t(std::min(a, b))) << 32 | std::uint32_t(std::max(a, b));
         Slot& slot = slots_[std::size_t((key * 0x9e3779b97f4a7c15ull) >> (64 - slot_bits))];
         if (slot.key != key) slot.key = key, slot.joined = ctx.scene.share_smooth_corner(a, b);

@@ -172,6 +172,7 @@ bool smooth_edge(const Scene& scene, std::int32_t first, std::int32_t second) {
 }  // namespace
 
 bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
+    if (smooth_neighbours.empty()) return false;
     const Triangle& A = triangles[std::size_t(a)];
     const Triangle& B = triangles[std::size_t(b)];
     if (A.object != B.object || A.material != B.material || !A.projectable || !B.projectable) return false;

@@ -40,15 +40,7 @@ def sphere(lights: int, width: int, height: int) -> dict:
 
 def terrain(width: int, height: int, cells: int = 708) -> dict:
     """About a million smooth triangles: a rolling height field seen at a slant."""
-    n = cells + 1
-    x, z = np.meshgrid(np.linspace(-4, 4, n), np.linspace(-4, 4, n), indexing="ij")
-    y = 0.25 * np.sin(1.7 * x) * np.cos(1.3 * z) + 0.1 * np.sin(4.1 * x + 2.3 * z)
-    dydx = 0.25 * 1.7 * np.cos(1.7 * x) * np.cos(1.3 * z) + 0.1 * 4.1 * np.cos(4.1 * x + 2.3 * z)
-    dydz = -0.25 * 1.3 * np.sin(1.7 * x) * np.sin(1.3 * z) + 0.1 * 2.3 * np.cos(4.1 * x + 2.3 * z)
-    points = np.stack([x, y, z], -1)
-    normals = np.stack([-dydx, np.ones_like(x), -dydz], -1)
-    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-    tris, norms = procedural._grid_mesh(points, normals)
+    tris, norms = procedural.rolling_heightfield(cells)
     return {"triangles": tris, "normals": norms, "material": np.zeros(len(tris), np.int32),
             "materials": [{"ambient": (0.2, 0.2, 0.2), "diffuse": (0.5, 0.6, 0.45), "specular": (0.4, 0.4, 0.4),
                            "shininess": 20.0}],

@@ -164,6 +164,20 @@ def _grid_mesh(points, normals):
     return tris.astype(np.float32), norms.astype(np.float32)
 
 
+def rolling_heightfield(cells: int, extent: float = 4.0):
+    """A smooth rolling height field over [-extent, extent]^2 in x and z, `cells` quads a side, two
+    triangles each: (triangles, normals) as float32 (T, 3, 3). The bench's terrain_1M and the tests'
+    many-small-triangles scene."""
+    n = cells + 1
+    x, z = np.meshgrid(np.linspace(-extent, extent, n), np.linspace(-extent, extent, n), indexing="ij")
+    y = 0.25 * np.sin(1.7 * x) * np.cos(1.3 * z) + 0.1 * np.sin(4.1 * x + 2.3 * z)
+    dydx = 0.25 * 1.7 * np.cos(1.7 * x) * np.cos(1.3 * z) + 0.1 * 4.1 * np.cos(4.1 * x + 2.3 * z)
+    dydz = -0.25 * 1.3 * np.sin(1.7 * x) * np.sin(1.3 * z) + 0.1 * 2.3 * np.cos(4.1 * x + 2.3 * z)
+    normals = np.stack([-dydx, np.ones_like(x), -dydz], -1)
+    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+    return _grid_mesh(np.stack([x, y, z], -1), normals)
+
+
 def torus(major: float = 1.0, minor: float = 0.3, segments: int = 48, sides: int = 16, arc: float = 2 * math.pi):
     """A smooth torus (or an arc of one) around the Y axis."""
     u = np.linspace(0.0, arc, segments + 1)

@@ -96,14 +96,7 @@ REFERENCE_SCENES = {
 
 def heightfield_scene(width=320, height=180, cells=120):
     """A rolling smooth height field of about two pixels a triangle, under four coloured lights."""
-    n = cells + 1
-    x, z = np.meshgrid(np.linspace(-4, 4, n), np.linspace(-4, 4, n), indexing="ij")
-    y = 0.25 * np.sin(1.7 * x) * np.cos(1.3 * z) + 0.1 * np.sin(4.1 * x + 2.3 * z)
-    dydx = 0.25 * 1.7 * np.cos(1.7 * x) * np.cos(1.3 * z) + 0.1 * 4.1 * np.cos(4.1 * x + 2.3 * z)
-    dydz = -0.25 * 1.3 * np.sin(1.7 * x) * np.sin(1.3 * z) + 0.1 * 2.3 * np.cos(4.1 * x + 2.3 * z)
-    normals = np.stack([-dydx, np.ones_like(x), -dydz], -1)
-    normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
-    tris, norms = procedural._grid_mesh(np.stack([x, y, z], -1), normals)
+    tris, norms = procedural.rolling_heightfield(cells)
     lights = [
         {"type": "point", "position": (4.0, 0.0, 2.5), "diffuse": (0.65, 0.2, 0.2), "specular": (0.65, 0.2, 0.2),
          "attenuation": (1.0, 0.0, 0.01)},

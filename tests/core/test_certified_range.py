@@ -51,6 +51,12 @@ def shaded(scene, barycentrics):
     return image[0]
 
 
+def assert_within(values, bound, channel=0):
+    """Every reference value inside the bound's channel (1e-9: the float32 base colour the renderer
+    computes, against the reference's float64 one)."""
+    assert (values >= bound["low"][channel] - 1e-9).all() and (values <= bound["high"][channel] + 1e-9).all()
+
+
 def points_in(hull, rng, count=3000):
     """Points of the convex hull of barycentric points: random blends near its rim and inside it, the
     hull's points and midpoints."""
@@ -76,7 +82,7 @@ def test_the_bound_holds_at_every_point_of_the_patch(seed, orthographic):
     for hull in hulls(rng):
         bound = adaptive_shading.certified_range(scene, settings, 0, hull)
         values = shaded(scene, points_in(hull, rng))
-        assert (values >= bound["low"][0] - 1e-9).all() and (values <= bound["high"][0] + 1e-9).all()
+        assert_within(values, bound)
 
 
 @pytest.mark.parametrize("spread", [20.0, 45.0])
@@ -95,7 +101,7 @@ def test_the_bound_holds_where_the_light_peaks_inside_the_patch(seed, spread):
     for hull in [np.eye(3), rng.dirichlet(np.ones(3), 3)]:
         bound = adaptive_shading.certified_range(scene, {"local_lighting": False}, 0, hull)
         values = shaded(scene, points_in(hull, rng))
-        assert (values >= bound["low"][0] - 1e-9).all() and (values <= bound["high"][0] + 1e-9).all()
+        assert_within(values, bound)
 
 
 @pytest.mark.parametrize("seed", range(12))
@@ -110,7 +116,7 @@ def test_per_light_bounds_hold_for_each_light(seed):
         # The light's own contribution: the colour of a scene with it alone and nothing else.
         alone = dict(scene, lights=[light], ambient=(0.0, 0.0, 0.0))
         values = shaded(alone, points)
-        assert (values >= bound["low"][index] - 1e-9).all() and (values <= bound["high"][index] + 1e-9).all()
+        assert_within(values, bound, index)
 
 
 def test_on_smooth_patches_the_bound_is_close_to_the_true_range():

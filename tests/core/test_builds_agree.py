@@ -44,8 +44,10 @@ def system_compiler_build(out: Path) -> Path:
     configure = ["cmake", "-S", str(ROOT / "native"), "-B", str(out), "-G", "Ninja", "-DCMAKE_BUILD_TYPE=Release",
                  "-DCMAKE_CXX_COMPILER=g++", f"-Dpybind11_DIR={pybind11.get_cmake_dir()}",
                  f"-DPython_EXECUTABLE={sys.executable}"]
+    # The toolchain runs without a sanitizer run's preloaded runtime, which is for the core alone.
+    env = {name: value for name, value in os.environ.items() if name != "LD_PRELOAD"}
     for cmd in (configure, ["cmake", "--build", str(out)]):
-        run = subprocess.run(cmd, capture_output=True, text=True)
+        run = subprocess.run(cmd, capture_output=True, text=True, env=env)
         assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
     return out
 

@@ -231,7 +231,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         scene.smooth_neighbours = kept.smooth_neighbours;
     } else if (surface) {
         if (!used.topology) used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene, threads));
-        scene.smooth_neighbours = SharedArray<SmoothNeighbours>(build_smooth_adjacency(scene, *used.topology, threads));
+        scene.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, threads);
         used.smooth_neighbours = scene.smooth_neighbours;
     }
     RenderResult result;

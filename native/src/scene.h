@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "buffer.h"
 #include "vector_math.h"
 
 namespace adaptive {
@@ -213,7 +214,7 @@ struct SurfaceTopology {
     static constexpr std::int32_t unshared = -1, shared_by_many = -2;
     // Per edge 3 * triangle + e: the code (triangle << 2 | edge) of the one other edge with the same
     // two corner positions, shared_by_many (more than one, or a degenerate edge), or unshared.
-    std::vector<std::int32_t> partner;
+    Buffer<std::int32_t> partner;
 };
 
 // Expected linear time (corners grouped by hash, edges bucketed by vertex), on `threads` threads.
@@ -228,7 +229,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
 // The smooth adjacency of surface spans: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same
 // material, carry equal corner normals at both shared corners, and the edge is no silhouette.
-std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology,
+SharedArray<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology,
                                                      int threads);
 
 }  // namespace adaptive

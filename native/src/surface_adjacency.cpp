@@ -4,6 +4,7 @@
 #include <cstring>
 #include <memory>
 
+#include "buffer.h"
 #include "parallel.h"
 
 #include "scene.h"
@@ -43,7 +44,7 @@ std::vector<std::uint32_t> scatter_by_bucket(std::size_t n, std::size_t buckets,
     std::vector<std::uint32_t> cursor(std::size_t(parts) * buckets, 0);  // per part: counts, then next positions
     parallel_for(parts, parts, [&](int part, int) {
         std::uint32_t* count = cursor.data() + std::size_t(part) * buckets;
-        for (std::size_t i = part_begin(part); i < part_begin(part + 1); ++i) ++count[bucket_of(i)];
+        for (std::size_t i = part_begin(part), end = part_begin(part + 1); i < end; ++i) ++count[bucket_of(i)];
     });
     std::vector<std::uint32_t> start(buckets + 1, 0);
     std::uint32_t running = 0;
@@ -59,7 +60,7 @@ std::vector<std::uint32_t> scatter_by_bucket(std::size_t n, std::size_t buckets,
     start[buckets] = running;
     parallel_for(parts, parts, [&](int part, int) {
         std::uint32_t* fill = cursor.data() + std::size_t(part) * buckets;
-        for (std::size_t i = part_begin(part); i < part_begin(part + 1); ++i) place(i, fill[bucket_of(i)]++);
+        for (std::size_t i = part_begin(part), end = part_begin(part + 1); i < end; ++i) place(i, fill[bucket_of(i)]++);
     });
     return start;
 }
@@ -86,7 +87,7 @@ std::uint64_t position_hash(const std::uint32_t bits[3]) {
 // table keyed on the exact position bits. Ids are numbered bucket by bucket, in first-seen order
 // inside each: the same on any thread count. (The edges found from them do not depend on the
 // numbering.)
-std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
+Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
     const std::size_t corners = 3 * scene.triangles.size();
     int bucket_bits = 0;
     while (bucket_bits < 11 && (corners >> bucket_bits) > 1024) ++bucket_bits;
@@ -95,7 +96,8 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::ui
         const Vec3& p = scene.triangles[c / 3].corner[c % 3];
         bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
     };
-    std::vector<std::uint16_t> bucket_of(corners);
+    // Arrays below are written whole on the threads before they are read: not zero-filled first.
+    Buffer<std::uint16_t> bucket_of(corners);
     parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
@@ -111,7 +113,7 @@ std::vector<std::uint32_t> weld_corners(const Scene& scene, int threads, std::ui
             entries[at].corner = std::uint32_t(c);
         });
     // Per bucket, local ids; its vertex count, for the offsets added below.
-    std::vector<std::uint32_t> vertex(corners);
+    Buffer<std::uint32_t> vertex(corners);
     std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
     const int buckets_per_job = std::max(1, std::min(32, buckets / 8));
     std::vector<std::vector<std::int32_t>> tables(std::size_t(std::max(1, threads)));
@@ -204,10 +206,10 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
 SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     const std::size_t n = scene.triangles.size();
     SurfaceTopology topology;
-    topology.partner.assign(3 * n, SurfaceTopology::unshared);
+    topology.partner = Buffer<std::int32_t>(3 * n);  // every edge settles its own entry below
     if (n == 0) return topology;
     std::uint32_t vertex_count = 0;
-    const std::vector<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
+    const Buffer<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
     // Edges bucketed by their smaller vertex (scatter_by_bucket): two edges are the same edge when
     // they sit in one bucket with the same larger vertex.
     const auto ends_of = [&](std::size_t edge, std::uint32_t& low, std::uint32_t& high) {
@@ -216,7 +218,7 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
         low = std::min(a, b), high = std::max(a, b);
     };
     const std::size_t edges = 3 * n;
-    std::vector<EdgeEnd> ends(edges);
+    Buffer<EdgeEnd> ends(edges);
     const std::vector<std::uint32_t> start = scatter_by_bucket(
         edges, vertex_count, threads,
         [&](std::size_t edge) {
@@ -237,9 +239,10 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
             if (b != a && entries[b].other == entries[a].other) ++same, other = b;
         const bool degenerate = entries[a].other == std::uint32_t(v);
         const std::int32_t code = entries[a].code;
-        if (same > 0)
-            topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
-                same == 1 && !degenerate ? entries[other].code : SurfaceTopology::shared_by_many;
+        topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
+            same == 0                    ? SurfaceTopology::unshared
+            : same == 1 && !degenerate ? entries[other].code
+                                       : SurfaceTopology::shared_by_many;
     };
     // A bucket is a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is
     // sorted, and then each run of one larger vertex is searched. Each edge lies in one bucket, so
@@ -269,12 +272,13 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     return topology;
 }
 
-std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology, int threads) {
+SharedArray<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const SurfaceTopology& topology, int threads) {
     const std::size_t n = scene.triangles.size();
-    std::vector<SmoothNeighbours> neighbours(n);
     // Every entry is written once: an edge shared with a larger triangle by this triangle, for both
-    // sides; one shared with a smaller triangle by that one. So any thread count gives the same.
-    parallel_for_chunks(n, threads, [&](int, std::size_t begin, std::size_t end, int) {
+    // sides; one shared with a smaller triangle by that one. So any thread count gives the same,
+    // and the array needs no filling first.
+    return SharedArray<SmoothNeighbours>::constructed(n, [&](SmoothNeighbours* neighbours) {
+      parallel_for_chunks(n, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t t = begin; t < end; ++t)
             for (int e = 0; e < 3; ++e) {
                 const std::int32_t other = topology.partner[3 * t + std::size_t(e)];
@@ -289,8 +293,8 @@ std::vector<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const S
                     neighbours[u][std::size_t(other & 3)] = joined ? std::int32_t(t) : Scene::crease_edge;
                 }
             }
+      });
     });
-    return neighbours;
 }
 
 }  // namespace adaptive

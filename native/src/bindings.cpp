@@ -126,22 +126,37 @@ adaptive::Mat4 read_mat4(const py::handle& obj, const std::string& field) {
     return m;
 }
 
+// An index array the core reads as int32: a C-contiguous int32 array as it is (what the add-on
+// passes, so a million triangles cost no copy), any other integer array converted with its values
+// checked against the int32 range.
+struct IndexArray {
+    using Int32Array = py::array_t<std::int32_t, py::array::c_style>;
+    Int32Array as_given;
+    bool in_place = false;
+    std::vector<std::int32_t> converted;
+    const std::int32_t* data() const { return in_place ? as_given.data() : converted.data(); }
+};
+
 // Keeps the converted arrays alive while the core reads them without the GIL.
 struct SceneArrays {
     py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals;
-    std::vector<std::int32_t> material, object;
+    IndexArray material, object;
 };
 
-std::vector<std::int32_t> read_index_array(const py::handle& obj, py::ssize_t count, const std::string& field) {
+void read_index_array(const py::handle& obj, py::ssize_t count, const std::string& field, IndexArray& out) {
     const py::array arr = real_array(obj, {count}, field, true);
+    if (py::isinstance<IndexArray::Int32Array>(arr)) {  // int32 in native byte order, C-contiguous
+        out.as_given = py::reinterpret_borrow<IndexArray::Int32Array>(arr);
+        out.in_place = true;
+        return;
+    }
     const auto v = py::array_t<long long, py::array::c_style | py::array::forcecast>::ensure(arr);
-    std::vector<std::int32_t> out(static_cast<std::size_t>(count));
+    out.converted.resize(static_cast<std::size_t>(count));
     for (py::ssize_t i = 0; i < count; ++i) {
         const long long x = v.data()[i];
         if (x < INT32_MIN || x > INT32_MAX) throw InputError(field, "index " + std::to_string(x) + " is out of range");
-        out[std::size_t(i)] = std::int32_t(x);
+        out.converted[std::size_t(i)] = std::int32_t(x);
     }
-    return out;
 }
 
 adaptive::MaterialDesc read_material(const py::handle& obj, const std::string& field) {
@@ -196,12 +211,13 @@ adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     adaptive::validate_triangle_count(std::size_t(count));  // before any array is copied
     keep.triangles = decltype(keep.triangles)::ensure(tris);
     keep.normals = decltype(keep.normals)::ensure(real_array(d["normals"], {count, 3, 3}, "scene.normals"));
-    keep.material = read_index_array(d["material"], count, "scene.material");
-    if (has(d, "object")) keep.object = read_index_array(d["object"], count, "scene.object");
+    read_index_array(d["material"], count, "scene.material", keep.material);
+    const bool has_object = has(d, "object");
+    if (has_object) read_index_array(d["object"], count, "scene.object", keep.object);
     s.triangles = keep.triangles.data();
     s.normals = keep.normals.data();
     s.material = keep.material.data();
-    s.object = keep.object.empty() ? nullptr : keep.object.data();
+    s.object = has_object ? keep.object.data() : nullptr;
     s.triangle_count = std::size_t(count);
 
     if (!py::isinstance<py::list>(d["materials"]) && !py::isinstance<py::tuple>(d["materials"]))

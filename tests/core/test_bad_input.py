@@ -252,3 +252,23 @@ def test_defaults_and_numpy_scalars_are_accepted():
     result = adaptive_shading.render(scene, settings)
     assert result["stats"]["sample_distance"] == 8
     assert adaptive_shading.render(scene)["stats"]["mode"] == "adaptive_1d"
+
+
+@pytest.mark.parametrize("convert", [
+    lambda a: a.astype(np.int64), lambda a: a.astype(np.uint16), lambda a: a.astype(">i4"),
+    lambda a: np.repeat(a, 2)[::2],  # int32, but strided: not C-contiguous
+], ids=["int64", "uint16", "big_endian_int32", "strided_int32"])
+def test_index_arrays_of_any_integer_dtype_or_layout_render_as_int32(convert):
+    """A C-contiguous int32 index array is read in place, any other converted: the same frame."""
+    scene = good_scene()
+    scene["material"] = np.arange(T, dtype=np.int32) % len(scene["materials"])
+    scene["object"] = (np.arange(T, dtype=np.int32) // 2).astype(np.int32)
+    settings = {"span": "surface"}
+    expected = adaptive_shading.render(scene, settings)
+    for key in ("material", "object"):
+        other = dict(scene, **{key: convert(scene[key])})
+        assert other[key].dtype != np.int32 or not other[key].flags["C_CONTIGUOUS"] or other[key].dtype.byteorder == ">"
+        result = adaptive_shading.render(other, settings)
+        for name in ("image", "sample_class", "triangle_id"):
+            assert np.array_equal(result[name], expected[name]), (key, name)
+        assert result["stats"]["edge_samples"] == expected["stats"]["edge_samples"]

@@ -141,6 +141,12 @@ struct Triangle {
 };
 static_assert(sizeof(Triangle) == 192, "three cache lines a triangle");
 
+// Asks for a triangle's three cache lines ahead of its use (the array starts on a cache line).
+inline void prefetch_triangle(const Triangle* triangles, std::int32_t t) {
+    const char* at = reinterpret_cast<const char*>(triangles + t);
+    __builtin_prefetch(at), __builtin_prefetch(at + 64), __builtin_prefetch(at + 128);
+}
+
 // An immutable array that a frame and the GeometryCache share: frames of static geometry
 // read the triangles set up by an earlier frame without copying them.
 template <typename T>

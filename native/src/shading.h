@@ -211,29 +211,49 @@ private:
 // one by one. finish() lights the one left waiting.
 class SamplePairs {
 public:
-    SamplePairs(SampleShader& shader, int channels) : shader_(shader), channels_(channels) {}
-    // Every channel of triangle t at pixel (x, y) into out[c * stride].
+    SamplePairs(SampleShader& shader, int channels, const Triangle* triangles)
+        : shader_(shader), channels_(channels), triangles_(triangles) {}
+    // Every channel of triangle t at pixel (x, y) into out[c * stride], by finish() at the latest.
+    // Single-channel samples wait in a short queue whose triangles are fetched as they enter (a
+    // large mesh's samples each lie on a triangle from elsewhere in the array), and go in pairs in
+    // the order added: the first two, the next two, the last one alone.
     void add(std::int32_t t, int x, int y, Vec3* out, std::size_t stride) {
         if (channels_ != 1) {
             shader_.all_channels(t, x, y, out, stride);
-        } else if (waiting_ == nullptr) {
-            waiting_t_ = t, waiting_x_ = x, waiting_y_ = y, waiting_ = out;
-        } else {
-            shader_.channel_pair(waiting_t_, waiting_x_, waiting_y_, t, x, y, *waiting_, *out);
-            waiting_ = nullptr;
+            return;
         }
+        prefetch_triangle(triangles_, t);
+        queue_[(head_ + count_) % queue_size] = {t, x, y, out};
+        if (++count_ == queue_size) light_pair();
     }
     void finish() {
-        if (waiting_ != nullptr) *waiting_ = shader_.channel(0, waiting_t_, waiting_x_, waiting_y_);
-        waiting_ = nullptr;
+        while (count_ >= 2) light_pair();
+        if (count_ == 1) {
+            const Waiting& a = queue_[head_];
+            *a.out = shader_.channel(0, a.t, a.x, a.y);
+            count_ = 0;
+        }
     }
 
 private:
+    struct Waiting {
+        std::int32_t t;
+        int x, y;
+        Vec3* out;
+    };
+    static constexpr int queue_size = 6;  // lit two at a time: each triangle fetched four samples ahead
+    void light_pair() {
+        const Waiting& a = queue_[head_];
+        const Waiting& b = queue_[(head_ + 1) % queue_size];
+        shader_.channel_pair(a.t, a.x, a.y, b.t, b.x, b.y, *a.out, *b.out);
+        head_ = (head_ + 2) % queue_size, count_ -= 2;
+    }
+
     SampleShader& shader_;
     int channels_;
-    Vec3* waiting_ = nullptr;
-    std::int32_t waiting_t_ = -1;
-    int waiting_x_ = 0, waiting_y_ = 0;
+    const Triangle* triangles_;
+    Waiting queue_[queue_size];
+    int head_ = 0, count_ = 0;
 };
 
 // One row (1D, SPEC 4 runs) and one D x D tile (2D quadtree) of the frame: samples, lighting and

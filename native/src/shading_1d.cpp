@@ -168,7 +168,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::int32_t span = 0;
     // Exact samples are lit first, in pairs across the row's runs (short runs would leave one
     // waiting each); each run's positions are found again below, for its quadtree and its records.
-    SamplePairs row_pairs(shader, channels);
+    SamplePairs row_pairs(shader, channels, ctx_.scene.triangles.begin());
     for (const Run& run : ws.runs) {
         if (phong) {
             for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));

@@ -400,7 +400,22 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
     // Only the ids are cleared: a pixel without a triangle (-1) takes the first one whatever its
     // depth says.
     std::fill(band.ids.data(), band.ids.data() + entries, -1);
-    for (std::size_t i = 0; i < facing; ++i) rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
+    // A band's pieces come from all over the triangle array (a large mesh's triangles each cover a
+    // pixel or two), and each first reads its triangle's depth planes: both are fetched ahead, the
+    // piece 16 places and its triangle's planes (the second and third cache lines) 8 places ahead.
+    const std::size_t pieces_in_band = facing + turned_away;
+    const auto fetch_ahead = [&](std::size_t i) {
+        if (i + 16 < pieces_in_band) __builtin_prefetch(pieces[i + 16]);
+        if (i + 8 < pieces_in_band) {
+            const char* planes = reinterpret_cast<const char*>(&scene.triangles[std::size_t(pieces[i + 8]->triangle)]);
+            __builtin_prefetch(planes + 64), __builtin_prefetch(planes + 128);
+        }
+    };
+    static_assert(offsetof(Triangle, bary) >= 64 && sizeof(Triangle) == 192, "the planes lie in the last two lines");
+    for (std::size_t i = 0; i < facing; ++i) {
+        fetch_ahead(i);
+        rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
+    }
     if (turned_away > 0) {
         const std::size_t blocks = entries / merge_block;
         for (std::size_t b = 0; b < blocks; ++b) {
@@ -412,8 +427,10 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
             band.farthest[b] = empty ? std::numeric_limits<float>::infinity() : farthest;
         }
     }
-    for (std::size_t i = facing; i < facing + turned_away; ++i)
+    for (std::size_t i = facing; i < pieces_in_band; ++i) {
+        fetch_ahead(i);
         rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
+    }
     for (int row = row_begin; row < row_end; ++row) {
         const std::int32_t* ids = band.ids.data() + std::size_t(row - row_begin) * band.stride;
         std::copy(ids, ids + width, frame_ids + std::size_t(row) * width);

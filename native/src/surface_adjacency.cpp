@@ -234,9 +234,14 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     // An edge two triangles share, and no third: exactly two entries with its ends. Entry a of
     // entries [lo, hi), all of one bucket and the same larger vertex or searched for it.
     const auto settle = [&](const EdgeEnd* entries, std::size_t lo, std::size_t hi, std::size_t a, std::size_t v) {
+        // Branch-free: whether two ends match is a coin toss the predictor cannot learn.
+        const std::uint32_t larger = entries[a].other;
         std::size_t same = 0, other = a;
-        for (std::size_t b = lo; b < hi; ++b)
-            if (b != a && entries[b].other == entries[a].other) ++same, other = b;
+        for (std::size_t b = lo; b < hi; ++b) {
+            const bool match = entries[b].other == larger && b != a;
+            same += match;
+            other = match ? b : other;
+        }
         const bool degenerate = entries[a].other == std::uint32_t(v);
         const std::int32_t code = entries[a].code;
         topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =

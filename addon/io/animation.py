@@ -22,9 +22,9 @@ import numpy as np
 
 from .frame import Frame
 from .image_files import (json_safe, read_exr_channels, temporary_beside, write_display_png, write_json,
-                          write_linear_exr)
+                          write_linear_exr, write_overlay_png)
 from .metrics import flicker_map, flicker_stats, flip_mean, popping_map
-from .overlay import class_overlay, error_heatmap
+from .overlay import error_heatmap
 
 RECORDS = "frames"
 POPPING_LIMIT = 1.0 / 255.0  # a local-lighting jump a display can show
@@ -151,7 +151,7 @@ def frame_writes(out: Path, number: int, frame: Frame, current: PairImages, reco
         channels["popping"] = popping.astype(np.float32)
     images = [
         lambda: write_display_png(out / f"{name}.png", result["image"]),
-        lambda: write_display_png(out / f"{name}_classes.png", class_overlay(result["image"], result["sample_class"])),
+        lambda: write_overlay_png(out / f"{name}_classes.png", result["image"], result["sample_class"]),
         lambda: write_linear_exr(out / f"{name}.exr", channels),
     ]
     record_step = lambda: write_json(out / RECORDS / f"{name}.json",

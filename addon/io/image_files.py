@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .overlay import to_display_uint8
+from .overlay import class_overlay_display, to_display_uint8
 
 
 PARTIAL = ".partial"
@@ -60,7 +60,14 @@ def _running(pid: int) -> bool:
     return True
 
 
-def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names=None) -> None:
+# PNG row filters (libpng's bits, as OpenImageIO's "png:filter" takes them). libpng's default tries
+# all five on every row; one fixed filter writes a 720p frame in a third to a half of the time: "sub"
+# suits rendered images (smooth gradients; smaller files than the default, too), "none" flat colours.
+PNG_FILTER_NONE, PNG_FILTER_SUB = 8, 16
+
+
+def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names=None,
+                  png_filter: int = PNG_FILTER_SUB) -> None:
     import OpenImageIO as oiio
 
     path = Path(path)
@@ -73,6 +80,7 @@ def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names
         spec.channelnames = tuple(channel_names)
     if path.suffix.lower() == ".png":
         spec.attribute("png:compressionLevel", 3)  # a third of the default's time, 1.5x its size
+        spec.attribute("png:filter", png_filter)
     temporary = temporary_beside(path)
     out = oiio.ImageOutput.create(str(temporary))
     if out is None:
@@ -88,6 +96,11 @@ def _write_pixels(path: Path, pixels: np.ndarray, pixel_type: str, channel_names
 def write_display_png(path, linear_rgb_or_rgba: np.ndarray) -> None:
     """An 8-bit PNG, sRGB-encoded as Blender's Standard view shows the linear image."""
     _write_pixels(Path(path), to_display_uint8(linear_rgb_or_rgba), "uint8")
+
+
+def write_overlay_png(path, image: np.ndarray, sample_class: np.ndarray) -> None:
+    """The sample-class overlay of SPEC 6 as an 8-bit RGBA PNG (flat colours: no row filter)."""
+    _write_pixels(Path(path), class_overlay_display(image, sample_class), "uint8", png_filter=PNG_FILTER_NONE)
 
 
 def write_linear_exr(path, channels: dict) -> None:

@@ -56,10 +56,29 @@ def to_display_uint8(linear: np.ndarray) -> np.ndarray:
     of the exact transfer function); alpha stays linear."""
     linear = np.asarray(linear, dtype=np.float32)
     steps = (np.clip(linear, 0.0, 1.0) * np.float32(65535.0) + np.float32(0.5)).astype(np.uint16)
-    out = _SRGB_LUT[steps]
+    out = np.take(_SRGB_LUT, steps)  # the same values as _SRGB_LUT[steps], in half the time
     if linear.shape[-1] == 4:
         out[..., 3] = np.round(np.clip(linear[..., 3], 0.0, 1.0) * 255.0).astype(np.uint8)
     return out
+
+
+# The 8-bit display RGBA of each class's constant colour (alpha linear), each pixel's four bytes
+# as one word, so a frame's overlay is one table lookup a pixel; interpolated ones are replaced by
+# the darkened result in class_overlay_display.
+_CLASS_DISPLAY_WORDS = to_display_uint8(_CLASS_RGBA).view(np.uint32).reshape(256)
+
+
+def class_overlay_display(image: np.ndarray, sample_class: np.ndarray) -> np.ndarray:
+    """The overlay as 8-bit display RGBA (H, W, 4), the same bytes as
+    to_display_uint8(class_overlay(image, sample_class)) in less than half the time (a batch writes
+    one for every frame)."""
+    shape = sample_class.shape
+    words = np.take(_CLASS_DISPLAY_WORDS, sample_class)
+    darkened = np.empty(shape + (4,), np.uint8)
+    darkened[..., :3] = to_display_uint8(image * _CLASS_RGBA[INTERPOLATED, :3])
+    darkened[..., 3] = _CLASS_DISPLAY_WORDS[INTERPOLATED:INTERPOLATED + 1].view(np.uint8)[3]
+    np.copyto(words, darkened.view(np.uint32).reshape(shape), where=sample_class == INTERPOLATED)
+    return words.view(np.uint8).reshape(shape + (4,))
 
 
 # A dark-to-bright ramp (black, purple, orange, pale yellow): linear RGB control points.

@@ -12,7 +12,7 @@ import numpy as np
 import OpenImageIO as oiio
 import pytest
 
-from addon.io.overlay import to_display_uint8
+from addon.io.overlay import class_overlay, class_overlay_display, to_display_uint8
 
 ROOT = Path(__file__).resolve().parents[2]
 BATCH = ROOT / "addon" / "batch.py"
@@ -70,7 +70,12 @@ def test_files_frame_counts_and_exit_zero(tmp_path, home):
     result = pixels[..., [names.index(c) for c in "RGB"]]
     png = oiio.ImageBuf(str(out / "0003.png")).get_pixels(oiio.UINT8)
     assert np.array_equal(png[..., :3], to_display_uint8(result))
-    assert set(np.unique(pixels[..., names.index("sample_class")])) <= {0, 1, 2, 3, 4}
+    classes = pixels[..., names.index("sample_class")]
+    assert set(np.unique(classes)) <= {0, 1, 2, 3, 4}
+    # The overlay PNG (written from a table of display colours) is the SPEC 6 overlay, encoded.
+    overlay = oiio.ImageBuf(str(out / "0003_classes.png")).get_pixels(oiio.UINT8)
+    expected = to_display_uint8(class_overlay(result, classes.astype(np.uint8)))
+    assert len(np.unique(classes)) >= 4 and np.array_equal(overlay, expected)
 
 
 def test_jitter_tolerance_exceeded_exits_three_and_still_writes_the_report(tmp_path, home):
@@ -251,3 +256,15 @@ def test_hardware_model_on_request(tmp_path, home):
     record = json.loads((out / "stats.json").read_text())["frames"][0]
     assert record["hardware"]["cycles"] > 0 and record["hardware"]["phong_cycles"] == record["covered_pixels"] * 3
     assert (out / "pipe_timeline.png").is_file()
+
+
+def test_the_overlay_display_of_a_frame_is_its_overlay_encoded():
+    """class_overlay_display (a table lookup a pixel, the batch's overlay PNGs) gives the bytes of the
+    SPEC 6 overlay encoded for display, for every class, and for results outside [0, 1]."""
+    rng = np.random.default_rng(7)
+    image = rng.uniform(-0.2, 1.4, (37, 53, 3)).astype(np.float32)
+    classes = rng.integers(0, 5, (37, 53)).astype(np.uint8)
+    expected = to_display_uint8(class_overlay(image, classes))
+    got = class_overlay_display(image, classes)
+    assert got.shape == (37, 53, 4) and got.dtype == np.uint8 and set(np.unique(classes)) == {0, 1, 2, 3, 4}
+    assert np.array_equal(got, expected)

@@ -30,14 +30,14 @@ struct CullCounts {
 
 struct LocalLighting {
     int light_count = 0;
-    std::vector<std::uint8_t> masks;  // triangles x lights, Component bits; 0 means the light is off
+    Buffer<std::uint8_t> masks;  // triangles x lights, Component bits; 0 means the light is off
     CullCounts culled;
     // With the highlight guard, per triangle: the bounding cone says the centre of some light's
     // highlight may lie on it (the cone of reflected eye vectors holds the light direction).
     std::vector<std::uint8_t> highlight_possible;
     // Per triangle: no light lost any component it could contribute (paper 4.2, "pixels calculated
     // with all components turned on").
-    std::vector<std::uint8_t> all_components;
+    Buffer<std::uint8_t> all_components;
 
     std::uint8_t mask(std::size_t triangle, int light) const { return masks[triangle * light_count + light]; }
     // Every light's mask for one triangle, light by light.

@@ -53,6 +53,10 @@ constexpr std::size_t chunk_items = 4096;
 
 inline int chunk_count(std::size_t items) { return int((items + chunk_items - 1) / chunk_items); }
 
+// The threads for a light pass over `items` (a fill, a count): a few chunks' worth stays on the
+// calling thread, where starting a thread (some 20-30 us here) would cost more than it saves.
+inline int threads_for_light_pass(std::size_t items, int threads) { return items >= 16 * chunk_items ? threads : 1; }
+
 // Calls body(chunk, begin, end, worker) for each chunk [begin, end) of the items [0, items).
 template <typename Body>
 void parallel_for_chunks(std::size_t items, int threads, Body&& body) {

@@ -505,17 +505,35 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     const int bands = (vis.height + band_rows - 1) / band_rows;
     // A band's list holds the pieces merged first, then those turned away: slot 2 b + turned_away.
     const int lists = 2 * bands;
+    // On every thread, a chunk at a time: each chunk counts its pieces per list, then places them
+    // after the earlier chunks' share of each list, so a list keeps triangle order. (A small mesh's
+    // few chunks stay on this thread, as the shown list below: starting threads would cost more.)
+    const int list_threads = threads_for_light_pass(triangle_count, threads);
+    const std::size_t chunks = chunk_pieces.size();
+    std::vector<std::size_t> cursor(chunks * std::size_t(lists), 0);  // per chunk: counts, then next places
+    const auto lists_of = [&](const ScreenTriangle& st, auto&& visit) {
+        for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) visit(2 * b + int(st.turned_away));
+    };
+    parallel_for(int(chunks), list_threads, [&](int c, int) {
+        std::size_t* count = cursor.data() + std::size_t(c) * lists;
+        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)]) lists_of(st, [&](int l) { ++count[l]; });
+    });
     std::vector<std::size_t> band_start(lists + 1, 0);
-    for (const auto& part : chunk_pieces)
-        for (const ScreenTriangle& st : part)
-            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) ++band_start[2 * b + st.turned_away + 1];
-    for (int l = 0; l < lists; ++l) band_start[l + 1] += band_start[l];
-    std::vector<const ScreenTriangle*> band_pieces(band_start[lists]);
-    std::vector<std::size_t> fill(band_start.begin(), band_start.end() - 1);
-    for (const auto& part : chunk_pieces)
-        for (const ScreenTriangle& st : part)
-            for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b)
-                band_pieces[fill[2 * b + st.turned_away]++] = &st;
+    std::size_t running = 0;
+    for (int l = 0; l < lists; ++l) {
+        band_start[std::size_t(l)] = running;
+        for (std::size_t c = 0; c < chunks; ++c) {
+            std::size_t& at = cursor[c * lists + std::size_t(l)];
+            const std::size_t count = at;
+            at = running, running += count;
+        }
+    }
+    band_start[std::size_t(lists)] = running;
+    Buffer<const ScreenTriangle*> band_pieces(running);
+    parallel_for(int(chunks), list_threads, [&](int c, int) {
+        std::size_t* fill = cursor.data() + std::size_t(c) * lists;
+        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)]) lists_of(st, [&](int l) { band_pieces[fill[l]++] = &st; });
+    });
 
     const int workers = std::max(1, std::min(threads, bands));
     vis.covered_begin.assign(std::size_t(vis.height), 0);
@@ -535,11 +553,26 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
                 band_start[2 * band + 2] - band_start[2 * band + 1], row_begin, row_end,
                 band_of[worker], vis, shown[worker].data());
     });
-    for (std::size_t t = 0; t < scene.triangles.size(); ++t) {
+    // The shown triangles in index order: counted per chunk on every thread, then listed.
+    const std::size_t triangles = scene.triangles.size();
+    const auto shown_anywhere = [&](std::size_t t) {
         bool any = false;
         for (const auto& flags : shown) any |= flags[t] != 0;
-        if (any) vis.visible.push_back(std::int32_t(t));
-    }
+        return any;
+    };
+    std::vector<std::size_t> shown_before(std::size_t(chunk_count(triangles)) + 1, 0);
+    parallel_for_chunks(triangles, list_threads, [&](int c, std::size_t begin, std::size_t end, int) {
+        std::size_t count = 0;
+        for (std::size_t t = begin; t < end; ++t) count += shown_anywhere(t);
+        shown_before[std::size_t(c) + 1] = count;
+    });
+    for (std::size_t c = 1; c < shown_before.size(); ++c) shown_before[c] += shown_before[c - 1];
+    vis.visible.resize(shown_before.back());
+    parallel_for_chunks(triangles, list_threads, [&](int c, std::size_t begin, std::size_t end, int) {
+        std::int32_t* out = vis.visible.data() + shown_before[std::size_t(c)];
+        for (std::size_t t = begin; t < end; ++t)
+            if (shown_anywhere(t)) *out++ = std::int32_t(t);
+    });
     return vis;
 }
 

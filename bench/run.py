@@ -308,11 +308,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 767f56a: certification's N.L, spot and M.L ranges from pairs and quadruples of the hull's "
-                "normals, views and light directions beside the cones, several pieces of a segment bounded together "
-                "first, a block of lights skipped where local lighting culled it, a group's shared corners found by "
-                "hashing, 1D rows to the workers in guided blocks; surface-span joins across a corner remembered per "
-                "worker; triangles on whole cache lines")
+LATEST_ROUND = ("from commit 29a48be: a large mesh's triangles fetched ahead of their first reads in visibility, local "
+                "light analysis and the exact samples; the surface topology's arrays first written on the threads "
+                "that fill them, not zero-filled on one first; int32 index arrays read in place and a branch-free "
+                "validation pass")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
+from .scenes import heightfield_scene, random_triangles_scene, sphere_scene, spot_quads_scene
 
 MODES = [{"mode": "phong"}, {"mode": "adaptive_1d"}, {"mode": "adaptive_1d", "threshold_on": "per_light"}]
 
@@ -19,6 +19,27 @@ def test_same_bytes_for_threads_1_2_and_all(make_scene, settings):
         stats = {k: v for k, v in result["stats"].items() if k != "time_ms"}
         outputs.append((result["image"].tobytes(), result["sample_class"].tobytes(),
                         result["triangle_id"].tobytes(), stats))
+    assert all(o == outputs[0] for o in outputs[1:])
+
+
+LARGE_MESH_SETTINGS = [{"mode": "adaptive_1d", "span": "surface"}, {"mode": "adaptive_2d", "span": "surface"},
+                       {"mode": "adaptive_1d", "span": "triangle", "certify": True}]
+
+
+@pytest.mark.parametrize("settings", LARGE_MESH_SETTINGS, ids=lambda s: "-".join(str(v) for v in s.values()))
+def test_same_bytes_for_any_thread_count_on_a_mesh_large_enough_to_share_its_passes(settings):
+    """Past 16 chunks of triangles (65,536) the light passes of setup, visibility and local light
+    analysis (the topology's counting sorts, the binning into bands, the shown list, the masks) run on
+    every thread: the bytes must not move."""
+    scene = heightfield_scene(width=203, height=117, cells=190)
+    assert len(scene["triangles"]) > 65536
+    outputs = []
+    for threads in (1, 2, 7):
+        result = adaptive_shading.render(scene, {**settings, "threads": threads})
+        stats = {k: v for k, v in result["stats"].items() if k != "time_ms"}
+        outputs.append((result["image"].tobytes(), result["sample_class"].tobytes(),
+                        result["triangle_id"].tobytes(), stats))
+    assert outputs[0][3]["covered_pixels"] > 0.5 * 203 * 117
     assert all(o == outputs[0] for o in outputs[1:])
 
 

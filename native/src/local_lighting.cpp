@@ -181,12 +181,15 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     ll.light_count = int(scene.lights.size());
     const std::size_t triangle_count = scene.triangles.size();
     const int light_count = ll.light_count;
-    // A large mesh's are filled on every thread (a million triangles' are megabytes of fresh pages);
-    // the shown triangles' entries are written again below.
+    // Every mask starts all on (a triangle not shown is never lit), filled on every thread for a
+    // large mesh (a million triangles' are megabytes of fresh pages); the shown triangles' entries
+    // are written again below.
     ll.masks = Buffer<std::uint8_t>(triangle_count * std::size_t(light_count));
     ll.all_components = Buffer<std::uint8_t>(triangle_count);
-    parallel_for_chunks(triangle_count, threads_for_light_pass(triangle_count, threads), [&](int, std::size_t begin, std::size_t end, int) {
-        std::fill(ll.masks.data() + begin * light_count, ll.masks.data() + end * light_count, std::uint8_t(component_all));
+    const int fill_threads = threads_for_light_pass(triangle_count, threads);
+    parallel_for_chunks(triangle_count, fill_threads, [&](int, std::size_t begin, std::size_t end, int) {
+        std::uint8_t* masks = ll.masks.data();
+        std::fill(masks + begin * light_count, masks + end * light_count, std::uint8_t(component_all));
         std::fill(ll.all_components.data() + begin, ll.all_components.data() + end, std::uint8_t(1));
     });
     if (settings.highlight_guard) ll.highlight_possible.assign(triangle_count, 0);

@@ -208,7 +208,7 @@ private:
 
 // Edge, regular and grid samples, every channel of each, lit in the order they come: two at a
 // time where there is one channel (SampleShader::channel_pair: the vector lanes hold both), else
-// one by one. finish() lights the one left waiting.
+// one by one. finish() lights those left waiting.
 class SamplePairs {
 public:
     SamplePairs(SampleShader& shader, int channels, const Triangle* triangles)

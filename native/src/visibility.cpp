@@ -532,7 +532,8 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     Buffer<const ScreenTriangle*> band_pieces(running);
     parallel_for(int(chunks), list_threads, [&](int c, int) {
         std::size_t* fill = cursor.data() + std::size_t(c) * lists;
-        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)]) lists_of(st, [&](int l) { band_pieces[fill[l]++] = &st; });
+        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)])
+            lists_of(st, [&](int l) { band_pieces[fill[l]++] = &st; });
     });
 
     const int workers = std::max(1, std::min(threads, bands));

@@ -113,13 +113,12 @@ LANES_TARGET void light_ranges_lanes(const CertifierLights& in, const HullGeomet
     // The spot cosine: -L against the spot's (exact) axis; only blocks with a spot light read it.
     if (in.block_has_cone[std::size_t(first / LightRanges::block)]) {
         const F minus = D::set(-1.0);
-        cos_range(D::load(in.spot_x.data() + first), D::load(in.spot_y.data() + first), D::load(in.spot_z.data() + first),
-                  one, zero, D::all(false), D::mul(lx, minus), D::mul(ly, minus), D::mul(lz, minus), lc, ls, l_all,
-                  out.spot_lo + lane, out.spot_hi + lane);
+        const F sx = D::load(in.spot_x.data() + first), sy = D::load(in.spot_y.data() + first), sz = D::load(in.spot_z.data() + first);
+        cos_range(sx, sy, sz, one, zero, D::all(false), D::mul(lx, minus), D::mul(ly, minus), D::mul(lz, minus), lc, ls,
+                  l_all, out.spot_lo + lane, out.spot_hi + lane);
         // And from the points: -L is the normalised sum of a positive blend of the -u_k, so the
         // cosine lies among -u_k.axis, scaled by the blend's least length, give or take L's float
         // error. The narrower range holds.
-        const F sx = D::load(in.spot_x.data() + first), sy = D::load(in.spot_y.data() + first), sz = D::load(in.spot_z.data() + first);
         F lo = D::set(2.0), hi = D::set(-2.0);
         for (int k = 0; k < g.n; ++k) {
             const F c = D::sub(zero, D::add(D::add(D::mul(ux[k], sx), D::mul(uy[k], sy)), D::mul(uz[k], sz)));

@@ -242,7 +242,7 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
             same += match;
             other = match ? b : other;
         }
-        const bool degenerate = entries[a].other == std::uint32_t(v);
+        const bool degenerate = larger == std::uint32_t(v);
         const std::int32_t code = entries[a].code;
         topology.partner[3 * std::size_t(code >> 2) + (code & 3)] =
             same == 0                    ? SurfaceTopology::unshared

@@ -275,10 +275,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
         for (std::size_t v = begin; v < end; ++v) {
             // The shown triangles are sparse in a large mesh: their corners and normals (the first
             // two cache lines) are fetched a few triangles ahead.
-            if (v + 4 < end) {
-                const char* ahead = reinterpret_cast<const char*>(&scene.triangles[std::size_t(visible[v + 4])]);
-                __builtin_prefetch(ahead), __builtin_prefetch(ahead + 64);
-            }
+            if (v + 4 < end) prefetch_triangle(scene.triangles.begin(), visible[v + 4], 0, 2);
             const std::size_t t = std::size_t(visible[v]);
             const Triangle& tri = scene.triangles[t];
             const TriangleFrame f = frame_of(tri, scene.camera);

@@ -57,6 +57,27 @@ inline int chunk_count(std::size_t items) { return int((items + chunk_items - 1)
 // calling thread, where starting a thread (some 20-30 us here) would cost more than it saves.
 inline int threads_for_light_pass(std::size_t items, int threads) { return items >= 16 * chunk_items ? threads : 1; }
 
+// The positions of a stable counting sort of items shared out in consecutive parts: `cursor`
+// holds each part's count per bucket (part p's of bucket b at p * buckets + b) and becomes where the
+// part places its next item of each bucket: buckets in order and, within a bucket, parts in order,
+// so every bucket keeps the items' order whatever the thread count. Returns where each bucket
+// starts (buckets + 1 entries).
+template <typename Count>
+std::vector<Count> bucket_starts(std::vector<Count>& cursor, std::size_t parts, std::size_t buckets) {
+    std::vector<Count> start(buckets + 1, 0);
+    Count running = 0;
+    for (std::size_t b = 0; b < buckets; ++b) {
+        start[b] = running;
+        for (std::size_t part = 0; part < parts; ++part) {
+            Count& at = cursor[part * buckets + b];
+            const Count count = at;
+            at = running, running += count;
+        }
+    }
+    start[buckets] = running;
+    return start;
+}
+
 // Calls body(chunk, begin, end, worker) for each chunk [begin, end) of the items [0, items).
 template <typename Body>
 void parallel_for_chunks(std::size_t items, int threads, Body&& body) {

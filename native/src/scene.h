@@ -141,10 +141,12 @@ struct Triangle {
 };
 static_assert(sizeof(Triangle) == 192, "three cache lines a triangle");
 
-// Asks for a triangle's three cache lines ahead of its use (the array starts on a cache line).
-inline void prefetch_triangle(const Triangle* triangles, std::int32_t t) {
+// Asks for `lines` of a triangle's three cache lines from `first_line` on, ahead of their use (the
+// array starts on a cache line): the corners and normals lie in bytes 0-71 (lines 0 and 1), the
+// depth and barycentric planes in bytes 96-191 (lines 1 and 2).
+inline void prefetch_triangle(const Triangle* triangles, std::int32_t t, int first_line = 0, int lines = 3) {
     const char* at = reinterpret_cast<const char*>(triangles + t);
-    __builtin_prefetch(at), __builtin_prefetch(at + 64), __builtin_prefetch(at + 128);
+    for (int line = first_line; line < first_line + lines; ++line) __builtin_prefetch(at + 64 * line);
 }
 
 // An immutable array that a frame and the GeometryCache share: frames of static geometry

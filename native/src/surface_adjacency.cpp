@@ -46,18 +46,7 @@ std::vector<std::uint32_t> scatter_by_bucket(std::size_t n, std::size_t buckets,
         std::uint32_t* count = cursor.data() + std::size_t(part) * buckets;
         for (std::size_t i = part_begin(part), end = part_begin(part + 1); i < end; ++i) ++count[bucket_of(i)];
     });
-    std::vector<std::uint32_t> start(buckets + 1, 0);
-    std::uint32_t running = 0;
-    for (std::size_t b = 0; b < buckets; ++b) {
-        start[b] = running;
-        for (int part = 0; part < parts; ++part) {
-            std::uint32_t& c = cursor[std::size_t(part) * buckets + b];
-            const std::uint32_t count = c;
-            c = running;
-            running += count;
-        }
-    }
-    start[buckets] = running;
+    std::vector<std::uint32_t> start = bucket_starts(cursor, std::size_t(parts), buckets);
     parallel_for(parts, parts, [&](int part, int) {
         std::uint32_t* fill = cursor.data() + std::size_t(part) * buckets;
         for (std::size_t i = part_begin(part), end = part_begin(part + 1); i < end; ++i) place(i, fill[bucket_of(i)]++);

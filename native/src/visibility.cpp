@@ -406,10 +406,7 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
     const std::size_t pieces_in_band = facing + turned_away;
     const auto fetch_ahead = [&](std::size_t i) {
         if (i + 16 < pieces_in_band) __builtin_prefetch(pieces[i + 16]);
-        if (i + 8 < pieces_in_band) {
-            const char* planes = reinterpret_cast<const char*>(&scene.triangles[std::size_t(pieces[i + 8]->triangle)]);
-            __builtin_prefetch(planes + 64), __builtin_prefetch(planes + 128);
-        }
+        if (i + 8 < pieces_in_band) prefetch_triangle(scene.triangles.begin(), pieces[i + 8]->triangle, 1, 2);
     };
     static_assert(offsetof(Triangle, bary) >= 64 && sizeof(Triangle) == 192, "the planes lie in the last two lines");
     for (std::size_t i = 0; i < facing; ++i) {
@@ -518,18 +515,8 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
         std::size_t* count = cursor.data() + std::size_t(c) * lists;
         for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)]) lists_of(st, [&](int l) { ++count[l]; });
     });
-    std::vector<std::size_t> band_start(lists + 1, 0);
-    std::size_t running = 0;
-    for (int l = 0; l < lists; ++l) {
-        band_start[std::size_t(l)] = running;
-        for (std::size_t c = 0; c < chunks; ++c) {
-            std::size_t& at = cursor[c * lists + std::size_t(l)];
-            const std::size_t count = at;
-            at = running, running += count;
-        }
-    }
-    band_start[std::size_t(lists)] = running;
-    Buffer<const ScreenTriangle*> band_pieces(running);
+    const std::vector<std::size_t> band_start = bucket_starts(cursor, chunks, std::size_t(lists));
+    Buffer<const ScreenTriangle*> band_pieces(band_start.back());
     parallel_for(int(chunks), list_threads, [&](int c, int) {
         std::size_t* fill = cursor.data() + std::size_t(c) * lists;
         for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)])

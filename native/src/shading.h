@@ -71,9 +71,10 @@ struct FrameContext {
 };
 
 // FrameContext::continues for one worker, its answers for triangles that meet at a corner only
-// (Scene::share_smooth_corner) remembered (direct-mapped): working them out reads both triangles, and the same pair is asked
-// again along their common pixels, from both sides (the answer is symmetric), and by the 2D span
-// search and its boundary test. A pure function of the pair within a frame: a miss costs only time.
+// (Scene::share_smooth_corner) remembered (direct-mapped): working them out reads both triangles,
+// and the same pair is asked again along their common pixels, from both sides (the answer is
+// symmetric), and by the 2D span search and its boundary test. A pure function of the pair within
+// a frame: a miss costs only time.
 class ContinuesMemo {
 public:
     bool continues(const FrameContext& ctx, std::int32_t a, std::int32_t b) {

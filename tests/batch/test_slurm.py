@@ -117,12 +117,21 @@ def test_a_task_requeued_mid_chunk_keeps_its_frames_and_the_result(cluster, anim
     while not first.exists():
         assert time.monotonic() < deadline, "the first chunk never finished a frame"
         time.sleep(0.02)
-    assert not (out / "frames" / "0003.json").exists(), "the chunk ended before it could be requeued"
+    # Held still at once: a suspended task writes nothing more, so what is asserted below does not
+    # race the chunk's last frames (a frame takes a fraction of a second here).
+    held = subprocess.run(["scontrol", "suspend", f"{job['array_job']}_0"], capture_output=True, text=True,
+                          env={**os.environ, **cluster})
+    assert held.returncode == 0, held.stderr
+    assert not (out / "frames" / "0003.json").exists(), "the chunk ended before it could be held and requeued"
     requeued = subprocess.run(["scontrol", "requeue", f"{job['array_job']}_0"], capture_output=True, text=True,
                               env={**os.environ, **cluster})
     assert requeued.returncode == 0, requeued.stderr
     status = slurm("status", out, home=home, cluster=cluster)
     assert status.returncode == 0 and re.search(r"missing\s+[1-5]\s", status.stdout), status.stdout
+    # A suspended task comes back from its requeue held: let it go.
+    released = subprocess.run(["scontrol", "release", f"{job['array_job']}_0"], capture_output=True, text=True,
+                              env={**os.environ, **cluster})
+    assert released.returncode == 0, released.stderr
 
     merged = out / "slurm" / "merge.json"
     deadline = time.monotonic() + 150

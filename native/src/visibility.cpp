@@ -330,6 +330,24 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
+    constexpr float infinity = std::numeric_limits<float>::infinity();
+    float depth_floor = -infinity;
+    bool floor_known = false;
+    if (turned_away) {
+        // Behind what is there across its whole box (a closed mesh's far side): every row below would
+        // pass it over, so its edges are not even set up.
+        const std::size_t blocks_per_row = std::size_t(band.stride / merge_block);
+        const int b0 = st.column_min / merge_block, b1 = st.column_max / merge_block;
+        float box_farthest = -infinity;
+        for (int row = r0; row <= r1; ++row) {
+            const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * blocks_per_row;
+            for (int b = b0; b <= b1; ++b) box_farthest = std::max(box_farthest, farthest[b]);
+        }
+        if (box_farthest < infinity) {
+            depth_floor = depth_floor_of(tri, st), floor_known = true;
+            if (box_farthest < depth_floor) return;
+        }
+    }
     const std::int64_t columns = st.column_max - st.column_min;
     const std::int64_t px0 = st.column_min * subpixel_one + subpixel_one / 2;
     const std::int64_t py0 = r0 * subpixel_one + subpixel_one / 2;
@@ -357,9 +375,6 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     const double* dn = tri.depth_numerator;
     double dd[3];
     tri.depth_denominator(dd);
-    constexpr float infinity = std::numeric_limits<float>::infinity();
-    float depth_floor = -infinity;
-    bool floor_known = false;
     for (int row = r0; row <= r1; ++row) {
         std::int64_t lo = 0, hi = columns;
         for (int i = 0; i < lower_count; ++i) lo = std::max(lo, -lower[i].quotient);

@@ -2,6 +2,8 @@
 // and the shader that lights one sample (paper Fig. 5: sample generation feeding the lighting pipe).
 #pragma once
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cstdint>
 #include <memory>
@@ -128,14 +130,20 @@ struct alignas(64) WorkerTally {
     }
 };
 
-// Adds to by_class[k] how many of kinds[0, n) are class k, for k from edge to interpolated: by
-// compares, which vectorise, rather than a histogram's increments of one counter after another.
+// Adds to by_class[k] how many of kinds[0, n) are class k, for k from edge to interpolated: 16
+// kinds at a time by SSE2 compares and bit counts, rather than a histogram's increments of one
+// counter after another.
 inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_class) {
-    for (int klass = class_edge; klass <= class_interpolated; ++klass) {
-        int count = 0;
-        for (int k = 0; k < n; ++k) count += kinds[k] == klass;
-        by_class[klass] += count;
+    int count[class_interpolated + 1] = {};
+    int k = 0;
+    for (; k + 16 <= n; k += 16) {
+        const __m128i block = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kinds + k));
+        for (int klass = class_edge; klass <= class_interpolated; ++klass)
+            count[klass] += __builtin_popcount(unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(block, _mm_set1_epi8(char(klass))))));
     }
+    for (; k < n; ++k)
+        for (int klass = class_edge; klass <= class_interpolated; ++klass) count[klass] += kinds[k] == klass;
+    for (int klass = class_edge; klass <= class_interpolated; ++klass) by_class[klass] += count[klass];
 }
 
 // A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in

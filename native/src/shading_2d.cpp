@@ -523,8 +523,11 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                 }
                 for_rows(n, [&](int y, int xe) {
                     const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
-                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i)
-                        if (!computed[i]) values[i] = top[x - n.x0] + rise[x - n.x0] * fy;
+                    // Every pixel's blend, kept where no sample was taken: a select, so that it vectorises.
+                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i) {
+                        const Vec3 blend = top[x - n.x0] + rise[x - n.x0] * fy;
+                        values[i] = computed[i] ? values[i] : blend;
+                    }
                 });
             } else {
                 for (int k = n.begin; k < n.end; ++k) {
@@ -659,11 +662,10 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
             }
             std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
             if (ws.single_triangle) continue;
-            std::int32_t last = -1;
-            bool lit = false;
-            for (int lx = 0; lx < tile.tw; ++lx) {
-                if (ids[lx] != last) last = ids[lx], lit = ctx_.local.all_components[std::size_t(last)];
-                all_lit += lit;
+            for (int lx = 0; lx < tile.tw;) {  // triangle by triangle
+                const int next = end_of_triangle(ids, lx, tile.tw);
+                all_lit += std::int64_t(next - lx) * ctx_.local.all_components[std::size_t(ids[lx])];
+                lx = next;
             }
         }
         if (ws.single_triangle)

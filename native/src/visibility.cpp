@@ -33,10 +33,8 @@ struct ScreenTriangle {
     int row_min, row_max, column_min, column_max;
     // Wound on screen as a Blender back face (its front faces run counter-clockwise in NDC): for a
     // closed mesh seen from outside, a face turned away. Merged after the others, and passed over
-    // where the depths already there are all nearer than depth_floor, which no pixel of it is
-    // nearer than (depth_floor_of; found once for the piece, not once a band).
+    // where the depths already there are all nearer than it can be (depth_floor_of).
     bool turned_away;
-    float depth_floor;
 };
 
 // A float no greater than the depth merge_row computes at any pixel centre inside `st`, or -inf
@@ -195,7 +193,6 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
         st.row_min = std::max(0, first_pixel_at_or_after(std::min({st.y[0], st.y[1], st.y[2]})));
         st.row_max = std::min(height - 1, last_pixel_at_or_before(std::max({st.y[0], st.y[1], st.y[2]})));
         if (st.column_min > st.column_max || st.row_min > st.row_max) continue;
-        st.depth_floor = st.turned_away ? depth_floor_of(scene.triangles[id], st) : -std::numeric_limits<float>::infinity();
         out.push_back(st);
     }
 }
@@ -334,8 +331,11 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
     constexpr float infinity = std::numeric_limits<float>::infinity();
-    const float depth_floor = st.depth_floor;
-    if (turned_away) {
+    float depth_floor = -infinity;
+    bool floor_known = false;
+    // A piece of a few pixels (a large mesh's) is left to the rows: its box would cost about as much.
+    constexpr int box_pixels = 16;
+    if (turned_away && (r1 - r0 + 1) * (st.column_max - st.column_min + 1) >= box_pixels) {
         // Behind what is there across its whole box (a closed mesh's far side): every row below would
         // pass it over, so its edges are not even set up.
         const std::size_t blocks_per_row = std::size_t(band.stride / merge_block);
@@ -345,7 +345,10 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
             const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * blocks_per_row;
             for (int b = b0; b <= b1; ++b) box_farthest = std::max(box_farthest, farthest[b]);
         }
-        if (box_farthest < depth_floor) return;
+        if (box_farthest < infinity) {
+            depth_floor = depth_floor_of(tri, st), floor_known = true;
+            if (box_farthest < depth_floor) return;
+        }
     }
     const std::int64_t columns = st.column_max - st.column_min;
     const std::int64_t px0 = st.column_min * subpixel_one + subpixel_one / 2;
@@ -387,6 +390,9 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
         if (turned_away) {
             const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * (band.stride / merge_block);
             int b0 = first / merge_block, b1 = last / merge_block;
+            // Only a finite depth at an end can be nearer: the floor is worked out when one is met.
+            if (!floor_known && (farthest[b0] < infinity || farthest[b1] < infinity))
+                depth_floor = depth_floor_of(tri, st), floor_known = true;
             while (b0 <= b1 && farthest[b0] < depth_floor) ++b0;
             while (b1 >= b0 && farthest[b1] < depth_floor) --b1;
             if (b0 > b1) continue;

@@ -308,10 +308,9 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 29a48be: a large mesh's triangles fetched ahead of their first reads in visibility, local "
-                "light analysis and the exact samples; the surface topology's arrays first written on the threads "
-                "that fill them, not zero-filled on one first; int32 index arrays read in place and a branch-free "
-                "validation pass")
+LATEST_ROUND = ("from commit 59841ad: a turned-away piece whose box in the band lies behind what is there passed "
+                "over before its edges are set up; class counts sixteen kinds at a time by SSE2 compares and bit "
+                "counts")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -523,11 +523,8 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                 }
                 for_rows(n, [&](int y, int xe) {
                     const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
-                    // Every pixel's blend, kept where no sample was taken: a select, so that it vectorises.
-                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i) {
-                        const Vec3 blend = top[x - n.x0] + rise[x - n.x0] * fy;
-                        values[i] = computed[i] ? values[i] : blend;
-                    }
+                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i)
+                        if (!computed[i]) values[i] = top[x - n.x0] + rise[x - n.x0] * fy;
                 });
             } else {
                 for (int k = n.begin; k < n.end; ++k) {

@@ -330,6 +330,9 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     const Triangle& tri = scene.triangles[st.triangle];
     const int r0 = std::max(st.row_min, row_begin), r1 = std::min(st.row_max, row_end - 1);
     if (r0 > r1) return;
+    const auto farthest_of_row = [&](int row) {  // per block of the row: see resolve_band
+        return band.farthest.data() + std::size_t(row - row_begin) * std::size_t(band.stride / merge_block);
+    };
     constexpr float infinity = std::numeric_limits<float>::infinity();
     float depth_floor = -infinity;
     bool floor_known = false;
@@ -338,11 +341,10 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     if (turned_away && (r1 - r0 + 1) * (st.column_max - st.column_min + 1) >= box_pixels) {
         // Behind what is there across its whole box (a closed mesh's far side): every row below would
         // pass it over, so its edges are not even set up.
-        const std::size_t blocks_per_row = std::size_t(band.stride / merge_block);
         const int b0 = st.column_min / merge_block, b1 = st.column_max / merge_block;
         float box_farthest = -infinity;
         for (int row = r0; row <= r1; ++row) {
-            const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * blocks_per_row;
+            const float* farthest = farthest_of_row(row);
             for (int b = b0; b <= b1; ++b) box_farthest = std::max(box_farthest, farthest[b]);
         }
         if (box_farthest < infinity) {
@@ -388,7 +390,7 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
         if (lo > hi) continue;
         int first = st.column_min + int(lo), last = st.column_min + int(hi);
         if (turned_away) {
-            const float* farthest = band.farthest.data() + std::size_t(row - row_begin) * (band.stride / merge_block);
+            const float* farthest = farthest_of_row(row);
             int b0 = first / merge_block, b1 = last / merge_block;
             // Only a finite depth at an end can be nearer: the floor is worked out when one is met.
             if (!floor_known && (farthest[b0] < infinity || farthest[b1] < infinity))

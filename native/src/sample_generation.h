@@ -81,22 +81,33 @@ template <typename Sample, typename Certified>
 Subdivision subdivide(const std::vector<int>& positions, int levels, float threshold, const Vec3* values,
                       std::vector<Gap>& stack, bool certify, Sample&& sample, Certified&& certified) {
     Subdivision result;
-    stack.clear();
-    for (std::size_t i = 0; i + 1 < positions.size(); ++i) stack.push_back({positions[i], positions[i + 1], 0});
-    while (!stack.empty()) {
-        const Gap g = stack.back();
-        stack.pop_back();
-        if (g.right - g.left < 2) continue;
+    // Whether gap g is split (its test, and the certificate where asked for).
+    const auto splits = [&](const Gap& g) {
+        if (g.right - g.left < 2) return false;
         const bool differs = g.level < levels && max_abs_difference(values[g.left], values[g.right]) > threshold;
         if (!differs) {
-            if (!certify || certified(g.left, g.right)) continue;
+            if (!certify || certified(g.left, g.right)) return false;
             ++result.certify_splits;
         }
-        const int middle = (g.left + g.right) / 2;
-        sample(middle, g);
-        ++result.added;
-        stack.push_back({g.left, middle, g.level + 1});
-        stack.push_back({middle, g.right, g.level + 1});
+        return true;
+    };
+    // Depth first, the last gap first: the order of a stack that held every gap. A gap that is not
+    // split (most are) never enters it.
+    stack.clear();
+    for (std::size_t i = positions.size(); i-- > 1;) {
+        const Gap first{positions[i - 1], positions[i], 0};
+        if (!splits(first)) continue;
+        stack.push_back(first);
+        while (!stack.empty()) {
+            const Gap g = stack.back();
+            stack.pop_back();
+            if (g.level > 0 && !splits(g)) continue;  // the first was tested above
+            const int middle = (g.left + g.right) / 2;
+            sample(middle, g);
+            ++result.added;
+            stack.push_back({g.left, middle, g.level + 1});
+            stack.push_back({middle, g.right, g.level + 1});
+        }
     }
     return result;
 }

@@ -131,19 +131,28 @@ struct alignas(64) WorkerTally {
 };
 
 // Adds to by_class[k] how many of kinds[0, n) are class k, for k from edge to interpolated: 16
-// kinds at a time by SSE2 compares and bit counts, rather than a histogram's increments of one
-// counter after another.
+// kinds at a time by SSE2 compares, each lane counting its matches in a byte (255 blocks at most)
+// that one sum of absolute differences adds up, rather than a histogram's increments of one
+// counter after another (and no bit count, which baseline x86-64 lacks as an instruction).
 inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_class) {
-    int count[class_interpolated + 1] = {};
+    constexpr int classes = class_interpolated - class_edge + 1, most_blocks = 255;
+    const __m128i zero = _mm_setzero_si128();
     int k = 0;
-    for (; k + 16 <= n; k += 16) {
-        const __m128i block = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kinds + k));
-        for (int klass = class_edge; klass <= class_interpolated; ++klass)
-            count[klass] += __builtin_popcount(unsigned(_mm_movemask_epi8(_mm_cmpeq_epi8(block, _mm_set1_epi8(char(klass))))));
+    while (k + 16 <= n) {
+        __m128i matches[classes];
+        for (__m128i& m : matches) m = zero;
+        for (int blocks = 0; blocks < most_blocks && k + 16 <= n; ++blocks, k += 16) {
+            const __m128i block = _mm_loadu_si128(reinterpret_cast<const __m128i*>(kinds + k));
+            for (int j = 0; j < classes; ++j)  // a match is -1: subtracting it counts one
+                matches[j] = _mm_sub_epi8(matches[j], _mm_cmpeq_epi8(block, _mm_set1_epi8(char(class_edge + j))));
+        }
+        for (int j = 0; j < classes; ++j) {
+            const __m128i sums = _mm_sad_epu8(matches[j], zero);
+            by_class[class_edge + j] += _mm_cvtsi128_si32(sums) + _mm_cvtsi128_si32(_mm_srli_si128(sums, 8));
+        }
     }
     for (; k < n; ++k)
-        for (int klass = class_edge; klass <= class_interpolated; ++klass) count[klass] += kinds[k] == klass;
-    for (int klass = class_edge; klass <= class_interpolated; ++klass) by_class[klass] += count[klass];
+        if (kinds[k] >= class_edge && kinds[k] <= class_interpolated) ++by_class[kinds[k]];
 }
 
 // A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in

@@ -6,6 +6,8 @@
 #include <cstring>
 #include <limits>
 
+#include <emmintrin.h>
+
 #include "certification.h"
 #include "interpolation.h"
 #include "shading.h"
@@ -35,6 +37,28 @@ ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(ne
 }
 
 ScanlineShader::~ScanlineShader() = default;
+
+namespace {
+// The final classes of a run's n pixels: edge and regular samples stay; the rest become adaptive
+// where a subdivision lit them (adaptive[x] != 0), else interpolated. 16 at a time by SSE2 selects.
+void mark_adaptive(std::uint8_t* classes, const std::uint8_t* adaptive, int n) {
+    const __m128i edge = _mm_set1_epi8(char(class_edge)), regular = _mm_set1_epi8(char(class_regular));
+    const __m128i lit = _mm_set1_epi8(char(class_adaptive)), filled = _mm_set1_epi8(char(class_interpolated));
+    const __m128i zero = _mm_setzero_si128();
+    int x = 0;
+    for (; x + 16 <= n; x += 16) {
+        const __m128i k = _mm_loadu_si128(reinterpret_cast<const __m128i*>(classes + x));
+        const __m128i exact = _mm_or_si128(_mm_cmpeq_epi8(k, edge), _mm_cmpeq_epi8(k, regular));
+        const __m128i unlit = _mm_cmpeq_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(adaptive + x)), zero);
+        const __m128i other = _mm_or_si128(_mm_and_si128(unlit, filled), _mm_andnot_si128(unlit, lit));
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(classes + x), _mm_or_si128(_mm_and_si128(exact, k), _mm_andnot_si128(exact, other)));
+    }
+    for (; x < n; ++x) {
+        const std::uint8_t k = classes[x];
+        if (k != class_edge && k != class_regular) classes[x] = adaptive[x] ? std::uint8_t(class_adaptive) : std::uint8_t(class_interpolated);
+    }
+}
+}  // namespace
 
 // SPEC 4.1: whether channel c may be interpolated between the samples at a and b (values va, vb).
 // Over any stretch of the pixels between, the interpolation lies between its values at the
@@ -216,11 +240,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             tally.certify_splits += added.certify_splits;
         }
         ++span;
-        for (int x = run.first; x <= run.last; ++x) {  // without branches, so that it vectorises
-            const std::uint8_t k = class_row[x];
-            const bool exact = (k == class_edge) | (k == class_regular);
-            class_row[x] = exact ? k : ws.adaptive[x] ? std::uint8_t(class_adaptive) : std::uint8_t(class_interpolated);
-        }
+        mark_adaptive(class_row + run.first, ws.adaptive.data() + run.first, run.last - run.first + 1);
     }
     const auto sampled = Clock::now();
 

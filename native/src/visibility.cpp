@@ -340,17 +340,16 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     constexpr int box_pixels = 16;
     if (turned_away && (r1 - r0 + 1) * (st.column_max - st.column_min + 1) >= box_pixels) {
         // Behind what is there across its whole box (a closed mesh's far side): every row below would
-        // pass it over, so its edges are not even set up.
+        // pass it over, so its edges are not even set up. Compares, not a running maximum: no chain
+        // of dependent operations, and the first block that is not nearer ends the search.
         const int b0 = st.column_min / merge_block, b1 = st.column_max / merge_block;
-        float box_farthest = -infinity;
-        for (int row = r0; row <= r1; ++row) {
+        depth_floor = depth_floor_of(tri, st), floor_known = true;
+        bool behind = depth_floor > -infinity;
+        for (int row = r0; row <= r1 && behind; ++row) {
             const float* farthest = farthest_of_row(row);
-            for (int b = b0; b <= b1; ++b) box_farthest = std::max(box_farthest, farthest[b]);
+            for (int b = b0; b <= b1; ++b) behind &= !(farthest[b] >= depth_floor);
         }
-        if (box_farthest < infinity) {
-            depth_floor = depth_floor_of(tri, st), floor_known = true;
-            if (box_farthest < depth_floor) return;
-        }
+        if (behind) return;
     }
     const std::int64_t columns = st.column_max - st.column_min;
     const std::int64_t px0 = st.column_min * subpixel_one + subpixel_one / 2;

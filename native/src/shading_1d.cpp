@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 
 #include <emmintrin.h>
 
@@ -23,9 +24,11 @@ struct ScanlineScratch {
     std::vector<Run> runs;
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
     ContinuesMemo joins;
-    Certifier certifier;
+    std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
 
-    explicit ScanlineScratch(const FrameContext& ctx) : certifier(ctx) {}
+    explicit ScanlineScratch(const FrameContext& ctx) {
+        if (ctx.certify()) certifier.emplace(ctx);
+    }
 };
 
 ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new ScanlineScratch(ctx)) {
@@ -77,7 +80,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
         return worst_deviation(range, min(lp, lq), max(lp, lq));
     };
-    Certifier& certifier = scratch_->certifier;
+    Certifier& certifier = *scratch_->certifier;
     enum class Level { triangles, quarters, pieces };
     const auto piece_hull = [&](int first, int last) {
         const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <climits>
 #include <cstring>
+#include <optional>
 
 #include "certification.h"
 #include "interpolation.h"
@@ -85,9 +86,11 @@ struct TileScratch {
     std::vector<Node> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
     ContinuesMemo joins;
-    Certifier certifier;
+    std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
 
-    explicit TileScratch(const FrameContext& ctx) : certifier(ctx) {}
+    explicit TileScratch(const FrameContext& ctx) {
+        if (ctx.certify()) certifier.emplace(ctx);
+    }
 };
 
 TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileScratch(ctx)) {
@@ -396,13 +399,13 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
     for (int p = 0; p < count; ++p) {
         const Piece& piece = pieces[p];
         if (whole_triangles) {
-            range.unite(ws.certifier.triangle_range(c, piece.triangle));
+            range.unite(ws.certifier->triangle_range(c, piece.triangle));
         } else {
             const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
             PatchHull hull;
             hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
             hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
-            range.unite(ws.certifier.bound(c, piece.triangle, hull));
+            range.unite(ws.certifier->bound(c, piece.triangle, hull));
         }
         xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }

@@ -60,10 +60,11 @@ struct EdgeEnd {
     std::int32_t code;    // triangle << 2 | edge, edge e running from corner e to corner e + 1
 };
 
-// A corner's position bits, -0 folded into +0, and the corner (3 * triangle + k).
+// A corner's position bits, -0 folded into +0, their hash, and the corner (3 * triangle + k).
 struct CornerEntry {
     std::uint32_t bits[3];
     std::uint32_t corner;
+    std::uint64_t hash;
 };
 
 std::uint64_t position_hash(const std::uint32_t bits[3]) {
@@ -86,12 +87,15 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
         bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
     };
     // Arrays below are written whole on the threads before they are read: not zero-filled first.
+    // Each corner's hash is worked out once: its top bits pick the bucket, the rest the slot there.
+    Buffer<std::uint64_t> hash_of(corners);
     Buffer<std::uint16_t> bucket_of(corners);
     parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
             position_bits(c, bits);
-            bucket_of[c] = bucket_bits > 0 ? std::uint16_t(position_hash(bits) >> (64 - bucket_bits)) : 0;
+            hash_of[c] = position_hash(bits);
+            bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash_of[c] >> (64 - bucket_bits)) : 0;
         }
     });
     std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below
@@ -100,6 +104,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
         [&](std::size_t c, std::uint32_t at) {
             position_bits(c, entries[at].bits);
             entries[at].corner = std::uint32_t(c);
+            entries[at].hash = hash_of[c];
         });
     // Per bucket, local ids; its vertex count, for the offsets added below.
     Buffer<std::uint32_t> vertex(corners);
@@ -117,7 +122,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
             std::uint32_t next = 0;
             for (std::size_t k = 0; k < count; ++k) {
                 const CornerEntry& e = bucket[k];
-                std::size_t slot = std::size_t(position_hash(e.bits)) & (slots - 1);
+                std::size_t slot = std::size_t(e.hash) & (slots - 1);
                 while (table[slot] >= 0 && std::memcmp(bucket[table[slot]].bits, e.bits, sizeof e.bits) != 0)
                     slot = (slot + 1) & (slots - 1);
                 if (table[slot] < 0) {
@@ -241,8 +246,11 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     // A bucket is a vertex's few edges, searched pairwise; a long one (a fan around one vertex) is
     // sorted, and then each run of one larger vertex is searched. Each edge lies in one bucket, so
     // buckets settle on any thread.
-    std::vector<std::vector<EdgeEnd>> sorted(std::size_t(std::max(1, threads)));
-    parallel_for_chunks(vertex_count, threads, [&](int, std::size_t begin, std::size_t end, int worker) {
+    // The partners settled lie all over the array: threads would share its cache lines, so a small
+    // mesh's few thousand buckets stay on one (measured slower on two).
+    const int settle_threads = threads_for_light_pass(vertex_count, threads);
+    std::vector<std::vector<EdgeEnd>> sorted(std::size_t(std::max(1, settle_threads)));
+    parallel_for_chunks(vertex_count, settle_threads, [&](int, std::size_t begin, std::size_t end, int worker) {
         std::vector<EdgeEnd>& scratch = sorted[std::size_t(worker)];
         for (std::size_t v = begin; v < end; ++v) {
             const EdgeEnd* bucket = ends.data() + start[v];

@@ -308,9 +308,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 59841ad: a turned-away piece whose box in the band lies behind what is there passed "
-                "over before its edges are set up; class counts sixteen kinds at a time by SSE2 compares and bit "
-                "counts")
+LATEST_ROUND = ("from commit bb00b6b: id-row scans sixteen ids at a time; subdivision's unsplit gaps kept off its "
+                "stack; a run's classes set by SSE2 selects and counted by byte sums, not libgcc's popcount; the "
+                "turned-away box test by compares; certification's scratch made only with certify; the weld's "
+                "hash worked out once, a small mesh's edges settled on one thread")
 
 
 def before_after(before: dict, after: dict) -> str:

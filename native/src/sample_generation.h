@@ -91,8 +91,8 @@ Subdivision subdivide(const std::vector<int>& positions, int levels, float thres
         }
         return true;
     };
-    // Depth first, the last gap first: the order of a stack that held every gap. A gap that is not
-    // split (most are) never enters it.
+    // Depth first, the last gap first: the order of a stack that held every gap. Most gaps are not
+    // split; those never enter it.
     stack.clear();
     for (std::size_t i = positions.size(); i-- > 1;) {
         const Gap first{positions[i - 1], positions[i], 0};

@@ -23,6 +23,13 @@ struct Node {
     int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
 
+// Sets a tw x th tile's pixels in a D-wide scratch array: one fill where the tile is D wide (its rows
+// lie end to end), not one (a library call) a row.
+void fill_tile(std::uint8_t* pixels, int D, int tw, int th, std::uint8_t value) {
+    if (tw == D) return void(std::fill_n(pixels, std::size_t(D) * th, value));
+    for (int ly = 0; ly < th; ++ly) std::fill_n(pixels + std::size_t(ly) * D, tw, value);
+}
+
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
 template <typename Visit>
 void for_rim(int tw, int th, Visit&& visit) {
@@ -248,7 +255,7 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
         // neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
         // edge kinds first, side by side, then the samples are placed in scan order.
         std::uint8_t* kind = ws.kind.data();
-        for (int ly = 0; ly < tile.th; ++ly) std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_interpolated));
+        fill_tile(kind, D, tile.tw, tile.th, std::uint8_t(class_interpolated));
         const auto row_of = [&](int y) { return vis.triangle_id.data() + std::size_t(y) * W; };
         const auto mark = [&](int lx, int ly, std::int32_t q) {  // q: the neighbour off the tile
             if (q < 0 || !ws.joins.continues(ctx_, row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
@@ -578,7 +585,7 @@ void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePair
         span.first_id = ctx_.vis.id_at(tile.x0, tile.y0);
         span.single_triangle = ws.single_triangle, span.guarded = ws.guarded;
         for (int c = 0; c < ctx_.channels; ++c)
-            for (int ly = 0; ly < tile.th; ++ly) std::fill_n(ws.computed.begin() + (c * tile_pixels + ly * D), tile.tw, 0);
+            fill_tile(ws.computed.data() + c * tile_pixels, D, tile.tw, tile.th, std::uint8_t(0));
     } else {
         auto id_of = [&](int i) { return ctx_.vis.id_at(tile.x0 + ws.local_x[i], tile.y0 + ws.local_y[i]); };
         span.pixels = ws.region_pixels.data() + ws.region_start[region];

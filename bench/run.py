@@ -311,7 +311,8 @@ def goals(results: dict) -> list:
 LATEST_ROUND = ("from commit bb00b6b: id-row scans sixteen ids at a time; subdivision's unsplit gaps kept off its "
                 "stack; a run's classes set by SSE2 selects and counted by byte sums, not libgcc's popcount; the "
                 "turned-away box test by compares; certification's scratch made only with certify; the weld's "
-                "hash worked out once, a small mesh's edges settled on one thread")
+                "hash worked out once, a small mesh's edges settled on one thread; a one-span 2D tile's scratch set by "
+                "one fill; 1D interpolation four pixels at a time")
 
 
 def before_after(before: dict, after: dict) -> str:

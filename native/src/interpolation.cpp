@@ -31,7 +31,7 @@ void blend_between(const Vec3& va, const Vec3& vb, int a, int b, int from, int t
             _mm_storeu_ps(out + 8, _mm_add_ps(base2, _mm_mul_ps(step2, f2)));
         }
     }
-    for (; x < to; ++x) values[x] = va + d * (float(x - a) / span);
+    for (; x < to; ++x) values[x] = interpolate_linear(va, vb, a, b, x);
 }
 }  // namespace
 

@@ -367,10 +367,13 @@ def status(out_arg: str) -> int:
     for k, code in sorted(failed.items()):
         print(f"  chunk {k} ({job['chunks'][k]}) exited {code}: {farm}/chunk-{job['array_job']}_{k}.log")
     if shutil.which("squeue") and job["array_job"] is not None:
-        queue = subprocess.run(["squeue", "-h", "-j", f"{job['array_job']},{job['merge_job']}", "-o", "%i %T %R"],
+        queue = subprocess.run(["squeue", "-h", "-j", f"{job['array_job']},{job['merge_job']}", "-o", "%i|%T|%R|%r"],
                                capture_output=True, text=True)
         for line in queue.stdout.strip().splitlines():
-            print(f"  queued   {line}")
+            task, state, shown_reason, reason = line.split("|", 3)
+            # A held task (a requeue of a suspended task, a failed launch) waits for ever unless someone acts.
+            hint = f"; held: scontrol release {task} lets it run" if reason.startswith("JobHeld") else ""
+            print(f"  queued   {task} {state} {shown_reason}{hint}")
     merged = read_json(farm / "merge.json")
     stats = read_json(out / "stats.json")
     if merged is None:

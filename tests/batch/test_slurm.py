@@ -56,6 +56,15 @@ def queue(cluster) -> list[str]:
     return listed.stdout.split()
 
 
+def task_state(task: str, cluster) -> tuple[str, str]:
+    """(state, reason) of one array task as squeue shows it."""
+    shown = subprocess.run(["squeue", "-h", "-j", task, "-o", "%T|%r"], capture_output=True, text=True,
+                           env={**os.environ, **cluster})
+    assert shown.returncode == 0, shown.stderr
+    state, _, reason = shown.stdout.strip().partition("|")
+    return state, reason
+
+
 def test_chunks_merge_into_the_bytes_of_one_direct_run(cluster, animation, tmp_path):
     scene, home, direct = animation
     out = tmp_path / "farm"
@@ -128,10 +137,19 @@ def test_a_task_requeued_mid_chunk_keeps_its_frames_and_the_result(cluster, anim
     assert requeued.returncode == 0, requeued.stderr
     status = slurm("status", out, home=home, cluster=cluster)
     assert status.returncode == 0 and re.search(r"missing\s+[1-5]\s", status.stdout), status.stdout
-    # A suspended task comes back from its requeue held: let it go.
-    released = subprocess.run(["scontrol", "release", f"{job['array_job']}_0"], capture_output=True, text=True,
+    # A suspended task comes back from its requeue held, after a second or two in COMPLETING. A release
+    # sent while it completes is a no-op that still exits 0, so wait for the hold before letting it go.
+    task = f"{job['array_job']}_0"
+    deadline = time.monotonic() + 60
+    while (state := task_state(task, cluster)) != ("PENDING", "JobHeldAdmin"):
+        assert time.monotonic() < deadline, f"the requeued task never came back held: {state}"
+        time.sleep(0.1)
+    status = slurm("status", out, home=home, cluster=cluster)
+    assert f"held: scontrol release {task} lets it run" in status.stdout, status.stdout
+    released = subprocess.run(["scontrol", "release", task], capture_output=True, text=True,
                               env={**os.environ, **cluster})
     assert released.returncode == 0, released.stderr
+    assert task_state(task, cluster)[1] != "JobHeldAdmin", "the release did not take"
 
     merged = out / "slurm" / "merge.json"
     deadline = time.monotonic() + 150

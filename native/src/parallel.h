@@ -57,6 +57,11 @@ inline int chunk_count(std::size_t items) { return int((items + chunk_items - 1)
 // calling thread, where starting a thread (some 20-30 us here) would cost more than it saves.
 inline int threads_for_light_pass(std::size_t items, int threads) { return items >= 16 * chunk_items ? threads : 1; }
 
+// The threads for setting up a mesh of `triangles` (triangle setup, welding, edges, adjacency): a
+// small one stays on the calling thread. Measured here (2 cores) on spheres of 4k to 147k triangles:
+// one thread set 9k up in 1.5 ms against 1.9 on two, they tie near 18k, two lead from 36k on.
+inline int threads_for_setup(std::size_t triangles, int threads) { return triangles >= 4 * chunk_items ? threads : 1; }
+
 // The positions of a stable counting sort of items shared out in consecutive parts: `cursor`
 // holds each part's count per bucket (part p's of bucket b at p * buckets + b) and becomes where the
 // part places its next item of each bucket: buckets in order and, within a bucket, parts in order,

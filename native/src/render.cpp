@@ -224,14 +224,16 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     // Static geometry: what the kept frame built from the same arrays and camera is used as it is.
     const GeometryCache::Kept kept = geometry ? geometry->find(desc) : GeometryCache::Kept{};
     GeometryCache::Kept used = kept;
-    Scene scene = setup_scene(desc, threads, kept.triangles, kept.largest_material);
+    const int setup_threads = threads_for_setup(desc.triangle_count, threads);
+    Scene scene = setup_scene(desc, setup_threads, kept.triangles, kept.largest_material);
     used.triangles = scene.triangles;
     const bool surface = settings.span == Span::surface;
     if (surface && kept.smooth_neighbours.set()) {
         scene.smooth_neighbours = kept.smooth_neighbours;
     } else if (surface) {
-        if (!used.topology) used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene, threads));
-        scene.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, threads);
+        if (!used.topology)
+            used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene, setup_threads));
+        scene.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, setup_threads);
         used.smooth_neighbours = scene.smooth_neighbours;
     }
     RenderResult result;

@@ -499,10 +499,11 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     planes.guard_x = double(1 << 20) / vis.width;
     planes.guard_y = double(1 << 20) / vis.height;
 
-    // Clipped and snapped in chunks of triangles on all threads; the chunks stay where they are.
+    // Clipped and snapped in chunks of triangles on all threads (a small mesh's on this one, as its
+    // setup); the chunks stay where they are.
     const std::size_t triangle_count = scene.triangles.size();
     std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunk_count(triangle_count)));
-    parallel_for_chunks(triangle_count, threads, [&](int c, std::size_t begin, std::size_t end, int) {
+    parallel_for_chunks(triangle_count, threads_for_setup(triangle_count, threads), [&](int c, std::size_t begin, std::size_t end, int) {
         std::vector<ScreenTriangle>& out = chunk_pieces[std::size_t(c)];
         out.reserve(end - begin);
         for (std::size_t t = begin; t < end; ++t) {

@@ -281,6 +281,9 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     ctx.levels = subdivision_levels(settings);
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;
     ctx.channels = ctx.per_light ? local.light_count : 1;
+    std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
+    for (int y = 0; y < height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
+    ctx.small_triangles = covered_extent < 16 * vis.visible.size();
     ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong ? std::max(1, settings.sample_distance / 4) : 0;
 
     std::unique_ptr<GridSamples> grid;

@@ -59,6 +59,10 @@ struct FrameContext {
     GridSamples* grid = nullptr;  // 2D only
     const LightLanes* lanes = nullptr;  // the lights for the vector path
     InstructionSet isa = InstructionSet::baseline;
+    // Whether the visible triangles are small on screen (below 16 pixels each on average): then a
+    // row or tile crosses one every few pixels, each read first where it is met, and the shaders
+    // ask for a row's or the next tile's triangles ahead (prefetch_triangles).
+    bool small_triangles = false;
 
     bool surface() const { return settings.span == Span::surface; }
     bool certify() const { return settings.certify && settings.mode != Mode::phong; }
@@ -97,6 +101,17 @@ private:
     };
     std::vector<Slot> slots_ = std::vector<Slot>(std::size_t(1) << slot_bits);
 };
+
+// Asks for the lines of the triangles ids[begin, end) show that the joins read (corners, normals,
+// flags, edge neighbours), once per stretch of one triangle.
+inline void prefetch_triangles(const Scene& scene, const std::int32_t* ids, int begin, int end) {
+    const bool adjacency = !scene.smooth_neighbours.empty();
+    for (int x = begin; x < end; x = end_of_triangle(ids, x, end)) {
+        if (ids[x] < 0) continue;
+        prefetch_triangle(scene.triangles.begin(), ids[x], 0, 2);
+        if (adjacency) __builtin_prefetch(&scene.smooth_neighbours[std::size_t(ids[x])]);
+    }
+}
 
 // Per-worker counters, summed after the frame; integer sums keep them thread-count independent.
 // Each worker's tally and shader sit on their own cache lines: adjacent ones written on every

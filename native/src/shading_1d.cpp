@@ -171,8 +171,11 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::uint8_t* class_row = out.classes + std::size_t(row) * width;
 
     std::fill(class_row, class_row + width, std::uint8_t(class_background));
-    find_runs(ids, ctx_.vis.covered_begin[std::size_t(row)], ctx_.vis.covered_end[std::size_t(row)],
-              [&](std::int32_t a, std::int32_t b) { return ws.joins.continues(ctx_, a, b); }, ws.runs);
+    // Small triangles: the row's (and their edge neighbours) asked for at once, so that their misses
+    // overlap; the run search would read them one after another.
+    const int covered_begin = ctx_.vis.covered_begin[std::size_t(row)], covered_end = ctx_.vis.covered_end[std::size_t(row)];
+    if (ctx_.small_triangles) prefetch_triangles(ctx_.scene, ids, covered_begin, covered_end);
+    find_runs(ids, covered_begin, covered_end, [&](std::int32_t a, std::int32_t b) { return ws.joins.continues(ctx_, a, b); }, ws.runs);
     // The image row is written once: background here, the runs when they are interpolated.
     int background_from = 0;
     for (const Run& run : ws.runs) {

@@ -723,6 +723,13 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         }
         background_from = -1;
     };
+    // Small triangles: the next tile's (and their edge neighbours) asked for while this one is
+    // shaded; its span search would read them first, each a miss.
+    const auto prefetch_tile = [&](int x0) {
+        for (int y = y0; y < y0 + th && x0 < W && ctx_.small_triangles; ++y)
+            prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
+    };
+    prefetch_tile(0);
     // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
     // (with the clearing of the background tiles before it) from there to its end: two clock reads
     // a covered tile.
@@ -736,6 +743,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
             if (background_from < 0) background_from = tile.x0;
             continue;
         }
+        prefetch_tile(tile.x0 + D);
         find_spans(tile);
         // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.

@@ -37,14 +37,6 @@ void for_rim(int tw, int th, Visit&& visit) {
         for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
 }
 
-int find_root(std::vector<int>& parent, int i) {
-    while (parent[i] != i) {
-        parent[i] = parent[parent[i]];
-        i = parent[i];
-    }
-    return i;
-}
-
 }  // namespace
 
 GridSamples::GridSamples(int width_, int height_, int distance_, int channels_)
@@ -69,9 +61,15 @@ struct TileShader::Span {
     bool waiting = false;  // some pixel waits for the quadtree
 };
 
+// A run of a tile row (find_spans): pixels [first, last] of row `row`, in `region` once known.
+struct TileRun {
+    int row, first, last, region = -1;
+};
+
 struct TileScratch {
     int size = 0;                         // D: tile pixels are size x size at most
-    std::vector<int> parent;              // union-find over tile pixels
+    std::vector<TileRun> runs;            // the runs of a tile that is not one span
+    std::vector<int> parent;              // union-find over those runs
     std::vector<int> region;              // tile pixel -> region index, -1 background
     int region_count = 0;
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
@@ -107,7 +105,7 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     const std::size_t points = std::size_t(ws.size + 1) * (ws.size + 1);
     ws.local_x.resize(pixels), ws.local_y.resize(pixels);
     for (std::size_t i = 0; i < pixels; ++i) ws.local_x[i] = int(i % std::size_t(ws.size)), ws.local_y[i] = int(i / std::size_t(ws.size));
-    ws.parent.resize(pixels);
+    ws.runs.reserve(pixels), ws.parent.reserve(pixels);
     ws.region.resize(pixels);
     ws.kind.resize(pixels);
     ws.values.resize(std::size_t(ctx.channels) * pixels);
@@ -190,41 +188,83 @@ void TileShader::find_spans(const Tile& tile) {
         ws.region_count = 1;
         return;
     }
-    for (int ly = 0; ly < tile.th; ++ly)
-        for (int lx = 0; lx < tile.tw; ++lx) {
-            const int i = ly * D + lx;
-            ws.parent[i] = i;
-            const std::int32_t id = vis.id_at(tile.x0 + lx, tile.y0 + ly);
-            if (id < 0) continue;
-            const std::int32_t left = lx > 0 ? vis.id_at(tile.x0 + lx - 1, tile.y0 + ly) : -1;
-            const std::int32_t above = ly > 0 ? vis.id_at(tile.x0 + lx, tile.y0 + ly - 1) : -1;
-            if (left >= 0 && ws.joins.continues(ctx_, left, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - 1);
-            if (above >= 0 && ws.joins.continues(ctx_, above, id)) ws.parent[find_root(ws.parent, i)] = find_root(ws.parent, i - D);
-        }
-    ws.region_count = 0;
-    std::vector<int>& root_region = ws.pending;  // reused as a root -> region map
-    root_region.assign(std::size_t(D) * D, -1);
-    for (int ly = 0; ly < tile.th; ++ly)
-        for (int lx = 0; lx < tile.tw; ++lx) {
-            const int i = ly * D + lx;
-            if (vis.id_at(tile.x0 + lx, tile.y0 + ly) < 0) {
-                ws.region[i] = -1;
-                continue;
+    // Otherwise by runs: stretches of a row whose neighbouring pixels continue each other, joined
+    // to the runs above them where a pixel continues the one above it (union-find over runs). The
+    // regions, numbered by their first pixel in scan order, and their pixels in scan order, are
+    // those of a union-find over the pixels; whether two pixels continue is asked only where their
+    // triangles differ.
+    std::vector<TileRun>& runs = ws.runs;
+    std::vector<int>& parent = ws.parent;  // per run
+    std::vector<int>& run_of = ws.region;  // per pixel: its run, until it becomes its region below
+    runs.clear(), parent.clear();
+    const auto root_of = [&](int r) {
+        while (parent[std::size_t(r)] != r) r = parent[std::size_t(r)] = parent[std::size_t(parent[std::size_t(r)])];
+        return r;
+    };
+    for (int ly = 0; ly < tile.th; ++ly) {
+        const std::int32_t* row = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
+        const std::int32_t* up = ly > 0 ? row - vis.width : nullptr;
+        int* runs_here = run_of.data() + std::size_t(ly) * D;
+        std::fill_n(runs_here, tile.tw, -1);
+        int open = -1;  // the run of the row's last covered pixel so far
+        std::int32_t last_joined[2] = {-1, -1};  // the last pair of runs (here, above) joined
+        for (int c0 = 0; c0 < tile.tw; c0 += 64) {
+            const int n = std::min(64, tile.tw - c0);
+            const std::uint64_t all = n == 64 ? ~std::uint64_t(0) : (std::uint64_t(1) << n) - 1;
+            const std::uint64_t covered = ~sign_mask(row + c0, n) & all;
+            // Bit k: pixel c0 + k differs from its left neighbour (bit 0 of the first chunk: none).
+            const std::uint64_t differs_left = c0 > 0 ? difference_mask(row + c0, row + c0 - 1, n)
+                                                      : n > 1 ? difference_mask(row + 1, row, n - 1) << 1 : 0;
+            for (std::uint64_t m = covered; m != 0; m &= m - 1) {
+                const int k = __builtin_ctzll(m), x = c0 + k;
+                const bool joined = open >= 0 && row[x - 1] >= 0 &&
+                                    (!(differs_left >> k & 1) || ws.joins.continues(ctx_, row[x - 1], row[x]));
+                if (!joined) {
+                    open = int(runs.size());
+                    runs.push_back({ly, x, x});
+                    parent.push_back(open);
+                } else {
+                    runs[std::size_t(open)].last = x;
+                }
+                runs_here[x] = open;
             }
-            const int root = find_root(ws.parent, i);
-            if (root_region[root] < 0) root_region[root] = ws.region_count++;
-            ws.region[i] = root_region[root];
+            if (!up) continue;
+            const std::uint64_t both = covered & ~sign_mask(up + c0, n) & all;
+            const std::uint64_t differs_up = difference_mask(row + c0, up + c0, n);
+            for (std::uint64_t m = both; m != 0; m &= m - 1) {
+                const int k = __builtin_ctzll(m), x = c0 + k;
+                const int here = runs_here[x], above = runs_here[x - D];
+                if (here == last_joined[0] && above == last_joined[1]) continue;
+                if ((differs_up >> k & 1) && !ws.joins.continues(ctx_, up[x], row[x])) continue;
+                last_joined[0] = here, last_joined[1] = above;
+                const int a = root_of(here), b = root_of(above);
+                if (a != b) parent[std::size_t(std::max(a, b))] = std::min(a, b);
+            }
         }
-    ws.region_start.assign(ws.region_count + 1, 0);
-    for (int ly = 0; ly < tile.th; ++ly)
-        for (int lx = 0; lx < tile.tw; ++lx)
-            if (ws.region[ly * D + lx] >= 0) ++ws.region_start[ws.region[ly * D + lx] + 1];
-    for (int r = 0; r < ws.region_count; ++r) ws.region_start[r + 1] += ws.region_start[r];
-    ws.region_pixels.resize(ws.region_start[ws.region_count]);
+    }
+    // Regions by first run (runs are in scan order), then each run's pixels into its region's list.
+    ws.region_count = 0;
+    std::vector<int>& region_of_root = ws.pending;  // reused as a root -> region map
+    region_of_root.assign(runs.size(), -1);
+    ws.region_start.assign(runs.size() + 1, 0);
+    for (std::size_t r = 0; r < runs.size(); ++r) {
+        const int root = root_of(int(r));
+        if (region_of_root[std::size_t(root)] < 0) region_of_root[std::size_t(root)] = ws.region_count++;
+        runs[r].region = region_of_root[std::size_t(root)];
+        ws.region_start[std::size_t(runs[r].region) + 1] += runs[r].last - runs[r].first + 1;
+    }
+    ws.region_start.resize(std::size_t(ws.region_count) + 1);
+    for (int r = 0; r < ws.region_count; ++r) ws.region_start[std::size_t(r) + 1] += ws.region_start[std::size_t(r)];
+    ws.region_pixels.resize(std::size_t(ws.region_start[std::size_t(ws.region_count)]));
     ws.fill.assign(ws.region_start.begin(), ws.region_start.end() - 1);
-    for (int ly = 0; ly < tile.th; ++ly)
-        for (int lx = 0; lx < tile.tw; ++lx)
-            if (ws.region[ly * D + lx] >= 0) ws.region_pixels[ws.fill[ws.region[ly * D + lx]]++] = ly * D + lx;
+    for (const TileRun& run : runs) {
+        int* at = ws.region_pixels.data() + ws.fill[std::size_t(run.region)];
+        for (int lx = run.first; lx <= run.last; ++lx) {
+            ws.region[std::size_t(run.row) * D + lx] = run.region;
+            *at++ = run.row * D + lx;
+        }
+        ws.fill[std::size_t(run.region)] += run.last - run.first + 1;
+    }
 }
 
 // Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid

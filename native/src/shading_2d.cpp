@@ -78,6 +78,7 @@ struct TileScratch {
     // visited row by row, and no region or pixel list is kept.
     bool continuous = false;
     bool single_triangle = false, guarded = false;  // of a continuous tile: one triangle; any guarded
+    std::int64_t all_lit = 0;                       // of a continuous tile: its pixels lit with every component
     std::vector<int> local_x, local_y;    // tile pixel i = local_y * size + local_x: no division per pixel
     std::vector<std::uint8_t> kind;       // per tile pixel: its class once known
     std::vector<Vec3> values;             // channels x tile pixels
@@ -142,6 +143,7 @@ void TileShader::find_spans(const Tile& tile) {
     const std::int32_t* above = nullptr;
     const std::int32_t first = vis.id_at(tile.x0, tile.y0);
     ws.single_triangle = true, ws.guarded = false;
+    ws.all_lit = 0;
     // The same pair comes back row after row along an edge: the last few answers are kept.
     struct Answer {
         std::int32_t a = -1, b = -1;
@@ -169,10 +171,15 @@ void TileShader::find_spans(const Tile& tile) {
                 for (std::uint64_t m = difference_mask(row, row + 1, right); m != 0; m &= m - 1)
                     ws.guarded |= ctx_.guarded(row[__builtin_ctzll(m) + 1]);
             }
+            // Run by run of one triangle, the pixels lit with every component (for the tally).
+            int from = 0;
             for (std::uint64_t m = uniform ? difference_mask(row, row + 1, right) : 0; m != 0 && uniform; m &= m - 1) {
                 const int k = __builtin_ctzll(m);
+                ws.all_lit += std::int64_t(k + 1 - from) * ctx_.local.all_components[std::size_t(row[from])];
+                from = k + 1;
                 uniform = both_ways(row[k], row[k + 1]);
             }
+            if (uniform) ws.all_lit += std::int64_t(n - from) * ctx_.local.all_components[std::size_t(row[from])];
             // Against the row above: a pair that differs is asked once per change along the row.
             const std::uint64_t vertical = above && uniform ? difference_mask(above + c0, row, n) : 0;
             for (std::uint64_t m = vertical; m != 0 && uniform; m &= m - 1) {
@@ -694,7 +701,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                 }
     if (ws.continuous) {
         // One span over whole rows: each row's colours and classes copied as they lie in the tile.
-        std::int64_t by_class[class_interpolated + 1] = {}, all_lit = 0;
+        std::int64_t by_class[class_interpolated + 1] = {};
         for (int ly = 0; ly < tile.th; ++ly) {
             const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
             const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
@@ -708,20 +715,12 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                 std::memcpy(out.image + 3 * at, values, std::size_t(tile.tw) * sizeof(Vec3));
             }
             std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
-            if (ws.single_triangle) continue;
-            for (int lx = 0; lx < tile.tw;) {  // triangle by triangle
-                const int next = end_of_triangle(ids, lx, tile.tw);
-                all_lit += std::int64_t(next - lx) * ctx_.local.all_components[std::size_t(ids[lx])];
-                lx = next;
-            }
         }
-        if (ws.single_triangle)
-            all_lit = std::int64_t(tile.tw) * tile.th * ctx_.local.all_components[std::size_t(ctx_.vis.id_at(tile.x0, tile.y0))];
         // The tile's kinds are one run of memory when it is D wide.
         if (tile.tw == D) count_classes(ws.kind.data(), D * tile.th, by_class);
         else
             for (int ly = 0; ly < tile.th; ++ly) count_classes(ws.kind.data() + ly * D, tile.tw, by_class);
-        tally.count_pixels(by_class, all_lit);
+        tally.count_pixels(by_class, ws.all_lit);
         return;
     }
     for (int r = 0; r < ws.region_count; ++r) {

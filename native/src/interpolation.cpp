@@ -2,6 +2,8 @@
 
 #include <emmintrin.h>
 
+#include <cstring>
+
 namespace adaptive {
 
 namespace {
@@ -34,6 +36,29 @@ void blend_between(const Vec3& va, const Vec3& vb, int a, int b, int from, int t
     for (; x < to; ++x) values[x] = interpolate_linear(va, vb, a, b, x);
 }
 }  // namespace
+
+void blend_row(const Vec3* top, const Vec3* rise, float f, int count, const std::uint8_t* computed, Vec3* values) {
+    // Four pixels at a time where none of them is a sample: twelve floats, lane by lane the scalar
+    // operations (the same bits).
+    const __m128 factor = _mm_set1_ps(f);
+    int x = 0;
+    for (; x + 4 <= count; x += 4) {
+        std::uint32_t samples;
+        std::memcpy(&samples, computed + x, sizeof samples);
+        if (samples != 0) {
+            for (int k = x; k < x + 4; ++k)
+                if (!computed[k]) values[k] = top[k] + rise[k] * f;
+            continue;
+        }
+        const float* t = &top[x].x;
+        const float* r = &rise[x].x;
+        float* out = &values[x].x;
+        for (int j = 0; j < 12; j += 4)
+            _mm_storeu_ps(out + j, _mm_add_ps(_mm_loadu_ps(t + j), _mm_mul_ps(_mm_loadu_ps(r + j), factor)));
+    }
+    for (; x < count; ++x)
+        if (!computed[x]) values[x] = top[x] + rise[x] * f;
+}
 
 void interpolate_run(int first, int last, const std::uint8_t* computed, Vec3* values) {
     static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of floats");

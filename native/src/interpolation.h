@@ -25,6 +25,10 @@ inline Vec3 interpolate_bilinear(const Vec3& v00, const Vec3& v10, const Vec3& v
     return lerp(lerp(v00, v10, fx), lerp(v01, v11, fx), fy);
 }
 
+// values[x] = top[x] + rise[x] * f for every x in [0, count) with computed[x] == 0: a row of a 2D
+// leaf, the last step of interpolate_bilinear's arithmetic with the blends along x made beforehand.
+void blend_row(const Vec3* top, const Vec3* rise, float f, int count, const std::uint8_t* computed, Vec3* values);
+
 // Fills values[x] for every x in [first, last] with computed[x] == 0; both ends are computed.
 void interpolate_run(int first, int last, const std::uint8_t* computed, Vec3* values);
 

@@ -580,8 +580,8 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                 }
                 for_rows(n, [&](int y, int xe) {
                     const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
-                    for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe; ++x, ++i)
-                        if (!computed[i]) values[i] = top[x - n.x0] + rise[x - n.x0] * fy;
+                    const int i = (y - tile.y0) * D + (n.x0 - tile.x0);
+                    blend_row(top, rise, fy, xe - n.x0, computed + i, values + i);
                 });
             } else {
                 for (int k = n.begin; k < n.end; ++k) {

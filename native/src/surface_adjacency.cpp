@@ -60,11 +60,12 @@ struct EdgeEnd {
     std::int32_t code;    // triangle << 2 | edge, edge e running from corner e to corner e + 1
 };
 
-// A corner's position bits, -0 folded into +0, their hash, and the corner (3 * triangle + k).
+// A corner's position bits, -0 folded into +0, the low half of their hash (which picks its slot in
+// its bucket's table), and the corner (3 * triangle + k): 20 bytes.
 struct CornerEntry {
     std::uint32_t bits[3];
     std::uint32_t corner;
-    std::uint64_t hash;
+    std::uint32_t hash;
 };
 
 std::uint64_t position_hash(const std::uint32_t bits[3]) {
@@ -87,15 +88,17 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
         bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
     };
     // Arrays below are written whole on the threads before they are read: not zero-filled first.
-    // Each corner's hash is worked out once: its top bits pick the bucket, the rest the slot there.
-    Buffer<std::uint64_t> hash_of(corners);
+    // Each corner's hash is worked out once: its top bits pick the bucket, its low half the slot
+    // there (a table has at most 2^32 slots: max_triangles).
+    Buffer<std::uint32_t> hash_of(corners);
     Buffer<std::uint16_t> bucket_of(corners);
     parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
             position_bits(c, bits);
-            hash_of[c] = position_hash(bits);
-            bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash_of[c] >> (64 - bucket_bits)) : 0;
+            const std::uint64_t hash = position_hash(bits);
+            hash_of[c] = std::uint32_t(hash);
+            bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash >> (64 - bucket_bits)) : 0;
         }
     });
     std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below

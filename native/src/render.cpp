@@ -224,8 +224,9 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     // Static geometry: what the kept frame built from the same arrays and camera is used as it is.
     const GeometryCache::Kept kept = geometry ? geometry->find(desc) : GeometryCache::Kept{};
     GeometryCache::Kept used = kept;
+    const InstructionSet isa = instruction_set_of(settings);
     const int setup_threads = threads_for_setup(desc.triangle_count, threads);
-    Scene scene = setup_scene(desc, setup_threads, kept.triangles, kept.largest_material);
+    Scene scene = setup_scene(desc, setup_threads, isa, kept.triangles, kept.largest_material);
     used.triangles = scene.triangles;
     const bool surface = settings.span == Span::surface;
     if (surface && kept.smooth_neighbours.set()) {
@@ -240,7 +241,6 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
-    const InstructionSet isa = instruction_set_of(settings);
     const std::size_t pixels = std::size_t(desc.camera.width) * std::size_t(desc.camera.height);
     VisibilityBuffer fresh;
     if (!used.visibility && geometry != nullptr) {
@@ -334,7 +334,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
 CertifiedRange certified_range(const SceneDesc& desc, const Settings& settings, std::int32_t triangle,
                                const double (*barycentrics)[3], int count) {
     validate(settings);
-    const Scene scene = setup_scene(desc, 1);
+    const Scene scene = setup_scene(desc, 1, instruction_set_of(settings));
     if (triangle < 0 || std::size_t(triangle) >= scene.triangles.size())
         throw InputError("triangle", "must index one of the scene's " + std::to_string(scene.triangles.size()) + " triangles");
     if (count < 1 || count > PatchHull::capacity)

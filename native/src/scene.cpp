@@ -1,5 +1,6 @@
 #include "scene.h"
 
+#include "double_lanes.h"
 #include "parallel.h"
 
 #include <algorithm>
@@ -182,44 +183,35 @@ Camera setup_camera(const CameraDesc& desc) {
 }
 
 // Barycentric planes from the 2D homogeneous coordinates (x, y, w) of the corners: the
-// perspective-correct barycentrics of NDC point (X, Y) are proportional to M^-1 [X, Y, 1].
-void setup_barycentric_planes(Triangle& tri, const Camera& cam) {
-    double clip[3][4];
-    for (int k = 0; k < 3; ++k)
-        cam.world_to_clip.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, clip[k]);
-    double depth[3];
-    for (int k = 0; k < 3; ++k) {
-        double camera_space[4];
-        cam.world_to_camera.transform_point({tri.corner[k].x, tri.corner[k].y, tri.corner[k].z}, camera_space);
-        depth[k] = -camera_space[2];
-    }
-    const double a = clip[0][0], b = clip[1][0], c = clip[2][0];
-    const double d = clip[0][1], e = clip[1][1], f = clip[2][1];
-    const double g = clip[0][3], h = clip[1][3], i = clip[2][3];
-    const double cof[3][3] = {
-        {e * i - f * h, -(b * i - c * h), b * f - c * e},
-        {-(d * i - f * g), a * i - c * g, -(a * f - c * d)},
-        {d * h - e * g, -(a * h - b * g), a * e - b * d},
-    };
-    const double det = a * cof[0][0] + b * cof[1][0] + c * cof[2][0];
-    tri.projectable = std::isfinite(det) && det != 0.0;
-    tri.clockwise_on_screen = det < 0.0;
-    if (!tri.projectable) return;
-    const double sx = 2.0 / cam.width, sy = -2.0 / cam.height;
-    for (int k = 0; k < 3; ++k) {
-        // u_k = cof[k] . [X, Y, 1] / det with X = sx * px - 1, Y = sy * py + 1.
-        const double r0 = cof[k][0] / det, r1 = cof[k][1] / det, r2 = cof[k][2] / det;
-        tri.bary[k][0] = r0 * sx;
-        tri.bary[k][1] = r1 * sy;
-        tri.bary[k][2] = r2 - r0 + r1;
-    }
-    for (int j = 0; j < 3; ++j)
-        tri.depth_numerator[j] = tri.bary[0][j] * depth[0] + tri.bary[1][j] * depth[1] + tri.bary[2][j] * depth[2];
+// perspective-correct barycentrics of NDC point (X, Y) are proportional to M^-1 [X, Y, 1], so
+// u_k = cof[k] . [X, Y, 1] / det with X = sx * px - 1, Y = sy * py + 1. With the face normal, for a
+// block of triangles at a time, once per lane type (double_lanes.h).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#define LANES_FILE "triangle_setup_lanes.inc"
+#include "double_lanes_per_set.inc"
+
+// Triangles [first, first + count) of the corners, count <= setup_block, into out.
+using SetupTriangles = void (*)(const float*, std::size_t, int, const Camera&, Triangle*);
+constexpr int setup_block = 8;
+void setup_triangles_baseline(const float* corners, std::size_t first, int count, const Camera& cam, Triangle* out) {
+    for (int j = 0; j < count; ++j) scalar::setup_triangles_lanes(corners, first + std::size_t(j), 1, cam, out + j);
 }
+__attribute__((target("avx2"))) void setup_triangles_avx2(const float* corners, std::size_t first, int count,
+                                                          const Camera& cam, Triangle* out) {
+    for (int j = 0; j < count; j += Avx2Lanes::width)
+        avx2::setup_triangles_lanes(corners, first + std::size_t(j), std::min(Avx2Lanes::width, count - j), cam, out + j);
+}
+__attribute__((target("avx512f"))) void setup_triangles_avx512(const float* corners, std::size_t first, int count,
+                                                              const Camera& cam, Triangle* out) {
+    avx512::setup_triangles_lanes(corners, first, count, cam, out);
+}
+#pragma GCC diagnostic pop
 
 }  // namespace
 
-Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle>& kept, std::int32_t largest_material) {
+Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const SharedArray<Triangle>& kept,
+                  std::int32_t largest_material) {
     validate_description(desc);
     // Kept triangles were set up from these very arrays, already checked; their material indices
     // are checked again against this frame's materials (the whole check names the first bad one).
@@ -266,25 +258,29 @@ Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle
     // Each thread creates its chunks' triangles where they are filled: the pages of a large array
     // are first touched once, in parallel, instead of being zeroed in one thread beforehand.
     scene.triangles = SharedArray<Triangle>::constructed(desc.triangle_count, [&](Triangle* triangles) {
+      const SetupTriangles setup_triangles =
+          for_instruction_set<SetupTriangles>(isa, setup_triangles_baseline, setup_triangles_avx2, setup_triangles_avx512);
       parallel_for_chunks(desc.triangle_count, threads, [&](int, std::size_t begin, std::size_t end, int) {
-        for (std::size_t t = begin; t < end; ++t) {
-          Triangle& tri = *new (triangles + t) Triangle;
-          const float* p = desc.triangles + 9 * t;
-          const float* n = desc.normals + 9 * t;
-          for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
-          // Double precision: a float cross product of a long thin triangle loses its sign.
-          const Vec3d e1{double(p[3]) - p[0], double(p[4]) - p[1], double(p[5]) - p[2]};
-          const Vec3d e2{double(p[6]) - p[0], double(p[7]) - p[1], double(p[8]) - p[2]};
-          const Vec3d fn = cross(e1, e2);
-          const double fl = length(fn);
-          tri.face_normal = fl > 0.0 ? narrow({fn.x / fl, fn.y / fl, fn.z / fl}) : Vec3{};
-          for (int k = 0; k < 3; ++k) {
-              const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
-              tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
+        for (std::size_t block = begin; block < end; block += setup_block) {
+          const int count = int(std::min<std::size_t>(setup_block, end - block));
+          for (std::size_t t = block; t < block + std::size_t(count); ++t) {
+              Triangle& tri = *new (triangles + t) Triangle;
+              const float* p = desc.triangles + 9 * t;
+              for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
+              tri.material = desc.material[t];
+              tri.object = desc.object ? desc.object[t] : 0;
           }
-          tri.material = desc.material[t];
-          tri.object = desc.object ? desc.object[t] : 0;
-          setup_barycentric_planes(tri, scene.camera);
+          // The face normal (from the double cross product: a float one of a long thin triangle
+          // loses its sign) and the planes; then the corner normals, the face's where none is given.
+          setup_triangles(desc.triangles, block, count, scene.camera, triangles + block);
+          for (std::size_t t = block; t < block + std::size_t(count); ++t) {
+              Triangle& tri = triangles[t];
+              const float* n = desc.normals + 9 * t;
+              for (int k = 0; k < 3; ++k) {
+                  const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
+                  tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
+              }
+          }
         }
       });
     });

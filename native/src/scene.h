@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "buffer.h"
+#include "cpu_features.h"
 #include "vector_math.h"
 
 namespace adaptive {
@@ -231,7 +232,8 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads);
 // Validates `desc` and builds the per-frame arrays. `triangles`, when set, are the triangles an
 // earlier frame set up from the same arrays and camera (GeometryCache): they are taken as they are,
 // and only what may differ (the material count their indices need) is checked again.
-Scene setup_scene(const SceneDesc& desc, int threads, const SharedArray<Triangle>& triangles = {},
+// The per-triangle setup runs in `isa`'s lanes (the same bits on every set).
+Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const SharedArray<Triangle>& triangles = {},
                   std::int32_t largest_material = -1);
 
 // The smooth adjacency of surface spans: two triangles join across an edge when they share both its

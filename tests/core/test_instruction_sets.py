@@ -7,6 +7,7 @@ import pytest
 import adaptive_shading as core
 
 from .builds_cases import cases
+from .scenes import near_plane_scene
 
 
 def outputs(result):
@@ -140,3 +141,37 @@ def test_local_light_analysis_culls_the_same_on_every_instruction_set():
                 assert outputs(other) == outputs(baseline), (count, isa)
     assert set(totals) == {"outside_spot_cone", "attenuation", "behind_surface", "specular_cone", "zero_coefficient"}
     assert all(n > 0 for n in totals.values()), totals
+
+
+def test_triangle_setup_gives_the_baseline_bytes_for_every_block_tail_and_odd_triangle():
+    """The triangle setup runs eight triangles a block (four a lane group with AVX2): meshes of 1 to
+    17 triangles end in every tail, among them triangles that are degenerate (a repeated corner,
+    collinear corners), edge-on (their plane through the eye: not projectable), reaching behind the
+    eye, long and thin, and with zero corner normals (the face normal's)."""
+    if len(core.instruction_sets()) == 1:
+        pytest.skip("this CPU offers no vector set beside the baseline")
+    near = near_plane_scene()
+    cam = near["camera"]
+    odd = np.array([
+        [[-1, -1, -3], [1, -1, -3], [1, -1, -3]],            # a repeated corner
+        [[-1, 0, -3], [0, 0.5, -3.5], [1, 1, -4]],           # collinear
+        [[0, -1, -2], [0, 1, -5], [0, 0, -3]],               # in the plane x = 0, through the eye
+        [[-3, -0.2, -4], [3, -0.19, -4.001], [-3, -0.21, -4.002]],  # long and thin
+        [[-0.5, 0.3, -0.2], [1.5, 0.6, -3], [-1.5, 1.2, -4]],  # a corner between the eye and the near plane
+    ], np.float32)
+    rng = np.random.default_rng(11)
+    extra = (rng.uniform([-2, -1.5, -6], [2, 1.5, -2], (12, 1, 3)) + rng.normal(0, 0.7, (12, 3, 3))).astype(np.float32)
+    triangles = np.concatenate([near["triangles"], odd, extra])
+    normals = np.tile(np.array([0.2, 0.3, 0.93], np.float32), (len(triangles), 3, 1))
+    normals[::3, 1] = 0.0  # zero corner normals: the face normal's
+    compared = 0
+    for count in range(1, 18):
+        scene = dict(near, triangles=triangles[:count], normals=normals[:count],
+                     material=np.zeros(count, np.int32), object=np.zeros(count, np.int32), camera=cam)
+        for settings in ({"mode": "phong"}, {"mode": "adaptive_1d", "span": "surface", "certify": True},
+                         {"mode": "adaptive_2d", "span": "surface"}):
+            baseline = core.render(scene, {**settings, "instruction_set": "baseline"})
+            for isa in core.instruction_sets()[1:]:
+                assert outputs(core.render(scene, {**settings, "instruction_set": isa})) == outputs(baseline), (count, isa)
+                compared += 1
+    assert compared == 17 * 3 * (len(core.instruction_sets()) - 1)

@@ -80,8 +80,11 @@ std::uint64_t position_hash(const std::uint32_t bits[3]) {
 // numbering.)
 Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
     const std::size_t corners = 3 * scene.triangles.size();
+    // Up to 32k corners, one table (at most 64k slots, 256 KB: in a core's L2), so that the ids follow
+    // the corners' order and the edges' settling below stays in cache (at 27k corners: welding as
+    // fast, settling 0.28 -> 0.16 ms); at 110k corners buckets win again (1.9 against 2.5 ms to weld).
     int bucket_bits = 0;
-    while (bucket_bits < 11 && (corners >> bucket_bits) > 1024) ++bucket_bits;
+    while (corners > 32768 && bucket_bits < 11 && (corners >> bucket_bits) > 1024) ++bucket_bits;
     const int buckets = 1 << bucket_bits;
     const auto position_bits = [&](std::size_t c, std::uint32_t bits[3]) {
         const Vec3& p = scene.triangles[c / 3].corner[c % 3];

@@ -308,11 +308,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit bb00b6b: id-row scans sixteen ids at a time; subdivision's unsplit gaps kept off its "
-                "stack; a run's classes set by SSE2 selects and counted by byte sums, not libgcc's popcount; the "
-                "turned-away box test by compares; certification's scratch made only with certify; the weld's "
-                "hash worked out once, a small mesh's edges settled on one thread; a one-span 2D tile's scratch set by "
-                "one fill; 1D interpolation four pixels at a time")
+LATEST_ROUND = ("from commit 66faeb1: a small mesh's whole setup on one thread; the lane triangle setup (eight "
+                "triangles at a time); small triangles' reads fetched ahead in the 1D rows and 2D tiles; 2D span "
+                "labelling by runs; a one-span tile's lit-pixel count from its span search and its leaf rows "
+                "blended four pixels at a time; the weld's 20-byte corners, and a small mesh welded in one table")
 
 
 def before_after(before: dict, after: dict) -> str:

@@ -32,19 +32,6 @@ struct Cone {
     Angle half;
     bool valid = false;
 };
-Cone bounding_cone(const Vec3d* dirs, int n) {
-    Cone c;
-    Vec3d sum;
-    for (int i = 0; i < n; ++i) sum = sum + dirs[i];
-    if (!unit(sum, c.axis)) return c;
-    // The widest direction is the one of least cosine.
-    double least = 1.0;
-    for (int i = 0; i < n; ++i) least = std::min(least, dot(dirs[i], c.axis));
-    c.half = Angle::from_cos(least);
-    // Narrower than a right angle less the margin: cos(pi/2 - margin) = sin(margin).
-    c.valid = c.half.c > margin_angle.s;
-    return c;
-}
 
 // Per (light, material): the largest per-channel sum of the light's colour products, a bound on
 // the light's whole unattenuated contribution, and its specular part alone.
@@ -68,6 +55,8 @@ double influence_radius(const Light& light, double whole, double tolerance) {
     return INFINITY;
 }
 
+// What the culls know of a triangle: its bounding sphere, corners, unit corner normals and the
+// cones of its normals and view vectors (frames_lanes in local_lighting_lanes.inc).
 struct TriangleFrame {
     Vec3d centroid;
     double radius = 0.0;
@@ -81,34 +70,6 @@ struct TriangleFrame {
     Angle mirrored_spread;
     bool reflection_valid = false;
 };
-
-TriangleFrame frame_of(const Triangle& tri, const Camera& cam) {
-    TriangleFrame f;
-    for (int k = 0; k < 3; ++k) f.corner[k] = widen(tri.corner[k]);
-    f.centroid = (f.corner[0] + f.corner[1] + f.corner[2]) * (1.0 / 3.0);
-    for (int k = 0; k < 3; ++k) f.radius = std::max(f.radius, length(f.corner[k] - f.centroid));
-    f.radius *= 1.0 + 1e-6;
-    f.normals_valid = true;
-    for (int k = 0; k < 3; ++k) f.normals_valid &= unit(widen(tri.normal[k]), f.normal[k]);
-    if (f.normals_valid) f.normals = bounding_cone(f.normal, 3);
-    if (cam.orthographic) {
-        f.views.valid = unit(widen(cam.view_axis), f.views.axis);
-    } else {
-        // eye - P(p) is a positive combination of eye - P_k, so the view vectors stay in their cone.
-        Vec3d v[3];
-        bool ok = true;
-        for (int k = 0; k < 3; ++k) ok &= unit(widen(cam.eye) - f.corner[k], v[k]);
-        if (ok) f.views = bounding_cone(v, 3);
-    }
-    if (f.normals_valid && f.normals.valid && f.views.valid) {
-        // M = R_N(V): reflecting about a normal within a of the mean moves M by at most 2a.
-        const Vec3d n = f.normals.axis, v = f.views.axis;
-        // A spread reaching pi bounds nothing.
-        f.reflection_valid = unit(n * (2.0 * dot(n, v)) - v, f.mirrored_view) &&
-                             add_angles(f.views.half, f.normals.half.twice(), f.mirrored_spread);
-    }
-    return f;
-}
 
 // A lower bound on the angle between the reflected eye vector M(p) and the light vector L(p) over
 // the whole triangle: the angle between their central directions less `spread`.
@@ -170,6 +131,22 @@ __attribute__((target("avx2"))) void cull_block_avx2(const TriangleFrame& f, con
 __attribute__((target("avx512f"))) void cull_block_avx512(const TriangleFrame& f, const CullLights& in,
                                                           const double* const* material, bool shiny, int first, LaneCulls& out) {
     avx512::cull_lanes(f, in, material, shiny, first, out, 0);
+}
+
+// The frames of a block of up to frame_block triangles, D::width at a time.
+constexpr int frame_block = 8;
+using FramesOf = void (*)(const Triangle* const*, int, const Camera&, TriangleFrame*);
+void frames_baseline(const Triangle* const* triangles, int count, const Camera& cam, TriangleFrame* out) {
+    for (int j = 0; j < count; ++j) scalar::frames_lanes(triangles + j, 1, cam, out + j);
+}
+__attribute__((target("avx2"))) void frames_avx2(const Triangle* const* triangles, int count, const Camera& cam,
+                                                  TriangleFrame* out) {
+    for (int j = 0; j < count; j += Avx2Lanes::width)
+        avx2::frames_lanes(triangles + j, std::min(Avx2Lanes::width, count - j), cam, out + j);
+}
+__attribute__((target("avx512f"))) void frames_avx512(const Triangle* const* triangles, int count, const Camera& cam,
+                                                      TriangleFrame* out) {
+    avx512::frames_lanes(triangles, count, cam, out);
 }
 #pragma GCC diagnostic pop
 
@@ -264,6 +241,7 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             field_of(field_unattenuated_valid, m)[l] = unattenuated_valid[ml] ? 1.0 : 0.0;
         }
     const CullBlock cull_block = for_instruction_set<CullBlock>(isa, cull_block_baseline, cull_block_avx2, cull_block_avx512);
+    const FramesOf frames_of = for_instruction_set<FramesOf>(isa, frames_baseline, frames_avx2, frames_avx512);
 
     const int workers = std::max(1, std::min(threads, chunk_count(visible.size())));
     std::vector<CullCounts> counts(workers);
@@ -272,13 +250,22 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
         // share a cache line, which increments from both cores would pass back and forth.
         CullCounts cc;
         LaneCulls verdict;
+        TriangleFrame frames[frame_block];
+        const Triangle* block_triangles[frame_block];
         for (std::size_t v = begin; v < end; ++v) {
-            // The shown triangles are sparse in a large mesh: their corners and normals (the first
-            // two cache lines) are fetched a few triangles ahead.
-            if (v + 4 < end) prefetch_triangle(scene.triangles.begin(), visible[v + 4], 0, 2);
+            const std::size_t in_block = (v - begin) % frame_block;
+            if (in_block == 0) {
+                // The shown triangles are sparse in a large mesh: the next block's corners and
+                // normals (their first two cache lines) are fetched while this one is worked on.
+                const int count = int(std::min<std::size_t>(frame_block, end - v));
+                for (std::size_t u = v + frame_block; u < std::min(end, v + 2 * frame_block); ++u)
+                    prefetch_triangle(scene.triangles.begin(), visible[u], 0, 2);
+                for (int j = 0; j < count; ++j) block_triangles[j] = &scene.triangles[std::size_t(visible[v + std::size_t(j)])];
+                frames_of(block_triangles, count, scene.camera, frames);
+            }
             const std::size_t t = std::size_t(visible[v]);
             const Triangle& tri = scene.triangles[t];
-            const TriangleFrame f = frame_of(tri, scene.camera);
+            const TriangleFrame& f = frames[in_block];
             const std::size_t m = std::size_t(tri.material);
             const double shininess = scene.materials[m].shininess;
             const double* fields[material_fields];

@@ -125,3 +125,128 @@ LANES_TARGET void cull_lanes(const TriangleFrame& f, const CullLights& in, const
     D::store(out.specular_bound + lane, D::mul(D::load(material[field_specular_bound] + first), attenuation));
     D::store(out.between_c + lane, between_c), D::store(out.gap_c + lane, gap_c), D::store(out.gap_s + lane, gap_s);
 }
+
+// unit() lane by lane: v * (1 / |v|) where |v| is positive and finite, else 0 (what an unset Vec3d
+// holds); the mask says where.
+LANES_TARGET D::M unit_lanes(D::F x, D::F y, D::F z, D::F& ux, D::F& uy, D::F& uz) {
+    const D::F zero = D::set(0.0);
+    const D::F n = D::sqrt(dot_lanes(x, y, z, x, y, z));
+    const D::M ok = D::both(D::gt(n, zero), D::eq(D::sub(n, n), zero));
+    const D::F inverse = D::div(D::set(1.0), n);
+    ux = D::select(ok, D::mul(x, inverse), zero), uy = D::select(ok, D::mul(y, inverse), zero),
+    uz = D::select(ok, D::mul(z, inverse), zero);
+    return ok;
+}
+
+// The circular cone around the normalised mean of three unit directions that holds them all (below
+// a right angle such a cone is convex, so it also holds every positive combination of them), where
+// `use` holds; elsewhere, or where the directions' sum has no direction, the unset Cone: axis 0,
+// half-angle 0, not valid. Valid: narrower than a right angle less the margin.
+struct ConeLanes3 {
+    D::F ax, ay, az, c, s;
+    D::M valid;
+};
+LANES_TARGET ConeLanes3 bounding_cone_lanes(const D::F (&x)[3], const D::F (&y)[3], const D::F (&z)[3], D::M use) {
+    const D::F zero = D::set(0.0), one = D::set(1.0);
+    D::F sx = zero, sy = zero, sz = zero;
+    for (int i = 0; i < 3; ++i) sx = D::add(sx, x[i]), sy = D::add(sy, y[i]), sz = D::add(sz, z[i]);
+    ConeLanes3 cone;
+    const D::M ok = D::both(use, unit_lanes(sx, sy, sz, cone.ax, cone.ay, cone.az));
+    D::F least = one;  // std::min(least, d): d where d < least
+    for (int i = 0; i < 3; ++i) {
+        const D::F d = dot_lanes(x[i], y[i], z[i], cone.ax, cone.ay, cone.az);
+        least = D::select(D::lt(d, least), d, least);
+    }
+    const D::F c = lane_clamp(least, -1.0, 1.0);
+    const D::F s = D::sqrt(lane_max(zero, D::sub(one, D::mul(c, c))));
+    cone.ax = D::select(ok, cone.ax, zero), cone.ay = D::select(ok, cone.ay, zero), cone.az = D::select(ok, cone.az, zero);
+    cone.c = D::select(ok, c, one), cone.s = D::select(ok, s, zero);
+    cone.valid = D::both(ok, D::gt(c, D::set(margin_angle.s)));
+    return cone;
+}
+
+// The frames of triangles[0, count), count <= D::width, into out: lane j holds triangle j (lanes
+// past `count` repeat the first, never stored). The bounding sphere's radius is widened by 1e-6
+// (relative); the view vectors eye - P(p) are positive combinations of the eye - P_k, so they stay
+// in the corners' cone; M = R_N(V), and reflecting about a normal within a of the mean moves M by
+// at most 2a, so M's spread is the views' half-angle plus twice the normals'.
+LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, const Camera& cam, TriangleFrame* out) {
+    using F = D::F;
+    using M = D::M;
+    const F zero = D::set(0.0), one = D::set(1.0);
+    double p[18][D::width];  // corners, then normals, as doubles
+    for (int j = 0; j < D::width; ++j) {
+        const Triangle& tri = *triangles[j < count ? j : 0];
+        for (int k = 0; k < 3; ++k) {
+            p[3 * k][j] = tri.corner[k].x, p[3 * k + 1][j] = tri.corner[k].y, p[3 * k + 2][j] = tri.corner[k].z;
+            p[9 + 3 * k][j] = tri.normal[k].x, p[10 + 3 * k][j] = tri.normal[k].y, p[11 + 3 * k][j] = tri.normal[k].z;
+        }
+    }
+    F x[3], y[3], z[3];
+    for (int k = 0; k < 3; ++k) x[k] = D::load(p[3 * k]), y[k] = D::load(p[3 * k + 1]), z[k] = D::load(p[3 * k + 2]);
+    const F third = D::set(1.0 / 3.0);
+    const F cx = D::mul(D::add(D::add(x[0], x[1]), x[2]), third), cy = D::mul(D::add(D::add(y[0], y[1]), y[2]), third),
+            cz = D::mul(D::add(D::add(z[0], z[1]), z[2]), third);
+    F radius = zero;
+    for (int k = 0; k < 3; ++k) {
+        const F dx = D::sub(x[k], cx), dy = D::sub(y[k], cy), dz = D::sub(z[k], cz);
+        radius = lane_max(radius, D::sqrt(dot_lanes(dx, dy, dz, dx, dy, dz)));
+    }
+    radius = D::mul(radius, D::set(1.0 + 1e-6));
+    F nx[3], ny[3], nz[3];
+    M normals_valid = D::all(true);
+    for (int k = 0; k < 3; ++k)
+        normals_valid = D::both(normals_valid, unit_lanes(D::load(p[9 + 3 * k]), D::load(p[10 + 3 * k]), D::load(p[11 + 3 * k]),
+                                                          nx[k], ny[k], nz[k]));
+    const ConeLanes3 normals = bounding_cone_lanes(nx, ny, nz, normals_valid);
+    ConeLanes3 views;
+    if (cam.orthographic) {
+        // The same for every triangle: as unit() of the view axis, half-angle 0.
+        Vec3d axis;
+        const bool valid = unit(widen(cam.view_axis), axis);
+        views = {D::set(axis.x), D::set(axis.y), D::set(axis.z), one, zero, D::all(valid)};
+    } else {
+        F vx[3], vy[3], vz[3];
+        M ok = D::all(true);
+        const F ex = D::set(double(cam.eye.x)), ey = D::set(double(cam.eye.y)), ez = D::set(double(cam.eye.z));
+        for (int k = 0; k < 3; ++k) ok = D::both(ok, unit_lanes(D::sub(ex, x[k]), D::sub(ey, y[k]), D::sub(ez, z[k]), vx[k], vy[k], vz[k]));
+        views = bounding_cone_lanes(vx, vy, vz, ok);
+    }
+    // M = R_N(V) and its spread: twice the normals' half-angle plus the views'.
+    const M reflect = D::both(D::both(normals_valid, normals.valid), views.valid);
+    const F twice_d = D::mul(D::set(2.0), dot_lanes(normals.ax, normals.ay, normals.az, views.ax, views.ay, views.az));
+    F mx, my, mz;
+    const M mirrored = D::both(reflect, unit_lanes(D::sub(D::mul(normals.ax, twice_d), views.ax),
+                                                   D::sub(D::mul(normals.ay, twice_d), views.ay),
+                                                   D::sub(D::mul(normals.az, twice_d), views.az), mx, my, mz));
+    const F twice_c = D::sub(D::mul(D::mul(D::set(2.0), normals.c), normals.c), one);
+    const F twice_s = D::mul(D::mul(D::set(2.0), normals.s), normals.c);
+    F spread_c, spread_s;
+    const M below_pi = add_angles_lanes(views.c, views.s, twice_c, twice_s, spread_c, spread_s);
+    const M reflection_valid = D::both(mirrored, below_pi);
+
+    double v[32][D::width];
+    D::store(v[0], cx), D::store(v[1], cy), D::store(v[2], cz), D::store(v[3], radius);
+    for (int k = 0; k < 3; ++k) D::store(v[4 + 3 * k], nx[k]), D::store(v[5 + 3 * k], ny[k]), D::store(v[6 + 3 * k], nz[k]);
+    D::store(v[13], normals.ax), D::store(v[14], normals.ay), D::store(v[15], normals.az), D::store(v[16], normals.c),
+        D::store(v[17], normals.s);
+    D::store(v[18], views.ax), D::store(v[19], views.ay), D::store(v[20], views.az), D::store(v[21], views.c),
+        D::store(v[22], views.s);
+    D::store(v[23], D::select(mirrored, mx, zero)), D::store(v[24], D::select(mirrored, my, zero)),
+        D::store(v[25], D::select(mirrored, mz, zero));
+    D::store(v[26], D::select(mirrored, spread_c, one)), D::store(v[27], D::select(mirrored, spread_s, zero));
+    store_flag(v[28], normals_valid), store_flag(v[29], normals.valid), store_flag(v[30], views.valid),
+        store_flag(v[31], reflection_valid);
+    for (int j = 0; j < count; ++j) {
+        TriangleFrame& f = out[j];
+        const Triangle& tri = *triangles[j];
+        for (int k = 0; k < 3; ++k) f.corner[k] = widen(tri.corner[k]);
+        f.centroid = {v[0][j], v[1][j], v[2][j]}, f.radius = v[3][j];
+        for (int k = 0; k < 3; ++k) f.normal[k] = {v[4 + 3 * k][j], v[5 + 3 * k][j], v[6 + 3 * k][j]};
+        f.normals_valid = v[28][j] != 0.0;
+        f.normals.axis = {v[13][j], v[14][j], v[15][j]}, f.normals.half = {v[16][j], v[17][j]}, f.normals.valid = v[29][j] != 0.0;
+        f.views.axis = {v[18][j], v[19][j], v[20][j]}, f.views.half = {v[21][j], v[22][j]}, f.views.valid = v[30][j] != 0.0;
+        f.mirrored_view = {v[23][j], v[24][j], v[25][j]}, f.mirrored_spread = {v[26][j], v[27][j]};
+        f.reflection_valid = v[31][j] != 0.0;
+    }
+}

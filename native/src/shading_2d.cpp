@@ -166,20 +166,21 @@ void TileShader::find_spans(const Tile& tile) {
             const std::int32_t* row = ids + c0;
             uniform = sign_mask(row, n) == 0;
             ws.single_triangle &= difference_mask(row, first, n) == 0;
-            if (any_guarded && uniform) {
-                ws.guarded |= ctx_.guarded(row[0]);
-                for (std::uint64_t m = difference_mask(row, row + 1, right); m != 0; m &= m - 1)
-                    ws.guarded |= ctx_.guarded(row[__builtin_ctzll(m) + 1]);
-            }
-            // Run by run of one triangle, the pixels lit with every component (for the tally).
+            // Run by run of one triangle: whether it is guarded, its pixels lit with every component
+            // (for the tally), and whether it continues into the next (both read only if the tile
+            // stays one span).
             int from = 0;
             for (std::uint64_t m = uniform ? difference_mask(row, row + 1, right) : 0; m != 0 && uniform; m &= m - 1) {
                 const int k = __builtin_ctzll(m);
+                ws.guarded |= any_guarded && ctx_.guarded(row[from]);
                 ws.all_lit += std::int64_t(k + 1 - from) * ctx_.local.all_components[std::size_t(row[from])];
                 from = k + 1;
                 uniform = both_ways(row[k], row[k + 1]);
             }
-            if (uniform) ws.all_lit += std::int64_t(n - from) * ctx_.local.all_components[std::size_t(row[from])];
+            if (uniform) {
+                ws.guarded |= any_guarded && ctx_.guarded(row[from]);
+                ws.all_lit += std::int64_t(n - from) * ctx_.local.all_components[std::size_t(row[from])];
+            }
             // Against the row above: a pair that differs is asked once per change along the row.
             const std::uint64_t vertical = above && uniform ? difference_mask(above + c0, row, n) : 0;
             for (std::uint64_t m = vertical; m != 0 && uniform; m &= m - 1) {
@@ -765,7 +766,8 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
     // Small triangles: the next tile's (and their edge neighbours) asked for while this one is
     // shaded; its span search would read them first, each a miss.
     const auto prefetch_tile = [&](int x0) {
-        for (int y = y0; y < y0 + th && x0 < W && ctx_.small_triangles; ++y)
+        if (!ctx_.small_triangles || x0 >= W) return;
+        for (int y = y0; y < y0 + th; ++y)
             prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
     };
     prefetch_tile(0);

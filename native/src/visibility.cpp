@@ -341,7 +341,7 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
     if (turned_away && (r1 - r0 + 1) * (st.column_max - st.column_min + 1) >= box_pixels) {
         // Behind what is there across its whole box (a closed mesh's far side): every row below would
         // pass it over, so its edges are not even set up. Compares, not a running maximum: no chain
-        // of dependent operations, and the first block that is not nearer ends the search.
+        // of dependent operations, and the search ends with the row that holds a block not nearer.
         const int b0 = st.column_min / merge_block, b1 = st.column_max / merge_block;
         depth_floor = depth_floor_of(tri, st), floor_known = true;
         bool behind = depth_floor > -infinity;

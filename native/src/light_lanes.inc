@@ -149,3 +149,37 @@ LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const 
     load_components(&components, 1, first, L.count, in);
     contributions_into(in, &components, 1, first, L.count, &out);
 }
+
+#if defined(LANES_TWO_POINTS)
+// Lights [first, first + 8) at two points at once: lanes 0-7 for point a, 8-15 for point b.
+LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
+                                                  const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
+                                                  const LightLanes& L, int first, Vec3* out_a, Vec3* out_b) {
+    LaneInputs in;
+#define X(lane, array) in.lane = V::twice(L.array.data() + first);
+    LIGHT_LANES(X)
+#undef X
+#define X(lane, value)                                       \
+    {                                                        \
+        float low, high;                                     \
+        {                                                    \
+            [[maybe_unused]] const SurfacePoint& p = pa;     \
+            [[maybe_unused]] const Material& m = ma;         \
+            low = value;                                     \
+        }                                                    \
+        {                                                    \
+            [[maybe_unused]] const SurfacePoint& p = pb;     \
+            [[maybe_unused]] const Material& m = mb;         \
+            high = value;                                    \
+        }                                                    \
+        in.lane = V::halves(low, high);                      \
+    }
+    POINT_LANES(X)
+#undef X
+    in.sun = V::mask_twice(L.is_sun.data() + first), in.cone = V::mask_twice(L.has_cone.data() + first);
+    const std::uint8_t* const components[2] = {ca, cb};
+    Vec3* const out[2] = {out_a, out_b};
+    load_components(components, 2, first, L.count, in);
+    contributions_into(in, components, 2, first, L.count, out);
+}
+#endif

@@ -141,6 +141,69 @@ struct V {
 };
 #include "light_lanes.inc"
 }  // namespace avx2
+
+// Two points' lights in two AVX2 registers a value: the sixteen lanes of the AVX-512 pair, so that
+// the two points' chains of dependent operations overlap on CPUs without AVX-512.
+namespace avx2_pair {
+struct V {
+    using Half = avx2::V;
+    static constexpr int width = 2 * Half::width;
+    struct F {
+        Half::F low, high;
+    };
+    struct I {
+        Half::I low, high;
+    };
+    using M = F;
+#define BOTH_HALVES(op, a, b) {Half::op(a.low, b.low), Half::op(a.high, b.high)}
+#define EACH_HALF(op, a) {Half::op(a.low), Half::op(a.high)}
+    LANES_TARGET static F set(float v) { return {Half::set(v), Half::set(v)}; }
+    LANES_TARGET static F zero() { return {Half::zero(), Half::zero()}; }
+    LANES_TARGET static F load(const float* p) { return {Half::load(p), Half::load(p + Half::width)}; }
+    LANES_TARGET static void store(float* p, F v) { Half::store(p, v.low), Half::store(p + Half::width, v.high); }
+    LANES_TARGET static M mask_of(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p + Half::width)}; }
+    LANES_TARGET static F add(F a, F b) { return BOTH_HALVES(add, a, b); }
+    LANES_TARGET static F sub(F a, F b) { return BOTH_HALVES(sub, a, b); }
+    LANES_TARGET static F mul(F a, F b) { return BOTH_HALVES(mul, a, b); }
+    LANES_TARGET static F div(F a, F b) { return BOTH_HALVES(div, a, b); }
+    LANES_TARGET static F sqrt(F a) { return EACH_HALF(sqrt, a); }
+    LANES_TARGET static F floor(F a) { return EACH_HALF(floor, a); }
+    LANES_TARGET static F negate(F a) { return EACH_HALF(negate, a); }
+    LANES_TARGET static M lt(F a, F b) { return BOTH_HALVES(lt, a, b); }
+    LANES_TARGET static M gt(F a, F b) { return BOTH_HALVES(gt, a, b); }
+    LANES_TARGET static M ge(F a, F b) { return BOTH_HALVES(ge, a, b); }
+    LANES_TARGET static M eq(F a, F b) { return BOTH_HALVES(eq, a, b); }
+    LANES_TARGET static M not_greater(F a, F b) { return BOTH_HALVES(not_greater, a, b); }
+    LANES_TARGET static M unordered(F a, F b) { return BOTH_HALVES(unordered, a, b); }
+    LANES_TARGET static M either(M a, M b) { return BOTH_HALVES(either, a, b); }
+    LANES_TARGET static M both(M a, M b) { return BOTH_HALVES(both, a, b); }
+    LANES_TARGET static F select(M m, F if_set, F otherwise) {
+        return {Half::select(m.low, if_set.low, otherwise.low), Half::select(m.high, if_set.high, otherwise.high)};
+    }
+    LANES_TARGET static F keep(F v, M m) { return BOTH_HALVES(keep, v, m); }
+    LANES_TARGET static F drop(F v, M m) { return BOTH_HALVES(drop, v, m); }
+    LANES_TARGET static I bits(F a) { return EACH_HALF(bits, a); }
+    LANES_TARGET static F from_bits(I a) { return EACH_HALF(from_bits, a); }
+    LANES_TARGET static I set_i(std::int32_t v) { return {Half::set_i(v), Half::set_i(v)}; }
+    LANES_TARGET static I add_i(I a, I b) { return BOTH_HALVES(add_i, a, b); }
+    LANES_TARGET static I sub_i(I a, I b) { return BOTH_HALVES(sub_i, a, b); }
+    LANES_TARGET static I and_i(I a, I b) { return BOTH_HALVES(and_i, a, b); }
+    LANES_TARGET static I or_i(I a, I b) { return BOTH_HALVES(or_i, a, b); }
+    LANES_TARGET static I shift_right_23(I a) { return EACH_HALF(shift_right_23, a); }
+    LANES_TARGET static I shift_left_23(I a) { return EACH_HALF(shift_left_23, a); }
+    LANES_TARGET static F to_float(I a) { return EACH_HALF(to_float, a); }
+    LANES_TARGET static I truncate(F a) { return EACH_HALF(truncate, a); }
+#undef BOTH_HALVES
+#undef EACH_HALF
+    // Two points' lanes, as the AVX-512 pair's: 8 values (or lane masks) in both halves, one value a half.
+    LANES_TARGET static F twice(const float* p) { return {Half::load(p), Half::load(p)}; }
+    LANES_TARGET static M mask_twice(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p)}; }
+    LANES_TARGET static F halves(float low, float high) { return {Half::set(low), Half::set(high)}; }
+};
+#define LANES_TWO_POINTS
+#include "light_lanes.inc"
+#undef LANES_TWO_POINTS
+}  // namespace avx2_pair
 #undef LANES_TARGET
 
 // AVX-512 intrinsics fill unused operands with deliberately undefined registers (GCC bug 105593).
@@ -203,39 +266,9 @@ struct V {
         return _mm512_mask_blend_ps(M(0xFF00), _mm512_set1_ps(low), _mm512_set1_ps(high));
     }
 };
+#define LANES_TWO_POINTS
 #include "light_lanes.inc"
-
-// Lights [0, 8) at two points at once: lanes 0-7 for point a, 8-15 for point b (at most 8 lights).
-LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
-                                                  const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
-                                                  const LightLanes& L, Vec3* out_a, Vec3* out_b) {
-    LaneInputs in;
-#define X(lane, array) in.lane = V::twice(L.array.data());
-    LIGHT_LANES(X)
-#undef X
-#define X(lane, value)                                       \
-    {                                                        \
-        float low, high;                                     \
-        {                                                    \
-            [[maybe_unused]] const SurfacePoint& p = pa;     \
-            [[maybe_unused]] const Material& m = ma;         \
-            low = value;                                     \
-        }                                                    \
-        {                                                    \
-            [[maybe_unused]] const SurfacePoint& p = pb;     \
-            [[maybe_unused]] const Material& m = mb;         \
-            high = value;                                    \
-        }                                                    \
-        in.lane = V::halves(low, high);                      \
-    }
-    POINT_LANES(X)
-#undef X
-    in.sun = V::mask_twice(L.is_sun.data()), in.cone = V::mask_twice(L.has_cone.data());
-    const std::uint8_t* const components[2] = {ca, cb};
-    Vec3* const out[2] = {out_a, out_b};
-    load_components(components, 2, 0, L.count, in);
-    contributions_into(in, components, 2, 0, L.count, out);
-}
+#undef LANES_TWO_POINTS
 }  // namespace avx512
 #pragma GCC diagnostic pop
 #undef LANES_TARGET
@@ -263,9 +296,16 @@ void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, c
                               const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
                               const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,
                               Vec3* out_a, Vec3* out_b) {
-    if (isa == InstructionSet::avx512 && lanes.count <= avx512::V::width / 2) {
-        avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b, lanes,
+    // AVX-512: one register holds both points' eight lights; with more, each point fills its own.
+    if (isa == InstructionSet::avx512 && lanes.count <= avx2::V::width) {
+        avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b, lanes, 0,
                                          out_a, out_b);
+        return;
+    }
+    if (isa == InstructionSet::avx2) {
+        for (int first = 0; first < lanes.count; first += avx2::V::width)
+            avx2_pair::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b,
+                                                lanes, first, out_a, out_b);
         return;
     }
     light_contributions(isa, point_a, material_a, lights, lanes, components_a, out_a);

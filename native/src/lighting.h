@@ -50,8 +50,9 @@ void light_contributions(InstructionSet isa, const SurfacePoint& point, const Ma
                          const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                          Vec3* out);
 
-// The same at two points (each with its material and components): with AVX-512 and at most eight
-// lights, both in one set of sixteen lanes; the same bits as two light_contributions calls.
+// The same at two points (each with its material and components), both in one set of sixteen lanes
+// eight lights at a time: one AVX-512 register (at most eight lights) or two AVX2 ones a value. The
+// same bits as two light_contributions calls.
 void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,
                               const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
                               const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,

@@ -94,7 +94,7 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb
     const int lights = ctx_.local.light_count;
     const std::uint8_t* masks_a = ctx_.local.masks_of(std::size_t(ta));
     const std::uint8_t* masks_b = ctx_.local.masks_of(std::size_t(tb));
-    if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa != InstructionSet::avx512 || !any_lit(masks_a, lights) ||
+    if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa == InstructionSet::baseline || !any_lit(masks_a, lights) ||
         !any_lit(masks_b, lights)) {
         va = channel(0, ta, xa, ya), vb = channel(0, tb, xb, yb);
         return;

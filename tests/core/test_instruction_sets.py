@@ -33,11 +33,13 @@ def test_every_supported_instruction_set_gives_the_baseline_bytes():
 
 
 def test_sixteen_lane_lighting_gives_the_bytes_of_the_scalar_code_for_any_light_count():
-    """AVX-512 lights sixteen at a time while more than eight are left, then eight with AVX2 (and
-    certification bounds eight lights a block, in lanes of 8, 4 or 1): light counts around those
-    widths, spot cones and suns among them, through every kind of step."""
-    if "avx512" not in core.instruction_sets():
-        pytest.skip("this CPU has no AVX-512: the avx2 and baseline paths are compared above")
+    """AVX-512 lights sixteen at a time while more than eight are left, then eight; AVX2 lights two
+    samples at once eight lights a step, in two registers a value (and certification bounds eight
+    lights a block, in lanes of 8, 4 or 1): light counts around those widths, spot cones and suns
+    among them, through every kind of step, on every vector set this CPU has."""
+    vector_sets = core.instruction_sets()[1:]
+    if not vector_sets:
+        pytest.skip("this CPU has no vector instruction set to compare")
     scene = next(cases())[1]
     kinds = [{"type": "point", "position": (2.0, 1.0, 3.0)},
              {"type": "spot", "position": (-1.0, 2.0, 2.0), "direction": (0.3, -0.6, -1.0), "spot_cutoff": 35.0,
@@ -57,7 +59,7 @@ def test_sixteen_lane_lighting_gives_the_bytes_of_the_scalar_code_for_any_light_
                          {"mode": "adaptive_1d", "span": "surface", "certify": True},
                          {"mode": "adaptive_2d", "certify": True, "threshold_on": "per_light"}):
             baseline = core.render(lit, {**settings, "instruction_set": "baseline"})
-            for isa in ("avx2", "avx512"):
+            for isa in vector_sets:
                 assert outputs(core.render(lit, {**settings, "instruction_set": isa})) == outputs(baseline), (count, isa)
 
 

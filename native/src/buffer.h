@@ -3,9 +3,11 @@
 // Per-frame buffers come from malloc, whose heap hands the previous frame's memory back without
 // new page faults. Buffers meant to last many frames (the output arrays a caller reuses) are
 // aligned to 2 MiB and offered to the kernel for transparent huge pages, which it fills once.
-// Per-frame buffers are not: there the kernel's compaction on huge-page faults cost more than
-// the faults saved (this machine, 1080p: 36 -> 58-85 ms a frame). A buffer can also borrow memory
-// it does not own (a caller's reused output array).
+// Smaller per-frame buffers are not: there the kernel's compaction on huge-page faults cost more
+// than the faults saved (1080p: 36 -> 58-85 ms a frame). From 32 MiB up they are, as glibc maps
+// each such block afresh and unmaps it on free, so that every frame faulted in every 4 KiB page of
+// them (a 1M-triangle mesh: 88k faults a frame, 41k with huge pages). A buffer can also borrow
+// memory it does not own (a caller's reused output array).
 #pragma once
 
 #include <cstddef>
@@ -22,9 +24,11 @@ namespace adaptive {
 namespace buffer_detail {
 
 constexpr std::size_t huge_page = std::size_t(2) << 20;
+// glibc's largest mmap threshold (DEFAULT_MMAP_THRESHOLD_MAX, 64-bit): from here malloc always maps.
+constexpr std::size_t always_mapped = std::size_t(32) << 20;
 
 inline void* allocate_bytes(std::size_t bytes, bool long_lived) {
-    if (!long_lived || bytes < huge_page) {
+    if ((!long_lived && bytes < always_mapped) || bytes < huge_page) {
         void* p = std::malloc(bytes == 0 ? 1 : bytes);
         if (p == nullptr) throw std::bad_alloc();
         return p;

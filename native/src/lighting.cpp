@@ -29,8 +29,10 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
     const Camera& cam = scene.camera;
     sp.view = cam.orthographic ? cam.view_axis : normalize_or(cam.eye - sp.position, cam.view_axis);
     const Vec3 interpolated = tri.normal[0] * b0 + tri.normal[1] * b1 + tri.normal[2] * b2;
-    // Opposing corner normals can cancel: fall back to the face, then to facing the viewer.
-    sp.normal = normalize_or(interpolated, normalize_or(tri.face_normal, sp.view));
+    // Opposing corner normals can cancel: fall back to the face, then to facing the viewer (only
+    // then normalised: this runs once a sample).
+    const float len = length(interpolated);
+    sp.normal = len > 0.f && std::isfinite(len) ? interpolated * (1.f / len) : normalize_or(tri.face_normal, sp.view);
     sp.reflected = sp.normal * (2.f * dot(sp.normal, sp.view)) - sp.view;
     return sp;
 }

@@ -168,7 +168,10 @@ public:
         static_assert(std::is_trivially_destructible_v<T>, "the storage is freed without destructors");
         // On whole cache lines: a 192-byte triangle then takes three, its join fields two.
         constexpr std::size_t line = 64;
-        void* storage = std::aligned_alloc(line, std::max<std::size_t>(1, (count * sizeof(T) + line - 1) / line) * line);
+        const std::size_t bytes = std::max<std::size_t>(1, (count * sizeof(T) + line - 1) / line) * line;
+        // As a Buffer's: from 32 MiB, on huge pages (buffer.h).
+        void* storage = bytes >= buffer_detail::always_mapped ? buffer_detail::allocate_bytes(bytes, false)
+                                                              : std::aligned_alloc(line, bytes);
         if (storage == nullptr) throw std::bad_alloc();
         SharedArray array;
         array.owner_ = std::shared_ptr<const void>(storage, std::free);

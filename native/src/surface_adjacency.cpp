@@ -104,7 +104,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
             bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash >> (64 - bucket_bits)) : 0;
         }
     });
-    std::unique_ptr<CornerEntry[]> entries(new CornerEntry[corners]);  // each one written below
+    Buffer<CornerEntry> entries(corners);  // each one written below
     const std::vector<std::uint32_t> bucket_start = scatter_by_bucket(
         corners, buckets, threads, [&](std::size_t c) { return bucket_of[c]; },
         [&](std::size_t c, std::uint32_t at) {
@@ -120,7 +120,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
     parallel_for(buckets / buckets_per_job, threads, [&](int job, int worker) {
         std::vector<std::int32_t>& table = tables[std::size_t(worker)];
         for (int b = job * buckets_per_job; b < (job + 1) * buckets_per_job; ++b) {
-            const CornerEntry* bucket = entries.get() + bucket_start[std::size_t(b)];
+            const CornerEntry* bucket = entries.data() + bucket_start[std::size_t(b)];
             const std::size_t count = bucket_start[std::size_t(b) + 1] - bucket_start[std::size_t(b)];
             std::size_t slots = 16;
             while (slots < 2 * count) slots *= 2;

@@ -37,6 +37,110 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
     return sp;
 }
 
+namespace {
+
+// Two points' values side by side in SSE2 lanes (x86-64's baseline), each operation the one
+// surface_point runs on that value: the same bits.
+struct TwoDoubles {
+    __m128d v;
+    TwoDoubles(__m128d v_) : v(v_) {}
+    TwoDoubles(double a, double b) : v(_mm_setr_pd(a, b)) {}
+    TwoDoubles operator+(TwoDoubles o) const { return _mm_add_pd(v, o.v); }
+    TwoDoubles operator*(TwoDoubles o) const { return _mm_mul_pd(v, o.v); }
+    // where(m) ? a : b
+    static TwoDoubles select(__m128d m, TwoDoubles a, TwoDoubles b) {
+        return _mm_or_pd(_mm_and_pd(m, a.v), _mm_andnot_pd(m, b.v));
+    }
+    // 1 / v where `nonzero` holds, else 0.
+    TwoDoubles inverse_where(__m128d nonzero) const { return select(nonzero, _mm_div_pd(_mm_set1_pd(1.0), v), _mm_setzero_pd()); }
+};
+struct TwoFloats {  // lanes 0 and 1 (2 and 3 unused)
+    __m128 v;
+    TwoFloats(__m128 v_) : v(v_) {}
+    TwoFloats(float a, float b) : v(_mm_setr_ps(a, b, 0.f, 0.f)) {}
+    TwoFloats operator+(TwoFloats o) const { return _mm_add_ps(v, o.v); }
+    TwoFloats operator-(TwoFloats o) const { return _mm_sub_ps(v, o.v); }
+    TwoFloats operator*(TwoFloats o) const { return _mm_mul_ps(v, o.v); }
+    float operator[](int lane) const {
+        alignas(16) float f[4];
+        _mm_store_ps(f, v);
+        return f[lane];
+    }
+};
+struct TwoVec3 {
+    TwoFloats x, y, z;
+    TwoVec3(const Vec3& a, const Vec3& b) : x(a.x, b.x), y(a.y, b.y), z(a.z, b.z) {}
+    TwoVec3(TwoFloats x_, TwoFloats y_, TwoFloats z_) : x(x_), y(y_), z(z_) {}
+    TwoVec3 operator+(const TwoVec3& o) const { return {x + o.x, y + o.y, z + o.z}; }
+    TwoVec3 operator-(const TwoVec3& o) const { return {x - o.x, y - o.y, z - o.z}; }
+    TwoVec3 operator*(TwoFloats s) const { return {x * s, y * s, z * s}; }
+    TwoFloats dot(const TwoVec3& o) const { return x * o.x + y * o.y + z * o.z; }
+    Vec3 lane(int k) const { return {x[k], y[k], z[k]}; }
+};
+// normalize_or's test: 1 / length where the length is positive and finite; a lane mask of that.
+TwoFloats inverse_length(const TwoVec3& v, __m128& usable) {
+    const __m128 len = _mm_sqrt_ps(v.dot(v).v);
+    usable = _mm_and_ps(_mm_cmpgt_ps(len, _mm_setzero_ps()), _mm_cmplt_ps(len, _mm_set1_ps(INFINITY)));
+    return _mm_div_ps(_mm_set1_ps(1.f), len);
+}
+
+}  // namespace
+
+void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
+                    SurfacePoint& pa, SurfacePoint& pb) {
+    // pixel_barycentrics, then surface_point's clamp and renormalisation.
+    const TwoDoubles px(xa + 0.5, xb + 0.5), py(ya + 0.5, yb + 0.5);
+    TwoDoubles u[3] = {_mm_setzero_pd(), _mm_setzero_pd(), _mm_setzero_pd()};
+    for (int k = 0; k < 3; ++k)
+        u[k] = TwoDoubles(ta.bary[k][0], tb.bary[k][0]) * px + TwoDoubles(ta.bary[k][1], tb.bary[k][1]) * py +
+               TwoDoubles(ta.bary[k][2], tb.bary[k][2]);
+    const TwoDoubles sum = u[0] + u[1] + u[2];
+    const TwoDoubles inv = sum.inverse_where(_mm_cmpneq_pd(sum.v, _mm_setzero_pd()));
+    const __m128d zero = _mm_setzero_pd();
+    for (TwoDoubles& v : u) {
+        v = v * inv;
+        v = TwoDoubles::select(_mm_cmplt_pd(v.v, zero), zero, v);  // std::max(v, 0.0): NaN and -0 kept
+    }
+    const TwoDoubles clamped_sum = u[0] + u[1] + u[2];
+    const TwoDoubles clamped_inv = clamped_sum.inverse_where(_mm_cmpgt_pd(clamped_sum.v, zero));
+    TwoFloats b[3] = {_mm_setzero_ps(), _mm_setzero_ps(), _mm_setzero_ps()};
+    for (int k = 0; k < 3; ++k) b[k] = _mm_cvtpd_ps((u[k] * clamped_inv).v);
+
+    const Camera& cam = scene.camera;
+    const TwoVec3 position =
+        TwoVec3(ta.corner[0], tb.corner[0]) * b[0] + TwoVec3(ta.corner[1], tb.corner[1]) * b[1] + TwoVec3(ta.corner[2], tb.corner[2]) * b[2];
+    TwoVec3 view(cam.view_axis, cam.view_axis);
+    if (!cam.orthographic) {
+        const TwoVec3 to_eye = TwoVec3(cam.eye, cam.eye) - position;
+        __m128 usable;
+        const TwoFloats r = inverse_length(to_eye, usable);
+        const TwoVec3 unit = to_eye * r;
+        const auto pick = [&](TwoFloats a, TwoFloats fallback) {
+            return TwoFloats(_mm_or_ps(_mm_and_ps(usable, a.v), _mm_andnot_ps(usable, fallback.v)));
+        };
+        view = {pick(unit.x, view.x), pick(unit.y, view.y), pick(unit.z, view.z)};
+    }
+    const TwoVec3 interpolated =
+        TwoVec3(ta.normal[0], tb.normal[0]) * b[0] + TwoVec3(ta.normal[1], tb.normal[1]) * b[1] + TwoVec3(ta.normal[2], tb.normal[2]) * b[2];
+    __m128 usable;
+    const TwoFloats r = inverse_length(interpolated, usable);
+    TwoVec3 normal = interpolated * r;
+    const TwoVec3 reflected = normal * (TwoFloats(2.f, 2.f) * normal.dot(view)) - view;
+    const int normal_usable = _mm_movemask_ps(usable);
+    SurfacePoint* out[2] = {&pa, &pb};
+    const Triangle* tri[2] = {&ta, &tb};
+    for (int k = 0; k < 2; ++k) {
+        out[k]->position = position.lane(k), out[k]->view = view.lane(k);
+        if (normal_usable >> k & 1) {
+            out[k]->normal = normal.lane(k), out[k]->reflected = reflected.lane(k);
+        } else {  // the corner normals cancel: as surface_point
+            const Vec3 v = out[k]->view;
+            out[k]->normal = normalize_or(tri[k]->face_normal, v);
+            out[k]->reflected = out[k]->normal * (2.f * dot(out[k]->normal, v)) - v;
+        }
+    }
+}
+
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components) {
     Vec3 to_light;

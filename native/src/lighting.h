@@ -26,6 +26,9 @@ struct SurfacePoint {
 
 // Perspective-correct world position and renormalised normal at the pixel centre.
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row);
+// The same at two pixels, side by side in vector lanes: the same bits as two surface_point calls.
+void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
+                    SurfacePoint& pa, SurfacePoint& pb);
 
 // One light's unclamped contribution att * spot * (ka La + kd Ld diff + ks Ls spec), with the
 // components not in `components` left out.

@@ -102,8 +102,9 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb
     count(0, ta, SampleSite::own_pixel), count(0, tb, SampleSite::own_pixel);
     const Material& mat_a = ctx_.material_of(ta);
     const Material& mat_b = ctx_.material_of(tb);
-    const SurfacePoint pa = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(ta)], xa, ya);
-    const SurfacePoint pb = surface_point(ctx_.scene, ctx_.scene.triangles[std::size_t(tb)], xb, yb);
+    SurfacePoint pa, pb;
+    surface_points(ctx_.scene, ctx_.scene.triangles[std::size_t(ta)], xa, ya, ctx_.scene.triangles[std::size_t(tb)], xb, yb,
+                   pa, pb);
     contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
     light_contributions_pair(ctx_.isa, pa, mat_a, masks_a, pb, mat_b, masks_b, ctx_.scene.lights, *ctx_.lanes,
                              contributions_.data(), contributions_b_.data());

@@ -7,7 +7,7 @@ import pytest
 import adaptive_shading as core
 
 from .builds_cases import cases
-from .scenes import near_plane_scene
+from .scenes import near_plane_scene, orthographic_scene, random_triangles_scene
 
 
 def outputs(result):
@@ -177,3 +177,27 @@ def test_triangle_setup_gives_the_baseline_bytes_for_every_block_tail_and_odd_tr
                 assert outputs(core.render(scene, {**settings, "instruction_set": isa})) == outputs(baseline), (count, isa)
                 compared += 1
     assert compared == 17 * 3 * (len(core.instruction_sets()) - 1)
+
+
+def test_paired_surface_points_fall_back_as_one_point_does_where_the_corner_normals_give_no_direction():
+    """Samples are lit two at a time with a vector set, their surface points side by side in
+    lanes. Where the interpolated corner normal has no length (its squares underflow) or an
+    infinite one (they overflow), a sample takes the face normal instead: those lanes must give
+    the one-point bits, with a perspective and an orthographic camera."""
+    vector_sets = core.instruction_sets()[1:]
+    if not vector_sets:
+        pytest.skip("this CPU has no vector instruction set to compare")
+    for base in (random_triangles_scene(zero_normals=False), orthographic_scene()):
+        scene = dict(base, normals=np.array(base["normals"], np.float32))
+        count = len(scene["normals"])
+        tiny, huge = np.arange(0, count, 3), np.arange(1, count, 3)
+        scene["normals"][tiny] *= np.float32(1e-30)  # x * x underflows: length 0
+        scene["normals"][huge] *= np.float32(1e30)   # x * x overflows: length inf
+        for settings in ({"mode": "phong", "local_lighting": False}, {"mode": "adaptive_1d", "span": "triangle"},
+                         {"mode": "adaptive_2d", "span": "triangle"}):
+            baseline = core.render(scene, {**settings, "instruction_set": "baseline"})
+            shown = np.unique(baseline["triangle_id"][baseline["triangle_id"] >= 0])
+            assert np.isin(shown, tiny).any() and np.isin(shown, huge).any()  # both kinds are on screen
+            assert np.isfinite(baseline["image"]).all()
+            for isa in vector_sets:
+                assert outputs(core.render(scene, {**settings, "instruction_set": isa})) == outputs(baseline), (settings, isa)

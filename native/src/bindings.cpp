@@ -323,7 +323,12 @@ OutputArrays read_outputs(const py::object& out, const adaptive::SceneDesc& desc
     if (out.is_none()) return o;
     if (!py::isinstance<py::dict>(out)) throw InputError("out", "must be a dict of arrays or None");
     o.given = out.cast<py::dict>();
-    reject_unknown_keys(o.given, {"image", "sample_class", "triangle_id"}, "out");
+    reject_unknown_keys(o.given, {"image", "sample_class", "triangle_id", "memory"}, "out");
+    if (o.given.contains("memory")) {
+        const py::object memory = o.given["memory"];
+        if (!py::isinstance<adaptive::MemoryPool>(memory)) throw InputError("out.memory", "must be a FrameMemory");
+        o.pointers.memory = memory.cast<adaptive::MemoryPool*>();
+    }
     const py::ssize_t h = desc.camera.height, w = desc.camera.width;
     o.pointers.image = output_array<float>(o.given, "image", {h, w, 3}, "float32");
     o.pointers.sample_class = output_array<std::uint8_t>(o.given, "sample_class", {h, w}, "uint8");
@@ -489,6 +494,7 @@ py::dict frame_arrays(int width, int height) {
     d["image"] = to_numpy(adaptive::Buffer<float>::long_lived(pixels * 3), {h, w, 3});
     d["sample_class"] = to_numpy(adaptive::Buffer<std::uint8_t>::long_lived(pixels), {h, w});
     d["triangle_id"] = to_numpy(adaptive::Buffer<std::int32_t>::long_lived(pixels), {h, w});
+    d["memory"] = py::cast(new adaptive::MemoryPool(), py::return_value_policy::take_ownership);
     return d;
 }
 
@@ -532,13 +538,23 @@ PYBIND11_MODULE(adaptive_shading, m) {
                                         "the positions alone do, surface spans reuse their topology "
                                         "('surface_topology_reused'). It holds a copy of the last frame's arrays.")
         .def(py::init<>());
+    py::class_<adaptive::MemoryPool>(m, "FrameMemory",
+                                     "Memory kept between frames for render(out=...)['memory']: a frame's large "
+                                     "working buffers (a big mesh's triangle setup, adjacency, visibility lists) "
+                                     "are taken from the blocks the frame before left, with no page faults and no "
+                                     "fresh pages for the kernel to zero. Blocks a frame does not take are freed "
+                                     "when the next one starts; the rest when this object goes.")
+        .def(py::init<>())
+        .def_property_readonly("held_bytes", &adaptive::MemoryPool::held_bytes,
+                               "Bytes of the blocks it holds, in use or waiting for the next frame.");
     m.def("render", &render, py::arg("scene"), py::arg("settings") = py::none(), py::arg("cache") = py::none(),
           py::kw_only(), py::arg("out") = py::none(),
           "Renders one frame. scene and settings are plain dicts (see SPEC section 7); returns a dict with "
           "'image', 'sample_class', 'triangle_id' and 'stats'. cache: an optional GeometryCache kept between "
           "frames (the output is the same with or without it). out: an optional dict of arrays kept between "
           "frames ('image' float32 (H, W, 3), 'sample_class' uint8 and 'triangle_id' int32 (H, W), C-contiguous), "
-          "written in place and returned instead of new ones. Bad input raises ValueError naming the field.");
+          "written in place and returned instead of new ones, and 'memory', a FrameMemory the frame's working "
+          "buffers come from. Bad input raises ValueError naming the field.");
     m.def("instruction_sets", [] {
               std::vector<std::string> names;
               for (adaptive::InstructionSet set : adaptive::supported_instruction_sets()) names.push_back(adaptive::name_of(set));
@@ -556,7 +572,8 @@ PYBIND11_MODULE(adaptive_shading, m) {
     m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"),
           "Output arrays for render(out=...), to reuse frame after frame: 'image', 'sample_class' and "
           "'triangle_id' of a width x height frame, uninitialised, on transparent huge pages where the kernel "
-          "offers them (they are filled once and then written in place).");
+          "offers them (they are filled once and then written in place), and 'memory', a FrameMemory for the "
+          "frames' working buffers.");
     m.def("simulate_pipe", &simulate_pipe, py::arg("samples"), py::arg("latency") = 36, py::arg("interval") = 4,
           py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
           "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "

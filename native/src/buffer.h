@@ -11,10 +11,15 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <cstdlib>
+#include <memory>
+#include <mutex>
 #include <new>
+#include <stdexcept>
 #include <type_traits>
 #include <utility>
+#include <vector>
 #if defined(__linux__)
 #include <sys/mman.h>
 #endif
@@ -44,6 +49,83 @@ inline void* allocate_bytes(std::size_t bytes, bool long_lived) {
 
 }  // namespace buffer_detail
 
+// Large blocks a caller keeps from frame to frame (render's `out`): a frame's large per-frame
+// buffers are the blocks the frame before gave back, so that they cost neither page faults nor the
+// kernel's zeroing of fresh pages again (a 1M-triangle mesh: about a quarter of its frame). Blocks
+// the last frame did not take go back to the system when the next starts; a block still taken when
+// the pool goes (a GeometryCache keeps triangles) is freed when given back. Safe on any thread.
+class MemoryPool {
+public:
+    // Smaller buffers come from malloc, whose heap hands them back without faults anyway.
+    static constexpr std::size_t smallest_block = std::size_t(1) << 20;
+
+    MemoryPool() : state_(std::make_shared<State>()) {}
+    ~MemoryPool() {
+        std::lock_guard<std::mutex> lock(state_->mutex);
+        state_->open = false;
+        for (Block& b : state_->blocks)
+            if (!b.taken) std::free(b.data);
+        state_->blocks.clear();
+    }
+    MemoryPool(const MemoryPool&) = delete;
+    MemoryPool& operator=(const MemoryPool&) = delete;
+
+    // At least `bytes` (from smallest_block up), 2 MiB aligned, on transparent huge pages where the
+    // kernel offers them; given back when the last copy of the pointer goes.
+    std::shared_ptr<void> take(std::size_t bytes) {
+        std::lock_guard<std::mutex> lock(state_->mutex);
+        Block* best = nullptr;
+        for (Block& b : state_->blocks)  // the smallest free block that fits, not twice too large
+            if (!b.taken && b.capacity >= bytes && b.capacity <= 2 * bytes && (!best || b.capacity < best->capacity)) best = &b;
+        if (best == nullptr) {
+            const std::size_t capacity = (bytes + buffer_detail::huge_page - 1) / buffer_detail::huge_page * buffer_detail::huge_page;
+            state_->blocks.push_back({buffer_detail::allocate_bytes(capacity, true), capacity});
+            best = &state_->blocks.back();
+        }
+        best->taken = true, best->last_frame = state_->frame;
+        return std::shared_ptr<void>(best->data, [state = state_](void* data) { state->give_back(data); });
+    }
+    // Starts a frame: the free blocks that the frame before did not take are freed.
+    void start_frame() {
+        std::lock_guard<std::mutex> lock(state_->mutex);
+        std::vector<Block> kept;
+        for (Block& b : state_->blocks) {
+            if (b.taken || b.last_frame == state_->frame) kept.push_back(b);
+            else std::free(b.data);
+        }
+        state_->blocks.swap(kept);
+        ++state_->frame;
+    }
+    // Bytes of the blocks it holds, taken or free.
+    std::size_t held_bytes() const {
+        std::lock_guard<std::mutex> lock(state_->mutex);
+        std::size_t sum = 0;
+        for (const Block& b : state_->blocks) sum += b.capacity;
+        return sum;
+    }
+
+private:
+    struct Block {
+        void* data = nullptr;
+        std::size_t capacity = 0;
+        bool taken = false;
+        std::uint64_t last_frame = 0;
+    };
+    struct State {
+        mutable std::mutex mutex;
+        std::vector<Block> blocks;
+        std::uint64_t frame = 0;
+        bool open = true;
+        void give_back(void* data) {
+            std::lock_guard<std::mutex> lock(mutex);
+            if (!open) return std::free(data);
+            for (Block& b : blocks)
+                if (b.data == data) return void(b.taken = false);
+        }
+    };
+    std::shared_ptr<State> state_;
+};
+
 template <typename T>
 class Buffer {
     static_assert(std::is_trivial_v<T>, "Buffer holds plain numbers, left uninitialised");
@@ -51,6 +133,15 @@ class Buffer {
 public:
     Buffer() = default;
     explicit Buffer(std::size_t size) : Buffer(size, false) {}
+    // From `pool` (when given, and the buffer is large enough to be worth a block).
+    Buffer(std::size_t size, MemoryPool* pool) {
+        if (pool && size * sizeof(T) >= MemoryPool::smallest_block) {
+            block_ = pool->take(size * sizeof(T));
+            data_ = static_cast<T*>(block_.get()), size_ = size;
+        } else {
+            Buffer(size).swap(*this);
+        }
+    }
     // One meant to last many frames: on transparent huge pages where the kernel offers them.
     static Buffer long_lived(std::size_t size) { return Buffer(size, true); }
     // Memory the caller keeps: written, never freed.
@@ -69,7 +160,7 @@ public:
     Buffer& operator=(const Buffer&) = delete;
     ~Buffer() {
         if (owned_) std::free(data_);
-    }
+    }  // a pool's block goes back to it with block_
 
     T* data() { return data_; }
     const T* data() const { return data_; }
@@ -83,6 +174,7 @@ public:
     const T* end() const { return data_ + size_; }
     // Hands an owned allocation over (to numpy); std::free releases it.
     T* release() {
+        if (block_) throw std::logic_error("a pool's block cannot be handed over");
         T* p = data_;
         data_ = nullptr;
         size_ = 0;
@@ -98,11 +190,13 @@ private:
         std::swap(data_, other.data_);
         std::swap(size_, other.size_);
         std::swap(owned_, other.owned_);
+        std::swap(block_, other.block_);
     }
 
     T* data_ = nullptr;
     std::size_t size_ = 0;
     bool owned_ = false;
+    std::shared_ptr<void> block_;  // a MemoryPool's block, when the buffer lives in one
 };
 
 }  // namespace adaptive

@@ -161,8 +161,8 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     // Every mask starts all on (a triangle not shown is never lit), filled on every thread for a
     // large mesh (a million triangles' are megabytes of fresh pages); the shown triangles' entries
     // are written again below.
-    ll.masks = Buffer<std::uint8_t>(triangle_count * std::size_t(light_count));
-    ll.all_components = Buffer<std::uint8_t>(triangle_count);
+    ll.masks = Buffer<std::uint8_t>(triangle_count * std::size_t(light_count), scene.memory);
+    ll.all_components = Buffer<std::uint8_t>(triangle_count, scene.memory);
     const int fill_threads = threads_for_light_pass(triangle_count, threads);
     parallel_for_chunks(triangle_count, fill_threads, [&](int, std::size_t begin, std::size_t end, int) {
         std::uint8_t* masks = ll.masks.data();

@@ -219,6 +219,7 @@ RenderStats shade_under_budget(FramePass& pass, double target) {
 RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCache* geometry, const FrameOutputs& outputs) {
     const auto frame_start = Clock::now();
     validate(settings);
+    if (outputs.memory) outputs.memory->start_frame();
     const int threads = resolve_thread_count(settings.threads);
 
     // Static geometry: what the kept frame built from the same arrays and camera is used as it is.
@@ -226,7 +227,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     GeometryCache::Kept used = kept;
     const InstructionSet isa = instruction_set_of(settings);
     const int setup_threads = threads_for_setup(desc.triangle_count, threads);
-    Scene scene = setup_scene(desc, setup_threads, isa, kept.triangles, kept.largest_material);
+    Scene scene = setup_scene(desc, setup_threads, isa, kept.triangles, kept.largest_material, outputs.memory);
     used.triangles = scene.triangles;
     const bool surface = settings.span == Span::surface;
     if (surface && kept.smooth_neighbours.set()) {

@@ -70,11 +70,13 @@ struct RenderResult {
 };
 
 // Arrays a caller keeps from frame to frame, written instead of fresh ones (any may be null): the
-// image (height x width x 3), the sample classes and the triangle ids (height x width).
+// image (height x width x 3), the sample classes and the triangle ids (height x width); and the
+// blocks its large per-frame buffers come from, the previous frame's (buffer.h).
 struct FrameOutputs {
     float* image = nullptr;
     std::uint8_t* sample_class = nullptr;
     std::int32_t* triangle_id = nullptr;
+    MemoryPool* memory = nullptr;
 };
 
 // Throws InputError for any bad scene field or setting. With a cache, a frame whose triangle arrays

@@ -211,12 +211,13 @@ __attribute__((target("avx512f"))) void setup_triangles_avx512(const float* corn
 }  // namespace
 
 Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const SharedArray<Triangle>& kept,
-                  std::int32_t largest_material) {
+                  std::int32_t largest_material, MemoryPool* memory) {
     validate_description(desc);
     // Kept triangles were set up from these very arrays, already checked; their material indices
     // are checked again against this frame's materials (the whole check names the first bad one).
     if (!kept.set() || largest_material >= std::int32_t(desc.materials.size())) validate_triangle_arrays(desc);
     Scene scene;
+    scene.memory = memory;
     scene.camera = setup_camera(desc.camera);
     scene.global_ambient = desc.ambient;
 
@@ -283,7 +284,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
           }
         }
       });
-    });
+    }, memory);
     return scene;
 }
 

@@ -163,18 +163,24 @@ public:
     }
     // `count` elements that `construct(storage)` creates in place, every one of them (with placement
     // new, on as many threads as it likes): no pass that value-initialises them first.
+    // From `pool`, when given, as a Buffer's.
     template <typename Construct>
-    static SharedArray constructed(std::size_t count, Construct&& construct) {
+    static SharedArray constructed(std::size_t count, Construct&& construct, MemoryPool* pool = nullptr) {
         static_assert(std::is_trivially_destructible_v<T>, "the storage is freed without destructors");
         // On whole cache lines: a 192-byte triangle then takes three, its join fields two.
         constexpr std::size_t line = 64;
         const std::size_t bytes = std::max<std::size_t>(1, (count * sizeof(T) + line - 1) / line) * line;
-        // As a Buffer's: from 32 MiB, on huge pages (buffer.h).
-        void* storage = bytes >= buffer_detail::always_mapped ? buffer_detail::allocate_bytes(bytes, false)
-                                                              : std::aligned_alloc(line, bytes);
-        if (storage == nullptr) throw std::bad_alloc();
         SharedArray array;
-        array.owner_ = std::shared_ptr<const void>(storage, std::free);
+        if (pool != nullptr && bytes >= MemoryPool::smallest_block) {
+            array.owner_ = pool->take(bytes);
+        } else {
+            // As a Buffer's: from 32 MiB, on huge pages (buffer.h).
+            void* storage = bytes >= buffer_detail::always_mapped ? buffer_detail::allocate_bytes(bytes, false)
+                                                                  : std::aligned_alloc(line, bytes);
+            if (storage == nullptr) throw std::bad_alloc();
+            array.owner_ = std::shared_ptr<const void>(storage, std::free);
+        }
+        void* storage = const_cast<void*>(array.owner_.get());
         construct(static_cast<T*>(storage));
         array.data_ = static_cast<const T*>(storage), array.size_ = count;
         return array;
@@ -196,6 +202,9 @@ private:
 using SmoothNeighbours = std::array<std::int32_t, 3>;
 
 struct Scene {
+    // The caller's blocks kept from frame to frame (render's `out`), which large per-frame buffers
+    // come from; none: malloc.
+    MemoryPool* memory = nullptr;
     SharedArray<Triangle> triangles;
     std::vector<Material> materials;
     std::vector<Light> lights;
@@ -237,7 +246,7 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads);
 // and only what may differ (the material count their indices need) is checked again.
 // The per-triangle setup runs in `isa`'s lanes (the same bits on every set).
 Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const SharedArray<Triangle>& triangles = {},
-                  std::int32_t largest_material = -1);
+                  std::int32_t largest_material = -1, MemoryPool* memory = nullptr);
 
 // The smooth adjacency of surface spans: two triangles join across an edge when they share both its
 // corner positions (and no third triangle does), lie on the same object, have the same

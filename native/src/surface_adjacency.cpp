@@ -93,8 +93,8 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
     // Arrays below are written whole on the threads before they are read: not zero-filled first.
     // Each corner's hash is worked out once: its top bits pick the bucket, its low half the slot
     // there (a table has at most 2^32 slots: max_triangles).
-    Buffer<std::uint32_t> hash_of(corners);
-    Buffer<std::uint16_t> bucket_of(corners);
+    Buffer<std::uint32_t> hash_of(corners, scene.memory);
+    Buffer<std::uint16_t> bucket_of(corners, scene.memory);
     parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t c = begin; c < end; ++c) {
             std::uint32_t bits[3];
@@ -104,7 +104,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
             bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash >> (64 - bucket_bits)) : 0;
         }
     });
-    Buffer<CornerEntry> entries(corners);  // each one written below
+    Buffer<CornerEntry> entries(corners, scene.memory);  // each one written below
     const std::vector<std::uint32_t> bucket_start = scatter_by_bucket(
         corners, buckets, threads, [&](std::size_t c) { return bucket_of[c]; },
         [&](std::size_t c, std::uint32_t at) {
@@ -113,7 +113,7 @@ Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_
             entries[at].hash = hash_of[c];
         });
     // Per bucket, local ids; its vertex count, for the offsets added below.
-    Buffer<std::uint32_t> vertex(corners);
+    Buffer<std::uint32_t> vertex(corners, scene.memory);
     std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
     const int buckets_per_job = std::max(1, std::min(32, buckets / 8));
     std::vector<std::vector<std::int32_t>> tables(std::size_t(std::max(1, threads)));
@@ -206,7 +206,7 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
 SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
     const std::size_t n = scene.triangles.size();
     SurfaceTopology topology;
-    topology.partner = Buffer<std::int32_t>(3 * n);  // every edge settles its own entry below
+    topology.partner = Buffer<std::int32_t>(3 * n, scene.memory);  // every edge settles its own entry below
     if (n == 0) return topology;
     std::uint32_t vertex_count = 0;
     const Buffer<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
@@ -218,7 +218,7 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
         low = std::min(a, b), high = std::max(a, b);
     };
     const std::size_t edges = 3 * n;
-    Buffer<EdgeEnd> ends(edges);
+    Buffer<EdgeEnd> ends(edges, scene.memory);
     const std::vector<std::uint32_t> start = scatter_by_bucket(
         edges, vertex_count, threads,
         [&](std::size_t edge) {
@@ -302,7 +302,7 @@ SharedArray<SmoothNeighbours> build_smooth_adjacency(const Scene& scene, const S
                 }
             }
       });
-    });
+    }, scene.memory);
 }
 
 }  // namespace adaptive

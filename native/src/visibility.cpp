@@ -164,8 +164,42 @@ inline std::int64_t round_half_away(double v) {
     return whole + (rest >= 0.5 ? 1 : 0) - (rest <= -0.5 ? 1 : 0);
 }
 
-void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex* poly, int n,
-                           std::vector<ScreenTriangle>& out) {
+// The screen triangles of chunks of triangles, each chunk's in triangle order: the first ones (as
+// many as the chunk has triangles; clipping rarely makes more) in one array for all chunks, from
+// the frame's memory; any beyond in the chunk's own list.
+class ChunkPieces {
+public:
+    ChunkPieces(std::size_t triangles, MemoryPool* memory)
+        : slots_(triangles, memory), filled_(std::size_t(chunk_count(triangles)), 0), more_(filled_.size()) {}
+    std::size_t chunks() const { return filled_.size(); }
+    // Where chunk c's pieces go, one after another.
+    struct Writer {
+        ScreenTriangle* slots;
+        std::size_t capacity, used;
+        std::vector<ScreenTriangle>* more;
+        void push_back(const ScreenTriangle& st) {
+            if (used < capacity) slots[used++] = st;
+            else more->push_back(st);
+        }
+    };
+    Writer writer(int c, std::size_t begin, std::size_t end) {
+        return {slots_.data() + begin, end - begin, 0, &more_[std::size_t(c)]};
+    }
+    void finish(int c, const Writer& w) { filled_[std::size_t(c)] = w.used; }
+    template <typename Visit>
+    void for_each(int c, Visit&& visit) const {
+        const ScreenTriangle* first = slots_.data() + std::size_t(c) * chunk_items;
+        for (std::size_t i = 0; i < filled_[std::size_t(c)]; ++i) visit(first[i]);
+        for (const ScreenTriangle& st : more_[std::size_t(c)]) visit(st);
+    }
+
+private:
+    Buffer<ScreenTriangle> slots_;
+    std::vector<std::size_t> filled_;
+    std::vector<std::vector<ScreenTriangle>> more_;
+};
+
+void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex* poly, int n, ChunkPieces::Writer& out) {
     const int width = scene.camera.width, height = scene.camera.height;
     std::int64_t sx[16], sy[16];
     for (int i = 0; i < n; ++i) {
@@ -502,10 +536,9 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     // Clipped and snapped in chunks of triangles on all threads (a small mesh's on this one, as its
     // setup); the chunks stay where they are.
     const std::size_t triangle_count = scene.triangles.size();
-    std::vector<std::vector<ScreenTriangle>> chunk_pieces(static_cast<std::size_t>(chunk_count(triangle_count)));
+    ChunkPieces chunk_pieces(triangle_count, scene.memory);
     parallel_for_chunks(triangle_count, threads_for_setup(triangle_count, threads), [&](int c, std::size_t begin, std::size_t end, int) {
-        std::vector<ScreenTriangle>& out = chunk_pieces[std::size_t(c)];
-        out.reserve(end - begin);
+        ChunkPieces::Writer out = chunk_pieces.writer(c, begin, end);
         for (std::size_t t = begin; t < end; ++t) {
             const Triangle& tri = scene.triangles[t];
             if (!tri.projectable) continue;
@@ -515,6 +548,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
             const int n = clip_polygon(planes, poly, 3);
             if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, out);
         }
+        chunk_pieces.finish(c, out);
     });
 
     // Bin the pieces into bands of rows, in triangle order; each band is rasterised by one thread.
@@ -525,27 +559,30 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     // after the earlier chunks' share of each list, so a list keeps triangle order. (A small mesh's
     // few chunks stay on this thread, as the shown list below: starting threads would cost more.)
     const int list_threads = threads_for_light_pass(triangle_count, threads);
-    const std::size_t chunks = chunk_pieces.size();
+    const std::size_t chunks = chunk_pieces.chunks();
     std::vector<std::size_t> cursor(chunks * std::size_t(lists), 0);  // per chunk: counts, then next places
     const auto lists_of = [&](const ScreenTriangle& st, auto&& visit) {
         for (int b = st.row_min / band_rows; b <= st.row_max / band_rows; ++b) visit(2 * b + int(st.turned_away));
     };
     parallel_for(int(chunks), list_threads, [&](int c, int) {
         std::size_t* count = cursor.data() + std::size_t(c) * lists;
-        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)]) lists_of(st, [&](int l) { ++count[l]; });
+        chunk_pieces.for_each(c, [&](const ScreenTriangle& st) { lists_of(st, [&](int l) { ++count[l]; }); });
     });
     const std::vector<std::size_t> band_start = bucket_starts(cursor, chunks, std::size_t(lists));
-    Buffer<const ScreenTriangle*> band_pieces(band_start.back());
+    Buffer<const ScreenTriangle*> band_pieces(band_start.back(), scene.memory);
     parallel_for(int(chunks), list_threads, [&](int c, int) {
         std::size_t* fill = cursor.data() + std::size_t(c) * lists;
-        for (const ScreenTriangle& st : chunk_pieces[std::size_t(c)])
-            lists_of(st, [&](int l) { band_pieces[fill[l]++] = &st; });
+        chunk_pieces.for_each(c, [&](const ScreenTriangle& st) { lists_of(st, [&](int l) { band_pieces[fill[l]++] = &st; }); });
     });
 
     const int workers = std::max(1, std::min(threads, bands));
     vis.covered_begin.assign(std::size_t(vis.height), 0);
     vis.covered_end.assign(std::size_t(vis.height), 0);
-    std::vector<std::vector<std::uint8_t>> shown(workers, std::vector<std::uint8_t>(scene.triangles.size(), 0));
+    std::vector<Buffer<std::uint8_t>> shown;
+    for (int w = 0; w < workers; ++w) {
+        shown.emplace_back(scene.triangles.size(), scene.memory);
+        std::fill(shown.back().begin(), shown.back().end(), std::uint8_t(0));
+    }
     // Depths live only while their band is rasterised: one band's worth a worker, in cache.
     std::vector<Band> band_of(workers);
     for (Band& b : band_of) {

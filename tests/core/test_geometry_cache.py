@@ -138,8 +138,8 @@ def test_reused_visibility_is_copied_into_the_callers_arrays_and_kept_apart_from
     cache = core.GeometryCache()
     out = core.frame_arrays(120, 90)
     core.render(base, SURFACE, cache, out=out)
-    for array in out.values():
-        array.fill(7)  # the caller scribbles over its arrays between frames
+    for key in ("image", "sample_class", "triangle_id"):
+        out[key].fill(7)  # the caller scribbles over its arrays between frames
     result = core.render(moved_light(base, 1), SURFACE, cache, out=out)
     assert reuse_of(result) == (True, True)
     assert result["triangle_id"] is out["triangle_id"] and same_output(result, expected)

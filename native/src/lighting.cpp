@@ -261,46 +261,32 @@ struct V {
         Half::I low, high;
     };
     using M = F;
-#define BOTH_HALVES(op, a, b) {Half::op(a.low, b.low), Half::op(a.high, b.high)}
-#define EACH_HALF(op, a) {Half::op(a.low), Half::op(a.high)}
+    // Each operation of Half, on both halves: (result type, operand type, name).
+#define ON_BOTH_HALVES_2(R, T, op) \
+    LANES_TARGET static R op(T a, T b) { return {Half::op(a.low, b.low), Half::op(a.high, b.high)}; }
+#define ON_BOTH_HALVES_1(R, T, op) \
+    LANES_TARGET static R op(T a) { return {Half::op(a.low), Half::op(a.high)}; }
     LANES_TARGET static F set(float v) { return {Half::set(v), Half::set(v)}; }
     LANES_TARGET static F zero() { return {Half::zero(), Half::zero()}; }
     LANES_TARGET static F load(const float* p) { return {Half::load(p), Half::load(p + Half::width)}; }
     LANES_TARGET static void store(float* p, F v) { Half::store(p, v.low), Half::store(p + Half::width, v.high); }
     LANES_TARGET static M mask_of(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p + Half::width)}; }
-    LANES_TARGET static F add(F a, F b) { return BOTH_HALVES(add, a, b); }
-    LANES_TARGET static F sub(F a, F b) { return BOTH_HALVES(sub, a, b); }
-    LANES_TARGET static F mul(F a, F b) { return BOTH_HALVES(mul, a, b); }
-    LANES_TARGET static F div(F a, F b) { return BOTH_HALVES(div, a, b); }
-    LANES_TARGET static F sqrt(F a) { return EACH_HALF(sqrt, a); }
-    LANES_TARGET static F floor(F a) { return EACH_HALF(floor, a); }
-    LANES_TARGET static F negate(F a) { return EACH_HALF(negate, a); }
-    LANES_TARGET static M lt(F a, F b) { return BOTH_HALVES(lt, a, b); }
-    LANES_TARGET static M gt(F a, F b) { return BOTH_HALVES(gt, a, b); }
-    LANES_TARGET static M ge(F a, F b) { return BOTH_HALVES(ge, a, b); }
-    LANES_TARGET static M eq(F a, F b) { return BOTH_HALVES(eq, a, b); }
-    LANES_TARGET static M not_greater(F a, F b) { return BOTH_HALVES(not_greater, a, b); }
-    LANES_TARGET static M unordered(F a, F b) { return BOTH_HALVES(unordered, a, b); }
-    LANES_TARGET static M either(M a, M b) { return BOTH_HALVES(either, a, b); }
-    LANES_TARGET static M both(M a, M b) { return BOTH_HALVES(both, a, b); }
+    LANES_TARGET static I set_i(std::int32_t v) { return {Half::set_i(v), Half::set_i(v)}; }
     LANES_TARGET static F select(M m, F if_set, F otherwise) {
         return {Half::select(m.low, if_set.low, otherwise.low), Half::select(m.high, if_set.high, otherwise.high)};
     }
-    LANES_TARGET static F keep(F v, M m) { return BOTH_HALVES(keep, v, m); }
-    LANES_TARGET static F drop(F v, M m) { return BOTH_HALVES(drop, v, m); }
-    LANES_TARGET static I bits(F a) { return EACH_HALF(bits, a); }
-    LANES_TARGET static F from_bits(I a) { return EACH_HALF(from_bits, a); }
-    LANES_TARGET static I set_i(std::int32_t v) { return {Half::set_i(v), Half::set_i(v)}; }
-    LANES_TARGET static I add_i(I a, I b) { return BOTH_HALVES(add_i, a, b); }
-    LANES_TARGET static I sub_i(I a, I b) { return BOTH_HALVES(sub_i, a, b); }
-    LANES_TARGET static I and_i(I a, I b) { return BOTH_HALVES(and_i, a, b); }
-    LANES_TARGET static I or_i(I a, I b) { return BOTH_HALVES(or_i, a, b); }
-    LANES_TARGET static I shift_right_23(I a) { return EACH_HALF(shift_right_23, a); }
-    LANES_TARGET static I shift_left_23(I a) { return EACH_HALF(shift_left_23, a); }
-    LANES_TARGET static F to_float(I a) { return EACH_HALF(to_float, a); }
-    LANES_TARGET static I truncate(F a) { return EACH_HALF(truncate, a); }
-#undef BOTH_HALVES
-#undef EACH_HALF
+    ON_BOTH_HALVES_2(F, F, add) ON_BOTH_HALVES_2(F, F, sub) ON_BOTH_HALVES_2(F, F, mul) ON_BOTH_HALVES_2(F, F, div)
+    ON_BOTH_HALVES_1(F, F, sqrt) ON_BOTH_HALVES_1(F, F, floor) ON_BOTH_HALVES_1(F, F, negate)
+    ON_BOTH_HALVES_2(M, F, lt) ON_BOTH_HALVES_2(M, F, gt) ON_BOTH_HALVES_2(M, F, ge) ON_BOTH_HALVES_2(M, F, eq)
+    ON_BOTH_HALVES_2(M, F, not_greater) ON_BOTH_HALVES_2(M, F, unordered)
+    ON_BOTH_HALVES_2(M, M, either) ON_BOTH_HALVES_2(M, M, both)
+    ON_BOTH_HALVES_2(F, F, keep) ON_BOTH_HALVES_2(F, F, drop)  // (v, mask): M is F
+    ON_BOTH_HALVES_1(I, F, bits) ON_BOTH_HALVES_1(F, I, from_bits) ON_BOTH_HALVES_1(F, I, to_float)
+    ON_BOTH_HALVES_1(I, F, truncate)
+    ON_BOTH_HALVES_2(I, I, add_i) ON_BOTH_HALVES_2(I, I, sub_i) ON_BOTH_HALVES_2(I, I, and_i) ON_BOTH_HALVES_2(I, I, or_i)
+    ON_BOTH_HALVES_1(I, I, shift_right_23) ON_BOTH_HALVES_1(I, I, shift_left_23)
+#undef ON_BOTH_HALVES_2
+#undef ON_BOTH_HALVES_1
     // Two points' lanes, as the AVX-512 pair's: 8 values (or lane masks) in both halves, one value a half.
     LANES_TARGET static F twice(const float* p) { return {Half::load(p), Half::load(p)}; }
     LANES_TARGET static M mask_twice(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p)}; }

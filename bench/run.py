@@ -6,7 +6,8 @@ noise hits every variant alike): per-pixel Phong with and without local lighting
 with triangle and surface spans, 1D with certify, the no-light floors (1D and 2D: the same frame with
 no lights, so setup, visibility, sampling and output only), the peer (the same per-pixel Phong as a
 GLSL shader on Mesa's llvmpipe) with and without lights, and numpy filling arrays of the frame's output
-bytes; min, median and max over repeats. Then the setup of an animation's later frames against its
+bytes; min, median and max over repeats. Every core frame writes into the same frame_arrays (output
+arrays and FrameMemory), as the frames of a batch render do. Then the setup of an animation's later frames against its
 first while the geometry stands still (GeometryCache), the export of a 1M-triangle Blender mesh and a
 250-frame 720p batch run. Every goal is a ratio within this run, reported per variant.
 """
@@ -94,7 +95,8 @@ def bench_config(name, build, resolution, size, repeats, peer):
     width, height = size
     written = {"image": np.empty((height, width, 3), np.float32), "sample_class": np.empty((height, width), np.uint8),
                "triangle_id": np.empty((height, width), np.int32)}
-    # The core's output arrays, reused as a sequence does (builds from before `out` existed: none).
+    # The core's output arrays and its FrameMemory (frame_arrays' 'memory'), reused as the batch tool's
+    # sequences do (builds from before `out` existed: none; from before FrameMemory: the arrays alone).
     reused = adaptive_shading.frame_arrays(width, height) if hasattr(adaptive_shading, "frame_arrays") else None
     for _ in range(repeats):
         for variant, settings in VARIANTS.items():
@@ -308,10 +310,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 66faeb1: a small mesh's whole setup on one thread; the lane triangle setup (eight "
-                "triangles at a time); small triangles' reads fetched ahead in the 1D rows and 2D tiles; 2D span "
-                "labelling by runs; a one-span tile's lit-pixel count from its span search and its leaf rows "
-                "blended four pixels at a time; the weld's 20-byte corners, and a small mesh welded in one table")
+LATEST_ROUND = ("from commit 767ae49, on an AVX2 CPU: AVX2 lighting two samples at once (the pair's sixteen lanes "
+                "in two registers), their surface points side by side in SSE2 lanes; per-frame buffers from 32 MiB "
+                "up on transparent huge pages; FrameMemory, the blocks a frame's large working buffers take from "
+                "the frame before (frame_arrays' 'memory')")
 
 
 def before_after(before: dict, after: dict) -> str:

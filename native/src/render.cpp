@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "certification.h"
+#include "frame_writes.h"
 #include "parallel.h"
 #include "shading.h"
 #include "visibility.h"
@@ -86,12 +87,16 @@ public:
             const int d = ctx_.settings.sample_distance;
             const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
-            parallel_for(tiles_y, workers_, [&](int ty, int w) { tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out); });
+            parallel_for(tiles_y, workers_, [&](int ty, int w) {
+                tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out);
+                streamed_writes_done();  // the image rows are streamed (frame_writes.h)
+            });
         } else {
             const std::vector<int> first = row_blocks(ctx_.vis.height, workers_);
             parallel_for(int(first.size()) - 1, workers_, [&](int block, int w) {
                 for (int row = first[std::size_t(block)]; row < first[std::size_t(block) + 1]; ++row)
                     rows_[w]->shade_row(row, shaders_[w], tallies_[w], out);
+                streamed_writes_done();
             });
         }
         for (SampleShader& shader : shaders_) shader.flush_counts();

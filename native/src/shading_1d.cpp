@@ -10,6 +10,7 @@
 #include <emmintrin.h>
 
 #include "certification.h"
+#include "frame_writes.h"
 #include "interpolation.h"
 #include "shading.h"
 
@@ -179,10 +180,10 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     // The image row is written once: background here, the runs when they are interpolated.
     int background_from = 0;
     for (const Run& run : ws.runs) {
-        std::fill(image_row + 3 * std::size_t(background_from), image_row + 3 * std::size_t(run.first), 0.f);
+        stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(run.first - background_from));
         background_from = run.last + 1;
     }
-    std::fill(image_row + 3 * std::size_t(background_from), image_row + 3 * std::size_t(width), 0.f);
+    stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(width - background_from));
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
     Vec3* values = ws.values.data();

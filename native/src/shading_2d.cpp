@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "certification.h"
+#include "frame_writes.h"
 #include "interpolation.h"
 #include "shading.h"
 
@@ -713,7 +714,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                     write_pixel(out.image + 3 * (at + lx), compose_pixel(ctx_, values + lx, tile_pixels, ids[lx]));
             } else {
                 static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
-                std::memcpy(out.image + 3 * at, values, std::size_t(tile.tw) * sizeof(Vec3));
+                stream_copy(out.image + 3 * at, &values[0].x, 3 * std::size_t(tile.tw));
             }
             std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
         }
@@ -758,7 +759,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         for (int y = y0; y < y0 + th; ++y) {
             const std::size_t row = std::size_t(y) * W + std::size_t(background_from);
             const std::size_t n = std::size_t(x_end - background_from);
-            std::memset(out.image + 3 * row, 0, 3 * sizeof(float) * n);  // 0.f is all zero bits
+            stream_zeros(out.image + 3 * row, 3 * n);
             std::memset(out.classes + row, class_background, n);
         }
         background_from = -1;

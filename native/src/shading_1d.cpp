@@ -258,7 +258,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         const int n = run.last - run.first + 1;
         if (!ctx_.per_light && n >= 8) {
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
-            std::memcpy(image_row + 3 * std::size_t(run.first), values + run.first, std::size_t(n) * sizeof(Vec3));
+            stream_copy(image_row + 3 * std::size_t(run.first), &values[run.first].x, 3 * std::size_t(n));
         } else {
             for (int x = run.first; x <= run.last; ++x)
                 write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));

@@ -313,7 +313,7 @@ def goals(results: dict) -> list:
 LATEST_ROUND = ("from commit 767ae49, on an AVX2 CPU: AVX2 lighting two samples at once (the pair's sixteen lanes "
                 "in two registers), their surface points side by side in SSE2 lanes; per-frame buffers from 32 MiB "
                 "up on transparent huge pages; FrameMemory, the blocks a frame's large working buffers take from "
-                "the frame before (frame_arrays' 'memory')")
+                "the frame before (frame_arrays' 'memory'); image rows written with streaming stores")
 
 
 def before_after(before: dict, after: dict) -> str:

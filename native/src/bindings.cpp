@@ -5,6 +5,7 @@
 #include <pybind11/stl.h>
 
 #include <array>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <initializer_list>
@@ -315,6 +316,9 @@ T* output_array(const py::dict& out, const char* key, std::vector<py::ssize_t> s
         throw InputError(field, "must have the frame's shape " + shape_text(shape) + ", got " + shape_text(shape_of(arr)));
     if (!(arr.flags() & py::array::c_style)) throw InputError(field, "must be C-contiguous");
     if (!arr.writeable()) throw InputError(field, "must be writeable");
+    // numpy can make arrays at any byte offset (from a buffer); the core stores whole elements.
+    if (reinterpret_cast<std::uintptr_t>(arr.data()) % alignof(T) != 0)
+        throw InputError(field, "must be aligned to its element size (" + std::to_string(alignof(T)) + " bytes)");
     return static_cast<T*>(arr.mutable_data());
 }
 

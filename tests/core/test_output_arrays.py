@@ -108,20 +108,26 @@ def test_frame_memory_frees_the_blocks_a_frame_did_not_take_and_outlives_none_of
         assert np.array_equal(again[key], kept[key])
 
 
-def test_output_arrays_at_any_offset_get_the_same_bytes():
-    """Image rows are streamed a cache line at a time from the first line boundary: arrays that start
-    a float past one, or at an odd byte (numpy's unaligned arrays), get every byte all the same, at a
-    width whose rows are not whole lines."""
+def test_output_arrays_off_a_cache_line_get_the_same_bytes_and_unaligned_ones_are_refused():
+    """Image rows are streamed a cache line at a time from the first line boundary: an array that
+    starts a float past one gets every byte all the same, at a width whose rows are not whole
+    lines. One at an odd byte (numpy makes such arrays from a buffer) is refused by name."""
     width, height = 83, 61
     scene = sphere_scene(width, height)
     floats = height * width * 3
-    for offset_bytes in (4, 1):
+
+    def image_at(offset_bytes):
         storage = bytearray(floats * 4 + 64 + offset_bytes)
         base = (-np.frombuffer(storage, np.uint8).ctypes.data) % 64  # the first byte on a cache line
         image = np.frombuffer(storage, np.float32, floats, base + offset_bytes).reshape(height, width, 3)
         assert image.ctypes.data % 64 == offset_bytes and image.flags.c_contiguous and image.flags.writeable
-        for settings in SETTINGS:
-            image[...] = 7.0
-            reused = core.render(scene, settings, out={"image": image})
-            assert reused["image"] is image
-            assert np.array_equal(image, core.render(scene, settings)["image"]), (offset_bytes, settings)
+        return image
+
+    image = image_at(4)
+    for settings in SETTINGS:
+        image[...] = 7.0
+        reused = core.render(scene, settings, out={"image": image})
+        assert reused["image"] is image
+        assert np.array_equal(image, core.render(scene, settings)["image"]), settings
+    with pytest.raises(ValueError, match=r"out.image: must be aligned to its element size \(4 bytes\)"):
+        core.render(scene, {"mode": "adaptive_1d"}, out={"image": image_at(1)})

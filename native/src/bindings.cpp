@@ -108,6 +108,10 @@ py::array real_array(const py::handle& obj, std::initializer_list<py::ssize_t> s
                                     py::str(arr.dtype()).cast<std::string>() + "')");
     if (!has_shape(arr, shape))
         throw InputError(field, "must have shape " + shape_text(shape) + ", got " + shape_text(shape_of(arr)));
+    // numpy can make arrays at any byte offset (from a buffer); the core reads whole elements, so such
+    // an array is read from an aligned copy.
+    if (arr.itemsize() > 0 && reinterpret_cast<std::uintptr_t>(arr.data()) % std::uintptr_t(arr.itemsize()) != 0)
+        arr = py::array::ensure(py::module_::import("numpy").attr("array")(arr, py::arg("copy") = true));
     return arr;
 }
 

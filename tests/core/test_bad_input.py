@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from .scenes import spot_quads_scene
+from .scenes import sphere_scene, spot_quads_scene
 
 NAN, INF = float("nan"), float("inf")
 
@@ -272,3 +272,24 @@ def test_index_arrays_of_any_integer_dtype_or_layout_render_as_int32(convert):
         for name in ("image", "sample_class", "triangle_id"):
             assert np.array_equal(result[name], expected[name]), (key, name)
         assert result["stats"]["edge_samples"] == expected["stats"]["edge_samples"]
+
+
+def test_scene_arrays_at_an_odd_byte_are_read_from_aligned_copies():
+    """numpy makes arrays at any byte offset from a buffer: the triangles, normals and material
+    indices given so render the bytes of the same arrays aligned (the core reads whole elements)."""
+    scene = sphere_scene(64, 48)
+
+    def at_odd_byte(values, dtype):
+        values = np.ascontiguousarray(values, dtype)
+        storage = bytearray(values.nbytes + 1)
+        shifted = np.frombuffer(storage, dtype, values.size, 1).reshape(values.shape)
+        shifted[...] = values
+        assert not shifted.flags.aligned
+        return shifted
+
+    odd = dict(scene, triangles=at_odd_byte(scene["triangles"], np.float32),
+               normals=at_odd_byte(scene["normals"], np.float32), material=at_odd_byte(scene["material"], np.int32))
+    for settings in ({"mode": "phong"}, {"mode": "adaptive_1d", "span": "surface"}, {"mode": "adaptive_2d"}):
+        expected, got = adaptive_shading.render(scene, settings), adaptive_shading.render(odd, settings)
+        for key in ("image", "sample_class", "triangle_id"):
+            assert np.array_equal(expected[key], got[key]), (settings, key)

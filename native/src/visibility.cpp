@@ -172,28 +172,31 @@ public:
     ChunkPieces(std::size_t triangles, MemoryPool* memory)
         : slots_(triangles, memory), filled_(std::size_t(chunk_count(triangles)), 0), more_(filled_.size()) {}
     std::size_t chunks() const { return filled_.size(); }
-    // Where chunk c's pieces go, one after another.
+    // Where chunk c's pieces go, one after another (chunk c's triangles are parallel_for_chunks').
     struct Writer {
         ScreenTriangle* slots;
-        std::size_t capacity, used;
-        std::vector<ScreenTriangle>* more;
+        std::size_t capacity;
+        std::size_t& used;
+        std::vector<ScreenTriangle>& more;
         void push_back(const ScreenTriangle& st) {
             if (used < capacity) slots[used++] = st;
-            else more->push_back(st);
+            else more.push_back(st);
         }
     };
-    Writer writer(int c, std::size_t begin, std::size_t end) {
-        return {slots_.data() + begin, end - begin, 0, &more_[std::size_t(c)]};
+    Writer writer(int c) {
+        const std::size_t begin = first_slot(c), end = std::min(slots_.size(), begin + chunk_items);
+        return {slots_.data() + begin, end - begin, filled_[std::size_t(c)], more_[std::size_t(c)]};
     }
-    void finish(int c, const Writer& w) { filled_[std::size_t(c)] = w.used; }
     template <typename Visit>
     void for_each(int c, Visit&& visit) const {
-        const ScreenTriangle* first = slots_.data() + std::size_t(c) * chunk_items;
+        const ScreenTriangle* first = slots_.data() + first_slot(c);
         for (std::size_t i = 0; i < filled_[std::size_t(c)]; ++i) visit(first[i]);
         for (const ScreenTriangle& st : more_[std::size_t(c)]) visit(st);
     }
 
 private:
+    static std::size_t first_slot(int c) { return std::size_t(c) * chunk_items; }
+
     Buffer<ScreenTriangle> slots_;
     std::vector<std::size_t> filled_;
     std::vector<std::vector<ScreenTriangle>> more_;
@@ -538,7 +541,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
     const std::size_t triangle_count = scene.triangles.size();
     ChunkPieces chunk_pieces(triangle_count, scene.memory);
     parallel_for_chunks(triangle_count, threads_for_setup(triangle_count, threads), [&](int c, std::size_t begin, std::size_t end, int) {
-        ChunkPieces::Writer out = chunk_pieces.writer(c, begin, end);
+        ChunkPieces::Writer out = chunk_pieces.writer(c);
         for (std::size_t t = begin; t < end; ++t) {
             const Triangle& tri = scene.triangles[t];
             if (!tri.projectable) continue;
@@ -548,7 +551,6 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
             const int n = clip_polygon(planes, poly, 3);
             if (n >= 3) emit_screen_triangles(scene, std::int32_t(t), poly, n, out);
         }
-        chunk_pieces.finish(c, out);
     });
 
     // Bin the pieces into bands of rows, in triangle order; each band is rasterised by one thread.

@@ -15,6 +15,13 @@
 
 namespace adaptive {
 
+namespace {
+
+// The eye vector reflected about the unit normal: the M of the paper's (m.l) specular.
+Vec3 reflected_view(const Vec3& normal, const Vec3& view) { return normal * (2.f * dot(normal, view)) - view; }
+
+}  // namespace
+
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row) {
     double b[3];
     pixel_barycentrics(tri, column, row, b);
@@ -33,7 +40,7 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
     // then normalised: this runs once a sample).
     const float len = length(interpolated);
     sp.normal = len > 0.f && std::isfinite(len) ? interpolated * (1.f / len) : normalize_or(tri.face_normal, sp.view);
-    sp.reflected = sp.normal * (2.f * dot(sp.normal, sp.view)) - sp.view;
+    sp.reflected = reflected_view(sp.normal, sp.view);
     return sp;
 }
 
@@ -134,9 +141,8 @@ void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, cons
         if (normal_usable >> k & 1) {
             out[k]->normal = normal.lane(k), out[k]->reflected = reflected.lane(k);
         } else {  // the corner normals cancel: as surface_point
-            const Vec3 v = out[k]->view;
-            out[k]->normal = normalize_or(tri[k]->face_normal, v);
-            out[k]->reflected = out[k]->normal * (2.f * dot(out[k]->normal, v)) - v;
+            out[k]->normal = normalize_or(tri[k]->face_normal, out[k]->view);
+            out[k]->reflected = reflected_view(out[k]->normal, out[k]->view);
         }
     }
 }

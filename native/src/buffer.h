@@ -32,13 +32,15 @@ constexpr std::size_t huge_page = std::size_t(2) << 20;
 // glibc's largest mmap threshold (DEFAULT_MMAP_THRESHOLD_MAX, 64-bit): from here malloc always maps.
 constexpr std::size_t always_mapped = std::size_t(32) << 20;
 
+inline std::size_t whole_huge_pages(std::size_t bytes) { return (bytes + huge_page - 1) / huge_page * huge_page; }
+
 inline void* allocate_bytes(std::size_t bytes, bool long_lived) {
     if ((!long_lived && bytes < always_mapped) || bytes < huge_page) {
         void* p = std::malloc(bytes == 0 ? 1 : bytes);
         if (p == nullptr) throw std::bad_alloc();
         return p;
     }
-    const std::size_t rounded = (bytes + huge_page - 1) / huge_page * huge_page;
+    const std::size_t rounded = whole_huge_pages(bytes);
     void* p = std::aligned_alloc(huge_page, rounded);
     if (p == nullptr) throw std::bad_alloc();
 #if defined(__linux__) && defined(MADV_HUGEPAGE)
@@ -78,7 +80,7 @@ public:
         for (Block& b : state_->blocks)  // the smallest free block that fits, not twice too large
             if (!b.taken && b.capacity >= bytes && b.capacity <= 2 * bytes && (!best || b.capacity < best->capacity)) best = &b;
         if (best == nullptr) {
-            const std::size_t capacity = (bytes + buffer_detail::huge_page - 1) / buffer_detail::huge_page * buffer_detail::huge_page;
+            const std::size_t capacity = buffer_detail::whole_huge_pages(bytes);
             state_->blocks.push_back({buffer_detail::allocate_bytes(capacity, true), capacity});
             best = &state_->blocks.back();
         }

@@ -10,6 +10,7 @@
 #include <immintrin.h>
 #pragma GCC diagnostic pop
 
+#include "frame_writes.h"
 #include "id_rows.h"
 #include "parallel.h"
 
@@ -261,6 +262,25 @@ struct Band {
     std::vector<float> depth;
     std::vector<std::int32_t> ids;
     std::vector<float> farthest;  // per row and block: the farthest depth there once the first pieces are in
+    // Per row, the blocks [reach_begin, reach_end) that pieces have reached: only there are ids kept
+    // (-1 from when a piece first reaches them); the rest of the row is background. A mesh that
+    // covers a third of the frame is not cleared, scanned and copied across all of it.
+    std::vector<int> reach_begin, reach_end;
+
+    // Row `row` (of the band) is about to merge columns [first, last]: their blocks are reached.
+    void reach(int row, int first, int last) {
+        const int b0 = first / merge_block, b1 = last / merge_block + 1;
+        int& begin = reach_begin[std::size_t(row)];
+        int& end = reach_end[std::size_t(row)];
+        std::int32_t* row_ids = ids.data() + std::size_t(row) * stride;
+        const auto clear = [&](int from, int to) { std::fill(row_ids + from * merge_block, row_ids + to * merge_block, -1); };
+        if (begin >= end) {
+            clear(b0, b1), begin = b0, end = b1;
+            return;
+        }
+        if (b0 < begin) clear(b0, begin), begin = b0;
+        if (b1 > end) clear(end, b1), end = b1;
+    }
 };
 
 // The depth of triangle `id` at column `col` of a row (ny = dn[1] * py, dy = dd[1] * py): the same
@@ -436,14 +456,15 @@ __attribute__((always_inline)) inline void rasterize(const Scene& scene, const S
             if (b0 > b1) continue;
             first = std::max(first, b0 * merge_block), last = std::min(last, b1 * merge_block + merge_block - 1);
         }
+        band.reach(row - row_begin, first, last);
         const std::size_t at = std::size_t(row - row_begin) * band.stride;
         merge(dn, dd, row + 0.5, first, last, st.triangle, band.ids.data() + at, band.depth.data() + at);
     }
 }
 
-// One band: cleared, the pieces that reach it merged in (those turned away last, past the blocks
-// already nearer), then its ids copied to the frame, the triangles they name marked in `shown` and
-// each row's covered extent noted.
+// One band: the pieces that reach it merged in (those turned away last, past the blocks already
+// nearer), then its ids put in the frame, the triangles they name marked in `shown` and each row's
+// covered extent noted.
 template <MergeRow merge>
 __attribute__((always_inline)) inline void resolve_band(const Scene& scene, const ScreenTriangle* const* pieces,
                                                         std::size_t facing, std::size_t turned_away, int row_begin,
@@ -451,10 +472,10 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
                                                         VisibilityBuffer& vis, std::uint8_t* shown) {
     std::int32_t* frame_ids = vis.triangle_id.data();
     const int width = scene.camera.width;
-    const std::size_t entries = std::size_t(row_end - row_begin) * band.stride;
-    // Only the ids are cleared: a pixel without a triangle (-1) takes the first one whatever its
-    // depth says.
-    std::fill(band.ids.data(), band.ids.data() + entries, -1);
+    // Nothing is reached yet. Ids are cleared as pieces reach them (Band::reach), depths never: a
+    // pixel without a triangle (-1) takes the first one whatever its depth says.
+    std::fill_n(band.reach_begin.begin(), row_end - row_begin, 0);
+    std::fill_n(band.reach_end.begin(), row_end - row_begin, 0);
     // A band's pieces come from all over the triangle array (a large mesh's triangles each cover a
     // pixel or two), and each first reads its triangle's depth planes: both are fetched ahead, the
     // piece 16 places and its triangle's planes (the second and third cache lines) 8 places ahead.
@@ -469,14 +490,21 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
         rasterize<merge, false>(scene, *pieces[i], row_begin, row_end, band);
     }
     if (turned_away > 0) {
-        const std::size_t blocks = entries / merge_block;
-        for (std::size_t b = 0; b < blocks; ++b) {
-            const float* d = band.depth.data() + b * merge_block;
-            const std::int32_t* id = band.ids.data() + b * merge_block;
-            float farthest = -std::numeric_limits<float>::infinity();
-            bool empty = false;
-            for (int k = 0; k < merge_block; ++k) farthest = std::max(farthest, d[k]), empty |= id[k] < 0;
-            band.farthest[b] = empty ? std::numeric_limits<float>::infinity() : farthest;
+        const int row_blocks = band.stride / merge_block;
+        for (int row = 0; row < row_end - row_begin; ++row) {
+            float* farthest = band.farthest.data() + std::size_t(row) * row_blocks;
+            const int begin = band.reach_begin[std::size_t(row)], end = std::max(begin, band.reach_end[std::size_t(row)]);
+            std::fill(farthest, farthest + begin, std::numeric_limits<float>::infinity());  // empty
+            for (int b = begin; b < end; ++b) {
+                const std::size_t at = std::size_t(row) * band.stride + std::size_t(b) * merge_block;
+                const float* d = band.depth.data() + at;
+                const std::int32_t* id = band.ids.data() + at;
+                float deepest = -std::numeric_limits<float>::infinity();
+                bool empty = false;
+                for (int k = 0; k < merge_block; ++k) deepest = std::max(deepest, d[k]), empty |= id[k] < 0;
+                farthest[b] = empty ? std::numeric_limits<float>::infinity() : deepest;
+            }
+            std::fill(farthest + end, farthest + row_blocks, std::numeric_limits<float>::infinity());
         }
     }
     for (std::size_t i = facing; i < pieces_in_band; ++i) {
@@ -484,14 +512,21 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
         rasterize<merge, true>(scene, *pieces[i], row_begin, row_end, band);
     }
     for (int row = row_begin; row < row_end; ++row) {
-        const std::int32_t* ids = band.ids.data() + std::size_t(row - row_begin) * band.stride;
-        std::copy(ids, ids + width, frame_ids + std::size_t(row) * width);
+        const std::size_t band_row = std::size_t(row - row_begin);
+        const std::int32_t* ids = band.ids.data() + band_row * band.stride;
+        std::int32_t* frame_row = frame_ids + std::size_t(row) * width;
+        // The reached columns [from, to) are copied, the background around them streamed.
+        const int from = std::min(width, band.reach_begin[band_row] * merge_block);
+        const int to = std::max(from, std::min(width, band.reach_end[band_row] * merge_block));
+        stream_fill(frame_row, std::size_t(from), -1);
+        std::copy(ids + from, ids + to, frame_row + from);
+        stream_fill(frame_row + to, std::size_t(width - to), -1);
         // Only where the id changes (bit masks of 64 columns against their left neighbours) can a
         // triangle first show, a covered stretch begin or end.
-        int begin = ids[0] >= 0 ? 0 : -1, end = 0;
-        if (ids[0] >= 0) shown[ids[0]] = 1;
-        for (int x = 1; x < width; x += 64)
-            for (std::uint64_t m = difference_mask(ids + x, ids + x - 1, std::min(64, width - x)); m != 0; m &= m - 1) {
+        int begin = -1, end = 0;
+        if (from < to && ids[from] >= 0) shown[ids[from]] = 1, begin = from;
+        for (int x = from + 1; x < to; x += 64)
+            for (std::uint64_t m = difference_mask(ids + x, ids + x - 1, std::min(64, to - x)); m != 0; m &= m - 1) {
                 const int at = x + __builtin_ctzll(m);
                 if (ids[at] >= 0) {
                     shown[ids[at]] = 1;
@@ -500,9 +535,10 @@ __attribute__((always_inline)) inline void resolve_band(const Scene& scene, cons
                     end = at;  // a covered stretch ends here
                 }
             }
-        if (ids[width - 1] >= 0) end = width;
+        if (from < to && ids[to - 1] >= 0) end = to;
         vis.covered_begin[std::size_t(row)] = std::max(begin, 0), vis.covered_end[std::size_t(row)] = end;
     }
+    streamed_writes_done();  // the background ids were streamed
 }
 
 using ResolveBand = void (*)(const Scene&, const ScreenTriangle* const*, std::size_t, std::size_t, int, int, Band&,
@@ -592,6 +628,7 @@ VisibilityBuffer resolve_visibility(const Scene& scene, int threads, Instruction
         b.depth.resize(std::size_t(band_rows) * b.stride);
         b.ids.resize(std::size_t(band_rows) * b.stride);
         b.farthest.resize(std::size_t(band_rows) * b.stride / merge_block);
+        b.reach_begin.resize(band_rows), b.reach_end.resize(band_rows);
     }
     parallel_for(bands, workers, [&](int band, int worker) {
         const int row_begin = band * band_rows, row_end = std::min(vis.height, row_begin + band_rows);

@@ -8,6 +8,7 @@
 #include <exception>
 #include <mutex>
 #include <thread>
+#include <utility>
 #include <vector>
 
 namespace adaptive {
@@ -46,6 +47,41 @@ void parallel_for(int count, int threads, Body&& body) {
     for (std::thread& t : pool) t.join();
     if (failure) std::rethrow_exception(failure);
 }
+
+// One task run on a thread of its own beside the caller's work; finish() waits for it and passes on
+// what it threw. Waited for when it goes, so that the task never outlives what it refers to (the
+// caller's work may throw first: then the task's own failure is dropped).
+class BesideTask {
+public:
+    BesideTask() = default;
+    BesideTask(const BesideTask&) = delete;
+    BesideTask& operator=(const BesideTask&) = delete;
+    ~BesideTask() {
+        if (thread_.joinable()) thread_.join();
+    }
+    template <typename Task>
+    void start(Task&& task) {
+        thread_ = std::thread([this, task = std::forward<Task>(task)]() mutable {
+            try {
+                task();
+            } catch (...) {
+                failure_ = std::current_exception();
+            }
+        });
+        started_ = true;
+    }
+    bool started() const { return started_; }
+    void finish() {
+        if (!thread_.joinable()) return;
+        thread_.join();
+        if (failure_) std::rethrow_exception(std::exchange(failure_, nullptr));
+    }
+
+private:
+    std::thread thread_;
+    std::exception_ptr failure_;
+    bool started_ = false;
+};
 
 // Long arrays are shared out in chunks of this many items: small enough that a 10k-item array
 // keeps two cores busy, large enough that handing one out costs nothing beside its work.

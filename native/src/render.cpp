@@ -235,14 +235,22 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     Scene scene = setup_scene(desc, setup_threads, isa, kept.triangles, kept.largest_material, outputs.memory);
     used.triangles = scene.triangles;
     const bool surface = settings.span == Span::surface;
-    if (surface && kept.smooth_neighbours.set()) {
-        scene.smooth_neighbours = kept.smooth_neighbours;
-    } else if (surface) {
+    // Surface spans' topology and smooth adjacency depend on the triangles alone, and only the
+    // shading reads them. A small mesh's are built on one thread (threads_for_setup), so with a
+    // second one free they are built there, beside the visibility and local lighting (which have
+    // one-thread stretches of their own); `setup` counts their own time.
+    double surface_ms = 0.0;
+    const auto build_surface = [&] {
+        const auto start = Clock::now();
         if (!used.topology)
             used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene, setup_threads));
-        scene.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, setup_threads);
-        used.smooth_neighbours = scene.smooth_neighbours;
-    }
+        used.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, setup_threads);
+        surface_ms = ms_since(start);
+    };
+    BesideTask surface_task;
+    if (surface && kept.smooth_neighbours.set()) used.smooth_neighbours = kept.smooth_neighbours;
+    else if (surface && setup_threads == 1 && threads > 1) surface_task.start(build_surface);
+    else if (surface) build_surface();
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
@@ -262,14 +270,16 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
     }
     const double visibility_ms = ms_since(stage);
-    // A kept frame always holds its visibility: only new geometry or a newly built adjacency is news.
-    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set()))
-        geometry->keep(desc, kept, used);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
     stage = Clock::now();
     const LocalLighting local = analyse_local_lighting(scene, settings, vis.visible, threads, isa);
     const double local_ms = ms_since(stage);
+    surface_task.finish();
+    if (surface) scene.smooth_neighbours = used.smooth_neighbours;
+    // A kept frame always holds its visibility: only new geometry or a newly built adjacency is news.
+    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set()))
+        geometry->keep(desc, kept, used);
 
     const int width = vis.width, height = vis.height;
     result.width = width;
@@ -323,7 +333,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.subdivision_levels = ctx.levels;
     stats.guard_distance = ctx.guard_distance;
     for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
-    stats.time_ms.setup = setup_ms;
+    stats.time_ms.setup = setup_ms + (surface_task.started() ? surface_ms : 0.0);
     stats.surface_topology_reused = surface && kept.topology != nullptr;
     stats.geometry_reused = kept.same_geometry;
     stats.instruction_set = isa;

@@ -92,6 +92,7 @@ struct TileScratch {
     std::vector<int> fill;
     std::vector<Node> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
+    std::vector<Vec3> composed;                 // a tile row's colours in per-light mode
     ContinuesMemo joins;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
 
@@ -114,6 +115,7 @@ TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileSc
     ws.computed.resize(std::size_t(ctx.channels) * pixels);
     ws.point_values.resize(std::size_t(ctx.channels) * points);
     ws.column_top.resize(std::size_t(ws.size) + 1), ws.column_rise.resize(std::size_t(ws.size) + 1);
+    ws.composed.resize(std::size_t(ws.size));
     ws.point_stamp.assign(std::size_t(ctx.channels) * points, 0);
 }
 
@@ -692,48 +694,48 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     TileScratch& ws = *scratch_;
     const int W = ctx_.vis.width, D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
-    // Each pixel is written once: the background ones of a covered tile here, the spans' below.
-    if (ws.region_count > 0 && !ws.continuous)
-        for (int ly = 0; ly < tile.th; ++ly)
-            for (int lx = 0; lx < tile.tw; ++lx)
-                if (ws.region[ly * D + lx] < 0) {
-                    const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0 + lx;
-                    out.image[3 * at] = out.image[3 * at + 1] = out.image[3 * at + 2] = 0.f;
-                    out.classes[at] = std::uint8_t(class_background);
-                }
-    if (ws.continuous) {
-        // One span over whole rows: each row's colours and classes copied as they lie in the tile.
-        std::int64_t by_class[class_interpolated + 1] = {};
+    std::int64_t all_lit = ws.all_lit;
+    if (!ws.continuous) {
+        // Its background pixels become black ones of their class, and the pixels lit with every
+        // component are counted over its spans.
+        all_lit = 0;
         for (int ly = 0; ly < tile.th; ++ly) {
-            const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
-            const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
-            const Vec3* values = ws.values.data() + ly * D;
-            const std::uint8_t* kinds = ws.kind.data() + ly * D;
-            if (ctx_.per_light) {
-                for (int lx = 0; lx < tile.tw; ++lx)
-                    write_pixel(out.image + 3 * (at + lx), compose_pixel(ctx_, values + lx, tile_pixels, ids[lx]));
-            } else {
-                static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
-                stream_copy(out.image + 3 * at, &values[0].x, 3 * std::size_t(tile.tw));
+            const std::int32_t* ids = ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0;
+            for (int lx = 0; lx < tile.tw; ++lx) {
+                const int i = ly * D + lx;
+                if (ws.region[i] >= 0) {
+                    all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
+                } else {
+                    ws.kind[i] = std::uint8_t(class_background);
+                    for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = Vec3{};
+                }
             }
-            std::memcpy(out.classes + at, kinds, std::size_t(tile.tw));
-        }
-        // The tile's kinds are one run of memory when it is D wide.
-        if (tile.tw == D) count_classes(ws.kind.data(), D * tile.th, by_class);
-        else
-            for (int ly = 0; ly < tile.th; ++ly) count_classes(ws.kind.data() + ly * D, tile.tw, by_class);
-        tally.count_pixels(by_class, ws.all_lit);
-        return;
-    }
-    for (int r = 0; r < ws.region_count; ++r) {
-        for (int k = ws.region_start[r]; k < ws.region_start[r + 1]; ++k) {
-            const int i = ws.region_pixels[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
-            const std::int32_t id = ctx_.vis.id_at(x, y);
-            write_pixel(out.image + (std::size_t(y) * W + x) * 3, compose_pixel(ctx_, ws.values.data() + i, tile_pixels, id));
-            out.classes[std::size_t(y) * W + x] = ws.kind[i];
-            tally.count_pixel(ws.kind[i], ctx_.local.all_components[std::size_t(id)]);
         }
     }
+    // Each pixel is written once, whole rows of the tile as they lie in it (streamed, as the
+    // background's): a tile's rows lie far apart in the image, and plain stores would first read
+    // each of their lines.
+    std::vector<Vec3>& composed = ws.composed;
+    for (int ly = 0; ly < tile.th; ++ly) {
+        const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
+        const Vec3* values = ws.values.data() + ly * D;
+        if (ctx_.per_light) {
+            const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
+            const std::uint8_t* kinds = ws.kind.data() + ly * D;
+            for (int lx = 0; lx < tile.tw; ++lx)
+                composed[std::size_t(lx)] = kinds[lx] == class_background ? Vec3{} : compose_pixel(ctx_, values + lx, tile_pixels, ids[lx]);
+            values = composed.data();
+        }
+        static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
+        stream_copy(out.image + 3 * at, &values[0].x, 3 * std::size_t(tile.tw));
+        std::memcpy(out.classes + at, ws.kind.data() + ly * D, std::size_t(tile.tw));
+    }
+    std::int64_t by_class[class_interpolated + 1] = {};
+    // The tile's kinds are one run of memory when it is D wide.
+    if (tile.tw == D) count_classes(ws.kind.data(), D * tile.th, by_class);
+    else
+        for (int ly = 0; ly < tile.th; ++ly) count_classes(ws.kind.data() + ly * D, tile.tw, by_class);
+    tally.count_pixels(by_class, all_lit);
 }
 
 void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {

@@ -71,6 +71,9 @@ struct TileScratch {
     int size = 0;                         // D: tile pixels are size x size at most
     std::vector<TileRun> runs;            // the runs of a tile that is not one span
     std::vector<int> parent;              // union-find over those runs
+    // Of those tiles, per row and 64 columns: bit k where pixel k continues the one to its left, or
+    // the one above (both covered).
+    std::vector<std::uint64_t> joins_left, joins_up;
     std::vector<int> region;              // tile pixel -> region index, -1 background
     int region_count = 0;
     std::vector<int> region_pixels;       // tile pixels grouped by region, scan order inside
@@ -212,6 +215,9 @@ void TileShader::find_spans(const Tile& tile) {
         while (parent[std::size_t(r)] != r) r = parent[std::size_t(r)] = parent[std::size_t(parent[std::size_t(r)])];
         return r;
     };
+    const int chunks = (tile.tw + 63) / 64;
+    ws.joins_left.assign(std::size_t(tile.th) * chunks, 0);
+    ws.joins_up.assign(std::size_t(tile.th) * chunks, 0);
     for (int ly = 0; ly < tile.th; ++ly) {
         const std::int32_t* row = vis.triangle_id.data() + std::size_t(tile.y0 + ly) * vis.width + tile.x0;
         const std::int32_t* up = ly > 0 ? row - vis.width : nullptr;
@@ -226,6 +232,7 @@ void TileShader::find_spans(const Tile& tile) {
             // Bit k: pixel c0 + k differs from its left neighbour (bit 0 of the first chunk: none).
             const std::uint64_t differs_left = c0 > 0 ? difference_mask(row + c0, row + c0 - 1, n)
                                                       : n > 1 ? difference_mask(row + 1, row, n - 1) << 1 : 0;
+            std::uint64_t& joined_left = ws.joins_left[std::size_t(ly) * chunks + std::size_t(c0 / 64)];
             for (std::uint64_t m = covered; m != 0; m &= m - 1) {
                 const int k = __builtin_ctzll(m), x = c0 + k;
                 const bool joined = open >= 0 && row[x - 1] >= 0 &&
@@ -236,17 +243,24 @@ void TileShader::find_spans(const Tile& tile) {
                     parent.push_back(open);
                 } else {
                     runs[std::size_t(open)].last = x;
+                    joined_left |= std::uint64_t(1) << k;
                 }
                 runs_here[x] = open;
             }
             if (!up) continue;
             const std::uint64_t both = covered & ~sign_mask(up + c0, n) & all;
             const std::uint64_t differs_up = difference_mask(row + c0, up + c0, n);
-            for (std::uint64_t m = both; m != 0; m &= m - 1) {
+            // Every covered pair continues where the ids agree; where they differ, it is asked.
+            std::uint64_t& joined_up = ws.joins_up[std::size_t(ly) * chunks + std::size_t(c0 / 64)];
+            joined_up = both & ~differs_up;
+            for (std::uint64_t m = both & differs_up; m != 0; m &= m - 1) {
+                const int k = __builtin_ctzll(m), x = c0 + k;
+                if (ws.joins.continues(ctx_, up[x], row[x])) joined_up |= std::uint64_t(1) << k;
+            }
+            for (std::uint64_t m = joined_up; m != 0; m &= m - 1) {
                 const int k = __builtin_ctzll(m), x = c0 + k;
                 const int here = runs_here[x], above = runs_here[x - D];
                 if (here == last_joined[0] && above == last_joined[1]) continue;
-                if ((differs_up >> k & 1) && !ws.joins.continues(ctx_, up[x], row[x])) continue;
                 last_joined[0] = here, last_joined[1] = above;
                 const int a = root_of(here), b = root_of(above);
                 if (a != b) parent[std::size_t(std::max(a, b))] = std::min(a, b);
@@ -338,13 +352,23 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
         });
         waiting |= tile.tw > 2 && tile.th > 2;  // the inner pixels
     } else {
+        const int chunks = (tile.tw + 63) / 64;  // find_spans' masks of neighbours that continue
         for (int k = 0; k < span.count; ++k) {
             const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
-            const std::int32_t id = vis.id_at(x, y);
-            bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1;
-            const std::int32_t n[4] = {vis.id_at(std::max(x - 1, 0), y), vis.id_at(std::min(x + 1, W - 1), y),
-                                       vis.id_at(x, std::max(y - 1, 0)), vis.id_at(x, std::min(y + 1, H - 1))};
-            for (int q = 0; q < 4 && !boundary; ++q) boundary = n[q] < 0 || !ws.joins.continues(ctx_, id, n[q]);
+            // Inside the tile, whether neighbours continue each other is what the span search found
+            // (continues is symmetric); a neighbour off the tile is asked here.
+            const auto joined = [&](const std::vector<std::uint64_t>& rows, int bx, int by) {
+                return (rows[std::size_t(by) * chunks + std::size_t(bx / 64)] >> (bx % 64) & 1) != 0;
+            };
+            const auto off_tile = [&](int nx, int ny) {
+                const std::int32_t n = vis.id_at(nx, ny);
+                return n < 0 || !ws.joins.continues(ctx_, vis.id_at(x, y), n);
+            };
+            const bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1 ||
+                                  (lx > 0 ? !joined(ws.joins_left, lx, ly) : off_tile(x - 1, y)) ||
+                                  (lx + 1 < tile.tw ? !joined(ws.joins_left, lx + 1, ly) : off_tile(x + 1, y)) ||
+                                  (ly > 0 ? !joined(ws.joins_up, lx, ly) : off_tile(x, y - 1)) ||
+                                  (ly + 1 < tile.th ? !joined(ws.joins_up, lx, ly + 1) : off_tile(x, y + 1));
             if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
                 exact(i, lx, ly, boundary);
             } else {

@@ -310,10 +310,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit 767ae49, on an AVX2 CPU: AVX2 lighting two samples at once (the pair's sixteen lanes "
-                "in two registers), their surface points side by side in SSE2 lanes; per-frame buffers from 32 MiB "
-                "up on transparent huge pages; FrameMemory, the blocks a frame's large working buffers take from "
-                "the frame before (frame_arrays' 'memory'); image rows written with streaming stores")
+LATEST_ROUND = ("from commit c4bc078, on the same AVX2 CPU: visibility keeps ids only where its pieces reach "
+                "(the background streamed into the frame); a small mesh's surface topology and adjacency built "
+                "on a second thread beside visibility; 2D tiles that are not one span written as whole streamed "
+                "rows, their span boundaries taken from the span search's own answers")
 
 
 def before_after(before: dict, after: dict) -> str:
@@ -338,7 +338,9 @@ def readme_markdown(results: dict) -> str:
     text = "\n".join(keep).replace("| scene | res |", "1080p (all resolutions in `bench/results.md`):\n\n| scene | res |", 1)
     sphere = next(r for r in results["configs"] if r["scene"] == "sphere_8" and r["resolution"] == "1080p")
     keys = ("setup", "visibility", "local_lighting", "lighting", "interpolation", "total")
-    stages = ["", "Where the time goes: stage medians in ms (`stats[\"time_ms\"]`), sphere_8 at 1080p:", "",
+    stages = ["", ("Where the time goes: stage medians in ms (`stats[\"time_ms\"]`), sphere_8 at 1080p. With surface spans "
+              "a small mesh's topology is built on a second thread beside visibility; setup counts its time, so "
+              "the stages add up to more than the total:"), "",
               "| variant | " + " | ".join(keys) + " |", "|---|" + "---|" * len(keys)]
     for variant, times in sphere.get("stages_ms", {}).items():
         stages.append(f"| {variant} | " + " | ".join(f"{times.get(k, 0):.1f}" for k in keys) + " |")

@@ -161,18 +161,18 @@ __attribute__((target("avx512f"))) void powers_avx512(const double* x, const dou
     avx512::powers_lanes(x, y, count, out);
 }
 
-// A block of LightRanges::block lights, D::width at a time.
-void light_ranges_baseline(const CertifierLights& in, const HullGeometry& g, int first, LightRanges& out) {
-    for (int lane = 0; lane < LightRanges::block; lane += ScalarLanes::width)
-        scalar::light_ranges_lanes(in, g, first + lane, out, lane);
+// The lanes [from, to) of the block of LightRanges::block lights at `first`, D::width at a time from
+// the group holding `from` (the others are padding, or other lights than the one asked for).
+void light_ranges_baseline(const CertifierLights& in, const HullGeometry& g, int first, int from, int to, LightRanges& out) {
+    for (int lane = from; lane < to; lane += ScalarLanes::width) scalar::light_ranges_lanes(in, g, first + lane, out, lane);
 }
 __attribute__((target("avx2"))) void light_ranges_avx2(const CertifierLights& in, const HullGeometry& g, int first,
-                                                        LightRanges& out) {
-    for (int lane = 0; lane < LightRanges::block; lane += Avx2Lanes::width)
+                                                        int from, int to, LightRanges& out) {
+    for (int lane = from - from % Avx2Lanes::width; lane < to; lane += Avx2Lanes::width)
         avx2::light_ranges_lanes(in, g, first + lane, out, lane);
 }
 __attribute__((target("avx512f"))) void light_ranges_avx512(const CertifierLights& in, const HullGeometry& g,
-                                                            int first, LightRanges& out) {
+                                                            int first, int, int, LightRanges& out) {
     avx512::light_ranges_lanes(in, g, first, out, 0);
 }
 #pragma GCC diagnostic pop
@@ -430,7 +430,7 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
         for (int j = from; j < to; ++j) any[j] = any_mask(block + j), all[j] = all_mask(block + j), lit |= any[j];
         if (lit == 0) continue;  // local lighting culled the whole block here
         g.specular = (lit & component_specular) != 0;
-        light_ranges_(lights_, g, block, r);
+        light_ranges_(lights_, g, block, from, to, r);
         // The powers the block's lit lights take, computed together: the spot factor where the
         // cosine reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold
         // (its low end only where N.L > 0 throughout; else 0).

@@ -151,7 +151,7 @@ private:
     // Adds the points of `hull` on triangle t to `points`; false when they do not fit.
     static bool add_hull(const Triangle& tri, const PatchHull& hull, SurfacePoints& points);
 
-    using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, LightRanges&);
+    using LightRangesFn = void (*)(const CertifierLights&, const HullGeometry&, int, int, int, LightRanges&);
     using PowersFn = void (*)(const double*, const double*, int, double*);
     struct Slot {
         std::int64_t key = -1;

@@ -447,6 +447,34 @@ def cluster_node_state() -> str | None:
     return state[0].rstrip("*~#") if probe.returncode == 0 and state else None
 
 
+def cluster_controller_conf() -> str | None:
+    """The configuration file of the slurmctld that answers on this checkout's port (scontrol show
+    config), or None if none answers: another checkout's cluster listens on the same port."""
+    if not CLUSTER_CONF.exists():
+        return None
+    try:
+        probe = subprocess.run(["scontrol", "show", "config"], capture_output=True, text=True, env=cluster_env(),
+                               timeout=20)
+    except (OSError, subprocess.TimeoutExpired):
+        return None
+    for line in probe.stdout.splitlines():
+        key, _, value = line.partition("=")
+        if key.strip() == "SLURM_CONF":
+            return value.strip()
+    return None
+
+
+def foreign_cluster() -> str | None:
+    """What to tell the user when the controller on the port is another checkout's, else None."""
+    conf = cluster_controller_conf()
+    if conf is None or Path(conf).resolve() == CLUSTER_CONF.resolve():
+        return None
+    gone = "" if Path(conf).exists() else ", which no longer exists"
+    return (f"the SLURM cluster on ports 6817 and 6818 is another checkout's (its configuration {conf}{gone}): stop "
+            f"it (`python3 build.py cluster --stop` in that checkout, or `SLURM_CONF={CLUSTER_CONF} scontrol "
+            "shutdown` here)")
+
+
 def slurm_conf(host: str, cpus: int, memory_mb: int) -> str:
     state = lambda name: CLUSTER / name
     return f"""# Written by `python3 build.py cluster`: one node, this machine, on 127.0.0.1 only.
@@ -521,12 +549,19 @@ def cluster(stop: bool = False) -> int:
         if cluster_node_state() is None:
             log("no cluster of this checkout is running")
             return 0
+        foreign = foreign_cluster()
+        if foreign is not None:
+            log(f"no cluster of this checkout is running; {foreign}")
+            return 0
         run(as_root(["scontrol", "shutdown"]), env=cluster_env())
         log("cluster stopped")
         return 0
     setup()
     state = cluster_node_state()
     if state is not None:
+        foreign = foreign_cluster()
+        if foreign is not None:
+            raise SetupError(f"{foreign}, and run this again")
         log(f"the cluster is already up: node {state}; export SLURM_CONF={CLUSTER_CONF}")
         return 0
     import socket

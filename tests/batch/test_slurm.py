@@ -199,3 +199,49 @@ def test_failed_tasks_stop_the_merge_and_say_which_frames_are_missing(cluster, a
     assert not (out / "stats.json").exists()
     status = slurm("status", out, home=home, cluster=cluster)
     assert re.search(r"failed\s+4\s+1-4", status.stdout) and "merge    not run yet" in status.stdout, status.stdout
+
+
+def as_root(*cmd) -> list[str]:
+    return [str(c) for c in cmd] if os.geteuid() == 0 else ["sudo", "-n", *map(str, cmd)]
+
+
+def ports_free(deadline: float) -> bool:
+    import socket
+
+    while time.monotonic() < deadline:
+        with socket.socket() as a, socket.socket() as b:
+            if a.connect_ex(("127.0.0.1", 6817)) != 0 and b.connect_ex(("127.0.0.1", 6818)) != 0:
+                return True
+        time.sleep(0.5)
+    return False
+
+
+def test_another_checkouts_cluster_on_the_ports_is_named_not_taken_for_this_ones(cluster, tmp_path):
+    """A controller on the cluster's ports that another checkout started (one deleted since, say) is
+    refused by name. This checkout used to take it for its own, and sbatch then failed with an I/O
+    error writing into that checkout's state folder, which was gone."""
+    build = [sys.executable, str(ROOT / "build.py"), "cluster"]
+    subprocess.run(as_root("scontrol", "shutdown"), env={**os.environ, **cluster}, check=True, capture_output=True)
+    assert ports_free(time.monotonic() + 60)
+    ours = ROOT / "build" / "cluster"
+    foreign = tmp_path / "slurm.conf"
+    foreign.write_text((ours / "slurm.conf").read_text().replace(str(ours), str(tmp_path)))
+    (tmp_path / "state").mkdir(), (tmp_path / "spool").mkdir()
+    foreign_env = {**os.environ, "SLURM_CONF": str(foreign)}
+    subprocess.run(as_root("slurmctld", "-f", foreign), env=foreign_env, check=True, capture_output=True)
+    try:
+        deadline = time.monotonic() + 60
+        while subprocess.run(["scontrol", "ping"], env=foreign_env, capture_output=True, text=True).stdout.find("UP") < 0:
+            assert time.monotonic() < deadline, "the second controller did not come up"
+            time.sleep(0.5)
+        refused = subprocess.run(build, capture_output=True, text=True, timeout=600)
+        assert refused.returncode != 0
+        assert "another checkout's" in refused.stderr and str(foreign) in refused.stderr, refused.stderr
+        stopped = subprocess.run([*build, "--stop"], capture_output=True, text=True, timeout=120)
+        assert stopped.returncode == 0 and "another checkout's" in stopped.stdout, stopped.stdout + stopped.stderr
+        assert subprocess.run(["scontrol", "ping"], env=foreign_env, capture_output=True, text=True).stdout.find("UP") >= 0
+    finally:
+        subprocess.run(as_root("scontrol", "shutdown"), env=foreign_env, capture_output=True)
+        assert ports_free(time.monotonic() + 60)
+    restarted = subprocess.run(build, capture_output=True, text=True, timeout=600)
+    assert restarted.returncode == 0 and "listening on 127.0.0.1 only" in restarted.stdout, restarted.stdout + restarted.stderr

@@ -68,9 +68,7 @@ public:
                 failure_ = std::current_exception();
             }
         });
-        started_ = true;
     }
-    bool started() const { return started_; }
     void finish() {
         if (!thread_.joinable()) return;
         thread_.join();
@@ -80,7 +78,6 @@ public:
 private:
     std::thread thread_;
     std::exception_ptr failure_;
-    bool started_ = false;
 };
 
 // Long arrays are shared out in chunks of this many items: small enough that a 10k-item array

@@ -247,10 +247,12 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         used.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, setup_threads);
         surface_ms = ms_since(start);
     };
+    const bool surface_built = surface && !kept.smooth_neighbours.set();
+    const bool built_beside = surface_built && setup_threads == 1 && threads > 1;
     BesideTask surface_task;
-    if (surface && kept.smooth_neighbours.set()) used.smooth_neighbours = kept.smooth_neighbours;
-    else if (surface && setup_threads == 1 && threads > 1) surface_task.start(build_surface);
-    else if (surface) build_surface();
+    if (surface && !surface_built) used.smooth_neighbours = kept.smooth_neighbours;
+    else if (built_beside) surface_task.start(build_surface);
+    else if (surface_built) build_surface();
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
@@ -333,7 +335,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.subdivision_levels = ctx.levels;
     stats.guard_distance = ctx.guard_distance;
     for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
-    stats.time_ms.setup = setup_ms + (surface_task.started() ? surface_ms : 0.0);
+    stats.time_ms.setup = setup_ms + (built_beside ? surface_ms : 0.0);
     stats.surface_topology_reused = surface && kept.topology != nullptr;
     stats.geometry_reused = kept.same_geometry;
     stats.instruction_set = isa;

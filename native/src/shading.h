@@ -126,16 +126,6 @@ struct alignas(64) WorkerTally {
 
     void reset(int lights) { *this = WorkerTally{}, per_light.assign(lights, 0); }
 
-    // A covered pixel's class, and whether its triangle lost no lighting component.
-    void count_pixel(std::uint8_t klass, bool all_lit) {
-        all_components += all_lit;
-        switch (klass) {
-            case class_edge: ++edge; break;
-            case class_regular: ++regular; break;
-            case class_adaptive: ++adaptive; break;
-            default: ++interpolated; break;
-        }
-    }
     // Covered pixels counted by class (by_class[class_edge] .. [class_interpolated]), all_lit of them
     // on triangles that lost no lighting component.
     void count_pixels(const std::int64_t* by_class, std::int64_t all_lit) {

@@ -720,8 +720,8 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     const std::size_t tile_pixels = std::size_t(D) * D;
     std::int64_t all_lit = ws.all_lit;
     if (!ws.continuous) {
-        // Its background pixels become black ones of their class, and the pixels lit with every
-        // component are counted over its spans.
+        // Its background pixels take their class (and, where the values are written as they are,
+        // black), and the pixels lit with every component are counted over its spans.
         all_lit = 0;
         for (int ly = 0; ly < tile.th; ++ly) {
             const std::int32_t* ids = ctx_.vis.triangle_id.data() + std::size_t(tile.y0 + ly) * W + tile.x0;
@@ -731,7 +731,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                     all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
                 } else {
                     ws.kind[i] = std::uint8_t(class_background);
-                    for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = Vec3{};
+                    if (!ctx_.per_light) ws.values[i] = Vec3{};  // per-light rows compose background as black
                 }
             }
         }

@@ -32,6 +32,7 @@ add_library(adaptive_core STATIC
   src/interpolation.cpp
   src/render.cpp
   src/hardware_model.cpp
+  src/texturing.cpp
 )
 target_include_directories(adaptive_core PUBLIC src)
 # Hidden symbols: calls between the core's own functions bind directly (no PLT) and can inline;

@@ -144,8 +144,9 @@ struct IndexArray {
 
 // Keeps the converted arrays alive while the core reads them without the GIL.
 struct SceneArrays {
-    py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals;
+    py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals, uv, corner_color;
     IndexArray material, object;
+    std::vector<py::array> textures;
 };
 
 void read_index_array(const py::handle& obj, py::ssize_t count, const std::string& field, IndexArray& out) {
@@ -164,15 +165,72 @@ void read_index_array(const py::handle& obj, py::ssize_t count, const std::strin
     }
 }
 
+adaptive::TextureMap read_texture_map(const py::handle& obj, const std::string& field) {
+    const py::dict d = as_dict(obj, field);
+    reject_unknown_keys(d, {"texture", "interpolation", "extension"}, field);
+    if (!has(d, "texture")) throw InputError(field + ".texture", "is required");
+    adaptive::TextureMap map;
+    const long long index = read_integer(d["texture"], field + ".texture");
+    if (index < 0 || index > INT32_MAX) throw InputError(field + ".texture", "index " + std::to_string(index) + " is out of range");
+    map.texture = std::int32_t(index);
+    if (has(d, "interpolation")) {
+        const std::string v = read_string(d["interpolation"], field + ".interpolation");
+        if (v == "linear") map.filter = adaptive::TextureFilter::linear;
+        else if (v == "closest") map.filter = adaptive::TextureFilter::closest;
+        else throw InputError(field + ".interpolation", "unknown value '" + v + "' (expected 'linear' or 'closest')");
+    }
+    if (has(d, "extension")) {
+        const std::string v = read_string(d["extension"], field + ".extension");
+        if (v == "repeat") map.extension = adaptive::TextureExtension::repeat;
+        else if (v == "extend") map.extension = adaptive::TextureExtension::extend;
+        else if (v == "clip") map.extension = adaptive::TextureExtension::clip;
+        else throw InputError(field + ".extension", "unknown value '" + v + "' (expected 'repeat', 'extend' or 'clip')");
+    }
+    return map;
+}
+
+// A texture (SPEC 12): uint8 as it is (sRGB-encoded), float32 or float64 as float32 (linear);
+// (h, w, 3) or (h, w, 4).
+adaptive::TextureDesc read_texture(const py::handle& obj, const std::string& field, std::vector<py::array>& keep) {
+    py::array arr;
+    try {
+        arr = py::array::ensure(obj);
+    } catch (const py::error_already_set&) {
+        throw InputError(field, "must be a numpy array");
+    }
+    if (!arr) throw InputError(field, "must be a numpy array");
+    const std::string dtype = py::str(arr.dtype()).cast<std::string>();
+    const bool bytes = dtype == "uint8", floats = dtype == "float32" || dtype == "float64";
+    if (!bytes && !floats) throw InputError(field, "must be uint8 (sRGB) or float32/float64 (linear), got dtype '" + dtype + "'");
+    if (arr.ndim() != 3 || (arr.shape(2) != 3 && arr.shape(2) != 4))
+        throw InputError(field, "must have shape (h, w, 3) or (h, w, 4), got " + shape_text(shape_of(arr)));
+    if (arr.shape(0) > 65536 || arr.shape(1) > 65536) throw InputError(field, "must be at most 65536 texels a side");
+    adaptive::TextureDesc tex;
+    tex.height = int(arr.shape(0)), tex.width = int(arr.shape(1)), tex.channels = int(arr.shape(2));
+    if (bytes) {
+        auto a = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>::ensure(arr);
+        tex.bytes = a.data();
+        keep.push_back(a);
+    } else {
+        auto a = py::array_t<float, py::array::c_style | py::array::forcecast>::ensure(arr);
+        tex.floats = a.data();
+        keep.push_back(a);
+    }
+    return tex;
+}
+
 adaptive::MaterialDesc read_material(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
-    reject_unknown_keys(d, {"ambient", "diffuse", "specular", "emission", "shininess"}, field);
+    reject_unknown_keys(d, {"ambient", "diffuse", "specular", "emission", "shininess", "diffuse_texture", "use_corner_color"},
+                        field);
     adaptive::MaterialDesc m;
     if (has(d, "ambient")) m.ambient = read_vec3(d["ambient"], field + ".ambient");
     if (has(d, "diffuse")) m.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
     if (has(d, "specular")) m.specular = read_vec3(d["specular"], field + ".specular");
     if (has(d, "emission")) m.emission = read_vec3(d["emission"], field + ".emission");
     if (has(d, "shininess")) m.shininess = float(read_real(d["shininess"], field + ".shininess"));
+    if (has(d, "diffuse_texture")) m.diffuse_texture = read_texture_map(d["diffuse_texture"], field + ".diffuse_texture");
+    if (has(d, "use_corner_color")) m.use_corner_color = read_bool(d["use_corner_color"], field + ".use_corner_color");
     return m;
 }
 
@@ -206,7 +264,9 @@ adaptive::LightDesc read_light(const py::handle& obj, const std::string& field) 
 
 adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     const py::dict d = as_dict(obj, "scene");
-    reject_unknown_keys(d, {"triangles", "normals", "material", "object", "materials", "lights", "camera", "ambient"}, "scene");
+    reject_unknown_keys(d, {"triangles", "normals", "material", "object", "materials", "lights", "camera", "ambient", "uv",
+                            "corner_color", "textures"},
+                        "scene");
     for (const char* key : {"triangles", "normals", "material", "materials", "camera"})
         if (!has(d, key)) throw InputError(std::string("scene.") + key, "is required");
     adaptive::SceneDesc s;
@@ -224,6 +284,20 @@ adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     s.material = keep.material.data();
     s.object = has_object ? keep.object.data() : nullptr;
     s.triangle_count = std::size_t(count);
+    if (has(d, "uv")) {
+        keep.uv = decltype(keep.uv)::ensure(real_array(d["uv"], {count, 3, 2}, "scene.uv"));
+        s.uv = keep.uv.data();
+    }
+    if (has(d, "corner_color")) {
+        keep.corner_color = decltype(keep.corner_color)::ensure(real_array(d["corner_color"], {count, 3, 3}, "scene.corner_color"));
+        s.corner_color = keep.corner_color.data();
+    }
+    if (has(d, "textures")) {
+        if (!py::isinstance<py::list>(d["textures"]) && !py::isinstance<py::tuple>(d["textures"]))
+            throw InputError("scene.textures", "must be a list of arrays");
+        std::size_t k = 0;
+        for (const py::handle t : d["textures"]) s.textures.push_back(read_texture(t, item("scene.textures", k++), keep.textures));
+    }
 
     if (!py::isinstance<py::list>(d["materials"]) && !py::isinstance<py::tuple>(d["materials"]))
         throw InputError("scene.materials", "must be a list of dicts");
@@ -393,6 +467,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["instruction_set"] = adaptive::name_of(st.instruction_set);
     d["certify"] = settings.certify;
     d["certify_splits"] = st.certify_splits;
+    d["texture_lookups"] = st.texture_lookups;
     py::dict culled;
     culled["outside_spot_cone"] = st.culled.outside_spot_cone;
     culled["attenuation"] = st.culled.attenuation;

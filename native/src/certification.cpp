@@ -127,6 +127,8 @@ void PatchHull::add_shaded(const Triangle& tri, int column, int row) {
 
 void ChannelInterval::unite(const ChannelInterval& o) {
     for (int k = 0; k < 3; ++k) lo[k] = std::min(lo[k], o.lo[k]), hi[k] = std::max(hi[k], o.hi[k]);
+    for (int k = 0; k < 3; ++k)
+        specular_lo[k] = std::min(specular_lo[k], o.specular_lo[k]), specular_hi[k] = std::max(specular_hi[k], o.specular_hi[k]);
 }
 
 
@@ -137,8 +139,19 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     return worst;
 }
 
+double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high, const Vec3& specular_low,
+                       const Vec3& specular_high) {
+    double worst = 0.0;
+    for (int k = 0; k < 3; ++k) {
+        const double lit = std::max(range.hi[k] - double(low[k]), double(high[k]) - range.lo[k]);
+        const double specular = std::max(range.specular_hi[k] - double(specular_low[k]), double(specular_high[k]) - range.specular_lo[k]);
+        worst = std::max(worst, lit + specular);
+    }
+    return worst;
+}
+
 float allowed_error(const FrameContext& ctx) {
-    return ctx.per_light ? ctx.threshold / float(ctx.channels) : ctx.threshold;
+    return ctx.per_light ? ctx.threshold / float(ctx.lit_channels()) : ctx.threshold;
 }
 
 namespace {
@@ -234,12 +247,12 @@ int quarter_of(const double b[3]) {
 }  // namespace
 
 bool Certifier::remembers_triangle(int c, std::int32_t t) const {
-    const std::int64_t key = slot_key(c, t, 0, ctx_.channels);
+    const std::int64_t key = slot_key(c, t, 0, ctx_.lit_channels());
     return slots_[std::size_t(key) % slot_count].key == key;
 }
 
 const ChannelInterval& Certifier::remembered(int c, std::int32_t t, int part) {
-    const std::int64_t key = slot_key(c, t, part, ctx_.channels);
+    const std::int64_t key = slot_key(c, t, part, ctx_.lit_channels());
     Slot& slot = slots_[std::size_t(key) % slot_count];
     if (slot.key != key) {
         slot.key = key;
@@ -420,6 +433,9 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     g.N = lanes_of(N), g.M = lanes_of(M);
 
     double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
+    // With parts (SPEC 12): the specular terms alone, and the rest.
+    const bool parts = ctx.parts == 2;
+    double specular_lo[3] = {0, 0, 0}, specular_hi[3] = {0, 0, 0}, lit_lo[3] = {0, 0, 0}, lit_hi[3] = {0, 0, 0};
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
     LightRanges& r = ranges_;
@@ -475,10 +491,26 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
                                        term(everywhere, component_specular, specular) * spec_lo);
                 sum_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi +
                                        term(mask, component_specular, specular) * spec_hi);
+                if (parts) {
+                    lit_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) + term(everywhere, component_diffuse, diffuse) * diff_lo);
+                    lit_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi);
+                    specular_lo[k] += att_lo * term(everywhere, component_specular, specular) * spec_lo;
+                    specular_hi[k] += att_hi * term(mask, component_specular, specular) * spec_hi;
+                }
             }
         }
     }
     ChannelInterval range;
+    if (parts) {
+        // Unclamped: the albedo scales A before the colour is clamped. Neither holds ka * global
+        // ambient, a constant the compose adds (SampleShader::lit_part).
+        for (int k = 0; k < 3; ++k) {
+            range.lo[k] = lit_lo[k] * (1.0 - relative_slack), range.hi[k] = lit_hi[k] * (1.0 + relative_slack);
+            range.specular_lo[k] = specular_lo[k] * (1.0 - relative_slack);
+            range.specular_hi[k] = specular_hi[k] * (1.0 + relative_slack);
+        }
+        return range;
+    }
     for (int k = 0; k < 3; ++k) {
         sum_lo[k] *= 1.0 - relative_slack, sum_hi[k] *= 1.0 + relative_slack;
         if (ctx.per_light) {

@@ -32,10 +32,14 @@ struct PatchHull {
 };
 
 // A channel's interval over a segment or cell, per RGB channel, in the units the threshold test
-// compares: the clamped colour, or in per-light mode the light's contribution clamped to 1.
+// compares: the clamped colour, or in per-light mode the light's contribution clamped to 1. Where
+// channels are lit in two parts (SPEC 12), lo and hi bound the part A and specular_lo and
+// specular_hi the part S, unclamped.
 struct ChannelInterval {
     double lo[3] = {1e300, 1e300, 1e300};
     double hi[3] = {-1e300, -1e300, -1e300};
+    double specular_lo[3] = {1e300, 1e300, 1e300};
+    double specular_hi[3] = {-1e300, -1e300, -1e300};
 
     void unite(const ChannelInterval& o);
 };
@@ -43,6 +47,10 @@ struct ChannelInterval {
 // The most an interpolated value lying in [low, high] (per RGB channel) can differ from a value of
 // the channel in `range`: the error bound of SPEC 4.1 for pixels filled from such values.
 double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high);
+// The same for a channel in two parts: interpolated A in [low, high], S in [specular_low,
+// specular_high]. The pixel's error is at most T |dA| + |dS| <= |dA| + |dS| (0 <= T <= 1), per RGB channel.
+double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high, const Vec3& specular_low,
+                       const Vec3& specular_high);
 
 // How far the first bound may miss before a finer one is tried: each part of a segment or cell split
 // in k has about 1/k of its range, so beyond this factor a finer bound rarely succeeds.

@@ -147,9 +147,10 @@ void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, cons
     }
 }
 
-Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
-                        std::uint8_t components) {
-    Vec3 to_light;
+namespace {
+
+// The direction to the light and att * spot at the point; false where that factor is 0.
+bool light_factor(const SurfacePoint& point, const Light& light, Vec3& to_light, float& factor) {
     float attenuation = 1.f;
     if (light.type == LightType::sun) {
         to_light = light.to_light;
@@ -163,11 +164,39 @@ Vec3 light_contribution(const SurfacePoint& point, const Material& material, con
     float spot = 1.f;
     if (light.has_cone) {
         const float cos_angle = -dot(to_light, light.spot_direction);
-        if (cos_angle < light.cos_cutoff) return Vec3{};
+        if (cos_angle < light.cos_cutoff) return false;
         spot = power_of(std::max(cos_angle, 0.f), light.spot_exponent);
     }
-    const float factor = attenuation * spot;
-    if (factor == 0.f) return Vec3{};
+    factor = attenuation * spot;
+    return factor != 0.f;
+}
+
+}  // namespace
+
+void light_contribution_parts(const SurfacePoint& point, const Material& material, const Light& light,
+                              std::uint8_t components, Vec3& ambient_diffuse, Vec3& specular) {
+    ambient_diffuse = specular = Vec3{};
+    Vec3 to_light;
+    float factor = 0.f;
+    if (!light_factor(point, light, to_light, factor)) return;
+    Vec3 sum;
+    if (components & component_ambient) sum += mul(material.ambient, light.ambient);
+    const float n_dot_l = dot(point.normal, to_light);
+    if (n_dot_l > 0.f) {
+        if (components & component_diffuse) sum += mul(material.diffuse, light.diffuse * n_dot_l);
+        if (components & component_specular) {
+            const float m_dot_l = std::max(dot(point.reflected, to_light), 0.f);
+            specular = mul(material.specular, light.specular * power_of(m_dot_l, material.shininess)) * factor;
+        }
+    }
+    ambient_diffuse = sum * factor;
+}
+
+Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
+                        std::uint8_t components) {
+    Vec3 to_light;
+    float factor = 0.f;
+    if (!light_factor(point, light, to_light, factor)) return Vec3{};
 
     Vec3 sum;
     if (components & component_ambient) sum += mul(material.ambient, light.ambient);

@@ -35,6 +35,11 @@ void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, cons
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components);
 
+// The same split as SPEC 12 needs it: the part the albedo scales (ambient and diffuse) and the
+// specular part, each times att * spot.
+void light_contribution_parts(const SurfacePoint& point, const Material& material, const Light& light,
+                              std::uint8_t components, Vec3& ambient_diffuse, Vec3& specular);
+
 // The scene's lights as structure-of-arrays, padded to a multiple of 16, for the vector paths.
 struct LightLanes {
     static constexpr int width = 16;

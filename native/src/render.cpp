@@ -118,6 +118,7 @@ public:
             st.outside_evaluations += t.outside;
             st.border_evaluations += t.border;
             st.certify_splits += t.certify_splits;
+            st.texture_lookups += t.texture_lookups;
             st.all_components_pixels += t.all_components;
             for (int l = 0; l < ctx_.local.light_count; ++l) st.light_evaluations_per_light[l] += t.per_light[l];
             lighting += t.lighting_seconds;
@@ -298,7 +299,8 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     ctx.threshold = settings.threshold;
     ctx.levels = subdivision_levels(settings);
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;
-    ctx.channels = ctx.per_light ? local.light_count : 1;
+    ctx.parts = scene.materials_per_pixel ? 2 : 1;
+    ctx.channels = (ctx.per_light ? local.light_count : 1) * ctx.parts;
     std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
     for (int y = 0; y < height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
     ctx.small_triangles = covered_extent < 16 * vis.visible.size();
@@ -371,13 +373,17 @@ CertifiedRange certified_range(const SceneDesc& desc, const Settings& settings, 
     FrameContext ctx{scene, settings, local, vis};
     ctx.isa = isa;
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && local.light_count > 0;
-    ctx.channels = ctx.per_light ? local.light_count : 1;
+    ctx.parts = scene.materials_per_pixel ? 2 : 1;
+    ctx.channels = (ctx.per_light ? local.light_count : 1) * ctx.parts;
     Certifier certifier(ctx);
     CertifiedRange out;
-    for (int c = 0; c < ctx.channels; ++c) {
+    for (int c = 0; c < ctx.lit_channels(); ++c) {
         const ChannelInterval range = certifier.bound(c, triangle, hull);
-        out.low.insert(out.low.end(), range.lo, range.lo + 3);
-        out.high.insert(out.high.end(), range.hi, range.hi + 3);
+        for (int k = 0; k < 3; ++k) {  // with parts (SPEC 12), the range of A + S
+            const bool parts = ctx.parts == 2;
+            out.low.push_back(range.lo[k] + (parts ? range.specular_lo[k] : 0.0));
+            out.high.push_back(range.hi[k] + (parts ? range.specular_hi[k] : 0.0));
+        }
     }
     return out;
 }

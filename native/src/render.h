@@ -39,6 +39,7 @@ struct RenderStats {
     std::int64_t outside_evaluations = 0, border_evaluations = 0;
     // Certified interpolation (SPEC 4.1): subdivisions made because a bound refused what the threshold test passed.
     std::int64_t certify_splits = 0;
+    std::int64_t texture_lookups = 0;  // texels read (SPEC 12)
     CullCounts culled;
     std::int64_t all_components_pixels = 0;  // covered pixels whose triangle lost no component to a cull
     float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)

@@ -47,14 +47,59 @@ bool any_not_finite(const float* data, std::size_t n) {
     return exponent_all_ones != 0;
 }
 
-void check_array_finite(const float* data, std::size_t triangles, const std::string& field) {
-    if (!any_not_finite(data, triangles * 9)) return;
-    for (std::size_t i = 0; i < triangles * 9; ++i)
+// `values` floats a corner, 3 corners a triangle.
+void check_array_finite(const float* data, std::size_t triangles, const std::string& field, int values = 3) {
+    const std::size_t per_triangle = 3 * std::size_t(values);
+    if (!any_not_finite(data, triangles * per_triangle)) return;
+    for (std::size_t i = 0; i < triangles * per_triangle; ++i)
         if (!std::isfinite(data[i])) {
             std::ostringstream s;
-            s << "must be finite (NaN or inf at triangle " << i / 9 << ", corner " << (i % 9) / 3 << ")";
+            s << "must be finite (NaN or inf at triangle " << i / per_triangle << ", corner " << (i % per_triangle) / values << ")";
             throw InputError(field, s.str());
         }
+}
+
+void check_textures(const SceneDesc& desc) {
+    for (std::size_t i = 0; i < desc.textures.size(); ++i) {
+        const TextureDesc& tex = desc.textures[i];
+        const std::string field = "scene.textures[" + std::to_string(i) + "]";
+        if (tex.width < 1 || tex.height < 1) throw InputError(field, "must have at least one texel");
+        if (tex.channels != 3 && tex.channels != 4) throw InputError(field, "must have 3 or 4 channels");
+        if ((tex.bytes == nullptr) == (tex.floats == nullptr)) throw InputError(field, "must be uint8 or float");
+        const std::size_t n = std::size_t(tex.width) * std::size_t(tex.height) * std::size_t(tex.channels);
+        if (tex.floats != nullptr && any_not_finite(tex.floats, n))
+            for (std::size_t k = 0; k < n; ++k)
+                if (!std::isfinite(tex.floats[k])) {
+                    const std::size_t texel = k / std::size_t(tex.channels);
+                    std::ostringstream s;
+                    s << "must be finite (NaN or inf at row " << texel / std::size_t(tex.width) << ", column "
+                      << texel % std::size_t(tex.width) << ")";
+                    throw InputError(field, s.str());
+                }
+    }
+}
+
+// SPEC 12's keys: each material's texture and corner colours exist, and uv is given exactly when a
+// material reads a texture through it.
+void check_material_maps(const SceneDesc& desc) {
+    bool textured = false;
+    for (std::size_t i = 0; i < desc.materials.size(); ++i) {
+        const MaterialDesc& m = desc.materials[i];
+        const std::int32_t index = m.diffuse_texture.texture;
+        if (index >= 0) {
+            textured = true;
+            if (std::size_t(index) >= desc.textures.size()) {
+                std::ostringstream s;
+                s << "index " << index << " is outside [0, " << desc.textures.size() << ")";
+                throw InputError(indexed("scene.materials", i, "diffuse_texture.texture"), s.str());
+            }
+        }
+        if (m.use_corner_color && desc.corner_color == nullptr && desc.triangle_count > 0)
+            throw InputError(indexed("scene.materials", i, "use_corner_color"), "needs scene.corner_color");
+    }
+    if (textured && desc.uv == nullptr && desc.triangle_count > 0)
+        throw InputError("scene.uv", "is required when a material has a diffuse_texture");
+    if (!textured && desc.uv != nullptr) throw InputError("scene.uv", "is given, but no material has a diffuse_texture");
 }
 
 bool is_orthographic(const Mat4& projection) {
@@ -81,6 +126,12 @@ void validate_triangle_count(std::size_t count) {
 void validate(const SceneDesc& desc) {
     validate_description(desc);
     validate_triangle_arrays(desc);
+    validate_material_arrays(desc);
+}
+
+void validate_material_arrays(const SceneDesc& desc) {
+    if (desc.uv != nullptr) check_array_finite(desc.uv, desc.triangle_count, "scene.uv", 2);
+    if (desc.corner_color != nullptr) check_array_finite(desc.corner_color, desc.triangle_count, "scene.corner_color");
 }
 
 void validate_description(const SceneDesc& desc) {
@@ -144,6 +195,8 @@ void validate_description(const SceneDesc& desc) {
             throw InputError(indexed("scene.lights", i, "direction"), "must not be the zero vector");
     }
 
+    check_textures(desc);
+    check_material_maps(desc);
     if (desc.triangle_count > 0 && desc.materials.empty())
         throw InputError("scene.materials", "must hold at least one material when there are triangles");
     if (desc.triangle_count > 0 && (desc.triangles == nullptr || desc.normals == nullptr || desc.material == nullptr))
@@ -216,10 +269,14 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
     // Kept triangles were set up from these very arrays, already checked; their material indices
     // are checked again against this frame's materials (the whole check names the first bad one).
     if (!kept.set() || largest_material >= std::int32_t(desc.materials.size())) validate_triangle_arrays(desc);
+    validate_material_arrays(desc);  // they may change while the geometry stays
     Scene scene;
     scene.memory = memory;
     scene.camera = setup_camera(desc.camera);
     scene.global_ambient = desc.ambient;
+    scene.uv = desc.uv;
+    scene.corner_color = desc.corner_color;
+    scene.textures = Textures(desc.textures);
 
     scene.materials.reserve(desc.materials.size());
     for (const MaterialDesc& m : desc.materials) {
@@ -229,7 +286,11 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
         mat.specular = m.specular;
         mat.emission = m.emission;
         mat.shininess = m.shininess;
-        mat.base = m.emission + mul(m.ambient, desc.ambient);
+        mat.global_ambient_term = mul(m.ambient, desc.ambient);
+        mat.base = m.emission + mat.global_ambient_term;
+        mat.texture = m.diffuse_texture;
+        mat.corner_color = m.use_corner_color;
+        scene.materials_per_pixel = scene.materials_per_pixel || mat.per_pixel();
         scene.materials.push_back(mat);
     }
 

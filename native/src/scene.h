@@ -15,6 +15,7 @@
 
 #include "buffer.h"
 #include "cpu_features.h"
+#include "texturing.h"
 #include "vector_math.h"
 
 namespace adaptive {
@@ -39,6 +40,8 @@ struct MaterialDesc {
     Vec3 specular{0.f, 0.f, 0.f};
     Vec3 emission{0.f, 0.f, 0.f};
     float shininess = 0.f;
+    TextureMap diffuse_texture;     // SPEC 12: none unless given
+    bool use_corner_color = false;  // SPEC 12
 };
 
 enum class LightType { point, spot, sun };
@@ -68,6 +71,9 @@ struct SceneDesc {
     const std::int32_t* material = nullptr; // T
     const std::int32_t* object = nullptr;   // T, or null: every triangle on object 0
     std::size_t triangle_count = 0;
+    const float* uv = nullptr;            // T x 3 corners x (u, v), or null (SPEC 12)
+    const float* corner_color = nullptr;  // T x 3 corners x linear RGB, or null (SPEC 12)
+    std::vector<TextureDesc> textures;
     std::vector<MaterialDesc> materials;
     std::vector<LightDesc> lights;
     CameraDesc camera;
@@ -79,6 +85,8 @@ void validate(const SceneDesc& desc);
 // The same checks in two parts: everything but the per-triangle arrays, and those arrays.
 void validate_description(const SceneDesc& desc);
 void validate_triangle_arrays(const SceneDesc& desc);
+// SPEC 12's per-corner arrays (uv, corner colours): finite.
+void validate_material_arrays(const SceneDesc& desc);
 
 // Images larger than this many pixels are refused before anything is allocated.
 constexpr std::int64_t max_image_pixels = std::int64_t(1) << 28;  // 16384 x 16384
@@ -94,6 +102,11 @@ struct Material {
     Vec3 ambient, diffuse, specular, emission;
     float shininess = 0.f;
     Vec3 base;  // emission + ambient * global ambient: the light-independent part of SPEC 3
+    Vec3 global_ambient_term;  // ambient * global ambient: the part of `base` the albedo scales (SPEC 12)
+    TextureMap texture;
+    bool corner_color = false;
+    // Whether the albedo T(p) varies: then ka and kd are scaled per pixel (SPEC 12).
+    bool per_pixel() const { return texture.texture >= 0 || corner_color; }
 };
 
 struct Light {
@@ -210,6 +223,13 @@ struct Scene {
     std::vector<Light> lights;
     Camera camera;
     Vec3 global_ambient;
+    // SPEC 12: the corners' texture coordinates and colours (borrowed, or null), the textures, and
+    // whether any material's albedo varies per pixel; then the lighting is sampled as two parts
+    // per channel (FrameContext::parts).
+    const float* uv = nullptr;
+    const float* corner_color = nullptr;
+    Textures textures;
+    bool materials_per_pixel = false;
     // Per triangle, the triangles across its edges that a surface span continues into, or
     // open_edge (no triangle across) or crease_edge (one that a span may not continue into).
     // Filled only when surface spans are asked for.

@@ -1,5 +1,7 @@
 #include "shading.h"
 
+#include <cfloat>
+
 namespace adaptive {
 
 namespace {
@@ -13,6 +15,8 @@ bool any_lit(const std::uint8_t* masks, int lights) {
 }  // namespace
 
 void SampleShader::count(int c, std::int32_t t, SampleSite site) {
+    if (c % ctx_.parts != 0) return;  // a sample's parts are one evaluation
+    c /= ctx_.parts;
     if (ctx_.per_light) {
         add_counts(t, c, c + 1, 1, site == SampleSite::outside, site == SampleSite::covered_elsewhere);
         return;
@@ -49,6 +53,8 @@ void SampleShader::flush_counts() {
 }
 
 int SampleShader::work(int c, std::int32_t t) const {
+    if (c % ctx_.parts != 0) return 0;
+    c /= ctx_.parts;
     const int first = ctx_.per_light ? c : 0;
     const int last = ctx_.per_light ? c + 1 : ctx_.local.light_count;
     int n = 0;
@@ -64,7 +70,28 @@ const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
     return point_;
 }
 
+Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
+    const int k = c / 2;
+    if (t != parts_triangle_ || column != parts_column_ || row != parts_row_ || k != parts_channel_) {
+        const Material& mat = ctx_.material_of(t);
+        const std::uint8_t* masks = ctx_.local.masks_of(std::size_t(t));
+        const int first = ctx_.per_light ? k : 0, last = ctx_.per_light ? k + 1 : ctx_.local.light_count;
+        Vec3 lit, specular;
+        for (int l = first; l < last; ++l) {
+            if (masks[l] == 0) continue;
+            Vec3 a, s;
+            light_contribution_parts(point(t, column, row), mat, ctx_.scene.lights[std::size_t(l)], masks[l], a, s);
+            lit += a, specular += s;
+        }
+        // Finite, so that interpolating them never takes inf - inf (an attenuation near 1e30).
+        parts_[0] = min(lit, Vec3{FLT_MAX, FLT_MAX, FLT_MAX}), parts_[1] = min(specular, Vec3{FLT_MAX, FLT_MAX, FLT_MAX});
+        parts_triangle_ = t, parts_column_ = column, parts_row_ = row, parts_channel_ = k;
+    }
+    return parts_[c % 2];
+}
+
 Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
+    if (ctx_.parts == 2) return lit_part(c, t, column, row);
     const Material& mat = ctx_.material_of(t);
     if (ctx_.per_light) {
         // Kept clamped to 1 per channel: every term is non-negative, so more cannot show in the final
@@ -94,7 +121,7 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb
     const int lights = ctx_.local.light_count;
     const std::uint8_t* masks_a = ctx_.local.masks_of(std::size_t(ta));
     const std::uint8_t* masks_b = ctx_.local.masks_of(std::size_t(tb));
-    if (ctx_.per_light || ctx_.cache != nullptr || ctx_.isa == InstructionSet::baseline || !any_lit(masks_a, lights) ||
+    if (ctx_.per_light || ctx_.parts != 1 || ctx_.cache != nullptr || ctx_.isa == InstructionSet::baseline || !any_lit(masks_a, lights) ||
         !any_lit(masks_b, lights)) {
         va = channel(0, ta, xa, ya), vb = channel(0, tb, xb, yb);
         return;

@@ -52,7 +52,12 @@ struct FrameContext {
     const VisibilityBuffer& vis;
     float threshold = 0.f;
     int levels = 0;
-    int channels = 1;        // 1 for the final colour, one per light with threshold_on = per_light
+    // The values a sample holds: `parts` per channel, a channel the final colour or, with
+    // threshold_on = per_light, one light. Where some material's albedo varies per pixel (SPEC 12),
+    // a channel is lit, tested and interpolated as two parts, its ambient-and-diffuse part A (at
+    // 2k) and its specular part S (at 2k + 1), and the albedo is applied per pixel.
+    int channels = 1;
+    int parts = 1;
     bool per_light = false;
     int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
     SampleCache* cache = nullptr;
@@ -64,6 +69,7 @@ struct FrameContext {
     // ask for a row's or the next tile's triangles ahead (prefetch_triangles).
     bool small_triangles = false;
 
+    int lit_channels() const { return channels / parts; }
     bool surface() const { return settings.span == Span::surface; }
     bool certify() const { return settings.certify && settings.mode != Mode::phong; }
     // Whether neighbouring pixels of triangles a and b shade as one span.
@@ -121,6 +127,7 @@ struct alignas(64) WorkerTally {
     std::int64_t light_evaluations = 0, diffuse = 0, specular = 0, adaptive_light_samples = 0, outside = 0;
     std::int64_t border = 0, certify_splits = 0;
     std::int64_t all_components = 0;  // covered pixels whose triangle lost no component to a cull
+    std::int64_t texture_lookups = 0;
     std::vector<std::int64_t> per_light;
     double lighting_seconds = 0, interpolation_seconds = 0;
 
@@ -160,13 +167,35 @@ inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_cla
         if (kinds[k] >= class_edge && kinds[k] <= class_interpolated) ++by_class[kinds[k]];
 }
 
-// A pixel's colour from its channels (channel c at channels[c * stride]): the final colour, or in
+// A pixel's colour from its values (value c at values[c * stride]): the final colour, or in
 // per-light mode the lights' contributions summed onto the light-independent terms, clamped (SPEC 4).
-inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* channels, std::size_t stride, std::int32_t triangle) {
-    if (!ctx.per_light) return channels[0];
-    Vec3 colour = ctx.material_of(triangle).base;
-    for (int c = 0; c < ctx.channels; ++c) colour += channels[std::size_t(c) * stride];
+// With parts (SPEC 12), ke + T (ka global_ambient + the A parts) + the S parts, T the pixel's albedo.
+inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* values, std::size_t stride, std::int32_t triangle,
+                          const Vec3& albedo) {
+    const Material& mat = ctx.material_of(triangle);
+    if (ctx.parts == 2) {
+        Vec3 lit = mat.global_ambient_term, specular;
+        for (int c = 0; c < ctx.channels; c += 2)
+            lit += values[std::size_t(c) * stride], specular += values[std::size_t(c + 1) * stride];
+        return saturate(mat.emission + mul(albedo, lit) + specular);
+    }
+    if (!ctx.per_light) return values[0];
+    Vec3 colour = mat.base;
+    for (int c = 0; c < ctx.channels; ++c) colour += values[std::size_t(c) * stride];
     return saturate(colour);
+}
+
+// The albedo T at a pixel of triangle t: 1 unless its material varies per pixel (SPEC 12).
+inline Vec3 pixel_albedo(const FrameContext& ctx, std::int32_t t, int column, int row, std::int64_t& lookups) {
+    const Material& mat = ctx.material_of(t);
+    return mat.per_pixel() ? albedo(ctx.scene, t, mat, column, row, lookups) : Vec3{1.f, 1.f, 1.f};
+}
+
+// A sample's test value for channel k: its one value, or with parts A + S (SPEC 12: the threshold
+// test and the certificate judge the lighting the albedo has not yet scaled).
+inline Vec3 tested_value(const FrameContext& ctx, const Vec3* values, std::size_t stride, int k) {
+    if (ctx.parts == 1) return values[std::size_t(k) * stride];
+    return values[std::size_t(2 * k) * stride] + values[std::size_t(2 * k + 1) * stride];
 }
 
 inline void write_pixel(float* rgb, const Vec3& colour) {
@@ -211,6 +240,9 @@ private:
     // [first, last).
     void add_counts(std::int32_t t, int first, int last, std::int64_t samples, std::int64_t outside, std::int64_t border);
     Vec3 light(int c, std::int32_t t, int column, int row);
+    // Value c of a sample where channels are lit in two parts: both parts lit at once, kept for the
+    // call that asks for the other.
+    Vec3 lit_part(int c, std::int32_t t, int column, int row);
     // The final colour from lights' contributions: the material's base plus each lit one, in light order.
     Vec3 summed(const Material& mat, const std::uint8_t* masks, const std::vector<Vec3>& contributions) const;
     const SurfacePoint& point(std::int32_t t, int column, int row);
@@ -227,6 +259,10 @@ private:
     std::int32_t point_triangle_ = -1;
     int point_column_ = 0, point_row_ = 0;
     SurfacePoint point_;
+    // The two parts of the last channel lit in parts.
+    std::int32_t parts_triangle_ = -1;
+    int parts_column_ = 0, parts_row_ = 0, parts_channel_ = -1;
+    Vec3 parts_[2];
 };
 
 // Edge, regular and grid samples, every channel of each, lit in the order they come: two at a
@@ -300,7 +336,8 @@ public:
     void shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
-    bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va, const Vec3& vb) const;
+    // Channel c between samples a and b, its values (all its parts, a row apart) at `values`.
+    bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3* values) const;
 
     const FrameContext& ctx_;
     std::unique_ptr<ScanlineScratch> scratch_;
@@ -328,9 +365,11 @@ private:
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
-    double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
-                          const int quadrant[4], bool whole_triangles) const;
-    bool certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const;
+    // `c`: the channel's first value; `specular`: with parts (SPEC 12), the corners' S parts, else null.
+    double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
+                          int end, const int quadrant[4], bool whole_triangles) const;
+    bool certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
+                        int end) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
 
     const FrameContext& ctx_;

@@ -18,6 +18,7 @@ namespace adaptive {
 
 struct ScanlineScratch {
     std::vector<Vec3> values;            // channels x width
+    std::vector<Vec3> tested;            // width: with parts, a channel's A + S where it is computed
     std::vector<std::uint8_t> computed;  // channels x width
     std::vector<std::uint8_t> adaptive;  // width: some channel took an adaptive sample here
     std::vector<int> positions;
@@ -37,6 +38,7 @@ ScanlineShader::ScanlineShader(const FrameContext& ctx) : ctx_(ctx), scratch_(ne
     scratch_->values.resize(std::size_t(ctx.channels) * width);
     scratch_->computed.resize(std::size_t(ctx.channels) * width);
     scratch_->adaptive.resize(width);
+    if (ctx.parts != 1) scratch_->tested.resize(width);
     scratch_->pipe_index.resize(std::size_t(ctx.channels) * width);
 }
 
@@ -74,12 +76,22 @@ void mark_adaptive(std::uint8_t* classes, const std::uint8_t* adaptive, int n) {
 // lie in (both remembered from segment to segment); the pieces' own bounds over one stretch, then
 // over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
 // range.
-bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3& va,
-                                       const Vec3& vb) const {
+bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3* values) const {
     const double allowed = allowed_error(ctx_);
+    const std::size_t width = std::size_t(ctx_.vis.width);
+    // The interpolation of value `part` over [p, q] lies between its values at p and q.
+    const auto interpolated = [&](int part, int p, int q, Vec3& low, Vec3& high) {
+        const Vec3* v = values + std::size_t(part) * width;
+        const Vec3 lp = interpolate_linear(v[a], v[b], a, b, p), lq = interpolate_linear(v[a], v[b], a, b, q);
+        low = min(lp, lq), high = max(lp, lq);
+    };
     const auto deviation = [&](const ChannelInterval& range, int p, int q) {
-        const Vec3 lp = interpolate_linear(va, vb, a, b, p), lq = interpolate_linear(va, vb, a, b, q);
-        return worst_deviation(range, min(lp, lq), max(lp, lq));
+        Vec3 low, high;
+        interpolated(0, p, q, low, high);
+        if (ctx_.parts == 1) return worst_deviation(range, low, high);
+        Vec3 specular_low, specular_high;
+        interpolated(1, p, q, specular_low, specular_high);
+        return worst_deviation(range, low, high, specular_low, specular_high);
     };
     Certifier& certifier = *scratch_->certifier;
     enum class Level { triangles, quarters, pieces };
@@ -212,7 +224,8 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
-            std::fill(computed + run.first, computed + run.last + 1, std::uint8_t(1));
+            for (int c = 0; c < channels; ++c)
+                std::fill(computed + std::size_t(c) * width + run.first, computed + std::size_t(c) * width + run.last + 1, std::uint8_t(1));
             std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
             continue;
         }
@@ -227,22 +240,29 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                 pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
             }
         }
-        for (int c = 0; c < channels; ++c) {
-            Vec3* v = values + std::size_t(c) * width;
-            std::uint8_t* done = computed + std::size_t(c) * width;
+        for (int k = 0; k < ctx_.lit_channels(); ++k) {
+            const int c = k * ctx_.parts;  // the channel's first value
+            Vec3* tested = values + std::size_t(c) * width;
+            if (ctx_.parts != 1) {
+                tested = ws.tested.data();
+                for (int x : ws.positions) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
+            }
             std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
             const Subdivision added = subdivide(
-                ws.positions, ctx_.levels, ctx_.threshold, v, ws.stack, ctx_.certify(),
+                ws.positions, ctx_.levels, ctx_.threshold, tested, ws.stack, ctx_.certify(),
                 [&](int x, const Gap& g) {
-                    v[x] = shader.channel(c, ids[x], x, row);
-                    done[x] = 1;
+                    for (int part = c; part < c + ctx_.parts; ++part) {
+                        values[std::size_t(part) * width + x] = shader.channel(part, ids[x], x, row);
+                        computed[std::size_t(part) * width + x] = 1;
+                    }
+                    if (ctx_.parts != 1) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
                     ws.adaptive[x] = 1;
                     if (pipe) {
                         index[x] = std::int32_t(pipe->size());
                         pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
                     }
                 },
-                [&](int a, int b) { return certified_segment(c, ids, row, a, b, v[a], v[b]); });
+                [&](int a, int b) { return certified_segment(k, ids, row, a, b, values + std::size_t(c) * width); });
             if (ctx_.per_light) tally.adaptive_light_samples += added.added;
             tally.certify_splits += added.certify_splits;
         }
@@ -256,12 +276,15 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         for (int c = 0; c < channels; ++c)
             interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
         const int n = run.last - run.first + 1;
-        if (!ctx_.per_light && n >= 8) {
+        if (channels == 1 && n >= 8) {
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
             stream_copy(image_row + 3 * std::size_t(run.first), &values[run.first].x, 3 * std::size_t(n));
         } else {
-            for (int x = run.first; x <= run.last; ++x)
-                write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x]));
+            const Vec3 white{1.f, 1.f, 1.f};
+            for (int x = run.first; x <= run.last; ++x) {
+                const Vec3 albedo = ctx_.parts == 1 ? white : pixel_albedo(ctx_, ids[x], x, row, tally.texture_lookups);
+                write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x], albedo));
+            }
         }
         for (int x = run.first; x <= run.last;) {  // triangle by triangle
             const int next = end_of_triangle(ids, x, run.last + 1);

@@ -425,7 +425,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
     const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);
     const Vec3* grid = site != SampleSite::outside && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
     const bool pending_pixel = site == SampleSite::own_pixel && ws.kind[local] == class_interpolated;
-    for (int k = all ? 0 : c; k < (all ? ctx_.channels : c + 1); ++k) {
+    for (int k = all ? 0 : c; k < (all ? ctx_.channels : c + ctx_.parts); ++k) {
         if (ws.point_stamp[k * stride + p] == ws.stamp) continue;
         Vec3& value = ws.point_values[k * stride + p];
         const bool known = pending_pixel && ws.computed[k * tile_pixels + local];
@@ -436,7 +436,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
         if (pending_pixel && !known) {
             ws.values[k * tile_pixels + local] = value;
             ws.computed[k * tile_pixels + local] = 1;
-            if (klass == class_adaptive && ctx_.per_light) ++tally.adaptive_light_samples;
+            if (klass == class_adaptive && ctx_.per_light && k % ctx_.parts == 0) ++tally.adaptive_light_samples;
         }
     }
     if (pending_pixel && klass == class_regular) ws.kind[local] = class_regular;
@@ -450,8 +450,8 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
 // triangle's plane, so the channel there lies in that hull's bound; the interpolation over the box
 // lies between its values at the box's corners. With `whole_triangles`, the ranges of the pieces'
 // whole triangles instead (remembered from cell to cell): looser, and nearly free.
-double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end,
-                                  const int quadrant[4], bool whole_triangles) const {
+double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
+                                  int begin, int end, const int quadrant[4], bool whole_triangles) const {
     TileScratch& ws = *scratch_;
     struct Piece {
         std::int32_t triangle;
@@ -476,37 +476,47 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
         piece->ya = std::min(piece->ya, y), piece->yb = std::max(piece->yb, y);
     }
     if (count == 0) return 0.0;
+    const int channel = c / ctx_.parts;  // the certifier's
     ChannelInterval range;
     int xa = INT_MAX, ya = INT_MAX, xb = INT_MIN, yb = INT_MIN;
     for (int p = 0; p < count; ++p) {
         const Piece& piece = pieces[p];
         if (whole_triangles) {
-            range.unite(ws.certifier->triangle_range(c, piece.triangle));
+            range.unite(ws.certifier->triangle_range(channel, piece.triangle));
         } else {
             const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
             PatchHull hull;
             hull.add_pixel(tri, piece.xa, piece.ya), hull.add_pixel(tri, piece.xb, piece.ya);
             hull.add_pixel(tri, piece.xa, piece.yb), hull.add_pixel(tri, piece.xb, piece.yb);
-            range.unite(ws.certifier->bound(c, piece.triangle, hull));
+            range.unite(ws.certifier->bound(channel, piece.triangle, hull));
         }
         xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }
-    Vec3 low{1e30f, 1e30f, 1e30f}, high{-1e30f, -1e30f, -1e30f};
     const int box[4][2] = {{xa, ya}, {xb, ya}, {xa, yb}, {xb, yb}};
-    for (const auto& corner : box) {
-        const Vec3 l = interpolate_bilinear(v[0], v[1], v[2], v[3], cell[0], cell[1], cell[2], cell[3], corner[0], corner[1]);
-        low = min(low, l), high = max(high, l);
-    }
-    return worst_deviation(range, low, high);
+    const auto interpolated = [&](const Vec3* corners, Vec3& low, Vec3& high) {
+        low = Vec3{1e30f, 1e30f, 1e30f}, high = Vec3{-1e30f, -1e30f, -1e30f};
+        for (const auto& corner : box) {
+            const Vec3 l = interpolate_bilinear(corners[0], corners[1], corners[2], corners[3], cell[0], cell[1], cell[2],
+                                                cell[3], corner[0], corner[1]);
+            low = min(low, l), high = max(high, l);
+        }
+    };
+    Vec3 low, high;
+    interpolated(v, low, high);
+    if (specular == nullptr) return worst_deviation(range, low, high);
+    Vec3 specular_low, specular_high;
+    interpolated(specular, specular_low, specular_high);
+    return worst_deviation(range, low, high, specular_low, specular_high);
 }
 
 // Whether the cell's bilinear interpolation is certified for its pending pixels: by the ranges of
 // their whole triangles, over the whole cell, or, where that nearly passed, over each of its quarters.
-bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], int begin, int end) const {
+bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
+                                int begin, int end) const {
     const double allowed = allowed_error(ctx_);
     const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
-    if (cell_deviation(tile, c, cell, v, begin, end, whole_box, true) <= allowed) return true;
-    const double whole = cell_deviation(tile, c, cell, v, begin, end, whole_box, false);
+    if (cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, true) <= allowed) return true;
+    const double whole = cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, false);
     if (whole <= allowed) return true;
     const int w = cell[2] - cell[0], h = cell[3] - cell[1];
     if (whole > refine_factor * allowed || w < 4 || h < 4) return false;
@@ -514,7 +524,7 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
     const int quarters[4][4] = {{cell[0], cell[1], mx - 1, my - 1}, {mx, cell[1], cell[2], my - 1},
                                 {cell[0], my, mx - 1, cell[3]}, {mx, my, cell[2], cell[3]}};
     for (const auto& quarter : quarters)
-        if (!(cell_deviation(tile, c, cell, v, begin, end, quarter, false) <= allowed)) return false;
+        if (!(cell_deviation(tile, c, cell, v, specular, begin, end, quarter, false) <= allowed)) return false;
     return true;
 }
 
@@ -561,6 +571,11 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     auto corner = [&](int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
         return corner_value(tile, span, c, px, py, all, klass, shader, tally);
     };
+    // With parts (SPEC 12), the S part of a corner corner() has lit: beside its A part.
+    const std::size_t point_stride = std::size_t(D + 1) * (D + 1);
+    const auto specular_corner = [&](int px, int py) {
+        return ws.point_values[std::size_t(c + 1) * point_stride + std::size_t(py - tile.y0) * (D + 1) + (px - tile.x0)];
+    };
     ws.stack.clear();
     ws.stack.push_back({tile.x0, tile.y0, tile.X1, tile.Y1, 0, 0, int(pending.size())});
     while (!ws.stack.empty()) {
@@ -569,6 +584,13 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         if (!still_pending(n)) continue;
         const Vec3 v00 = corner(n.x0, n.y0, false, class_adaptive), v10 = corner(n.x1, n.y0, false, class_adaptive);
         const Vec3 v01 = corner(n.x0, n.y1, false, class_adaptive), v11 = corner(n.x1, n.y1, false, class_adaptive);
+        Vec3 specular[4];
+        if (ctx_.parts != 1)
+            specular[0] = specular_corner(n.x0, n.y0), specular[1] = specular_corner(n.x1, n.y0),
+            specular[2] = specular_corner(n.x0, n.y1), specular[3] = specular_corner(n.x1, n.y1);
+        // The values the threshold test compares: with parts, A + S.
+        const Vec3 t00 = ctx_.parts == 1 ? v00 : v00 + specular[0], t10 = ctx_.parts == 1 ? v10 : v10 + specular[1];
+        const Vec3 t01 = ctx_.parts == 1 ? v01 : v01 + specular[2], t11 = ctx_.parts == 1 ? v11 : v11 + specular[3];
         // A corner may have been one of them (only certify asks, in a continuous tile).
         const bool left = (dense && !ctx_.certify()) || still_pending(n);
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
@@ -577,9 +599,9 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         bool split = forced;
         if (!split && n.level < ctx_.levels && divisible) {
             const float t = ctx_.threshold;
-            split = max_abs_difference(v00, v10) > t || max_abs_difference(v00, v01) > t ||
-                    max_abs_difference(v00, v11) > t || max_abs_difference(v10, v01) > t ||
-                    max_abs_difference(v10, v11) > t || max_abs_difference(v01, v11) > t;
+            split = max_abs_difference(t00, t10) > t || max_abs_difference(t00, t01) > t ||
+                    max_abs_difference(t00, t11) > t || max_abs_difference(t10, t01) > t ||
+                    max_abs_difference(t10, t11) > t || max_abs_difference(t01, t11) > t;
         }
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
         const Vec3 corners[4] = {v00, v10, v01, v11};
@@ -590,31 +612,36 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
                 for_rectangle(n, [&](int i, int, int) { return pending.push_back(i), true; });
                 begin = 0, end = int(pending.size());
             }
-            if (!certified_cell(tile, c, cell, corners, begin, end)) {
+            if (!certified_cell(tile, c, cell, corners, ctx_.parts == 1 ? nullptr : specular, begin, end)) {
                 split = true;
                 ++tally.certify_splits;
             }
         }
         if (!split || !divisible) {
-            Vec3* values = ws.values.data() + c * tile_pixels;
-            if (dense) {
-                // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
-                // and their differences (bottom - top) made once per column.
-                Vec3* top = ws.column_top.data();
-                Vec3* rise = ws.column_rise.data();
-                for (int x = n.x0; x <= n.x1; ++x) {
-                    const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
-                    top[x - n.x0] = lerp(v00, v10, fx), rise[x - n.x0] = lerp(v01, v11, fx) - top[x - n.x0];
-                }
-                for_rows(n, [&](int y, int xe) {
-                    const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
-                    const int i = (y - tile.y0) * D + (n.x0 - tile.x0);
-                    blend_row(top, rise, fy, xe - n.x0, computed + i, values + i);
-                });
-            } else {
-                for (int k = n.begin; k < n.end; ++k) {
-                    const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
-                    values[i] = interpolate_bilinear(v00, v10, v01, v11, n.x0, n.y0, n.x1, n.y1, x, y);
+            // Each part from its own corners; the pending pixels are the same for both (a part's
+            // pixels are computed together), so the last part's interpolation leaves them pending.
+            for (int part = ctx_.parts - 1; part >= 0; --part) {
+                const Vec3* at = part == 0 ? corners : specular;
+                Vec3* values = ws.values.data() + (c + part) * tile_pixels;
+                if (dense) {
+                    // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
+                    // and their differences (bottom - top) made once per column.
+                    Vec3* top = ws.column_top.data();
+                    Vec3* rise = ws.column_rise.data();
+                    for (int x = n.x0; x <= n.x1; ++x) {
+                        const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
+                        top[x - n.x0] = lerp(at[0], at[1], fx), rise[x - n.x0] = lerp(at[2], at[3], fx) - top[x - n.x0];
+                    }
+                    for_rows(n, [&](int y, int xe) {
+                        const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
+                        const int i = (y - tile.y0) * D + (n.x0 - tile.x0);
+                        blend_row(top, rise, fy, xe - n.x0, computed + i, values + i);
+                    });
+                } else {
+                    for (int k = n.begin; k < n.end; ++k) {
+                        const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+                        values[i] = interpolate_bilinear(at[0], at[1], at[2], at[3], n.x0, n.y0, n.x1, n.y1, x, y);
+                    }
                 }
             }
             continue;
@@ -711,7 +738,7 @@ void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& sh
     for (int corner = 0; corner < 4; ++corner)
         corner_value(tile, span, 0, corner & 1 ? tile.X1 : tile.x0, corner & 2 ? tile.Y1 : tile.y0, true, class_regular,
                      shader, tally);
-    for (int c = 0; c < ctx_.channels; ++c) subdivide_channel(tile, span, c, shader, tally);
+    for (int c = 0; c < ctx_.channels; c += ctx_.parts) subdivide_channel(tile, span, c, shader, tally);
 }
 
 void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out) {
@@ -731,7 +758,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                     all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
                 } else {
                     ws.kind[i] = std::uint8_t(class_background);
-                    if (!ctx_.per_light) ws.values[i] = Vec3{};  // per-light rows compose background as black
+                    if (ctx_.channels == 1) ws.values[i] = Vec3{};  // composed rows compose background as black
                 }
             }
         }
@@ -743,11 +770,19 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     for (int ly = 0; ly < tile.th; ++ly) {
         const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
         const Vec3* values = ws.values.data() + ly * D;
-        if (ctx_.per_light) {
+        if (ctx_.channels != 1) {
             const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
             const std::uint8_t* kinds = ws.kind.data() + ly * D;
-            for (int lx = 0; lx < tile.tw; ++lx)
-                composed[std::size_t(lx)] = kinds[lx] == class_background ? Vec3{} : compose_pixel(ctx_, values + lx, tile_pixels, ids[lx]);
+            const Vec3 white{1.f, 1.f, 1.f};
+            for (int lx = 0; lx < tile.tw; ++lx) {
+                if (kinds[lx] == class_background) {
+                    composed[std::size_t(lx)] = Vec3{};
+                    continue;
+                }
+                const Vec3 albedo = ctx_.parts == 1 ? white
+                                                    : pixel_albedo(ctx_, ids[lx], tile.x0 + lx, tile.y0 + ly, tally.texture_lookups);
+                composed[std::size_t(lx)] = compose_pixel(ctx_, values + lx, tile_pixels, ids[lx], albedo);
+            }
             values = composed.data();
         }
         static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");

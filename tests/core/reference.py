@@ -83,6 +83,76 @@ def _light(l):
     return out
 
 
+def _decoded(texture) -> np.ndarray:
+    """A SPEC 12 texture as linear float64 RGB: uint8 through the sRGB EOTF, floats as they are."""
+    t = np.asarray(texture)
+    rgb = t[..., :3]
+    if t.dtype == np.uint8:
+        c = rgb.astype(float) / 255.0
+        return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return rgb.astype(float)
+
+
+def texel_lookup(texture, u, v, interpolation="linear", extension="repeat") -> np.ndarray:
+    """SPEC 12's texel lookup at arrays u, v: texel (row i from the top, column j) centred at
+    ((j + 0.5) / w, 1 - (i + 0.5) / h)."""
+    tex = _decoded(texture)
+    h, w = tex.shape[:2]
+    u = np.asarray(u, float)
+    v = np.asarray(v, float)
+    inside = (u >= 0) & (u <= 1) & (v >= 0) & (v <= 1)
+    if extension == "repeat":
+        u, v = u - np.floor(u), v - np.floor(v)
+    x, y = u * w, (1 - v) * h  # texel-space, y down from the top row
+
+    def fetch(i, j):
+        """Texels at integer rows i and columns j after the extension; black where clip has none."""
+        if extension == "repeat":
+            return tex[np.mod(i, h), np.mod(j, w)]
+        if extension == "extend":
+            return tex[np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)]
+        ok = (i >= 0) & (i < h) & (j >= 0) & (j < w)
+        return np.where(ok[..., None], tex[np.clip(i, 0, h - 1), np.clip(j, 0, w - 1)], 0.0)
+
+    if interpolation == "closest":
+        # The cell holding (u, v); u or v exactly 1 (the far edge) is the last texel's.
+        j = np.minimum(np.floor(np.clip(x, -2.0, w + 2.0)).astype(np.int64), w - 1)
+        i = np.minimum(np.floor(np.clip(y, -2.0, h + 2.0)).astype(np.int64), h - 1)
+        out = fetch(i, j)
+    else:
+        xs, ys = np.clip(x, -2.0, w + 2.0) - 0.5, np.clip(y, -2.0, h + 2.0) - 0.5
+        j0, i0 = np.floor(xs).astype(np.int64), np.floor(ys).astype(np.int64)
+        fx, fy = (xs - j0)[..., None], (ys - i0)[..., None]
+        top = fetch(i0, j0) * (1 - fx) + fetch(i0, j0 + 1) * fx
+        bottom = fetch(i0 + 1, j0) * (1 - fx) + fetch(i0 + 1, j0 + 1) * fx
+        out = top * (1 - fy) + bottom * fy
+    if extension == "clip":
+        out = np.where(inside[..., None], out, 0.0)
+    return out
+
+
+def albedo(scene: dict, t: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """SPEC 12's T at hits on triangles t with barycentrics b: texel colour times corner colour,
+    clamped to [0, 1]; 1 where the material has neither."""
+    out = np.ones((len(t), 3))
+    mats = scene["materials"]
+    mat_index = np.asarray(scene["material"])[t]
+    for m, material in enumerate(mats):
+        sel = mat_index == m
+        if not sel.any():
+            continue
+        colour = np.ones((int(sel.sum()), 3))
+        texture = material.get("diffuse_texture")
+        if texture is not None:
+            uv = np.einsum("nk,nkc->nc", b[sel], np.asarray(scene["uv"], float)[t[sel]])
+            colour = texel_lookup(scene["textures"][texture["texture"]], uv[:, 0], uv[:, 1],
+                                  texture.get("interpolation", "linear"), texture.get("extension", "repeat"))
+        if material.get("use_corner_color"):
+            colour = colour * np.einsum("nk,nkc->nc", b[sel], np.asarray(scene["corner_color"], float)[t[sel]])
+        out[sel] = np.clip(colour, 0, 1)
+    return out
+
+
 def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
     """SPEC 3 at every visible pixel. Returns (image, well_conditioned): the second is False where a
     pixel sits within rounding of a discontinuity (spot cut-off, N.L = 0), where float32 and
@@ -119,7 +189,9 @@ def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
         return np.stack([mats[i][key] for i in range(len(mats))])[mat_index]
     ka, kd, ks, ke = (per_pixel(k) for k in ("ambient", "diffuse", "specular", "emission"))
     shin = np.array([mats[i]["shininess"] for i in range(len(mats))])[mat_index]
-    colour = ke + ka * np.asarray(scene.get("ambient", (0.2, 0.2, 0.2)), float)
+    # SPEC 12: I = ke + T A + S, T the albedo (1 without textures or corner colours).
+    lit = ka * np.asarray(scene.get("ambient", (0.2, 0.2, 0.2)), float)
+    specular = np.zeros_like(lit)
     ok = np.ones(len(t), bool)
     for raw in scene.get("lights", []):
         l = _light(raw)
@@ -142,9 +214,10 @@ def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
         ok &= np.abs(ndotl) > 1e-5
         diff = np.maximum(ndotl, 0)
         spec = np.where(ndotl > 0, np.maximum(np.sum(M * L, -1), 0) ** shin, 0.0)
-        colour = colour + (att * spot)[:, None] * (ka * l["ambient"] + kd * l["diffuse"] * diff[:, None]
-                                                 + ks * l["specular"] * spec[:, None])
-    image[covered] = np.clip(colour, 0, 1)
+        factor = (att * spot)[:, None]
+        lit = lit + factor * (ka * l["ambient"] + kd * l["diffuse"] * diff[:, None])
+        specular = specular + factor * ks * l["specular"] * spec[:, None]
+    image[covered] = np.clip(ke + albedo(scene, t, b) * lit + specular, 0, 1)
     stable[covered] = ok
     return image, stable
 

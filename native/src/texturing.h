@@ -1,0 +1,51 @@
+// Materials per pixel (SPEC 12; beyond the paper): the lighting is sampled and interpolated, the
+// material's colour is read at every pixel. Texel lookup and the albedo T(p) that scales ka and kd.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "vector_math.h"
+
+namespace adaptive {
+
+struct Scene;
+struct Triangle;
+struct Material;
+
+enum class TextureFilter : std::uint8_t { linear, closest };
+enum class TextureExtension : std::uint8_t { repeat, extend, clip };
+
+// A texture as the caller hands it in (borrowed): h x w texels, row 0 the top row, 3 or 4
+// channels (alpha ignored), either sRGB-encoded bytes or linear floats.
+struct TextureDesc {
+    const std::uint8_t* bytes = nullptr;
+    const float* floats = nullptr;
+    int width = 0, height = 0, channels = 0;
+};
+
+// A material's diffuse texture: which texture, how it is filtered and extended.
+struct TextureMap {
+    std::int32_t texture = -1;  // -1: none
+    TextureFilter filter = TextureFilter::linear;
+    TextureExtension extension = TextureExtension::repeat;
+};
+
+// The textures of a frame and the sRGB decoding table their bytes go through.
+struct Textures {
+    std::vector<TextureDesc> list;
+    float srgb_to_linear[256] = {};
+
+    explicit Textures(std::vector<TextureDesc> textures = {});
+    // The texel colour at (u, v), linear; `lookups` counts the texels read.
+    Vec3 sample(const TextureMap& map, float u, float v, std::int64_t& lookups) const;
+
+private:
+    Vec3 texel(const TextureDesc& tex, int row, int column) const;
+};
+
+// T(p) at pixel (column, row) of triangle t: the texel colour (or 1) times the interpolated corner
+// colour (or 1), clamped to [0, 1], from the barycentrics the shading takes there.
+Vec3 albedo(const Scene& scene, std::int32_t t, const Material& material, int column, int row, std::int64_t& lookups);
+
+}  // namespace adaptive

@@ -16,11 +16,19 @@ float decode_srgb(int code) {
     return float(c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4));
 }
 
+// std::floor without a libm call on baseline x86-64 (no SSE4.1 rounding): the same value. From 2^52
+// on, every double is an integer.
+double floor_of(double x) {
+    if (!(std::fabs(x) < 4503599627370496.0)) return x;
+    const double t = double(std::int64_t(x));
+    return t > x ? t - 1.0 : t;
+}
+
 // Index k of n under the extension; -1 where clip leaves no texel.
 int extended(int k, int n, TextureExtension extension) {
     if (k >= 0 && k < n) return k;
     switch (extension) {
-    case TextureExtension::repeat: return ((k % n) + n) % n;
+    case TextureExtension::repeat: return k == -1 ? n - 1 : k == n ? 0 : ((k % n) + n) % n;  // wrapped: one off
     case TextureExtension::extend: return k < 0 ? 0 : n - 1;
     case TextureExtension::clip: break;
     }
@@ -44,7 +52,7 @@ Vec3 Textures::sample(const TextureMap& map, float u_in, float v_in, std::int64_
     const TextureDesc& tex = list[std::size_t(map.texture)];
     double u = u_in, v = v_in;
     if (map.extension == TextureExtension::clip && !(u >= 0.0 && u <= 1.0 && v >= 0.0 && v <= 1.0)) return Vec3{};
-    if (map.extension == TextureExtension::repeat) u -= std::floor(u), v -= std::floor(v);
+    if (map.extension == TextureExtension::repeat) u -= floor_of(u), v -= floor_of(v);
     // Texel (row i, column j) has its centre at u = (j + 0.5) / w, v = 1 - (i + 0.5) / h. Beyond a
     // texel past the edge, extend reads the same texels (and keeps the indices within int).
     double x = u * tex.width, y = (1.0 - v) * tex.height;
@@ -52,14 +60,14 @@ Vec3 Textures::sample(const TextureMap& map, float u_in, float v_in, std::int64_
         x = std::clamp(x, -1.0, tex.width + 1.0), y = std::clamp(y, -1.0, tex.height + 1.0);
     if (map.filter == TextureFilter::closest) {
         // The cell that holds (u, v); its far edge (u or v exactly 1 under clip) is the last texel's.
-        const int j = extended(std::min(int(std::floor(x)), tex.width - 1), tex.width, map.extension);
-        const int i = extended(std::min(int(std::floor(y)), tex.height - 1), tex.height, map.extension);
+        const int j = extended(std::min(int(floor_of(x)), tex.width - 1), tex.width, map.extension);
+        const int i = extended(std::min(int(floor_of(y)), tex.height - 1), tex.height, map.extension);
         if (i < 0 || j < 0) return Vec3{};
         ++lookups;
         return texel(tex, i, j);
     }
     const double xs = x - 0.5, ys = y - 0.5;
-    const double j0 = std::floor(xs), i0 = std::floor(ys);
+    const double j0 = floor_of(xs), i0 = floor_of(ys);
     const float fx = float(xs - j0), fy = float(ys - i0);
     const int columns[2] = {extended(int(j0), tex.width, map.extension), extended(int(j0) + 1, tex.width, map.extension)};
     const int rows[2] = {extended(int(i0), tex.height, map.extension), extended(int(i0) + 1, tex.height, map.extension)};

@@ -63,3 +63,8 @@ def test_a_citation_of_a_missing_section_is_reported(missing_section):
     assert missing_section not in spec_sections(SPEC.read_text())
     assert citations(f"// as SPEC {missing_section} says") == [missing_section]
 
+
+def test_nothing_cites_outside_the_repository():
+    beside_the_clone = "/".join(["..", "shared"])  # spelt so that this file does not match itself
+    outside = [str(p.relative_to(ROOT)) for p in citing_files() if beside_the_clone in p.read_text(errors="replace")]
+    assert not outside, f"files citing {beside_the_clone}, which a clone does not have: " + ", ".join(outside)

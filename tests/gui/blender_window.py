@@ -1,7 +1,7 @@
 """A real Blender window for tests and README screenshots: Debian's Blender 3.4 under Xvfb (Mesa's
 llvmpipe), a temporary HOME, the add-on symlinked into BLENDER_USER_SCRIPTS and enabled by the
 driver as a user would in Preferences, and a saved .blend opened (so no splash screen covers the
-view). See ../shared/BLENDER-NOTES.md."""
+view). docs/development.md lists what is known about Blender under Xvfb."""
 
 from __future__ import annotations
 

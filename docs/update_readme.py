@@ -1,5 +1,6 @@
-"""Regenerates every measured table and figure in README.md, so that no number there is edited by
-hand. Each block stands between `<!-- BEGIN GENERATED name -->` and `<!-- END GENERATED name -->`:
+"""Regenerates every measured table and figure in README.md and docs/*.md, so that no number there is
+edited by hand. Each block stands between `<!-- BEGIN GENERATED name -->` and
+`<!-- END GENERATED name -->`, exactly once across those files (it may live on any of them):
 
     scenes, pipe blend_scenes/figures.py: docs/scenes/*.png, the scene table and the pipe table
     paper        blend_scenes/paper_table.py: the paper's figures beside the analogs of its scenes
@@ -11,6 +12,8 @@ hand. Each block stands between `<!-- BEGIN GENERATED name -->` and `<!-- END GE
     farm         bench/farm_results.json, as the last `.venv/bin/python bench/farm.py` wrote it
 
     .venv/bin/python docs/update_readme.py [NAME ...]     (python3 build.py docs runs it)
+
+Only files whose text changes are written, so a run on a clean tree leaves it clean.
 """
 
 from __future__ import annotations
@@ -23,6 +26,13 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+
+
+def documents() -> list[Path]:
+    """The pages a generated block may live on."""
+    return [README, *sorted((ROOT / "docs").glob("*.md"))]
+
+
 # Blender's own log lines ("00:00.386  blend  | Read blend: ...") are not part of a table.
 BLENDER_LOG = re.compile(r"^\d\d:\d\d\.\d{3}\s")
 
@@ -71,10 +81,29 @@ GENERATORS = {
 }
 
 
+def markers(name: str) -> tuple[str, str]:
+    return f"<!-- BEGIN GENERATED {name} -->", f"<!-- END GENERATED {name} -->"
+
+
+def page_of(name: str, texts: dict[Path, str]) -> Path:
+    """The one page that holds the block; a block found twice, or nowhere, is refused by name."""
+    begin, end = markers(name)
+    holders = [path for path, text in texts.items() if begin in text or end in text]
+    found = sum(texts[path].count(begin) for path in holders), sum(texts[path].count(end) for path in holders)
+    if len(holders) != 1 or found != (1, 1):
+        where = ", ".join(str(path.relative_to(ROOT)) for path in holders) or "no page"
+        raise SystemExit(f"update_readme: block '{name}' needs exactly one {begin} ... {end} across README.md and "
+                         f"docs/*.md (found in {where})")
+    return holders[0]
+
+
+def block_body(text: str, name: str) -> str:
+    begin, end = markers(name)
+    return text.split(begin)[1].split(end)[0].strip("\n")
+
+
 def replace_block(text: str, name: str, body: str) -> str:
-    begin, end = f"<!-- BEGIN GENERATED {name} -->", f"<!-- END GENERATED {name} -->"
-    if text.count(begin) != 1 or text.count(end) != 1:
-        raise SystemExit(f"update_readme: README.md needs exactly one {begin} ... {end}")
+    begin, end = markers(name)
     head, rest = text.split(begin)
     _, tail = rest.split(end)
     return f"{head}{begin}\n{body}\n{end}{tail}"
@@ -84,11 +113,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("names", nargs="*", choices=[[], *GENERATORS], default=[])
     args = parser.parse_args(argv)
-    text = README.read_text()
+    texts = {path: path.read_text() for path in documents()}
+    original = dict(texts)
     for name in args.names or GENERATORS:
-        print(f"update_readme: {name}", flush=True)
-        text = replace_block(text, name, GENERATORS[name]())
-    README.write_text(text)
+        page = page_of(name, texts)
+        print(f"update_readme: {name} ({page.relative_to(ROOT)})", flush=True)
+        texts[page] = replace_block(texts[page], name, GENERATORS[name]())
+    for path, text in texts.items():
+        if text != original[path]:
+            path.write_text(text)
     return 0
 
 

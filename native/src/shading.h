@@ -70,6 +70,8 @@ struct FrameContext {
     bool small_triangles = false;
 
     int lit_channels() const { return channels / parts; }
+    // Whether a pixel's colour is composed from its values (compose_pixel), not the one value itself.
+    bool composed() const { return per_light || parts != 1; }
     bool surface() const { return settings.span == Span::surface; }
     bool certify() const { return settings.certify && settings.mode != Mode::phong; }
     // Whether neighbouring pixels of triangles a and b shade as one span.

@@ -276,7 +276,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         for (int c = 0; c < channels; ++c)
             interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
         const int n = run.last - run.first + 1;
-        if (channels == 1 && n >= 8) {
+        if (!ctx_.composed() && n >= 8) {
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
             stream_copy(image_row + 3 * std::size_t(run.first), &values[run.first].x, 3 * std::size_t(n));
         } else {

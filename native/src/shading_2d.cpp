@@ -758,7 +758,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
                     all_lit += ctx_.local.all_components[std::size_t(ids[lx])];
                 } else {
                     ws.kind[i] = std::uint8_t(class_background);
-                    if (ctx_.channels == 1) ws.values[i] = Vec3{};  // composed rows compose background as black
+                    if (!ctx_.composed()) ws.values[i] = Vec3{};  // composed rows compose background as black
                 }
             }
         }
@@ -770,7 +770,7 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     for (int ly = 0; ly < tile.th; ++ly) {
         const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
         const Vec3* values = ws.values.data() + ly * D;
-        if (ctx_.channels != 1) {
+        if (ctx_.composed()) {
             const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
             const std::uint8_t* kinds = ws.kind.data() + ly * D;
             const Vec3 white{1.f, 1.f, 1.f};

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import queue
+import time
 
 import bpy
 import numpy as np
@@ -13,14 +14,24 @@ from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
 from .writes import write_blender_data
 
-# Beside Combined: the class codes (SPEC 4) and, readable in the render window, the sample-class
-# overlay in colour; with "Reference and Error" (on by default), per-pixel Phong and the error too.
+# Beside Combined: the sample classes as an image (SPEC 4's code / 4: background 0, edge 0.25, regular
+# 0.5, adaptive 0.75, interpolated 1) and, readable in the render window, the sample-class overlay in
+# colour; with "Reference and Error" (on by default), per-pixel Phong and the error divided by the
+# threshold (1 at the threshold t).
 SAMPLE_PASSES = (("Sample Class", 1, "X", "VALUE"), ("Sample Overlay", 4, "RGBA", "COLOR"))
 REFERENCE_PASSES = (("Reference", 3, "RGB", "COLOR"), ("Error", 1, "X", "VALUE"))
+CLASS_PASS_SCALE = 0.25  # the Sample Class pass holds class code x this
+# The render's stages, timed for the render window and stats["render_wall_ms"].
+STAGES = ("export", "core", "reference", "passes")
 
 
 def render_passes(scene) -> tuple:
     return SAMPLE_PASSES + (REFERENCE_PASSES if scene.adaptive_shading.reference else ())
+
+
+def error_pass_scale(threshold: float) -> float:
+    """The Error pass holds the error divided by the threshold; with threshold 0, by 1/255."""
+    return float(threshold) or 1.0 / 255.0
 
 
 def stats_line(stats: dict) -> str:
@@ -28,7 +39,55 @@ def stats_line(stats: dict) -> str:
             f"{stats['time_ms']['total']:.0f} ms")
     if "mean_error" in stats:
         line += f" | Mean error {255 * stats['mean_error']:.2f}/255"
+    wall = stats.get("render_wall_ms")
+    if wall:
+        line += " | " + ", ".join(f"{stage} {wall[stage]:.0f}" for stage in STAGES if stage in wall) + " ms"
     return line
+
+
+def write_pass(render_pass, pixels: np.ndarray) -> None:
+    """Copies (pixels, channels) float32 into a render pass through the buffer protocol, in one go.
+    Blender 4 and later take the flat floats; 3.x counts only rect's outer dimension (the pixels)
+    and takes the 2D array."""
+    try:
+        render_pass.rect.foreach_set(pixels.reshape(-1))
+    except TypeError:
+        render_pass.rect.foreach_set(pixels)
+
+
+class PassPixels:
+    """The passes' pixels in Blender's order (rows bottom-up), one float32 (pixels, channels) array a
+    pass, kept from render to render while the size stays."""
+
+    def __init__(self):
+        self.size, self.arrays = None, {}
+
+    def get(self, name: str, width: int, height: int, channels: int) -> np.ndarray:
+        if self.size != (width, height):
+            self.size, self.arrays = (width, height), {}
+        array = self.arrays.get(name)
+        if array is None:
+            array = self.arrays[name] = np.ones((height * width, channels), np.float32)  # alpha stays 1
+        return array
+
+    def fill(self, frame, width: int, height: int) -> dict:
+        """{pass name: pixels} for every pass the frame has."""
+        def image_of(name, channels):  # the pass's array seen as (H, W, C), its rows top-down
+            return self.get(name, width, height, channels).reshape(height, width, channels)[::-1]
+
+        result = frame.result
+        combined = image_of("Combined", 4)
+        combined[..., :3] = result["image"]
+        classes = image_of("Sample Class", 1)[..., 0]
+        np.multiply(result["sample_class"], np.float32(CLASS_PASS_SCALE), out=classes)
+        image_of("Sample Overlay", 4)[...] = class_overlay(result["image"], result["sample_class"])
+        names = ["Combined", "Sample Class", "Sample Overlay"]
+        if frame.reference is not None:
+            image_of("Reference", 3)[...] = frame.reference["image"]
+            error = image_of("Error", 1)[..., 0]
+            np.divide(frame.error_map, np.float32(error_pass_scale(result["stats"]["threshold"])), out=error)
+            names += ["Reference", "Error"]
+        return {name: self.arrays[name] for name in names}
 
 
 class RenderReuse:
@@ -40,7 +99,7 @@ class RenderReuse:
         self.clear()
 
     def clear(self, *_args) -> None:
-        self.geometry, self.arrays = None, FrameArrays()
+        self.geometry, self.arrays, self.passes = None, FrameArrays(), PassPixels()
 
     def take(self, width: int, height: int, reference: bool):
         if self.geometry is None:
@@ -134,9 +193,13 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
             self.update_progress(0.1 + 0.8 * fraction)
             self.update_stats("", f"Adaptive Sample Shading: {label}")
 
+        render_started = time.perf_counter()
+        wall_ms = {}
         try:
             self.update_stats("", "Adaptive Sample Shading: exporting the scene")
+            started = time.perf_counter()
             scene_dict, report = export_scene(depsgraph, width, height)
+            wall_ms["export"] = 1000 * (time.perf_counter() - started)
             for warning in report.warnings:
                 self.report({"WARNING"}, warning)
             geometry, out, reference_out = RENDER_REUSE.take(width, height, props.reference)
@@ -150,19 +213,19 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
             return
         except Cancelled:
             return
+        wall_ms.update(frame.wall_ms)
 
+        started = time.perf_counter()
         result = self.begin_result(0, 0, width, height, layer=depsgraph.view_layer.name)
         layer = result.layers[0]
-        flip = lambda a: np.flipud(a).reshape(width * height, -1)  # Blender's rows run bottom-up
-        rgba = np.concatenate([frame.result["image"], np.ones((height, width, 1), np.float32)], axis=-1)
-        layer.passes["Combined"].rect = flip(rgba)
-        layer.passes["Sample Class"].rect = flip(frame.result["sample_class"].astype(np.float32))
-        layer.passes["Sample Overlay"].rect = flip(class_overlay(frame.result["image"], frame.result["sample_class"]))
-        if frame.reference is not None:
-            layer.passes["Reference"].rect = flip(frame.reference["image"])
-            layer.passes["Error"].rect = flip(frame.error_map)
+        for name, pixels in RENDER_REUSE.passes.fill(frame, width, height).items():
+            write_pass(layer.passes[name], pixels)
         self.end_result(result)
-        stats = frame.stats
+        wall_ms["passes"] = 1000 * (time.perf_counter() - started)
+        wall_ms["total"] = 1000 * (time.perf_counter() - render_started)
+        stats = dict(frame.stats, render_wall_ms=wall_ms)
+        if frame.reference is not None:  # the core's own time for the per-pixel Phong frame
+            stats["reference_time_ms"] = frame.reference["stats"]["time_ms"]["total"]
         FINISHED_STATS.put(scene.name, scene.frame_current, stats)
         self.update_stats("", stats_line(stats))
         if not bpy.app.background and hasattr(self, "error_set"):

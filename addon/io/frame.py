@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import os
 import sys
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ class Frame:
     reference: dict | None = None      # the same frame in per-pixel Phong, when asked for
     errors: dict | None = None         # SPEC 8 image errors against the reference
     error_map: np.ndarray | None = None  # (H, W) float32: max_c |A - R| per pixel
+    wall_ms: dict = field(default_factory=dict)  # the wall time of each stage run: "core", "reference"
 
     @property
     def stats(self) -> dict:
@@ -80,10 +82,14 @@ def shade_frame(scene: dict, settings: dict, reference: bool = False, progress=N
     `reference_out`: output arrays (core.frame_arrays) to write in place instead of new ones."""
     step = progress or (lambda fraction, label: None)
     step(0.0, "shading")
+    started = time.perf_counter()
     frame = Frame(core().render(scene, settings, geometry, out=out))
+    frame.wall_ms["core"] = 1000 * (time.perf_counter() - started)
     if reference:
         step(0.5, "per-pixel Phong reference")
+        started = time.perf_counter()
         add_reference(frame, scene, settings, reference_out)
+        frame.wall_ms["reference"] = 1000 * (time.perf_counter() - started)
     step(1.0, "done")
     return frame
 
@@ -96,4 +102,4 @@ def add_reference(frame: Frame, scene: dict, settings: dict, out: dict | None = 
     covered = result["triangle_id"] >= 0
     threshold = float(result["stats"]["threshold"])
     frame.errors = image_errors(result["image"], frame.reference["image"], covered, threshold)
-    frame.error_map = pixel_error(result["image"], frame.reference["image"]).astype(np.float32)
+    frame.error_map = pixel_error(result["image"], frame.reference["image"], np.float32)

@@ -7,18 +7,32 @@ import math
 import numpy as np
 
 
-def pixel_error(image: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """Per pixel, the largest channel difference max_c |A - R|."""
-    return np.abs(image.astype(np.float64) - reference.astype(np.float64)).max(axis=-1)
+def channel_max(values: np.ndarray) -> np.ndarray:
+    """The largest of the last axis's values (the channels), as max(axis=-1), in a fraction of its time
+    on 3 channels (numpy reduces so short an axis slowly)."""
+    out = values[..., 0].copy()
+    for channel in range(1, values.shape[-1]):
+        np.maximum(out, values[..., channel], out=out)
+    return out
+
+
+def pixel_error(image: np.ndarray, reference: np.ndarray, dtype=np.float64) -> np.ndarray:
+    """Per pixel, the largest channel difference max_c |A - R|. For float32 images, dtype float32 gives
+    the float64 result rounded to float32 (a subtraction is rounded once), in half the time."""
+    return channel_max(np.abs(image.astype(dtype, copy=False) - reference.astype(dtype, copy=False)))
 
 
 def image_errors(image: np.ndarray, reference: np.ndarray, covered: np.ndarray, threshold: float) -> dict:
     """max_error, mean_error, psnr_db (RGB, peak 1), over_threshold and over_8bit, over covered pixels."""
     if not covered.any():
         return {"max_error": 0.0, "mean_error": 0.0, "psnr_db": math.inf, "over_threshold": 0.0, "over_8bit": 0.0}
-    e = pixel_error(image, reference)[covered]
-    squared = (image.astype(np.float64) - reference.astype(np.float64))[covered] ** 2
-    mse = float(squared.mean())
+    # The covered pixels taken by index: much faster than a boolean mask over (H, W, 3).
+    pixels = np.flatnonzero(covered)
+    channels = image.shape[-1]
+    difference = (np.take(image.reshape(-1, channels), pixels, axis=0).astype(np.float64)
+                  - np.take(reference.reshape(-1, channels), pixels, axis=0))
+    e = channel_max(np.abs(difference))
+    mse = float(np.square(difference).mean())
     return {
         "max_error": float(e.max()),
         "mean_error": float(e.mean()),

@@ -107,3 +107,20 @@ def test_flamenco_job_type_chunks_merge_into_one_full_run(scene_34, tmp_path):
                      "1-6", "--jitter-tolerance", "0.5", "--resolution-percent", "25", home=home)
     assert direct.returncode == 0
     assert (tmp_path / "farm" / "stats.json").read_bytes() == (tmp_path / "direct" / "stats.json").read_bytes()
+
+
+def test_f12_at_1280x720_in_blender_34_costs_little_beyond_the_cores_frames(tmp_path):
+    """As tests/blender/test_render.py checks for bpy 5.0.1 and 5.3: Blender 3.4's passes take the
+    pixels through the buffer protocol too (its foreach_set counts only rect's outer dimension)."""
+    run = blender("--factory-startup", "--python-exit-code", "1", "--python", Path(__file__).parent / "f12_timing.py",
+                  "--", ROOT, home=tmp_path)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    timing = json.loads(next(l for l in run.stdout.splitlines() if l.startswith("F12_TIMING "))[len("F12_TIMING "):])
+    assert timing["version"][:2] == [3, 4]
+    ratios = []
+    for render in timing["renders"]:
+        stats = render["stats"]
+        core_s = (stats["time_ms"]["total"] + stats["reference_time_ms"]) / 1000
+        ratios.append(render["wall_s"] / (2 * core_s + 0.3))
+        assert set(stats["render_wall_ms"]) == {"export", "core", "reference", "passes", "total"}
+    assert min(ratios[1:]) <= 1.0, timing

@@ -1,6 +1,7 @@
 """The render engine and the Image Editor inspection, in real headless Blender."""
 
 import math
+import time
 
 import bpy
 import numpy as np
@@ -52,11 +53,16 @@ def test_engine_render_writes_its_passes(scene, tmp_path):
     combined = parts[f"{layer}.Combined"][0]
     assert combined.shape == (48, 64, 4)
     assert np.allclose(combined[..., :3], expected["image"], atol=1e-6)
+    # The class pass reads as an image: code / 4 (background 0, edge 1/4, regular 1/2, adaptive 3/4,
+    # interpolated 1); the Error pass is the error over the threshold (1 at t).
     classes = parts[f"{layer}.Sample Class"][0][..., 0]
-    assert np.array_equal(classes.astype(np.uint8), expected["sample_class"])
+    assert np.array_equal(classes, expected["sample_class"].astype(np.float32) / 4)
+    assert set(np.unique(classes)) == {0.0, 0.25, 0.5, 0.75, 1.0}
     reference = parts[f"{layer}.Reference"][0]
     error = parts[f"{layer}.Error"][0][..., 0]
-    assert np.allclose(error, np.abs(combined[..., :3] - reference[..., :3]).max(axis=-1), atol=1e-6)
+    threshold = scene.adaptive_shading.threshold
+    assert np.allclose(error * threshold, np.abs(combined[..., :3] - reference[..., :3]).max(axis=-1), atol=1e-6)
+    assert 0.1 < error.max() <= 1.0 + 1e-4  # certified: within t, and visibly above black
     assert (classes[expected["triangle_id"] >= 0] > 0).all()
     overlay = parts[f"{layer}.Sample Overlay"][0]
     assert np.allclose(overlay, class_overlay(expected["image"], expected["sample_class"]), atol=1e-6)
@@ -68,6 +74,28 @@ def test_engine_render_writes_its_passes(scene, tmp_path):
     plain = read_parts(next(tmp_path.glob("plain_*.exr")))
     assert set(plain) == {f"{layer}.{p}" for p in ("Combined", "Sample Class", "Sample Overlay")}
     assert "mean_error" not in scene.adaptive_shading.stats.as_dict() or not scene.adaptive_shading.stats.has_errors
+
+
+def test_f12_at_1280x720_costs_little_beyond_the_cores_frames(scene):
+    """F12 writes its passes through the buffer protocol: the whole render takes at most twice the
+    core's own frames (adaptive and per-pixel Phong) plus 0.3 s, and says where its time went."""
+    lit_sphere(scene)
+    scene.render.resolution_x, scene.render.resolution_y = 1280, 720
+    assert scene.adaptive_shading.reference
+    ratios = []
+    for _ in range(3):  # the first render sets the meshes and arrays up
+        started = time.perf_counter()
+        bpy.ops.render.render()
+        wall = time.perf_counter() - started
+        stats = scene.adaptive_shading.stats.as_dict()
+        core_s = (stats["time_ms"]["total"] + stats["reference_time_ms"]) / 1000
+        ratios.append(wall / (2 * core_s + 0.3))
+        stages = stats["render_wall_ms"]
+        assert set(stages) == {"export", "core", "reference", "passes", "total"}
+        assert sum(stages[s] for s in engine.STAGES) <= stages["total"] <= 1000 * wall
+        assert stats["width"] == 1280 and stats["height"] == 720
+    assert min(ratios[1:]) <= 1.0, ratios
+    assert all(f"{stage} " in engine.stats_line(stats) for stage in engine.STAGES)
 
 
 def test_engine_render_leaves_its_stats_in_the_scene(scene, tmp_path):

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import json
 import os
 import sys
 from pathlib import Path
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_JITTER = 0, 2, 3
+SETTINGS_LINE = "batch.py settings: "  # --print-settings: this, then the JSON
 HERE = Path(__file__).resolve().parent
 
 
@@ -39,6 +41,10 @@ def _package():
     if str(HERE.parent) not in sys.path:
         sys.path.insert(0, str(HERE.parent))
     return importlib.import_module(HERE.name)
+
+
+def _package_module(name: str):
+    return importlib.import_module(f"{_package().__name__}.{name}")
 
 
 class _Parser(argparse.ArgumentParser):
@@ -93,39 +99,69 @@ def build_parser(with_scene: bool) -> argparse.ArgumentParser:
         p.add_argument("scene", help="the .blend file to render")
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument("--frames", help="N, A-B, all, or a comma-separated list (default: the scene's current frame)")
-    p.add_argument("--mode", default="adaptive_1d", choices=["phong", "adaptive_1d", "adaptive_2d"])
-    p.add_argument("--distance", type=int, default=16, help="regular sample distance D (default 16)")
-    p.add_argument("--threshold", type=float, default=0.085, help="threshold t (default 0.085)")
-    p.add_argument("--threshold-on", default="final", choices=["final", "per_light"])
-    p.add_argument("--span", default="triangle", choices=["triangle", "surface"])
-    p.add_argument("--max-subdivisions", type=int, help="binary subdivision levels (default log2 D)")
-    p.add_argument("--no-local-lighting", action="store_true", help="light every component of every light")
-    p.add_argument("--cull-tolerance", type=float, default=1.0 / 512.0)
-    p.add_argument("--highlight-guard", action="store_true")
+    add_setting_options(p)
     p.add_argument("--hardware", action="store_true",
                    help="also run the frames through the paper's lighting pipe (SPEC 10): per-frame figures and "
                         "pipe_timeline.png")
-    p.add_argument("--certify", action="store_true",
-                   help="interpolate only where a bound proves every pixel within the threshold of per-pixel Phong")
-    p.add_argument("--budget", type=float, help="target cost ratio; the threshold is chosen per frame")
-    p.add_argument("--threads", type=int, default=0, help="0: all cores")
     p.add_argument("--reference", action="store_true", help="also render per-pixel Phong; report the errors")
     p.add_argument("--jitter-tolerance", type=float,
                    help="implies --reference; exit 3 when any frame's 99th-percentile flicker exceeds it")
     p.add_argument("--resolution-percent", type=int, help="override the scene's resolution percentage")
     p.add_argument("--overwrite", action="store_true", help="render frames again even if DIR has them")
+    p.add_argument("--print-settings", action="store_true",
+                   help="render nothing: print the settings the frames would use, and where each came from, as "
+                        "one JSON line (slurm.py asks this before it submits)")
     p.add_argument("--merge-only", action="store_true",
                    help="render nothing: rebuild the stats files from the frames in DIR (after farm chunks); "
                         "with --frames, refuse unless every one of them is there")
     return p
 
 
-def core_settings(args) -> dict:
-    return {"mode": args.mode, "sample_distance": args.distance, "threshold": args.threshold,
-            "threshold_on": args.threshold_on, "span": args.span, "max_subdivisions": args.max_subdivisions,
-            "local_lighting": not args.no_local_lighting, "cull_tolerance": args.cull_tolerance,
-            "threads": args.threads, "highlight_guard": args.highlight_guard, "certify": args.certify,
-            "budget": args.budget, **({"hardware": {}} if args.hardware else {})}
+def add_setting_options(parser) -> None:
+    """An option per row of the settings table. Each defaults to None: the .blend's own value."""
+    table = _package_module("io.settings_table")
+    group = parser.add_argument_group("render settings (default: the .blend's scene.adaptive_shading; a flag "
+                                      "overrides only its own setting)")
+    for setting in table.SETTINGS:
+        flag, help_text = f"--{setting.flag}", f"{setting.help} (add-on default {setting.default!r})"
+        if setting.kind == "bool":
+            group.add_argument(flag, dest=setting.name, action=argparse.BooleanOptionalAction, default=None,
+                               help=help_text)
+        elif setting.kind == "enum":
+            group.add_argument(flag, dest=setting.name, choices=setting.choices, default=None, help=help_text)
+        else:
+            group.add_argument(flag, dest=setting.name, type=int if setting.kind == "int" else float, default=None,
+                               help=help_text)
+
+
+def setting_values(args, file_values: dict | None) -> tuple[dict, dict]:
+    """({name: value as the property holds it}, {name: "flag" | "file" | "default"}): a flag's value where
+    one was given, else the .blend's (file_values, read from scene.adaptive_shading), else, without a
+    file, the settings table's default."""
+    table = _package_module("io.settings_table")
+    values, sources = {}, {}
+    for setting in table.SETTINGS:
+        given = getattr(args, setting.name)
+        if given is not None:
+            values[setting.name], sources[setting.name] = given, "flag"
+        elif file_values is not None:
+            values[setting.name], sources[setting.name] = file_values[setting.name], "file"
+        else:
+            values[setting.name], sources[setting.name] = setting.default, "default"
+    return values, sources
+
+
+def core_settings(args, file_values: dict | None = None) -> dict:
+    """The core's settings dict: see setting_values; plus the hardware model with --hardware."""
+    table = _package_module("io.settings_table")
+    values, _ = setting_values(args, file_values)
+    return {**table.core_settings(values), **({"hardware": {}} if args.hardware else {})}
+
+
+def file_setting_values(scene) -> dict:
+    """The .blend's own settings: {name: value} of scene.adaptive_shading."""
+    table = _package_module("io.settings_table")
+    return {setting.name: getattr(scene.adaptive_shading, setting.name) for setting in table.SETTINGS}
 
 
 def check_settings(core, settings: dict) -> None:
@@ -177,8 +213,7 @@ def run(argv: list[str], blender_binary: bool) -> int:
         core = frame_mod.core()
     except ImportError as e:
         raise BadInput(str(e)) from None
-    settings = core_settings(args)
-    check_settings(core, settings)
+    check_settings(core, core_settings(args))  # the flags, before the file is opened
 
     import bpy
 
@@ -199,6 +234,12 @@ def run(argv: list[str], blender_binary: bool) -> int:
     sequence = importlib.import_module(f"{pkg.__name__}.blender.sequence")
 
     scene = bpy.context.scene
+    file_values = file_setting_values(scene)
+    settings, sources = core_settings(args, file_values), setting_values(args, file_values)[1]
+    check_settings(core, settings)
+    if args.print_settings:
+        print(SETTINGS_LINE + json.dumps({"settings": settings, "settings_source": sources}), flush=True)
+        return EXIT_OK
     if args.resolution_percent is not None:
         scene.render.resolution_percentage = args.resolution_percent
     frames = parse_frames(args.frames, scene.frame_start, scene.frame_end, scene.frame_current)
@@ -209,9 +250,13 @@ def run(argv: list[str], blender_binary: bool) -> int:
         print(f"batch.py: removed {stale} unfinished file(s) a stopped run left in {out}", flush=True)
 
     run_of = sequence.FrameSequence(scene, out, settings, reference=args.reference,
-                                    popping=args.jitter_tolerance is not None, overwrite=args.overwrite)
+                                    popping=args.jitter_tolerance is not None, overwrite=args.overwrite,
+                                    settings_source=sources)
     name = Path(bpy.data.filepath).name
     print(f"batch.py: {name}, {len(frames)} frame(s) {frames[0]}..{frames[-1]} into {out}", flush=True)
+    flagged = [name for name, source in sources.items() if source == "flag"]
+    print("batch.py: settings from the .blend" + (f", but {', '.join(flagged)} from flags" if flagged else ""),
+          flush=True)
     try:
         for index, number in enumerate(frames, 1):
             try:

@@ -5,27 +5,22 @@ from __future__ import annotations
 
 import bpy
 
+from ..io import settings_table
 from .engine import AdaptiveShadingRenderEngine
 from .operators import PIPE_IMAGE, PLOT_IMAGE
 
 ENGINE = AdaptiveShadingRenderEngine.bl_idname
-SETTING_NAMES = ("mode", "sample_distance", "threshold", "certify", "threshold_on", "span", "max_subdivisions",
-                 "local_lighting", "cull_tolerance", "highlight_guard", "budget", "threads")
 
 
-# Labels that fit a sidebar at its default width (about 230 px); the Properties editor has room for
-# the full names.
-SHORT_LABELS = {"sample_distance": "Distance", "threshold_on": "Test", "max_subdivisions": "Levels",
-                "local_lighting": "Local Lights", "cull_tolerance": "Cull", "highlight_guard": "Guard",
-                "budget": "Budget"}
-
-
-def draw_settings(layout, props, compact: bool = False):
+def draw_settings(layout, props):
+    """The render settings' rows, in the settings table's order, with its short labels (the tooltips
+    say the rest), so they fit the Properties editor and the sidebars at their default widths."""
     layout.use_property_split = True
     layout.use_property_decorate = False
-    for name in SETTING_NAMES:
+    for setting in settings_table.SETTINGS:
+        name = setting.name
         row = layout.row()
-        row.prop(props, name, **({"text": SHORT_LABELS[name]} if compact and name in SHORT_LABELS else {}))
+        row.prop(props, name)
         if name == "cull_tolerance":
             row.enabled = props.local_lighting
         if props.mode == "phong" and name not in ("mode", "local_lighting", "cull_tolerance", "threads"):
@@ -228,7 +223,7 @@ class IMAGE_PT_adaptive_shading_settings(ImageEditorSubPanel, bpy.types.Panel):
     bl_options = {"DEFAULT_CLOSED"}
 
     def draw(self, context):
-        draw_settings(self.layout, context.scene.adaptive_shading, compact=True)
+        draw_settings(self.layout, context.scene.adaptive_shading)
 
 
 class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
@@ -249,7 +244,7 @@ class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
         shading = getattr(context.space_data, "shading", None)
         if shading is not None and shading.type != "RENDERED":
             layout.label(text="Shows in Rendered shading (Z)", icon="INFO")
-        draw_settings(layout.column(), props, compact=True)
+        draw_settings(layout.column(), props)
 
 
 class IMAGE_PT_adaptive_shading_legend(ImageEditorSubPanel, bpy.types.Panel):

@@ -10,20 +10,11 @@ import numpy as np
 from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty,
                        PointerProperty, StringProperty)
 
-from ..io import material_mapping, overlay
+from ..io import material_mapping, overlay, settings_table
 from ..io.image_files import json_safe
 
 # Blender 5 wants a path property to say that it takes "//" (relative to the .blend).
 BLEND_RELATIVE = {"PATH_SUPPORTS_BLEND_RELATIVE"} if bpy.app.version >= (5, 0, 0) else set()
-
-MODES = [("phong", "Per-Pixel Phong", "Light every pixel: the reference"),
-         ("adaptive_1d", "Adaptive 1D", "Edge, regular and adaptive samples along each scanline span"),
-         ("adaptive_2d", "Adaptive 2D", "A quadtree on the screen-aligned sample grid")]
-THRESHOLD_ON = [("final", "Final Colour", "Compare the clamped final colours of neighbouring samples"),
-                ("per_light", "Per Light", "Each light keeps its own samples where its contribution changes")]
-SPANS = [("triangle", "Triangle", "A span ends at every triangle boundary (the paper's method)"),
-         ("surface", "Surface", "A span runs on across smooth shared edges of one object and material")]
-
 
 class AdaptiveShadingStats(bpy.types.PropertyGroup):
     """The latest frame's figures; `as_dict()` gives every stat, errors included."""
@@ -107,29 +98,7 @@ class AdaptiveShadingFrame(bpy.types.PropertyGroup):
 class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     """Named like the core's settings (SPEC 7)."""
 
-    mode: EnumProperty(name="Mode", items=MODES, default="adaptive_1d")
-    sample_distance: IntProperty(name="Sample Distance", default=16, min=1, max=1024,
-                                 description="Pixels between regular samples (D)")
-    threshold: FloatProperty(name="Threshold", default=0.085, min=0.0, max=1.0, precision=3, step=0.5,
-                             description="Neighbouring samples differing by more than this get an adaptive one "
-                                         "between them (0.085 is the paper's 8.5 %)")
-    threshold_on: EnumProperty(name="Threshold On", items=THRESHOLD_ON, default="final")
-    span: EnumProperty(name="Span", items=SPANS, default="triangle")
-    max_subdivisions: IntProperty(name="Max Subdivisions", default=-1, min=-1, max=30,
-                                  description="Binary subdivision levels; -1 for log2 of the sample distance")
-    local_lighting: BoolProperty(name="Local Light Analysis", default=True,
-                                 description="Skip, per triangle, the lights and components that cannot matter")
-    cull_tolerance: FloatProperty(name="Cull Tolerance", default=1.0 / 512.0, min=0.0, max=0.999, precision=4,
-                                  description="Most a culled light component may contribute, per channel")
-    threads: IntProperty(name="Threads", default=0, min=0, max=1024, description="0: all cores")
-    highlight_guard: BoolProperty(name="Highlight Guard", default=False,
-                                  description="Denser regular samples on triangles where a highlight may hide")
-    certify: BoolProperty(name="Certify", default=True,
-                          description="Interpolate only where a bound proves every pixel within the threshold of "
-                                      "per-pixel Phong; off: the paper's threshold test alone, which can miss "
-                                      "highlights and spot edges between two samples")
-    budget: FloatProperty(name="Budget (Cost Ratio)", default=0.0, min=0.0,
-                          description="Target cost ratio; the threshold is chosen per frame. 0: off")
+    # The render settings (mode ... threads) are made from io/settings_table.py below the class.
     reference: BoolProperty(name="Reference and Error", default=True,
                             description="Also render per-pixel Phong, for the Reference and Error images")
     overlay_edge: BoolProperty(name="Edge", default=True, update=lambda self, context: self.overlay_changed(),
@@ -238,12 +207,25 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
 
     def core_settings(self) -> dict:
         """The settings dict of SPEC 7."""
-        return {"mode": self.mode, "sample_distance": self.sample_distance, "threshold": self.threshold,
-                "threshold_on": self.threshold_on, "span": self.span,
-                "max_subdivisions": None if self.max_subdivisions < 0 else self.max_subdivisions,
-                "local_lighting": self.local_lighting, "cull_tolerance": self.cull_tolerance,
-                "threads": self.threads, "highlight_guard": self.highlight_guard, "certify": self.certify,
-                "budget": self.budget if self.budget > 0 else None}
+        return settings_table.core_settings({s.name: getattr(self, s.name) for s in settings_table.SETTINGS})
+
+
+def setting_property(setting: settings_table.Setting):
+    """The bpy property of one row of the settings table."""
+    common = {"name": setting.label, "description": setting.help, "default": setting.default}
+    if setting.kind == "enum":
+        return EnumProperty(items=list(setting.items), **common)
+    if setting.kind == "bool":
+        return BoolProperty(**common)
+    limits = {key: value for key, value in (("min", setting.minimum), ("max", setting.maximum),
+                                            ("precision", setting.precision), ("step", setting.step))
+              if value is not None}
+    if setting.kind == "int":
+        return IntProperty(**common, **limits)
+    return FloatProperty(**common, **limits)
+
+
+AdaptiveShadingSettings.__annotations__.update({s.name: setting_property(s) for s in settings_table.SETTINGS})
 
 
 class AdaptiveShadingMaterial(bpy.types.PropertyGroup):

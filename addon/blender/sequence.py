@@ -56,8 +56,10 @@ class FrameSequence:
     errors and the flicker of its pair with the previous frame; with `popping`, the frame is also
     rendered with local lighting off, to tell jumps that local light analysis causes."""
 
-    def __init__(self, scene, out: Path, settings: dict, reference: bool, popping: bool, overwrite: bool = False):
+    def __init__(self, scene, out: Path, settings: dict, reference: bool, popping: bool, overwrite: bool = False,
+                 settings_source: dict | None = None):
         self.scene = scene
+        self.settings_source = settings_source  # {setting: "file" | "flag"}, for stats.json
         self.out = Path(out)
         self.settings = settings
         self.reference = reference
@@ -122,7 +124,7 @@ class FrameSequence:
         time_ms = dict(frame.result["stats"]["time_ms"], wall=wall_ms)
         self.out.mkdir(parents=True, exist_ok=True)
         images, record_step = animation.frame_writes(self.out, number, frame, current, record, self.file_settings,
-                                                     flicker, popping, time_ms)
+                                                     flicker, popping, time_ms, self.settings_source)
         self._check_writes(wait=False)
         written = [self._writer.submit(write) for write in images]
 

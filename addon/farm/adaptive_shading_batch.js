@@ -22,10 +22,15 @@ const JOB_TYPE = {
           description: "addon/batch.py (or the installed extension's batch.py) as the workers see it" },
         { key: "output_dir", type: "string", subtype: "dir_path", required: true,
           description: "Folder for the frames, stats.json, stats.csv and stats.png (one per set of settings)" },
-        { key: "mode", type: "string", default: "adaptive_1d", choices: ["phong", "adaptive_1d", "adaptive_2d"] },
-        { key: "sample_distance", type: "int32", default: 16 },
-        { key: "threshold", type: "float", default: 0.085 },
-        { key: "span", type: "string", default: "triangle", choices: ["triangle", "surface"] },
+        // Render settings: by default the .blend's own (scene.adaptive_shading); set one to override it.
+        { key: "mode", type: "string", default: "file", choices: ["file", "phong", "adaptive_1d", "adaptive_2d"],
+          description: "Shading mode ('file': the .blend's own)" },
+        { key: "sample_distance", type: "int32", default: 0,
+          description: "Sample distance D (0: the .blend's own)" },
+        { key: "threshold", type: "float", default: -1.0,
+          description: "Threshold t (negative: the .blend's own)" },
+        { key: "span", type: "string", default: "file", choices: ["file", "triangle", "surface"],
+          description: "Span ('file': the .blend's own)" },
         { key: "reference", type: "bool", default: true, description: "Also render per-pixel Phong: errors and flicker" },
         { key: "resolution_percent", type: "int32", default: 0,
           description: "Override the scene's resolution percentage (0: the scene's own)" },
@@ -35,9 +40,12 @@ const JOB_TYPE = {
 };
 
 function batchOptions(settings) {
-    const options = ["--out", settings.output_dir, "--mode", settings.mode,
-                     "--distance", String(settings.sample_distance), "--threshold", String(settings.threshold),
-                     "--span", settings.span];
+    // Only the settings the job overrides become flags: the rest come from the .blend, as batch.py reads it.
+    const options = ["--out", settings.output_dir];
+    if (settings.mode !== "file") options.push("--mode", settings.mode);
+    if (settings.sample_distance > 0) options.push("--distance", String(settings.sample_distance));
+    if (settings.threshold >= 0) options.push("--threshold", String(settings.threshold));
+    if (settings.span !== "file") options.push("--span", settings.span);
     if (settings.resolution_percent > 0) {
         options.push("--resolution-percent", String(settings.resolution_percent));
     }
@@ -57,7 +65,9 @@ function compileJob(job) {
         task.addCommand(author.Command("blender-render", {
             exe: settings.blender_cmd,
             exeArgs: "",
-            argsBefore: ["-b"],
+            // One Blender thread, as slurm.py runs it: Blender 3.x sums smooth normals in an order that
+            // depends on thread timing, and chunks must give the bits of a direct run.
+            argsBefore: ["-t", "1", "-b"],
             blendfile: settings.blendfile,
             args: ["--python", settings.batch_script, "--", ...batchOptions(settings), "--frames", chunk],
         }));

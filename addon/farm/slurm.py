@@ -142,11 +142,23 @@ def check_batch_options(options: list[str], out: Path, frames: str):
     return parsed
 
 
-def expected_file_settings(parsed, scene: Path) -> dict:
+def scene_settings(command: list[str], out: Path, options: list[str]) -> dict:
+    """The settings the tasks will render with: the .blend's own, with the flags over them, as the worker
+    itself reads them (batch.py --print-settings)."""
+    batch = _addon_module("batch")
+    run = subprocess.run([*command, "--out", str(out), "--print-settings", *options], capture_output=True, text=True,
+                         env=os.environ)
+    line = next((l for l in run.stdout.splitlines() if l.startswith(batch.SETTINGS_LINE)), None)
+    if run.returncode != 0 or line is None:
+        ours = [l for l in run.stderr.splitlines() if l.startswith("batch.py")]
+        raise BadInput(f"the worker could not read the scene's settings: {ours[-1] if ours else run.returncode}")
+    return json.loads(line[len(batch.SETTINGS_LINE):])["settings"]
+
+
+def expected_file_settings(parsed, scene: Path, settings: dict) -> dict:
     """The file settings a task's frames are stored with (but the resolution, unless --resolution-percent
     fixes it: the .blend's own is covered by its hash)."""
-    batch, animation = _addon_module("batch"), _addon_module("io.animation")
-    settings = batch.core_settings(parsed)
+    animation = _addon_module("io.animation")
     checked = parsed.jitter_tolerance is not None
     expected = animation.file_settings(settings, parsed.reference or checked,
                                        checked and settings.get("local_lighting", True), parsed.resolution_percent,
@@ -251,12 +263,13 @@ def submit(args, batch_options: list[str]) -> int:
         raise BadInput(str(e)) from None
     command, _ = worker_command(args, scene)
     parsed = check_batch_options(batch_options, out, args.frames)
-    if parsed.threads == 0:
+    if parsed.threads is None:  # the render threads are the task's cores (they change no byte of the output)
         batch_options = [*batch_options, "--threads", str(args.cpus_per_task)]
     slurm_tool("sbatch")
 
     chunks = [frames[i:i + args.chunk] for i in range(0, len(frames), args.chunk)]
-    done = set() if parsed.overwrite else set(animation.frames_done(out, frames, expected_file_settings(parsed, scene)))
+    done = set() if parsed.overwrite else set(animation.frames_done(
+        out, frames, expected_file_settings(parsed, scene, scene_settings(command, out, batch_options))))
     to_render = [k for k, chunk in enumerate(chunks) if not set(chunk) <= done]
     farm = out / FARM
     (farm / "tasks").mkdir(parents=True, exist_ok=True)

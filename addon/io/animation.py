@@ -131,7 +131,7 @@ def frame_record(number: int, frame: Frame, current: PairImages, previous: PairI
 
 
 def frame_writes(out: Path, number: int, frame: Frame, current: PairImages, record: dict, settings: dict,
-                 flicker=None, popping=None, time_ms=None):
+                 flicker=None, popping=None, time_ms=None, settings_source=None):
     """The frame's files as two steps: the image writes (independent of each other, so they may run
     at once), and the record, to run after all of them: its existence marks the frame done."""
     name = stem(number)
@@ -155,7 +155,8 @@ def frame_writes(out: Path, number: int, frame: Frame, current: PairImages, reco
         lambda: write_linear_exr(out / f"{name}.exr", channels),
     ]
     record_step = lambda: write_json(out / RECORDS / f"{name}.json",
-                                     {"settings": settings, "record": record, "time_ms": time_ms or {}})
+                                     {"settings": settings, "record": record, "time_ms": time_ms or {},
+                                      **({"settings_source": settings_source} if settings_source else {})})
     return images, record_step
 
 
@@ -196,9 +197,10 @@ def kept_frame(out: Path, number: int, settings: dict):
 
 
 def load_records(out: Path):
-    """(settings, {frame: record}, {frame: time_ms}) of every frame in the folder."""
+    """(settings, {frame: record}, {frame: time_ms}, {setting: where it came from}) of every frame in the
+    folder; a setting whose frames say different things ("file", "flag") gets them all, joined by " + "."""
     folder = out / RECORDS
-    records, times, settings = {}, {}, None
+    records, times, settings, sources = {}, {}, None, {}
     for path in sorted(folder.glob("*.json")) if folder.exists() else []:
         try:
             data = json.loads(path.read_text())
@@ -213,7 +215,9 @@ def load_records(out: Path):
                               "use one output folder per set of settings")
         records[int(record["frame"])] = record
         times[int(record["frame"])] = data.get("time_ms", {})
-    return settings, records, times
+        for name, source in data.get("settings_source", {}).items():
+            sources.setdefault(name, set()).add(source)
+    return settings, records, times, {name: " + ".join(sorted(found)) for name, found in sources.items()}
 
 
 def _spread(values):
@@ -257,7 +261,7 @@ def summarise(records: list, jitter_tolerance: float | None) -> tuple[dict, dict
 def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None) -> dict:
     """Rebuilds stats.json, stats.csv, timings.json, stats.png and flicker_worst.png from the records. With
     expected_frames, refuses (and writes nothing) unless every one of them has its record."""
-    settings, by_frame, times = load_records(out)
+    settings, by_frame, times, sources = load_records(out)
     if settings is None:
         raise OutputError(f"{out} holds no rendered frames")
     missing = sorted(set(expected_frames or ()) - set(by_frame))
@@ -266,7 +270,8 @@ def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None
                           f"{frame_ranges(missing)}; nothing was merged (render them, then merge again)")
     records = [by_frame[n] for n in sorted(by_frame)]
     summary, jitter = summarise(records, jitter_tolerance)
-    stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance}, "frames": records, "summary": summary,
+    stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance},
+             **({"settings_source": sources} if sources else {}), "frames": records, "summary": summary,
              "jitter": jitter}
     write_json(out / "stats.json", stats)
     write_json(out / "timings.json", {str(n): times[n] for n in sorted(times)})

@@ -586,6 +586,19 @@ PYBIND11_MODULE(adaptive_shading, m) {
           py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
           "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "
           "right index the two samples an adaptive one lies between (-1 for edge and regular samples).");
+    m.def("default_settings", [] {
+              const adaptive::Settings s;
+              return py::dict(py::arg("mode") = adaptive::name_of(s.mode), py::arg("sample_distance") = s.sample_distance,
+                              py::arg("threshold") = s.threshold, py::arg("threshold_on") = adaptive::name_of(s.threshold_on),
+                              py::arg("span") = adaptive::name_of(s.span),
+                              py::arg("max_subdivisions") = s.max_subdivisions ? py::cast(*s.max_subdivisions) : py::none(),
+                              py::arg("local_lighting") = s.local_lighting, py::arg("cull_tolerance") = s.cull_tolerance,
+                              py::arg("threads") = s.threads, py::arg("highlight_guard") = s.highlight_guard,
+                              py::arg("certify") = s.certify,
+                              py::arg("budget") = s.budget ? py::cast(*s.budget) : py::none());
+          },
+          "The settings render() uses for every key left out (SPEC 7), as a dict render() takes: None where a "
+          "setting is unset (max_subdivisions: log2 of sample_distance; budget: off).");
     m.attr("SAMPLE_CLASSES") = py::dict(py::arg("background") = 0, py::arg("edge") = 1, py::arg("regular") = 2,
                                         py::arg("adaptive") = 3, py::arg("interpolated") = 4);
 #ifdef ADAPTIVE_SHADING_VERSION

@@ -268,3 +268,41 @@ def test_the_overlay_display_of_a_frame_is_its_overlay_encoded():
     got = class_overlay_display(image, classes)
     assert got.shape == (37, 53, 4) and got.dtype == np.uint8 and set(np.unique(classes)) == {0, 1, 2, 3, 4}
     assert np.array_equal(got, expected)
+
+
+def test_the_blends_settings_are_kept_and_a_flag_overrides_only_its_own(tmp_path, home):
+    """As `blender -b f.blend -a` does: the batch tool renders with scene.adaptive_shading, and a flag
+    changes only its own setting; stats.json says where each came from."""
+    tuned = tmp_path / "tuned.blend"
+    save = ("import sys, bpy; sys.path.insert(0, sys.argv[1]); import addon; addon.register(); "
+            "bpy.ops.wm.open_mainfile(filepath=sys.argv[2]); p = bpy.context.scene.adaptive_shading; "
+            "p.threshold, p.span, p.sample_distance, p.certify = 0.2, 'surface', 8, False; "
+            "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[3])")
+    made = subprocess.run([sys.executable, "-c", save, str(ROOT), str(ANIMATED), str(tuned)], capture_output=True,
+                          text=True, env={"HOME": str(home), "PATH": os.environ.get("PATH", "/usr/bin:/bin")})
+    assert made.returncode == 0, made.stderr
+    run = batch(tuned, "--out", tmp_path / "file", "--frames", "1", *SMALL, home=home)
+    assert run.returncode == 0, run.stderr
+    stats = json.loads((tmp_path / "file" / "stats.json").read_text())
+    settings, sources = stats["settings"], stats["settings_source"]
+    assert (np.float32(settings["threshold"]), settings["span"], settings["sample_distance"], settings["certify"]) == \
+        (np.float32(0.2), "surface", 8, False)  # a FloatProperty holds float32
+    assert set(sources.values()) == {"file"} and "threshold" in sources
+    assert stats["frames"][0]["threshold"] == np.float32(0.2)  # the core rendered with it
+
+    run = batch(tuned, "--out", tmp_path / "flag", "--frames", "1", "--threshold", "0.05", *SMALL, home=home)
+    assert run.returncode == 0, run.stderr
+    assert "but threshold from flags" in run.stdout
+    stats = json.loads((tmp_path / "flag" / "stats.json").read_text())
+    assert stats["settings"]["threshold"] == 0.05 and stats["settings_source"]["threshold"] == "flag"
+    assert (stats["settings"]["span"], stats["settings"]["sample_distance"], stats["settings"]["certify"]) == \
+        ("surface", 8, False)
+    assert {k for k, v in stats["settings_source"].items() if v == "flag"} == {"threshold"}
+    # --print-settings says the same without rendering (slurm.py asks it before submitting).
+    asked = batch(tuned, "--out", tmp_path / "asked", "--print-settings", "--no-certify", "--span", "triangle",
+                  home=home)
+    line = next(l for l in asked.stdout.splitlines() if l.startswith("batch.py settings: "))
+    printed = json.loads(line[len("batch.py settings: "):])
+    assert printed["settings"]["span"] == "triangle" and printed["settings"]["threshold"] == np.float32(0.2)
+    assert printed["settings_source"]["span"] == printed["settings_source"]["certify"] == "flag"
+    assert not (tmp_path / "asked").exists()

@@ -233,7 +233,7 @@ def test_certified_animation_flickers_at_most_twice_the_threshold_on_every_frame
     for certify in (True, False):
         out = tmp_path / f"certify_{certify}"
         run = batch(ANIMATED, "--out", out, "--frames", "1-8", "--jitter-tolerance", "0.5", "--distance", "16",
-                    *(["--certify"] if certify else []), *SMALL, home=home)
+                    "--certify" if certify else "--no-certify", *SMALL, home=home)
         assert run.returncode == 0, run.stderr
         stats = json.loads((out / "stats.json").read_text())
         assert stats["settings"]["certify"] is certify

@@ -88,14 +88,20 @@ def command_line(command):
 
 
 def test_flamenco_job_type_chunks_merge_into_one_full_run(scene_34, tmp_path):
+    """The job renders with the .blend's settings (it passes only those it overrides) in Blender run
+    with -t 1, as slurm.py does; its chunks, run in any order, merge into the bytes of a direct run."""
     scene, home = scene_34
     settings = {"blender_cmd": "{blender}", "blendfile": str(scene), "frames": "1-6", "chunk_size": 2,
                 "batch_script": str(ROOT / "addon" / "batch.py"), "output_dir": str(tmp_path / "farm"),
-                "mode": "adaptive_1d", "sample_distance": 16, "threshold": 0.085, "span": "triangle",
+                "mode": "file", "sample_distance": 0, "threshold": -1.0, "span": "file",
                 "reference": True, "resolution_percent": 25, "jitter_tolerance": 0.5}
     tasks = flamenco_tasks(settings)
     chunks, merge = tasks[:-1], tasks[-1]
     assert len(chunks) == 3 and merge["dependencies"] == [t["name"] for t in chunks]
+    for task in chunks:
+        line = command_line(task["commands"][0])
+        assert line[1:4] == ["-t", "1", "-b"]
+        assert not {"--mode", "--distance", "--threshold", "--span"} & set(line)  # the .blend's own
     for task in reversed(chunks):  # workers finish in any order
         run = subprocess.run(command_line(task["commands"][0]), capture_output=True, text=True,
                              env={"HOME": str(home), "PATH": SYSTEM_PATH}, timeout=600)
@@ -106,7 +112,13 @@ def test_flamenco_job_type_chunks_merge_into_one_full_run(scene_34, tmp_path):
     direct = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", tmp_path / "direct", "--frames",
                      "1-6", "--jitter-tolerance", "0.5", "--resolution-percent", "25", home=home)
     assert direct.returncode == 0
-    assert (tmp_path / "farm" / "stats.json").read_bytes() == (tmp_path / "direct" / "stats.json").read_bytes()
+    farm_stats = (tmp_path / "farm" / "stats.json").read_bytes()
+    assert farm_stats == (tmp_path / "direct" / "stats.json").read_bytes()
+    assert set(json.loads(farm_stats)["settings_source"].values()) == {"file"}
+    # A job setting overrides only its own: the chunk passes --threshold and nothing else.
+    overridden = flamenco_tasks(dict(settings, threshold=0.2))[0]["commands"][0]["parameters"]["args"]
+    assert overridden[overridden.index("--threshold") + 1] == "0.2"
+    assert not {"--mode", "--distance", "--span"} & set(overridden)
 
 
 def test_f12_at_1280x720_in_blender_34_costs_little_beyond_the_cores_frames(tmp_path):

@@ -3,7 +3,9 @@
     .venv/bin/python blend_scenes/make_scenes.py [--out DIR] [NAME ...]
     blender -b --python blend_scenes/make_scenes.py -- [--out DIR] [NAME ...]
 
-Runs in Blender 3.4 to 5.x (Blender 3.4 cannot open files saved by 5.x: build its scenes in it).
+Runs in Blender 3.4 to 5.x. The shipped files are saved by Debian's Blender 3.4, the oldest the project
+supports, so that 3.4, 4.2, 4.5 and 5.x all open them (files saved by 5.x have a header older versions
+refuse): rebuild them with `blender -b --factory-startup --python blend_scenes/make_scenes.py`.
 The default output is this folder. Scenes:
 
     sphere_4lights  Figs. 10-12: a shiny sphere under four overlapping lights

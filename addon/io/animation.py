@@ -270,6 +270,7 @@ def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None
                           f"{frame_ranges(missing)}; nothing was merged (render them, then merge again)")
     records = [by_frame[n] for n in sorted(by_frame)]
     summary, jitter = summarise(records, jitter_tolerance)
+    sources = {name: source for name, source in sources.items() if name in settings}  # threads: no byte changes
     stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance},
              **({"settings_source": sources} if sources else {}), "frames": records, "summary": summary,
              "jitter": jitter}

@@ -136,3 +136,17 @@ def test_f12_at_1280x720_in_blender_34_costs_little_beyond_the_cores_frames(tmp_
         ratios.append(render["wall_s"] / (2 * core_s + 0.3))
         assert set(stats["render_wall_ms"]) == {"export", "core", "reference", "passes", "total"}
     assert min(ratios[1:]) <= 1.0, timing
+
+
+def test_every_shipped_scene_opens_in_blender_34(tmp_path):
+    """The README's `blender -b blend_scenes/NAME.blend ...` commands work on a fresh clone."""
+    shipped = sorted((ROOT / "blend_scenes").glob("*.blend"))
+    assert len(shipped) == 8
+    check = ("import bpy, sys; s = bpy.context.scene; "
+             "print('OPENED', bpy.data.filepath, s.render.engine, len(s.objects), s.camera is not None)")
+    for path in shipped:
+        run = blender(path, "--python-exit-code", "1", "--python-expr", check, home=tmp_path, timeout=120)
+        opened = [l.split() for l in run.stdout.splitlines() if l.startswith("OPENED ")]
+        assert run.returncode == 0 and opened, path.name + run.stdout[-1000:] + run.stderr[-1000:]
+        _, filepath, engine, objects, has_camera = opened[0]
+        assert filepath == str(path) and int(objects) > 1 and has_camera == "True", path.name

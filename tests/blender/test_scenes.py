@@ -45,3 +45,19 @@ def test_committed_scene_is_what_the_script_builds(built, name):
     frame = 20 if name == "animated_lights" else 1
     assert_same(exported(ROOT / "blend_scenes" / f"{name}.blend", frame), exported(built / f"{name}.blend", frame))
     assert bpy.context.scene.render.engine == "ADAPTIVE_SAMPLE_SHADING"
+
+
+SHIPPED = sorted((ROOT / "blend_scenes").glob("*.blend"))
+
+
+def test_every_shipped_scene_was_saved_by_the_oldest_blender_the_project_supports():
+    """Saved by Debian's Blender 3.4 (blender -b --python blend_scenes/make_scenes.py), so that 3.4,
+    4.2 LTS, 4.5 LTS and 5.x all read them: files saved by 5.x have a header that 3.4 and 4.x refuse."""
+    assert len(SHIPPED) == 8
+    for path in SHIPPED:
+        bpy.ops.wm.open_mainfile(filepath=str(path))
+        assert tuple(bpy.data.version[:2]) == (3, 4), path.name  # the version that saved it
+        scene = bpy.context.scene
+        assert scene.render.engine == "ADAPTIVE_SAMPLE_SHADING" and scene.camera is not None, path.name
+        assert any(o.type == "MESH" for o in scene.objects) and any(o.type == "LIGHT" for o in scene.objects)
+    assert not list((ROOT / "blend_scenes").glob("*.blend1"))  # no backups shipped

@@ -64,6 +64,11 @@ def put_image(name: str, rgba8: np.ndarray) -> bpy.types.Image:
     return image
 
 
+# Scenes whose display options (class toggles, opacity, which image shows) changed since the last
+# depsgraph update: that update changes no frame, so it does not mark the figures out of date.
+display_changed_scenes: set = set()
+
+
 # The last frame shown per scene, so that the Samples image can be blended again when the Overlay
 # Opacity changes, without rendering (the add-on's session state; the core keeps none).
 _last_frames: dict = {}

@@ -326,14 +326,27 @@ AUTO_REFRESH_DELAY = 0.3  # seconds without a change before Auto Refresh renders
 _refresh_due = {}  # scene name -> perf_counter time when its refresh may run
 
 
+# The add-on's own images: updating them (the Samples image blended again for a display toggle)
+# changes no frame.
+OWN_IMAGES = (images.RESULT, images.SAMPLES, images.REFERENCE, images.ERROR, PIPE_IMAGE, PLOT_IMAGE)
+
+
+def frame_may_change(update, display_only: bool) -> bool:
+    """display_only: a display option of the scene's changed (Blender tags the whole scene for it)."""
+    if isinstance(update.id, bpy.types.Scene):
+        return not display_only and (update.is_updated_geometry or update.is_updated_transform)
+    return not (isinstance(update.id, bpy.types.Image) and update.id.name in OWN_IMAGES)
+
+
 @bpy.app.handlers.persistent
 def mark_stale(scene, depsgraph) -> None:
     """Any change that can alter the frame (not just a selection or the UI) marks the inspection images
     and the Latest Frame figures as out of date; with Auto Refresh, a render follows once the changes
     pause."""
     stats = scene.adaptive_shading.stats
-    if not stats.valid or not any(u.is_updated_geometry or u.is_updated_transform or
-                                  not isinstance(u.id, bpy.types.Scene) for u in depsgraph.updates):
+    display_only = scene.name in images.display_changed_scenes
+    images.display_changed_scenes.discard(scene.name)
+    if not stats.valid or not any(frame_may_change(u, display_only) for u in depsgraph.updates):
         return
     if not stats.stale:
         write_blender_data(setattr, stats, "stale", True)

@@ -126,6 +126,7 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
                                         ("ERROR", "Error", "The error against per-pixel Phong, full scale at the "
                                                            "threshold"),
                                         ("REFERENCE", "Reference", "Per-pixel Phong")],
+                                 update=lambda self, context: self.display_changed(),
                                  description="What the Rendered viewport draws")
     overlay_opacity: FloatProperty(name="Overlay Opacity", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
                                    update=lambda self, context: self.overlay_changed(),
@@ -181,6 +182,7 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
         """Flips the unpinned Image Editors to the chosen inspection image, if it has been rendered."""
         from . import images
 
+        self.display_changed()
         name = {"RESULT": images.RESULT, "SAMPLES": images.SAMPLES, "REFERENCE": images.REFERENCE,
                 "ERROR": images.ERROR}[self.image_editor_shows]
         if name in bpy.data.images:
@@ -191,10 +193,17 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
         return tuple(code for code, name in ((1, "edge"), (2, "regular"), (3, "adaptive"), (4, "interpolated"))
                      if getattr(self, f"overlay_{name}"))
 
+    def display_changed(self) -> None:
+        """Says that only a display option changed, so the frame stays up to date."""
+        from . import images
+
+        images.display_changed_scenes.add(self.id_data.name)
+
     def overlay_changed(self) -> None:
         """The Samples image blended again at once, from the last frame rendered (no new render)."""
         from . import images
 
+        self.display_changed()
         images.reblend_samples(self.id_data.name, self.overlay_opacity, self.shown_classes())
 
     def jump_to_row(self) -> None:

@@ -268,7 +268,10 @@ def submit(args, batch_options: list[str]) -> int:
     slurm_tool("sbatch")
 
     chunks = [frames[i:i + args.chunk] for i in range(0, len(frames), args.chunk)]
-    done = set() if parsed.overwrite else set(animation.frames_done(
+    # Frames already in DIR count only with the settings the tasks will use (the .blend's, under the
+    # flags): the worker reads them, once DIR holds any frame at all.
+    holds_frames = (out / animation.RECORDS).is_dir() and any((out / animation.RECORDS).glob("*.json"))
+    done = set() if parsed.overwrite or not holds_frames else set(animation.frames_done(
         out, frames, expected_file_settings(parsed, scene, scene_settings(command, out, batch_options))))
     to_render = [k for k, chunk in enumerate(chunks) if not set(chunk) <= done]
     farm = out / FARM

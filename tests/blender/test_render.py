@@ -272,3 +272,20 @@ def test_render_frame_shows_the_frame_on_the_lighting_pipe(scene):
     assert stats.as_dict()["hardware"]["phong_cycles"] == stats.covered_pixels * 2
     image = bpy.data.images["Adaptive Shading Pipe"]
     assert image.size[0] > 0 and image.size[1] > 0
+
+
+def test_display_toggles_leave_the_frame_up_to_date(scene):
+    """The Samples image blended again (a class toggle, the opacity) changes no frame: it is not marked
+    out of date, as a change of the scene is."""
+    lit_sphere(scene)
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    stats = scene.adaptive_shading.stats
+    bpy.context.view_layer.update()
+    assert stats.valid and not stats.stale
+    scene.adaptive_shading.overlay_regular = False
+    scene.adaptive_shading.overlay_opacity = 0.5
+    bpy.context.view_layer.update()
+    assert not stats.stale
+    next(o for o in scene.objects if o.type == "LIGHT").location.x += 1.0
+    bpy.context.view_layer.update()
+    assert stats.stale

@@ -12,11 +12,11 @@ import bpy
 import numpy as np
 
 from ..io import material_mapping
+from ..io.approximations import LATEST, Approximation, ApproximationList
+from .materials import DEFAULT_MATERIAL, SHARED_TEXTURES, MaterialExport, TextureTable, world_ambient
 
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT"}
 NON_RENDERED_TYPES = {"LIGHT", "CAMERA", "EMPTY", "LIGHT_PROBE", "SPEAKER", "ARMATURE", "LATTICE", "LIGHTPROBE"}
-DEFAULT_MATERIAL = {"ambient": (0.8, 0.8, 0.8), "diffuse": (0.8, 0.8, 0.8), "specular": (0.5, 0.5, 0.5),
-                    "emission": (0.0, 0.0, 0.0), "shininess": material_mapping.shininess_from_roughness(0.5)}
 
 
 class ExportError(Exception):
@@ -32,6 +32,7 @@ class ExportReport:
     skipped_hidden: list = field(default_factory=list)
     skipped_unsupported: list = field(default_factory=list)
     warnings: list = field(default_factory=list)
+    approximations: ApproximationList = field(default_factory=ApproximationList)  # io.approximations records
     material_keys: list = field(default_factory=list)  # which material each index of "materials" is
 
 
@@ -55,6 +56,7 @@ class MeshArrays:
     normals: np.ndarray        # (N, 3) float32 normals, per vertex, face or corner
     normal_index: np.ndarray   # (T, 3) int32 row of `normals` for each corner
     slots: np.ndarray          # (T,) int32 material slot
+    per_corner: dict = field(default_factory=dict)  # UV maps and colour attributes read so far, (T, 3, k)
 
 
 def _normals(mesh, count, corners):
@@ -88,6 +90,70 @@ def mesh_arrays(mesh) -> MeshArrays:
     return MeshArrays(co, corners, normals, normal_index, slots)
 
 
+# Attribute data types a colour can be read from: (the field foreach_get reads, its width, its dtype).
+ATTRIBUTE_FIELDS = {"FLOAT_COLOR": ("color", 4, np.float32), "BYTE_COLOR": ("color", 4, np.float32),
+                    "FLOAT_VECTOR": ("vector", 3, np.float32), "FLOAT2": ("vector", 2, np.float32),
+                    "FLOAT": ("value", 1, np.float32), "INT": ("value", 1, np.int32), "BOOLEAN": ("value", 1, bool)}
+
+
+def _corner_rows(mesh, arrays: MeshArrays, domain: str):
+    """Each triangle corner's row in an attribute of `domain`, (T, 3); None for domains without one."""
+    count = len(arrays.corners)
+    if domain == "POINT":
+        return arrays.corners
+    if domain == "CORNER":
+        if "loops" not in arrays.per_corner:
+            arrays.per_corner["loops"] = _array(mesh.loop_triangles, "loops", count, 3, np.int32)
+        return arrays.per_corner["loops"]
+    if domain == "FACE":
+        faces = _array(mesh.loop_triangle_polygons, "value", count, 1, np.int32)
+        return np.repeat(faces[:, None], 3, axis=1)
+    return None
+
+
+def corner_uv(mesh, arrays: MeshArrays, name: str):
+    """float32 (T, 3, 2): the UV map `name` ("" the active render one) at each triangle corner; None if the
+    mesh has no such map."""
+    key = ("uv", name)
+    if key not in arrays.per_corner:
+        layers = mesh.uv_layers
+        layer = layers.get(name) if name else next((l for l in layers if l.active_render), None)
+        if layer is None:
+            arrays.per_corner[key] = None
+        else:
+            uv = _array(layer.data, "uv", len(mesh.loops), 2, np.float32)
+            arrays.per_corner[key] = uv[_corner_rows(mesh, arrays, "CORNER")]
+    return arrays.per_corner[key]
+
+
+def corner_colour(mesh, arrays: MeshArrays, attribute: tuple):
+    """float32 (T, 3, 3) linear RGB of a colour attribute at each triangle corner: ("color", name) a Color
+    Attribute node's ("" the default colour attribute), ("attribute", name) an Attribute node's. A
+    float attribute is grey, a 2D vector has blue 0, as Blender reads them. None if there is none."""
+    key = ("colour",) + tuple(attribute)
+    if key not in arrays.per_corner:
+        kind, name = attribute
+        if kind == "color":
+            colours = mesh.color_attributes
+            index = colours.render_color_index
+            data = colours.get(name) if name else (colours[index] if 0 <= index < len(colours) else None)
+        else:
+            data = mesh.attributes.get(name)
+        read = ATTRIBUTE_FIELDS.get(data.data_type) if data is not None else None
+        rows = _corner_rows(mesh, arrays, data.domain) if read is not None else None
+        if rows is None:
+            arrays.per_corner[key] = None
+        else:
+            values = _array(data.data, read[0], len(data.data), read[1], read[2]).reshape(len(data.data), -1)
+            values = values.astype(np.float32)
+            if values.shape[1] == 1:
+                values = np.repeat(values, 3, axis=1)
+            elif values.shape[1] == 2:
+                values = np.concatenate([values, np.zeros((len(values), 1), np.float32)], axis=1)
+            arrays.per_corner[key] = np.ascontiguousarray(values[:, :3][rows])
+    return arrays.per_corner[key]
+
+
 def world_triangles(arrays: MeshArrays, matrix: np.ndarray):
     """World-space (triangles, corner normals) as float32 (T, 3, 3): positions by the matrix, normals by
     its inverse transpose, renormalised (a zero-scale matrix leaves zero normals: the face normal)."""
@@ -102,54 +168,6 @@ def world_triangles(arrays: MeshArrays, matrix: np.ndarray):
     length = np.sqrt(np.einsum("ij,ij->i", n, n))[:, None]
     n = np.divide(n, length, out=np.zeros_like(n), where=length > 0)
     return positions[arrays.corners], n[arrays.normal_index]
-
-
-def _principled_node(material):
-    # Blender 5 always shades with nodes (and deprecates use_nodes); before it, use_nodes chooses.
-    uses_nodes = bpy.app.version >= (5, 0, 0) or material.use_nodes
-    tree = material.node_tree if uses_nodes else None
-    if tree is None:
-        return None
-    principled = [n for n in tree.nodes if n.type == "BSDF_PRINCIPLED"]
-    for node in tree.nodes:
-        if node.type == "OUTPUT_MATERIAL" and node.is_active_output and node.inputs["Surface"].links:
-            linked = node.inputs["Surface"].links[0].from_node
-            if linked.type == "BSDF_PRINCIPLED":
-                return linked
-    return principled[0] if principled else None
-
-
-def _input(node, *names, default=None):
-    for name in names:
-        if name in node.inputs:
-            value = node.inputs[name].default_value
-            return tuple(value) if hasattr(value, "__len__") else float(value)
-    return default
-
-
-def material_terms(material) -> dict:
-    """The SPEC-7 material for a Blender material: its override panel, else its Principled BSDF."""
-    if material is None:
-        return dict(DEFAULT_MATERIAL)
-    override = getattr(material, "adaptive_shading", None)
-    if override is not None and override.use_override:
-        return {"ambient": tuple(override.ambient), "diffuse": tuple(override.diffuse),
-                "specular": tuple(override.specular), "emission": tuple(override.emission),
-                "shininess": float(override.shininess)}
-    node = _principled_node(material)
-    if node is None:
-        return material_mapping.principled_to_phong(
-            tuple(material.diffuse_color)[:3], float(material.metallic), float(material.roughness),
-            float(material.specular_intensity))
-    return material_mapping.principled_to_phong(
-        _input(node, "Base Color", default=(0.8, 0.8, 0.8, 1.0))[:3],
-        _input(node, "Metallic", default=0.0),
-        _input(node, "Roughness", default=0.5),
-        _input(node, "Specular IOR Level", "Specular", default=0.5),
-        _input(node, "Specular Tint", default=(1.0, 1.0, 1.0)),
-        _input(node, "Emission Color", "Emission", default=(0.0, 0.0, 0.0, 1.0))[:3],
-        _input(node, "Emission Strength", default=1.0 if "Emission" in node.inputs else 0.0),
-    )
 
 
 def _light_colour(light):
@@ -189,20 +207,6 @@ def light_terms(light, matrix_world: np.ndarray) -> dict:
     return terms
 
 
-def world_ambient(world) -> tuple:
-    if world is None:
-        return (0.0, 0.0, 0.0)
-    uses_nodes = bpy.app.version >= (5, 0, 0) or world.use_nodes
-    tree = world.node_tree if uses_nodes else None
-    if tree is not None:
-        for node in tree.nodes:
-            if node.type == "BACKGROUND":
-                colour = node.inputs["Color"].default_value
-                strength = float(node.inputs["Strength"].default_value)
-                return tuple(max(float(c) * strength, 0.0) for c in colour[:3])
-    return tuple(max(float(c), 0.0) for c in world.color[:3])
-
-
 def _holdout_objects(view_layer) -> set:
     """Objects in collections set to holdout in the view layer."""
     held = set()
@@ -237,13 +241,40 @@ def camera_terms(depsgraph, width: int, height: int) -> dict:
             "projection": np.array(projection, dtype=np.float64), "width": width, "height": height}
 
 
+def light_approximations(name: str, light, approximations: ApproximationList) -> None:
+    """What light_terms approximates of a Blender light, named."""
+    if light.type == "AREA":
+        approximations.add("light", name, "area light rendered as a point at its centre with a cosine falloff "
+                                          "(a spot of 90 degrees)")
+    elif light.type == "SUN" and float(light.angle) > 0.0:
+        approximations.add("light", name, f"sun angle ({np.degrees(light.angle):.2f} degrees) ignored: rendered as "
+                                          "a distant point")
+
+
+SCENE_TEXTURE_KEYS = ("uv", "corner_color", "textures")
+
+
 def export_scene(depsgraph, width: int | None = None, height: int | None = None, camera: dict | None = None,
-                 geometry_from: dict | None = None, material_keys: list | None = None):
+                 geometry_from: dict | None = None, material_keys: list | None = None, textures=None,
+                 purpose: str = "render"):
     """The scene dict of SPEC 7 and an ExportReport. Raises ExportError when there is no usable camera.
     `camera`: a SPEC 7 camera to use instead of the scene's (the 3D view's, say). `geometry_from`: an
     earlier scene dict whose meshes still hold: they are taken from it, and only the lights, the
     ambient and the camera are exported again. With `material_keys` (its report's), the materials
-    are exported again too; if the objects' slots no longer name the same materials, everything is."""
+    are exported again too; if the objects' slots no longer name the same materials, or textures or
+    colour attributes are involved, everything is. `textures`: the TextureCache to pack images
+    through (default: the one F12 and the batch tool share). The SPEC 12 keys are present only when
+    a material uses a texture or a colour attribute. The report's approximations are also kept, by
+    scene, for the Scene Check panel (`purpose` says which export made them)."""
+    try:
+        return _export_scene(depsgraph, width, height, camera, geometry_from, material_keys,
+                             SHARED_TEXTURES if textures is None else textures, purpose)
+    except ExportError as error:
+        LATEST.set(depsgraph.scene.name, [Approximation("scene", "", str(error))], purpose)
+        raise
+
+
+def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys, textures, purpose):
     materials_changed = geometry_from is not None and material_keys is not None
     scene = depsgraph.scene
     if width is None or height is None:
@@ -251,11 +282,14 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
     if camera is None:
         camera = camera_terms(depsgraph, width, height)
     report = ExportReport()
+    approximations = report.approximations
     holdouts = _holdout_objects(getattr(depsgraph, "view_layer", None))
+    material_export = MaterialExport(TextureTable(textures, approximations))
 
     meshes = {}  # mesh datablock -> object-space arrays, shared by its instances
     positions, normals, material_ids, object_ids = [], [], [], []
-    materials, material_index = [], {}
+    uv_parts, colour_parts = [], []  # per object: (T, 3, 2) / (T, 3, 3), or None where no material needs them
+    materials, material_inputs, material_index = [], [], {}
     lights = []
 
     def material_slot_table(obj):
@@ -265,9 +299,41 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
             key = mat.name_full if mat is not None else None
             if key not in material_index:
                 material_index[key] = len(materials)
-                materials.append(material_terms(mat))
+                terms, inputs = material_export.export(mat)
+                materials.append(terms)
+                material_inputs.append(inputs)
             table.append(material_index[key])
         return np.array(table, dtype=np.int32)
+
+    def per_corner(obj_name, mesh, arrays, triangle_materials):
+        """The object's UV and colour rows for the materials that read them (None where none does)."""
+        uv = colour = None
+        used = [(i, material_inputs[i]) for i in np.unique(triangle_materials)]
+        for index, inputs in used:
+            rows = triangle_materials == index
+            if inputs.uv_map is not None:
+                values = corner_uv(mesh, arrays, inputs.uv_map)
+                if uv is None:
+                    uv = np.zeros((len(rows), 3, 2), np.float32)
+                if values is None:
+                    which = f"UV map '{inputs.uv_map}'" if inputs.uv_map else "UV map"
+                    approximations.add("object", obj_name, f"has no {which}: its texture is read at (0, 0), as "
+                                                           "Blender reads it")
+                else:
+                    uv[rows] = values[rows]
+            if inputs.attribute is not None:
+                values = corner_colour(mesh, arrays, inputs.attribute)
+                if colour is None:
+                    colour = np.ones((len(rows), 3, 3), np.float32)
+                if values is None:
+                    kind, name = inputs.attribute
+                    which = f"'{name}'" if name else "to render"
+                    approximations.add("object", obj_name, f"has no colour attribute {which} that can be read as "
+                                                           "a colour: black, as Blender renders it")
+                    colour[rows] = 0.0
+                else:
+                    colour[rows] = values[rows]
+        return uv, colour
 
     for instance in depsgraph.object_instances:
         obj = instance.object
@@ -280,19 +346,22 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         matrix = np.array(instance.matrix_world, dtype=np.float64)
         if obj.type == "LIGHT":
             lights.append(light_terms(obj.data, matrix))
-            continue
-        if geometry_from is not None and not materials_changed:
+            light_approximations(original.name, obj.data, approximations)
             continue
         if obj.type not in GEOMETRY_TYPES:
             if obj.type not in NON_RENDERED_TYPES:
                 report.skipped_unsupported.append(f"{original.name} ({obj.type.lower()})")
+                approximations.add("object", original.name, f"a {obj.type.lower()} object: this renderer cannot "
+                                                            "shade it, so it is left out")
             continue
         if getattr(original, "is_holdout", False) or original.name in holdouts:
             report.skipped_hidden.append(original.name)
+            approximations.add("object", original.name, "holdout: left out, where Blender cuts it out of the image")
             continue
         if geometry_from is not None:  # the materials only, in the order a full export meets them
             material_slot_table(obj)
             continue
+        table = material_slot_table(obj)
         owns_mesh = obj.type != "MESH"
         mesh = obj.to_mesh() if owns_mesh else obj.data
         try:
@@ -303,34 +372,40 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
                 if key is not None:
                     meshes[key] = arrays
                 report.meshes += 1
+            triangle_materials = table[np.clip(arrays.slots, 0, len(table) - 1)]
+            uv, colour = per_corner(original.name, mesh, arrays, triangle_materials) if len(arrays.corners) else \
+                (None, None)
         finally:
             if owns_mesh:
                 obj.to_mesh_clear()
         if len(arrays.corners) == 0:
             continue
         world, world_normals = world_triangles(arrays, matrix)
-        table = material_slot_table(obj)
         positions.append(world)
         normals.append(world_normals)
-        material_ids.append(table[np.clip(arrays.slots, 0, len(table) - 1)])
+        material_ids.append(triangle_materials)
         object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
+        uv_parts.append(uv)
+        colour_parts.append(colour)
         report.instances += 1
 
+    textured = any(i.uv_map is not None or i.attribute is not None for i in material_inputs)
     if geometry_from is not None:
-        if materials_changed and list(material_index) != list(material_keys):
-            return export_scene(depsgraph, width, height, camera)  # slots were reassigned
+        had_textures = any(k in geometry_from for k in SCENE_TEXTURE_KEYS)
+        if materials_changed and (list(material_index) != list(material_keys) or textured or had_textures):
+            # Slots were reassigned, or the materials read per-corner data: export the meshes again.
+            return _export_scene(depsgraph, width, height, camera, None, None, textures, purpose)
         positions = [geometry_from["triangles"]] if len(geometry_from["triangles"]) else []
         normals = [geometry_from["normals"]] if positions else []
         material_ids = [geometry_from["material"]] if positions else []
         object_ids = [geometry_from["object"]] if positions else []
-        if not materials_changed:
+        if not materials_changed:  # the lights moved: the materials, textures and per-corner data stand
             materials = list(geometry_from["materials"])
+            textured = False
     if not positions:
         report.warnings.append("The scene has no visible mesh objects: the frame is empty")
     if not lights:
-        report.warnings.append("The scene has no lights: only emission and the world's ambient show")
-    if report.skipped_unsupported:
-        report.warnings.append("Skipped objects this renderer cannot shade: " + ", ".join(report.skipped_unsupported))
+        approximations.add("scene", "", "no lights: only emission and the world's ambient show")
     tris = (positions[0] if len(positions) == 1 else np.concatenate(positions)) if positions else \
         np.zeros((0, 3, 3), np.float32)
     report.triangles = len(tris)
@@ -344,7 +419,32 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         "materials": materials or [dict(DEFAULT_MATERIAL)],
         "lights": lights,
         "camera": camera,
-        "ambient": world_ambient(scene.world),
+        "ambient": world_ambient(scene.world, approximations),
     }
+    if geometry_from is not None and not materials_changed:
+        scene_dict.update({k: geometry_from[k] for k in SCENE_TEXTURE_KEYS if k in geometry_from})
+    elif textured:
+        scene_dict.update(_texture_keys(material_inputs, material_export.table.arrays, uv_parts, colour_parts,
+                                        [len(p) for p in positions]))
     report.material_keys = list(material_index) if geometry_from is None or materials_changed else []
+    LATEST.set(scene.name, approximations, purpose)
     return scene_dict, report
+
+
+def _texture_keys(material_inputs, texture_arrays, uv_parts, colour_parts, counts) -> dict:
+    """SPEC 12's scene keys: uv where a material has a texture, corner_color where one reads a colour
+    attribute; objects without them get zeros and ones."""
+    keys = {}
+    if any(i.uv_map is not None for i in material_inputs):
+        keys["uv"] = _joined(uv_parts, counts, (3, 2), 0.0)
+        keys["textures"] = list(texture_arrays)
+    if any(i.attribute is not None for i in material_inputs):
+        keys["corner_color"] = _joined(colour_parts, counts, (3, 3), 1.0)
+    return keys
+
+
+def _joined(parts, counts, shape, fill) -> np.ndarray:
+    if not parts:
+        return np.zeros((0,) + shape, np.float32)
+    return np.concatenate([p if p is not None else np.full((n,) + shape, fill, np.float32)
+                           for p, n in zip(parts, counts)])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from addon.io import material_mapping
+from addon.io.approximations import LATEST
 from addon.blender.extraction import ExportError, export_scene
 
 from .conftest import add_camera, add_light, add_mesh, export
@@ -240,17 +241,20 @@ def test_missing_camera_and_unsupported_objects_get_clear_messages(scene):
     scene.collection.objects.link(volume)
     _, report = export()
     assert report.skipped_unsupported == ["Smoke (volume)"]
-    assert any("Smoke" in w for w in report.warnings)
+    assert [(a.subject, a.name) for a in report.approximations] == [("object", "Smoke"), ("scene", "")]
+    assert "volume" in report.approximations[0].text() and "no lights" in report.approximations[1].text()
     scene.camera = None
     with pytest.raises(ExportError, match="no camera"):
         export()
+    records, _ = LATEST.get(scene.name)  # the Scene Check panel says so too
+    assert len(records) == 1 and "no camera" in records[0].text()
 
 
 def test_empty_scene_exports_with_a_warning(scene):
     scene_dict, report = export()
     assert len(scene_dict["triangles"]) == 0
     assert any("no visible mesh" in w for w in report.warnings)
-    assert any("no lights" in w for w in report.warnings)
+    assert any("no lights" in a.text() for a in report.approximations)
 
 
 def test_a_light_only_change_reuses_the_meshes_and_matches_a_full_export(scene):

@@ -2,7 +2,8 @@
 
 As in glTF-Blender-IO, the folders show which code touches bpy:
 - `blender/` imports bpy: extraction (the evaluated depsgraph into the core's plain arrays),
-  properties, engine, viewport, images, operators, panels, sequence (a frame range into a
+  properties, engine, viewport, images, operators, panels, scene_check (the approximations
+  panel), sequence (a frame range into a
   folder), and writes (Blender data written from timers and handlers);
 - `io/` never does: frame (one frame through the core), metrics, animation (per-frame records and
   their merge), image_files, overlay, plots, material_mapping; tools and tests run it without Blender;
@@ -24,9 +25,9 @@ _modules = []
 
 
 def register():
-    from .blender import engine, operators, panels, properties, writes
+    from .blender import engine, operators, panels, properties, scene_check, writes
 
-    _modules[:] = [writes, properties, engine, operators, panels]
+    _modules[:] = [writes, properties, engine, operators, panels, scene_check]
     for module in _modules:
         module.register()
 

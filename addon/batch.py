@@ -212,6 +212,7 @@ def run(argv: list[str], blender_binary: bool) -> int:
                                     popping=args.jitter_tolerance is not None, overwrite=args.overwrite)
     name = Path(bpy.data.filepath).name
     print(f"batch.py: {name}, {len(frames)} frame(s) {frames[0]}..{frames[-1]} into {out}", flush=True)
+    said = set()  # each approximation once a run
     try:
         for index, number in enumerate(frames, 1):
             try:
@@ -223,6 +224,11 @@ def run(argv: list[str], blender_binary: bool) -> int:
                 continue
             for warning in done.warnings:
                 print(f"  frame {number}: {warning}", flush=True)
+            for approximation in done.approximations:
+                if approximation not in said:
+                    said.add(approximation)
+                    print(f"batch.py: approximation (frame {number}): {approximation.text()}", file=sys.stderr,
+                          flush=True)
             print(describe(number, index, len(frames), done.record, done.wall_ms), flush=True)
     finally:
         run_of.finish()  # the frames already rendered keep their files, whatever stopped the run

@@ -8,6 +8,7 @@ import queue
 import bpy
 import numpy as np
 
+from ..io.approximations import summary_line
 from ..io.frame import Cancelled, FrameArrays, core, shade_frame
 from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
@@ -23,12 +24,41 @@ def render_passes(scene) -> tuple:
     return SAMPLE_PASSES + (REFERENCE_PASSES if scene.adaptive_shading.reference else ())
 
 
-def stats_line(stats: dict) -> str:
+def stats_line(stats: dict, approximations=()) -> str:
     line = (f"Sampled {100 * stats['sampled_fraction']:.2f} % | Cost ratio {stats['cost_ratio']:.2f} | "
             f"{stats['time_ms']['total']:.0f} ms")
     if "mean_error" in stats:
         line += f" | Mean error {255 * stats['mean_error']:.2f}/255"
+    if approximations:
+        line += " | " + summary_line(approximations)
     return line
+
+
+class ReportedApproximations:
+    """Says each approximation once per render: every still, but in an animation only when a frame's
+    list differs from the one before (a render job's start forgets it)."""
+
+    def __init__(self):
+        self.last = None
+
+    def forget(self, *_args) -> None:
+        self.last = None
+
+    def report(self, engine, approximations) -> None:
+        texts = [a.text() for a in approximations]
+        if engine.is_animation and texts == self.last:
+            return
+        self.last = texts
+        for text in texts:
+            engine.report({"WARNING"}, f"Approximation: {text}")
+
+
+REPORTED = ReportedApproximations()
+
+
+@bpy.app.handlers.persistent
+def forget_reported(*_args):
+    REPORTED.forget()
 
 
 class RenderReuse:
@@ -136,9 +166,11 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
 
         try:
             self.update_stats("", "Adaptive Sample Shading: exporting the scene")
-            scene_dict, report = export_scene(depsgraph, width, height)
+            scene_dict, report = export_scene(depsgraph, width, height,
+                                              purpose=f"F12 render, frame {scene.frame_current}")
             for warning in report.warnings:
                 self.report({"WARNING"}, warning)
+            REPORTED.report(self, report.approximations)
             geometry, out, reference_out = RENDER_REUSE.take(width, height, props.reference)
             frame = shade_frame(scene_dict, props.core_settings(), reference=props.reference, progress=progress,
                                 geometry=geometry, out=out, reference_out=reference_out)
@@ -164,18 +196,19 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
         self.end_result(result)
         stats = frame.stats
         FINISHED_STATS.put(scene.name, scene.frame_current, stats)
-        self.update_stats("", stats_line(stats))
+        self.update_stats("", stats_line(stats, report.approximations))
         if not bpy.app.background and hasattr(self, "error_set"):
             # Once a render ends, Blender rebuilds the render window's line from the frame, time and
             # memory, plus the render result's "error" text only: the one place the figures stay.
             # It raises no report (3.4 to 5.3; checked in a window and from scripts).
-            self.error_set(stats_line(stats))
+            self.error_set(stats_line(stats, report.approximations))
         self.update_progress(1.0)
 
 
 def register():
     bpy.utils.register_class(AdaptiveShadingRenderEngine)
     bpy.app.handlers.load_pre.append(drop_render_reuse)
+    bpy.app.handlers.render_init.append(forget_reported)
     if not bpy.app.background:
         bpy.app.timers.register(FINISHED_STATS, first_interval=FinishedStats.interval, persistent=True)
 
@@ -185,5 +218,7 @@ def unregister():
         bpy.app.timers.unregister(FINISHED_STATS)
     if drop_render_reuse in bpy.app.handlers.load_pre:
         bpy.app.handlers.load_pre.remove(drop_render_reuse)
+    if forget_reported in bpy.app.handlers.render_init:
+        bpy.app.handlers.render_init.remove(forget_reported)
     RENDER_REUSE.clear()
     bpy.utils.unregister_class(AdaptiveShadingRenderEngine)

@@ -23,7 +23,7 @@ def frame_stages(context, props):
     """Renders the current frame in stages, yielding (fraction, label) between them; returns the Frame."""
     yield 0.0, "exporting the scene"
     depsgraph = context.evaluated_depsgraph_get()
-    scene_dict, report = export_scene(depsgraph)
+    scene_dict, report = export_scene(depsgraph, purpose="Render Frame (Adaptive Shading)")
     yield 0.15, "shading"
     # The inspection shows the frame on the paper's lighting pipe too (SPEC 10: only when asked).
     settings = dict(props.core_settings(), hardware={})
@@ -138,6 +138,8 @@ class ADAPTIVE_SHADING_OT_render_frame(StagedModal, bpy.types.Operator):
         frame, report, shown = outcome
         for warning in report.warnings:
             self.report({"WARNING"}, warning)
+        for approximation in report.approximations:
+            self.report({"WARNING"}, f"Approximation: {approximation.text()}")
         images.show_in_image_editors(context, shown[1] if len(shown) > 1 else shown[0], keep_inspection=True)
         stats = frame.stats
         self.report({"INFO"}, f"Sampled {100 * stats['sampled_fraction']:.2f} %, cost ratio "
@@ -240,12 +242,17 @@ class FrameRangeRun(StagedModal):
         self.sequence = FrameSequence(self.scene, self.out, props.core_settings(),
                                       reference=props.reference or self.jitter, popping=self.jitter, overwrite=True)
         self.done = 0
+        said = set()
         for index, number in enumerate(numbers, 1):
             yield (index - 1) / len(numbers), f"frame {index}/{len(numbers)}"
             done = self.sequence.render_frame(index, number)
             self.done = index
             for warning in done.warnings:
                 self.report({"WARNING"}, f"frame {number}: {warning}")
+            for approximation in done.approximations:
+                if approximation not in said:  # each once a run
+                    said.add(approximation)
+                    self.report({"WARNING"}, f"Approximation (frame {number}): {approximation.text()}")
 
     def abort(self, context):
         if getattr(self, "sequence", None) is not None:

@@ -23,6 +23,7 @@ class FrameDone:
     wall_ms: float
     kept: bool = False  # already in the folder with the same settings
     warnings: list = field(default_factory=list)
+    approximations: list = field(default_factory=list)  # io.approximations records (also in the record)
 
 
 class ReusedArrays:
@@ -90,7 +91,8 @@ class FrameSequence:
 
     def _render(self, number):
         self.scene.frame_set(number)
-        scene_dict, report = export_scene(bpy.context.evaluated_depsgraph_get())
+        scene_dict, report = export_scene(bpy.context.evaluated_depsgraph_get(),
+                                          purpose=f"frame {number} into {self.out}")
         camera = scene_dict["camera"]
         arrays = self._arrays.take(camera["width"], camera["height"], self.reference)
         frame = shade_frame(scene_dict, self.settings, reference=self.reference, geometry=self._geometry,
@@ -118,6 +120,7 @@ class FrameSequence:
         frame, current, report, arrays = self._render(number)
         previous = self._previous(number)
         record, flicker, popping = animation.frame_record(number, frame, current, previous)
+        record["approximations"] = [a.as_dict() for a in report.approximations]
         wall_ms = 1000 * (time.perf_counter() - started)
         time_ms = dict(frame.result["stats"]["time_ms"], wall=wall_ms)
         self.out.mkdir(parents=True, exist_ok=True)
@@ -135,4 +138,5 @@ class FrameSequence:
         self._pending += written + [self._writer.submit(record_after_images)]
         arrays["writes"] = written
         self._last = {number: current}
-        return FrameDone(index, number, record, wall_ms, warnings=list(report.warnings))
+        return FrameDone(index, number, record, wall_ms, warnings=list(report.warnings),
+                         approximations=list(report.approximations))

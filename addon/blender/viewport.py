@@ -19,6 +19,7 @@ import numpy as np
 from ..io.frame import FrameArrays, core
 from ..io.overlay import blend_over, class_overlay, error_heatmap
 from .extraction import ExportError, export_scene
+from .materials import TextureCache
 
 
 GEOMETRY = "geometry"
@@ -42,7 +43,7 @@ def what_changed(updates) -> str | None:
             if update.is_updated_geometry:
                 return GEOMETRY
             continue
-        if isinstance(data, (bpy.types.Material, bpy.types.ShaderNodeTree)):
+        if isinstance(data, (bpy.types.Material, bpy.types.ShaderNodeTree, bpy.types.Image)):
             change = MATERIALS
             continue
         if isinstance(data, bpy.types.Object):
@@ -52,6 +53,11 @@ def what_changed(updates) -> str | None:
         if update.is_updated_geometry or not materials_edited:  # mesh data, geometry nodes, curves...
             return GEOMETRY
     return change
+
+
+def updated_images(updates) -> list:
+    """The names of the images a depsgraph update says were edited (painted, reloaded, replaced)."""
+    return [u.id.name_full for u in updates if isinstance(u.id, bpy.types.Image)]
 
 
 def view_camera(context, width: int, height: int) -> dict:
@@ -161,6 +167,8 @@ class ViewportDrawing:
         self._key = None
         self._scene = None  # the last exported view, whose meshes a light or material change reuses
         self._material_keys = []  # which material each of its materials is
+        self.approximations = []  # the last export's, listed in the overlay
+        self.textures = TextureCache(trust_dirty=True)  # images packed again only when an update names them
         self.requested_at = {}  # generation -> perf_counter when requested, until it or a newer one is drawn
         bpy.app.timers.register(self._poll, first_interval=0.02)
 
@@ -194,8 +202,11 @@ class ViewportDrawing:
             else:
                 change = what_changed(depsgraph.updates) if previous is not None else GEOMETRY
                 keep = None if change == GEOMETRY else previous
+                self.textures.invalidate(updated_images(depsgraph.updates))
                 scene, report = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep,
-                                             material_keys=self._material_keys if change == MATERIALS else None)
+                                             material_keys=self._material_keys if change == MATERIALS else None,
+                                             textures=self.textures, purpose="Rendered viewport")
+                self.approximations = list(report.approximations)
                 if report.material_keys:
                     self._material_keys = report.material_keys
         except ExportError as e:
@@ -244,6 +255,17 @@ class ViewportDrawing:
                 f"{1000 * frame.seconds:.0f} ms")
         return text + (" | updating" if self.renderer.in_flight() else "")
 
+    overlay_approximations = 6  # lines listed before "and N more"
+
+    def overlay_lines(self) -> list:
+        """The overlay's text: the stats line, then the approximations of the frame shown."""
+        lines = [self.stats_text()]
+        shown = self.approximations[:self.overlay_approximations]
+        lines += [f"Approximation: {a.text()}" for a in shown]
+        if len(self.approximations) > len(shown):
+            lines.append(f"... and {len(self.approximations) - len(shown)} more: Render Properties > Scene Check")
+        return lines
+
     def draw_stats(self, context) -> None:
         import blf
 
@@ -252,6 +274,10 @@ class ViewportDrawing:
             blf.size(font, 13)
         else:  # Blender 3.x also takes the DPI
             blf.size(font, 13, 72)
-        blf.color(font, 1.0, 1.0, 1.0, 0.9)
-        blf.position(font, 12, context.region.height - 52, 0)
-        blf.draw(font, self.stats_text())
+        for row, line in enumerate(self.overlay_lines()):
+            if row == 1:
+                blf.color(font, 1.0, 0.8, 0.3, 0.9)  # approximations in amber, under the white stats
+            elif row == 0:
+                blf.color(font, 1.0, 1.0, 1.0, 0.9)
+            blf.position(font, 12, context.region.height - 52 - 18 * row, 0)
+            blf.draw(font, line)

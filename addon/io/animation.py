@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .approximations import merged as merged_approximations
 from .frame import Frame
 from .image_files import (json_safe, read_exr_channels, temporary_beside, write_display_png, write_json,
                           write_linear_exr, write_overlay_png)
@@ -267,7 +268,7 @@ def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None
     records = [by_frame[n] for n in sorted(by_frame)]
     summary, jitter = summarise(records, jitter_tolerance)
     stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance}, "frames": records, "summary": summary,
-             "jitter": jitter}
+             "jitter": jitter, "approximations": merged_approximations(r.get("approximations") for r in records)}
     write_json(out / "stats.json", stats)
     write_json(out / "timings.json", {str(n): times[n] for n in sorted(times)})
     _write_csv(out / "stats.csv", records, times)

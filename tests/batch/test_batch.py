@@ -268,3 +268,23 @@ def test_the_overlay_display_of_a_frame_is_its_overlay_encoded():
     got = class_overlay_display(image, classes)
     assert got.shape == (37, 53, 4) and got.dtype == np.uint8 and set(np.unique(classes)) == {0, 1, 2, 3, 4}
     assert np.array_equal(got, expected)
+
+
+TEXTURED_SCENE = ROOT / "tests" / "batch" / "textured_scene.py"
+
+
+def test_approximations_go_to_stderr_once_and_into_stats_json(tmp_path, home):
+    scene = tmp_path / "approximated.blend"
+    made = subprocess.run([sys.executable, str(TEXTURED_SCENE), str(scene), "--approximated-only"],
+                          capture_output=True, text=True, env={"HOME": str(home), "PATH": "/usr/bin:/bin"})
+    assert made.returncode == 0, made.stderr
+    run = batch(scene, "--out", tmp_path / "out", "--frames", "1-2", home=home)
+    assert run.returncode == 0, run.stderr
+    said = [l for l in run.stderr.splitlines() if l.startswith("batch.py: approximation")]
+    assert len(said) == 2, run.stderr  # once a run, not once a frame
+    assert any("Light 'Softbox'" in l and "area light" in l for l in said)
+    assert any("Material 'Marble', node 'Noise Texture'" in l for l in said)
+    stats = json.loads((tmp_path / "out" / "stats.json").read_text())
+    assert sorted((a["subject"], a["name"], a["node"]) for a in stats["approximations"]) == [
+        ("light", "Softbox", ""), ("material", "Marble", "Noise Texture")]
+    assert all("message" in a and a["message"] for a in stats["approximations"])

@@ -4,7 +4,7 @@ EEVEE, Workbench or Cycles one. Real headless Blender (bpy), the add-on register
 import bpy
 import pytest
 
-from addon.blender import panels
+from addon.blender import panels, scene_check
 
 ENGINE = "ADAPTIVE_SAMPLE_SHADING"
 FOREIGN = ("EEVEE", "WORKBENCH", "CYCLES", "OPENGL", "HYDRA")
@@ -16,7 +16,7 @@ def panel_classes():
 
 def test_this_engine_is_listed_only_by_its_own_panels_and_the_generic_ones_it_honours():
     listed = [p for p in panel_classes() if ENGINE in (getattr(p, "COMPAT_ENGINES", None) or ())]
-    ours = {cls.__name__ for cls in panels.CLASSES}
+    ours = {cls.__name__ for cls in panels.CLASSES + scene_check.CLASSES}
     borrowed = [p.__name__ for p in listed if p.__name__ not in ours]
     assert not [name for name in borrowed if any(word in name.upper() for word in FOREIGN)]
     assert set(borrowed) <= panels.BORROWED_PANELS

@@ -1,0 +1,84 @@
+"""The Scene Check panel in Render Properties (uses bpy): every approximation of the newest export (an
+F12 render, the Rendered viewport, a batch frame or the Check Scene button), each with its object,
+material, light or image."""
+
+from __future__ import annotations
+
+import bpy
+
+from ..io.approximations import LATEST
+from .extraction import ExportError, export_scene
+
+ICONS = {"scene": "SCENE_DATA", "object": "OBJECT_DATA", "material": "MATERIAL", "light": "LIGHT",
+         "image": "IMAGE_DATA", "world": "WORLD"}
+ENGINE = "ADAPTIVE_SAMPLE_SHADING"
+
+
+class ADAPTIVE_SHADING_OT_check_scene(bpy.types.Operator):
+    """List what this renderer approximates of the scene, without rendering it"""
+
+    bl_idname = "adaptive_shading.check_scene"
+    bl_label = "Check Scene"
+    bl_options = {"REGISTER"}
+
+    def execute(self, context):
+        try:
+            _, report = export_scene(context.evaluated_depsgraph_get(), purpose="Check Scene")
+        except ExportError as e:
+            self.report({"WARNING"}, str(e))  # kept for the panel as well
+            return {"FINISHED"}
+        count = len(report.approximations)
+        self.report({"INFO"}, f"Scene Check: {count} approximation{'s' if count != 1 else ''}")
+        return {"FINISHED"}
+
+
+class RENDER_PT_adaptive_shading_scene_check(bpy.types.Panel):
+    bl_label = "Scene Check"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine == ENGINE
+
+    def draw(self, context):
+        layout = self.layout
+        layout.operator(ADAPTIVE_SHADING_OT_check_scene.bl_idname, icon="VIEWZOOM")
+        latest = LATEST.get(context.scene.name)
+        if latest is None:
+            layout.label(text="Not checked yet: press Check Scene, or render", icon="INFO")
+            return
+        records, source = latest
+        layout.label(text=f"From: {source}")
+        if not records:
+            layout.label(text="No approximations: the scene renders as Blender describes it", icon="CHECKMARK")
+            return
+        column = layout.column(align=True)
+        for record in records:
+            where = record.name + (f" > {record.node}" if record.node else "")
+            row = column.row()
+            row.label(text=where or "Scene", icon=ICONS.get(record.subject, "ERROR"))
+            column.label(text=f"    {record.message}")
+
+
+CLASSES = (ADAPTIVE_SHADING_OT_check_scene, RENDER_PT_adaptive_shading_scene_check)
+
+
+@bpy.app.handlers.persistent
+def forget_checks(*_args):
+    LATEST.clear()  # another file: its scenes are not these
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.app.handlers.load_pre.append(forget_checks)
+
+
+def unregister():
+    if forget_checks in bpy.app.handlers.load_pre:
+        bpy.app.handlers.load_pre.remove(forget_checks)
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)

@@ -287,3 +287,40 @@ def test_lights_that_are_approximated_are_named(scene):
     found = texts(report)
     assert any(t.startswith("Light 'area'") and "area light" in t for t in found)
     assert any(t.startswith("Light 'Sunny'") and "sun angle (10.00 degrees)" in t for t in found)
+
+
+def test_the_viewport_packs_an_image_again_only_when_an_update_names_it(scene):
+    from addon.blender.viewport import MATERIALS, updated_images, what_changed
+
+    image = image_with_pixels("Painted", np.round(random_rgba(2, 4) * 255) / 255)
+    textured_quad(scene, image)
+    cache = material_export.TextureCache(trust_dirty=True)  # as the viewport's
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    exported = lambda: export_scene(depsgraph, textures=cache)[0]["textures"][0]
+    seen = []
+
+    def on_update(_scene, graph):  # the updates exist only while the handler runs
+        seen.append((updated_images(graph.updates), what_changed(graph.updates)))
+
+    bpy.app.handlers.depsgraph_update_post.append(on_update)
+    try:
+        first = exported()
+        depsgraph.update()
+        assert exported() is first and cache.packs == 1
+        painted = np.zeros((2, 4, 4), np.float32)
+        painted[..., 3] = 1.0
+        image.pixels.foreach_set(painted.ravel())  # a first stroke makes a saved image dirty: a new key
+        stroked = exported()
+        assert cache.packs == 2 and not stroked.any()
+        painted[..., 0] = 1.0
+        image.pixels.foreach_set(painted.ravel())  # a second stroke changes no key
+        assert exported() is stroked  # and no update named it yet: the viewport keeps what it packed
+        image.update_tag()  # as painting tags it
+        depsgraph.update()
+    finally:
+        bpy.app.handlers.depsgraph_update_post.remove(on_update)
+    names, change = seen[-1]
+    assert names == ["Painted"] and change == MATERIALS
+    cache.invalidate(names)
+    again = exported()
+    assert cache.packs == 3 and (again[..., 0] == 255).all() and not again[..., 1:].any()

@@ -153,6 +153,9 @@ class ViewportRenderer:
 # When the viewport last showed a new frame, for scripts and tests that measure how fast it follows a
 # change: {"generation", "requested_at", "drawn_at", "width", "height"} (time.perf_counter seconds).
 latest_draw: dict = {}
+# The overlay's text as last drawn ({"lines": [...]}), for the same scripts and tests.
+latest_overlay: dict = {}
+OVERLAY_LINE_HEIGHT = 18  # pixels between the overlay's lines
 
 
 class ViewportDrawing:
@@ -274,10 +277,12 @@ class ViewportDrawing:
             blf.size(font, 13)
         else:  # Blender 3.x also takes the DPI
             blf.size(font, 13, 72)
-        for row, line in enumerate(self.overlay_lines()):
+        lines = self.overlay_lines()
+        for row, line in enumerate(lines):
             if row == 1:
                 blf.color(font, 1.0, 0.8, 0.3, 0.9)  # approximations in amber, under the white stats
             elif row == 0:
                 blf.color(font, 1.0, 1.0, 1.0, 0.9)
-            blf.position(font, 12, context.region.height - 52 - 18 * row, 0)
+            blf.position(font, 12, context.region.height - 52 - OVERLAY_LINE_HEIGHT * row, 0)
             blf.draw(font, line)
+        latest_overlay["lines"] = lines

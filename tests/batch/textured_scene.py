@@ -1,13 +1,15 @@
 """Builds and saves a small scene for the texture and approximation tests, in any Blender:
 
-    .venv/bin/python tests/batch/textured_scene.py OUT.blend [--approximated-only]
-    blender -b --factory-startup --python tests/batch/textured_scene.py -- OUT.blend [--approximated-only]
+    .venv/bin/python tests/batch/textured_scene.py OUT.blend [--approximated-only] [--unlit]
+    blender -b --factory-startup --python tests/batch/textured_scene.py -- OUT.blend [--approximated-only] [--unlit]
 
 An orthographic camera looks down -Y at the plane "Picture" (x, z in [-1, 1], UVs 0..1 across it; the frame shows x in [-3, 3])
 that carries a packed 8 x 4 byte sRGB image (PIXELS below, Closest interpolation) on Base Color; the
 quad "Painted" left of it (x in [-3, -1]) has a corner colour attribute on Base Color; "Marble" (x in [1, 3]) has a Noise
 Texture on Base Color; an area light "Softbox" and a point light "Lamp" light them. With --approximated-only,
-only the parts today's core takes without SPEC 12 (Marble and the lights).
+only the parts today's core takes without SPEC 12 (Marble and the lights). With --unlit, no lights
+and a white world: every pixel is then its albedo (ambient 1 x ka 1 x T), the picture's texels and
+the corner colours exactly.
 """
 
 import sys
@@ -40,7 +42,7 @@ def quad(scene, name, x_offset, material):
     return obj
 
 
-def build(approximated_only: bool):
+def build(approximated_only: bool = False, unlit: bool = False):
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     try:
@@ -50,11 +52,12 @@ def build(approximated_only: bool):
     scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 96, 32, 100
     scene.frame_start, scene.frame_end = 1, 2
     world = bpy.data.worlds.new("World")
-    world.color = (0.2, 0.2, 0.2)
+    grey = 1.0 if unlit else 0.2
+    world.color = (grey, grey, grey)
     if bpy.app.version < (5, 0, 0):
         world.use_nodes = False
     else:
-        world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.2, 0.2, 0.2, 1.0)
+        world.node_tree.nodes["Background"].inputs["Color"].default_value = (grey, grey, grey, 1.0)
     scene.world = world
 
     marble, tree, principled = node_material("Marble")
@@ -84,6 +87,9 @@ def build(approximated_only: bool):
         srgb = np.concatenate([PAINTED_SRGB / 255.0, np.ones((4, 1))], axis=-1)
         attribute.data.foreach_set("color_srgb", srgb.astype(np.float32).ravel())
 
+    if unlit:
+        add_camera(scene)
+        return
     softbox = bpy.data.objects.new("Softbox", bpy.data.lights.new("Softbox", "AREA"))
     softbox.data.energy = 200.0
     softbox.location, softbox.rotation_euler = (0.0, -4.0, 0.0), (1.5708, 0.0, 0.0)
@@ -92,7 +98,10 @@ def build(approximated_only: bool):
     lamp.data.energy = 300.0
     lamp.location = (0.0, -4.0, 1.0)
     scene.collection.objects.link(lamp)
+    add_camera(scene)
 
+
+def add_camera(scene):
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     camera.data.type, camera.data.ortho_scale = "ORTHO", 6.0
     camera.location, camera.rotation_euler = (0.0, -6.0, 0.0), (1.5708, 0.0, 0.0)
@@ -102,5 +111,5 @@ def build(approximated_only: bool):
 
 if __name__ == "__main__":
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
-    build("--approximated-only" in argv)
+    build("--approximated-only" in argv, "--unlit" in argv)
     bpy.ops.wm.save_as_mainfile(filepath=argv[0])

@@ -16,11 +16,20 @@ def test_the_rendered_viewport_draws_the_cores_image(viewport_run):
     width, height = report["region"]
     assert width >= 900 and height >= 480
     compare = report["compare"]
-    assert compare["pixels"] == width * (height - 70) and compare["lit_fraction"] > 0.05
+    assert compare["pixels"] == width * (height - report["stats_band"]) and compare["lit_fraction"] > 0.05
     # Half-float texture, display transform on the GPU, the region's 1-pixel outline drawn by Blender:
     # within 2 levels of 255 nearly everywhere.
     assert compare["within_2"] > 0.98 and compare["mean"] < 1.0, compare
     assert (out / "viewport.png").stat().st_size > 0 and (out / "sidebar.png").stat().st_size > 0
+
+
+def test_the_overlay_lists_the_scenes_approximations_under_the_stats(viewport_run):
+    report, _ = viewport_run
+    lines = report["overlay_lines"]
+    assert lines[0].startswith("Sampled ")
+    # sphere_4lights' sun has Blender's default angle, which this renderer ignores.
+    assert lines[1:] == ["Approximation: Light 'Sun': sun angle (0.53 degrees) ignored: rendered as a distant point"]
+    assert report["stats_band"] == 70 + 18
 
 
 def test_no_eevee_or_workbench_panel_shows_in_a_real_properties_editor(viewport_run):

@@ -315,7 +315,11 @@ class Steps:
                                     ["image"])
         shown = screen_pixels(screenshot("viewport.png"), window, region)
         difference = np.abs(shown.astype(int) - expected.astype(int)).max(axis=-1)
-        difference = difference[STATS_BAND:]  # the stats line is drawn over the top of the view
+        # The stats line, and a line for each approximation under it, are drawn over the top of the view.
+        lines = self.viewport().latest_overlay.get("lines", [])
+        band = STATS_BAND + self.viewport().OVERLAY_LINE_HEIGHT * max(len(lines) - 1, 0)
+        report["overlay_lines"], report["stats_band"] = lines, band
+        difference = difference[band:]
         np.save(OUT / "expected.npy", expected)
         np.save(OUT / "shown.npy", shown)
         report["upload_ms"] = self.viewport().latest_draw.get("upload_ms")

@@ -107,3 +107,42 @@ def test_flamenco_job_type_chunks_merge_into_one_full_run(scene_34, tmp_path):
                      "1-6", "--jitter-tolerance", "0.5", "--resolution-percent", "25", home=home)
     assert direct.returncode == 0
     assert (tmp_path / "farm" / "stats.json").read_bytes() == (tmp_path / "direct" / "stats.json").read_bytes()
+
+
+@pytest.fixture(scope="module")
+def textured_34(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("textured34")
+    home = folder / "home"
+    home.mkdir()
+    made = blender("--factory-startup", "--python-exit-code", "1", "--python", ROOT / "tests" / "batch" /
+                   "textured_scene.py", "--", folder / "textured.blend", "--unlit", home=home)
+    assert made.returncode == 0, made.stdout[-2000:] + made.stderr[-2000:]
+    return folder / "textured.blend", home
+
+
+def linear_rgb(path):
+    import OpenImageIO as oiio
+
+    image = oiio.ImageBuf(str(path))
+    names = list(image.spec().channelnames)
+    return image.get_pixels(oiio.FLOAT)[..., [names.index(c) for c in "RGB"]]
+
+
+def test_textures_survive_the_batch_tool_and_render_animation_in_blender_34(textured_34, tmp_path):
+    from tests.batch.textured_scene import expected_picture
+
+    scene, home = textured_34
+    inside, expected = expected_picture()
+    run = blender(scene, "--python", ROOT / "addon" / "batch.py", "--", "--out", tmp_path / "batch", "--frames", "1-2",
+                  home=home)
+    assert run.returncode == 0, run.stdout[-3000:] + run.stderr[-3000:]
+    assert any("Material 'Marble', node 'Noise Texture'" in l for l in run.stderr.splitlines())
+    for n in (1, 2):
+        assert abs(linear_rgb(tmp_path / "batch" / f"{n:04d}.exr")[inside] - expected).max() <= 2e-3
+    animation = blender(scene, "--python-expr", REGISTER, "-E", "ADAPTIVE_SAMPLE_SHADING", "-o",
+                        tmp_path / "frame_####", "-F", "OPEN_EXR", "-a", home=home)
+    assert animation.returncode == 0, animation.stdout[-3000:] + animation.stderr[-3000:]
+    frames = sorted(tmp_path.glob("frame_*.exr"))
+    assert len(frames) == 2
+    for frame in frames:  # half floats: within 2e-3 of values at most 1
+        assert abs(linear_rgb(frame)[inside] - expected).max() <= 2e-3

@@ -14,7 +14,6 @@ the corner colours exactly.
 
 import sys
 
-import bpy
 import numpy as np
 
 WIDTH, HEIGHT = 8, 4
@@ -24,7 +23,31 @@ PIXELS = RNG.integers(0, 256, size=(HEIGHT, WIDTH, 3), dtype=np.uint8)
 PAINTED_SRGB = np.array([[255, 0, 0], [0, 255, 0], [0, 0, 255], [255, 255, 255]], np.uint8)  # per corner
 
 
+FRAME_WIDTH, FRAME_HEIGHT, PIXELS_PER_UNIT = 96, 32, 16  # x in [-3, 3], z in [-1, 1]
+
+
+def pixel_centres():
+    """World (x, z) of each pixel centre, (H, W) each, row 0 at the top."""
+    cols, rows = np.meshgrid(np.arange(FRAME_WIDTH), np.arange(FRAME_HEIGHT))
+    return -3.0 + (cols + 0.5) / PIXELS_PER_UNIT, 1.0 - (rows + 0.5) / PIXELS_PER_UNIT
+
+
+def expected_picture():
+    """The picture quad's pixels in the --unlit scene: the image through its UVs (u = (x + 1) / 2,
+    v = (z + 1) / 2), Closest, decoded from sRGB. Returns (mask, linear RGB of the masked pixels)."""
+    x, z = pixel_centres()
+    inside = (np.abs(x) < 1) & (np.abs(z) < 1)
+    u, v = (x + 1) / 2, (z + 1) / 2
+    column = np.floor(u * WIDTH).astype(int)
+    row_from_top = np.floor((1 - v) * HEIGHT).astype(int)
+    encoded = PIXELS / 255.0  # the sRGB EOTF, written out here rather than taken from the add-on
+    texels = np.where(encoded <= 0.04045, encoded / 12.92, ((encoded + 0.055) / 1.055) ** 2.4)
+    return inside, texels[row_from_top[inside], column[inside]]
+
+
 def node_material(name):
+    import bpy
+
     mat = bpy.data.materials.new(name)
     if bpy.app.version < (5, 0, 0):
         mat.use_nodes = True
@@ -32,6 +55,7 @@ def node_material(name):
 
 
 def quad(scene, name, x_offset, material):
+    import bpy
     mesh = bpy.data.meshes.new(name)
     mesh.from_pydata([(-1 + x_offset, 0, -1), (1 + x_offset, 0, -1), (1 + x_offset, 0, 1), (-1 + x_offset, 0, 1)],
                      [], [(0, 1, 2, 3)])
@@ -43,13 +67,15 @@ def quad(scene, name, x_offset, material):
 
 
 def build(approximated_only: bool = False, unlit: bool = False):
+    import bpy
     bpy.ops.wm.read_factory_settings(use_empty=True)
     scene = bpy.context.scene
     try:
         scene.render.engine = "ADAPTIVE_SAMPLE_SHADING"
     except TypeError:
         pass  # the add-on is not registered here: the batch tool renders with it all the same
-    scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 96, 32, 100
+    scene.render.resolution_x, scene.render.resolution_y = FRAME_WIDTH, FRAME_HEIGHT
+    scene.render.resolution_percentage = 100
     scene.frame_start, scene.frame_end = 1, 2
     world = bpy.data.worlds.new("World")
     grey = 1.0 if unlit else 0.2
@@ -102,6 +128,7 @@ def build(approximated_only: bool = False, unlit: bool = False):
 
 
 def add_camera(scene):
+    import bpy
     camera = bpy.data.objects.new("Camera", bpy.data.cameras.new("Camera"))
     camera.data.type, camera.data.ortho_scale = "ORTHO", 6.0
     camera.location, camera.rotation_euler = (0.0, -6.0, 0.0), (1.5708, 0.0, 0.0)
@@ -110,6 +137,8 @@ def add_camera(scene):
 
 
 if __name__ == "__main__":
+    import bpy
+
     argv = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else sys.argv[1:]
     build("--approximated-only" in argv, "--unlit" in argv)
     bpy.ops.wm.save_as_mainfile(filepath=argv[0])

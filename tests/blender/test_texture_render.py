@@ -16,32 +16,13 @@ import OpenImageIO as oiio
 import pytest
 
 import adaptive_shading
-from addon.io.textures import srgb_to_linear
 from tests.batch import textured_scene
 
 from .conftest import export
 
 ROOT = Path(__file__).resolve().parents[2]
-WIDTH, HEIGHT = 96, 32
-PIXELS_PER_UNIT = 16
-
-
-def pixel_centres():
-    """World (x, z) of each pixel centre, (H, W) each, row 0 at the top."""
-    cols, rows = np.meshgrid(np.arange(WIDTH), np.arange(HEIGHT))
-    return -3.0 + (cols + 0.5) / PIXELS_PER_UNIT, 1.0 - (rows + 0.5) / PIXELS_PER_UNIT
-
-
-def expected_picture():
-    """The picture quad's pixels: the image through its UVs (u = (x + 1) / 2, v = (z + 1) / 2), Closest,
-    decoded from sRGB. Returns (mask, linear RGB of the masked pixels)."""
-    x, z = pixel_centres()
-    inside = (np.abs(x) < 1) & (np.abs(z) < 1)
-    u, v = (x + 1) / 2, (z + 1) / 2
-    column = np.floor(u * textured_scene.WIDTH).astype(int)
-    row_from_top = np.floor((1 - v) * textured_scene.HEIGHT).astype(int)
-    texels = srgb_to_linear(textured_scene.PIXELS / 255.0)
-    return inside, texels[row_from_top[inside], column[inside]]
+WIDTH, HEIGHT = textured_scene.FRAME_WIDTH, textured_scene.FRAME_HEIGHT
+pixel_centres, expected_picture = textured_scene.pixel_centres, textured_scene.expected_picture
 
 
 def expected_painted():

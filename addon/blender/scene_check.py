@@ -8,10 +8,10 @@ import bpy
 
 from ..io.approximations import LATEST
 from .extraction import ExportError, export_scene
+from .panels import EnginePropertiesPanel
 
 ICONS = {"scene": "SCENE_DATA", "object": "OBJECT_DATA", "material": "MATERIAL", "light": "LIGHT",
          "image": "IMAGE_DATA", "world": "WORLD"}
-ENGINE = "ADAPTIVE_SAMPLE_SHADING"
 
 
 class ADAPTIVE_SHADING_OT_check_scene(bpy.types.Operator):
@@ -32,16 +32,10 @@ class ADAPTIVE_SHADING_OT_check_scene(bpy.types.Operator):
         return {"FINISHED"}
 
 
-class RENDER_PT_adaptive_shading_scene_check(bpy.types.Panel):
+class RENDER_PT_adaptive_shading_scene_check(EnginePropertiesPanel, bpy.types.Panel):
     bl_label = "Scene Check"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
     bl_context = "render"
-    COMPAT_ENGINES = {ENGINE}
-
-    @classmethod
-    def poll(cls, context):
-        return context.engine == ENGINE
+    context_member = "scene"
 
     def draw(self, context):
         layout = self.layout

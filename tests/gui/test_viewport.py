@@ -49,6 +49,7 @@ def test_this_engines_panels_come_first_in_a_real_properties_editor(viewport_run
         assert ours and theirs, (tab, shown)
         assert max(ours) < min(theirs), (tab, shown)
     assert "RENDER_PT_color_management" in order["RENDER"] and "DATA_PT_adaptive_shading_spot" in order["DATA"]
+    assert "RENDER_PT_adaptive_shading_scene_check" in order["RENDER"]
 
 
 def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):
@@ -95,3 +96,10 @@ def test_a_moved_light_shows_within_a_bounded_time_and_the_ui_stays_responsive(v
     assert len(moves) == 5 and all(m > 0 for m in moves)
     assert max(moves) < 2000, moves  # a correctness bound; the goal (150 ms) is measured, not asserted
     assert report["longest_timer_gap_ms"] < 1000, report["longest_timer_gap_ms"]
+
+
+def test_the_scene_check_panel_draws_without_errors(viewport_run):
+    report, out = viewport_run
+    assert "RENDER_PT_adaptive_shading_scene_check" in report["panel_order"]["RENDER"]
+    log = (out / "blender.log").read_text()
+    assert "scene_check.py" not in log and "Traceback" not in log, log[-3000:]

@@ -257,6 +257,7 @@ def run(argv: list[str], blender_binary: bool) -> int:
     flagged = [name for name, source in sources.items() if source == "flag"]
     print("batch.py: settings from the .blend" + (f", but {', '.join(flagged)} from flags" if flagged else ""),
           flush=True)
+    said = set()  # each approximation once a run
     try:
         for index, number in enumerate(frames, 1):
             try:
@@ -268,6 +269,11 @@ def run(argv: list[str], blender_binary: bool) -> int:
                 continue
             for warning in done.warnings:
                 print(f"  frame {number}: {warning}", flush=True)
+            for approximation in done.approximations:
+                if approximation not in said:
+                    said.add(approximation)
+                    print(f"batch.py: approximation (frame {number}): {approximation.text()}", file=sys.stderr,
+                          flush=True)
             print(describe(number, index, len(frames), done.record, done.wall_ms), flush=True)
     finally:
         run_of.finish()  # the frames already rendered keep their files, whatever stopped the run

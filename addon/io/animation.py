@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .approximations import merged as merged_approximations
 from .frame import Frame
 from .image_files import (json_safe, read_exr_channels, temporary_beside, write_display_png, write_json,
                           write_linear_exr, write_overlay_png)
@@ -273,7 +274,7 @@ def merge(out: Path, jitter_tolerance: float | None = None, expected_frames=None
     sources = {name: source for name, source in sources.items() if name in settings}  # threads: no byte changes
     stats = {"settings": {**settings, "jitter_tolerance": jitter_tolerance},
              **({"settings_source": sources} if sources else {}), "frames": records, "summary": summary,
-             "jitter": jitter}
+             "jitter": jitter, "approximations": merged_approximations(r.get("approximations") for r in records)}
     write_json(out / "stats.json", stats)
     write_json(out / "timings.json", {str(n): times[n] for n in sorted(times)})
     _write_csv(out / "stats.csv", records, times)

@@ -306,3 +306,23 @@ def test_the_blends_settings_are_kept_and_a_flag_overrides_only_its_own(tmp_path
     assert printed["settings"]["span"] == "triangle" and printed["settings"]["threshold"] == np.float32(0.2)
     assert printed["settings_source"]["span"] == printed["settings_source"]["certify"] == "flag"
     assert not (tmp_path / "asked").exists()
+
+
+TEXTURED_SCENE = ROOT / "tests" / "batch" / "textured_scene.py"
+
+
+def test_approximations_go_to_stderr_once_and_into_stats_json(tmp_path, home):
+    scene = tmp_path / "approximated.blend"
+    made = subprocess.run([sys.executable, str(TEXTURED_SCENE), str(scene), "--approximated-only"],
+                          capture_output=True, text=True, env={"HOME": str(home), "PATH": "/usr/bin:/bin"})
+    assert made.returncode == 0, made.stderr
+    run = batch(scene, "--out", tmp_path / "out", "--frames", "1-2", home=home)
+    assert run.returncode == 0, run.stderr
+    said = [l for l in run.stderr.splitlines() if l.startswith("batch.py: approximation")]
+    assert len(said) == 2, run.stderr  # once a run, not once a frame
+    assert any("Light 'Softbox'" in l and "area light" in l for l in said)
+    assert any("Material 'Marble', node 'Noise Texture'" in l for l in said)
+    stats = json.loads((tmp_path / "out" / "stats.json").read_text())
+    assert sorted((a["subject"], a["name"], a["node"]) for a in stats["approximations"]) == [
+        ("light", "Softbox", ""), ("material", "Marble", "Noise Texture")]
+    assert all("message" in a and a["message"] for a in stats["approximations"])

@@ -23,14 +23,9 @@ Vec3 reflected_view(const Vec3& normal, const Vec3& view) { return normal * (2.f
 }  // namespace
 
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row) {
-    double b[3];
-    pixel_barycentrics(tri, column, row, b);
-    // A pixel centre may sit a snapping step outside the triangle: shade a point on it
-    // instead of extrapolating, so that local light analysis over the triangle stays exact.
-    for (double& v : b) v = std::max(v, 0.0);
-    const double sum = b[0] + b[1] + b[2];
-    const double inv = sum > 0.0 ? 1.0 / sum : 0.0;
-    const float b0 = float(b[0] * inv), b1 = float(b[1] * inv), b2 = float(b[2] * inv);
+    float b[3];
+    shaded_barycentrics(tri, column, row, b);
+    const float b0 = b[0], b1 = b[1], b2 = b[2];
     SurfacePoint sp;
     sp.position = tri.corner[0] * b0 + tri.corner[1] * b1 + tri.corner[2] * b2;
     const Camera& cam = scene.camera;

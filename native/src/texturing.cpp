@@ -82,13 +82,9 @@ Vec3 Textures::sample(const TextureMap& map, float u_in, float v_in, std::int64_
 
 Vec3 albedo(const Scene& scene, std::int32_t t, const Material& material, int column, int row, std::int64_t& lookups) {
     const Triangle& tri = scene.triangles[std::size_t(t)];
-    // The barycentrics surface_point shades with: clamped into the triangle, renormalised.
-    double b[3];
-    pixel_barycentrics(tri, column, row, b);
-    for (double& v : b) v = std::max(v, 0.0);
-    const double sum = b[0] + b[1] + b[2];
-    const double inv = sum > 0.0 ? 1.0 / sum : 0.0;
-    const float b0 = float(b[0] * inv), b1 = float(b[1] * inv), b2 = float(b[2] * inv);
+    float b[3];
+    shaded_barycentrics(tri, column, row, b);  // those surface_point shades with
+    const float b0 = b[0], b1 = b[1], b2 = b[2];
     Vec3 colour{1.f, 1.f, 1.f};
     if (material.texture.texture >= 0) {
         const float* uv = scene.uv + 6 * std::size_t(t);

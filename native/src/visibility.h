@@ -1,6 +1,7 @@
 // Visibility (SPEC 1.3, 2): every pixel's nearest triangle, resolved before any lighting.
 #pragma once
 
+#include <algorithm>
 #include <cstdint>
 #include <vector>
 
@@ -36,6 +37,18 @@ inline void pixel_barycentrics(const Triangle& tri, int column, int row, double 
     const double sum = u[0] + u[1] + u[2];
     const double inv = sum != 0.0 ? 1.0 / sum : 0.0;
     for (int k = 0; k < 3; ++k) out[k] = u[k] * inv;
+}
+
+// The barycentrics the shading takes at a pixel centre: a centre may sit a snapping step outside the
+// triangle, so they are clamped into it and renormalised (local light analysis over the triangle
+// then stays exact), and rounded to float.
+inline void shaded_barycentrics(const Triangle& tri, int column, int row, float out[3]) {
+    double b[3];
+    pixel_barycentrics(tri, column, row, b);
+    for (double& v : b) v = std::max(v, 0.0);
+    const double sum = b[0] + b[1] + b[2];
+    const double inv = sum > 0.0 ? 1.0 / sum : 0.0;
+    for (int k = 0; k < 3; ++k) out[k] = float(b[k] * inv);
 }
 
 }  // namespace adaptive

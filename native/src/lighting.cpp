@@ -166,44 +166,40 @@ bool light_factor(const SurfacePoint& point, const Light& light, Vec3& to_light,
     return factor != 0.f;
 }
 
+// One light's terms before att * spot: ka La + kd Ld diff into `lit`, and ks Ls spec returned (zero
+// where its component is off or N.L <= 0).
+Vec3 light_terms(const SurfacePoint& point, const Material& material, const Light& light, std::uint8_t components,
+                 const Vec3& to_light, Vec3& lit) {
+    lit = Vec3{};
+    if (components & component_ambient) lit += mul(material.ambient, light.ambient);
+    const float n_dot_l = dot(point.normal, to_light);
+    if (!(n_dot_l > 0.f)) return Vec3{};
+    if (components & component_diffuse) lit += mul(material.diffuse, light.diffuse * n_dot_l);
+    if (!(components & component_specular)) return Vec3{};
+    const float m_dot_l = std::max(dot(point.reflected, to_light), 0.f);
+    return mul(material.specular, light.specular * power_of(m_dot_l, material.shininess));
+}
+
 }  // namespace
 
 void light_contribution_parts(const SurfacePoint& point, const Material& material, const Light& light,
                               std::uint8_t components, Vec3& ambient_diffuse, Vec3& specular) {
     ambient_diffuse = specular = Vec3{};
-    Vec3 to_light;
+    Vec3 to_light, lit;
     float factor = 0.f;
     if (!light_factor(point, light, to_light, factor)) return;
-    Vec3 sum;
-    if (components & component_ambient) sum += mul(material.ambient, light.ambient);
-    const float n_dot_l = dot(point.normal, to_light);
-    if (n_dot_l > 0.f) {
-        if (components & component_diffuse) sum += mul(material.diffuse, light.diffuse * n_dot_l);
-        if (components & component_specular) {
-            const float m_dot_l = std::max(dot(point.reflected, to_light), 0.f);
-            specular = mul(material.specular, light.specular * power_of(m_dot_l, material.shininess)) * factor;
-        }
-    }
-    ambient_diffuse = sum * factor;
+    specular = light_terms(point, material, light, components, to_light, lit) * factor;
+    ambient_diffuse = lit * factor;
 }
 
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
                         std::uint8_t components) {
-    Vec3 to_light;
+    Vec3 to_light, lit;
     float factor = 0.f;
     if (!light_factor(point, light, to_light, factor)) return Vec3{};
-
-    Vec3 sum;
-    if (components & component_ambient) sum += mul(material.ambient, light.ambient);
-    const float n_dot_l = dot(point.normal, to_light);
-    if (n_dot_l > 0.f) {
-        if (components & component_diffuse) sum += mul(material.diffuse, light.diffuse * n_dot_l);
-        if (components & component_specular) {
-            const float m_dot_l = std::max(dot(point.reflected, to_light), 0.f);
-            sum += mul(material.specular, light.specular * power_of(m_dot_l, material.shininess));
-        }
-    }
-    return sum * factor;
+    // lit is never -0 (it starts at +0), so adding a zero specular term keeps its bits.
+    const Vec3 specular = light_terms(point, material, light, components, to_light, lit);
+    return (lit + specular) * factor;
 }
 
 LightLanes::LightLanes(const std::vector<Light>& lights) : count(int(lights.size())) {

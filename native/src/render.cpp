@@ -299,8 +299,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     ctx.threshold = settings.threshold;
     ctx.levels = subdivision_levels(settings);
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;
-    ctx.parts = scene.materials_per_pixel ? 2 : 1;
-    ctx.channels = (ctx.per_light ? local.light_count : 1) * ctx.parts;
+    ctx.lay_out_channels(ctx.per_light ? local.light_count : 1, scene.materials_per_pixel);
     std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
     for (int y = 0; y < height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
     ctx.small_triangles = covered_extent < 16 * vis.visible.size();
@@ -373,8 +372,7 @@ CertifiedRange certified_range(const SceneDesc& desc, const Settings& settings, 
     FrameContext ctx{scene, settings, local, vis};
     ctx.isa = isa;
     ctx.per_light = settings.threshold_on == ThresholdOn::per_light && local.light_count > 0;
-    ctx.parts = scene.materials_per_pixel ? 2 : 1;
-    ctx.channels = (ctx.per_light ? local.light_count : 1) * ctx.parts;
+    ctx.lay_out_channels(ctx.per_light ? local.light_count : 1, scene.materials_per_pixel);
     Certifier certifier(ctx);
     CertifiedRange out;
     for (int c = 0; c < ctx.lit_channels(); ++c) {

@@ -69,6 +69,11 @@ struct FrameContext {
     // ask for a row's or the next tile's triangles ahead (prefetch_triangles).
     bool small_triangles = false;
 
+    // The layout for `lit` channels (the final colour: 1), in two parts where materials vary per pixel.
+    void lay_out_channels(int lit, bool materials_per_pixel) {
+        parts = materials_per_pixel ? 2 : 1;
+        channels = lit * parts;
+    }
     int lit_channels() const { return channels / parts; }
     // Whether a pixel's colour is composed from its values (compose_pixel), not the one value itself.
     bool composed() const { return per_light || parts != 1; }
@@ -171,26 +176,23 @@ inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_cla
 
 // A pixel's colour from its values (value c at values[c * stride]): the final colour, or in
 // per-light mode the lights' contributions summed onto the light-independent terms, clamped (SPEC 4).
-// With parts (SPEC 12), ke + T (ka global_ambient + the A parts) + the S parts, T the pixel's albedo.
+// With parts (SPEC 12), ke + T (ka global_ambient + the A parts) + the S parts, T the albedo at
+// pixel (column, row): 1 unless the triangle's material varies per pixel (its texels read count in
+// `lookups`).
 inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* values, std::size_t stride, std::int32_t triangle,
-                          const Vec3& albedo) {
+                          int column, int row, std::int64_t& lookups) {
     const Material& mat = ctx.material_of(triangle);
     if (ctx.parts == 2) {
         Vec3 lit = mat.global_ambient_term, specular;
         for (int c = 0; c < ctx.channels; c += 2)
             lit += values[std::size_t(c) * stride], specular += values[std::size_t(c + 1) * stride];
-        return saturate(mat.emission + mul(albedo, lit) + specular);
+        const Vec3 t = mat.per_pixel() ? albedo(ctx.scene, triangle, mat, column, row, lookups) : Vec3{1.f, 1.f, 1.f};
+        return saturate(mat.emission + mul(t, lit) + specular);
     }
     if (!ctx.per_light) return values[0];
     Vec3 colour = mat.base;
     for (int c = 0; c < ctx.channels; ++c) colour += values[std::size_t(c) * stride];
     return saturate(colour);
-}
-
-// The albedo T at a pixel of triangle t: 1 unless its material varies per pixel (SPEC 12).
-inline Vec3 pixel_albedo(const FrameContext& ctx, std::int32_t t, int column, int row, std::int64_t& lookups) {
-    const Material& mat = ctx.material_of(t);
-    return mat.per_pixel() ? albedo(ctx.scene, t, mat, column, row, lookups) : Vec3{1.f, 1.f, 1.f};
 }
 
 // A sample's test value for channel k: its one value, or with parts A + S (SPEC 12: the threshold

@@ -280,11 +280,9 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
             stream_copy(image_row + 3 * std::size_t(run.first), &values[run.first].x, 3 * std::size_t(n));
         } else {
-            const Vec3 white{1.f, 1.f, 1.f};
-            for (int x = run.first; x <= run.last; ++x) {
-                const Vec3 albedo = ctx_.parts == 1 ? white : pixel_albedo(ctx_, ids[x], x, row, tally.texture_lookups);
-                write_pixel(image_row + 3 * x, compose_pixel(ctx_, values + x, std::size_t(width), ids[x], albedo));
-            }
+            for (int x = run.first; x <= run.last; ++x)
+                write_pixel(image_row + 3 * x,
+                            compose_pixel(ctx_, values + x, std::size_t(width), ids[x], x, row, tally.texture_lookups));
         }
         for (int x = run.first; x <= run.last;) {  // triangle by triangle
             const int next = end_of_triangle(ids, x, run.last + 1);

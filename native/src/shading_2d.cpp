@@ -773,16 +773,11 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
         if (ctx_.composed()) {
             const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
             const std::uint8_t* kinds = ws.kind.data() + ly * D;
-            const Vec3 white{1.f, 1.f, 1.f};
-            for (int lx = 0; lx < tile.tw; ++lx) {
-                if (kinds[lx] == class_background) {
-                    composed[std::size_t(lx)] = Vec3{};
-                    continue;
-                }
-                const Vec3 albedo = ctx_.parts == 1 ? white
-                                                    : pixel_albedo(ctx_, ids[lx], tile.x0 + lx, tile.y0 + ly, tally.texture_lookups);
-                composed[std::size_t(lx)] = compose_pixel(ctx_, values + lx, tile_pixels, ids[lx], albedo);
-            }
+            for (int lx = 0; lx < tile.tw; ++lx)
+                composed[std::size_t(lx)] = kinds[lx] == class_background
+                                                ? Vec3{}
+                                                : compose_pixel(ctx_, values + lx, tile_pixels, ids[lx], tile.x0 + lx,
+                                                                tile.y0 + ly, tally.texture_lookups);
             values = composed.data();
         }
         static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");

@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 import adaptive_shading  # noqa: E402
 
-from bench import scenes  # noqa: E402
+from bench import scenes, textures  # noqa: E402
 
 SURFACE_1D = {"mode": "adaptive_1d", "span": "surface"}
 VARIANTS = {
@@ -302,6 +302,8 @@ def goals(results: dict) -> list:
         for v in ADAPTIVE:
             goal("adaptive / llvmpipe per-pixel Phong, terrain_1M, 1080p", v,
                  med("terrain_1M", v) / med("terrain_1M", "llvmpipe"), 0.5)
+    if "textured" in results:
+        textures.goals(results["textured"], goal)
     if "export" in results:
         goal("1M-triangle Blender mesh export (s)", "", results["export"]["seconds"]["median"], 0.5)
     if "batch" in results:
@@ -378,6 +380,8 @@ def markdown(results: dict) -> str:
         b = results["batch"]
         lines += [f"Batch tool, {b['frames']} frames at {b['width']}x{b['height']} (adaptive 1D, PNG + EXR + records, "
                   f"stats merge and plot): {b['seconds']:.1f} s."]
+    if results.get("textured"):
+        lines += ["", textures.markdown(results["textured"])]
     agreement = [r["peer_agreement"]["p99_9"] for r in results["configs"] if r.get("peer_agreement")]
     if agreement:
         lines += [f"The llvmpipe peer's image agrees with ours: 99.9th-percentile pixel difference at most "
@@ -433,6 +437,8 @@ def main(argv=None) -> int:
     print(f"bench: static geometry {results['static_geometry']}", flush=True)
     results["light_scaling"] = bench_light_scaling(args.repeats)
     print(f"bench: light scaling {results['light_scaling']}", flush=True)
+    results["textured"] = textures.bench_textured(args.repeats)
+    print(f"bench: textured {results['textured']['ms']}", flush=True)
     if not args.quick:
         with tempfile.TemporaryDirectory() as work:
             results["export"] = bench_export(Path(work))

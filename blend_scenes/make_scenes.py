@@ -16,6 +16,8 @@ The default output is this folder. Scenes:
     room_4lights    Fig. 15: the same room, four lights
     cone_demo       Fig. 16: many small glossy spheres whose highlights the bounding cone culls
     animated_lights moving lights, a small sharp highlight and narrow spots, frames 1-48
+    textured_8lights SPEC 12: a tiled brick image on the floor, a painted (colour attribute) sphere,
+                    a label image on a cube through a Mix with a constant, eight lights
 """
 
 from __future__ import annotations
@@ -301,8 +303,132 @@ def animated_lights():
     return scene
 
 
+def brick_pixels(size=256, rows=8, columns=4, mortar=0.06):
+    """sRGB bytes (size, size, 3), row 0 at the top: staggered bricks with per-brick shade and fine grain,
+    seeded, so the file is the same on every run."""
+    import numpy as np
+
+    rng = np.random.default_rng(12)
+    y, x = (np.mgrid[0:size, 0:size] + 0.5) / size
+    row = np.floor(y * rows)
+    shifted = x * columns + 0.5 * (row % 2)
+    column = np.floor(shifted)
+    in_row, in_column = y * rows - row, shifted - column
+    joint = (in_row < mortar * columns / 2) | (in_column < mortar)
+    shade = rng.uniform(0.75, 1.15, size=(rows, columns + 1))[row.astype(int), column.astype(int) % (columns + 1)]
+    grain = rng.uniform(0.92, 1.08, size=(size, size))
+    brick = np.stack([0.62, 0.27, 0.18]) * (shade * grain)[..., None]
+    colour = np.where(joint[..., None], np.array([0.78, 0.76, 0.72]) * grain[..., None], brick)
+    return np.clip(np.round(colour * 255), 0, 255).astype(np.uint8)
+
+
+def label_pixels(size=64):
+    """sRGB bytes: a 4 x 4 checker of two blues with a white diagonal, for Closest lookups."""
+    import numpy as np
+
+    y, x = np.mgrid[0:size, 0:size]
+    checker = ((x * 4 // size) + (y * 4 // size)) % 2
+    colour = np.where(checker[..., None] == 1, np.array([30, 70, 160]), np.array([200, 215, 240]))
+    colour[np.abs(x - y) < size // 16] = 255
+    return colour.astype(np.uint8)
+
+
+def packed_image(name, pixels):
+    """A packed byte image (sRGB), from top-first rows as the core wants them (Blender's rows run bottom up)."""
+    import numpy as np
+
+    height, width, _ = pixels.shape
+    image = bpy.data.images.new(name, width, height)
+    rgba = np.concatenate([np.flipud(pixels) / 255.0, np.ones((height, width, 1))], axis=-1)
+    image.pixels.foreach_set(rgba.astype(np.float32).ravel())
+    image.pack()
+    return image
+
+
+def image_material(name, image, interpolation="Linear", roughness=0.5, specular=0.4, mix_with=None):
+    """A Principled BSDF whose Base Color is an Image Texture, directly or through a Mix with a constant."""
+    mat = material(name, (0.5, 0.5, 0.5), roughness=roughness, specular=specular)
+    tree = mat.node_tree
+    bsdf = next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED")
+    node = tree.nodes.new("ShaderNodeTexImage")
+    node.image, node.interpolation = image, interpolation
+    colour = node.outputs["Color"]
+    if mix_with is not None:
+        mix = tree.nodes.new("ShaderNodeMixRGB")
+        mix.inputs["Fac"].default_value = mix_with[1]
+        mix.inputs["Color2"].default_value = (*mix_with[0], 1.0)
+        tree.links.new(colour, mix.inputs["Color1"])
+        colour = mix.outputs["Color"]
+    tree.links.new(colour, bsdf.inputs["Base Color"])
+    return mat
+
+
+def set_uvs(obj, scale=1.0):
+    """A box-projected UV map: each face takes the two object axes across its normal (u along x or y,
+    v along z or y, so a wall's rows stay level), from the object's lowest corner, times `scale`."""
+    import numpy as np
+
+    mesh = obj.data
+    if not mesh.uv_layers:
+        mesh.uv_layers.new(name="UVMap")
+    co = np.array([tuple(v.co) for v in mesh.vertices])
+    low, extent = co.min(axis=0), max(float(np.ptp(co, axis=0).max()), 1e-9)
+    uv = np.zeros((len(mesh.loops), 2))
+    for poly in mesh.polygons:
+        axes = {0: (1, 2), 1: (0, 2), 2: (0, 1)}[int(np.argmax(np.abs(tuple(poly.normal))))]
+        for loop in poly.loop_indices:
+            uv[loop] = (co[mesh.loops[loop].vertex_index, list(axes)] - low[list(axes)]) / extent
+    mesh.uv_layers.active.data.foreach_set("uv", (uv * scale).astype(np.float32).ravel())
+
+
+def paint_by_height(obj):
+    """A byte colour attribute on the corners: a warm-to-cool gradient over the object's height."""
+    import numpy as np
+
+    mesh = obj.data
+    heights = np.array([mesh.vertices[loop.vertex_index].co.z for loop in mesh.loops])
+    f = (heights - heights.min()) / max(np.ptp(heights), 1e-9)
+    srgb = np.stack([0.95 - 0.7 * f, 0.35 + 0.4 * np.sin(np.pi * f), 0.2 + 0.75 * f, np.ones_like(f)], axis=1)
+    attribute = mesh.color_attributes.new("Paint", "BYTE_COLOR", "CORNER")
+    attribute.data.foreach_set("color_srgb", srgb.astype(np.float32).ravel())
+
+
+def textured_8lights():
+    scene = reset((1280, 720))
+    bricks = packed_image("Bricks", brick_pixels())
+    floor = plane("Floor", (0, 0, 0), 12, image_material("Brick Floor", bricks, roughness=0.6, specular=0.3))
+    set_uvs(floor, scale=4.0)
+    wall = plane("Wall", (0, 4, 3), 12, image_material("Brick Wall", bricks, roughness=0.7, specular=0.2),
+                 rotation=(math.radians(90), 0, 0))
+    set_uvs(wall, scale=3.0)
+    painted_mat = material("Painted", (0.8, 0.8, 0.8), roughness=0.3, specular=0.7)
+    tree = painted_mat.node_tree
+    attribute_node = tree.nodes.new("ShaderNodeVertexColor")
+    attribute_node.layer_name = "Paint"
+    tree.links.new(attribute_node.outputs["Color"],
+                   next(n for n in tree.nodes if n.type == "BSDF_PRINCIPLED").inputs["Base Color"])
+    ball = sphere("Painted Sphere", (-1.3, 0.6, 1.1), 1.1, painted_mat, 64, 32)
+    paint_by_height(ball)
+    label = image_material("Label", packed_image("Label", label_pixels()), interpolation="Closest", roughness=0.35,
+                           specular=0.6, mix_with=((0.9, 0.85, 0.6), 0.25))
+    box = cube("Labelled Box", (1.5, 0.2, 0.7), 1.4, label, rotation=(0, 0, math.radians(30)))
+    set_uvs(box)
+    for k in range(8):
+        angle = 2 * math.pi * (k + 0.5) / 8
+        colour = tuple(0.6 + 0.4 * math.cos(angle + c * 2.1) for c in range(3))
+        position = (4.2 * math.cos(angle), -1.0 + 2.6 * math.sin(angle), 3.2 + 0.6 * math.cos(2 * angle))
+        if k == 7:
+            light("Sun", "SUN", position, 0.8, colour, aim=(0, 1, 0))
+        elif k % 3 == 1:
+            light(f"Spot {k}", "SPOT", position, 900, colour, aim=(position[0] * 0.2, 1.0, 0), spot_degrees=55)
+        else:
+            light(f"Lamp {k}", "POINT", position, 350, colour)
+    camera((0, -7.5, 3.4), (0, 0.9, 0.9), lens=32)
+    return scene
+
+
 SCENES = {f.__name__: f for f in (sphere_4lights, teapot, utah_teapot, cube_spots, room_2lights, room_4lights, cone_demo,
-                                  animated_lights)}
+                                  animated_lights, textured_8lights)}
 
 
 def main(argv):

@@ -58,7 +58,22 @@ LANES_TARGET inline V::F light_channel(const LaneInputs& in, int k, V::F zero, V
     return V::drop(V::mul(V::add(V::add(V::add(zero, ambient), diffuse), specular), factor), nothing);
 }
 
-LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float* g, float* b) {
+// The same channel as two parts (SPEC 12): (ambient + diffuse) * factor into `lit`, specular * factor
+// into `specular`, in light_contribution_parts' order.
+LANES_TARGET inline void light_channel_parts(const LaneInputs& in, int k, V::F zero, V::F n_dot_l, V::F highlight,
+                                             V::F factor, V::M diffuse_on, V::M specular_on, V::M nothing, V::F& lit,
+                                             V::F& specular) {
+    const V::F ambient = V::keep(V::mul(in.ka[k], in.la[k]), in.use_ambient);
+    const V::F diffuse = V::keep(V::mul(in.kd[k], V::mul(in.ld[k], n_dot_l)), diffuse_on);
+    const V::F highlit = V::keep(V::mul(in.ks[k], V::mul(in.ls[k], highlight)), specular_on);
+    lit = V::drop(V::mul(V::add(V::add(zero, ambient), diffuse), factor), nothing);
+    specular = V::drop(V::mul(highlit, factor), nothing);
+}
+
+// contributions_of's colours as r, g, b, or with `parts` (SPEC 12) the lit and specular parts as
+// r, g, b and sr, sg, sb.
+LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float* g, float* b, float* sr = nullptr,
+                                          float* sg = nullptr, float* sb = nullptr) {
     const V::F zero = V::zero();
     const V::F one = V::set(1.f);
     const V::F dx = V::sub(in.lx, in.px), dy = V::sub(in.ly, in.py), dz = V::sub(in.lz, in.pz);
@@ -88,6 +103,16 @@ LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float*
     const V::M diffuse_on = V::both(lit, in.use_diffuse), specular_on = V::both(lit, in.use_specular);
     const V::F highlight = power_of_lanes(m_dot_l, in.shininess);
 
+    if (sr != nullptr) {
+        float* lit_out[3] = {r, g, b};
+        float* specular_out[3] = {sr, sg, sb};
+        for (int k = 0; k < 3; ++k) {
+            V::F lit, specular;
+            light_channel_parts(in, k, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing, lit, specular);
+            V::store(lit_out[k], lit), V::store(specular_out[k], specular);
+        }
+        return;
+    }
     V::store(r, light_channel(in, 0, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
     V::store(g, light_channel(in, 1, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
     V::store(b, light_channel(in, 2, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
@@ -123,6 +148,19 @@ LANES_TARGET inline void contributions_into(const LaneInputs& in, const std::uin
         }
 }
 
+// contributions_of's two parts at one point, into lit[light] and specular[light] (Vec3{} where its
+// components are 0).
+LANES_TARGET inline void contribution_parts_into(const LaneInputs& in, const std::uint8_t* components, int first,
+                                                 int count, Vec3* lit, Vec3* specular) {
+    alignas(64) float r[V::width], g[V::width], b[V::width], sr[V::width], sg[V::width], sb[V::width];
+    contributions_of(in, r, g, b, sr, sg, sb);
+    for (int j = 0; j < V::width && first + j < count; ++j) {
+        const bool on = components[first + j] != 0;
+        lit[first + j] = on ? Vec3{r[j], g[j], b[j]} : Vec3{};
+        specular[first + j] = on ? Vec3{sr[j], sg[j], sb[j]} : Vec3{};
+    }
+}
+
 // The light arrays behind each light lane of LaneInputs, and the point and material values behind
 // each point lane: `X(lane, source)` for each.
 #define LIGHT_LANES(X)                                                                                   \
@@ -135,9 +173,9 @@ LANES_TARGET inline void contributions_into(const LaneInputs& in, const std::uin
     X(ka[1], m.ambient.y) X(ka[2], m.ambient.z) X(kd[0], m.diffuse.x) X(kd[1], m.diffuse.y) X(kd[2], m.diffuse.z) \
     X(ks[0], m.specular.x) X(ks[1], m.specular.y) X(ks[2], m.specular.z) X(shininess, m.shininess)
 
-// light_contribution for lights [first, first + V::width) at one point.
-LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
-                                                   int first, const std::uint8_t* components, Vec3* out) {
+// The lanes of lights [first, first + V::width) at one point.
+LANES_TARGET inline LaneInputs one_point_inputs(const SurfacePoint& p, const Material& m, const LightLanes& L, int first,
+                                                const std::uint8_t* components) {
     LaneInputs in;
 #define X(lane, array) in.lane = V::load(L.array.data() + first);
     LIGHT_LANES(X)
@@ -147,7 +185,20 @@ LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const 
 #undef X
     in.sun = V::mask_of(L.is_sun.data() + first), in.cone = V::mask_of(L.has_cone.data() + first);
     load_components(&components, 1, first, L.count, in);
-    contributions_into(in, &components, 1, first, L.count, &out);
+    return in;
+}
+
+// light_contribution for lights [first, first + V::width) at one point.
+LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
+                                                   int first, const std::uint8_t* components, Vec3* out) {
+    contributions_into(one_point_inputs(p, m, L, first, components), &components, 1, first, L.count, &out);
+}
+
+// light_contribution_parts for the same lights.
+LANES_TARGET inline void light_contribution_parts_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
+                                                        int first, const std::uint8_t* components, Vec3* lit,
+                                                        Vec3* specular) {
+    contribution_parts_into(one_point_inputs(p, m, L, first, components), components, first, L.count, lit, specular);
 }
 
 #if defined(LANES_TWO_POINTS)

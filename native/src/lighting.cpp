@@ -43,19 +43,6 @@ namespace {
 
 // Two points' values side by side in SSE2 lanes (x86-64's baseline), each operation the one
 // surface_point runs on that value: the same bits.
-struct TwoDoubles {
-    __m128d v;
-    TwoDoubles(__m128d v_) : v(v_) {}
-    TwoDoubles(double a, double b) : v(_mm_setr_pd(a, b)) {}
-    TwoDoubles operator+(TwoDoubles o) const { return _mm_add_pd(v, o.v); }
-    TwoDoubles operator*(TwoDoubles o) const { return _mm_mul_pd(v, o.v); }
-    // where(m) ? a : b
-    static TwoDoubles select(__m128d m, TwoDoubles a, TwoDoubles b) {
-        return _mm_or_pd(_mm_and_pd(m, a.v), _mm_andnot_pd(m, b.v));
-    }
-    // 1 / v where `nonzero` holds, else 0.
-    TwoDoubles inverse_where(__m128d nonzero) const { return select(nonzero, _mm_div_pd(_mm_set1_pd(1.0), v), _mm_setzero_pd()); }
-};
 struct TwoFloats {  // lanes 0 and 1 (2 and 3 unused)
     __m128 v;
     TwoFloats(__m128 v_) : v(v_) {}
@@ -90,23 +77,9 @@ TwoFloats inverse_length(const TwoVec3& v, __m128& usable) {
 
 void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
                     SurfacePoint& pa, SurfacePoint& pb) {
-    // pixel_barycentrics, then surface_point's clamp and renormalisation.
-    const TwoDoubles px(xa + 0.5, xb + 0.5), py(ya + 0.5, yb + 0.5);
-    TwoDoubles u[3] = {_mm_setzero_pd(), _mm_setzero_pd(), _mm_setzero_pd()};
-    for (int k = 0; k < 3; ++k)
-        u[k] = TwoDoubles(ta.bary[k][0], tb.bary[k][0]) * px + TwoDoubles(ta.bary[k][1], tb.bary[k][1]) * py +
-               TwoDoubles(ta.bary[k][2], tb.bary[k][2]);
-    const TwoDoubles sum = u[0] + u[1] + u[2];
-    const TwoDoubles inv = sum.inverse_where(_mm_cmpneq_pd(sum.v, _mm_setzero_pd()));
-    const __m128d zero = _mm_setzero_pd();
-    for (TwoDoubles& v : u) {
-        v = v * inv;
-        v = TwoDoubles::select(_mm_cmplt_pd(v.v, zero), zero, v);  // std::max(v, 0.0): NaN and -0 kept
-    }
-    const TwoDoubles clamped_sum = u[0] + u[1] + u[2];
-    const TwoDoubles clamped_inv = clamped_sum.inverse_where(_mm_cmpgt_pd(clamped_sum.v, zero));
-    TwoFloats b[3] = {_mm_setzero_ps(), _mm_setzero_ps(), _mm_setzero_ps()};
-    for (int k = 0; k < 3; ++k) b[k] = _mm_cvtpd_ps((u[k] * clamped_inv).v);
+    __m128 weights[3];
+    shaded_barycentrics_pair(ta, xa, ya, tb, xb, yb, weights);
+    const TwoFloats b[3] = {weights[0], weights[1], weights[2]};
 
     const Camera& cam = scene.camera;
     const TwoVec3 position =
@@ -408,6 +381,24 @@ void light_contributions(InstructionSet isa, const SurfacePoint& point, const Ma
     }
     for (std::size_t l = 0; l < lights.size(); ++l)
         out[l] = components[l] ? light_contribution(point, material, lights[l], components[l]) : Vec3{};
+}
+
+void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, const Material& material,
+                              const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
+                              Vec3* lit, Vec3* specular) {
+    if (isa == InstructionSet::avx512 || isa == InstructionSet::avx2) {
+        int first = 0;
+        if (isa == InstructionSet::avx512)
+            for (; lanes.count - first > avx2::V::width; first += avx512::V::width)
+                avx512::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
+        for (; first < lanes.count; first += avx2::V::width)
+            avx2::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
+        return;
+    }
+    for (std::size_t l = 0; l < lights.size(); ++l) {
+        lit[l] = specular[l] = Vec3{};
+        if (components[l]) light_contribution_parts(point, material, lights[l], components[l], lit[l], specular[l]);
+    }
 }
 
 void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,

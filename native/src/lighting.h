@@ -58,6 +58,12 @@ void light_contributions(InstructionSet isa, const SurfacePoint& point, const Ma
                          const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                          Vec3* out);
 
+// Every light's two parts (light_contribution_parts) into lit[l] and specular[l], by the same lanes:
+// the same bits.
+void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, const Material& material,
+                              const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
+                              Vec3* lit, Vec3* specular);
+
 // The same at two points (each with its material and components), both in one set of sixteen lanes
 // eight lights at a time: one AVX-512 register (at most eight lights) or two AVX2 ones a value. The
 // same bits as two light_contributions calls.

@@ -75,13 +75,17 @@ Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
     if (t != parts_triangle_ || column != parts_column_ || row != parts_row_ || k != parts_channel_) {
         const Material& mat = ctx_.material_of(t);
         const std::uint8_t* masks = ctx_.local.masks_of(std::size_t(t));
-        const int first = ctx_.per_light ? k : 0, last = ctx_.per_light ? k + 1 : ctx_.local.light_count;
         Vec3 lit, specular;
-        for (int l = first; l < last; ++l) {
-            if (masks[l] == 0) continue;
-            Vec3 a, s;
-            light_contribution_parts(point(t, column, row), mat, ctx_.scene.lights[std::size_t(l)], masks[l], a, s);
-            lit += a, specular += s;
+        if (ctx_.per_light) {
+            if (masks[k]) light_contribution_parts(point(t, column, row), mat, ctx_.scene.lights[std::size_t(k)], masks[k], lit, specular);
+        } else if (any_lit(masks, ctx_.local.light_count)) {
+            // Every light by the chosen instruction set, then summed in light order: the same bits on every path.
+            const std::size_t lights = std::size_t(ctx_.local.light_count);
+            contributions_.resize(lights), contributions_b_.resize(lights);
+            light_contribution_parts(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks,
+                                     contributions_.data(), contributions_b_.data());
+            for (std::size_t l = 0; l < lights; ++l)
+                if (masks[l]) lit += contributions_[l], specular += contributions_b_[l];
         }
         // Finite, so that interpolating them never takes inf - inf (an attenuation near 1e30).
         parts_[0] = min(lit, Vec3{FLT_MAX, FLT_MAX, FLT_MAX}), parts_[1] = min(specular, Vec3{FLT_MAX, FLT_MAX, FLT_MAX});

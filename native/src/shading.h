@@ -176,23 +176,44 @@ inline void count_classes(const std::uint8_t* kinds, int n, std::int64_t* by_cla
 
 // A pixel's colour from its values (value c at values[c * stride]): the final colour, or in
 // per-light mode the lights' contributions summed onto the light-independent terms, clamped (SPEC 4).
-// With parts (SPEC 12), ke + T (ka global_ambient + the A parts) + the S parts, T the albedo at
-// pixel (column, row): 1 unless the triangle's material varies per pixel (its texels read count in
-// `lookups`).
-inline Vec3 compose_pixel(const FrameContext& ctx, const Vec3* values, std::size_t stride, std::int32_t triangle,
-                          int column, int row, std::int64_t& lookups) {
-    const Material& mat = ctx.material_of(triangle);
+// With parts (SPEC 12), ke + T (ka global_ambient + the A parts) + the S parts, T the albedo there.
+inline Vec3 composed_colour(const FrameContext& ctx, const Material& mat, const Vec3* values, std::size_t stride,
+                            const Vec3& albedo) {
     if (ctx.parts == 2) {
         Vec3 lit = mat.global_ambient_term, specular;
         for (int c = 0; c < ctx.channels; c += 2)
             lit += values[std::size_t(c) * stride], specular += values[std::size_t(c + 1) * stride];
-        const Vec3 t = mat.per_pixel() ? albedo(ctx.scene, triangle, mat, column, row, lookups) : Vec3{1.f, 1.f, 1.f};
-        return saturate(mat.emission + mul(t, lit) + specular);
+        return saturate(mat.emission + mul(albedo, lit) + specular);
     }
     if (!ctx.per_light) return values[0];
     Vec3 colour = mat.base;
     for (int c = 0; c < ctx.channels; ++c) colour += values[std::size_t(c) * stride];
     return saturate(colour);
+}
+
+// composed_colour for pixels [0, n) of a row, starting at `column` (ids[i] < 0: background, black),
+// into out: the albedo is read a stretch of one triangle at a time (albedo_row, into `albedo`; its
+// texels read count in `lookups`), 1 where the material does not vary per pixel.
+inline void compose_row(const FrameContext& ctx, const Vec3* values, std::size_t stride, const std::int32_t* ids,
+                        int column, int row, int n, Vec3* out, std::vector<Vec3>& albedo, std::int64_t& lookups) {
+    const Vec3 white{1.f, 1.f, 1.f};
+    for (int i = 0; i < n;) {
+        const int next = end_of_triangle(ids, i, n);
+        if (ids[i] < 0) {
+            std::fill(out + i, out + next, Vec3{});
+            i = next;
+            continue;
+        }
+        const Material& mat = ctx.material_of(ids[i]);
+        const bool varies = ctx.parts == 2 && mat.per_pixel();
+        if (varies) {
+            if (albedo.size() < std::size_t(next - i)) albedo.resize(std::size_t(n));
+            albedo_row(ctx.scene, ids[i], mat, row, column + i, column + next, albedo.data(), lookups);
+        }
+        for (int x = i; x < next; ++x)
+            out[x] = composed_colour(ctx, mat, values + x, stride, varies ? albedo[std::size_t(x - i)] : white);
+        i = next;
+    }
 }
 
 // A sample's test value for channel k: its one value, or with parts A + S (SPEC 12: the threshold
@@ -257,7 +278,8 @@ private:
     // per run of samples on it, not once per sample (a tenth of a Phong frame).
     std::int32_t counted_triangle_ = -1;
     std::int64_t counted_[3] = {0, 0, 0};
-    // Per light, the contributions of the vector path (of the second sample of a pair in _b).
+    // Per light, the contributions of the vector path (of the second sample of a pair in _b; in two
+    // parts, the lit parts here and the specular parts in _b).
     std::vector<Vec3> contributions_, contributions_b_;
     // The last surface point, reused while the channels of one sample are lit one after another.
     std::int32_t point_triangle_ = -1;

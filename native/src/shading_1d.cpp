@@ -25,6 +25,7 @@ struct ScanlineScratch {
     std::vector<Gap> stack;
     std::vector<Run> runs;
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
+    std::vector<Vec3> composed, albedo;    // a run's colours where composed, and a stretch's albedo
     ContinuesMemo joins;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
 
@@ -280,9 +281,10 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
             static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
             stream_copy(image_row + 3 * std::size_t(run.first), &values[run.first].x, 3 * std::size_t(n));
         } else {
-            for (int x = run.first; x <= run.last; ++x)
-                write_pixel(image_row + 3 * x,
-                            compose_pixel(ctx_, values + x, std::size_t(width), ids[x], x, row, tally.texture_lookups));
+            ws.composed.resize(std::size_t(width));
+            compose_row(ctx_, values + run.first, std::size_t(width), ids + run.first, run.first, row, n,
+                        ws.composed.data(), ws.albedo, tally.texture_lookups);
+            for (int x = run.first; x <= run.last; ++x) write_pixel(image_row + 3 * x, ws.composed[std::size_t(x - run.first)]);
         }
         for (int x = run.first; x <= run.last;) {  // triangle by triangle
             const int next = end_of_triangle(ids, x, run.last + 1);

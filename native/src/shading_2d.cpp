@@ -95,7 +95,8 @@ struct TileScratch {
     std::vector<int> fill;
     std::vector<Node> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
-    std::vector<Vec3> composed;                 // a tile row's colours in per-light mode
+    std::vector<Vec3> composed;                 // a tile row's colours where composed (per light, parts)
+    std::vector<Vec3> albedo;                   // a stretch's albedo (SPEC 12)
     ContinuesMemo joins;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
 
@@ -771,13 +772,8 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
         const std::size_t at = std::size_t(tile.y0 + ly) * W + tile.x0;
         const Vec3* values = ws.values.data() + ly * D;
         if (ctx_.composed()) {
-            const std::int32_t* ids = ctx_.vis.triangle_id.data() + at;
-            const std::uint8_t* kinds = ws.kind.data() + ly * D;
-            for (int lx = 0; lx < tile.tw; ++lx)
-                composed[std::size_t(lx)] = kinds[lx] == class_background
-                                                ? Vec3{}
-                                                : compose_pixel(ctx_, values + lx, tile_pixels, ids[lx], tile.x0 + lx,
-                                                                tile.y0 + ly, tally.texture_lookups);
+            compose_row(ctx_, values, tile_pixels, ctx_.vis.triangle_id.data() + at, tile.x0, tile.y0 + ly, tile.tw,
+                        composed.data(), ws.albedo, tally.texture_lookups);
             values = composed.data();
         }
         static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");

@@ -37,15 +37,15 @@ struct Textures {
     float srgb_to_linear[256] = {};
 
     explicit Textures(std::vector<TextureDesc> textures = {});
-    // The texel colour at (u, v), linear; `lookups` counts the texels read.
-    Vec3 sample(const TextureMap& map, float u, float v, std::int64_t& lookups) const;
-
-private:
-    Vec3 texel(const TextureDesc& tex, int row, int column) const;
+    // The texel colours at (u[i], v[i]) for i in [0, n), linear, into out; `lookups` counts the
+    // texels read.
+    void sample(const TextureMap& map, const float* u, const float* v, int n, Vec3* out, std::int64_t& lookups) const;
 };
 
-// T(p) at pixel (column, row) of triangle t: the texel colour (or 1) times the interpolated corner
-// colour (or 1), clamped to [0, 1], from the barycentrics the shading takes there.
-Vec3 albedo(const Scene& scene, std::int32_t t, const Material& material, int column, int row, std::int64_t& lookups);
+// T(p) at pixels [x0, x1) of `row`, all showing triangle t, into out[0, x1 - x0): the texel colour
+// (or 1) times the interpolated corner colour (or 1), clamped to [0, 1], from the barycentrics the
+// shading takes there.
+void albedo_row(const Scene& scene, std::int32_t t, const Material& material, int row, int x0, int x1, Vec3* out,
+                std::int64_t& lookups);
 
 }  // namespace adaptive

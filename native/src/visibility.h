@@ -1,6 +1,8 @@
 // Visibility (SPEC 1.3, 2): every pixel's nearest triangle, resolved before any lighting.
 #pragma once
 
+#include <emmintrin.h>
+
 #include <algorithm>
 #include <cstdint>
 #include <vector>
@@ -49,6 +51,30 @@ inline void shaded_barycentrics(const Triangle& tri, int column, int row, float 
     const double sum = b[0] + b[1] + b[2];
     const double inv = sum > 0.0 ? 1.0 / sum : 0.0;
     for (int k = 0; k < 3; ++k) out[k] = float(b[k] * inv);
+}
+
+// shaded_barycentrics at two pixels (of triangles ta and tb) side by side in SSE2 lanes (x86-64's
+// baseline), each operation the one it runs on that value: the same bits. b[k] holds corner k's
+// weight for the first pixel in lane 0 and for the second in lane 1.
+inline void shaded_barycentrics_pair(const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb, __m128 b[3]) {
+    const __m128d zero = _mm_setzero_pd(), one = _mm_set1_pd(1.0);
+    const __m128d px = _mm_setr_pd(xa + 0.5, xb + 0.5), py = _mm_setr_pd(ya + 0.5, yb + 0.5);
+    __m128d u[3];
+    for (int k = 0; k < 3; ++k)
+        u[k] = _mm_add_pd(_mm_add_pd(_mm_mul_pd(_mm_setr_pd(ta.bary[k][0], tb.bary[k][0]), px),
+                                     _mm_mul_pd(_mm_setr_pd(ta.bary[k][1], tb.bary[k][1]), py)),
+                          _mm_setr_pd(ta.bary[k][2], tb.bary[k][2]));
+    // 1 / v where `usable`, else 0.
+    const auto inverse_where = [&](__m128d v, __m128d usable) { return _mm_and_pd(usable, _mm_div_pd(one, v)); };
+    const __m128d sum = _mm_add_pd(_mm_add_pd(u[0], u[1]), u[2]);
+    const __m128d inv = inverse_where(sum, _mm_cmpneq_pd(sum, zero));
+    for (__m128d& v : u) {
+        v = _mm_mul_pd(v, inv);
+        v = _mm_andnot_pd(_mm_cmplt_pd(v, zero), v);  // std::max(v, 0.0): NaN and -0 kept
+    }
+    const __m128d clamped_sum = _mm_add_pd(_mm_add_pd(u[0], u[1]), u[2]);
+    const __m128d clamped_inv = inverse_where(clamped_sum, _mm_cmpgt_pd(clamped_sum, zero));
+    for (int k = 0; k < 3; ++k) b[k] = _mm_cvtpd_ps(_mm_mul_pd(u[k], clamped_inv));
 }
 
 }  // namespace adaptive

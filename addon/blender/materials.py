@@ -1,8 +1,9 @@
 """Blender materials and images -> SPEC 7 and 12 materials and textures (uses bpy).
 
 The node trees mapped as Blender renders them: an Image Texture on the Principled BSDF's Base Color
-(directly, or through a Mix / MixRGB with a constant), a Color Attribute or Attribute there, or the
-product of both. Anything else feeding a socket the mapping reads becomes its mean or the socket's
+(directly, or through a Mix / MixRGB with a constant: a Multiply is a tint, a Mix or Add is affine in
+the texture and baked into its texels, exactly), a Color Attribute or Attribute there, or the product
+of both. Other blends with a constant keep the texture's mean colour, named. Anything else feeding a socket the mapping reads becomes its mean or the socket's
 value, and an approximation naming the material and the node. Images are packed once and kept
 while they are unchanged.
 """
@@ -52,12 +53,29 @@ class TextureCache:
         self.trust_dirty = trust_dirty
         self._lock = threading.Lock()
         self._entries = {}  # name_full -> (key, PackedImage)
+        self._baked = {}    # (name_full, affine) -> (the PackedImage it was baked from, texture)
         self.packs = 0      # images read from Blender so far (the tests count them)
 
     def invalidate(self, names) -> None:
         with self._lock:
             for name in names:
                 self._entries.pop(name, None)
+
+    def baked(self, image, affine: tuple) -> np.ndarray | None:
+        """The image's texture through a Mix with a constant (textures.baked; affine = (scale, offset,
+        clamp)), reused while the image is unchanged; None when it has no pixels."""
+        packed = self.packed(image)
+        if packed is None:
+            return None
+        key = (image.name_full, affine)
+        with self._lock:
+            entry = self._baked.get(key)
+        if entry is not None and entry[0] is packed:
+            return entry[1]
+        texture = textures.baked(packed.texture, *affine)
+        with self._lock:
+            self._baked[key] = (packed, texture)
+        return texture
 
     def packed(self, image) -> PackedImage | None:
         """None when Blender has no pixels for it (a missing file, say)."""
@@ -105,14 +123,17 @@ class TextureTable:
             self.approximations.add("image", image.name, f"{image.source.lower()}: the frame loaded now is read")
         return packed
 
-    def index(self, image) -> int | None:
-        if image.name_full not in self._index:
+    def index(self, image, affine: tuple | None = None) -> int | None:
+        """The texture's index; with `affine` (scale, offset, clamp), the image baked through a Mix."""
+        key = (image.name_full, affine)
+        if key not in self._index:
+            texture = self.cache.baked(image, affine) if affine is not None else None
             packed = self.packed(image)
             if packed is None:
                 return None
-            self._index[image.name_full] = len(self.arrays)
-            self.arrays.append(packed.texture)
-        return self._index[image.name_full]
+            self._index[key] = len(self.arrays)
+            self.arrays.append(texture if affine is not None else packed.texture)
+        return self._index[key]
 
 
 @dataclass
@@ -169,6 +190,14 @@ class _Albedo:
     image_node: object = None
     attribute: tuple | None = None
     notes: list = field(default_factory=list)  # (node, message): approximations inside a mapped tree
+    affine: tuple | None = None  # (scale, offset, clamp): the texture is scale * image + offset (a Mix)
+
+    def mean_through(self, image_mean):
+        """The texture's mean, from its image's."""
+        if self.affine is None:
+            return image_mean
+        scale, offset, _ = self.affine
+        return tuple(s * m + o for s, m, o in zip(scale, image_mean, offset))
 
     @property
     def constant(self) -> bool:
@@ -179,7 +208,7 @@ class _Albedo:
                 (self.attribute is not None and other.attribute is not None):
             raise _Unsupported(node, "multiplies two textures or two attributes")
         return _Albedo(tuple(a * b for a, b in zip(self.tint, other.tint)), self.image_node or other.image_node,
-                       self.attribute or other.attribute, self.notes + other.notes)
+                       self.attribute or other.attribute, self.notes + other.notes, self.affine or other.affine)
 
 
 class NodeMapper:
@@ -233,6 +262,9 @@ class NodeMapper:
         textured, constant = (a, b) if b.constant else (b, a) if a.constant else (None, None)
         if textured is None or textured.attribute is not None or textured.image_node is None:
             raise _Unsupported(node, f"blends two textured inputs by {blend.lower()}")
+        affine = textures.affine_blend(blend, f, constant.tint, texture_first=textured is a)
+        if affine is not None and textured.attribute is None:
+            return self._baked_mix(node, textured, affine)
         mean = self.mean_of(textured.image_node.image)
         if mean is None:
             raise _Unsupported(node)
@@ -242,6 +274,18 @@ class NodeMapper:
         result.notes.append((node, f"{blend.lower()} of the texture with a constant colour at factor {f:.2f} is "
                                    "rendered as the texture tinted to the same mean colour"))
         return result
+
+    @staticmethod
+    def _baked_mix(node, textured: _Albedo, affine: tuple) -> _Albedo:
+        """A Mix or Add of tint * (s T + o) with a constant, as one texture s' T + o' (tint 1), exactly."""
+        scale, offset = affine
+        s, o = textured.affine[:2] if textured.affine is not None else ((1.0,) * 3, (0.0,) * 3)
+        clamp = bool(getattr(node, "use_clamp", False) or getattr(node, "clamp_result", False))
+        clamp = clamp or (textured.affine is not None and textured.affine[2])
+        t = textured.tint
+        return _Albedo(image_node=textured.image_node, notes=list(textured.notes),
+                       affine=(tuple(k * ti * si for k, ti, si in zip(scale, t, s)),
+                               tuple(k * ti * oi + c for k, ti, oi, c in zip(scale, t, o, offset)), clamp))
 
     def mean(self, node, output, depth: int = 0):
         """The linear colour a node's output averages to, where it is known; None otherwise."""
@@ -378,12 +422,12 @@ class MaterialExport:
                 self.approximations.add("material", name, message, _node_label(note_node))
             base = albedo.tint
             if albedo.image_node is not None:
-                sampling = self._image_sampling(material, albedo.image_node)
+                sampling = self._image_sampling(material, albedo.image_node, albedo.affine)
                 if sampling is None:  # no pixels: the socket's own colour, as with no texture
                     base = tuple(_value(base_socket))[:3]
                 else:
                     terms_extra["diffuse_texture"], inputs.uv_map = sampling
-                    mean = self._mean_of(albedo.image_node.image)
+                    mean = albedo.mean_through(self._mean_of(albedo.image_node.image))
                     specular_base = tuple(m * t for m, t in zip(mean, base))
             if albedo.attribute is not None:
                 terms_extra["use_corner_color"] = True
@@ -417,10 +461,10 @@ class MaterialExport:
                                         "is shaded as opaque Phong", _node_label(node))
         return {**terms, **terms_extra}, inputs
 
-    def _image_sampling(self, material, image_node):
-        """({"texture", "interpolation", "extension"}, uv map name) for an Image Texture node; None when its
-        image has no pixels."""
-        index = self.table.index(image_node.image)
+    def _image_sampling(self, material, image_node, affine=None):
+        """({"texture", "interpolation", "extension"}, uv map name) for an Image Texture node (through a Mix
+        baked as `affine`); None when its image has no pixels."""
+        index = self.table.index(image_node.image, affine)
         if index is None:
             return None
         name, label = material.name, _node_label(image_node)
@@ -430,6 +474,9 @@ class MaterialExport:
             self.approximations.add("material", name, f"{image_node.interpolation} interpolation is rendered as "
                                     "Linear", label)
         extension = EXTENSION.get(image_node.extension)
+        if affine is not None and extension == "clip" and any(abs(o) > 0.0 for o in affine[1]):
+            self.approximations.add("material", name, "outside a Clip image the Mix's constant colour is not "
+                                    "rendered: black, as the image", label)
         if extension is None:
             extension = "repeat"
             self.approximations.add("material", name, f"{image_node.extension.capitalize()} extension is rendered "

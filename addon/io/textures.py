@@ -88,6 +88,26 @@ def mix(blend: str, factor: float, a, b) -> tuple | None:
     return tuple(float(v) for v in a + (results[blend] - a) * f)
 
 
+def affine_blend(blend: str, factor: float, constant, texture_first: bool) -> tuple | None:
+    """(scale, offset) with mix(T, C) = scale * T + offset for the blends that are affine in the texture T
+    (Mix and Add), T first or second; None for the others."""
+    f = min(max(float(factor), 0.0), 1.0)
+    c = tuple(float(v) for v in constant[:3])
+    if blend == "MIX":
+        return ((1.0 - f,) * 3, tuple(f * v for v in c)) if texture_first else ((f,) * 3, tuple((1.0 - f) * v for v in c))
+    if blend == "ADD":
+        return ((1.0,) * 3, tuple(f * v for v in c)) if texture_first else ((f,) * 3, c)
+    return None
+
+
+def baked(texture: np.ndarray, scale, offset, clamp: bool) -> np.ndarray:
+    """scale * T + offset per texel, linear float32 (a byte texture decoded first), clipped at 0 (and at 1
+    where the node clamps): exact under linear and closest filtering, which commute with it."""
+    linear = srgb_to_linear(texture / 255.0) if texture.dtype == np.uint8 else texture.astype(np.float64)
+    out = linear[..., :3] * np.asarray(scale, dtype=np.float64) + np.asarray(offset, dtype=np.float64)
+    return np.ascontiguousarray(np.clip(out, 0.0, 1.0 if clamp else np.inf), dtype=np.float32)
+
+
 def tint_keeping_mean(blend: str, factor: float, constant, texture_mean, texture_first: bool) -> tuple:
     """A tint k with k * texture's mean equal to the mean of mix(texture, constant): the nearest a
     per-pixel albedo of texture * k comes to a blend that is not a product."""

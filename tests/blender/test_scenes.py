@@ -70,20 +70,24 @@ def test_every_shipped_scene_was_saved_by_the_oldest_blender_the_project_support
 
 
 def test_the_textured_scene_reaches_the_core_with_its_images_and_paint():
-    """textured_8lights (SPEC 12): the bricks and the label as byte images, the sphere's paint as corner
-    colours, and exactly two approximations named: the label's Mix and the sun's angle."""
+    """textured_8lights (SPEC 12): the bricks as a byte image, the label through its Mix with a constant
+    baked into float texels, the sphere's paint as corner colours, and one approximation named: the
+    sun's angle."""
     import adaptive_shading
+    from addon.io.textures import srgb_to_linear
     from blend_scenes.make_scenes import brick_pixels, label_pixels
 
     bpy.ops.wm.open_mainfile(filepath=str(ROOT / "blend_scenes" / "textured_8lights.blend"))
     scene, report = export_scene(bpy.context.evaluated_depsgraph_get())
     textures = scene["textures"]
-    assert [t.dtype for t in textures] == [np.uint8, np.uint8]
-    assert np.array_equal(textures[0], brick_pixels()) and np.array_equal(textures[1], label_pixels())
+    assert [t.dtype for t in textures] == [np.uint8, np.float32]
+    assert np.array_equal(textures[0], brick_pixels())
+    label = 0.75 * srgb_to_linear(label_pixels() / 255.0) + 0.25 * np.array([0.9, 0.85, 0.6])
+    assert np.allclose(textures[1], label, atol=1e-6)
     maps = [m.get("diffuse_texture") for m in scene["materials"]]
     assert sorted((m["texture"], m["interpolation"]) for m in maps if m) == [(0, "linear"), (0, "linear"), (1, "closest")]
     assert sum(bool(m.get("use_corner_color")) for m in scene["materials"]) == 1
-    assert sorted((a.subject, a.name) for a in report.approximations) == [("light", "Sun"), ("material", "Label")]
+    assert [(a.subject, a.name) for a in report.approximations] == [("light", "Sun")]
     assert len(scene["lights"]) == 8
     plain = {k: v for k, v in scene.items() if k not in ("uv", "corner_color", "textures")}
     plain["materials"] = [{k: v for k, v in m.items() if k not in ("diffuse_texture", "use_corner_color")}

@@ -171,7 +171,7 @@ def test_a_uv_map_node_picks_the_map(scene):
     assert any(t.startswith("Object 'Quad'") and "'Missing'" in t for t in texts(report))
 
 
-def test_a_multiply_by_a_constant_is_a_tint_and_a_mix_is_named(scene):
+def test_a_multiply_by_a_constant_is_a_tint_a_mix_is_baked_and_a_screen_is_named(scene):
     image = image_with_pixels("Tinted", np.full((2, 2, 4), 1.0, np.float32))
     _, mat, node = textured_quad(scene, image, name="Tinted", link_base=False)
     tree, principled = mat.node_tree, mat.node_tree.nodes["Principled BSDF"]
@@ -185,10 +185,28 @@ def test_a_multiply_by_a_constant_is_a_tint_and_a_mix_is_named(scene):
     material = scene_dict["materials"][0]
     assert "diffuse_texture" in material and material["diffuse"] == pytest.approx((0.5, 0.25, 1.0))
     assert report.approximations == []
-    mix.blend_type, mix.inputs[0].default_value = "MIX", 0.5  # half white texture, half a constant
-    mix.inputs[2].default_value = (0.0, 0.0, 0.0, 1.0)
+    # Mix and Add with a constant are affine in the texture: baked into its texels, exactly (linear and
+    # closest filtering commute with them), as one float32 texture and a white tint.
+    checker = np.array([[[0.0, 0.2, 1.0, 1.0], [1.0, 0.5, 0.0, 1.0]], [[0.25, 0.25, 0.25, 1.0], [0.5, 1.0, 0.1, 1.0]]])
+    node.image = image_with_pixels("Checker", checker.astype(np.float32), float_buffer=True)
+    node.image.colorspace_settings.name = "Non-Color"  # the pixels as they are, linear
+    mix.blend_type, mix.inputs[0].default_value = "MIX", 0.25
+    mix.inputs[2].default_value = (0.8, 0.4, 0.0, 1.0)
     scene_dict, report = export()
-    assert scene_dict["materials"][0]["diffuse"] == pytest.approx((0.5, 0.5, 0.5), abs=1e-4)  # keeps the mean
+    assert report.approximations == [], texts(report)
+    material = scene_dict["materials"][0]
+    assert material["diffuse"] == pytest.approx((1.0, 1.0, 1.0))
+    texture = scene_dict["textures"][material["diffuse_texture"]["texture"]]
+    expected = 0.75 * np.flipud(checker)[..., :3] + 0.25 * np.array([0.8, 0.4, 0.0])
+    assert texture.dtype == np.float32 and np.allclose(texture, expected, atol=1e-6)
+    mix.blend_type = "ADD"
+    mix.use_clamp = True
+    scene_dict, report = export()
+    texture = scene_dict["textures"][scene_dict["materials"][0]["diffuse_texture"]["texture"]]
+    assert np.allclose(texture, np.clip(np.flipud(checker)[..., :3] + 0.25 * np.array([0.8, 0.4, 0.0]), 0, 1),
+                       atol=1e-6)
+    mix.blend_type = "SCREEN"  # not affine in the texture: the tint that keeps its mean, named
+    scene_dict, report = export()
     assert any(t.startswith("Material 'Tinted', node 'Mix") and "same mean" in t for t in texts(report)), texts(report)
 
 

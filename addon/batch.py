@@ -123,7 +123,9 @@ def add_setting_options(parser) -> None:
     group = parser.add_argument_group("render settings (default: the .blend's scene.adaptive_shading; a flag "
                                       "overrides only its own setting)")
     for setting in table.SETTINGS:
-        flag, help_text = f"--{setting.flag}", f"{setting.help} (add-on default {setting.default!r})"
+        # argparse formats help with %: a literal one (the threshold's "8.5 %") must be doubled.
+        help_text = f"{setting.help} (add-on default {setting.default!r})".replace("%", "%%")
+        flag = f"--{setting.flag}"
         if setting.kind == "bool":
             group.add_argument(flag, dest=setting.name, action=argparse.BooleanOptionalAction, default=None,
                                help=help_text)

@@ -25,7 +25,7 @@ PAPER = {"sphere_4lights": "Figs. 10-12: 19.25 % sampled", "teapot": "Figs. 7-8 
          "utah_teapot": "Figs. 7-8: 31.4 % sampled",
          "cube_spots": "Fig. 13: 5.12 % sampled", "room_2lights": "Fig. 14: 17.32 % sampled",
          "room_4lights": "Fig. 15: 18.01 % sampled", "cone_demo": "Fig. 16: 6 % with all components",
-         "animated_lights": "(jitter checks)"}
+         "animated_lights": "(jitter checks)", "textured_8lights": "(textures, SPEC 12)"}
 
 
 def read_png(path):

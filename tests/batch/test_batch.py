@@ -326,3 +326,14 @@ def test_approximations_go_to_stderr_once_and_into_stats_json(tmp_path, home):
     assert sorted((a["subject"], a["name"], a["node"]) for a in stats["approximations"]) == [
         ("light", "Softbox", ""), ("material", "Marble", "Noise Texture")]
     assert all("message" in a and a["message"] for a in stats["approximations"])
+
+
+def test_help_lists_every_setting_of_the_table(home):
+    """--help once crashed on the threshold's "8.5 %" (argparse formats help with %)."""
+    from addon.io.settings_table import SETTINGS
+
+    run = batch("--help", home=home)
+    assert run.returncode == 0, run.stderr
+    assert "8.5 %" in run.stdout
+    missing = [s.flag for s in SETTINGS if f"--{s.flag}" not in run.stdout]
+    assert SETTINGS and not missing, missing

@@ -56,8 +56,9 @@ SPANS = (("triangle", "Triangle", "A span ends at every triangle boundary (the p
 # In the panels' order.
 SETTINGS = (
     Setting("mode", "enum", "adaptive_1d", "Mode", "How pixels are shaded", "mode", items=MODES),
-    Setting("sample_distance", "int", 16, "Distance", "Sample distance D: pixels between regular samples",
-            "distance", minimum=1, maximum=1024),
+    Setting("sample_distance", "int", 16, "Distance", "Sample distance D: pixels between regular samples. "
+            "0 is Auto (certified): no regular samples, the certificate alone decides where to sample (needs "
+            "Certify; 2D then starts from 64-pixel cells)", "distance", minimum=0, maximum=1024),
     Setting("threshold", "float", 0.085, "Threshold",
             "Threshold t: neighbouring samples differing by more than this get an adaptive one between them "
             "(0.085 is the paper's 8.5 %)", "threshold", minimum=0.0, maximum=1.0, precision=3, step=0.5),

@@ -84,7 +84,7 @@ public:
         }
         const auto start = Clock::now();
         if (tiled()) {
-            const int d = ctx_.settings.sample_distance;
+            const int d = cell_size(ctx_.settings);
             const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             parallel_for(tiles_y, workers_, [&](int ty, int w) {
@@ -303,11 +303,14 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
     for (int y = 0; y < height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
     ctx.small_triangles = covered_extent < 16 * vis.visible.size();
-    ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong ? std::max(1, settings.sample_distance / 4) : 0;
+    // The guard's denser regular samples; none without the regular grid, where certify decides alone.
+    ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong && settings.sample_distance > 0
+                             ? std::max(1, settings.sample_distance / 4)
+                             : 0;
 
     std::unique_ptr<GridSamples> grid;
     if (settings.mode == Mode::adaptive_2d) {
-        grid.reset(new GridSamples(width, height, settings.sample_distance, ctx.channels));
+        grid.reset(new GridSamples(width, height, cell_size(settings), ctx.channels));
         ctx.grid = grid.get();
     }
 
@@ -320,7 +323,8 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         ctx.cache = &cache;
     }
 
-    const int rows_of_work = settings.mode == Mode::adaptive_2d ? (height + settings.sample_distance - 1) / settings.sample_distance : height;
+    const int cell = cell_size(settings);
+    const int rows_of_work = settings.mode == Mode::adaptive_2d ? (height + cell - 1) / cell : height;
     FramePass pass(ctx, std::min(threads, rows_of_work), result);
     stage = Clock::now();
     RenderStats stats = budgeted ? shade_under_budget(pass, *settings.budget) : pass.run(settings.threshold);

@@ -36,8 +36,11 @@ const char* name_of(ThresholdOn on) { return on == ThresholdOn::final_colour ? "
 const char* name_of(Span span) { return span == Span::triangle ? "triangle" : "surface"; }
 
 void validate(const Settings& s) {
-    if (s.sample_distance < 1 || s.sample_distance > 1024)
-        throw InputError("settings.sample_distance", "must lie in [1, 1024]");
+    if (s.sample_distance < 0 || s.sample_distance > 1024)
+        throw InputError("settings.sample_distance", "must lie in [1, 1024], or be 0 (no regular samples) with certify");
+    if (s.sample_distance == 0 && !s.certify)
+        throw InputError("settings.sample_distance",
+                         "0 (no regular samples) needs certify: without it nothing sees between a run's ends");
     if (!std::isfinite(s.threshold) || s.threshold < 0.f)
         throw InputError("settings.threshold", "must be finite and non-negative");
     if (s.max_subdivisions && (*s.max_subdivisions < 0 || *s.max_subdivisions > 30))
@@ -54,10 +57,14 @@ void validate(const Settings& s) {
     if (s.pipe.pipes < 1 || s.pipe.pipes > 4096) throw InputError("settings.hardware.pipes", "must lie in [1, 4096]");
 }
 
+int cell_size(const Settings& s) { return s.sample_distance > 0 ? s.sample_distance : cell_without_grid; }
+
 int subdivision_levels(const Settings& s) {
     if (s.max_subdivisions) return *s.max_subdivisions;
+    if (s.sample_distance == 0 && s.mode != Mode::adaptive_2d) return 30;
+    const int span = s.mode == Mode::adaptive_2d ? cell_size(s) : s.sample_distance;
     int levels = 0;
-    while ((1 << levels) < s.sample_distance) ++levels;
+    while ((1 << levels) < span) ++levels;
     return levels;
 }
 

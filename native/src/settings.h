@@ -44,7 +44,13 @@ const char* name_of(Span span);
 // Throws InputError naming the first impossible setting.
 void validate(const Settings& settings);
 
-// max_subdivisions, or its default: the levels that take a gap of sample_distance down to 1.
+// The 2D cell (tile) size: sample_distance, or without the regular grid (sample_distance 0, SPEC
+// 4.1) the cell the certificate starts from.
+constexpr int cell_without_grid = 64;
+int cell_size(const Settings& settings);
+
+// max_subdivisions, or its default: the levels that take a gap of sample_distance (2D: a cell) down
+// to 1; without the regular grid in 1D, as many as a row can need.
 int subdivision_levels(const Settings& settings);
 
 }  // namespace adaptive

@@ -203,9 +203,10 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::uint8_t* computed = ws.computed.data();
     const bool phong = ctx_.settings.mode == Mode::phong;
     const int channels = ctx_.channels;
+    // Without the regular grid (sample_distance 0, certify), a run is sampled at its ends only.
     const int distance = ctx_.settings.sample_distance;
-    const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance;
-    auto is_regular = [&](int x) { return x % distance == 0 || ctx_.guarded(ids[x]); };
+    const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance > 0 ? distance : width + 1;
+    auto is_regular = [&](int x) { return (distance > 0 && x % distance == 0) || ctx_.guarded(ids[x]); };
 
     std::vector<PipeSample>* pipe = out.pipe_rows && !phong ? &(*out.pipe_rows)[std::size_t(row)] : nullptr;
     if (pipe) pipe->clear();

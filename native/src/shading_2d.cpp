@@ -107,7 +107,7 @@ struct TileScratch {
 
 TileShader::TileShader(const FrameContext& ctx) : ctx_(ctx), scratch_(new TileScratch(ctx)) {
     TileScratch& ws = *scratch_;
-    ws.size = ctx.settings.sample_distance;
+    ws.size = cell_size(ctx.settings);
     const std::size_t pixels = std::size_t(ws.size) * ws.size;
     const std::size_t points = std::size_t(ws.size + 1) * (ws.size + 1);
     ws.local_x.resize(pixels), ws.local_y.resize(pixels);

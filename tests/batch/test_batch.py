@@ -337,3 +337,16 @@ def test_help_lists_every_setting_of_the_table(home):
     assert "8.5 %" in run.stdout
     missing = [s.flag for s in SETTINGS if f"--{s.flag}" not in run.stdout]
     assert SETTINGS and not missing, missing
+
+
+def test_distance_zero_renders_certified_and_is_refused_without_certify(tmp_path, home):
+    """--distance 0 is Auto (certified): no regular samples (SPEC 4.1); without certify, exit 2 naming it."""
+    run = batch(ANIMATED, "--out", tmp_path / "auto", "--frames", "1", "--distance", "0", "--certify", *SMALL,
+                home=home)
+    assert run.returncode == 0, run.stderr
+    frame = json.loads((tmp_path / "auto" / "stats.json").read_text())["frames"][0]
+    assert frame["sample_distance"] == 0 and frame["certify"] is True and frame["regular_samples"] == 0
+    refused = batch(ANIMATED, "--out", tmp_path / "refused", "--frames", "1", "--distance", "0", "--no-certify",
+                    *SMALL, home=home)
+    assert refused.returncode == 2
+    assert any("sample_distance" in line and "certify" in line for line in error_lines(refused)), refused.stderr

@@ -36,7 +36,7 @@ def worst_error(result, exact):
 
 certify_options = st.fixed_dictionaries({
     "mode": st.sampled_from(["adaptive_1d", "adaptive_2d"]),
-    "sample_distance": st.sampled_from([2, 3, 8, 16]),
+    "sample_distance": st.sampled_from([0, 2, 3, 8, 16]),  # 0: no regular grid (SPEC 4.1)
     "threshold": st.sampled_from([0.085, 4 / 255]),
     "threshold_on": st.sampled_from(["final", "per_light"]),
     "span": st.sampled_from(["triangle", "surface"]),
@@ -73,7 +73,7 @@ SCENES = {
 }
 
 
-@pytest.mark.parametrize("distance", [8, 16])
+@pytest.mark.parametrize("distance", [0, 8, 16])
 @pytest.mark.parametrize("mode,span,threshold_on", [("adaptive_1d", "triangle", "final"),
                                                     ("adaptive_1d", "surface", "final"),
                                                     ("adaptive_1d", "surface", "per_light"),

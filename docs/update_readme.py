@@ -7,6 +7,7 @@ edited by hand. Each block stands between `<!-- BEGIN GENERATED name -->` and
     goals        blend_scenes/goals.py: the quality goals per scene and variant, met or missed
     certify      blend_scenes/certify_table.py: certified interpolation, errors and cost
     jitter       blend_scenes/jitter_table.py: a jitter check over animated_lights, certified or not
+    oracle       blend_scenes/oracle_table.py: certified 1D sampling against the deviation oracle
     eevee        blend_scenes/eevee_comparison.py: textured_8lights beside EEVEE's render, and its caption
     bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
                  re-measured here: the benchmark wants the machine to itself)
@@ -77,6 +78,7 @@ GENERATORS = {
     "goals": lambda: run("blend_scenes/goals.py"),
     "certify": lambda: run("blend_scenes/certify_table.py"),
     "jitter": lambda: run("blend_scenes/jitter_table.py"),
+    "oracle": lambda: run("blend_scenes/oracle_table.py"),
     "eevee": lambda: run("blend_scenes/eevee_comparison.py"),
     "bench": lambda: measured("bench.run", "results.json", "python3 build.py bench"),
     "farm": lambda: measured("bench.farm", "farm_results.json", ".venv/bin/python bench/farm.py"),

@@ -1,0 +1,79 @@
+"""How near the certificate comes to its floor (SPEC 4.3): certified 1D sampling against the deviation
+oracle (tests/core/oracle.py) on every untextured committed .blend (frame 1, as the add-on exports it, at its own
+resolution) and on the paper's four-light sphere at 640 x 480, with the regular grid (D = 16) and
+without it (D = 0), at t = 0.085 and 4/255, local lighting and the highlight guard off. Prints a
+Markdown table, and the cost of D = 0 against the paper rule's (D = 16, no certify).
+
+    .venv/bin/python blend_scenes/oracle_table.py
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import adaptive_shading  # noqa: E402
+
+from blend_scenes import paper_scenes  # noqa: E402
+from blend_scenes.exported import exported_scenes  # noqa: E402
+from tests.core.oracle import oracle_samples, sampled_by  # noqa: E402
+
+THRESHOLDS = (0.085, 4 / 255)
+LIMIT = 1.5  # the goal: certified samples at most 1.5x the oracle's
+
+
+def measure(scene: dict, span: str, distance: int, threshold: float) -> tuple[float, float, float]:
+    """(certified sampled fraction, oracle sampled fraction, certified cost ratio) of covered pixels."""
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    options = {"mode": "adaptive_1d", "span": span, "certify": True, "sample_distance": distance,
+               "threshold": threshold, "local_lighting": False, "highlight_guard": False}
+    result = adaptive_shading.render(scene, options)
+    covered = exact["triangle_id"] >= 0
+    oracle = oracle_samples(exact["image"], result["sample_class"], covered, threshold)
+    n = max(int(covered.sum()), 1)
+    return float(sampled_by(result)[covered].sum() / n), float(oracle[covered].sum() / n), result["stats"]["cost_ratio"]
+
+
+def paper_rule_cost(scene: dict, span: str, threshold: float) -> float:
+    options = {"mode": "adaptive_1d", "span": span, "sample_distance": 16, "threshold": threshold,
+               "local_lighting": False, "highlight_guard": False}
+    return adaptive_shading.render(scene, options)["stats"]["cost_ratio"]
+
+
+def main() -> int:
+    scenes = [("four_light_sphere (640x480)", paper_scenes.four_light_sphere(640, 480))]
+    # A textured scene's image varies with its texels, which the oracle would try to follow; the lighting
+    # it samples is not the image, so the oracle of the image does not apply (SPEC 12).
+    scenes += [(f"{name} ({s['camera']['width']}x{s['camera']['height']})", s) for name, s in exported_scenes()
+               if "textures" not in s and "corner_color" not in s]
+    print("| scene | spans | t | D = 16: certified / oracle | ratio | D = 0: certified / oracle | ratio | "
+          "D = 0 cost ratio / paper rule's (D = 16) |")
+    print("|---|---|---|---|---|---|---|---|")
+    worst = {16: (0.0, ""), 0: (0.0, "")}
+    for name, scene in scenes:
+        for span in ("surface", "triangle"):
+            for threshold in THRESHOLDS:
+                cells = []
+                for distance in (16, 0):
+                    certified, oracle, cost = measure(scene, span, distance, threshold)
+                    ratio = certified / oracle if oracle > 0 else float("nan")
+                    if ratio > worst[distance][0]:
+                        worst[distance] = (ratio, f"{name}, {span}, t = {threshold:.3f}")
+                    cells += [f"{100 * certified:.2f} % / {100 * oracle:.2f} %",
+                              f"{ratio:.2f}" + ("" if ratio <= LIMIT else " (over 1.5)")]
+                    if distance == 0:
+                        cells.append(f"{cost / paper_rule_cost(scene, span, threshold):.2f}")
+                print(f"| {name} | {span} | {threshold:.3f} | " + " | ".join(cells) + " |")
+    print()
+    for distance, (ratio, where) in worst.items():
+        print(f"Worst certified / oracle with D = {distance}: {ratio:.2f} ({where}); the goal is at most {LIMIT}.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

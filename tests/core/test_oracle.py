@@ -1,0 +1,55 @@
+"""Certified sampling against the deviation oracle (tests/core/oracle.py, SPEC 4.3). A segment the
+certificate accepts has a range of at most t, so nothing in it deviates from the line between its ends
+by more than t: wherever the oracle splits, certify splits too. So on the same binary subdivision the
+oracle's samples are a subset of the certified frame's, row by row; fewer certified samples would mean
+the oracle or the certificate is wrong."""
+
+import numpy as np
+import pytest
+
+import adaptive_shading
+from blend_scenes import paper_scenes
+from .oracle import oracle_samples, sampled_by
+from .scenes import heightfield_scene, sphere_scene, spot_quads_scene, terminator_scene
+
+SCENES = {
+    "sphere": sphere_scene,
+    "four_light_sphere": lambda: paper_scenes.four_light_sphere(200, 150),
+    "teapot": lambda: paper_scenes.teapot(200, 150),
+    "spot_quads": spot_quads_scene,
+    "terminator": terminator_scene,
+    "heightfield": heightfield_scene,
+}
+
+
+@pytest.mark.parametrize("threshold", [0.085, 4 / 255])
+@pytest.mark.parametrize("distance", [0, 16])
+@pytest.mark.parametrize("span", ["triangle", "surface"])
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_certified_samples_include_the_oracles(name, span, distance, threshold):
+    scene = SCENES[name]()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    options = {"mode": "adaptive_1d", "span": span, "certify": True, "sample_distance": distance,
+               "threshold": threshold, "local_lighting": False, "highlight_guard": False}
+    result = adaptive_shading.render(scene, options)
+    covered = exact["triangle_id"] >= 0
+    oracle = oracle_samples(exact["image"], result["sample_class"], covered, threshold)
+    certified = sampled_by(result)
+    assert covered.any() and oracle[covered].sum() >= 2
+    missing = oracle & ~certified
+    assert not missing.any(), f"{missing.sum()} oracle samples the certified frame lacks, first at {np.argwhere(missing)[0]}"
+
+
+def test_the_oracle_splits_where_the_line_misses_and_only_there():
+    """The oracle itself on a known row: a tent of height 0.3 over a flat run, at t = 0.1."""
+    width = 33
+    row = np.zeros((1, width, 3), np.float32)
+    row[0, :, :] = 0.2
+    row[0, 8:25, 1] = 0.2 + 0.3 * (1 - np.abs(np.arange(8, 25) - 16) / 8)  # the peak at 16
+    classes = np.zeros((1, width), np.uint8)
+    classes[0, [0, width - 1]] = 1  # the run's ends
+    samples = oracle_samples(row, classes, np.ones((1, width), bool), 0.1)
+    # 0-32 deviates by 0.3 at 16: split at 16; then 0-16 and 16-32 each deviate by 0.15 near 8 and 24:
+    # split at 8 and 24; each quarter then lies on its line within 0.0375 + 0.0375.
+    assert sorted(np.flatnonzero(samples[0])) == [0, 8, 16, 24, 32]
+    assert sorted(np.flatnonzero(oracle_samples(row, classes, np.ones((1, width), bool), 0.35)[0])) == [0, 32]

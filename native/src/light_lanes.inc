@@ -71,13 +71,18 @@ LANES_TARGET inline void light_channel_parts(const LaneInputs& in, int k, V::F z
 }
 
 // contributions_of's colours as r, g, b, or with `parts` (SPEC 12) the lit and specular parts as
-// r, g, b and sr, sg, sb.
-LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float* g, float* b, float* sr = nullptr,
-                                          float* sg = nullptr, float* sb = nullptr) {
+// r, g, b and sr, sg, sb. Returns the lanes (bit j: lane j) of point or spot lights whose squared
+// distance leaves float's normal range (far_or_near): their values here are not used, the scalar
+// code forms them in double.
+LANES_TARGET inline int contributions_of(const LaneInputs& in, float* r, float* g, float* b, float* sr = nullptr,
+                                         float* sg = nullptr, float* sb = nullptr) {
     const V::F zero = V::zero();
     const V::F one = V::set(1.f);
     const V::F dx = V::sub(in.lx, in.px), dy = V::sub(in.ly, in.py), dz = V::sub(in.lz, in.pz);
-    const V::F distance = V::sqrt(V::add(V::add(V::mul(dx, dx), V::mul(dy, dy)), V::mul(dz, dz)));
+    const V::F squared = V::add(V::add(V::mul(dx, dx), V::mul(dy, dy)), V::mul(dz, dz));
+    const V::M normal_range = V::both(V::ge(squared, V::set(FLT_MIN)), V::not_greater(squared, V::set(FLT_MAX)));
+    const int far_or_near = V::lane_bits(V::either(normal_range, in.sun)) ^ ((1 << V::width) - 1);
+    const V::F distance = V::sqrt(squared);
     const V::M positive = V::gt(distance, zero);
     const V::F inverse = V::div(one, distance);
     V::F lx = V::select(positive, V::mul(dx, inverse), in.nx);
@@ -111,11 +116,12 @@ LANES_TARGET inline void contributions_of(const LaneInputs& in, float* r, float*
             light_channel_parts(in, k, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing, lit, specular);
             V::store(lit_out[k], lit), V::store(specular_out[k], specular);
         }
-        return;
+        return far_or_near;
     }
     V::store(r, light_channel(in, 0, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
     V::store(g, light_channel(in, 1, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
     V::store(b, light_channel(in, 2, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
+    return far_or_near;
 }
 
 // The lanes hold `points` points, V::width / points lanes each, lanes j of point g for light first + j.
@@ -136,29 +142,31 @@ LANES_TARGET inline void load_components(const std::uint8_t* const* components, 
 }
 
 // contributions_of, into out[g][light] for each point g (Vec3{} where its components are 0).
-LANES_TARGET inline void contributions_into(const LaneInputs& in, const std::uint8_t* const* components, int points,
+LANES_TARGET inline int contributions_into(const LaneInputs& in, const std::uint8_t* const* components, int points,
                                             int first, int count, Vec3* const* out) {
     const int lanes = V::width / points;
     alignas(64) float r[V::width], g[V::width], b[V::width];
-    contributions_of(in, r, g, b);
+    const int far_or_near = contributions_of(in, r, g, b);
     for (int point = 0; point < points; ++point)
         for (int j = 0; j < lanes && first + j < count; ++j) {
             const int lane = point * lanes + j;
             out[point][first + j] = components[point][first + j] ? Vec3{r[lane], g[lane], b[lane]} : Vec3{};
         }
+    return far_or_near;
 }
 
 // contributions_of's two parts at one point, into lit[light] and specular[light] (Vec3{} where its
 // components are 0).
-LANES_TARGET inline void contribution_parts_into(const LaneInputs& in, const std::uint8_t* components, int first,
+LANES_TARGET inline int contribution_parts_into(const LaneInputs& in, const std::uint8_t* components, int first,
                                                  int count, Vec3* lit, Vec3* specular) {
     alignas(64) float r[V::width], g[V::width], b[V::width], sr[V::width], sg[V::width], sb[V::width];
-    contributions_of(in, r, g, b, sr, sg, sb);
+    const int far_or_near = contributions_of(in, r, g, b, sr, sg, sb);
     for (int j = 0; j < V::width && first + j < count; ++j) {
         const bool on = components[first + j] != 0;
         lit[first + j] = on ? Vec3{r[j], g[j], b[j]} : Vec3{};
         specular[first + j] = on ? Vec3{sr[j], sg[j], sb[j]} : Vec3{};
     }
+    return far_or_near;
 }
 
 // The light arrays behind each light lane of LaneInputs, and the point and material values behind
@@ -188,22 +196,24 @@ LANES_TARGET inline LaneInputs one_point_inputs(const SurfacePoint& p, const Mat
     return in;
 }
 
-// light_contribution for lights [first, first + V::width) at one point.
-LANES_TARGET inline void light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
+// light_contribution for lights [first, first + V::width) at one point; returns contributions_of's
+// far_or_near lanes, which the caller lights again in scalar.
+LANES_TARGET inline int light_contributions_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
                                                    int first, const std::uint8_t* components, Vec3* out) {
-    contributions_into(one_point_inputs(p, m, L, first, components), &components, 1, first, L.count, &out);
+    return contributions_into(one_point_inputs(p, m, L, first, components), &components, 1, first, L.count, &out);
 }
 
 // light_contribution_parts for the same lights.
-LANES_TARGET inline void light_contribution_parts_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
+LANES_TARGET inline int light_contribution_parts_lanes(const SurfacePoint& p, const Material& m, const LightLanes& L,
                                                         int first, const std::uint8_t* components, Vec3* lit,
                                                         Vec3* specular) {
-    contribution_parts_into(one_point_inputs(p, m, L, first, components), components, first, L.count, lit, specular);
+    return contribution_parts_into(one_point_inputs(p, m, L, first, components), components, first, L.count, lit,
+                                   specular);
 }
 
 #if defined(LANES_TWO_POINTS)
 // Lights [first, first + 8) at two points at once: lanes 0-7 for point a, 8-15 for point b.
-LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
+LANES_TARGET inline int light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
                                                   const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
                                                   const LightLanes& L, int first, Vec3* out_a, Vec3* out_b) {
     LaneInputs in;
@@ -231,6 +241,6 @@ LANES_TARGET inline void light_contributions_pair(const SurfacePoint& pa, const 
     const std::uint8_t* const components[2] = {ca, cb};
     Vec3* const out[2] = {out_a, out_b};
     load_components(components, 2, first, L.count, in);
-    contributions_into(in, components, 2, first, L.count, out);
+    return contributions_into(in, components, 2, first, L.count, out);
 }
 #endif

@@ -7,6 +7,7 @@
 #pragma GCC diagnostic pop
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <limits>
 
@@ -117,17 +118,40 @@ void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, cons
 
 namespace {
 
+// Whether a squared distance lies outside float's normal range (then lighting forms it in double).
+bool far_or_near(float squared_distance) { return !(squared_distance >= FLT_MIN && squared_distance <= FLT_MAX); }
+
+// positional_attenuation's direction and attenuation, formed in double.
+
+float attenuation_in_double(const SurfacePoint& point, const Light& light, Vec3& to_light) {
+    const double dx = double(light.position.x) - point.position.x, dy = double(light.position.y) - point.position.y,
+                 dz = double(light.position.z) - point.position.z;
+    const double distance = std::sqrt(dx * dx + dy * dy + dz * dz);  // at most about 1e39: no overflow
+    to_light = distance > 0.0 ? Vec3{float(dx / distance), float(dy / distance), float(dz / distance)} : point.normal;
+    const double denominator = light.k0 + light.k1 * distance + light.k2 * distance * distance;
+    return float(1.0 / std::max(denominator, 1e-30));
+}
+
+// A point or spot light's direction and attenuation at the point. Where |L - P|^2 leaves float's
+// normal range (a light 1.8e19 away, or within 1e-19), both are formed in double instead: in float
+// the distance would overflow (and 1 / (k0 + 0 * inf) be NaN) or the direction vanish.
+float positional_attenuation(const SurfacePoint& point, const Light& light, Vec3& to_light) {
+    const Vec3 d = light.position - point.position;
+    const float squared = dot(d, d);
+    if (far_or_near(squared)) return attenuation_in_double(point, light, to_light);
+    const float distance = std::sqrt(squared);
+    to_light = d * (1.f / distance);
+    const float denominator = light.k0 + light.k1 * distance + light.k2 * distance * distance;
+    return 1.f / std::max(denominator, 1e-30f);
+}
+
 // The direction to the light and att * spot at the point; false where that factor is 0.
 bool light_factor(const SurfacePoint& point, const Light& light, Vec3& to_light, float& factor) {
     float attenuation = 1.f;
     if (light.type == LightType::sun) {
         to_light = light.to_light;
     } else {
-        const Vec3 d = light.position - point.position;
-        const float distance = length(d);
-        to_light = distance > 0.f ? d * (1.f / distance) : point.normal;
-        const float denominator = light.k0 + light.k1 * distance + light.k2 * distance * distance;
-        attenuation = 1.f / std::max(denominator, 1e-30f);
+        attenuation = positional_attenuation(point, light, to_light);
     }
     float spot = 1.f;
     if (light.has_cone) {
@@ -243,6 +267,7 @@ struct V {
     LANES_TARGET static I shift_left_23(I a) { return _mm256_slli_epi32(a, 23); }
     LANES_TARGET static F to_float(I a) { return _mm256_cvtepi32_ps(a); }
     LANES_TARGET static I truncate(F a) { return _mm256_cvttps_epi32(a); }
+    LANES_TARGET static int lane_bits(M m) { return _mm256_movemask_ps(m); }  // bit j: lane j set
 };
 #include "light_lanes.inc"
 }  // namespace avx2
@@ -290,6 +315,7 @@ struct V {
     LANES_TARGET static F twice(const float* p) { return {Half::load(p), Half::load(p)}; }
     LANES_TARGET static M mask_twice(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p)}; }
     LANES_TARGET static F halves(float low, float high) { return {Half::set(low), Half::set(high)}; }
+    LANES_TARGET static int lane_bits(M m) { return Half::lane_bits(m.low) | Half::lane_bits(m.high) << Half::width; }
 };
 #define LANES_TWO_POINTS
 #include "light_lanes.inc"
@@ -356,6 +382,7 @@ struct V {
     LANES_TARGET static F halves(float low, float high) {
         return _mm512_mask_blend_ps(M(0xFF00), _mm512_set1_ps(low), _mm512_set1_ps(high));
     }
+    LANES_TARGET static int lane_bits(M m) { return int(m); }
 };
 #define LANES_TWO_POINTS
 #include "light_lanes.inc"
@@ -366,55 +393,94 @@ struct V {
 
 }  // namespace
 
+namespace {
+
+// Lights first + j for each bit j of `far_or_near` (below `count`): lit again by `scalar(light)`, which
+// forms their distance in double.
+template <typename Scalar>
+void relight(int far_or_near, int first, int count, Scalar&& scalar) {
+    for (; far_or_near != 0; far_or_near &= far_or_near - 1) {
+        const int light = first + __builtin_ctz(unsigned(far_or_near));
+        if (light < count) scalar(std::size_t(light));
+    }
+}
+
+// Calls lanes(first) for lights [0, count), sixteen a step with AVX-512 while more than eight are
+// left, the rest eight at a time; `scalar(light)` for the lanes each step flags.
+template <typename Avx512, typename Avx2, typename Scalar>
+void by_light_lanes(InstructionSet isa, int count, Avx512&& avx512_lanes, Avx2&& avx2_lanes, Scalar&& scalar) {
+    int first = 0;
+    if (isa == InstructionSet::avx512)
+        for (; count - first > avx2::V::width; first += avx512::V::width) relight(avx512_lanes(first), first, count, scalar);
+    for (; first < count; first += avx2::V::width) relight(avx2_lanes(first), first, count, scalar);
+}
+
+}  // namespace
+
 void light_contributions(InstructionSet isa, const SurfacePoint& point, const Material& material,
                          const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                          Vec3* out) {
+    const auto scalar = [&](std::size_t l) {
+        out[l] = components[l] ? light_contribution(point, material, lights[l], components[l]) : Vec3{};
+    };
     if (isa == InstructionSet::avx512 || isa == InstructionSet::avx2) {
-        int first = 0;
-        // Sixteen lights a step with AVX-512 while more than eight are left; the rest eight at a time.
-        if (isa == InstructionSet::avx512)
-            for (; lanes.count - first > avx2::V::width; first += avx512::V::width)
-                avx512::light_contributions_lanes(point, material, lanes, first, components, out);
-        for (; first < lanes.count; first += avx2::V::width)
-            avx2::light_contributions_lanes(point, material, lanes, first, components, out);
+        by_light_lanes(
+            isa, lanes.count,
+            [&](int first) { return avx512::light_contributions_lanes(point, material, lanes, first, components, out); },
+            [&](int first) { return avx2::light_contributions_lanes(point, material, lanes, first, components, out); },
+            scalar);
         return;
     }
-    for (std::size_t l = 0; l < lights.size(); ++l)
-        out[l] = components[l] ? light_contribution(point, material, lights[l], components[l]) : Vec3{};
+    for (std::size_t l = 0; l < lights.size(); ++l) scalar(l);
 }
 
 void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, const Material& material,
                               const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                               Vec3* lit, Vec3* specular) {
-    if (isa == InstructionSet::avx512 || isa == InstructionSet::avx2) {
-        int first = 0;
-        if (isa == InstructionSet::avx512)
-            for (; lanes.count - first > avx2::V::width; first += avx512::V::width)
-                avx512::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
-        for (; first < lanes.count; first += avx2::V::width)
-            avx2::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
-        return;
-    }
-    for (std::size_t l = 0; l < lights.size(); ++l) {
+    const auto scalar = [&](std::size_t l) {
         lit[l] = specular[l] = Vec3{};
         if (components[l]) light_contribution_parts(point, material, lights[l], components[l], lit[l], specular[l]);
+    };
+    if (isa == InstructionSet::avx512 || isa == InstructionSet::avx2) {
+        by_light_lanes(
+            isa, lanes.count,
+            [&](int first) {
+                return avx512::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
+            },
+            [&](int first) {
+                return avx2::light_contribution_parts_lanes(point, material, lanes, first, components, lit, specular);
+            },
+            scalar);
+        return;
     }
+    for (std::size_t l = 0; l < lights.size(); ++l) scalar(l);
 }
 
 void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,
                               const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
                               const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,
                               Vec3* out_a, Vec3* out_b) {
+    const auto scalar_a = [&](std::size_t l) {
+        out_a[l] = components_a[l] ? light_contribution(point_a, material_a, lights[l], components_a[l]) : Vec3{};
+    };
+    const auto scalar_b = [&](std::size_t l) {
+        out_b[l] = components_b[l] ? light_contribution(point_b, material_b, lights[l], components_b[l]) : Vec3{};
+    };
+    constexpr int lanes_a_point = avx2::V::width;  // the pair's lanes: point a's eight, then point b's
     // AVX-512: one register holds both points' eight lights; with more, each point fills its own.
-    if (isa == InstructionSet::avx512 && lanes.count <= avx2::V::width) {
-        avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b, lanes, 0,
-                                         out_a, out_b);
+    if (isa == InstructionSet::avx512 && lanes.count <= lanes_a_point) {
+        const int flagged = avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b,
+                                                             components_b, lanes, 0, out_a, out_b);
+        relight(flagged & 0xFF, 0, lanes.count, scalar_a), relight(flagged >> lanes_a_point, 0, lanes.count, scalar_b);
         return;
     }
     if (isa == InstructionSet::avx2) {
-        for (int first = 0; first < lanes.count; first += avx2::V::width)
-            avx2_pair::light_contributions_pair(point_a, material_a, components_a, point_b, material_b, components_b,
-                                                lanes, first, out_a, out_b);
+        for (int first = 0; first < lanes.count; first += lanes_a_point) {
+            const int flagged = avx2_pair::light_contributions_pair(point_a, material_a, components_a, point_b, material_b,
+                                                                    components_b, lanes, first, out_a, out_b);
+            relight(flagged & 0xFF, first, lanes.count, scalar_a);
+            relight(flagged >> lanes_a_point, first, lanes.count, scalar_b);
+        }
         return;
     }
     light_contributions(isa, point_a, material_a, lights, lanes, components_a, out_a);

@@ -24,6 +24,11 @@ def cluster():
                              timeout=600)
     assert started.returncode == 0, started.stdout + started.stderr
     assert "listening on 127.0.0.1 only" in started.stdout or "already up" in started.stdout
+    if "listening on 127.0.0.1 only" in started.stdout:
+        # started here: in the ledger, so that `build.py test` stops them after the run
+        from buildtools.daemons import Ledger
+
+        assert {"slurmctld", "slurmd"} <= {e["name"] for e in Ledger().alive()}
     return {"SLURM_CONF": str(ROOT / "build" / "cluster" / "slurm.conf")}
 
 

@@ -3,6 +3,7 @@ sidebar tab with the settings and the latest stats."""
 
 from __future__ import annotations
 
+import blf
 import bpy
 
 from ..io import settings_table
@@ -25,6 +26,48 @@ def draw_settings(layout, props):
             row.enabled = props.local_lighting
         if props.mode == "phong" and name not in ("mode", "local_lighting", "cull_tolerance", "threads"):
             row.enabled = False
+
+
+def text_room(context) -> float:
+    """The pixels a full-width label has in this panel's region at its UI scale (the region less the
+    category tabs of a sidebar, the panel's margins and the label's own)."""
+    scale = context.preferences.system.ui_scale
+    tabs = 20 * scale if context.region.type == "UI" else 0.0
+    return context.region.width - tabs - 16 * scale - 16 * scale
+
+
+def wrapped_lines(context, text: str, room: float, indent: str = "") -> list:
+    """`text` broken into lines that fit `room` pixels in the UI font: at spaces, and inside a word
+    (a path) too long for a line; later lines indented."""
+    blf.size(0, context.preferences.ui_styles[0].widget.points * context.preferences.system.ui_scale)
+
+    def fits(line):
+        return blf.dimensions(0, line)[0] <= room
+
+    lines, line = [], ""
+    for word in text.split(" "):
+        candidate = f"{line} {word}" if line else (indent if lines else "") + word
+        if fits(candidate):
+            line = candidate
+            continue
+        if line:
+            lines.append(line)
+        line = indent + word
+        while not fits(line) and len(line) > len(indent) + 1:
+            cut = len(line) - 1
+            while cut > len(indent) + 1 and not fits(line[:cut]):
+                cut -= 1
+            lines.append(line[:cut])
+            line = indent + line[cut:]
+    return lines + [line] if line.strip() else lines
+
+
+def draw_wrapped(layout, context, text: str, icon: str = "NONE", indent: str = "") -> None:
+    """A long message as labels that fit the panel's width (Blender cuts a label that does not)."""
+    column = layout.column(align=True)
+    room = text_room(context) - (20 * context.preferences.system.ui_scale if icon != "NONE" else 0)
+    for number, line in enumerate(wrapped_lines(context, text, room, indent)):
+        column.label(text=line, icon=icon if number == 0 else ("BLANK1" if icon != "NONE" else "NONE"))
 
 
 class RENDER_PT_adaptive_shading(bpy.types.Panel):
@@ -71,7 +114,7 @@ class MATERIAL_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
         for name in ("ambient", "diffuse", "specular", "emission", "shininess"):
             layout.prop(props, name)
         if not props.use_override:
-            layout.label(text="Off: mapped from the Principled BSDF", icon="INFO")
+            layout.label(text="Off: from the Principled BSDF", icon="INFO")
 
 
 class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
@@ -209,9 +252,12 @@ class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
         row.prop(props, "auto_refresh", text="", icon="FILE_REFRESH")
-        layout.prop(props, "image_editor_shows", text="Shows")
-        layout.prop(props, "reference", text="Reference")
-        layout.prop(props, "overlay_opacity", text="Opacity")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "image_editor_shows", text="Shows")
+        column.prop(props, "reference", text="Reference")
+        column.prop(props, "overlay_opacity", text="Opacity")
         grid = layout.grid_flow(columns=2, align=True)
         for name in ("edge", "regular", "adaptive", "interpolated"):
             grid.prop(props, f"overlay_{name}", toggle=True)
@@ -238,12 +284,15 @@ class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.prop(props, "viewport_shows", text="Shows")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "viewport_shows", text="Shows")
         if props.viewport_shows == "SAMPLES":
-            layout.prop(props, "overlay_opacity")
+            column.prop(props, "overlay_opacity", text="Opacity")
         shading = getattr(context.space_data, "shading", None)
         if shading is not None and shading.type != "RENDERED":
-            layout.label(text="Shows in Rendered shading (Z)", icon="INFO")
+            layout.label(text="In Rendered shading (Z)", icon="INFO")
         draw_settings(layout.column(), props)
 
 
@@ -280,7 +329,7 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             layout.label(text="Render a frame to see its figures")
             return
         if stats.stale:
-            layout.label(text="Out of date: the scene changed", icon="ERROR")
+            draw_wrapped(layout, context, "Out of date: the scene changed", icon="ERROR")
         col = layout.column(align=True)
         col.label(text=f"Frame {stats.frame}")
         col.label(text=f"Sampled: {100 * stats.sampled_fraction:.2f} %")
@@ -306,27 +355,64 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             col.label(text=f"    Over 1/255: {100 * stats.over_8bit:.2f} %")
         if stats.has_hardware:
             col = layout.column(align=True)
-            col.label(text="On the paper's lighting pipe (80 MHz)")
-            col.label(text=f"    {stats.pipe_cycles} clocks: {stats.fps_at_80mhz:.1f} fps, "
-                           f"{100 * stats.pipe_utilization:.0f} % busy")
-            col.label(text=f"    Per-pixel Phong needs {stats.pipes_for_phong} pipes for that")
+            col.label(text="The paper's pipe (80 MHz)")
+            col.label(text=f"    {stats.pipe_cycles} clocks")
+            col.label(text=f"    {stats.fps_at_80mhz:.1f} fps, {100 * stats.pipe_utilization:.0f} % busy")
+            col.label(text=f"    Phong needs {stats.pipes_for_phong} pipes")
             if bpy.data.images.get(PIPE_IMAGE) is not None:
                 col.operator("adaptive_shading.show_image", text="Show the Pipe Timeline", icon="SEQ_SEQUENCER").name = PIPE_IMAGE
         col = layout.column(align=True)
         col.label(text=f"Time: {stats.time_total_ms:.1f} ms")
-        col.label(text=f"    Visibility {stats.time_visibility_ms:.1f}, lighting {stats.time_lighting_ms:.1f}, "
-                       f"interpolation {stats.time_interpolation_ms:.1f}")
+        col.label(text=f"    Visibility: {stats.time_visibility_ms:.1f} ms")
+        col.label(text=f"    Lighting: {stats.time_lighting_ms:.1f} ms")
+        col.label(text=f"    Interpolation: {stats.time_interpolation_ms:.1f} ms")
+
+
+FRAMES_HEADER = "Frame: sampled, error"  # over the compact list; Frame Table has every column
+FRAME_TABLE_COLUMNS = ("Frame", "Sampled", "Cost", "Err /255", "Flicker p99", "Popping")
+
+
+def frame_row(item) -> tuple:
+    """One frame's cells, as Frame Table shows them (FRAME_TABLE_COLUMNS)."""
+    return (str(item.frame), f"{100 * item.sampled_fraction:.1f} %", f"x{item.cost_ratio:.2f}",
+            f"{255 * item.mean_error:.2f}", f"{255 * item.flicker_p99:.2f}" if item.has_flicker else "-",
+            "popping" if item.popping else "-")
 
 
 class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
+    """The frames of the latest run, compact for the sidebar: frame, sampled share, mean error (/255)
+    and a warning icon where the frame pops (its flicker is over the jitter tolerance)."""
+
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)
-        row.label(text=str(item.frame))
-        row.label(text=f"{100 * item.sampled_fraction:.1f} %")
-        row.label(text=f"x{item.cost_ratio:.1f}")
-        row.label(text=f"{255 * item.mean_error:.2f}")
-        row.label(text=f"{255 * item.flicker_p99:.2f}" if item.has_flicker else "-")
+        row.label(text=f"{item.frame}: {100 * item.sampled_fraction:.1f} %, {255 * item.mean_error:.2f}")
         row.label(text="", icon="ERROR" if item.popping else "BLANK1")
+
+
+class ADAPTIVE_SHADING_OT_frame_table(bpy.types.Operator):
+    """Every figure of the latest run's frames, in a table wider than the sidebar"""
+    bl_idname = "adaptive_shading.frame_table"
+    bl_label = "Frame Table"
+    bl_options = {"INTERNAL"}
+
+    @classmethod
+    def poll(cls, context):
+        return len(context.scene.adaptive_shading.frames) > 0
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_popup(self, width=int(520 * context.preferences.system.ui_scale))
+
+    def execute(self, context):
+        return {"FINISHED"}
+
+    def draw(self, context):
+        grid = self.layout.grid_flow(row_major=True, columns=len(FRAME_TABLE_COLUMNS), even_columns=True,
+                                     align=True)
+        for title in FRAME_TABLE_COLUMNS:
+            grid.label(text=title)
+        for item in context.scene.adaptive_shading.frames:
+            for cell in frame_row(item):
+                grid.label(text=cell, icon="ERROR" if cell == "popping" else "NONE")
 
 
 class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
@@ -335,21 +421,23 @@ class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.prop(props, "animation_output")
-        row = layout.row(align=True)
-        row.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
-        row.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
-        layout.prop(props, "jitter_tolerance_levels")
+        layout.prop(props, "animation_output", text="")
+        column = layout.column(align=True)
+        column.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
+        column.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "jitter_tolerance_levels", text="Tolerance")
         if props.jitter_verdict:
             box = layout.box()
             box.label(text="Jitter check", icon="CHECKMARK" if props.jitter_passed else "ERROR")
             for line in props.jitter_verdict.split("; "):
-                box.label(text=line)
+                draw_wrapped(box, context, line, indent="  ")
         if len(props.frames):
-            header = layout.row(align=True)
-            for title in ("Frame", "Sampled", "Cost", "Err/255", "Flicker", ""):
-                header.label(text=title)
+            layout.label(text=FRAMES_HEADER)
             layout.template_list("ADAPTIVE_SHADING_UL_frames", "", props, "frames", props, "frames_index", rows=6)
+            layout.operator("adaptive_shading.frame_table", icon="SPREADSHEET")
             plot = bpy.data.images.get(PLOT_IMAGE)
             if plot is not None:
                 layout.template_icon(icon_value=plot.preview_ensure().icon_id, scale=10.0)
@@ -361,7 +449,7 @@ CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATER
            WORLD_PT_adaptive_shading,
            VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_settings,
            IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
-           IMAGE_PT_adaptive_shading_animation)
+           ADAPTIVE_SHADING_OT_frame_table, IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels that this engine honours: output and format, colour management, the camera,
 # a light's colour, power and spot shape, and the generic context, custom-property and animation

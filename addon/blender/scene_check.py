@@ -8,7 +8,7 @@ import bpy
 
 from ..io.approximations import LATEST
 from .extraction import ExportError, export_scene
-from .panels import EnginePropertiesPanel
+from .panels import EnginePropertiesPanel, draw_wrapped
 
 ICONS = {"scene": "SCENE_DATA", "object": "OBJECT_DATA", "material": "MATERIAL", "light": "LIGHT",
          "image": "IMAGE_DATA", "world": "WORLD"}
@@ -42,19 +42,19 @@ class RENDER_PT_adaptive_shading_scene_check(EnginePropertiesPanel, bpy.types.Pa
         layout.operator(ADAPTIVE_SHADING_OT_check_scene.bl_idname, icon="VIEWZOOM")
         latest = LATEST.get(context.scene.name)
         if latest is None:
-            layout.label(text="Not checked yet: press Check Scene, or render", icon="INFO")
+            draw_wrapped(layout, context, "Not checked yet: press Check Scene, or render", icon="INFO")
             return
         records, source = latest
-        layout.label(text=f"From: {source}")
+        draw_wrapped(layout, context, f"From: {source}", indent="    ")
         if not records:
-            layout.label(text="No approximations: the scene renders as Blender describes it", icon="CHECKMARK")
+            draw_wrapped(layout, context, "No approximations: the scene renders as Blender describes it",
+                         icon="CHECKMARK")
             return
         column = layout.column(align=True)
         for record in records:
             where = record.name + (f" > {record.node}" if record.node else "")
-            row = column.row()
-            row.label(text=where or "Scene", icon=ICONS.get(record.subject, "ERROR"))
-            column.label(text=f"    {record.message}")
+            draw_wrapped(column, context, where or "Scene", icon=ICONS.get(record.subject, "ERROR"))
+            draw_wrapped(column, context, f"    {record.message}", indent="    ")
 
 
 CLASSES = (ADAPTIVE_SHADING_OT_check_scene, RENDER_PT_adaptive_shading_scene_check)

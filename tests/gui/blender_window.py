@@ -6,10 +6,8 @@ view). docs/development.md lists what is known about Blender under Xvfb."""
 from __future__ import annotations
 
 import json
-import os
 import shutil
 import subprocess
-import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -24,6 +22,12 @@ class WindowError(RuntimeError):
 
 def run_viewport_driver(work: Path) -> tuple[dict, Path]:
     """Runs tests/gui/viewport_driver.py in a Blender window on sphere_4lights; (its report, its folder)."""
+    return run_driver(work, "viewport_driver.py", WIDTH, HEIGHT)
+
+
+def run_driver(work: Path, driver: str, width: int, height: int, args=()) -> tuple[dict, Path]:
+    """Runs tests/gui/DRIVER in a width x height Blender window on sphere_4lights; (its report, its
+    folder)."""
     for tool in ("Xvfb", "import", "blender"):
         if shutil.which(tool) is None:
             raise WindowError(f"{tool} is missing: `python3 build.py setup` installs it with apt")
@@ -34,13 +38,13 @@ def run_viewport_driver(work: Path) -> tuple[dict, Path]:
     link = scripts / "addons" / "adaptive_sample_shading"
     if not link.exists():
         link.symlink_to(ROOT / "addon")
-    number = 90 + os.getpid() % 9
-    server = subprocess.Popen(["Xvfb", f":{number}", "-screen", "0", f"{WIDTH}x{HEIGHT}x24", "-nolisten", "tcp"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Xvfb picks a free display itself and writes its number (other test runs may hold some).
+    server = subprocess.Popen(["Xvfb", "-displayfd", "1", "-screen", "0", f"{width}x{height}x24", "-nolisten", "tcp"],
+                              stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     try:
-        time.sleep(1.0)
-        if server.poll() is not None:
-            raise WindowError(f"Xvfb :{number} did not start (another server on that display?)")
+        number = server.stdout.readline().strip()
+        if server.poll() is not None or not number.isdigit():
+            raise WindowError("Xvfb did not start")
         env = {"HOME": str(home), "PATH": SYSTEM_PATH, "DISPLAY": f":{number}", "LIBGL_ALWAYS_SOFTWARE": "1",
                "BLENDER_USER_SCRIPTS": str(scripts)}
         made = subprocess.run(["blender", "-b", "--python", str(ROOT / "blend_scenes" / "make_scenes.py"), "--",
@@ -50,9 +54,9 @@ def run_viewport_driver(work: Path) -> tuple[dict, Path]:
             raise WindowError(made.stdout[-2000:] + made.stderr[-2000:])
         out = work / "out"
         try:
-            run = subprocess.run(["blender", "--window-geometry", "0", "0", str(WIDTH), str(HEIGHT),
+            run = subprocess.run(["blender", "--window-geometry", "0", "0", str(width), str(height),
                                   "--no-window-focus", str(work / "sphere_4lights.blend"), "--python",
-                                  str(ROOT / "tests" / "gui" / "viewport_driver.py"), "--", str(out)],
+                                  str(ROOT / "tests" / "gui" / driver), "--", str(out), *args],
                                  capture_output=True, text=True, env=env, timeout=400)
         except subprocess.TimeoutExpired as stuck:
             raise WindowError("Blender did not finish in 400 s:\n" + (stuck.stdout or b"")[-3000:].decode()

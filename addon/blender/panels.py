@@ -306,14 +306,11 @@ class IMAGE_PT_adaptive_shading_legend(ImageEditorSubPanel, bpy.types.Panel):
         column = layout.column(align=True)
         column.label(text="Samples image:")
         for name in ("legend_edge", "legend_regular", "legend_adaptive", "legend_interpolated"):
-            row = column.row()
-            row.enabled = False  # read-only swatches
-            row.prop(props, name)
+            column.prop(props, name)  # drawn enabled: a disabled swatch is dimmed
         column.label(text="Interpolated: darkened result")
         column = layout.column(align=True)
         column.label(text=f"Error, full at {255 * props.threshold:.1f}/255:")
         row = column.row(align=True)
-        row.enabled = False
         for name in ("error_scale_zero", "error_scale_half", "error_scale_full"):
             row.prop(props, name, text="")
         column.label(text="0   ...   half   ...   threshold+")

@@ -151,19 +151,30 @@ class AdaptiveShadingSettings(bpy.types.PropertyGroup):
     jitter_verdict: StringProperty(name="Jitter Verdict", description="The latest jitter check's outcome")
     jitter_passed: BoolProperty(name="Jitter Check Passed")
 
-    # The Image Editor's legend: read-only swatches of the overlay's class colours (SPEC 6) and of
-    # the error map at 0, half the threshold and the threshold (its full scale).
-    legend_edge: FloatVectorProperty(name="Edge", subtype="COLOR", size=3, get=lambda self: self.legend('edge'))
+    # The Image Editor's legend: swatches of the overlay's class colours (SPEC 6) and of the error map
+    # at 0, half the threshold and the threshold (its full scale). Their setters ignore an edit:
+    # a property without one would be drawn greyed out, in colours the images do not have.
+    legend_edge: FloatVectorProperty(name="Edge", subtype="COLOR", size=3, get=lambda self: self.legend('edge'),
+                                     set=lambda self, value: None, description="Edge samples in the Samples image")
     legend_regular: FloatVectorProperty(name="Regular", subtype="COLOR", size=3,
-                                        get=lambda self: self.legend('regular'))
+                                        get=lambda self: self.legend('regular'), set=lambda self, value: None,
+                                        description="Regular samples in the Samples image")
     legend_adaptive: FloatVectorProperty(name="Adaptive", subtype="COLOR", size=3,
-                                         get=lambda self: self.legend('adaptive'))
+                                         get=lambda self: self.legend('adaptive'), set=lambda self, value: None,
+                                         description="Adaptive samples in the Samples image")
     legend_interpolated: FloatVectorProperty(name="Interpolated", subtype="COLOR", size=3,
-                                             get=lambda self: self.legend('interpolated'))
-    error_scale_zero: FloatVectorProperty(name="0", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.0))
-    error_scale_half: FloatVectorProperty(name="Half", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.5))
+                                             get=lambda self: self.legend('interpolated'),
+                                             set=lambda self, value: None,
+                                             description="Interpolated pixels: the result darkened to this "
+                                                         "(white shown)")
+    error_scale_zero: FloatVectorProperty(name="0", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.0),
+                                          set=lambda self, value: None, description="The Error image at no error")
+    error_scale_half: FloatVectorProperty(name="Half", subtype="COLOR", size=3, get=lambda self: self.error_swatch(0.5),
+                                          set=lambda self, value: None,
+                                          description="The Error image at half the threshold")
     error_scale_full: FloatVectorProperty(name="Threshold", subtype="COLOR", size=3,
-                                          get=lambda self: self.error_swatch(1.0))
+                                          get=lambda self: self.error_swatch(1.0), set=lambda self, value: None,
+                                          description="The Error image at the threshold and above")
 
     # Getters name the class by string: Blender evaluates these annotations without this module's
     # names, and an array getter that raises takes Blender down.

@@ -105,3 +105,21 @@ def test_the_legend_swatches_are_the_overlay_and_error_map_colours(scene):
         assert tuple(getattr(props, name)) == pytest.approx(tuple(colour))
     assert tuple(props.error_scale_zero) != tuple(props.error_scale_full)
     assert "IMAGE_PT_adaptive_shading_legend" in {cls.__name__ for cls in panels.CLASSES}
+
+
+def test_the_legend_swatches_are_the_overlays_colours_and_editable_looking(scene):
+    from addon.io import overlay
+
+    props = scene.adaptive_shading
+    for code, name in overlay.CLASS_NAMES.items():
+        if code == overlay.BACKGROUND:
+            continue
+        expected = overlay.CLASS_COLOURS.get(code, (overlay.INTERPOLATED_BRIGHTNESS,) * 3)
+        assert tuple(getattr(props, f"legend_{name}")) == pytest.approx(expected), name
+        # Editable, so Blender does not grey the swatch out; an edit changes nothing.
+        assert props.bl_rna.properties[f"legend_{name}"].is_readonly is False
+        setattr(props, f"legend_{name}", (0.0, 0.0, 0.0))
+        assert tuple(getattr(props, f"legend_{name}")) == pytest.approx(expected), name
+    # Edge, as the Samples image shows it on a display: (255, 237, 0).
+    import numpy as np
+    assert overlay.to_display_uint8(np.array([[props.legend_edge]], np.float32))[0, 0].tolist() == [255, 237, 0]

@@ -401,6 +401,36 @@ class Steps:
 
     def image_sidebar(self):
         self.sidebar("IMAGE_EDITOR", "image_sidebar")
+        self.queue.insert(3, self.legend_pixels)
+
+    def legend_pixels(self):
+        """How many pixels of the Image Editor's sidebar, in the screenshot, have each legend swatch's
+        colour as the overlay draws it (display-encoded, within one level), and its dimmed look."""
+        import numpy as np
+        import OpenImageIO as oiio
+        from adaptive_sample_shading.io import overlay
+
+        window = bpy.context.window_manager.windows[0]
+        area = next(a for a in window.screen.areas if a.type == "IMAGE_EDITOR")
+        ui = next(r for r in area.regions if r.type == "UI")
+        shot = oiio.ImageBuf(str(OUT / "image_sidebar.png")).get_pixels(oiio.UINT8)[..., :3].astype(int)
+        top = window.height - (ui.y + ui.height)
+        sidebar = shot[top:top + ui.height, ui.x:ui.x + ui.width]
+        props = bpy.context.scene.adaptive_shading
+        found = {}
+        for name in ("edge", "regular", "adaptive", "interpolated"):
+            linear = np.array(getattr(props, f"legend_{name}"), np.float32)
+            code = next(c for c, n in overlay.CLASS_NAMES.items() if n == name)
+            palette = overlay._CLASS_RGBA[code, :3] if code != overlay.INTERPOLATED else \
+                np.float32(overlay.INTERPOLATED_BRIGHTNESS) * np.ones(3, np.float32)
+            display = overlay.to_display_uint8(linear[None, None])[0, 0].astype(int)
+            dimmed = (display + sidebar[0, 0]) // 2  # about how Blender draws a disabled swatch
+            found[name] = {"legend_linear": [float(v) for v in linear], "palette_linear": [float(v) for v in palette],
+                           "display": display.tolist(),
+                           "pixels": int((np.abs(sidebar - display).max(axis=-1) <= 1).sum()),
+                           "dimmed_pixels": int((np.abs(sidebar - dimmed).max(axis=-1) <= 1).sum())}
+        report["legend"] = found
+        log(f"legend swatches on screen: {found}")
 
     def done(self):
         return self.finish()

@@ -1,6 +1,7 @@
 """Every label of this add-on's panels fits at the default widths, at UI scale 1.0, in a real Blender
 window (Debian's 3.4 under Xvfb, 1600 x 900), as tests/gui/labels_driver.py measures them: the
-Properties editor's Render, Light and Material tabs, and the 3D view's and Image Editor's sidebars."""
+Properties editor's Render, Light and Material tabs, and the 3D view's and Image Editor's sidebars;
+and the legend's swatches show the overlay's colours on screen."""
 
 import pytest
 
@@ -50,3 +51,16 @@ def test_a_frames_row_and_the_frame_table_button_are_in_the_sidebar(labels_run):
              if e["panel"] == "ADAPTIVE_SHADING_UL_frames"}
     assert texts["ADAPTIVE_SHADING_UL_frames"].count("%") == 1
     assert "Frame Table" in [e["text"] for e in report["places"]["image_sidebar"]["labels"]]
+
+
+def test_the_legend_swatches_show_the_overlays_colours_undimmed(labels_run):
+    report, _ = labels_run
+    legend = report["legend"]
+    assert set(legend) == {"edge", "regular", "adaptive", "interpolated"}
+    assert legend["edge"]["display"] == [255, 237, 0]
+    for name, swatch in legend.items():
+        assert swatch["legend_linear"] == pytest.approx(swatch["palette_linear"]), name
+        # A swatch is over 1000 pixels of exactly the overlay's display colour in the sidebar's screenshot.
+        assert swatch["pixels"] > 1000, (name, swatch)
+    for name in ("edge", "regular", "adaptive"):  # (a dimmed grey is also the UI's own grey)
+        assert legend[name]["dimmed_pixels"] < 50, (name, legend[name])

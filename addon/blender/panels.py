@@ -378,7 +378,7 @@ def frame_row(item) -> tuple:
 
 class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
     """The frames of the latest run, compact for the sidebar: frame, sampled share, mean error (/255)
-    and a warning icon where the frame pops (its flicker is over the jitter tolerance)."""
+    and a warning icon where light culling makes the frame pop (stats.json's "popping")."""
 
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)

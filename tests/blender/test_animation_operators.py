@@ -65,6 +65,14 @@ def test_jitter_check_gives_a_verdict(scene, tmp_path):
     assert stats["settings"]["popping"] is True and stats["jitter"]["frames_checked"] == 2
     flicker_max = 255 * stats["jitter"]["flicker_max"]["max"]
     assert f"largest single-pixel flicker {flicker_max:.1f}/255" in props.jitter_verdict
+    # The Frame Table popup has every column, popping among them, as stats.json has it.
+    from addon.blender.panels import FRAME_TABLE_COLUMNS, frame_row
+
+    assert "Popping" in FRAME_TABLE_COLUMNS and bpy.ops.adaptive_shading.frame_table.poll()
+    rows = [frame_row(item) for item in props.frames]
+    assert all(len(row) == len(FRAME_TABLE_COLUMNS) for row in rows)
+    assert [row[-1] for row in rows] == ["popping" if record.get("popping") else "-" for record in stats["frames"]]
+    assert [row[0] for row in rows] == [str(record["frame"]) for record in stats["frames"]]
 
 
 def test_unsaved_file_with_a_relative_folder_gets_a_clear_error(scene):

@@ -72,21 +72,33 @@ class ViewportFrame:
     """One finished viewport frame: what it shows (linear RGBA float32, row 0 at the bottom, as the
     GPU wants it), its stats and the request it answers."""
 
-    def __init__(self, generation: int, rgba: np.ndarray, stats: dict, seconds: float):
+    def __init__(self, generation: int, rgba: np.ndarray, stats: dict, seconds: float, shown: str = "RESULT",
+                 figures: dict | None = None):
         self.generation, self.rgba, self.stats, self.seconds = generation, rgba, stats, seconds
+        self.shown, self.figures = shown, figures or {}
 
 
-def shown_rgba(result: dict, reference: dict | None, shown: str, opacity: float) -> np.ndarray:
-    image = result["image"]
+def error_full_scale(stats: dict) -> float:
+    """The Error view's full scale: the threshold the frame used (1/255 at threshold 0)."""
+    return float(stats["threshold"]) or 1.0 / 255.0
+
+
+def shown_rgba(result: dict, reference: dict | None, shown: str, opacity: float) -> tuple:
+    """(what the view draws: linear RGBA, rows bottom-up; the figures of that view)."""
+    image, figures = result["image"], {}
     if shown == "SAMPLES":
         image = blend_over(image, class_overlay(image, result["sample_class"]), opacity)
     elif shown == "REFERENCE" and reference is not None:
         image = reference["image"]
+        figures = {"reference_ms": float(reference["stats"]["time_ms"]["total"])}
     elif shown == "ERROR" and reference is not None:
         error = np.abs(image - reference["image"]).max(axis=-1)
-        image = error_heatmap(error, float(result["stats"]["threshold"]) or 1.0 / 255.0)
+        full_scale = error_full_scale(result["stats"])
+        figures = {"max_error": float(error.max()), "mean_error": float(error.mean()), "full_scale": full_scale,
+                   "over_full_scale": float((error > full_scale).mean())}
+        image = error_heatmap(error, full_scale)
     alpha = np.ones(image.shape[:2] + (1,), np.float32)
-    return np.ascontiguousarray(np.flipud(np.concatenate([image, alpha], axis=-1)), dtype=np.float32)
+    return np.ascontiguousarray(np.flipud(np.concatenate([image, alpha], axis=-1)), dtype=np.float32), figures
 
 
 class ViewportRenderer:
@@ -140,8 +152,8 @@ class ViewportRenderer:
                     reference = core().render(scene, {"mode": "phong", "local_lighting": False,
                                                       "threads": settings.get("threads", 0)}, self._geometry,
                                               out=self._output_arrays(scene, "reference"))
-                frame = ViewportFrame(generation, shown_rgba(result, reference, shown, opacity), result["stats"],
-                                      time.perf_counter() - start)
+                rgba, figures = shown_rgba(result, reference, shown, opacity)
+                frame = ViewportFrame(generation, rgba, result["stats"], time.perf_counter() - start, shown, figures)
             except ValueError as e:  # the core names the bad field or setting
                 frame = ViewportFrame(generation, None, {"error": str(e)}, time.perf_counter() - start)
             with self._lock:
@@ -153,9 +165,64 @@ class ViewportRenderer:
 # When the viewport last showed a new frame, for scripts and tests that measure how fast it follows a
 # change: {"generation", "requested_at", "drawn_at", "width", "height"} (time.perf_counter seconds).
 latest_draw: dict = {}
-# The overlay's text as last drawn ({"lines": [...]}), for the same scripts and tests.
+# The overlay's text as last drawn ({"lines", "x", "top_baseline", "line_height", "blender_lines"},
+# region pixels), for the same scripts and tests.
 latest_overlay: dict = {}
-OVERLAY_LINE_HEIGHT = 18  # pixels between the overlay's lines
+# Where Blender never draws its info text: floating regions (the redo panel).
+FLOATING_REGIONS = ("HUD",)
+
+
+def visible_rect(area, region) -> tuple:
+    """(xmin, ymin, xmax, ymax) of `region` in its own pixels, less the regions that overlap it (the
+    toolbar, the sidebar and, with region overlap, the headers): Blender's ED_region_visible_rect."""
+    xmin, ymin, xmax, ymax = 0, 0, region.width, region.height
+    for other in area.regions:
+        if other == region or other.type in FLOATING_REGIONS or other.width <= 1 or other.height <= 1:
+            continue
+        left, bottom = other.x - region.x, other.y - region.y
+        right, top = left + other.width, bottom + other.height
+        if right <= 0 or left >= region.width or top <= 0 or bottom >= region.height:
+            continue  # beside the region, not over it
+        if other.height >= region.height / 2:  # a side region
+            if left + other.width / 2 < region.width / 2:
+                xmin = max(xmin, right)
+            else:
+                xmax = min(xmax, left)
+        elif bottom + other.height / 2 > region.height / 2:  # a header
+            ymax = min(ymax, bottom)
+        else:
+            ymin = max(ymin, top)
+    return xmin, ymin, xmax, ymax
+
+
+def blender_info_lines(context) -> int:
+    """How many lines of text Blender itself draws at the top left of this 3D view: the view's name
+    and the active object's (Preferences > Interface), and the statistics overlay's."""
+    space = context.space_data
+    overlay = getattr(space, "overlay", None)
+    if overlay is None or not overlay.show_overlays:
+        return 0
+    lines = 0
+    if getattr(overlay, "show_text", True):
+        view = context.preferences.view
+        lines += int(view.show_view_name) + int(view.show_object_info)
+    if getattr(overlay, "show_stats", False):
+        lines += 6  # Objects, Vertices, Edges, Faces, Triangles (and Blender's spacing)
+    return lines
+
+
+def overlay_layout(context) -> dict:
+    """Where the overlay's text goes, as Blender places its own info text (view3d_draw.cc,
+    view3d_draw_region_info): from the visible rect's top left, half a widget unit in and a tenth
+    down, one line height a line, under Blender's own lines; sized by the UI scale."""
+    scale = context.preferences.system.ui_scale
+    unit = 20.0 * scale  # U.widget_unit
+    points = context.preferences.ui_styles[0].widget.points
+    line_height = 0.9 * unit if bpy.app.version < (4, 0, 0) else points * scale * 1.6
+    xmin, _ymin, _xmax, ymax = visible_rect(context.area, context.region)
+    blender_lines = blender_info_lines(context)
+    return {"x": xmin + 0.5 * unit, "top_baseline": ymax - 0.1 * unit - line_height * (blender_lines + 1),
+            "line_height": line_height, "points": points * scale, "blender_lines": blender_lines}
 
 
 class ViewportDrawing:
@@ -167,6 +234,7 @@ class ViewportDrawing:
         self.renderer = ViewportRenderer(self._landed.set)
         self._texture = None
         self._texture_generation = -1
+        self._scale_texture = None  # the Error view's colour scale
         self._key = None
         self._scene = None  # the last exported view, whose meshes a light or material change reuses
         self._material_keys = []  # which material each of its materials is
@@ -253,9 +321,16 @@ class ViewportDrawing:
             return "Adaptive Sample Shading: rendering..."
         if frame.rgba is None:
             return f"Adaptive Sample Shading: {frame.stats['error']}"
-        s = frame.stats
-        text = (f"Sampled {100 * s['sampled_fraction']:.1f} % | Cost ratio {s['cost_ratio']:.1f} | "
-                f"{1000 * frame.seconds:.0f} ms")
+        s, figures = frame.stats, frame.figures
+        if frame.shown == "ERROR" and figures:
+            text = (f"Error vs per-pixel Phong: max {255 * figures['max_error']:.1f}/255, mean "
+                    f"{255 * figures['mean_error']:.2f}/255 | over t {100 * figures['over_full_scale']:.2f} % | "
+                    f"{1000 * frame.seconds:.0f} ms")
+        elif frame.shown == "REFERENCE" and figures:
+            text = f"Per-pixel Phong (reference) | {figures['reference_ms']:.0f} ms in the core"
+        else:
+            text = (f"Sampled {100 * s['sampled_fraction']:.1f} % | Cost ratio {s['cost_ratio']:.1f} | "
+                    f"{1000 * frame.seconds:.0f} ms")
         return text + (" | updating" if self.renderer.in_flight() else "")
 
     overlay_approximations = 6  # lines listed before "and N more"
@@ -273,16 +348,55 @@ class ViewportDrawing:
         import blf
 
         font = 0
-        if bpy.app.version >= (4, 0, 0):
-            blf.size(font, 13)
-        else:  # Blender 3.x also takes the DPI
-            blf.size(font, 13, 72)
+        place = overlay_layout(context)
+        blf.size(font, place["points"])
+        blf.enable(font, blf.SHADOW)  # readable over a bright frame, as Blender's own info text
+        blf.shadow(font, 5, 0.0, 0.0, 0.0, 1.0)
+        blf.shadow_offset(font, 1, -1)
         lines = self.overlay_lines()
         for row, line in enumerate(lines):
             if row == 1:
                 blf.color(font, 1.0, 0.8, 0.3, 0.9)  # approximations in amber, under the white stats
             elif row == 0:
                 blf.color(font, 1.0, 1.0, 1.0, 0.9)
-            blf.position(font, 12, context.region.height - 52 - OVERLAY_LINE_HEIGHT * row, 0)
+            blf.position(font, place["x"], place["top_baseline"] - place["line_height"] * row, 0)
             blf.draw(font, line)
-        latest_overlay["lines"] = lines
+        scale = None
+        frame = self.renderer.latest()
+        if frame is not None and frame.shown == "ERROR" and frame.figures:
+            top = place["top_baseline"] - place["line_height"] * len(lines)
+            scale = self.draw_error_scale(context, place, top, frame.figures["full_scale"])
+        blf.disable(font, blf.SHADOW)
+        latest_overlay.clear()
+        latest_overlay.update(place, lines=lines, error_scale=scale)
+
+    SCALE_STEPS = 32
+
+    def draw_error_scale(self, context, place: dict, top: float, full_scale: float) -> dict:
+        """The Error view's colour scale under the text: the heat map from 0 to the threshold, drawn
+        through the same display transform as the view's frame (so its colours are the frame's),
+        labelled at both ends."""
+        import blf
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+
+        unit = 20.0 * context.preferences.system.ui_scale
+        width, height = int(10 * unit), int(0.5 * unit)
+        x0, y0 = int(place["x"]), int(top - height)
+        if self._scale_texture is None:
+            ramp = error_heatmap(np.linspace(0.0, 1.0, self.SCALE_STEPS)[None], 1.0)
+            rgba = np.concatenate([ramp, np.ones(ramp.shape[:2] + (1,), np.float32)], axis=-1)
+            buffer = gpu.types.Buffer("FLOAT", rgba.size, np.ascontiguousarray(rgba, np.float32).ravel())
+            self._scale_texture = gpu.types.GPUTexture((self.SCALE_STEPS, 1), format="RGBA16F", data=buffer)
+        engine = self._engine()
+        engine.bind_display_space_shader(context.scene)
+        draw_texture_2d(self._scale_texture, (x0, y0), width, height)
+        engine.unbind_display_space_shader()
+        font = 0
+        blf.color(font, 1.0, 1.0, 1.0, 0.9)
+        blf.position(font, x0, y0 - place["line_height"], 0)
+        blf.draw(font, "0")
+        label = f"t = {255 * full_scale:.1f}/255"
+        blf.position(font, x0 + width - blf.dimensions(font, label)[0], y0 - place["line_height"], 0)
+        blf.draw(font, label)
+        return {"x": x0, "y": y0, "width": width, "height": height, "steps": self.SCALE_STEPS}

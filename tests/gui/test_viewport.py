@@ -29,7 +29,7 @@ def test_the_overlay_lists_the_scenes_approximations_under_the_stats(viewport_ru
     assert lines[0].startswith("Sampled ")
     # sphere_4lights' sun has Blender's default angle, which this renderer ignores.
     assert lines[1:] == ["Approximation: Light 'Sun': sun angle (0.53 degrees) ignored: rendered as a distant point"]
-    assert report["stats_band"] == 70 + 18
+    assert report["stats_band"] == round(70 + report["overlay_line_height"])
 
 
 def test_no_eevee_or_workbench_panel_shows_in_a_real_properties_editor(viewport_run):
@@ -103,3 +103,29 @@ def test_the_scene_check_panel_draws_without_errors(viewport_run):
     assert "RENDER_PT_adaptive_shading_scene_check" in report["panel_order"]["RENDER"]
     log = (out / "blender.log").read_text()
     assert "scene_check.py" not in log and "Traceback" not in log, log[-3000:]
+
+
+def test_the_overlay_text_sits_right_of_the_toolbar_and_below_blenders_own_text(viewport_run):
+    report, out = viewport_run
+    placement = report["overlay_placement"]
+    ours, blenders = placement["ours"], placement["blenders"]
+    assert ours is not None and blenders is not None, placement  # both texts were found on screen
+    assert placement["toolbar_right"] > 0  # the toolbar is shown, over the view (region overlap)
+    assert ours["left"] >= placement["toolbar_right"], placement
+    assert ours["top"] > blenders["bottom"], placement  # under "User Perspective" and the object's name
+    assert ours["top"] > placement["header_rows"], placement
+    layout = report["overlay_layout"]
+    assert layout["blender_lines"] == 2 and layout["line_height"] > 15
+    assert (out / "overlay_ours_and_blenders.png").stat().st_size > 0
+
+
+def test_the_error_view_has_its_own_figures_and_a_colour_scale(viewport_run):
+    report, _ = viewport_run
+    error_view = report["error_view"]
+    assert error_view["lines"][0].startswith("Error vs per-pixel Phong: max "), error_view["lines"]
+    assert "Sampled" not in error_view["lines"][0]
+    # The scale runs from the heat map's black (no error) to its pale yellow (the threshold), through
+    # the Standard view transform as the frame is shown: (255, 255, 218).
+    assert max(error_view["scale_left"]) < 40, error_view  # (filtered with the next step of the ramp)
+    assert min(abs(a - b) for a, b in zip(error_view["scale_right"], (255, 255, 218))) < 12, error_view
+    assert error_view["scale_right"][2] < 240 and min(error_view["scale_right"][:2]) > 235, error_view

@@ -140,7 +140,7 @@ def info_reports(window) -> list:
 class Steps:
     def __init__(self):
         self.queue = [self.enable, self.panel_order, self.full_area, self.rendered, self.wait_first_frame, self.compare,
-                      self.move_light, self.sidebar, self.image_editor, self.animation, self.scrub, self.stop_with_esc, self.f12,
+                      self.move_light, self.overlay_placement, self.error_view, self.sidebar, self.image_editor, self.animation, self.scrub, self.stop_with_esc, self.f12,
                       self.done]
         self.started = time.perf_counter()
         self.wait_until = 0.0
@@ -317,8 +317,9 @@ class Steps:
         difference = np.abs(shown.astype(int) - expected.astype(int)).max(axis=-1)
         # The stats line, and a line for each approximation under it, are drawn over the top of the view.
         lines = self.viewport().latest_overlay.get("lines", [])
-        band = STATS_BAND + self.viewport().OVERLAY_LINE_HEIGHT * max(len(lines) - 1, 0)
-        report["overlay_lines"], report["stats_band"] = lines, band
+        line_height = self.viewport().latest_overlay["line_height"]
+        band = int(round(STATS_BAND + line_height * max(len(lines) - 1, 0)))
+        report["overlay_lines"], report["stats_band"], report["overlay_line_height"] = lines, band, line_height
         difference = difference[band:]
         np.save(OUT / "expected.npy", expected)
         np.save(OUT / "shown.npy", shown)
@@ -345,6 +346,99 @@ class Steps:
         light.location.x, light.location.y = 4 * math.cos(angle), 4 * math.sin(angle) - 2
         self.moves.append(time.perf_counter())
         return False
+
+    def settled(self):
+        """The view's newest frame is drawn at the region's size and nothing is in flight."""
+        window, area, region = view3d()
+        viewport = self.viewport()
+        draw = viewport.latest_draw
+        lines = viewport.latest_overlay.get("lines") or [""]
+        return bool(draw) and (draw["width"], draw["height"]) == (region.width, region.height) and \
+            not lines[0].endswith("updating")  # the overlay says so while a frame is in flight
+
+    def overlay_placement(self):
+        """Blender's header, toolbar and info text on, as a new user has them; three screenshots tell
+        which pixels are the overlay's text and which are Blender's own (view name, object name)."""
+        window, area, region = view3d()
+        space = area.spaces.active
+        space.show_region_header = True
+        space.show_region_toolbar = True
+        space.overlay.show_overlays = True
+        space.overlay.show_text = True
+        bpy.context.preferences.view.show_view_name = True
+        bpy.context.preferences.view.show_object_info = True
+        self.placement = {}
+        drawing_class = self.viewport().ViewportDrawing
+        original_lines = drawing_class.overlay_lines
+
+        def shoot(name):
+            def step():
+                if not self.settled():
+                    return False
+                window, area, region = view3d()
+                self.placement[name] = screen_pixels(screenshot(f"overlay_{name}.png"), window, region).astype(int)
+                if name == "ours_and_blenders":
+                    report["overlay_layout"] = dict(self.viewport().latest_overlay)
+                    drawing_class.overlay_lines = lambda drawing: []  # Blender's text alone
+                elif name == "blenders":
+                    area.spaces.active.overlay.show_text = False  # neither
+                else:
+                    drawing_class.overlay_lines = original_lines
+                    area.spaces.active.overlay.show_text = True
+                    self.measure_placement()
+                area.tag_redraw()
+                self.pause(1.0)
+            return step
+
+        self.queue[1:1] = [shoot("ours_and_blenders"), shoot("blenders"), shoot("neither")]
+        self.pause(1.5)
+
+    def measure_placement(self):
+        import numpy as np
+
+        def box(a, b):
+            rows, columns = np.nonzero(np.abs(a - b).max(axis=-1) > 40)
+            if rows.size == 0:
+                return None
+            return {"top": int(rows.min()), "bottom": int(rows.max()), "left": int(columns.min()),
+                    "right": int(columns.max())}
+
+        window, area, region = view3d()
+        shots = self.placement
+        tools = next((r for r in area.regions if r.type == "TOOLS"), None)
+        header = [r for r in area.regions if r.type in ("HEADER", "TOOL_HEADER") and r.height > 1]
+        report["overlay_placement"] = {
+            "ours": box(shots["ours_and_blenders"], shots["blenders"]),
+            "blenders": box(shots["blenders"], shots["neither"]),
+            "toolbar_right": (tools.x + tools.width - region.x) if tools is not None and tools.width > 1 else 0,
+            "header_rows": sum(r.height for r in header if r.y >= region.y + region.height - r.height - 1
+                               and r.y < region.y + region.height),
+            "region": [region.width, region.height]}
+        log(f"overlay placement: {report['overlay_placement']}")
+
+    def error_view(self):
+        """The viewport's Error view: its own figures and a colour scale, on screen."""
+        props = bpy.context.scene.adaptive_shading
+        props.viewport_shows = "ERROR"
+        self.pause(0.5)
+
+        def shoot():
+            viewport = self.viewport()
+            lines = viewport.latest_overlay.get("lines", [])
+            if not self.settled() or not lines or not lines[0].startswith("Error"):
+                return False
+            window, area, region = view3d()
+            shown = screen_pixels(screenshot("viewport_error.png"), window, region).astype(int)
+            scale = viewport.latest_overlay["error_scale"]
+            top = region.height - (scale["y"] + scale["height"])
+            band = shown[top + 2:top + scale["height"] - 2, scale["x"]:scale["x"] + scale["width"]]
+            report["error_view"] = {"lines": lines, "scale": scale,
+                                    "scale_left": band[:, 2:6].reshape(-1, 3).mean(axis=0).tolist(),
+                                    "scale_right": band[:, -6:-2].reshape(-1, 3).mean(axis=0).tolist()}
+            log(f"error view: {report['error_view']}")
+            props.viewport_shows = "RESULT"
+
+        self.queue.insert(1, shoot)
 
     def sidebar(self):
         window, area, region = view3d()

@@ -185,7 +185,7 @@ FINISHED_STATS = FinishedStats()
 
 class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
     bl_idname = "ADAPTIVE_SAMPLE_SHADING"
-    bl_label = "Adaptive Sample Shading"
+    bl_label = "Adaptive Shading"  # fits the Render Engine menu at the default width
     bl_use_preview = False
 
     # ---- the Rendered viewport (viewport.py): rendered off the UI thread, the newest request wins

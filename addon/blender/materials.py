@@ -286,6 +286,12 @@ def principled_node(material):
     return (principled[0] if principled else None), surface
 
 
+# The Principled BSDF inputs MaterialExport._principled reads (each by its names from Blender 3.4 to
+# 5.x); the material panel shows these and lists the rest as ignored.
+PRINCIPLED_INPUTS_READ = (("Base Color",), ("Metallic",), ("Roughness",), ("Specular IOR Level", "Specular"),
+                          ("Specular Tint",), ("Emission Color", "Emission"), ("Emission Strength",))
+
+
 def _socket(node, *names):
     for name in names:
         if name in node.inputs:

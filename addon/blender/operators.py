@@ -213,15 +213,21 @@ def show_frame_sequence(context, out: Path, frames: list) -> None:
 
 
 def load_image(name: str, path: Path) -> None:
-    """Creates or reloads the image `name` from a PNG file (a plot)."""
+    """Creates or updates the image `name` with a PNG file's pixels (a plot), kept through save and
+    reopen as the inspection images are: a fake user, and the pixels packed into the .blend (the
+    file itself lives in a temporary folder)."""
     image = bpy.data.images.get(name)
     if image is None:
         image = bpy.data.images.load(str(path))
         image.name = name
-    else:
+    else:  # the same datablock, so the Image Editors showing it follow
+        if image.packed_file is not None:
+            image.unpack(method="REMOVE")  # drop the old pixels: reload reads the new file
         image.filepath = str(path)
         image.reload()
     image.colorspace_settings.name = "sRGB"
+    image.use_fake_user = True
+    image.pack()
 
 
 class FrameRangeRun(StagedModal):
@@ -342,7 +348,7 @@ def frame_may_change(update, display_only: bool) -> bool:
     """display_only: a display option of the scene's changed (Blender tags the whole scene for it)."""
     if isinstance(update.id, bpy.types.Scene):
         return not display_only and (update.is_updated_geometry or update.is_updated_transform)
-    return not (isinstance(update.id, bpy.types.Image) and update.id.name in OWN_IMAGES)
+    return not (isinstance(update.id, bpy.types.Image) and update.id.name.startswith(OWN_IMAGES))
 
 
 @bpy.app.handlers.persistent

@@ -85,6 +85,28 @@ class RENDER_PT_adaptive_shading(bpy.types.Panel):
         draw_settings(self.layout, context.scene.adaptive_shading)
 
 
+class RENDER_PT_adaptive_shading_passes(bpy.types.Panel):
+    """The passes F12 writes beside Combined; Reference and Error are a choice (they render per-pixel
+    Phong too)."""
+    bl_label = "Passes"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    bl_parent_id = "RENDER_PT_adaptive_shading"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine == ENGINE
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.label(text="Sample Class, Sample Overlay")
+        layout.prop(context.scene.adaptive_shading, "reference", text="Reference, Error")
+
+
 class EnginePropertiesPanel:
     """What this engine's Properties panels share (Blender's own panels use such mixins too): they show
     only for this engine, and only where the context has their `context_member` (a material...)."""
@@ -210,14 +232,52 @@ def draw_surface_shader(layout, owner, fallback: tuple) -> None:
     layout.template_node_view(owner.node_tree, output, output.inputs["Surface"])
 
 
+def principled_inputs(node) -> tuple:
+    """(the Principled BSDF's input sockets this engine reads, the names of those it ignores)."""
+    from .materials import PRINCIPLED_INPUTS_READ
+
+    read = [next((node.inputs[n] for n in names if n in node.inputs), None) for names in PRINCIPLED_INPUTS_READ]
+    read = [socket for socket in read if socket is not None]
+    names = {socket.name for socket in read}
+    ignored = [s.name for s in node.inputs if s.name not in names and s.enabled and not s.hide and s.name != "Weight"]
+    return read, ignored
+
+
+# Labels that fit the Properties editor's label column (the socket's tooltip keeps its full name).
+SOCKET_LABELS = {"Specular IOR Level": "Specular", "Emission Color": "Emission", "Emission Strength": "Strength"}
+
+
+def draw_principled_inputs(layout, context, node) -> None:
+    """The Principled BSDF's inputs this engine reads, editable (or naming the node that feeds them),
+    then the names of those it ignores."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    read, ignored = principled_inputs(node)
+    for socket in read:
+        if socket.is_linked:
+            source = socket.links[0].from_node
+            draw_wrapped(layout, context, f"{socket.name}: {source.label or source.bl_label}", icon="NODE")
+        else:
+            layout.prop(socket, "default_value", text=SOCKET_LABELS.get(socket.name, socket.name))
+    if ignored:
+        draw_wrapped(layout.column(), context, "Ignored: " + ", ".join(ignored), icon="INFO", indent="  ")
+
+
 class MATERIAL_PT_adaptive_shading_surface(EnginePropertiesPanel, bpy.types.Panel):
-    """The material's surface shader, as the engine reads it (Principled BSDF, mapped to SPEC 3)."""
+    """The material's surface shader as the engine reads it: of a Principled BSDF (mapped to SPEC 3),
+    only the inputs it reads."""
     bl_label = "Surface"
     bl_context = "material"
     context_member = "material"
 
     def draw(self, context):
-        draw_surface_shader(self.layout, context.material, ("diffuse_color", "roughness", "metallic"))
+        from .materials import principled_node
+
+        node, other = principled_node(context.material)
+        if node is not None and other is None:
+            draw_principled_inputs(self.layout, context, node)
+        else:
+            draw_surface_shader(self.layout, context.material, ("diffuse_color", "roughness", "metallic"))
 
 
 class WORLD_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
@@ -441,7 +501,7 @@ class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
                 layout.operator("adaptive_shading.show_image", text="Show the Plot", icon="IMAGE_DATA").name = PLOT_IMAGE
 
 
-CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
+CLASSES = (RENDER_PT_adaptive_shading, RENDER_PT_adaptive_shading_passes, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
            MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, DATA_PT_adaptive_shading_spot,
            WORLD_PT_adaptive_shading,
            VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_settings,
@@ -477,6 +537,24 @@ BORROWED_PANELS = {
 }
 
 
+# Blender's panels that show for every engine (their poll ignores COMPAT_ENGINES) with settings this
+# engine does not honour: hidden while it is the scene's engine.
+HIDDEN_PANELS = ("MATERIAL_PT_lineart",)
+_hidden_polls = {}
+
+
+def _hide_for_this_engine(panel):
+    original = panel.__dict__.get("poll")
+
+    # Exactly (cls, context): Blender 3.4 sizes the call by the function's argument count.
+    def poll(cls, context):
+        if context.engine == ENGINE:
+            return False
+        return original.__func__(cls, context) if original is not None else True
+    _hidden_polls[panel.__name__] = original
+    panel.poll = classmethod(poll)
+
+
 def _borrowed_panels():
     for panel in bpy.types.Panel.__subclasses__():
         if panel.__name__ in BORROWED_PANELS and panel.__module__.startswith("bl_ui") and \
@@ -489,9 +567,21 @@ def register():
         bpy.utils.register_class(cls)
     for panel in _borrowed_panels():
         panel.COMPAT_ENGINES.add(ENGINE)
+    for name in HIDDEN_PANELS:
+        panel = getattr(bpy.types, name, None)
+        if panel is not None and name not in _hidden_polls:
+            _hide_for_this_engine(panel)
 
 
 def unregister():
+    for name, original in list(_hidden_polls.items()):
+        panel = getattr(bpy.types, name, None)
+        if panel is not None:
+            if original is None:
+                del panel.poll
+            else:
+                panel.poll = original
+        del _hidden_polls[name]
     for panel in _borrowed_panels():
         panel.COMPAT_ENGINES.discard(ENGINE)
     for cls in reversed(CLASSES):

@@ -123,3 +123,29 @@ def test_the_legend_swatches_are_the_overlays_colours_and_editable_looking(scene
     # Edge, as the Samples image shows it on a display: (255, 237, 0).
     import numpy as np
     assert overlay.to_display_uint8(np.array([[props.legend_edge]], np.float32))[0, 0].tolist() == [255, 237, 0]
+
+
+def test_the_material_panel_reads_only_the_principled_inputs_the_engine_uses(scene):
+    from addon.blender.materials import principled_node
+
+    material = bpy.data.materials.new("Shiny")
+    material.use_nodes = True
+    node, other = principled_node(material)
+    assert node is not None and other is None
+    read, ignored = panels.principled_inputs(node)
+    names = [socket.name for socket in read]
+    assert names[:3] == ["Base Color", "Metallic", "Roughness"] and "Roughness" in names
+    assert any(name.startswith("Emission") for name in names) and any(name.startswith("Specular") for name in names)
+    for never_read in ("IOR", "Alpha", "Normal"):
+        assert never_read in ignored and never_read not in names
+    assert any(name.startswith("Subsurface") for name in ignored) and any("Transmission" in n for n in ignored)
+    assert not set(names) & set(ignored)
+
+
+def test_line_art_and_the_passes_panel(scene):
+    # Blender's Line Art panel ignores COMPAT_ENGINES: hidden while this engine renders.
+    assert not bpy.types.MATERIAL_PT_lineart.poll(bpy.context)
+    assert "MATERIAL_PT_lineart" in panels.HIDDEN_PANELS
+    # Reference and Error are chosen in Render Properties, where F12's passes are.
+    assert panels.RENDER_PT_adaptive_shading_passes.bl_parent_id == "RENDER_PT_adaptive_shading"
+    assert panels.RENDER_PT_adaptive_shading_passes.poll(bpy.context)

@@ -289,3 +289,35 @@ def test_display_toggles_leave_the_frame_up_to_date(scene):
     next(o for o in scene.objects if o.type == "LIGHT").location.x += 1.0
     bpy.context.view_layer.update()
     assert stats.stale
+
+
+def test_the_pipe_image_survives_save_and_reopen_like_the_others(scene, tmp_path):
+    from addon.blender.operators import PIPE_IMAGE
+
+    lit_sphere(scene)
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
+    assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}  # the second updates the same image
+    pipe = bpy.data.images[PIPE_IMAGE]
+    assert pipe.use_fake_user and pipe.packed_file is not None
+    before = blender_pixels(PIPE_IMAGE)
+    assert before.any()
+    path = tmp_path / "saved.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(path))
+    bpy.ops.wm.open_mainfile(filepath=str(path))
+    assert PIPE_IMAGE in bpy.data.images and bpy.data.images[PIPE_IMAGE].use_fake_user
+    assert np.array_equal(blender_pixels(PIPE_IMAGE), before)
+
+
+def test_a_plot_image_takes_the_new_file_and_stays_packed(tmp_path):
+    from addon.blender.operators import load_image
+    from addon.io.image_files import write_display_png
+    from addon.io.overlay import to_display_uint8
+
+    for value, name in ((0.2, "a.png"), (0.9, "b.png")):
+        write_display_png(tmp_path / name, np.full((6, 8, 3), value, np.float32))
+        load_image("Adaptive Shading Pipe", tmp_path / name)
+        image = bpy.data.images["Adaptive Shading Pipe"]
+        assert image.packed_file is not None and image.use_fake_user
+        shown = blender_pixels("Adaptive Shading Pipe")
+        assert shown.shape == (6, 8, 4) and abs(int(shown[0, 0, 0]) - int(to_display_uint8(np.float32([value]))[0])) <= 1, \
+            (name, shown[0, 0])

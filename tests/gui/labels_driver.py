@@ -357,6 +357,13 @@ class Steps:
             for text in texts:
                 entries.append(dict(text, panel=name, fits=text["needs"] <= text["room"]))
         widths = sorted({e["region_width"] for (a, _), e in drawn.items() if a == area_type})
+        if place == "render_properties":  # this engine's name, in Blender's own Render Engine menu
+            name = next(e for e in bpy.types.RenderEngine.__subclasses__()
+                        if e.bl_idname == "ADAPTIVE_SAMPLE_SHADING").bl_label
+            room = (widths[0] - 2 * m.panel_space) * (1 - PROP_SEP_DIVIDE) - m.unit - m.text_margin
+            needs = round(m.text_width(name), 1)
+            entries.append({"text": name, "needs": needs, "room": round(room, 1), "panel": "RENDER_PT_context",
+                            "fits": needs <= room})
         report["places"][place] = {"region_widths": widths, "labels": entries}
         screenshot(f"{place}.png")
         log(f"{place}: {len(entries)} texts at region widths {widths}, cut: "

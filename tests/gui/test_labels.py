@@ -35,7 +35,17 @@ def test_the_panels_are_measured_at_ui_scale_1_and_default_widths(labels_run):
         assert expected in panels, expected
     # The settings table's rows are among them, with their short labels.
     render = [e["text"] for e in report["places"]["render_properties"]["labels"]]
-    assert {"Distance", "Threshold", "Levels", "Local Lights", "Budget"} <= set(render), render
+    assert {"Distance", "Threshold", "Levels", "Local Lights", "Budget", "Reference, Error"} <= set(render), render
+
+
+def test_the_material_panel_shows_the_inputs_read_and_names_the_ignored(labels_run):
+    report, _ = labels_run
+    surface = [e["text"] for e in report["places"]["material_properties"]["labels"]
+               if e["panel"] == "MATERIAL_PT_adaptive_shading_surface"]
+    assert {"Base Color", "Metallic", "Roughness", "Specular", "Emission"} <= set(surface), surface
+    assert not {"Subsurface", "IOR", "Alpha", "Normal", "Transmission", "Clearcoat"} & set(surface), surface
+    ignored = " ".join(t for t in surface if t.startswith("Ignored:") or t.startswith("  "))
+    assert ignored.startswith("Ignored: ") and "Subsurface" in ignored and "IOR" in ignored, surface
 
 
 def test_no_label_is_cut(labels_run):

@@ -50,6 +50,8 @@ def test_this_engines_panels_come_first_in_a_real_properties_editor(viewport_run
         assert max(ours) < min(theirs), (tab, shown)
     assert "RENDER_PT_color_management" in order["RENDER"] and "DATA_PT_adaptive_shading_spot" in order["DATA"]
     assert "RENDER_PT_adaptive_shading_scene_check" in order["RENDER"]
+    assert "RENDER_PT_adaptive_shading_passes" in order["RENDER"]
+    assert "MATERIAL_PT_lineart" not in order["MATERIAL"]  # its poll ignores COMPAT_ENGINES: hidden
 
 
 def test_render_frame_fills_an_image_editor_with_the_samples_image(viewport_run):

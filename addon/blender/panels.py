@@ -3,6 +3,7 @@ sidebar tab with the settings and the latest stats."""
 
 from __future__ import annotations
 
+import blf
 import bpy
 
 from ..io import settings_table
@@ -27,6 +28,48 @@ def draw_settings(layout, props):
             row.enabled = False
 
 
+def text_room(context) -> float:
+    """The pixels a full-width label has in this panel's region at its UI scale (the region less the
+    category tabs of a sidebar, the panel's margins and the label's own)."""
+    scale = context.preferences.system.ui_scale
+    tabs = 20 * scale if context.region.type == "UI" else 0.0
+    return context.region.width - tabs - 16 * scale - 16 * scale
+
+
+def wrapped_lines(context, text: str, room: float, indent: str = "") -> list:
+    """`text` broken into lines that fit `room` pixels in the UI font: at spaces, and inside a word
+    (a path) too long for a line; later lines indented."""
+    blf.size(0, context.preferences.ui_styles[0].widget.points * context.preferences.system.ui_scale)
+
+    def fits(line):
+        return blf.dimensions(0, line)[0] <= room
+
+    lines, line = [], ""
+    for word in text.split(" "):
+        candidate = f"{line} {word}" if line else (indent if lines else "") + word
+        if fits(candidate):
+            line = candidate
+            continue
+        if line:
+            lines.append(line)
+        line = indent + word
+        while not fits(line) and len(line) > len(indent) + 1:
+            cut = len(line) - 1
+            while cut > len(indent) + 1 and not fits(line[:cut]):
+                cut -= 1
+            lines.append(line[:cut])
+            line = indent + line[cut:]
+    return lines + [line] if line.strip() else lines
+
+
+def draw_wrapped(layout, context, text: str, icon: str = "NONE", indent: str = "") -> None:
+    """A long message as labels that fit the panel's width (Blender cuts a label that does not)."""
+    column = layout.column(align=True)
+    room = text_room(context) - (20 * context.preferences.system.ui_scale if icon != "NONE" else 0)
+    for number, line in enumerate(wrapped_lines(context, text, room, indent)):
+        column.label(text=line, icon=icon if number == 0 else ("BLANK1" if icon != "NONE" else "NONE"))
+
+
 class RENDER_PT_adaptive_shading(bpy.types.Panel):
     bl_label = "Adaptive Sample Shading"
     bl_space_type = "PROPERTIES"
@@ -40,6 +83,28 @@ class RENDER_PT_adaptive_shading(bpy.types.Panel):
 
     def draw(self, context):
         draw_settings(self.layout, context.scene.adaptive_shading)
+
+
+class RENDER_PT_adaptive_shading_passes(bpy.types.Panel):
+    """The passes F12 writes beside Combined; Reference and Error are a choice (they render per-pixel
+    Phong too)."""
+    bl_label = "Passes"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    bl_parent_id = "RENDER_PT_adaptive_shading"
+    COMPAT_ENGINES = {ENGINE}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine == ENGINE
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.label(text="Sample Class, Sample Overlay")
+        layout.prop(context.scene.adaptive_shading, "reference", text="Reference, Error")
 
 
 class EnginePropertiesPanel:
@@ -71,7 +136,7 @@ class MATERIAL_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
         for name in ("ambient", "diffuse", "specular", "emission", "shininess"):
             layout.prop(props, name)
         if not props.use_override:
-            layout.label(text="Off: mapped from the Principled BSDF", icon="INFO")
+            layout.label(text="Off: from the Principled BSDF", icon="INFO")
 
 
 class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
@@ -167,14 +232,52 @@ def draw_surface_shader(layout, owner, fallback: tuple) -> None:
     layout.template_node_view(owner.node_tree, output, output.inputs["Surface"])
 
 
+def principled_inputs(node) -> tuple:
+    """(the Principled BSDF's input sockets this engine reads, the names of those it ignores)."""
+    from .materials import PRINCIPLED_INPUTS_READ
+
+    read = [next((node.inputs[n] for n in names if n in node.inputs), None) for names in PRINCIPLED_INPUTS_READ]
+    read = [socket for socket in read if socket is not None]
+    names = {socket.name for socket in read}
+    ignored = [s.name for s in node.inputs if s.name not in names and s.enabled and not s.hide and s.name != "Weight"]
+    return read, ignored
+
+
+# Labels that fit the Properties editor's label column (the socket's tooltip keeps its full name).
+SOCKET_LABELS = {"Specular IOR Level": "Specular", "Emission Color": "Emission", "Emission Strength": "Strength"}
+
+
+def draw_principled_inputs(layout, context, node) -> None:
+    """The Principled BSDF's inputs this engine reads, editable (or naming the node that feeds them),
+    then the names of those it ignores."""
+    layout.use_property_split = True
+    layout.use_property_decorate = False
+    read, ignored = principled_inputs(node)
+    for socket in read:
+        if socket.is_linked:
+            source = socket.links[0].from_node
+            draw_wrapped(layout, context, f"{socket.name}: {source.label or source.bl_label}", icon="NODE")
+        else:
+            layout.prop(socket, "default_value", text=SOCKET_LABELS.get(socket.name, socket.name))
+    if ignored:
+        draw_wrapped(layout.column(), context, "Ignored: " + ", ".join(ignored), icon="INFO", indent="  ")
+
+
 class MATERIAL_PT_adaptive_shading_surface(EnginePropertiesPanel, bpy.types.Panel):
-    """The material's surface shader, as the engine reads it (Principled BSDF, mapped to SPEC 3)."""
+    """The material's surface shader as the engine reads it: of a Principled BSDF (mapped to SPEC 3),
+    only the inputs it reads."""
     bl_label = "Surface"
     bl_context = "material"
     context_member = "material"
 
     def draw(self, context):
-        draw_surface_shader(self.layout, context.material, ("diffuse_color", "roughness", "metallic"))
+        from .materials import principled_node
+
+        node, other = principled_node(context.material)
+        if node is not None and other is None:
+            draw_principled_inputs(self.layout, context, node)
+        else:
+            draw_surface_shader(self.layout, context.material, ("diffuse_color", "roughness", "metallic"))
 
 
 class WORLD_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):
@@ -209,9 +312,12 @@ class IMAGE_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
         row = layout.row(align=True)
         row.operator("adaptive_shading.render_frame", text="Render Frame", icon="RENDER_STILL")
         row.prop(props, "auto_refresh", text="", icon="FILE_REFRESH")
-        layout.prop(props, "image_editor_shows", text="Shows")
-        layout.prop(props, "reference", text="Reference")
-        layout.prop(props, "overlay_opacity", text="Opacity")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "image_editor_shows", text="Shows")
+        column.prop(props, "reference", text="Reference")
+        column.prop(props, "overlay_opacity", text="Opacity")
         grid = layout.grid_flow(columns=2, align=True)
         for name in ("edge", "regular", "adaptive", "interpolated"):
             grid.prop(props, f"overlay_{name}", toggle=True)
@@ -238,12 +344,15 @@ class VIEW3D_PT_adaptive_shading(SidebarPanel, bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.prop(props, "viewport_shows", text="Shows")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "viewport_shows", text="Shows")
         if props.viewport_shows == "SAMPLES":
-            layout.prop(props, "overlay_opacity")
+            column.prop(props, "overlay_opacity", text="Opacity")
         shading = getattr(context.space_data, "shading", None)
         if shading is not None and shading.type != "RENDERED":
-            layout.label(text="Shows in Rendered shading (Z)", icon="INFO")
+            layout.label(text="In Rendered shading (Z)", icon="INFO")
         draw_settings(layout.column(), props)
 
 
@@ -257,14 +366,11 @@ class IMAGE_PT_adaptive_shading_legend(ImageEditorSubPanel, bpy.types.Panel):
         column = layout.column(align=True)
         column.label(text="Samples image:")
         for name in ("legend_edge", "legend_regular", "legend_adaptive", "legend_interpolated"):
-            row = column.row()
-            row.enabled = False  # read-only swatches
-            row.prop(props, name)
+            column.prop(props, name)  # drawn enabled: a disabled swatch is dimmed
         column.label(text="Interpolated: darkened result")
         column = layout.column(align=True)
         column.label(text=f"Error, full at {255 * props.threshold:.1f}/255:")
         row = column.row(align=True)
-        row.enabled = False
         for name in ("error_scale_zero", "error_scale_half", "error_scale_full"):
             row.prop(props, name, text="")
         column.label(text="0   ...   half   ...   threshold+")
@@ -280,7 +386,7 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             layout.label(text="Render a frame to see its figures")
             return
         if stats.stale:
-            layout.label(text="Out of date: the scene changed", icon="ERROR")
+            draw_wrapped(layout, context, "Out of date: the scene changed", icon="ERROR")
         col = layout.column(align=True)
         col.label(text=f"Frame {stats.frame}")
         col.label(text=f"Sampled: {100 * stats.sampled_fraction:.2f} %")
@@ -306,27 +412,64 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             col.label(text=f"    Over 1/255: {100 * stats.over_8bit:.2f} %")
         if stats.has_hardware:
             col = layout.column(align=True)
-            col.label(text="On the paper's lighting pipe (80 MHz)")
-            col.label(text=f"    {stats.pipe_cycles} clocks: {stats.fps_at_80mhz:.1f} fps, "
-                           f"{100 * stats.pipe_utilization:.0f} % busy")
-            col.label(text=f"    Per-pixel Phong needs {stats.pipes_for_phong} pipes for that")
+            col.label(text="The paper's pipe (80 MHz)")
+            col.label(text=f"    {stats.pipe_cycles} clocks")
+            col.label(text=f"    {stats.fps_at_80mhz:.1f} fps, {100 * stats.pipe_utilization:.0f} % busy")
+            col.label(text=f"    Phong needs {stats.pipes_for_phong} pipes")
             if bpy.data.images.get(PIPE_IMAGE) is not None:
                 col.operator("adaptive_shading.show_image", text="Show the Pipe Timeline", icon="SEQ_SEQUENCER").name = PIPE_IMAGE
         col = layout.column(align=True)
         col.label(text=f"Time: {stats.time_total_ms:.1f} ms")
-        col.label(text=f"    Visibility {stats.time_visibility_ms:.1f}, lighting {stats.time_lighting_ms:.1f}, "
-                       f"interpolation {stats.time_interpolation_ms:.1f}")
+        col.label(text=f"    Visibility: {stats.time_visibility_ms:.1f} ms")
+        col.label(text=f"    Lighting: {stats.time_lighting_ms:.1f} ms")
+        col.label(text=f"    Interpolation: {stats.time_interpolation_ms:.1f} ms")
+
+
+FRAMES_HEADER = "Frame: sampled, error"  # over the compact list; Frame Table has every column
+FRAME_TABLE_COLUMNS = ("Frame", "Sampled", "Cost", "Err /255", "Flicker p99", "Popping")
+
+
+def frame_row(item) -> tuple:
+    """One frame's cells, as Frame Table shows them (FRAME_TABLE_COLUMNS)."""
+    return (str(item.frame), f"{100 * item.sampled_fraction:.1f} %", f"x{item.cost_ratio:.2f}",
+            f"{255 * item.mean_error:.2f}", f"{255 * item.flicker_p99:.2f}" if item.has_flicker else "-",
+            "popping" if item.popping else "-")
 
 
 class ADAPTIVE_SHADING_UL_frames(bpy.types.UIList):
+    """The frames of the latest run, compact for the sidebar: frame, sampled share, mean error (/255)
+    and a warning icon where light culling makes the frame pop (stats.json's "popping")."""
+
     def draw_item(self, context, layout, data, item, icon, active_data, active_property, index=0, flt_flag=0):
         row = layout.row(align=True)
-        row.label(text=str(item.frame))
-        row.label(text=f"{100 * item.sampled_fraction:.1f} %")
-        row.label(text=f"x{item.cost_ratio:.1f}")
-        row.label(text=f"{255 * item.mean_error:.2f}")
-        row.label(text=f"{255 * item.flicker_p99:.2f}" if item.has_flicker else "-")
+        row.label(text=f"{item.frame}: {100 * item.sampled_fraction:.1f} %, {255 * item.mean_error:.2f}")
         row.label(text="", icon="ERROR" if item.popping else "BLANK1")
+
+
+class ADAPTIVE_SHADING_OT_frame_table(bpy.types.Operator):
+    """Every figure of the latest run's frames, in a table wider than the sidebar"""
+    bl_idname = "adaptive_shading.frame_table"
+    bl_label = "Frame Table"
+    bl_options = {"INTERNAL"}
+
+    @classmethod
+    def poll(cls, context):
+        return len(context.scene.adaptive_shading.frames) > 0
+
+    def invoke(self, context, event):
+        return context.window_manager.invoke_popup(self, width=int(520 * context.preferences.system.ui_scale))
+
+    def execute(self, context):
+        return {"FINISHED"}
+
+    def draw(self, context):
+        grid = self.layout.grid_flow(row_major=True, columns=len(FRAME_TABLE_COLUMNS), even_columns=True,
+                                     align=True)
+        for title in FRAME_TABLE_COLUMNS:
+            grid.label(text=title)
+        for item in context.scene.adaptive_shading.frames:
+            for cell in frame_row(item):
+                grid.label(text=cell, icon="ERROR" if cell == "popping" else "NONE")
 
 
 class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
@@ -335,33 +478,35 @@ class IMAGE_PT_adaptive_shading_animation(ImageEditorSubPanel, bpy.types.Panel):
     def draw(self, context):
         props = context.scene.adaptive_shading
         layout = self.layout
-        layout.prop(props, "animation_output")
-        row = layout.row(align=True)
-        row.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
-        row.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
-        layout.prop(props, "jitter_tolerance_levels")
+        layout.prop(props, "animation_output", text="")
+        column = layout.column(align=True)
+        column.operator("adaptive_shading.render_animation", icon="RENDER_ANIMATION", text="Render Animation")
+        column.operator("adaptive_shading.jitter_check", icon="GRAPH", text="Jitter Check")
+        column = layout.column()
+        column.use_property_split = True
+        column.use_property_decorate = False
+        column.prop(props, "jitter_tolerance_levels", text="Tolerance")
         if props.jitter_verdict:
             box = layout.box()
             box.label(text="Jitter check", icon="CHECKMARK" if props.jitter_passed else "ERROR")
             for line in props.jitter_verdict.split("; "):
-                box.label(text=line)
+                draw_wrapped(box, context, line, indent="  ")
         if len(props.frames):
-            header = layout.row(align=True)
-            for title in ("Frame", "Sampled", "Cost", "Err/255", "Flicker", ""):
-                header.label(text=title)
+            layout.label(text=FRAMES_HEADER)
             layout.template_list("ADAPTIVE_SHADING_UL_frames", "", props, "frames", props, "frames_index", rows=6)
+            layout.operator("adaptive_shading.frame_table", icon="SPREADSHEET")
             plot = bpy.data.images.get(PLOT_IMAGE)
             if plot is not None:
                 layout.template_icon(icon_value=plot.preview_ensure().icon_id, scale=10.0)
                 layout.operator("adaptive_shading.show_image", text="Show the Plot", icon="IMAGE_DATA").name = PLOT_IMAGE
 
 
-CLASSES = (RENDER_PT_adaptive_shading, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
+CLASSES = (RENDER_PT_adaptive_shading, RENDER_PT_adaptive_shading_passes, MATERIAL_PT_adaptive_shading_slots, MATERIAL_PT_adaptive_shading_surface,
            MATERIAL_PT_adaptive_shading, DATA_PT_adaptive_shading_light, DATA_PT_adaptive_shading_spot,
            WORLD_PT_adaptive_shading,
            VIEW3D_PT_adaptive_shading, IMAGE_PT_adaptive_shading, IMAGE_PT_adaptive_shading_settings,
            IMAGE_PT_adaptive_shading_legend, IMAGE_PT_adaptive_shading_stats, ADAPTIVE_SHADING_UL_frames,
-           IMAGE_PT_adaptive_shading_animation)
+           ADAPTIVE_SHADING_OT_frame_table, IMAGE_PT_adaptive_shading_animation)
 
 # Blender's own panels that this engine honours: output and format, colour management, the camera,
 # a light's colour, power and spot shape, and the generic context, custom-property and animation
@@ -392,6 +537,24 @@ BORROWED_PANELS = {
 }
 
 
+# Blender's panels that show for every engine (their poll ignores COMPAT_ENGINES) with settings this
+# engine does not honour: hidden while it is the scene's engine.
+HIDDEN_PANELS = ("MATERIAL_PT_lineart",)
+_hidden_polls = {}
+
+
+def _hide_for_this_engine(panel):
+    original = panel.__dict__.get("poll")
+
+    # Exactly (cls, context): Blender 3.4 sizes the call by the function's argument count.
+    def poll(cls, context):
+        if context.engine == ENGINE:
+            return False
+        return original.__func__(cls, context) if original is not None else True
+    _hidden_polls[panel.__name__] = original
+    panel.poll = classmethod(poll)
+
+
 def _borrowed_panels():
     for panel in bpy.types.Panel.__subclasses__():
         if panel.__name__ in BORROWED_PANELS and panel.__module__.startswith("bl_ui") and \
@@ -404,9 +567,21 @@ def register():
         bpy.utils.register_class(cls)
     for panel in _borrowed_panels():
         panel.COMPAT_ENGINES.add(ENGINE)
+    for name in HIDDEN_PANELS:
+        panel = getattr(bpy.types, name, None)
+        if panel is not None and name not in _hidden_polls:
+            _hide_for_this_engine(panel)
 
 
 def unregister():
+    for name, original in list(_hidden_polls.items()):
+        panel = getattr(bpy.types, name, None)
+        if panel is not None:
+            if original is None:
+                del panel.poll
+            else:
+                panel.poll = original
+        del _hidden_polls[name]
     for panel in _borrowed_panels():
         panel.COMPAT_ENGINES.discard(ENGINE)
     for cls in reversed(CLASSES):

@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 import adaptive_shading  # noqa: E402
 
-from bench import scenes, textures  # noqa: E402
+from bench import exported, scenes, textures  # noqa: E402
 
 SURFACE_1D = {"mode": "adaptive_1d", "span": "surface"}
 VARIANTS = {
@@ -57,7 +57,13 @@ ADAPTIVE = ("1d_triangle", "1d_surface", "1d_surface_certify", "2d_triangle", "2
 FLOORS = ("floor_1d", "floor_2d")
 CONFIGS = [("sphere_4", lambda w, h: scenes.sphere(4, w, h)), ("sphere_8", lambda w, h: scenes.sphere(8, w, h)),
            ("sphere_16", lambda w, h: scenes.sphere(16, w, h)), ("terrain_1M", scenes.terrain),
-           ("room_spots", scenes.room)]
+           ("room_spots", scenes.room), ("sphere_8_cover25", scenes.sphere_covering(25)),
+           ("sphere_8_cover50", scenes.sphere_covering(50)), ("sphere_8_cover90", scenes.sphere_covering(90)),
+           ("utah_teapot", exported.builder("utah_teapot")), ("textured_8lights", exported.builder("textured_8lights"))]
+# The family every speed goal is reported on, scene by scene (never the best of them): the sphere at
+# three coverages and at the bench's own view, the Utah teapot, the room, the terrain, the textured scene.
+FAMILY = ("sphere_8", "sphere_8_cover25", "sphere_8_cover50", "sphere_8_cover90", "utah_teapot", "room_spots",
+          "terrain_1M", "textured_8lights")
 # (scene, resolution) pairs timed; 4K only where a goal needs it (the floor's growth with pixels).
 RUNS = [(name, "1080p") for name, _ in CONFIGS] + [("sphere_8", "4K")]
 
@@ -263,24 +269,27 @@ def goals(results: dict) -> list:
     out = []
 
     def goal(text, variant, value, limit, at_most=True):
+        scene = next((name for name in FAMILY if f", {name}," in text), None)
         out.append({"goal": text, "variant": variant, "value": value, "limit": limit, "at_most": at_most,
-                    "met": value <= limit if at_most else value >= limit})
+                    "met": value <= limit if at_most else value >= limit, "scene": scene})
 
-    if has("sphere_8", "llvmpipe"):
-        goal("llvmpipe per-pixel Phong / adaptive, sphere_8, 1080p", "1d_surface",
-             med("sphere_8", "llvmpipe") / med("sphere_8", "1d_surface"), 8.0, at_most=False)
-        goal("llvmpipe per-pixel Phong / adaptive with certify, sphere_8, 1080p", "1d_surface_certify",
-             med("sphere_8", "llvmpipe") / med("sphere_8", "1d_surface_certify"), 6.0, at_most=False)
-        for v in FLOORS:
-            goal("no-light floor / llvmpipe no-light frame, sphere_8, 1080p", v,
-                 med("sphere_8", v) / med("sphere_8", "llvmpipe_no_lights"), 0.25)
-        goal("per-pixel Phong, local lighting off / llvmpipe, sphere_8, 1080p", "phong_no_local",
-             med("sphere_8", "phong_no_local") / med("sphere_8", "llvmpipe"), 0.5)
+    for scene in FAMILY:
+        if not has(scene, "1d_surface"):
+            continue
+        if has(scene, "llvmpipe"):
+            goal(f"llvmpipe per-pixel Phong / adaptive, {scene}, 1080p", "1d_surface",
+                 med(scene, "llvmpipe") / med(scene, "1d_surface"), 8.0, at_most=False)
+            goal(f"llvmpipe per-pixel Phong / adaptive with certify, {scene}, 1080p", "1d_surface_certify",
+                 med(scene, "llvmpipe") / med(scene, "1d_surface_certify"), 6.0, at_most=False)
+            for v in FLOORS:
+                goal(f"no-light floor / llvmpipe no-light frame, {scene}, 1080p", v,
+                     med(scene, v) / med(scene, "llvmpipe_no_lights"), 0.25)
+            goal(f"per-pixel Phong, local lighting off / llvmpipe, {scene}, 1080p", "phong_no_local",
+                 med(scene, "phong_no_local") / med(scene, "llvmpipe"), 0.5)
+        goal(f"2D floor / 1D floor, {scene}, 1080p", "floor_2d", med(scene, "floor_2d") / med(scene, "floor_1d"), 1.2)
     for v in FLOORS:
         goal("no-light floor / numpy writing the output bytes, sphere_8, 1080p", v,
              med("sphere_8", v) / med("sphere_8", "numpy_write"), 4.0)
-    goal("2D floor / 1D floor, sphere_8, 1080p", "floor_2d", med("sphere_8", "floor_2d") / med("sphere_8", "floor_1d"),
-         1.2)
     for v in ADAPTIVE:
         if "light_scaling" in results:  # the two scenes alternated frame by frame
             scaling = results["light_scaling"][v]
@@ -331,6 +340,34 @@ def before_after(before: dict, after: dict) -> str:
     return "\n".join(lines)
 
 
+def worst_per_goal(goals: list) -> list:
+    """The family's goals grouped by goal and variant (the scene left out of the text): for each, the
+    worst scene's entry and how many scenes met it."""
+    groups = {}
+    for g in goals:
+        if g.get("scene") is None:
+            continue
+        groups.setdefault((g["goal"].replace(f", {g['scene']},", ", every scene,"), g["variant"]), []).append(g)
+    rows = []
+    for (text, variant), entries in groups.items():
+        worst = max(entries, key=lambda g: g["value"]) if entries[0]["at_most"] else min(entries, key=lambda g: g["value"])
+        rows.append({"goal": text, "variant": variant, "worst": worst, "met": sum(g["met"] for g in entries),
+                     "scenes": len(entries)})
+    return rows
+
+
+def summary_markdown(results: dict) -> str:
+    """The README's summary: each speed goal over the scene family, its worst scene named."""
+    lines = [f"From `python3 build.py bench` on {results['machine']['cpu']} ({results['machine']['cores']} cores), "
+             "each goal a ratio within the run, over the family of scenes (docs/performance.md has every scene):",
+             "", "| goal | variant | worst scene | its value | limit | scenes meeting it |", "|---|---|---|---|---|---|"]
+    for row in worst_per_goal(results["goals"]):
+        w = row["worst"]
+        lines.append(f"| {row['goal']} | {row['variant']} | {w['scene']} | {w['value']:.3f} | "
+                     f"{'≤' if w['at_most'] else '≥'} {w['limit']} | {row['met']} of {row['scenes']} |")
+    return "\n".join(lines)
+
+
 def readme_markdown(results: dict) -> str:
     """The README's part: the goals, the 1080p table and the one-line figures."""
     lines = markdown(results).splitlines()
@@ -354,6 +391,13 @@ def markdown(results: dict) -> str:
     lines = [f"Machine: {m['cpu']}, {m['cores']} cores, {m['memory_gib']} GiB, {m['os']}; Python {m['python']}.",
              f"Command: `python3 build.py bench` (repeats: {results['repeats']}, alternating). Times in ms, "
              "median (min-max) of the wall time of one `adaptive_shading.render` call; llvmpipe: draw and finish.", ""]
+    lines += ["Worst scene of the family per goal:", "", "| goal | variant | worst scene | value | limit | met |",
+              "|---|---|---|---|---|---|"]
+    for row in worst_per_goal(results["goals"]):
+        w = row["worst"]
+        lines.append(f"| {row['goal']} | {row['variant']} | {w['scene']} | {w['value']:.3f} | "
+                     f"{'≤' if w['at_most'] else '≥'} {w['limit']} | {row['met']} of {row['scenes']} |")
+    lines += ["", "Every goal:", ""]
     lines += ["| goal | variant | measured | limit | met |", "|---|---|---|---|---|"]
     for g in results["goals"]:
         lines.append(f"| {g['goal']} | {g['variant'] or '-'} | {g['value']:.3f} | {'≤' if g['at_most'] else '≥'} "

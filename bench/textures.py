@@ -12,17 +12,14 @@ on a box, eight lights), against two twins of the same export, each variant alte
 
 from __future__ import annotations
 
-import os
-import pickle
 import statistics
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 import adaptive_shading
+
+from bench.exported import exported
 
 ROOT = Path(__file__).resolve().parents[1]
 BLEND = ROOT / "blend_scenes" / "textured_8lights.blend"
@@ -34,32 +31,10 @@ VARIANTS = {
     "2d_surface": {"mode": "adaptive_2d", "span": "surface"},
 }
 
-EXPORT_SCRIPT = r"""
-import pickle, sys
-import bpy
-sys.path.insert(0, sys.argv[-3])
-import addon
-from addon.blender.extraction import export_scene
-addon.register()
-bpy.ops.wm.open_mainfile(filepath=sys.argv[-2])
-scene = bpy.context.scene
-scene.render.resolution_x, scene.render.resolution_y, scene.render.resolution_percentage = 1920, 1080, 100
-exported, report = export_scene(bpy.context.evaluated_depsgraph_get())
-with open(sys.argv[-1], "wb") as f:
-    pickle.dump({"scene": exported, "approximations": [f"{a.subject} {a.name}: {a.message}" for a in report.approximations]}, f)
-"""
-
-
 def exported_scene() -> tuple[dict, list]:
-    """The .blend's export at 1080p, by the add-on in a bpy process of its own: (scene, approximations)."""
-    with tempfile.TemporaryDirectory() as work:
-        out = Path(work) / "scene.pickle"
-        run = subprocess.run([sys.executable, "-c", EXPORT_SCRIPT, str(ROOT), str(BLEND), str(out)],
-                             capture_output=True, text=True, env=dict(os.environ, HOME=work))
-        if run.returncode != 0 or not out.is_file():
-            raise RuntimeError(f"exporting {BLEND.name} failed: {run.stderr[-2000:]}")
-        data = pickle.loads(out.read_bytes())
-    return data["scene"], data["approximations"]
+    """The .blend's export at 1080p: (scene, approximations)."""
+    scene, approximations = exported(BLEND.stem, *SIZE)
+    return scene, list(approximations)
 
 
 def untextured_twin(scene: dict) -> dict:

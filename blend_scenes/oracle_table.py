@@ -10,18 +10,13 @@ Markdown table, and the cost of D = 0 against the paper rule's (D = 16, no certi
 from __future__ import annotations
 
 import sys
-from pathlib import Path
-
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+import adaptive_shading
 
-import adaptive_shading  # noqa: E402
-
-from blend_scenes import paper_scenes  # noqa: E402
-from blend_scenes.exported import exported_scenes  # noqa: E402
-from tests.core.oracle import oracle_samples, sampled_by  # noqa: E402
+from blend_scenes import paper_scenes
+from blend_scenes.exported import exported_scenes
+from tests.core.oracle import oracle_samples, sampled_by
 
 THRESHOLDS = (0.085, 4 / 255)
 LIMIT = 1.5  # the goal: certified samples at most 1.5x the oracle's

@@ -11,6 +11,7 @@ edited by hand. Each block stands between `<!-- BEGIN GENERATED name -->` and
     eevee        blend_scenes/eevee_comparison.py: textured_8lights beside EEVEE's render, and its caption
     bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
                  re-measured here: the benchmark wants the machine to itself)
+    bench_summary  the same, each goal's worst scene of the family
     farm         bench/farm_results.json, as the last `.venv/bin/python bench/farm.py` wrote it
 
     .venv/bin/python docs/update_readme.py [NAME ...]     (python3 build.py docs runs it)
@@ -48,7 +49,7 @@ def run(script: str, *args: str) -> str:
     return "\n".join(line for line in done.stdout.splitlines() if not BLENDER_LOG.match(line)).strip()
 
 
-def measured(module: str, results: str, how: str) -> str:
+def measured(module: str, results: str, how: str, render: str = "readme_markdown") -> str:
     """A results file that a measuring script wrote (not re-measured here: timings want the machine to
     themselves), as that script's readme_markdown renders it."""
     import importlib
@@ -57,7 +58,7 @@ def measured(module: str, results: str, how: str) -> str:
     path = ROOT / "bench" / results
     if not path.is_file():
         raise SystemExit(f"update_readme: bench/{results} is missing: run {how} first")
-    return importlib.import_module(module).readme_markdown(json.loads(path.read_text())).strip()
+    return getattr(importlib.import_module(module), render)(json.loads(path.read_text())).strip()
 
 
 _figures = []
@@ -80,6 +81,7 @@ GENERATORS = {
     "oracle": lambda: run("blend_scenes/oracle_table.py"),
     "eevee": lambda: run("blend_scenes/eevee_comparison.py"),
     "bench": lambda: measured("bench.run", "results.json", "python3 build.py bench"),
+    "bench_summary": lambda: measured("bench.run", "results.json", "python3 build.py bench", "summary_markdown"),
     "farm": lambda: measured("bench.farm", "farm_results.json", ".venv/bin/python bench/farm.py"),
 }
 

@@ -33,6 +33,8 @@ add_library(adaptive_core STATIC
   src/render.cpp
   src/hardware_model.cpp
   src/texturing.cpp
+  src/bvh.cpp
+  src/shadows.cpp
 )
 target_include_directories(adaptive_core PUBLIC src)
 # Hidden symbols: calls between the core's own functions bind directly (no PLT) and can inline;

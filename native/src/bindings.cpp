@@ -146,6 +146,7 @@ struct IndexArray {
 struct SceneArrays {
     py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals, uv, corner_color;
     IndexArray material, object;
+    py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> casts_shadow;
     std::vector<py::array> textures;
 };
 
@@ -237,7 +238,7 @@ adaptive::MaterialDesc read_material(const py::handle& obj, const std::string& f
 adaptive::LightDesc read_light(const py::handle& obj, const std::string& field) {
     const py::dict d = as_dict(obj, field);
     reject_unknown_keys(d, {"type", "position", "direction", "ambient", "diffuse", "specular", "attenuation", "spot_cutoff",
-                            "spot_exponent"},
+                            "spot_exponent", "shadow"},
                         field);
     adaptive::LightDesc l;
     if (!has(d, "type")) throw InputError(field + ".type", "is required ('point', 'spot' or 'sun')");
@@ -259,13 +260,14 @@ adaptive::LightDesc read_light(const py::handle& obj, const std::string& field) 
     }
     if (has(d, "spot_cutoff")) l.spot_cutoff = float(read_real(d["spot_cutoff"], field + ".spot_cutoff"));
     if (has(d, "spot_exponent")) l.spot_exponent = float(read_real(d["spot_exponent"], field + ".spot_exponent"));
+    if (has(d, "shadow")) l.shadow = read_bool(d["shadow"], field + ".shadow");
     return l;
 }
 
 adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     const py::dict d = as_dict(obj, "scene");
     reject_unknown_keys(d, {"triangles", "normals", "material", "object", "materials", "lights", "camera", "ambient", "uv",
-                            "corner_color", "textures"},
+                            "corner_color", "textures", "casts_shadow"},
                         "scene");
     for (const char* key : {"triangles", "normals", "material", "materials", "camera"})
         if (!has(d, key)) throw InputError(std::string("scene.") + key, "is required");
@@ -291,6 +293,13 @@ adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     if (has(d, "corner_color")) {
         keep.corner_color = decltype(keep.corner_color)::ensure(real_array(d["corner_color"], {count, 3, 3}, "scene.corner_color"));
         s.corner_color = keep.corner_color.data();
+    }
+    if (has(d, "casts_shadow")) {  // SPEC 13: uint8 (or bool) per triangle, nothing else
+        const py::array arr = real_array(d["casts_shadow"], {count}, "scene.casts_shadow", true);
+        const std::string dtype = py::str(arr.dtype()).cast<std::string>();
+        if (dtype != "uint8") throw InputError("scene.casts_shadow", "must have dtype uint8 (got dtype '" + dtype + "')");
+        keep.casts_shadow = decltype(keep.casts_shadow)::ensure(arr);
+        s.casts_shadow = keep.casts_shadow.data();
     }
     if (has(d, "textures")) {
         if (!py::isinstance<py::list>(d["textures"]) && !py::isinstance<py::tuple>(d["textures"]))
@@ -468,6 +477,9 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["certify"] = settings.certify;
     d["certify_splits"] = st.certify_splits;
     d["texture_lookups"] = st.texture_lookups;
+    d["shadow_rays"] = st.shadow_rays;
+    d["shadow_rays_blocked"] = st.shadow_rays_blocked;
+    d["shadow_certify_splits"] = st.shadow_certify_splits;
     py::dict culled;
     culled["outside_spot_cone"] = st.culled.outside_spot_cone;
     culled["attenuation"] = st.culled.attenuation;
@@ -500,6 +512,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     t["lighting"] = st.time_ms.lighting;
     t["interpolation"] = st.time_ms.interpolation;
     t["budget_search"] = st.time_ms.budget_search;
+    t["shadows"] = st.time_ms.shadows;
     t["total"] = st.time_ms.total;
     d["time_ms"] = t;
     if (st.hardware) d["hardware"] = pipe_dict(*st.hardware);

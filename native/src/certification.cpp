@@ -1,6 +1,7 @@
 #include "certification.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 
@@ -256,7 +257,10 @@ const ChannelInterval& Certifier::remembered(int c, std::int32_t t, int part) {
     Slot& slot = slots_[std::size_t(key) % slot_count];
     if (slot.key != key) {
         slot.key = key;
+        const ShadowState* states = shadow_states_;  // remembered ranges are the unshadowed ones
+        shadow_states_ = nullptr;
         slot.range = bound(c, t, part_hull(part));
+        shadow_states_ = states;
     }
     return slot.range;
 }
@@ -443,7 +447,15 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     for (int block = first / LightRanges::block * LightRanges::block; block < last; block += LightRanges::block) {
         const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
         std::uint8_t any[LightRanges::block], all[LightRanges::block], lit = 0;
-        for (int j = from; j < to; ++j) any[j] = any_mask(block + j), all[j] = all_mask(block + j), lit |= any[j];
+        for (int j = from; j < to; ++j) {
+            any[j] = any_mask(block + j), all[j] = all_mask(block + j);
+            // SPEC 13: a light blocked throughout adds nothing; one that may be blocked somewhere, 0 at the low end.
+            if (shadow_states_ != nullptr && shadow_states_[block + j] != ShadowState::lit) {
+                all[j] = 0;
+                if (shadow_states_[block + j] == ShadowState::blocked) any[j] = 0;
+            }
+            lit |= any[j];
+        }
         if (lit == 0) continue;  // local lighting culled the whole block here
         g.specular = (lit & component_specular) != 0;
         light_ranges_(lights_, g, block, from, to, r);
@@ -523,6 +535,38 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
         }
     }
     return range;
+}
+
+ShadowProof::ShadowProof(const FrameContext& ctx)
+    : ctx_(ctx), state_(std::size_t(ctx.local.light_count)), seen_(std::size_t(ctx.local.light_count)) {}
+
+void ShadowProof::start(int c) {
+    first_ = ctx_.per_light ? c : 0, last_ = ctx_.per_light ? c + 1 : ctx_.local.light_count;
+    std::fill(state_.begin(), state_.end(), ShadowState::lit);
+    std::fill(seen_.begin(), seen_.end(), std::uint8_t(0));
+    unknown_ = false;
+}
+
+void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, double slack) {
+    const Scene& scene = ctx_.scene;
+    if (!scene.any_shadow()) return;
+    const auto start = std::chrono::steady_clock::now();
+    for (int l = first_; l < last_; ++l) {
+        const Light& light = scene.lights[std::size_t(l)];
+        if (!light.shadow || ctx_.local.mask(std::size_t(t), l) == 0 || state_[std::size_t(l)] == ShadowState::unknown) continue;
+        const ShadowState s = count == 0 ? ShadowState::unknown
+                                         : shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
+        if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
+        else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
+        unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+    }
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+const ShadowState* ShadowProof::states() {
+    for (int l = first_; l < last_; ++l)
+        if (state_[std::size_t(l)] != ShadowState::lit) return state_.data();
+    return nullptr;
 }
 
 }  // namespace adaptive

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "scene.h"
+#include "shadows.h"
 
 namespace adaptive {
 
@@ -147,6 +148,10 @@ public:
     void unite_quarters(int c, std::int32_t t, const double from[3], const double to[3], ChannelInterval& range);
     // Whether triangle_range(c, t) is remembered (then it costs nothing).
     bool remembers_triangle(int c, std::int32_t t) const;
+    // SPEC 13: the lights' visibility over the points the following bounds cover (per light; null:
+    // every light unblocked). The remembered ranges (triangle_range, unite_quarters) stay those of
+    // unblocked lights, so callers use them only without states.
+    void set_shadow_states(const ShadowState* states) { shadow_states_ = states; }
 
 private:
     // Channel c over the points, for triangles of material `mat` whose lit components of light l are
@@ -171,6 +176,7 @@ private:
     const ChannelInterval& remembered(int c, std::int32_t t, int part);
 
     const FrameContext& ctx_;
+    const ShadowState* shadow_states_ = nullptr;
     CertifierLights lights_;
     LightRanges ranges_;
     LightRangesFn light_ranges_;
@@ -179,6 +185,30 @@ private:
     SurfacePoints points_;                                 // scratch of bound and group_bound
     std::vector<Vec3d> view_ = std::vector<Vec3d>(SurfacePoints::capacity);  // scratch of bound_points
     std::vector<Vec3d> units_ = std::vector<Vec3d>(HullGeometry::paired);   // scratch of bound_points
+};
+
+// SPEC 13: the visibility of a channel's shadowed lights over the pieces of one segment or cell, for
+// the certifier (Certifier::set_shadow_states): per light, lit or blocked where every piece proves
+// it so, else unknown. Lights without shadow, or culled on a piece's triangle, count as lit there.
+class ShadowProof {
+public:
+    explicit ShadowProof(const FrameContext& ctx);
+    // Starts over for channel c's lights.
+    void start(int c);
+    // A piece: the points of triangle t in the hull of corners[0, count) (shadow_state), or with
+    // count 0, points that could not be placed (every shadowed light unknown).
+    void add_piece(std::int32_t t, const Vec3d* corners, int count, double slack);
+    // The states, or null where every light is lit (the certificate as without shadows).
+    const ShadowState* states();
+    bool any_unknown() const { return unknown_; }
+    double seconds = 0;  // spent on proofs
+
+private:
+    const FrameContext& ctx_;
+    int first_ = 0, last_ = 0;
+    std::vector<ShadowState> state_;
+    std::vector<std::uint8_t> seen_;
+    bool unknown_ = false;
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

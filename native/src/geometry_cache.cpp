@@ -9,6 +9,7 @@ namespace adaptive {
 struct GeometryCache::Entry {
     std::shared_ptr<const std::vector<float>> positions, normals;
     std::shared_ptr<const std::vector<std::int32_t>> material, object;  // object: null when none was given
+    std::shared_ptr<const std::vector<std::uint8_t>> casts_shadow;      // null when none was given
     CameraDesc camera;
     Kept products;
 };
@@ -47,6 +48,7 @@ GeometryCache::Kept GeometryCache::find(const SceneDesc& desc) const {
     kept.same_positions = same_array(e->positions, desc.triangles, 9 * n);
     if (!kept.same_positions) return kept;
     kept.topology = e->products.topology;
+    if (same_array(e->casts_shadow, desc.casts_shadow, n)) kept.shadow_casters = e->products.shadow_casters;
     kept.same_geometry = same_camera(e->camera, desc.camera) && same_array(e->normals, desc.normals, 9 * n) &&
                          same_array(e->material, desc.material, n) && same_array(e->object, desc.object, n);
     if (!kept.same_geometry) return kept;
@@ -62,6 +64,9 @@ void GeometryCache::keep(const SceneDesc& desc, const Kept& kept, Kept used) {
     const std::size_t n = desc.triangle_count;
     const Entry* from = kept.from.get();
     entry->positions = kept.same_positions ? from->positions : copy_of(desc.triangles, 9 * n);
+    entry->casts_shadow = kept.same_positions && same_array(from->casts_shadow, desc.casts_shadow, n)
+                              ? from->casts_shadow
+                              : copy_of(desc.casts_shadow, n);
     if (kept.same_geometry) {
         entry->normals = from->normals;
         entry->material = from->material;

@@ -104,7 +104,7 @@ public:
 
         RenderStats st;
         st.light_evaluations_per_light.assign(ctx_.local.light_count, 0);
-        double lighting = 0, interpolation = 0;
+        double lighting = 0, interpolation = 0, shadows = 0;
         for (const WorkerTally& t : tallies_) {
             st.covered_pixels += t.covered;
             st.edge_samples += t.edge;
@@ -119,6 +119,10 @@ public:
             st.border_evaluations += t.border;
             st.certify_splits += t.certify_splits;
             st.texture_lookups += t.texture_lookups;
+            st.shadow_rays += t.shadow_rays;
+            st.shadow_rays_blocked += t.shadow_rays_blocked;
+            st.shadow_certify_splits += t.shadow_certify_splits;
+            shadows += t.shadow_seconds;
             st.all_components_pixels += t.all_components;
             for (int l = 0; l < ctx_.local.light_count; ++l) st.light_evaluations_per_light[l] += t.per_light[l];
             lighting += t.lighting_seconds;
@@ -129,6 +133,7 @@ public:
         const double busy = lighting + interpolation;
         st.time_ms.lighting = busy > 0 ? pass_ms * lighting / busy : pass_ms;
         st.time_ms.interpolation = busy > 0 ? pass_ms * interpolation / busy : 0.0;
+        st.time_ms.shadows = busy > 0 ? pass_ms * shadows / busy : 0.0;  // a share of the lighting's
         st.phong_light_evaluations = st.covered_pixels * std::int64_t(ctx_.scene.lights.size());
         st.threshold = threshold;
         return st;
@@ -254,6 +259,14 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     if (surface && !surface_built) used.smooth_neighbours = kept.smooth_neighbours;
     else if (built_beside) surface_task.start(build_surface);
     else if (surface_built) build_surface();
+    // SPEC 13: the casters' BVH, with the static geometry's products (animated lights reuse it).
+    double shadow_setup_ms = 0.0;
+    if (std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; })) {
+        const auto start = Clock::now();
+        if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc);
+        scene.shadow_casters = used.shadow_casters;
+        shadow_setup_ms = ms_since(start);
+    }
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
@@ -281,7 +294,8 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     surface_task.finish();
     if (surface) scene.smooth_neighbours = used.smooth_neighbours;
     // A kept frame always holds its visibility: only new geometry or a newly built adjacency is news.
-    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set()))
+    if (geometry != nullptr && (!kept.same_geometry || used.smooth_neighbours.set() != kept.smooth_neighbours.set() ||
+                             used.shadow_casters != kept.shadow_casters))
         geometry->keep(desc, kept, used);
 
     const int width = vis.width, height = vis.height;
@@ -343,6 +357,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
     stats.time_ms.budget_search = budgeted ? std::max(0.0, search_ms) : 0.0;
+    stats.time_ms.shadows += shadow_setup_ms;
 
     result.triangle_id = std::move(fresh.triangle_id);
     stats.time_ms.total = ms_since(frame_start);

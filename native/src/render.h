@@ -19,6 +19,7 @@ namespace adaptive {
 struct StageTimes {
     double setup = 0, local_lighting = 0, visibility = 0, lighting = 0, interpolation = 0, total = 0;  // ms
     double budget_search = 0;  // the threshold search under a frame budget, before the final pass
+    double shadows = 0;        // SPEC 13: the casters' BVH built, shadow rays and certification's proofs
 };
 
 struct RenderStats {
@@ -40,6 +41,9 @@ struct RenderStats {
     // Certified interpolation (SPEC 4.1): subdivisions made because a bound refused what the threshold test passed.
     std::int64_t certify_splits = 0;
     std::int64_t texture_lookups = 0;  // texels read (SPEC 12)
+    // SPEC 13: shadow rays traced, those blocked, and with certify, the certify_splits made in segments
+    // or cells where some shadowed light's visibility was not proven constant (shadow edges).
+    std::int64_t shadow_rays = 0, shadow_rays_blocked = 0, shadow_certify_splits = 0;
     CullCounts culled;
     std::int64_t all_components_pixels = 0;  // covered pixels whose triangle lost no component to a cull
     float threshold = 0.f;                   // the threshold used (chosen by the core under a budget)

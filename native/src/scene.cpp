@@ -310,6 +310,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
         light.has_cone = l.type == LightType::spot && l.spot_cutoff < 180.f;
         light.cos_cutoff = light.has_cone ? float(std::cos(double(l.spot_cutoff) * M_PI / 180.0)) : -1.f;
         light.spot_exponent = l.spot_exponent;
+        light.shadow = l.shadow;
         scene.lights.push_back(light);
     }
 

@@ -56,6 +56,7 @@ struct LightDesc {
     float attenuation[3] = {1.f, 0.f, 0.f};
     float spot_cutoff = 180.f;  // degrees; 180 means no cone
     float spot_exponent = 0.f;
+    bool shadow = false;  // SPEC 13: whether shadow-casting triangles occlude this light
 };
 
 struct CameraDesc {
@@ -73,6 +74,7 @@ struct SceneDesc {
     std::size_t triangle_count = 0;
     const float* uv = nullptr;            // T x 3 corners x (u, v), or null (SPEC 12)
     const float* corner_color = nullptr;  // T x 3 corners x linear RGB, or null (SPEC 12)
+    const std::uint8_t* casts_shadow = nullptr;  // T: nonzero where the triangle occludes (SPEC 13), or null: all
     std::vector<TextureDesc> textures;
     std::vector<MaterialDesc> materials;
     std::vector<LightDesc> lights;
@@ -119,6 +121,7 @@ struct Light {
     bool has_cone = false;  // spot with a cut-off below 180 degrees
     float cos_cutoff = -1.f;
     float spot_exponent = 0.f;
+    bool shadow = false;  // SPEC 13
 };
 
 struct Camera {
@@ -214,6 +217,8 @@ private:
 
 using SmoothNeighbours = std::array<std::int32_t, 3>;
 
+class ShadowCasters;
+
 struct Scene {
     // The caller's blocks kept from frame to frame (render's `out`), which large per-frame buffers
     // come from; none: malloc.
@@ -235,6 +240,10 @@ struct Scene {
     // Filled only when surface spans are asked for.
     static constexpr std::int32_t open_edge = -1, crease_edge = -2;
     SharedArray<SmoothNeighbours> smooth_neighbours;
+    // SPEC 13: the shadow-casting triangles' acceleration structure, set when some light has `shadow`
+    // on (shadows.h).
+    std::shared_ptr<const ShadowCasters> shadow_casters;
+    bool any_shadow() const { return shadow_casters != nullptr; }
 
     // Whether a surface span may run on from triangle a into triangle b (a != b): across a
     // smooth shared edge, or, where neighbouring pixels meet at a corner only, across a shared

@@ -1,6 +1,9 @@
 #include "shading.h"
 
 #include <cfloat>
+#include <chrono>
+
+#include "shadows.h"
 
 namespace adaptive {
 
@@ -11,6 +14,8 @@ bool any_lit(const std::uint8_t* masks, int lights) {
         if (masks[l]) return true;
     return false;
 }
+
+bool is_zero(const Vec3& v) { return v.x == 0.f && v.y == 0.f && v.z == 0.f; }
 
 }  // namespace
 
@@ -70,6 +75,22 @@ const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
     return point_;
 }
 
+bool SampleShader::shadowed(std::int32_t t, const SurfacePoint& p, int l, const Vec3& contribution) {
+    if (!ctx_.scene.any_shadow() || !ctx_.scene.lights[std::size_t(l)].shadow || is_zero(contribution)) return false;
+    const auto start = std::chrono::steady_clock::now();
+    ++tally_.shadow_rays;
+    const bool hit = shadow_blocker(*ctx_.scene.shadow_casters, ctx_.scene.lights[std::size_t(l)], p.position, t) >= 0;
+    tally_.shadow_rays_blocked += hit;
+    tally_.shadow_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return hit;
+}
+
+void SampleShader::apply_shadows(std::int32_t t, const SurfacePoint& p, Vec3* contributions, int lights) {
+    if (!ctx_.scene.any_shadow()) return;
+    for (int l = 0; l < lights; ++l)
+        if (shadowed(t, p, l, contributions[l])) contributions[l] = Vec3{};
+}
+
 Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
     const int k = c / 2;
     if (t != parts_triangle_ || column != parts_column_ || row != parts_row_ || k != parts_channel_) {
@@ -79,9 +100,11 @@ Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
         Vec3 lit, specular;
         for (int l = first; l < last; ++l) {
             if (masks[l] == 0) continue;
-            Vec3 a, s;
-            light_contribution_parts(point(t, column, row), mat, ctx_.scene.lights[std::size_t(l)], masks[l], a, s);
-            lit += a, specular += s;
+            Vec3 parts[2];
+            const SurfacePoint& p = point(t, column, row);
+            light_contribution_parts(p, mat, ctx_.scene.lights[std::size_t(l)], masks[l], parts[0], parts[1]);
+            if (shadowed(t, p, l, parts[0] + parts[1])) continue;
+            lit += parts[0], specular += parts[1];
         }
         // Finite, so that interpolating them never takes inf - inf (an attenuation near 1e30).
         parts_[0] = min(lit, Vec3{FLT_MAX, FLT_MAX, FLT_MAX}), parts_[1] = min(specular, Vec3{FLT_MAX, FLT_MAX, FLT_MAX});
@@ -98,15 +121,19 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
         // colour, and an overflowing contribution (attenuation near 1e30) stays finite, not inf - inf
         // in the interpolation.
         const std::uint8_t mask = ctx_.local.mask(std::size_t(t), c);
-        return mask ? at_most_one(light_contribution(point(t, column, row), mat, ctx_.scene.lights[std::size_t(c)], mask))
-                    : Vec3{};
+        if (!mask) return Vec3{};
+        const SurfacePoint& p = point(t, column, row);
+        const Vec3 contribution = light_contribution(p, mat, ctx_.scene.lights[std::size_t(c)], mask);
+        return shadowed(t, p, c, contribution) ? Vec3{} : at_most_one(contribution);
     }
     // Every light the triangle keeps, lit by the chosen instruction set, then summed in light order:
     // the same bits on every path.
     const std::uint8_t* masks = ctx_.local.masks_of(std::size_t(t));
     if (!any_lit(masks, ctx_.local.light_count)) return saturate(mat.base);
     contributions_.resize(std::size_t(ctx_.local.light_count));
-    light_contributions(ctx_.isa, point(t, column, row), mat, ctx_.scene.lights, *ctx_.lanes, masks, contributions_.data());
+    const SurfacePoint& p = point(t, column, row);
+    light_contributions(ctx_.isa, p, mat, ctx_.scene.lights, *ctx_.lanes, masks, contributions_.data());
+    apply_shadows(t, p, contributions_.data(), ctx_.local.light_count);
     return summed(mat, masks, contributions_);
 }
 
@@ -135,6 +162,7 @@ void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb
     contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
     light_contributions_pair(ctx_.isa, pa, mat_a, masks_a, pb, mat_b, masks_b, ctx_.scene.lights, *ctx_.lanes,
                              contributions_.data(), contributions_b_.data());
+    apply_shadows(ta, pa, contributions_.data(), lights), apply_shadows(tb, pb, contributions_b_.data(), lights);
     va = summed(mat_a, masks_a, contributions_), vb = summed(mat_b, masks_b, contributions_b_);
 }
 

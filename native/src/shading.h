@@ -135,8 +135,9 @@ struct alignas(64) WorkerTally {
     std::int64_t border = 0, certify_splits = 0;
     std::int64_t all_components = 0;  // covered pixels whose triangle lost no component to a cull
     std::int64_t texture_lookups = 0;
+    std::int64_t shadow_rays = 0, shadow_rays_blocked = 0, shadow_certify_splits = 0;  // SPEC 13
     std::vector<std::int64_t> per_light;
-    double lighting_seconds = 0, interpolation_seconds = 0;
+    double lighting_seconds = 0, interpolation_seconds = 0, shadow_seconds = 0;
 
     void reset(int lights) { *this = WorkerTally{}, per_light.assign(lights, 0); }
 
@@ -250,6 +251,12 @@ private:
     // The final colour from lights' contributions: the material's base plus each lit one, in light order.
     Vec3 summed(const Material& mat, const std::uint8_t* masks, const std::vector<Vec3>& contributions) const;
     const SurfacePoint& point(std::int32_t t, int column, int row);
+    // SPEC 13: whether light l, whose contribution at the point on triangle t is `contribution`, has
+    // shadow on, reaches the point (a nonzero contribution) and is blocked there: a shadow ray, counted.
+    bool shadowed(std::int32_t t, const SurfacePoint& point, int l, const Vec3& contribution);
+    // Zeroes contributions[l] of each light l < lights with shadow on whose contribution at the point is
+    // not zero already and whose shadow ray is blocked.
+    void apply_shadows(std::int32_t t, const SurfacePoint& point, Vec3* contributions, int lights);
 
     const FrameContext& ctx_;
     WorkerTally& tally_;

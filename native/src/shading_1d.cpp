@@ -27,9 +27,12 @@ struct ScanlineScratch {
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
     ContinuesMemo joins;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
+    std::optional<ShadowProof> shadows;  // only with certify and shadows (SPEC 13)
+    bool shadow_refused = false;         // the last segment refused had a light of unknown visibility
 
     explicit ScanlineScratch(const FrameContext& ctx) {
         if (ctx.certify()) certifier.emplace(ctx);
+        if (ctx.certify() && ctx.scene.any_shadow()) shadows.emplace(ctx);
     }
 };
 
@@ -139,6 +142,30 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         return deviation(range, p, q);
     };
     const int first = a + 1, last = b - 1, count = last - first + 1;
+    // SPEC 13: each shadowed light's visibility over the pieces (the exact points of a piece's pixels
+    // lie on the segment between its ends' points); the ranges remembered per triangle assume none
+    // is blocked, so they are used only where every light is proven lit.
+    const ShadowState* states = nullptr;
+    if (scratch_->shadows) {
+        ShadowProof& proof = *scratch_->shadows;
+        proof.start(c);
+        for (int p = first; p <= last;) {
+            const int q = end_of_triangle(ids, p, last + 1) - 1;
+            const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[p])];
+            Vec3d ends[2];
+            const bool placed = plane_point(ctx_.scene.camera, tri, p, row, ends[0]) && plane_point(ctx_.scene.camera, tri, q, row, ends[1]);
+            proof.add_piece(ids[p], ends, placed ? 2 : 0, 2 * std::max(clamp_shift(tri, p, row), clamp_shift(tri, q, row)));
+            p = q + 1;
+        }
+        states = proof.states();
+        scratch_->shadow_refused = proof.any_unknown();
+    }
+    struct StatesInUse {
+        Certifier& certifier;
+        ~StatesInUse() { certifier.set_shadow_states(nullptr); }
+    } in_use{certifier};
+    certifier.set_shadow_states(states);
+    const bool remembered = states == nullptr;
     // Over many small triangles (pieces of 4 pixels or less on average) whose ranges are not all
     // remembered (they rarely are), one bound over all their corners, or where that nearly passed,
     // one over each half; fewer or larger ones are cheaper one by one, and more have too many corners.
@@ -153,7 +180,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         if (small && !std::all_of(group, group + triangles, [&](std::int32_t t) { return certifier.remembers_triangle(c, t); }) &&
             certifier.group_bound(c, group, triangles, range))
             return deviation(range, p, q);
-        return fall_back ? worst_over(p, q, Level::triangles) : std::numeric_limits<double>::infinity();
+        return fall_back ? worst_over(p, q, remembered ? Level::triangles : Level::pieces) : std::numeric_limits<double>::infinity();
     };
     const double grouped = group_deviation(first, last, false);
     if (grouped <= allowed) return true;
@@ -161,8 +188,8 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
         const int middle = first + count / 2;
         if (group_deviation(first, middle - 1, true) <= allowed && group_deviation(middle, last, true) <= allowed) return true;
     }
-    if (worst_over(first, last, Level::triangles) <= allowed) return true;
-    if (worst_over(first, last, Level::quarters) <= allowed) return true;
+    if (remembered && worst_over(first, last, Level::triangles) <= allowed) return true;
+    if (remembered && worst_over(first, last, Level::quarters) <= allowed) return true;
     const double whole = worst_over(first, last, Level::pieces);
     if (whole <= allowed) return true;
     constexpr int parts = 4;
@@ -262,7 +289,11 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
                         pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
                     }
                 },
-                [&](int a, int b) { return certified_segment(k, ids, row, a, b, values + std::size_t(c) * width); });
+                [&](int a, int b) {
+                    const bool certified = certified_segment(k, ids, row, a, b, values + std::size_t(c) * width);
+                    if (!certified && ws.shadow_refused) ++tally.shadow_certify_splits;
+                    return certified;
+                });
             if (ctx_.per_light) tally.adaptive_light_samples += added.added;
             tally.certify_splits += added.certify_splits;
         }
@@ -298,6 +329,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     }
     tally.count_pixels(by_class, all_lit);
     tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
+    if (ws.shadows) tally.shadow_seconds += ws.shadows->seconds, ws.shadows->seconds = 0;
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }
 

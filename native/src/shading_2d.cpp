@@ -98,9 +98,12 @@ struct TileScratch {
     std::vector<Vec3> composed;                 // a tile row's colours in per-light mode
     ContinuesMemo joins;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
+    std::optional<ShadowProof> shadows;  // only with certify and shadows (SPEC 13)
+    bool shadow_refused = false;         // the last cell refused had a light of unknown visibility
 
     explicit TileScratch(const FrameContext& ctx) {
         if (ctx.certify()) certifier.emplace(ctx);
+        if (ctx.certify() && ctx.scene.any_shadow()) shadows.emplace(ctx);
     }
 };
 
@@ -515,7 +518,56 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
                                 int begin, int end) const {
     const double allowed = allowed_error(ctx_);
     const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
-    if (cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, true) <= allowed) return true;
+    // SPEC 13: each shadowed light's visibility over the pieces (a piece's pixels lie in the hull of
+    // its bounding box's corners on its triangle's plane); the ranges remembered per triangle assume
+    // none is blocked, so they are used only where every light is proven lit.
+    TileScratch& ws = *scratch_;
+    const ShadowState* states = nullptr;
+    ws.shadow_refused = false;
+    if (ws.shadows) {
+        struct Piece {
+            std::int32_t triangle;
+            int xa, ya, xb, yb;
+            double slack;
+        };
+        constexpr int max_pieces = 8;
+        Piece pieces[max_pieces];
+        int count = 0;
+        for (int k = begin; k < end && count <= max_pieces; ++k) {
+            const int i = ws.pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+            const std::int32_t t = ctx_.vis.id_at(x, y);
+            Piece* piece = nullptr;
+            for (int p = 0; p < count && !piece; ++p)
+                if (pieces[p].triangle == t) piece = &pieces[p];
+            if (!piece) {
+                if (count == max_pieces) return false;  // as cell_deviation
+                piece = &pieces[count++];
+                *piece = Piece{t, x, y, x, y, 0.0};
+            }
+            piece->xa = std::min(piece->xa, x), piece->xb = std::max(piece->xb, x);
+            piece->ya = std::min(piece->ya, y), piece->yb = std::max(piece->yb, y);
+            piece->slack = std::max(piece->slack, 2 * clamp_shift(ctx_.scene.triangles[std::size_t(t)], x, y));
+        }
+        ShadowProof& proof = *ws.shadows;
+        proof.start(c / ctx_.parts);
+        for (int p = 0; p < count; ++p) {
+            const Piece& piece = pieces[p];
+            const Triangle& tri = ctx_.scene.triangles[std::size_t(piece.triangle)];
+            const int around[4][2] = {{piece.xa, piece.ya}, {piece.xb, piece.ya}, {piece.xb, piece.yb}, {piece.xa, piece.yb}};
+            Vec3d corners[4];
+            bool placed = true;
+            for (int k = 0; k < 4 && placed; ++k) placed = plane_point(ctx_.scene.camera, tri, around[k][0], around[k][1], corners[k]);
+            proof.add_piece(piece.triangle, corners, placed ? 4 : 0, piece.slack);
+        }
+        states = proof.states();
+        ws.shadow_refused = proof.any_unknown();
+    }
+    struct StatesInUse {
+        Certifier& certifier;
+        ~StatesInUse() { certifier.set_shadow_states(nullptr); }
+    } in_use{*ws.certifier};
+    ws.certifier->set_shadow_states(states);
+    if (states == nullptr && cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, true) <= allowed) return true;
     const double whole = cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, false);
     if (whole <= allowed) return true;
     const int w = cell[2] - cell[0], h = cell[3] - cell[1];
@@ -615,6 +667,7 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
             if (!certified_cell(tile, c, cell, corners, ctx_.parts == 1 ? nullptr : specular, begin, end)) {
                 split = true;
                 ++tally.certify_splits;
+                if (ws.shadow_refused) ++tally.shadow_certify_splits;
             }
         }
         if (!split || !divisible) {
@@ -856,6 +909,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         write_tile(tile, tally, out);
         const auto end = Clock::now();
         tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
+        if (scratch_->shadows) tally.shadow_seconds += scratch_->shadows->seconds, scratch_->shadows->seconds = 0;
         tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
         start = end;
     }

@@ -128,3 +128,32 @@ def terminator_scene(width=160, height=120, orthographic=False):
                "spot_exponent": 4.0, "diffuse": (0.5, 0.8, 0.3), "specular": (0.6, 0.8, 0.5),
                "attenuation": (1.0, 0.0, 0.05)}]
     return assemble([(*sphere, 0)], [shiny], lights, cam)
+
+
+def shadow_scene(light="point", width=160, height=120, occluder="sphere", lights=None, casts=True, touching=False,
+                 segments=24, rings=12, floor_divisions=4):
+    """SPEC 13: an occluder (a smooth sphere or a box) over a ground plane, lit from above with
+    shadows on. `light`: "point", "spot" or "sun" (ignored when `lights` is given); `casts`: the
+    occluder's casts_shadow; `touching`: the occluder rests on the plane (a contact shadow)."""
+    floor = procedural.quad_grid((-3, 0, 2), (6, 0, 0), (0, 0, -6), floor_divisions, floor_divisions)
+    lift = 0.5 if touching else 1.0
+    if occluder == "sphere":
+        body = procedural.uv_sphere(0.5, segments, rings, (0.0, lift, -1.0))
+    else:
+        body = procedural.box((0.8, 0.8, 0.8), (0.0, lift - 0.1 if touching else lift, -1.0))
+    if lights is None:
+        kinds = {
+            "point": {"type": "point", "position": (0.6, 3.0, -0.6), "diffuse": (0.9, 0.85, 0.8),
+                      "specular": (0.6, 0.6, 0.6), "attenuation": (1.0, 0.0, 0.02), "shadow": True},
+            "spot": {"type": "spot", "position": (0.4, 3.2, -0.8), "direction": (-0.1, -1.0, -0.05),
+                     "spot_cutoff": 35.0, "spot_exponent": 4.0, "diffuse": (1.0, 0.9, 0.7),
+                     "specular": (0.5, 0.5, 0.5), "shadow": True},
+            "sun": {"type": "sun", "direction": (-0.3, -1.0, -0.2), "diffuse": (0.8, 0.8, 0.75),
+                    "specular": (0.4, 0.4, 0.4), "shadow": True},
+        }
+        lights = [kinds[light]]
+    cam = procedural.camera((0, 2.6, 3.2), (0, 0.2, -1.2), width, height, fov=45)
+    scene = assemble([(*floor, 0, 0), (*body, 1, 1)], [DULL, SHINY], lights, cam)
+    if not casts:
+        scene["casts_shadow"] = np.concatenate([np.ones(len(floor[0]), np.uint8), np.zeros(len(body[0]), np.uint8)])
+    return scene

@@ -1,0 +1,279 @@
+#include "bvh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace adaptive {
+
+namespace {
+
+constexpr int bins = 16;
+constexpr int leaf_size = 4;
+constexpr int balanced_from = 48;  // the depth from which nodes split at the median
+
+constexpr double inf = std::numeric_limits<double>::infinity();
+
+struct Bounds {
+    double lo[3] = {inf, inf, inf}, hi[3] = {-inf, -inf, -inf};
+    void grow(const Vec3d& p) {
+        const double v[3] = {p.x, p.y, p.z};
+        for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], v[a]), hi[a] = std::max(hi[a], v[a]);
+    }
+    void grow(const Bounds& b) {
+        for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], b.lo[a]), hi[a] = std::max(hi[a], b.hi[a]);
+    }
+    double area() const {
+        const double x = hi[0] - lo[0], y = hi[1] - lo[1], z = hi[2] - lo[2];
+        return x < 0 ? 0.0 : 2.0 * (x * y + y * z + z * x);
+    }
+};
+
+double coordinate(const Vec3d& v, int axis) { return axis == 0 ? v.x : axis == 1 ? v.y : v.z; }
+
+// The projection of the region on `axis`.
+void project(const ConvexRegion& r, const Vec3d& axis, double& lo, double& hi) {
+    lo = inf, hi = -inf;
+    for (int k = 0; k < r.vertices; ++k) {
+        const double p = dot(r.vertex[k], axis);
+        lo = std::min(lo, p), hi = std::max(hi, p);
+    }
+}
+
+// Whether the intervals [a_lo, a_hi] and [b_lo, b_hi] are apart by more than the pad along an axis of
+// length `norm`.
+bool apart(double a_lo, double a_hi, double b_lo, double b_hi, double pad, double norm) {
+    const double gap = pad * norm;
+    return a_hi + gap < b_lo || b_hi + gap < a_lo;
+}
+
+// Separating axis test of the region against a box (centre c, half sizes h).
+bool separated_from_box(const ConvexRegion& r, const double lo[3], const double hi[3], double pad) {
+    const Vec3d c{(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5, (lo[2] + hi[2]) * 0.5};
+    const Vec3d h{(hi[0] - lo[0]) * 0.5, (hi[1] - lo[1]) * 0.5, (hi[2] - lo[2]) * 0.5};
+    const auto box_apart = [&](const Vec3d& axis) {
+        const double norm = length(axis);
+        if (!(norm > 0.0)) return false;
+        double a_lo, a_hi;
+        project(r, axis, a_lo, a_hi);
+        const double centre = dot(c, axis);
+        const double radius = h.x * std::fabs(axis.x) + h.y * std::fabs(axis.y) + h.z * std::fabs(axis.z);
+        return apart(a_lo, a_hi, centre - radius, centre + radius, pad, norm);
+    };
+    // The box's faces first (the region's bounds), then the region's faces, then edge pairs.
+    for (int a = 0; a < 3; ++a) {
+        double a_lo = inf, a_hi = -inf;
+        for (int k = 0; k < r.vertices; ++k) a_lo = std::min(a_lo, coordinate(r.vertex[k], a)), a_hi = std::max(a_hi, coordinate(r.vertex[k], a));
+        if (apart(a_lo, a_hi, lo[a], hi[a], pad, 1.0)) return true;
+    }
+    for (int f = 0; f < r.faces; ++f)
+        if (box_apart(r.face[f])) return true;
+    const Vec3d units[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+    for (int e = 0; e < r.edges; ++e)
+        for (const Vec3d& u : units)
+            if (box_apart(cross(r.edge[e], u))) return true;
+    return false;
+}
+
+// Separating axis test of the region against triangle (a, b, c).
+bool separated_from_triangle(const ConvexRegion& r, const Vec3d& a, const Vec3d& b, const Vec3d& c, double pad) {
+    const auto triangle_apart = [&](const Vec3d& axis) {
+        const double norm = length(axis);
+        if (!(norm > 0.0)) return false;
+        double r_lo, r_hi;
+        project(r, axis, r_lo, r_hi);
+        const double pa = dot(a, axis), pb = dot(b, axis), pc = dot(c, axis);
+        return apart(r_lo, r_hi, std::min({pa, pb, pc}), std::max({pa, pb, pc}), pad, norm);
+    };
+    const Vec3d edges[3] = {b - a, c - b, a - c};
+    const Vec3d normal = cross(edges[0], edges[1]);
+    if (triangle_apart(normal)) return true;
+    for (int f = 0; f < r.faces; ++f)
+        if (triangle_apart(r.face[f])) return true;
+    for (int e = 0; e < r.edges; ++e)
+        for (const Vec3d& t : edges)
+            if (triangle_apart(cross(r.edge[e], t))) return true;
+    for (const Vec3d& t : edges)  // in the triangle's plane: where the region is flat in it too
+        if (triangle_apart(cross(normal, t))) return true;
+    return false;
+}
+
+}  // namespace
+
+TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& indices) {
+    const std::size_t n = indices.size();
+    std::vector<Bounds> boxes(n);
+    std::vector<Vec3d> centre(n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const float* p = corners + 9 * std::size_t(indices[i]);
+        for (int k = 0; k < 3; ++k) boxes[i].grow(Vec3d{p[3 * k], p[3 * k + 1], p[3 * k + 2]});
+        centre[i] = Vec3d{(boxes[i].lo[0] + boxes[i].hi[0]) * 0.5, (boxes[i].lo[1] + boxes[i].hi[1]) * 0.5,
+                          (boxes[i].lo[2] + boxes[i].hi[2]) * 0.5};
+    }
+    std::vector<std::int32_t> order(n);
+    for (std::size_t i = 0; i < n; ++i) order[i] = std::int32_t(i);
+    if (n == 0) return;
+    nodes_.reserve(2 * n);
+    struct Task {
+        std::int32_t node, begin, end, depth;
+    };
+    std::vector<Task> tasks;
+    nodes_.push_back(Node{});
+    tasks.push_back({0, 0, std::int32_t(n), 0});
+    while (!tasks.empty()) {
+        const Task task = tasks.back();
+        tasks.pop_back();
+        Bounds box, centres;
+        for (std::int32_t i = task.begin; i < task.end; ++i) box.grow(boxes[std::size_t(order[std::size_t(i)])]), centres.grow(centre[std::size_t(order[std::size_t(i)])]);
+        Node& node = nodes_[std::size_t(task.node)];  // (until nodes_ grows below)
+        for (int a = 0; a < 3; ++a) node.lo[a] = box.lo[a], node.hi[a] = box.hi[a];
+        const std::int32_t count = task.end - task.begin;
+        // Binned SAH: the cheapest split among bins - 1 planes on each axis of the centres' bounds.
+        int best_axis = -1, best_split = 0;
+        double best_cost = double(count) * box.area();
+        if (count > leaf_size) {
+            for (int axis = 0; axis < 3; ++axis) {
+                const double lo = centres.lo[axis], extent = centres.hi[axis] - lo;
+                if (!(extent > 0.0)) continue;
+                Bounds bin_box[bins];
+                int bin_count[bins] = {};
+                for (std::int32_t i = task.begin; i < task.end; ++i) {
+                    const std::size_t t = std::size_t(order[std::size_t(i)]);
+                    const int b = std::min(bins - 1, int((coordinate(centre[t], axis) - lo) / extent * bins));
+                    ++bin_count[b], bin_box[b].grow(boxes[t]);
+                }
+                double right_area[bins];
+                int right_count[bins];
+                Bounds right;
+                int rc = 0;
+                for (int b = bins - 1; b > 0; --b) {
+                    right.grow(bin_box[b]), rc += bin_count[b];
+                    right_area[b] = right.area(), right_count[b] = rc;
+                }
+                Bounds left;
+                int lc = 0;
+                for (int b = 0; b < bins - 1; ++b) {
+                    left.grow(bin_box[b]), lc += bin_count[b];
+                    if (lc == 0 || right_count[b + 1] == 0) continue;
+                    const double cost = box.area() * 0.125 + lc * left.area() + right_count[b + 1] * right_area[b + 1];
+                    if (cost < best_cost) best_cost = cost, best_axis = axis, best_split = b;
+                }
+            }
+        }
+        std::int32_t split = 0;
+        if (task.depth >= balanced_from && count > leaf_size) {
+            // Deep in a lopsided tree: halves by the median centre on the widest axis, which bounds the
+            // depth (and the traversal's stack).
+            int axis = 0;
+            for (int a = 1; a < 3; ++a)
+                if (centres.hi[a] - centres.lo[a] > centres.hi[axis] - centres.lo[axis]) axis = a;
+            split = task.begin + count / 2;
+            std::nth_element(order.begin() + task.begin, order.begin() + split, order.begin() + task.end,
+                             [&](std::int32_t a, std::int32_t b) {
+                                 const double ca = coordinate(centre[std::size_t(a)], axis), cb = coordinate(centre[std::size_t(b)], axis);
+                                 return ca < cb || (ca == cb && a < b);
+                             });
+        } else if (best_axis < 0) {
+            node.first = task.begin, node.count = count;
+            continue;
+        } else {
+            const double lo = centres.lo[best_axis], extent = centres.hi[best_axis] - lo;
+            const auto middle = std::stable_partition(order.begin() + task.begin, order.begin() + task.end, [&](std::int32_t t) {
+                return std::min(bins - 1, int((coordinate(centre[std::size_t(t)], best_axis) - lo) / extent * bins)) <= best_split;
+            });
+            split = std::int32_t(middle - order.begin());
+        }
+        const std::int32_t left_node = std::int32_t(nodes_.size());
+        nodes_.push_back(Node{});
+        const std::int32_t right_node = std::int32_t(nodes_.size());
+        nodes_.push_back(Node{});
+        nodes_[std::size_t(task.node)].first = left_node, nodes_[std::size_t(task.node)].count = 0;
+        tasks.push_back({right_node, split, task.end, task.depth + 1});
+        tasks.push_back({left_node, task.begin, split, task.depth + 1});
+    }
+    index_.resize(n), corner_.resize(3 * n);
+    for (std::size_t i = 0; i < n; ++i) {
+        const std::int32_t t = indices[std::size_t(order[i])];
+        index_[i] = t;
+        const float* p = corners + 9 * std::size_t(t);
+        for (int k = 0; k < 3; ++k) corner_[3 * i + std::size_t(k)] = Vec3d{p[3 * k], p[3 * k + 1], p[3 * k + 2]};
+    }
+}
+
+std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, double t_max, std::int32_t skip) const {
+    if (nodes_.empty()) return -1;
+    const double orig[3] = {o.x, o.y, o.z}, dir[3] = {d.x, d.y, d.z};
+    double inv[3];
+    for (int a = 0; a < 3; ++a) inv[a] = 1.0 / dir[a];
+    // Boxes widened by a relative step, so that rounding in the slab test never drops a hit the
+    // triangle test (exact to double rounding) would make.
+    const auto enters = [&](const Node& n) {
+        double enter = t_min, leave = t_max;
+        for (int a = 0; a < 3; ++a) {
+            const double slack = 1e-9 * (std::fabs(n.lo[a]) + std::fabs(n.hi[a])) + 1e-300;
+            const double lo = n.lo[a] - slack, hi = n.hi[a] + slack;
+            if (dir[a] == 0.0) {
+                if (orig[a] < lo || orig[a] > hi) return false;
+                continue;
+            }
+            double t0 = (lo - orig[a]) * inv[a], t1 = (hi - orig[a]) * inv[a];
+            if (t0 > t1) std::swap(t0, t1);
+            enter = std::max(enter, t0 - 1e-12 * std::fabs(t0)), leave = std::min(leave, t1 + 1e-12 * std::fabs(t1));
+            if (enter > leave) return false;
+        }
+        return true;
+    };
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& n = nodes_[std::size_t(stack[--top])];
+        if (!enters(n)) continue;
+        if (n.count == 0) {
+            stack[top++] = n.first + 1, stack[top++] = n.first;
+            continue;
+        }
+        for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
+            if (index_[std::size_t(i)] == skip) continue;
+            // Moeller-Trumbore.
+            const Vec3d& v0 = corner_[3 * std::size_t(i)];
+            const Vec3d e1 = corner_[3 * std::size_t(i) + 1] - v0, e2 = corner_[3 * std::size_t(i) + 2] - v0;
+            const Vec3d p = cross(d, e2);
+            const double det = dot(e1, p);
+            if (det == 0.0) continue;
+            const double inv_det = 1.0 / det;
+            const Vec3d s = o - v0;
+            const double u = dot(s, p) * inv_det;
+            if (!(u >= 0.0 && u <= 1.0)) continue;
+            const Vec3d q = cross(s, e1);
+            const double v = dot(d, q) * inv_det;
+            if (!(v >= 0.0 && u + v <= 1.0)) continue;
+            const double t = dot(e2, q) * inv_det;
+            if (t > t_min && t < t_max) return index_[std::size_t(i)];
+        }
+    }
+    return -1;
+}
+
+bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const {
+    if (nodes_.empty()) return false;
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& n = nodes_[std::size_t(stack[--top])];
+        if (separated_from_box(region, n.lo, n.hi, pad)) continue;
+        if (n.count == 0) {
+            stack[top++] = n.first + 1, stack[top++] = n.first;
+            continue;
+        }
+        for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
+            if (index_[std::size_t(i)] == skip) continue;
+            const Vec3d* c = &corner_[3 * std::size_t(i)];
+            if (!separated_from_triangle(region, c[0], c[1], c[2], pad)) return true;
+        }
+    }
+    return false;
+}
+
+}  // namespace adaptive

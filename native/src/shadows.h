@@ -1,0 +1,51 @@
+// Hard shadows (SPEC 13; beyond the paper): the shadow-casting triangles' BVH, the shadow ray of one
+// sample, and the proofs certification takes that a light's visibility is constant over a piece of
+// a segment or cell.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "bvh.h"
+#include "scene.h"
+
+namespace adaptive {
+
+class ShadowCasters {
+public:
+    // Over the triangles of `desc` whose casts_shadow is nonzero (all without the array).
+    explicit ShadowCasters(const SceneDesc& desc);
+
+    TriangleBvh bvh;
+    double diagonal = 0;  // of the bounding box of every triangle of the scene
+    double band = 0;      // SPEC 13's epsilon: hits closer than this to the point or the light are ignored
+    // What float32 may have moved a shaded surface point off the exact point of its pixel on the
+    // triangle's plane: the pad of the certificates' geometry.
+    double pad = 0;
+};
+
+// Whether the light is blocked at `position` on triangle `own` (SPEC 13): the first blocking
+// triangle, or -1.
+std::int32_t shadow_blocker(const ShadowCasters& casters, const Light& light, const Vec3& position, std::int32_t own);
+
+// A light's visibility over the surface points of a piece (certification).
+enum class ShadowState : std::uint8_t {
+    lit,      // proven unblocked at every point
+    blocked,  // proven blocked at every point
+    unknown,  // neither proven: the light's contribution may be anything from 0 to its unshadowed value
+};
+
+// The visibility over the points of triangle `own` in the convex hull of `corners` (2: a segment on
+// one row; 4: a quadrilateral, in order around it), points exact on the triangle's plane, grown by
+// `slack` (how far clamping may move a shaded point off them).
+ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners,
+                         int count, double slack, std::int32_t own);
+
+// The exact point of pixel (column, row) on the triangle's plane (its unclamped barycentrics), in
+// world space; false where the pixel's ray does not meet the plane in front of the eye.
+bool plane_point(const Camera& camera, const Triangle& tri, int column, int row, Vec3d& out);
+// How far the shading's clamped barycentrics move the point of pixel (column, row) off plane_point.
+double clamp_shift(const Triangle& tri, int column, int row);
+
+}  // namespace adaptive

@@ -2,7 +2,10 @@
 
 Each pixel centre's ray starts on the near plane (so geometry nearer than it is clipped, as
 SPEC 2 asks) and is intersected with every triangle (Moller-Trumbore); the nearest hit wins, ties
-to the lower index. The hit is shaded with SPEC 3 in float64.
+to the lower index. The hit is shaded with SPEC 3 in float64, and with SPEC 13's shadows: a light
+with "shadow" on is blocked where the segment to it (the ray towards a sun) meets another
+shadow-casting triangle beyond epsilon = 1e-4 x the scene's bounding-box diagonal of both ends,
+found by Moller-Trumbore again.
 """
 
 from __future__ import annotations
@@ -80,7 +83,60 @@ def _light(l):
                 "specular": (1, 1, 1), "attenuation": (1, 0, 0), "spot_cutoff": 180.0, "spot_exponent": 0.0}
     out = {k: np.asarray(l.get(k, v), float) for k, v in defaults.items()}
     out["type"] = l["type"]
+    out["shadow"] = bool(l.get("shadow", False))
     return out
+
+
+# A shadow ray is "robust" where no casting triangle's edge passes within this barycentric margin of
+# it, and no hit lies within this fraction of epsilon of the ignored bands: there float32 (the core)
+# and float64 (here) may legitimately disagree about the hit.
+GRAZING_MARGIN = 1e-3
+
+
+def shadow_visibility(scene: dict, P: np.ndarray, own: np.ndarray, light: dict, chunk: int = 512):
+    """SPEC 13 at points P (n, 3) on triangles `own`: (visible, robust), both bool (n,)."""
+    tris = np.asarray(scene["triangles"], float)
+    casts = np.asarray(scene.get("casts_shadow", np.ones(len(tris), np.uint8))) != 0
+    corners = tris.reshape(-1, 3)
+    eps = 1e-4 * float(np.linalg.norm(corners.max(0) - corners.min(0))) if len(tris) else 0.0
+    caster = np.flatnonzero(casts)
+    visible = np.ones(len(P), bool)
+    robust = np.ones(len(P), bool)
+    if len(caster) == 0 or len(P) == 0:
+        return visible, robust
+    p0, e1, e2 = tris[caster, 0], tris[caster, 1] - tris[caster, 0], tris[caster, 2] - tris[caster, 0]
+    for start in range(0, len(P), chunk):
+        o = P[start:start + chunk]
+        if light["type"] == "sun":
+            d = np.broadcast_to(-_unit(light["direction"]), o.shape)
+            length = np.ones(len(o))
+            t_max = np.full(len(o), np.inf)
+        else:
+            d = light["position"] - o
+            length = np.linalg.norm(d, axis=-1)
+            t_max = 1.0 - eps / np.maximum(length, 1e-300)
+        t_min = eps / np.maximum(length, 1e-300)
+        pvec = np.cross(d[:, None], e2[None])
+        det = np.sum(e1[None] * pvec, -1)
+        ok = np.abs(det) > 1e-300
+        inv = np.divide(1.0, det, out=np.zeros_like(det), where=ok)
+        tvec = o[:, None] - p0[None]
+        u = np.sum(tvec * pvec, -1) * inv
+        qvec = np.cross(tvec, e1[None])
+        v = np.sum(d[:, None] * qvec, -1) * inv
+        t = np.sum(e2[None] * qvec, -1) * inv
+        mine = own[start:start + chunk, None] == caster[None]
+        w = 1 - u - v
+        inside = ok & (u >= 0) & (v >= 0) & (w >= 0) & ~mine
+        lo, hi = t_min[:, None], t_max[:, None]
+        hit = inside & (t > lo) & (t < hi)
+        visible[start:start + chunk] = ~hit.any(1)
+        band = GRAZING_MARGIN * t_min[:, None]
+        near_edge = ok & ~mine & (np.minimum(np.minimum(u, v), w) > -GRAZING_MARGIN) & (t > lo - band) & (t < hi + band)
+        near_edge &= np.minimum(np.minimum(u, v), w) < GRAZING_MARGIN
+        near_band = inside & ((np.abs(t - lo) < band) | (np.abs(t - hi) < band))
+        robust[start:start + chunk] = ~(near_edge | near_band).any(1)
+    return visible, robust
 
 
 def _decoded(texture) -> np.ndarray:
@@ -195,6 +251,10 @@ def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
     ok = np.ones(len(t), bool)
     for raw in scene.get("lights", []):
         l = _light(raw)
+        visible = np.ones(len(t), bool)
+        if l["shadow"]:
+            visible, robust = shadow_visibility(scene, P, t, l)
+            ok &= robust
         if l["type"] == "sun":
             L = np.broadcast_to(-_unit(l["direction"]), P.shape)
             att = np.ones(len(t))
@@ -214,7 +274,7 @@ def shade(scene: dict, ids: np.ndarray, bary: np.ndarray):
         ok &= np.abs(ndotl) > 1e-5
         diff = np.maximum(ndotl, 0)
         spec = np.where(ndotl > 0, np.maximum(np.sum(M * L, -1), 0) ** shin, 0.0)
-        factor = (att * spot)[:, None]
+        factor = (att * spot * visible)[:, None]
         lit = lit + factor * (ka * l["ambient"] + kd * l["diffuse"] * diff[:, None])
         specular = specular + factor * ks * l["specular"] * spec[:, None]
     image[covered] = np.clip(ke + albedo(scene, t, b) * lit + specular, 0, 1)

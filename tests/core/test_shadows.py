@@ -33,7 +33,7 @@ def sphere_lit_from_the_side(width=160, height=120):
     body = procedural.uv_sphere(1.0, 24, 12)
     lights = [{"type": "point", "position": (4.0, 0.3, 0.5), "diffuse": (1, 1, 1), "specular": (0.5, 0.5, 0.5),
                "shadow": True}]
-    cam = procedural.camera((0.5, 0.4, 4.0), (0, 0, 0), width, height, fov=40)
+    cam = procedural.camera((0.5, 0.4, 4.0), (0, 0, 0), width, height, fov=32)
     return assemble([(*body, 0)], [SHINY], lights, cam)
 
 

@@ -47,33 +47,41 @@ bool apart(double a_lo, double a_hi, double b_lo, double b_hi, double pad, doubl
     return a_hi + gap < b_lo || b_hi + gap < a_lo;
 }
 
-// Separating axis test of the region against a box (centre c, half sizes h).
-bool separated_from_box(const ConvexRegion& r, const double lo[3], const double hi[3], double pad) {
-    const Vec3d c{(lo[0] + hi[0]) * 0.5, (lo[1] + hi[1]) * 0.5, (lo[2] + hi[2]) * 0.5};
-    const Vec3d h{(hi[0] - lo[0]) * 0.5, (hi[1] - lo[1]) * 0.5, (hi[2] - lo[2]) * 0.5};
-    const auto box_apart = [&](const Vec3d& axis) {
-        const double norm = length(axis);
-        if (!(norm > 0.0)) return false;
-        double a_lo, a_hi;
-        project(r, axis, a_lo, a_hi);
-        const double centre = dot(c, axis);
-        const double radius = h.x * std::fabs(axis.x) + h.y * std::fabs(axis.y) + h.z * std::fabs(axis.z);
-        return apart(a_lo, a_hi, centre - radius, centre + radius, pad, norm);
-    };
-    // The box's faces first (the region's bounds), then the region's faces, then edge pairs.
-    for (int a = 0; a < 3; ++a) {
-        double a_lo = inf, a_hi = -inf;
-        for (int k = 0; k < r.vertices; ++k) a_lo = std::min(a_lo, coordinate(r.vertex[k], a)), a_hi = std::max(a_hi, coordinate(r.vertex[k], a));
-        if (apart(a_lo, a_hi, lo[a], hi[a], pad, 1.0)) return true;
+// The axes that may separate the region from any box (the box's faces, the region's faces, and
+// each region edge crossed with each box axis), with the region's projection on each: fixed for a
+// query, so each node costs one projection of its box per axis.
+struct BoxAxes {
+    static constexpr int capacity = 3 + ConvexRegion::max_faces + 3 * ConvexRegion::max_edges;
+    Vec3d axis[capacity];
+    double lo[capacity], hi[capacity], gap[capacity];
+    int count = 0;
+
+    BoxAxes(const ConvexRegion& r, double pad) {
+        const Vec3d units[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+        for (const Vec3d& u : units) add(r, u, pad);
+        for (int f = 0; f < r.faces; ++f) add(r, r.face[f], pad);
+        for (int e = 0; e < r.edges; ++e)
+            for (const Vec3d& u : units) add(r, cross(r.edge[e], u), pad);
     }
-    for (int f = 0; f < r.faces; ++f)
-        if (box_apart(r.face[f])) return true;
-    const Vec3d units[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-    for (int e = 0; e < r.edges; ++e)
-        for (const Vec3d& u : units)
-            if (box_apart(cross(r.edge[e], u))) return true;
-    return false;
-}
+    void add(const ConvexRegion& r, const Vec3d& a, double pad) {
+        const double norm = length(a);
+        if (!(norm > 0.0)) return;
+        axis[count] = a, gap[count] = pad * norm;
+        project(r, a, lo[count], hi[count]);
+        ++count;
+    }
+    bool separated(const double box_lo[3], const double box_hi[3]) const {
+        const Vec3d c{(box_lo[0] + box_hi[0]) * 0.5, (box_lo[1] + box_hi[1]) * 0.5, (box_lo[2] + box_hi[2]) * 0.5};
+        const Vec3d h{(box_hi[0] - box_lo[0]) * 0.5, (box_hi[1] - box_lo[1]) * 0.5, (box_hi[2] - box_lo[2]) * 0.5};
+        for (int k = 0; k < count; ++k) {
+            const Vec3d& a = axis[k];
+            const double centre = dot(c, a);
+            const double radius = h.x * std::fabs(a.x) + h.y * std::fabs(a.y) + h.z * std::fabs(a.z);
+            if (hi[k] + gap[k] < centre - radius || centre + radius + gap[k] < lo[k]) return true;
+        }
+        return false;
+    }
+};
 
 // Separating axis test of the region against triangle (a, b, c).
 bool separated_from_triangle(const ConvexRegion& r, const Vec3d& a, const Vec3d& b, const Vec3d& c, double pad) {
@@ -257,12 +265,13 @@ std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, 
 
 bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const {
     if (nodes_.empty()) return false;
+    const BoxAxes axes(region, pad);
     std::int32_t stack[128];
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
         const Node& n = nodes_[std::size_t(stack[--top])];
-        if (separated_from_box(region, n.lo, n.hi, pad)) continue;
+        if (axes.separated(n.lo, n.hi)) continue;
         if (n.count == 0) {
             stack[top++] = n.first + 1, stack[top++] = n.first;
             continue;
@@ -270,10 +279,41 @@ bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t 
         for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
             if (index_[std::size_t(i)] == skip) continue;
             const Vec3d* c = &corner_[3 * std::size_t(i)];
+            Bounds box;  // the triangle's box first: most candidates of a leaf fail there
+            box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
+            if (axes.separated(box.lo, box.hi)) continue;
             if (!separated_from_triangle(region, c[0], c[1], c[2], pad)) return true;
         }
     }
     return false;
+}
+
+bool TriangleBvh::collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
+                          std::vector<std::int32_t>& out) const {
+    out.clear();
+    if (nodes_.empty()) return true;
+    const BoxAxes axes(region, pad);
+    std::int32_t stack[128];
+    int top = 0;
+    stack[top++] = 0;
+    while (top > 0) {
+        const Node& n = nodes_[std::size_t(stack[--top])];
+        if (axes.separated(n.lo, n.hi)) continue;
+        if (n.count == 0) {
+            stack[top++] = n.first + 1, stack[top++] = n.first;
+            continue;
+        }
+        for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
+            if (index_[std::size_t(i)] == skip) continue;
+            const Vec3d* c = &corner_[3 * std::size_t(i)];
+            Bounds box;
+            box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
+            if (axes.separated(box.lo, box.hi) || separated_from_triangle(region, c[0], c[1], c[2], pad)) continue;
+            if (out.size() == most) return false;
+            out.push_back(index_[std::size_t(i)]);
+        }
+    }
+    return true;
 }
 
 }  // namespace adaptive

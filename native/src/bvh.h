@@ -36,6 +36,10 @@ public:
     // Whether some triangle other than `skip` may meet the region grown by `pad`: false only where a
     // separating axis proves that none does.
     bool may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const;
+    // The triangles other than `skip` that may meet the region grown by `pad`, into `out`; false
+    // (out incomplete) where there are more than `most`.
+    bool collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
+                 std::vector<std::int32_t>& out) const;
 
     std::size_t size() const { return index_.size(); }
     std::size_t node_count() const { return nodes_.size(); }

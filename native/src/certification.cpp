@@ -538,24 +538,40 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
 }
 
 ShadowProof::ShadowProof(const FrameContext& ctx)
-    : ctx_(ctx), state_(std::size_t(ctx.local.light_count)), seen_(std::size_t(ctx.local.light_count)) {}
+    : ctx_(ctx), state_(std::size_t(ctx.local.light_count)), seen_(std::size_t(ctx.local.light_count)),
+      known_(std::size_t(ctx.local.light_count)), proved_(std::size_t(ctx.local.light_count)) {}
 
-void ShadowProof::start(int c) {
+void ShadowProof::start(int c, int row, int first, int last) {
     first_ = ctx_.per_light ? c : 0, last_ = ctx_.per_light ? c + 1 : ctx_.local.light_count;
+    row_ = row, from_ = first, to_ = last;
     std::fill(state_.begin(), state_.end(), ShadowState::lit);
     std::fill(seen_.begin(), seen_.end(), std::uint8_t(0));
+    std::fill(known_.begin(), known_.end(), std::uint8_t(0));
     unknown_ = false;
+    if (row < 0) return;
+    for (int l = first_; l < last_; ++l) {
+        const Proved& p = proved_[std::size_t(l)];
+        if (p.row == row && p.first <= first && last <= p.last) state_[std::size_t(l)] = p.state, known_[std::size_t(l)] = 1;
+    }
 }
 
-void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, double slack) {
+void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows,
+                            int row_count) {
     const Scene& scene = ctx_.scene;
     if (!scene.any_shadow()) return;
     const auto start = std::chrono::steady_clock::now();
     for (int l = first_; l < last_; ++l) {
         const Light& light = scene.lights[std::size_t(l)];
-        if (!light.shadow || ctx_.local.mask(std::size_t(t), l) == 0 || state_[std::size_t(l)] == ShadowState::unknown) continue;
-        const ShadowState s = count == 0 ? ShadowState::unknown
-                                         : shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
+        if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
+            state_[std::size_t(l)] == ShadowState::unknown)
+            continue;
+        ShadowState s = count == 0 ? ShadowState::unknown
+                                   : shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
+        if (s == ShadowState::unknown && row_count > 0) {  // the rows' union: the same state in each
+            s = shadow_state(*scene.shadow_casters, scene, light, rows, 2, slack, t);
+            for (int r = 1; r < row_count && s != ShadowState::unknown; ++r)
+                if (shadow_state(*scene.shadow_casters, scene, light, rows + 2 * r, 2, slack, t) != s) s = ShadowState::unknown;
+        }
         if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
         else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
         unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
@@ -564,9 +580,15 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
 }
 
 const ShadowState* ShadowProof::states() {
-    for (int l = first_; l < last_; ++l)
-        if (state_[std::size_t(l)] != ShadowState::lit) return state_.data();
-    return nullptr;
+    bool all_lit = true;
+    for (int l = first_; l < last_; ++l) {
+        const ShadowState s = state_[std::size_t(l)];
+        all_lit = all_lit && s == ShadowState::lit;
+        // A light no piece needed (no shadow, culled) proves nothing to remember.
+        if (row_ >= 0 && !known_[std::size_t(l)] && seen_[std::size_t(l)] && s != ShadowState::unknown)
+            proved_[std::size_t(l)] = Proved{row_, from_, to_, s};
+    }
+    return all_lit ? nullptr : state_.data();
 }
 
 }  // namespace adaptive

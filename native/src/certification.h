@@ -193,21 +193,32 @@ private:
 class ShadowProof {
 public:
     explicit ShadowProof(const FrameContext& ctx);
-    // Starts over for channel c's lights.
-    void start(int c);
+    // Starts over for channel c's lights. In 1D, with the row and the pixels [first, last] the pieces
+    // cover: a light proved lit or blocked over a range of the row that holds them is so here too
+    // (fewer points), remembered from the last proof (subdivision tries a segment before its halves).
+    void start(int c, int row = -1, int first = 0, int last = -1);
     // A piece: the points of triangle t in the hull of corners[0, count) (shadow_state), or with
     // count 0, points that could not be placed (every shadowed light unknown).
-    void add_piece(std::int32_t t, const Vec3d* corners, int count, double slack);
+    // In 2D, `rows` (row_count pairs of points: each row's first and last pixel of the piece) are
+    // tried one by one for a light the whole piece leaves unknown.
+    void add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows = nullptr,
+                   int row_count = 0);
     // The states, or null where every light is lit (the certificate as without shadows).
     const ShadowState* states();
     bool any_unknown() const { return unknown_; }
     double seconds = 0;  // spent on proofs
 
 private:
+    struct Proved {
+        int row = -1, first = 0, last = -1;
+        ShadowState state = ShadowState::unknown;
+    };
     const FrameContext& ctx_;
     int first_ = 0, last_ = 0;
+    int row_ = -1, from_ = 0, to_ = -1;
     std::vector<ShadowState> state_;
-    std::vector<std::uint8_t> seen_;
+    std::vector<std::uint8_t> seen_, known_;
+    std::vector<Proved> proved_;  // per light, the last range of a row proved lit or blocked
     bool unknown_ = false;
 };
 

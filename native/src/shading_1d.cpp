@@ -148,7 +148,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     const ShadowState* states = nullptr;
     if (scratch_->shadows) {
         ShadowProof& proof = *scratch_->shadows;
-        proof.start(c);
+        proof.start(c, row, first, last);
         for (int p = first; p <= last;) {
             const int q = end_of_triangle(ids, p, last + 1) - 1;
             const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[p])];

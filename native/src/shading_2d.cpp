@@ -530,7 +530,7 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
             int xa, ya, xb, yb;
             double slack;
         };
-        constexpr int max_pieces = 8;
+        constexpr int max_pieces = 8, max_rows = 64;
         Piece pieces[max_pieces];
         int count = 0;
         for (int k = begin; k < end && count <= max_pieces; ++k) {
@@ -557,7 +557,30 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
             Vec3d corners[4];
             bool placed = true;
             for (int k = 0; k < 4 && placed; ++k) placed = plane_point(ctx_.scene.camera, tri, around[k][0], around[k][1], corners[k]);
-            proof.add_piece(piece.triangle, corners, placed ? 4 : 0, piece.slack);
+            // Each row's stretch of the piece, for lights the whole piece leaves unknown.
+            const int row_count = piece.yb - piece.ya + 1;
+            Vec3d rows[2 * max_rows];
+            int rows_placed = 0;
+            if (placed && row_count > 1 && row_count <= max_rows) {
+                int first[max_rows], last[max_rows];
+                std::fill(first, first + row_count, INT_MAX), std::fill(last, last + row_count, INT_MIN);
+                for (int k = begin; k < end; ++k) {
+                    const int i = ws.pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+                    if (ctx_.vis.id_at(x, y) != piece.triangle) continue;
+                    first[y - piece.ya] = std::min(first[y - piece.ya], x), last[y - piece.ya] = std::max(last[y - piece.ya], x);
+                }
+                for (int r = 0; r < row_count; ++r) {
+                    if (first[r] > last[r]) continue;
+                    const int y = piece.ya + r;
+                    if (!plane_point(ctx_.scene.camera, tri, first[r], y, rows[2 * rows_placed]) ||
+                        !plane_point(ctx_.scene.camera, tri, last[r], y, rows[2 * rows_placed + 1])) {
+                        rows_placed = 0;
+                        break;
+                    }
+                    ++rows_placed;
+                }
+            }
+            proof.add_piece(piece.triangle, corners, placed ? 4 : 0, piece.slack, rows, rows_placed);
         }
         states = proof.states();
         ws.shadow_refused = proof.any_unknown();

@@ -83,50 +83,112 @@ double clamp_shift(const Triangle& tri, int column, int row) {
 
 namespace {
 
-// Whether every segment from the corners' hull towards the light crosses triangle j beyond both
-// bands, by at least `margin`: the hull lies in the convex set of points whose shadow ray j blocks
-// (behind j's plane, inside the wedges through its edges), so its corners suffice.
-bool blocked_by(const ShadowCasters& casters, const Light& light, const Triangle& occluder, const Vec3d* corners, int count,
-                double margin) {
+// The points whose shadow ray triangle j blocks beyond both bands, by a margin: the convex set
+// {q : normal[k] . q - offset[k] >= need[k] for every k} (behind j's plane, inside the three
+// planes through the light, or along the sun's direction, and j's edges).
+struct BlockedSet {
+    Vec3d normal[4];
+    double offset[4] = {}, need[4] = {};
+    bool valid = false;
+};
+
+// `margin[e]`: the margin at edge e (from corner e to corner e + 1); the plane's takes `margin[3]`.
+BlockedSet blocked_set(const ShadowCasters& casters, const Light& light, const Triangle& occluder, const double margin[4]) {
+    BlockedSet set;
     const Vec3d a = widen(occluder.corner[0]), b = widen(occluder.corner[1]), c = widen(occluder.corner[2]);
     Vec3d n = cross(b - a, c - a);
     const double area = length(n);
-    if (!(area > 0.0)) return false;
+    if (!(area > 0.0)) return set;
     n = n * (1.0 / area);
     const bool sun = light.type == LightType::sun;
     const Vec3d to_sun = widen(light.to_light);
     const Vec3d l = widen(light.position);
-    const double need = casters.band + margin;
+    const double need = casters.band + margin[3];
     // The light's side of j's plane: towards the sun, or where the light is (beyond its band).
     double light_side;
     if (sun) {
         light_side = dot(n, to_sun);
-        if (!(std::fabs(light_side) > 1e-9)) return false;
+        if (!(std::fabs(light_side) > 1e-9)) return set;
     } else {
         light_side = dot(n, l - a);
-        if (!(std::fabs(light_side) >= need)) return false;
+        if (!(std::fabs(light_side) >= need)) return set;
     }
-    // Each edge's wedge: the plane through the edge and the light (or the sun's direction), facing
-    // the third corner.
+    const Vec3d behind = light_side > 0.0 ? -n : n;
+    set.normal[3] = behind, set.offset[3] = dot(behind, a), set.need[3] = need;
     const Vec3d edge_from[3] = {a, b, c}, edge_to[3] = {b, c, a}, opposite[3] = {c, a, b};
-    Vec3d wedge[3];
-    double offset[3];
     for (int e = 0; e < 3; ++e) {
         Vec3d m = sun ? cross(edge_to[e] - edge_from[e], to_sun) : cross(edge_from[e] - l, edge_to[e] - l);
         const double len = length(m);
-        if (!(len > 0.0)) return false;
+        if (!(len > 0.0)) return set;
         m = m * (1.0 / len);
         if (dot(m, opposite[e] - edge_from[e]) < 0.0) m = -m;
-        wedge[e] = m, offset[e] = dot(m, edge_from[e]);
+        set.normal[e] = m, set.offset[e] = dot(m, edge_from[e]), set.need[e] = margin[e];
     }
-    for (int k = 0; k < count; ++k) {
-        const Vec3d& q = corners[k];
-        const double side = dot(n, q - a);
-        if (!(std::fabs(side) >= need) || (side > 0.0) == (light_side > 0.0)) return false;
-        for (int e = 0; e < 3; ++e)
-            if (!(dot(wedge[e], q) - offset[e] >= margin)) return false;
-    }
+    set.valid = true;
+    return set;
+}
+
+// Whether the hull of the corners lies in triangle j's blocked set, with the margin everywhere:
+// convexity makes the corners enough.
+bool blocked_by(const ShadowCasters& casters, const Light& light, const Triangle& occluder, const Vec3d* corners, int count,
+                double margin) {
+    const double margins[4] = {margin, margin, margin, margin};
+    const BlockedSet set = blocked_set(casters, light, occluder, margins);
+    if (!set.valid) return false;
+    for (int k = 0; k < count; ++k)
+        for (int i = 0; i < 4; ++i)
+            if (!(dot(set.normal[i], corners[k]) - set.offset[i] >= set.need[i])) return false;
     return true;
+}
+
+// Whether the blocked sets of the triangles the region may meet cover the segment q0 q1 together
+// (a watertight set of occluders: an edge two of them share takes no margin, as a ray that passes
+// it on one side crosses the other). Each set holds an interval of the segment's parameter.
+bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const Light& light, const ConvexRegion& region,
+                        const Vec3d* corners, double margin, std::int32_t own) {
+    constexpr std::size_t most = 64;
+    std::vector<std::int32_t> near;
+    if (!casters.bvh.collect(region, margin, own, most, near) || near.empty()) return false;
+    const auto same = [](const Vec3& p, const Vec3& q) { return p.x == q.x && p.y == q.y && p.z == q.z; };
+    const auto shared = [&](std::int32_t j, const Vec3& p, const Vec3& q) {
+        for (std::int32_t k : near) {
+            if (k == j) continue;
+            const Triangle& t = scene.triangles[std::size_t(k)];
+            for (int e = 0; e < 3; ++e) {
+                const Vec3& u = t.corner[e];
+                const Vec3& v = t.corner[(e + 1) % 3];
+                if ((same(u, p) && same(v, q)) || (same(u, q) && same(v, p))) return true;
+            }
+        }
+        return false;
+    };
+    std::vector<std::pair<double, double>> covered;
+    const Vec3d along = corners[1] - corners[0];
+    for (std::int32_t j : near) {
+        const Triangle& t = scene.triangles[std::size_t(j)];
+        double margins[4];
+        for (int e = 0; e < 3; ++e) margins[e] = shared(j, t.corner[e], t.corner[(e + 1) % 3]) ? 0.0 : margin;
+        margins[3] = margin;
+        const BlockedSet set = blocked_set(casters, light, t, margins);
+        if (!set.valid) continue;
+        double lo = 0.0, hi = 1.0;
+        for (int i = 0; i < 4 && lo <= hi; ++i) {  // f0 + s (f1 - f0) >= need
+            const double f0 = dot(set.normal[i], corners[0]) - set.offset[i] - set.need[i];
+            const double slope = dot(set.normal[i], along);
+            if (slope > 0.0) lo = std::max(lo, -f0 / slope);
+            else if (slope < 0.0) hi = std::min(hi, -f0 / slope);
+            else if (!(f0 >= 0.0)) hi = -1.0;
+        }
+        if (lo <= hi) covered.push_back({lo, hi});
+    }
+    std::sort(covered.begin(), covered.end());
+    constexpr double joint = 1e-9;  // the rounding between two sets meeting at a shared edge
+    double reached = 0.0;
+    for (const auto& [lo, hi] : covered) {
+        if (lo > reached + joint) return false;
+        reached = std::max(reached, hi);
+    }
+    return reached >= 1.0 - joint;
 }
 
 }  // namespace
@@ -180,7 +242,9 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
         if (!(t_min < t_max)) continue;
         const std::int32_t j = casters.bvh.any_hit(corners[k], d, t_min, t_max, own);
         if (j >= 0 && blocked_by(casters, light, scene.triangles[std::size_t(j)], corners, count, margin)) return ShadowState::blocked;
+        if (j < 0) return ShadowState::unknown;  // that corner's ray is unblocked
     }
+    if (count == 2 && blocked_by_several(casters, scene, light, region, corners, margin, own)) return ShadowState::blocked;
     return ShadowState::unknown;
 }
 

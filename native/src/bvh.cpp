@@ -134,7 +134,12 @@ TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& 
         Bounds box, centres;
         for (std::int32_t i = task.begin; i < task.end; ++i) box.grow(boxes[std::size_t(order[std::size_t(i)])]), centres.grow(centre[std::size_t(order[std::size_t(i)])]);
         Node& node = nodes_[std::size_t(task.node)];  // (until nodes_ grows below)
-        for (int a = 0; a < 3; ++a) node.lo[a] = box.lo[a], node.hi[a] = box.hi[a];
+        // Widened by a relative step, so that rounding in a ray's slab test never drops a hit the
+        // triangle test (exact to double rounding) would make.
+        for (int a = 0; a < 3; ++a) {
+            const double slack = 1e-9 * (std::fabs(box.lo[a]) + std::fabs(box.hi[a])) + 1e-300;
+            node.lo[a] = box.lo[a] - slack, node.hi[a] = box.hi[a] + slack;
+        }
         const std::int32_t count = task.end - task.begin;
         // Binned SAH: the cheapest split among bins - 1 planes on each axis of the centres' bounds.
         int best_axis = -1, best_split = 0;
@@ -213,13 +218,10 @@ std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, 
     const double orig[3] = {o.x, o.y, o.z}, dir[3] = {d.x, d.y, d.z};
     double inv[3];
     for (int a = 0; a < 3; ++a) inv[a] = 1.0 / dir[a];
-    // Boxes widened by a relative step, so that rounding in the slab test never drops a hit the
-    // triangle test (exact to double rounding) would make.
     const auto enters = [&](const Node& n) {
         double enter = t_min, leave = t_max;
         for (int a = 0; a < 3; ++a) {
-            const double slack = 1e-9 * (std::fabs(n.lo[a]) + std::fabs(n.hi[a])) + 1e-300;
-            const double lo = n.lo[a] - slack, hi = n.hi[a] + slack;
+            const double lo = n.lo[a], hi = n.hi[a];
             if (dir[a] == 0.0) {
                 if (orig[a] < lo || orig[a] > hi) return false;
                 continue;

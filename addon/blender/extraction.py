@@ -202,6 +202,7 @@ def light_terms(light, matrix_world: np.ndarray) -> dict:
         intensity = material_mapping.positional_intensity(colour, light.energy)
         terms = {"type": "point", "position": position, "attenuation": attenuation}
     scaled = lambda factor: tuple(float(c) * float(factor) for c in intensity)
+    terms["shadow"] = bool(getattr(light, "use_shadow", True))  # SPEC 13: Cast Shadow
     terms["diffuse"] = scaled(getattr(light, "diffuse_factor", 1.0))
     terms["specular"] = scaled(getattr(light, "specular_factor", 1.0))
     return terms
@@ -249,6 +250,10 @@ def light_approximations(name: str, light, approximations: ApproximationList) ->
     elif light.type == "SUN" and float(light.angle) > 0.0:
         approximations.add("light", name, f"sun angle ({np.degrees(light.angle):.2f} degrees) ignored: rendered as "
                                           "a distant point")
+    radius = float(getattr(light, "shadow_soft_size", 0.0))
+    if light.type != "SUN" and getattr(light, "use_shadow", False) and radius > 0.0:
+        approximations.add("light", name, f"soft shadow (radius {radius:.3g}) rendered hard, cast from the light's "
+                                          "centre")
 
 
 SCENE_TEXTURE_KEYS = ("uv", "corner_color", "textures")
@@ -288,6 +293,7 @@ def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys
 
     meshes = {}  # mesh datablock -> object-space arrays, shared by its instances
     positions, normals, material_ids, object_ids = [], [], [], []
+    casts_shadow = []  # per object: its shadow ray visibility (SPEC 13), one a triangle
     uv_parts, colour_parts = [], []  # per object: (T, 3, 2) / (T, 3, 3), or None where no material needs them
     materials, material_inputs, material_index = [], [], {}
     lights = []
@@ -385,6 +391,7 @@ def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys
         normals.append(world_normals)
         material_ids.append(triangle_materials)
         object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
+        casts_shadow.append(np.full(len(world), bool(getattr(original, "visible_shadow", True)), dtype=np.uint8))
         uv_parts.append(uv)
         colour_parts.append(colour)
         report.instances += 1
@@ -399,6 +406,7 @@ def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys
         normals = [geometry_from["normals"]] if positions else []
         material_ids = [geometry_from["material"]] if positions else []
         object_ids = [geometry_from["object"]] if positions else []
+        casts_shadow = [geometry_from["casts_shadow"]] if positions and "casts_shadow" in geometry_from else []
         if not materials_changed:  # the lights moved: the materials, textures and per-corner data stand
             materials = list(geometry_from["materials"])
             textured = False
@@ -421,6 +429,9 @@ def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys
         "camera": camera,
         "ambient": world_ambient(scene.world, approximations),
     }
+    # Only where some object casts none: without the key every triangle does.
+    if casts_shadow and not all(part.all() for part in casts_shadow):
+        scene_dict["casts_shadow"] = np.concatenate(casts_shadow)
     if geometry_from is not None and not materials_changed:
         scene_dict.update({k: geometry_from[k] for k in SCENE_TEXTURE_KEYS if k in geometry_from})
     elif textured:

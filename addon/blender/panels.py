@@ -92,6 +92,7 @@ class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
         # OpenGL's separate diffuse and specular light colours: Ld and Ls scale by these.
         layout.prop(light, "diffuse_factor", text="Diffuse (Ld)")
         layout.prop(light, "specular_factor", text="Specular (Ls)")
+        layout.prop(light, "use_shadow", text="Cast Shadow")  # SPEC 13: the light's `shadow`
         if light.type != "SUN":
             layout.prop(light.adaptive_shading, "attenuation", text="k0, k1, k2")
 

@@ -67,6 +67,9 @@ SETTINGS = (
             "certify", core_default=False,
             why="artists inspect what they get: on, every pixel is provably within t (the core keeps the paper's "
                 "rule)"),
+    Setting("shadows", "bool", True, "Shadows",
+            "Trace hard shadows for the lights with Cast Shadow on, from objects with shadow ray visibility; off: "
+            "no shadow rays, faster", "shadows"),
     Setting("threshold_on", "enum", "final", "Test", "Threshold test on: what neighbouring samples compare",
             "threshold-on", items=THRESHOLD_ON),
     Setting("span", "enum", "triangle", "Span", "Where a span of samples ends", "span", items=SPANS),

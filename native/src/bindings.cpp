@@ -356,7 +356,7 @@ adaptive::Settings read_settings(const py::handle& obj) {
     const py::dict d = as_dict(obj, "settings");
     reject_unknown_keys(d, {"mode", "sample_distance", "threshold", "threshold_on", "span", "max_subdivisions",
                             "local_lighting", "cull_tolerance", "threads", "highlight_guard", "certify", "budget",
-                            "hardware", "instruction_set"},
+                            "hardware", "instruction_set", "shadows"},
                         "settings");
     auto integer = [&](const char* key) { return read_int(d, key, "settings"); };
     if (has(d, "mode")) s.mode = adaptive::parse_mode(read_string(d["mode"], "settings.mode"));
@@ -370,6 +370,7 @@ adaptive::Settings read_settings(const py::handle& obj) {
     if (has(d, "threads")) s.threads = integer("threads");
     if (has(d, "highlight_guard")) s.highlight_guard = read_bool(d["highlight_guard"], "settings.highlight_guard");
     if (has(d, "certify")) s.certify = read_bool(d["certify"], "settings.certify");
+    if (has(d, "shadows")) s.shadows = read_bool(d["shadows"], "settings.shadows");
     if (has(d, "budget")) s.budget = read_real(d["budget"], "settings.budget");
     if (has(d, "instruction_set"))
         s.instruction_set = adaptive::parse_instruction_set(read_string(d["instruction_set"], "settings.instruction_set"));
@@ -475,6 +476,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["geometry_reused"] = st.geometry_reused;
     d["instruction_set"] = adaptive::name_of(st.instruction_set);
     d["certify"] = settings.certify;
+    d["shadows"] = settings.shadows;
     d["certify_splits"] = st.certify_splits;
     d["texture_lookups"] = st.texture_lookups;
     d["shadow_rays"] = st.shadow_rays;
@@ -682,7 +684,7 @@ PYBIND11_MODULE(adaptive_shading, m) {
                               py::arg("max_subdivisions") = s.max_subdivisions ? py::cast(*s.max_subdivisions) : py::none(),
                               py::arg("local_lighting") = s.local_lighting, py::arg("cull_tolerance") = s.cull_tolerance,
                               py::arg("threads") = s.threads, py::arg("highlight_guard") = s.highlight_guard,
-                              py::arg("certify") = s.certify,
+                              py::arg("certify") = s.certify, py::arg("shadows") = s.shadows,
                               py::arg("budget") = s.budget ? py::cast(*s.budget) : py::none());
           },
           "The settings render() uses for every key left out (SPEC 7), as a dict render() takes: None where a "

@@ -261,7 +261,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     else if (surface_built) build_surface();
     // SPEC 13: the casters' BVH, with the static geometry's products (animated lights reuse it).
     double shadow_setup_ms = 0.0;
-    if (std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; })) {
+    if (settings.shadows && std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; })) {
         const auto start = Clock::now();
         if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc);
         scene.shadow_casters = used.shadow_casters;

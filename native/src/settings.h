@@ -25,6 +25,7 @@ struct Settings {
     int threads = 0;  // 0: all cores
     bool highlight_guard = false;
     bool certify = false;          // SPEC 4.1: interpolate only where a bound proves the range <= threshold
+    bool shadows = true;           // SPEC 13: false traces no shadow ray, whatever the lights' `shadow` say
     std::optional<double> budget;  // target cost_ratio
     bool hardware_model = false;   // SPEC 10: run the model only when asked (settings["hardware"])
     PipeParameters pipe;           // its parameters

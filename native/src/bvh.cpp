@@ -265,8 +265,9 @@ std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, 
     return -1;
 }
 
-bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const {
-    if (nodes_.empty()) return false;
+template <typename Visit>
+bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, Visit&& visit) const {
+    if (nodes_.empty()) return true;
     const BoxAxes axes(region, pad);
     std::int32_t stack[128];
     int top = 0;
@@ -283,39 +284,25 @@ bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t 
             const Vec3d* c = &corner_[3 * std::size_t(i)];
             Bounds box;  // the triangle's box first: most candidates of a leaf fail there
             box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
-            if (axes.separated(box.lo, box.hi)) continue;
-            if (!separated_from_triangle(region, c[0], c[1], c[2], pad)) return true;
+            if (axes.separated(box.lo, box.hi) || separated_from_triangle(region, c[0], c[1], c[2], pad)) continue;
+            if (!visit(index_[std::size_t(i)])) return false;
         }
     }
-    return false;
+    return true;
+}
+
+bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const {
+    return !for_each_meeting(region, pad, skip, [](std::int32_t) { return false; });
 }
 
 bool TriangleBvh::collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
                           std::vector<std::int32_t>& out) const {
     out.clear();
-    if (nodes_.empty()) return true;
-    const BoxAxes axes(region, pad);
-    std::int32_t stack[128];
-    int top = 0;
-    stack[top++] = 0;
-    while (top > 0) {
-        const Node& n = nodes_[std::size_t(stack[--top])];
-        if (axes.separated(n.lo, n.hi)) continue;
-        if (n.count == 0) {
-            stack[top++] = n.first + 1, stack[top++] = n.first;
-            continue;
-        }
-        for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
-            if (index_[std::size_t(i)] == skip) continue;
-            const Vec3d* c = &corner_[3 * std::size_t(i)];
-            Bounds box;
-            box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
-            if (axes.separated(box.lo, box.hi) || separated_from_triangle(region, c[0], c[1], c[2], pad)) continue;
-            if (out.size() == most) return false;
-            out.push_back(index_[std::size_t(i)]);
-        }
-    }
-    return true;
+    return for_each_meeting(region, pad, skip, [&](std::int32_t t) {
+        if (out.size() == most) return false;
+        out.push_back(t);
+        return true;
+    });
 }
 
 }  // namespace adaptive

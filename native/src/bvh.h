@@ -45,6 +45,11 @@ public:
     std::size_t node_count() const { return nodes_.size(); }
 
 private:
+    // Calls visit(t) for each triangle t other than `skip` that may meet the region, until it returns
+    // false; whether it never did.
+    template <typename Visit>
+    bool for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, Visit&& visit) const;
+
     struct Node {
         double lo[3], hi[3];
         std::int32_t first;  // leaf: its first triangle in index_; inner: its first child (the second follows it)

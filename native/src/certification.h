@@ -206,6 +206,11 @@ public:
     // The states, or null where every light is lit (the certificate as without shadows).
     const ShadowState* states();
     bool any_unknown() const { return unknown_; }
+    // Forgets what was proved: a row starts afresh, so that its proofs never depend on which worker
+    // shaded it before (in an earlier pass under a budget).
+    void forget() {
+        for (Proved& p : proved_) p.row = -1;
+    }
     double seconds = 0;  // spent on proofs
 
 private:

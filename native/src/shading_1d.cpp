@@ -225,6 +225,7 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(width - background_from));
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
+    if (ws.shadows) ws.shadows->forget();
     Vec3* values = ws.values.data();
     std::uint8_t* computed = ws.computed.data();
     const bool phong = ctx_.settings.mode == Mode::phong;

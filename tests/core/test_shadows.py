@@ -265,3 +265,19 @@ def test_certify_holds_on_the_shadow_scenes(mode, span, threshold_on):
             error = np.abs(result["image"] - exact["image"]).max(-1)[covered].max()
             assert error <= threshold + FLOAT_SLACK, (name, threshold, error)
             assert result["stats"]["shadow_certify_splits"] <= result["stats"]["certify_splits"]
+
+
+@pytest.mark.parametrize("options", [{"mode": "phong"}, {"mode": "adaptive_1d", "certify": True},
+                                     {"mode": "adaptive_2d", "certify": True, "span": "surface"},
+                                     {"mode": "adaptive_1d", "certify": True, "budget": 4.0},
+                                     {"mode": "adaptive_1d", "certify": True, "threshold_on": "per_light"}])
+def test_shadowed_frames_are_the_same_bytes_for_any_thread_count(options):
+    scene = random_occluder_scene(7, 160, 120)
+    for light in scene["lights"]:
+        light["shadow"] = True
+    one = adaptive_shading.render(scene, dict(options, threads=1))
+    for threads in (2, 3):
+        other = adaptive_shading.render(scene, dict(options, threads=threads))
+        for key in ("image", "sample_class"):
+            assert other[key].tobytes() == one[key].tobytes(), (key, threads)
+        assert other["stats"]["shadow_rays"] == one["stats"]["shadow_rays"]

@@ -57,9 +57,11 @@ struct BoxAxes {
     int count = 0;
 
     BoxAxes(const ConvexRegion& r, double pad) {
+        // The region's faces first: a thin region (a row's fan towards the light) is apart from most
+        // boxes along its own normal.
         const Vec3d units[3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
-        for (const Vec3d& u : units) add(r, u, pad);
         for (int f = 0; f < r.faces; ++f) add(r, r.face[f], pad);
+        for (const Vec3d& u : units) add(r, u, pad);
         for (int e = 0; e < r.edges; ++e)
             for (const Vec3d& u : units) add(r, cross(r.edge[e], u), pad);
     }

@@ -281,3 +281,31 @@ def test_shadowed_frames_are_the_same_bytes_for_any_thread_count(options):
         for key in ("image", "sample_class"):
             assert other[key].tobytes() == one[key].tobytes(), (key, threads)
         assert other["stats"]["shadow_rays"] == one["stats"]["shadow_rays"]
+
+
+def sphere_over_plane(width, height, lights=8):
+    """A smooth sphere over a ground plane under a ring of shadowed point lights (the issue's goal scene,
+    smaller)."""
+    import math
+    floor = procedural.quad_grid((-4, 0, 3), (8, 0, 0), (0, 0, -8), 8, 8)
+    body = procedural.uv_sphere(0.8, 48, 24, (0.0, 1.1, -1.0))
+    ring = [{"type": "point", "position": (2.5 * math.cos(2 * math.pi * k / lights), 3.0 + 0.3 * (k % 2),
+                                            -1.0 + 2.5 * math.sin(2 * math.pi * k / lights)),
+             "diffuse": (0.25, 0.22, 0.2), "specular": (0.2, 0.2, 0.2), "attenuation": (1, 0, 0.01), "shadow": True}
+            for k in range(lights)]
+    cam = procedural.camera((0, 3.0, 4.5), (0, 0.5, -1.0), width, height, fov=45)
+    return assemble([(*floor, 0, 0), (*body, 1, 1)], [DULL, SHINY], ring, cam)
+
+
+@pytest.mark.parametrize("mode", ["adaptive_1d", "adaptive_2d"])
+def test_shadows_keep_most_of_the_certified_cost_ratio(mode):
+    """Shadow edges cost samples, but the proofs keep lit and blocked stretches interpolated: with 8
+    shadowed lights the certified cost ratio keeps at least 0.6 of the unshadowed scene's, and each
+    light evaluation takes at most one shadow ray."""
+    scene = sphere_over_plane(480, 270)
+    settings_ = {"mode": mode, "certify": True}
+    shadowed = adaptive_shading.render(scene, settings_)["stats"]
+    plain = adaptive_shading.render(without_shadows(scene), settings_)["stats"]
+    assert shadowed["cost_ratio"] >= 0.6 * plain["cost_ratio"], (shadowed["cost_ratio"], plain["cost_ratio"])
+    assert 0 < shadowed["shadow_rays"] <= shadowed["light_evaluations"]
+    assert shadowed["shadow_rays_blocked"] > 0.1 * shadowed["shadow_rays"]

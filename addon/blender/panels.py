@@ -293,6 +293,8 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             col.label(text=f"Certified: {stats.certify_splits} extra splits")
         else:
             col.label(text="Not certified: the threshold test alone")
+        if stats.shadow_rays:
+            col.label(text=f"Shadows: {stats.shadow_rays} rays, {stats.shadow_certify_splits} edge splits")
         col = layout.column(align=True)
         col.label(text="Pixels per class")
         for name in ("edge_samples", "regular_samples", "adaptive_samples", "interpolated_pixels"):

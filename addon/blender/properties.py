@@ -36,6 +36,10 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
     certify_splits: IntProperty(name="Certify Splits",
                                 description="Subdivisions made because certification refused what the threshold "
                                             "test passed")
+    shadow_rays: IntProperty(name="Shadow Rays", description="Shadow rays traced (SPEC 13)")
+    shadow_certify_splits: IntProperty(name="Shadow Splits",
+                                       description="Certify splits where a light's shadow was not proven constant: "
+                                                   "the samples shadow edges forced")
     has_errors: BoolProperty(default=False)
     max_error: FloatProperty(name="Max Error")
     mean_error: FloatProperty(name="Mean Error")
@@ -61,6 +65,8 @@ class AdaptiveShadingStats(bpy.types.PropertyGroup):
                     "adaptive_samples", "interpolated_pixels", "light_evaluations", "threshold", "certify"):
             setattr(self, key, stats[key])
         self.certify_splits = min(stats["certify_splits"], 2 ** 31 - 1)
+        self.shadow_rays = min(stats.get("shadow_rays", 0), 2 ** 31 - 1)
+        self.shadow_certify_splits = min(stats.get("shadow_certify_splits", 0), 2 ** 31 - 1)
         self.has_errors = "max_error" in stats
         for key in ("max_error", "mean_error", "over_threshold", "over_8bit"):
             setattr(self, key, stats.get(key, 0.0))

@@ -107,6 +107,7 @@ def test_the_render_frame_images_show_the_shadow(scene):
     assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
     on = result_pixels()
     assert scene.adaptive_shading.stats.as_dict()["shadow_rays_blocked"] > 0
+    assert scene.adaptive_shading.stats.shadow_rays == scene.adaptive_shading.stats.as_dict()["shadow_rays"] > 0
     light.data.use_shadow = False
     assert bpy.ops.adaptive_shading.render_frame() == {"FINISHED"}
     assert darkening(on, result_pixels(), region) >= 0.3

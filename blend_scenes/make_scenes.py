@@ -137,6 +137,7 @@ def light(name, kind, location, energy, colour=(1.0, 1.0, 1.0), aim=None, spot_d
     data = bpy.data.lights.new(name, kind)
     data.energy = energy
     data.color = colour
+    data.shadow_soft_size = 0.0  # a point source, as the core's lights are (3.4 makes 0.25; 5.x makes 0)
     if kind == "SPOT":
         data.spot_size = math.radians(spot_degrees)
         data.spot_blend = blend

@@ -251,7 +251,7 @@ def light_approximations(name: str, light, approximations: ApproximationList) ->
         approximations.add("light", name, f"sun angle ({np.degrees(light.angle):.2f} degrees) ignored: rendered as "
                                           "a distant point")
     radius = float(getattr(light, "shadow_soft_size", 0.0))
-    if light.type != "SUN" and getattr(light, "use_shadow", False) and radius > 0.0:
+    if light.type in {"POINT", "SPOT"} and getattr(light, "use_shadow", False) and radius > 0.0:
         approximations.add("light", name, f"soft shadow (radius {radius:.3g}) rendered hard, cast from the light's "
                                           "centre")
 

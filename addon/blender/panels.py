@@ -157,6 +157,7 @@ class DATA_PT_adaptive_shading_light(EnginePropertiesPanel, bpy.types.Panel):
         # OpenGL's separate diffuse and specular light colours: Ld and Ls scale by these.
         layout.prop(light, "diffuse_factor", text="Diffuse (Ld)")
         layout.prop(light, "specular_factor", text="Specular (Ls)")
+        layout.prop(light, "use_shadow", text="Cast Shadow")  # SPEC 13: the light's `shadow`
         if light.type != "SUN":
             layout.prop(light.adaptive_shading, "attenuation", text="k0, k1, k2")
 
@@ -398,6 +399,8 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
             col.label(text=f"Certified: {stats.certify_splits} extra splits")
         else:
             col.label(text="Not certified: the threshold test alone")
+        if stats.shadow_rays:
+            col.label(text=f"Shadows: {stats.shadow_rays} rays, {stats.shadow_certify_splits} edge splits")
         col = layout.column(align=True)
         col.label(text="Pixels per class")
         for name in ("edge_samples", "regular_samples", "adaptive_samples", "interpolated_pixels"):

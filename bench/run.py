@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 import adaptive_shading  # noqa: E402
 
-from bench import exported, scenes, textures  # noqa: E402
+from bench import exported, scenes, shadows, textures  # noqa: E402
 
 SURFACE_1D = {"mode": "adaptive_1d", "span": "surface"}
 VARIANTS = {
@@ -59,11 +59,13 @@ CONFIGS = [("sphere_4", lambda w, h: scenes.sphere(4, w, h)), ("sphere_8", lambd
            ("sphere_16", lambda w, h: scenes.sphere(16, w, h)), ("terrain_1M", scenes.terrain),
            ("room_spots", scenes.room), ("sphere_8_cover25", scenes.sphere_covering(25)),
            ("sphere_8_cover50", scenes.sphere_covering(50)), ("sphere_8_cover90", scenes.sphere_covering(90)),
-           ("utah_teapot", exported.builder("utah_teapot")), ("textured_8lights", exported.builder("textured_8lights"))]
+           ("utah_teapot", exported.builder("utah_teapot")), ("textured_8lights", exported.builder("textured_8lights")),
+           ("shadowed_8", scenes.shadowed)]
 # The family every speed goal is reported on, scene by scene (never the best of them): the sphere at
-# three coverages and at the bench's own view, the Utah teapot, the room, the terrain, the textured scene.
+# three coverages and at the bench's own view, the Utah teapot, the room, the terrain, the textured and
+# the shadowed scenes.
 FAMILY = ("sphere_8", "sphere_8_cover25", "sphere_8_cover50", "sphere_8_cover90", "utah_teapot", "room_spots",
-          "terrain_1M", "textured_8lights")
+          "terrain_1M", "textured_8lights", "shadowed_8")
 # (scene, resolution) pairs timed; 4K only where a goal needs it (the floor's growth with pixels).
 RUNS = [(name, "1080p") for name, _ in CONFIGS] + [("sphere_8", "4K")]
 
@@ -130,7 +132,9 @@ def bench_config(name, build, resolution, size, repeats, peer):
         peer.set_lights(scene["lights"])
     agreement = None
     if peer is not None:
-        ours = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+        # The peer draws no shadows (nor textures): it is compared with our frame without them.
+        unshadowed = dict(textures.untextured_twin(scene), lights=[dict(light, shadow=False) for light in scene["lights"]])
+        ours = adaptive_shading.render(unshadowed, {"mode": "phong", "local_lighting": False})
         peer.render()
         theirs = peer.image()
         both = (ours["triangle_id"] >= 0) & (theirs.sum(axis=-1) > 0)
@@ -311,6 +315,8 @@ def goals(results: dict) -> list:
                  med("terrain_1M", v) / med("terrain_1M", "llvmpipe"), 0.5)
     if "textured" in results:
         textures.goals(results["textured"], goal)
+    if "shadowed" in results:
+        shadows.goals(results["shadowed"], goal)
     if "export" in results:
         goal("1M-triangle Blender mesh export (s)", "", results["export"]["seconds"]["median"], 0.5)
     if "batch" in results:
@@ -424,6 +430,8 @@ def markdown(results: dict) -> str:
                   f"stats merge and plot): {b['seconds']:.1f} s."]
     if results.get("textured"):
         lines += ["", textures.markdown(results["textured"])]
+    if results.get("shadowed"):
+        lines += ["", shadows.markdown(results["shadowed"])]
     agreement = [r["peer_agreement"]["p99_9"] for r in results["configs"] if r.get("peer_agreement")]
     if agreement:
         lines += [f"The llvmpipe peer's image agrees with ours: 99.9th-percentile pixel difference at most "
@@ -481,6 +489,8 @@ def main(argv=None) -> int:
     print(f"bench: light scaling {results['light_scaling']}", flush=True)
     results["textured"] = textures.bench_textured(args.repeats)
     print(f"bench: textured {results['textured']['ms']}", flush=True)
+    results["shadowed"] = shadows.bench_shadowed(args.repeats)
+    print(f"bench: shadowed {results['shadowed']['ms']}", flush=True)
     if not args.quick:
         with tempfile.TemporaryDirectory() as work:
             results["export"] = bench_export(Path(work))

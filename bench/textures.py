@@ -38,6 +38,7 @@ def exported_scene() -> tuple[dict, list]:
 
 
 def untextured_twin(scene: dict) -> dict:
+    """The scene without SPEC 12's keys (unchanged when it has none)."""
     plain = {k: v for k, v in scene.items() if k not in ("uv", "corner_color", "textures")}
     plain["materials"] = [{k: v for k, v in m.items() if k not in ("diffuse_texture", "use_corner_color")}
                           for m in scene["materials"]]

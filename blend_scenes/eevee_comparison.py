@@ -116,7 +116,7 @@ def main(argv=None) -> int:
     print(f"Left: this renderer (adaptive 1D, certified at t = {frame['threshold']:.3f}, "
           f"{100 * frame['sampled_fraction']:.1f} % of pixels sampled, cost ratio {frame['cost_ratio']:.1f}, "
           f"{frame['texture_lookups']} texel reads). Right: EEVEE in Blender 3.4 on llvmpipe "
-          f"(16 samples), with its shadows and soft lighting; this renderer has no shadows yet. "
+          f"(16 samples), its shadows soft where ours are hard (SPEC 13: point sources). "
           f"Both {WIDTH}x{HEIGHT}, Standard view transform.")
     return 0
 

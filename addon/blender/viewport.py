@@ -76,6 +76,7 @@ class ViewportFrame:
                  figures: dict | None = None):
         self.generation, self.rgba, self.stats, self.seconds = generation, rgba, stats, seconds
         self.shown, self.figures = shown, figures or {}
+        self.preview, self.landed_at = False, None
 
 
 def error_full_scale(stats: dict) -> float:
@@ -101,29 +102,66 @@ def shown_rgba(result: dict, reference: dict | None, shown: str, opacity: float)
     return np.ascontiguousarray(np.flipud(np.concatenate([image, alpha], axis=-1)), dtype=np.float32), figures
 
 
+# A frame slower than this gets a half-size preview first, drawn stretched until the full one lands.
+PREVIEW_AFTER_S = 0.1
+
+
+def preview_scene(scene: dict) -> dict:
+    """The same view at half the width and height (the projection is the same; only the pixels are
+    fewer, so the core takes about a quarter of the time)."""
+    camera = dict(scene["camera"], width=max(1, int(scene["camera"]["width"]) // 2),
+                  height=max(1, int(scene["camera"]["height"]) // 2))
+    return dict(scene, camera=camera)
+
+
 class ViewportRenderer:
-    """Renders requests on one worker thread, newest first; `latest()` is the newest frame done."""
+    """Renders requests on one worker thread, newest first; `latest()` is the newest frame done. A
+    request replaces whatever is still waiting (a preview and its full frame alike)."""
 
     def __init__(self, on_frame):
         self._lock = threading.Lock()
-        self._pending = None
+        self._pending = []
         self._latest = None
         self._generation = 0
         self._busy = False
         self._on_frame = on_frame
-        self._geometry = core().GeometryCache()  # a moving light does not set the mesh up again
+        self.last_full_seconds = 0.0  # how long the latest full-size frame took
+        # A moving light does not set the mesh up again; the preview size keeps its own cache and arrays.
+        self._geometry = {False: core().GeometryCache(), True: core().GeometryCache()}
         # The core's output arrays, written in place frame after frame: the worker turns them into the
         # frame's RGBA before it renders the next, so one set each for the result and the reference.
-        self._arrays = FrameArrays()
+        self._arrays = {False: FrameArrays(), True: FrameArrays()}
 
-    def request(self, scene: dict, settings: dict, shown: str, opacity: float) -> int:
+    def request(self, scene: dict, settings: dict, shown: str, opacity: float) -> list:
+        """Queues the frame (after a half-size preview if the last full frame was slow); the
+        generations queued."""
         with self._lock:
             self._generation += 1
-            self._pending = (self._generation, scene, settings, shown, opacity)
+            full = (self._generation, scene, settings, shown, opacity, False)
+            if self.last_full_seconds > PREVIEW_AFTER_S:
+                self._generation += 1
+                preview = (self._generation - 1, preview_scene(scene), settings, shown, opacity, True)
+                full = (self._generation,) + full[1:]
+                self._pending = [preview, full]
+            else:
+                self._pending = [full]
             if not self._busy:
                 self._busy = True
                 threading.Thread(target=self._work, name="adaptive-shading-viewport", daemon=True).start()
-            return self._generation
+            return [job[0] for job in self._pending]
+
+    def wait(self, generation: int, timeout: float) -> bool:
+        """Blocks up to `timeout` seconds until a frame of `generation` or newer is done."""
+        deadline = time.perf_counter() + timeout
+        while True:
+            with self._lock:
+                if self._latest is not None and self._latest.generation >= generation:
+                    return True
+                if not self._busy:
+                    return False
+            if time.perf_counter() >= deadline:
+                return False
+            time.sleep(0.002)
 
     def latest(self):
         with self._lock:
@@ -133,30 +171,35 @@ class ViewportRenderer:
         with self._lock:
             return self._busy
 
-    def _output_arrays(self, scene: dict, which: str) -> dict:
-        return self._arrays.get(int(scene["camera"]["width"]), int(scene["camera"]["height"]), which)
+    def _output_arrays(self, scene: dict, which: str, preview: bool) -> dict:
+        return self._arrays[preview].get(int(scene["camera"]["width"]), int(scene["camera"]["height"]), which)
 
     def _work(self):
         while True:
             with self._lock:
-                job, self._pending = self._pending, None
-                if job is None:
+                if not self._pending:
                     self._busy = False
                     return
-            generation, scene, settings, shown, opacity = job
+                job = self._pending.pop(0)
+            generation, scene, settings, shown, opacity, preview = job
             start = time.perf_counter()
+            geometry = self._geometry[preview]
             try:
-                result = core().render(scene, settings, self._geometry, out=self._output_arrays(scene, "result"))
+                result = core().render(scene, settings, geometry, out=self._output_arrays(scene, "result", preview))
                 reference = None
                 if shown in ("ERROR", "REFERENCE"):
                     reference = core().render(scene, {"mode": "phong", "local_lighting": False,
-                                                      "threads": settings.get("threads", 0)}, self._geometry,
-                                              out=self._output_arrays(scene, "reference"))
+                                                      "threads": settings.get("threads", 0)}, geometry,
+                                              out=self._output_arrays(scene, "reference", preview))
                 rgba, figures = shown_rgba(result, reference, shown, opacity)
                 frame = ViewportFrame(generation, rgba, result["stats"], time.perf_counter() - start, shown, figures)
             except ValueError as e:  # the core names the bad field or setting
                 frame = ViewportFrame(generation, None, {"error": str(e)}, time.perf_counter() - start)
+            frame.preview = preview
+            frame.landed_at = time.perf_counter()
             with self._lock:
+                if not preview:
+                    self.last_full_seconds = frame.seconds
                 if self._latest is None or frame.generation > self._latest.generation:
                     self._latest = frame
             self._on_frame()
@@ -168,6 +211,7 @@ latest_draw: dict = {}
 # The overlay's text as last drawn ({"lines", "x", "top_baseline", "line_height", "blender_lines"},
 # region pixels), for the same scripts and tests.
 latest_overlay: dict = {}
+
 # Where Blender never draws its info text: floating regions (the redo panel).
 FLOATING_REGIONS = ("HUD",)
 
@@ -236,6 +280,7 @@ class ViewportDrawing:
         self._texture_generation = -1
         self._scale_texture = None  # the Error view's colour scale
         self._key = None
+        self._waiting = None  # changes not exported yet: {"change", "images", "camera", "size", "scene"}
         self._scene = None  # the last exported view, whose meshes a light or material change reuses
         self._material_keys = []  # which material each of its materials is
         self.approximations = []  # the last export's, listed in the overlay
@@ -247,6 +292,8 @@ class ViewportDrawing:
         engine = self._engine()
         if engine is None:
             return None  # the engine is gone: stop
+        if self._waiting is not None and not self.renderer.in_flight():
+            self._export_waiting()  # the newest state, once the frame in flight is done
         if self._landed.is_set():
             self._landed.clear()
             try:
@@ -255,9 +302,15 @@ class ViewportDrawing:
                 return None
         return 0.02
 
+    # How much a change needs exported again, least first: the view only, lights and the world,
+    # materials, geometry.
+    CHANGE_ORDER = ("VIEW", None, MATERIALS, GEOMETRY)
+
     def request(self, context, depsgraph, updated: bool = False) -> None:
         """A new frame when the scene changed (`updated`: from view_update, with the depsgraph's updates)
-        or the view did; meshes are exported again only when they may have changed."""
+        or the view did; meshes are exported again only when they may have changed. While a frame is
+        in flight, changes only accumulate: the newest state is exported once it lands (a request
+        superseded before its export costs nothing)."""
         region, rv3d = context.region, context.region_data
         props = context.scene.adaptive_shading
         key = (region.width, region.height, tuple(tuple(r) for r in rv3d.perspective_matrix), props.viewport_shows,
@@ -265,16 +318,38 @@ class ViewportDrawing:
         if key == self._key and not updated:
             return
         self._key = key
-        camera = view_camera(context, region.width, region.height)
-        previous = self._scene
+        if self._scene is None:
+            change, images = GEOMETRY, []
+        elif updated:
+            change, images = what_changed(depsgraph.updates), updated_images(depsgraph.updates)
+        else:
+            change, images = "VIEW", []
+        waiting = self._waiting or {"change": "VIEW", "images": set()}
+        if self.CHANGE_ORDER.index(change) > self.CHANGE_ORDER.index(waiting["change"]):
+            waiting["change"] = change
+        waiting["images"].update(images)
+        waiting.update(camera=view_camera(context, region.width, region.height), size=(region.width, region.height),
+                       scene=context.scene.name)
+        self._waiting = waiting
+        # Deferred only where the timer's context has the same scene to export.
+        if self._scene is not None and self.renderer.in_flight() and context.scene == bpy.context.scene:
+            return
+        self._export_waiting(depsgraph)
+
+    def _export_waiting(self, depsgraph=None) -> None:
+        waiting, self._waiting = self._waiting, None
+        scene_data = bpy.data.scenes.get(waiting["scene"])
+        if scene_data is None:
+            return
+        depsgraph = depsgraph or bpy.context.evaluated_depsgraph_get()
+        previous, change, camera = self._scene, waiting["change"], waiting["camera"]
         try:
-            if previous is not None and not updated:
+            if previous is not None and change == "VIEW":
                 scene = dict(previous, camera=camera)  # only the view moved
             else:
-                change = what_changed(depsgraph.updates) if previous is not None else GEOMETRY
                 keep = None if change == GEOMETRY else previous
-                self.textures.invalidate(updated_images(depsgraph.updates))
-                scene, report = export_scene(depsgraph, region.width, region.height, camera=camera, geometry_from=keep,
+                self.textures.invalidate(list(waiting["images"]))
+                scene, report = export_scene(depsgraph, *waiting["size"], camera=camera, geometry_from=keep,
                                              material_keys=self._material_keys if change == MATERIALS else None,
                                              textures=self.textures, purpose="Rendered viewport")
                 self.approximations = list(report.approximations)
@@ -286,13 +361,30 @@ class ViewportDrawing:
                 engine.report({"WARNING"}, str(e))
             return
         self._scene = scene
-        generation = self.renderer.request(scene, props.core_settings(), props.viewport_shows, props.overlay_opacity)
-        self.requested_at[generation] = time.perf_counter()
+        props = scene_data.adaptive_shading
+        now = time.perf_counter()
+        for generation in self.renderer.request(scene, props.core_settings(), props.viewport_shows,
+                                                props.overlay_opacity):
+            self.requested_at[generation] = now
+
+    # A redraw of the view costs the UI thread a lot under a software GL (about 150 ms with llvmpipe on
+    # 2 cores): one that would show the old frame while the new one is a few ms away waits for it.
+    FRESH_REQUEST_S = 0.2  # a request this recent (a change just made) is worth waiting for...
+    WAIT_AT_MOST_S = 0.06  # ...this long, at most
+
+    def _wait_for_fresh_frame(self) -> None:
+        if not self.requested_at:
+            return
+        newest = max(self.requested_at)
+        if newest <= self._texture_generation or time.perf_counter() - self.requested_at[newest] > self.FRESH_REQUEST_S:
+            return
+        self.renderer.wait(self._texture_generation + 1, self.WAIT_AT_MOST_S)
 
     def draw(self, context) -> None:
         import gpu
         from gpu_extras.presets import draw_texture_2d
 
+        self._wait_for_fresh_frame()
         frame = self.renderer.latest()
         if frame is None or frame.rgba is None:
             return
@@ -307,7 +399,8 @@ class ViewportDrawing:
                 del self.requested_at[superseded]
             latest_draw.update(generation=frame.generation, requested_at=requested,
                                drawn_at=time.perf_counter(), width=width, height=height,
-                               upload_ms=1000 * (time.perf_counter() - start))
+                               upload_ms=1000 * (time.perf_counter() - start), render_ms=1000 * frame.seconds,
+                               landed_at=frame.landed_at, preview=frame.preview)
         gpu.state.blend_set("ALPHA_PREMULT")
         engine = self._engine()
         engine.bind_display_space_shader(context.scene)
@@ -331,6 +424,8 @@ class ViewportDrawing:
         else:
             text = (f"Sampled {100 * s['sampled_fraction']:.1f} % | Cost ratio {s['cost_ratio']:.1f} | "
                     f"{1000 * frame.seconds:.0f} ms")
+        if frame.preview:
+            text += " | preview at half size"
         return text + (" | updating" if self.renderer.in_flight() else "")
 
     overlay_approximations = 6  # lines listed before "and N more"

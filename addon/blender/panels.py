@@ -85,28 +85,6 @@ class RENDER_PT_adaptive_shading(bpy.types.Panel):
         draw_settings(self.layout, context.scene.adaptive_shading)
 
 
-class RENDER_PT_adaptive_shading_passes(bpy.types.Panel):
-    """The passes F12 writes beside Combined; Reference and Error are a choice (they render per-pixel
-    Phong too)."""
-    bl_label = "Passes"
-    bl_space_type = "PROPERTIES"
-    bl_region_type = "WINDOW"
-    bl_context = "render"
-    bl_parent_id = "RENDER_PT_adaptive_shading"
-    COMPAT_ENGINES = {ENGINE}
-
-    @classmethod
-    def poll(cls, context):
-        return context.engine == ENGINE
-
-    def draw(self, context):
-        layout = self.layout
-        layout.use_property_split = True
-        layout.use_property_decorate = False
-        layout.label(text="Sample Class, Sample Overlay")
-        layout.prop(context.scene.adaptive_shading, "reference", text="Reference, Error")
-
-
 class EnginePropertiesPanel:
     """What this engine's Properties panels share (Blender's own panels use such mixins too): they show
     only for this engine, and only where the context has their `context_member` (a material...)."""
@@ -118,6 +96,22 @@ class EnginePropertiesPanel:
     @classmethod
     def poll(cls, context):
         return context.engine == ENGINE and getattr(context, cls.context_member, None) is not None
+
+
+class RENDER_PT_adaptive_shading_passes(EnginePropertiesPanel, bpy.types.Panel):
+    """The passes F12 writes beside Combined; Reference and Error are a choice (they render per-pixel
+    Phong too)."""
+    bl_label = "Passes"
+    bl_context = "render"
+    bl_parent_id = "RENDER_PT_adaptive_shading"
+    context_member = "scene"
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        layout.use_property_decorate = False
+        layout.label(text="Sample Class, Sample Overlay")
+        layout.prop(context.scene.adaptive_shading, "reference", text="Reference, Error")
 
 
 class MATERIAL_PT_adaptive_shading(EnginePropertiesPanel, bpy.types.Panel):

@@ -14,30 +14,23 @@ a screenshot of each place is kept.
 Blender's own layout runs too (the recorder passes every call on), so the screenshots show what is
 measured."""
 
-import json
-import os
 import subprocess
 import sys
 import time
-import traceback
 from pathlib import Path
 
 import addon_utils
 import blf
 import bpy
 
-OUT = Path(sys.argv[sys.argv.index("--") + 1])
-OUT.mkdir(parents=True, exist_ok=True)
-report = {"steps": [], "places": {}}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from driver_steps import OUT, StepQueue, log, report  # noqa: E402
+
+report["places"] = {}
 PROP_SEP_DIVIDE = 0.4  # UI_ITEM_PROP_SEP_DIVIDE: a property-split row's label column
 CONTAINERS = {"row", "column", "split", "box", "grid_flow", "column_flow"}
 ITEMS = {"prop", "label", "operator", "prop_enum", "template_list", "template_ID", "template_node_view",
          "template_icon", "menu", "prop_search"}
-
-
-def log(message):
-    report["steps"].append(message)
-    print(f"labels driver: {message}", flush=True)
 
 
 class Recorder:
@@ -243,30 +236,10 @@ def properties_area(window):
     return next(a for a in window.screen.areas if a.type == "PROPERTIES")
 
 
-class Steps:
+class Steps(StepQueue):
     def __init__(self):
-        self.queue = [self.enable, self.render_frame, self.animation, self.wait_animation, self.render_tab,
-                      self.light_tab, self.material_tab, self.view3d_sidebar, self.image_sidebar, self.done]
-        self.started = time.perf_counter()
-        self.wait_until = 0.0
-
-    def __call__(self):
-        now = time.perf_counter()
-        if now - self.started > 240:
-            report["error"] = f"timed out at {self.queue[0].__name__ if self.queue else 'the end'}"
-            return self.finish()
-        if now < self.wait_until:
-            return 0.05
-        try:
-            if self.queue[0]() is not False:
-                self.queue.pop(0)
-        except Exception:
-            report["error"] = traceback.format_exc()
-            return self.finish()
-        return 0.05 if self.queue else None
-
-    def pause(self, seconds):
-        self.wait_until = time.perf_counter() + seconds
+        super().__init__([self.enable, self.render_frame, self.animation, self.wait_animation, self.render_tab,
+                          self.light_tab, self.material_tab, self.view3d_sidebar, self.image_sidebar])
 
     def enable(self):
         addon_utils.enable("adaptive_sample_shading", default_set=True)
@@ -438,14 +411,6 @@ class Steps:
                            "dimmed_pixels": int((np.abs(sidebar - dimmed).max(axis=-1) <= 1).sum())}
         report["legend"] = found
         log(f"legend swatches on screen: {found}")
-
-    def done(self):
-        return self.finish()
-
-    def finish(self):
-        (OUT / "result.json").write_text(json.dumps(report, indent=1))
-        print("labels driver: done", flush=True)
-        os._exit(0)
 
 
 bpy.app.timers.register(Steps(), first_interval=1.0)

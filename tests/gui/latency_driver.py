@@ -7,26 +7,18 @@ latency is the time from the move to the drawing of the first frame requested af
 region's full size (a half-size preview before it is counted apart). OUT_DIR/result.json has the
 region's size, every latency and the previews'."""
 
-import json
 import math
-import os
 import sys
 import time
-import traceback
 from pathlib import Path
 
 import addon_utils
 import bpy
 
-OUT = Path(sys.argv[sys.argv.index("--") + 1])
-MOVES = int(sys.argv[sys.argv.index("--") + 2]) if len(sys.argv) > sys.argv.index("--") + 2 else 14
-OUT.mkdir(parents=True, exist_ok=True)
-report = {"steps": []}
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from driver_steps import ARGS, StepQueue, bare_view, fill_window, log, report  # noqa: E402
 
-
-def log(message):
-    report["steps"].append(message)
-    print(f"latency driver: {message}", flush=True)
+MOVES = int(ARGS[1]) if len(ARGS) > 1 else 14
 
 
 def view3d():
@@ -35,31 +27,14 @@ def view3d():
     return window, area, next(r for r in area.regions if r.type == "WINDOW")
 
 
-class Steps:
+class Steps(StepQueue):
+    tick = 0.005  # the draw is noticed within 5 ms
+    time_limit = 200.0
+
     def __init__(self):
-        self.queue = [self.enable, self.full_area, self.rendered, self.wait_first_frame, self.move]
-        self.started = time.perf_counter()
-        self.wait_until = 0.0
+        super().__init__([self.enable, self.full_area, self.rendered, self.wait_first_frame, self.move])
         self.moved_at = None
         self.latencies, self.previews, self.breakdown = [], [], []
-
-    def __call__(self):
-        now = time.perf_counter()
-        if now - self.started > 200:
-            report["error"] = "timed out"
-            return self.finish()
-        if now < self.wait_until:
-            return 0.005
-        try:
-            if self.queue[0]() is not False:
-                self.queue.pop(0)
-        except Exception:
-            report["error"] = traceback.format_exc()
-            return self.finish()
-        return 0.005 if self.queue else self.finish()
-
-    def pause(self, seconds):
-        self.wait_until = time.perf_counter() + seconds
 
     def viewport(self):
         return sys.modules["adaptive_sample_shading.blender.viewport"]
@@ -69,27 +44,16 @@ class Steps:
         import adaptive_sample_shading  # noqa: F401
 
         bpy.context.scene.render.engine = "ADAPTIVE_SAMPLE_SHADING"
-        extra = sys.argv[sys.argv.index("--") + 3:]
-        if extra:
-            bpy.context.scene.adaptive_shading.threads = int(extra[0])
-        if len(extra) > 1:
-            bpy.context.scene.view_settings.view_transform = extra[1]
         report["view_transform"] = bpy.context.scene.view_settings.view_transform
         log("add-on enabled")
 
     def full_area(self):
-        window, area, region = view3d()
-        with bpy.context.temp_override(window=window, area=area, region=region):
-            bpy.ops.screen.screen_full_area()
+        fill_window(*view3d())
         self.pause(0.5)
 
     def rendered(self):
-        window, area, region = view3d()
-        space = area.spaces.active
-        space.show_region_toolbar = space.show_region_ui = space.show_region_header = False
-        if hasattr(space, "show_region_tool_header"):
-            space.show_region_tool_header = False
-        space.overlay.show_overlays = False
+        space = view3d()[1].spaces.active
+        bare_view(space)
         space.shading.type = "RENDERED"
         self.pause(0.5)
 
@@ -135,11 +99,6 @@ class Steps:
         light.location.x, light.location.y = 4 * math.cos(angle), 4 * math.sin(angle) - 2
         self.moved_at = time.perf_counter()
         return False
-
-    def finish(self):
-        (OUT / "result.json").write_text(json.dumps(report, indent=1))
-        print("latency driver: done", flush=True)
-        os._exit(0)
 
 
 bpy.app.timers.register(Steps(), first_interval=1.0)

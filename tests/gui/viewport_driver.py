@@ -23,15 +23,10 @@ import addon_utils
 import bpy
 import numpy as np
 
-OUT = Path(sys.argv[sys.argv.index("--") + 1])
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from driver_steps import OUT, bare_view, fill_window, log, report  # noqa: E402
+
 STATS_BAND = 70  # rows at the top of the view that carry the viewport's stats line
-OUT.mkdir(parents=True, exist_ok=True)
-report = {"steps": []}
-
-
-def log(message):
-    report["steps"].append(message)
-    print(f"driver: {message}", flush=True)
 
 
 def finish():
@@ -266,21 +261,13 @@ class Steps:
         self.pause(0.5)
 
     def full_area(self):
-        window, area, region = view3d()
-        with bpy.context.temp_override(window=window, area=area, region=region):
-            bpy.ops.screen.screen_full_area()
+        fill_window(*view3d())
         self.pause(0.5)
 
     def rendered(self):
         window, area, region = view3d()
         space = area.spaces.active
-        space.show_region_toolbar = False
-        space.show_region_ui = False
-        space.show_region_header = False
-        if hasattr(space, "show_region_tool_header"):
-            space.show_region_tool_header = False
-        space.overlay.show_overlays = False
-        space.show_gizmo = False
+        bare_view(space)
         # A free perspective view of the sphere (a camera view would add Blender's frame and passepartout).
         rv3d = space.region_3d
         rv3d.view_perspective = "PERSP"

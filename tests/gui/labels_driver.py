@@ -109,6 +109,16 @@ def own_classes(base) -> list:
             and getattr(cls, "is_registered", True)]
 
 
+def recording_popup_draw(cls, original):
+    """An operator's popup draw, recorded at the popup's width (its invoke asks for it)."""
+    def draw(self, context):
+        tree = {"kind": "column", "children": [], "split": False}
+        drawn[("POPUP", cls.__name__)] = {"tree": tree, "region_width": int(520 * context.preferences.system.ui_scale),
+                                          "tabs": False, "context": ""}
+        original(PanelStandIn(self, Recorder(self.layout, tree)), context)
+    return draw
+
+
 class Metrics:
     """Blender's sizes at the window's UI scale (UI_UNIT_X, style margins, the UI font)."""
 
@@ -261,6 +271,8 @@ class Steps(StepQueue):
             cls.draw = recording_draw(cls, cls.draw)
         for cls in own_classes(bpy.types.UIList):
             cls.draw_item = recording_draw_item(cls, cls.draw_item)
+        table = bpy.types.ADAPTIVE_SHADING_OT_frame_table
+        table.draw = recording_popup_draw(table, table.draw)
         self.metrics = Metrics()
         report["ui_scale"], report["scale"], report["unit"] = self.metrics.ui_scale, self.metrics.scale, self.metrics.unit
         log("add-on enabled, drawing recorded")
@@ -381,7 +393,18 @@ class Steps(StepQueue):
 
     def image_sidebar(self):
         self.sidebar("IMAGE_EDITOR", "image_sidebar")
-        self.queue.insert(3, self.legend_pixels)
+        self.queue[3:3] = [self.legend_pixels, self.frame_table, lambda: self.collect("frame_table", "POPUP")]
+
+    def frame_table(self):
+        """The Frame Table popup, opened as its button does, over the Image Editor."""
+        window = bpy.context.window_manager.windows[0]
+        area = next(a for a in window.screen.areas if a.type == "IMAGE_EDITOR")
+        region = next(r for r in area.regions if r.type == "WINDOW")
+        x, y = region.x + region.width // 2, window.height - (region.y + region.height // 2)
+        subprocess.run(["xdotool", "mousemove", str(x), str(y)], check=True, timeout=10)
+        with bpy.context.temp_override(window=window, area=area, region=region):
+            report["frame_table_invoked"] = sorted(bpy.ops.adaptive_shading.frame_table("INVOKE_DEFAULT"))
+        self.pause(1.0)
 
     def legend_pixels(self):
         """How many pixels of the Image Editor's sidebar, in the screenshot, have each legend swatch's

@@ -8,7 +8,8 @@ import pytest
 from .blender_window import run_driver
 
 WINDOW = (1600, 900)
-PLACES = ("render_properties", "light_properties", "material_properties", "view3d_sidebar", "image_sidebar")
+PLACES = ("render_properties", "light_properties", "material_properties", "view3d_sidebar", "image_sidebar",
+          "frame_table")
 
 
 @pytest.fixture(scope="module")
@@ -22,8 +23,10 @@ def test_the_panels_are_measured_at_ui_scale_1_and_default_widths(labels_run):
     assert set(report["places"]) == set(PLACES)
     for place in PLACES:
         measured = report["places"][place]
-        # Blender's default layout at this window: Properties about 250 px, a sidebar about 230.
-        assert all(200 <= width <= 320 for width in measured["region_widths"]), (place, measured["region_widths"])
+        # Blender's default layout at this window: Properties about 250 px, a sidebar about 230; the
+        # Frame Table popup asks for 520 at UI scale 1.
+        widest = 600 if place == "frame_table" else 320
+        assert all(200 <= width <= widest for width in measured["region_widths"]), (place, measured["region_widths"])
         assert len(measured["labels"]) > 0, place
         assert (out / f"{place}.png").stat().st_size > 0
     panels = {e["panel"] for place in PLACES for e in report["places"][place]["labels"]}
@@ -56,7 +59,13 @@ def test_no_label_is_cut(labels_run):
 
 
 def test_a_frames_row_and_the_frame_table_button_are_in_the_sidebar(labels_run):
-    report, _ = labels_run
+    report, out = labels_run
+    assert report["frame_table_invoked"] == ["RUNNING_MODAL"]  # the popup stays open
+    table = [e["text"] for e in report["places"]["frame_table"]["labels"]]
+    assert table[:6] == ["Frame", "Sampled", "Cost", "Err /255", "Flicker p99", "Popping"], table
+    assert len(table) == 6 * 4  # the header and the three frames rendered
+    log = (out / "blender.log").read_text()
+    assert "Traceback" not in log, log[-3000:]
     texts = {e["panel"]: e["text"] for e in report["places"]["image_sidebar"]["labels"]
              if e["panel"] == "ADAPTIVE_SHADING_UL_frames"}
     assert texts["ADAPTIVE_SHADING_UL_frames"].count("%") == 1

@@ -378,6 +378,10 @@ class ViewportDrawing:
         newest = max(self.requested_at)
         if newest <= self._texture_generation or time.perf_counter() - self.requested_at[newest] > self.FRESH_REQUEST_S:
             return
+        # Only for a frame likely to land in time (a slow one's half-size preview takes about a quarter).
+        last = self.renderer.last_full_seconds
+        if (last / 4 if last > PREVIEW_AFTER_S else last) > self.WAIT_AT_MOST_S:
+            return
         self.renderer.wait(self._texture_generation + 1, self.WAIT_AT_MOST_S)
 
     def draw(self, context) -> None:

@@ -3,6 +3,10 @@ viewport with its stats line, and the 3D view's sidebar. Writes docs/screenshots
 figures the driver measured.
 
     .venv/bin/python docs/screenshots.py      (also: python3 build.py docs screenshots)
+
+The light-move latency goal (median and 95th percentile, quiet and with every core busy beside
+Blender) is measured by tests/gui/measure_latency.py; the labels of every panel by
+tests/gui/test_labels.py, which keeps a screenshot of each place it measures.
 """
 
 from __future__ import annotations

@@ -104,7 +104,12 @@ def test_the_scene_check_panel_draws_without_errors(viewport_run):
     report, out = viewport_run
     assert "RENDER_PT_adaptive_shading_scene_check" in report["panel_order"]["RENDER"]
     log = (out / "blender.log").read_text()
-    assert "scene_check.py" not in log and "Traceback" not in log, log[-3000:]
+    # At quit, Blender 3.4 may still be in the read-only state its bug #114455 leaves after F12
+    # (blender/writes.py): then every add-on's unregister fails, Cycles' and the bundled ones alike.
+    # Those tracebacks are the quit's, not a panel's draw.
+    blocks = log.split("Traceback (most recent call last):")
+    errors = [b for b in blocks[1:] if not ("addon_utils.py" in b and "in disable" in b and "readonly state" in b)]
+    assert errors == [] and "scene_check.py" not in blocks[0], (errors or [log])[0][-3000:]
 
 
 def test_the_overlay_text_sits_right_of_the_toolbar_and_below_blenders_own_text(viewport_run):

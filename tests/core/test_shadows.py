@@ -283,12 +283,12 @@ def test_shadowed_frames_are_the_same_bytes_for_any_thread_count(options):
         assert other["stats"]["shadow_rays"] == one["stats"]["shadow_rays"]
 
 
-def sphere_over_plane(width, height, lights=8):
-    """A smooth sphere over a ground plane under a ring of shadowed point lights (the issue's goal scene,
-    smaller)."""
+def sphere_over_plane(width, height, lights=8, segments=48, rings=24):
+    """A smooth sphere over a ground plane under a ring of shadowed point lights (the goal scene of
+    issue 32 with segments=96, rings=48: 9k triangles)."""
     import math
     floor = procedural.quad_grid((-4, 0, 3), (8, 0, 0), (0, 0, -8), 8, 8)
-    body = procedural.uv_sphere(0.8, 48, 24, (0.0, 1.1, -1.0))
+    body = procedural.uv_sphere(0.8, segments, rings, (0.0, 1.1, -1.0))
     ring = [{"type": "point", "position": (2.5 * math.cos(2 * math.pi * k / lights), 3.0 + 0.3 * (k % 2),
                                             -1.0 + 2.5 * math.sin(2 * math.pi * k / lights)),
              "diffuse": (0.25, 0.22, 0.2), "specular": (0.2, 0.2, 0.2), "attenuation": (1, 0, 0.01), "shadow": True}

@@ -394,7 +394,9 @@ class IMAGE_PT_adaptive_shading_stats(ImageEditorSubPanel, bpy.types.Panel):
         else:
             col.label(text="Not certified: the threshold test alone")
         if stats.shadow_rays:
-            col.label(text=f"Shadows: {stats.shadow_rays} rays, {stats.shadow_certify_splits} edge splits")
+            col.label(text=f"Shadow rays: {stats.shadow_rays}")
+            if stats.certify:
+                col.label(text=f"Shadow edge splits: {stats.shadow_certify_splits}")
         col = layout.column(align=True)
         col.label(text="Pixels per class")
         for name in ("edge_samples", "regular_samples", "adaptive_samples", "interpolated_pixels"):

@@ -565,8 +565,8 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
         if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
             state_[std::size_t(l)] == ShadowState::unknown)
             continue;
-        ShadowState s = count == 0 ? ShadowState::unknown
-                                   : shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
+        ShadowState s = whole_triangle(t, l);
+        if (s == ShadowState::unknown && count > 0) s = shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
         if (s == ShadowState::unknown && row_count > 0) {  // the rows' union: the same state in each
             s = shadow_state(*scene.shadow_casters, scene, light, rows, 2, slack, t);
             for (int r = 1; r < row_count && s != ShadowState::unknown; ++r)
@@ -577,6 +577,20 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
         unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+ShadowState ShadowProof::whole_triangle(std::int32_t t, int light) {
+    const std::size_t lights = std::size_t(ctx_.local.light_count);
+    if (whole_triangle_.empty()) whole_triangle_.assign(ctx_.scene.triangles.size() * lights, 0);
+    std::uint8_t& known = whole_triangle_[std::size_t(t) * lights + std::size_t(light)];
+    if (known == 0) {
+        const Triangle& tri = ctx_.scene.triangles[std::size_t(t)];
+        const Vec3d corners[3] = {widen(tri.corner[0]), widen(tri.corner[1]), widen(tri.corner[2])};
+        // The shading clamps its points into the triangle: no slack beyond the casters' float pad.
+        known = std::uint8_t(1 + int(shadow_state(*ctx_.scene.shadow_casters, ctx_.scene,
+                                                  ctx_.scene.lights[std::size_t(light)], corners, 3, 0.0, t)));
+    }
+    return ShadowState(known - 1);
 }
 
 const ShadowState* ShadowProof::states() {

@@ -225,6 +225,11 @@ private:
     std::vector<std::uint8_t> seen_, known_;
     std::vector<Proved> proved_;  // per light, the last range of a row proved lit or blocked
     bool unknown_ = false;
+    // Per triangle and light, this frame: 0 not yet tried, else 1 + the state over the whole
+    // triangle (shadow_state of its three corners). Every shaded point of a triangle lies in it, so a
+    // triangle proved lit or blocked is so for each of its pieces, at one query a triangle and light.
+    std::vector<std::uint8_t> whole_triangle_;
+    ShadowState whole_triangle(std::int32_t t, int light);
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

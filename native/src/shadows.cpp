@@ -223,7 +223,7 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
         if (!sun) region.add_edge(l - base[1]);
     } else {
         region.add_face(cross(base[1] - base[0], base[2] - base[0]));
-        region.add_face(cross(base[2] - base[0], base[3] - base[0]));
+        if (count == 4) region.add_face(cross(base[2] - base[0], base[3] - base[0]));
         for (int k = 0; k < count; ++k) {
             const Vec3d edge = base[(k + 1) % count] - base[k];
             const Vec3d towards = sun ? to_sun : l - base[k];

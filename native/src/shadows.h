@@ -37,8 +37,8 @@ enum class ShadowState : std::uint8_t {
 };
 
 // The visibility over the points of triangle `own` in the convex hull of `corners` (2: a segment on
-// one row; 4: a quadrilateral, in order around it), points exact on the triangle's plane, grown by
-// `slack` (how far clamping may move a shaded point off them).
+// one row; 3: the whole triangle; 4: a quadrilateral, in order around it), points exact on the
+// triangle's plane, grown by `slack` (how far clamping may move a shaded point off them).
 ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners,
                          int count, double slack, std::int32_t own);
 

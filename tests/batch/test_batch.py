@@ -198,7 +198,7 @@ def test_a_stable_animation_passes(tmp_path, home, popping_scene):
     (["{scene}"], "--out"),
     (["{scene}", "--out", "{out}", "--frames", "3-1"], "runs backwards"),
     (["{scene}", "--out", "{out}", "--frames", "one"], "not a frame number"),
-    (["{scene}", "--out", "{out}", "--distance", "0"], "settings.sample_distance"),
+    (["{scene}", "--out", "{out}", "--distance", "0", "--no-certify"], "settings.sample_distance"),
     (["{scene}", "--out", "{out}", "--threshold", "-1"], "settings.threshold"),
     (["{scene}", "--out", "{out}", "--mode", "gouraud"], "invalid choice"),
     (["{scene}", "--out", "{out}", "--resolution-percent", "0"], "--resolution-percent"),

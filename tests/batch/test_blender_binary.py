@@ -144,7 +144,7 @@ def test_f12_at_1280x720_in_blender_34_costs_little_beyond_the_cores_frames(tmp_
 def test_every_shipped_scene_opens_in_blender_34(tmp_path):
     """The README's `blender -b blend_scenes/NAME.blend ...` commands work on a fresh clone."""
     shipped = sorted((ROOT / "blend_scenes").glob("*.blend"))
-    assert len(shipped) == 8
+    assert len(shipped) == 9
     check = ("import bpy, sys; s = bpy.context.scene; "
              "print('OPENED', bpy.data.filepath, s.render.engine, len(s.objects), s.camera is not None)")
     for path in shipped:

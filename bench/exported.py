@@ -44,6 +44,10 @@ def exported(name: str, width: int, height: int) -> tuple[dict, tuple]:
     return data["scene"], tuple(data["approximations"])
 
 
-def builder(name: str):
-    """A bench scene builder (width, height) -> scene dict of the exported .blend."""
-    return lambda width, height: exported(name, width, height)[0]
+def builder(name: str, shadows: bool = False):
+    """A bench scene builder (width, height) -> scene dict of the exported .blend; without `shadows`,
+    every light's shadow off (the peer, llvmpipe, draws none; the shadowed scene has its own goals)."""
+    def build(width: int, height: int) -> dict:
+        scene = exported(name, width, height)[0]
+        return scene if shadows else dict(scene, lights=[dict(light, shadow=False) for light in scene["lights"]])
+    return build

@@ -15,6 +15,7 @@ import numpy as np
 import adaptive_shading
 
 from bench import scenes
+from bench.twins import time_twins
 
 SIZE = (1920, 1080)
 VARIANTS = {
@@ -105,27 +106,22 @@ def static_geometry(repeats: int) -> dict:
 
 def bench_shadowed(repeats: int) -> dict:
     twins = {"shadows": scenes.shadowed(*SIZE), "no_shadows": scenes.shadowed(*SIZE, shadows=False)}
-    reused = adaptive_shading.frame_arrays(*SIZE)
-    times = {v: {name: [] for name in twins} for v in VARIANTS}
-    stats = {v: {} for v in VARIANTS}
-    triangle_id = None
-    for _ in range(repeats):
-        for v, settings in VARIANTS.items():
-            for name, scene in twins.items():
-                result = adaptive_shading.render(scene, settings, out=reused)
-                st = result["stats"]
-                times[v][name].append(st["time_ms"]["total"])
-                stats[v][name] = {k: st[k] for k in ("light_evaluations", "cost_ratio", "sampled_fraction",
-                                                     "shadow_rays", "shadow_rays_blocked", "shadow_certify_splits")}
-                stats[v][name]["shadows_ms"] = st["time_ms"]["shadows"]
-                if v == "phong" and name == "shadows":
-                    triangle_id = result["triangle_id"].copy()
+    phong_ids = {}
+
+    def keep(variant, name, result, entry):
+        entry["shadows_ms"] = result["stats"]["time_ms"]["shadows"]
+        if variant == "phong" and name == "shadows":
+            phong_ids["triangle_id"] = result["triangle_id"].copy()
+
+    ms, stats = time_twins(twins, VARIANTS, SIZE, repeats, ("light_evaluations", "cost_ratio", "sampled_fraction",
+                                                            "shadow_rays", "shadow_rays_blocked", "shadow_certify_splits"),
+                           keep)
+    triangle_id = phong_ids["triangle_id"]
     phong = stats["phong"]["shadows"]
     core_rate = phong["shadow_rays"] / max(phong["shadows_ms"] / 1000.0, 1e-9)  # per thread: summed worker time
     return {"scene": "shadowed_8", "resolution": "1080p", "triangles": len(twins["shadows"]["triangles"]),
             "lights": len(twins["shadows"]["lights"]),
-            "ms": {v: {name: statistics.median(t) for name, t in by.items()} for v, by in times.items()},
-            "stats": stats, "core_rays_per_second": core_rate,
+            "ms": ms, "stats": stats, "core_rays_per_second": core_rate,
             "embree": embree_throughput(twins["shadows"], triangle_id, repeats),
             "static_geometry": static_geometry(repeats)}
 

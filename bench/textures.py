@@ -12,7 +12,6 @@ on a box, eight lights), against two twins of the same export, each variant alte
 
 from __future__ import annotations
 
-import statistics
 from pathlib import Path
 
 import numpy as np
@@ -20,6 +19,7 @@ import numpy as np
 import adaptive_shading
 
 from bench.exported import exported
+from bench.twins import time_twins
 
 ROOT = Path(__file__).resolve().parents[1]
 BLEND = ROOT / "blend_scenes" / "textured_8lights.blend"
@@ -32,9 +32,10 @@ VARIANTS = {
 }
 
 def exported_scene() -> tuple[dict, list]:
-    """The .blend's export at 1080p: (scene, approximations)."""
+    """The .blend's export at 1080p, its lights' shadows off: (scene, approximations)."""
     scene, approximations = exported(BLEND.stem, *SIZE)
-    return scene, list(approximations)
+    # Without shadows: the texture's cost alone (shadows have their own scene and goals).
+    return dict(scene, lights=[dict(light, shadow=False) for light in scene["lights"]]), list(approximations)
 
 
 def untextured_twin(scene: dict) -> dict:
@@ -55,21 +56,11 @@ def white_twin(scene: dict) -> dict:
 def bench_textured(repeats: int) -> dict:
     scene, approximations = exported_scene()
     twins = {"textured": scene, "untextured": untextured_twin(scene), "white": white_twin(scene)}
-    reused = adaptive_shading.frame_arrays(*SIZE)
-    times = {v: {name: [] for name in twins} for v in VARIANTS}
-    stats = {v: {} for v in VARIANTS}
-    for _ in range(repeats):
-        for v, settings in VARIANTS.items():
-            for name, twin in twins.items():
-                result = adaptive_shading.render(twin, settings, out=reused)
-                st = result["stats"]
-                times[v][name].append(st["time_ms"]["total"])
-                stats[v][name] = {k: st[k] for k in ("light_evaluations", "cost_ratio", "sampled_fraction",
-                                                     "texture_lookups", "covered_pixels")}
+    ms, stats = time_twins(twins, VARIANTS, SIZE, repeats,
+                           ("light_evaluations", "cost_ratio", "sampled_fraction", "texture_lookups", "covered_pixels"))
     return {"scene": "textured_8lights", "resolution": "1080p", "triangles": len(scene["triangles"]),
             "lights": len(scene["lights"]), "approximations": approximations,
-            "ms": {v: {name: statistics.median(t) for name, t in by.items()} for v, by in times.items()},
-            "stats": stats}
+            "ms": ms, "stats": stats}
 
 
 def goals(textured: dict, goal) -> None:

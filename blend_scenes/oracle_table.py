@@ -16,7 +16,7 @@ import adaptive_shading
 
 from blend_scenes import paper_scenes
 from blend_scenes.exported import exported_scenes
-from tests.core.oracle import oracle_samples, sampled_by
+from tests.core.oracle import certified_beside_oracle, sampled_by
 
 THRESHOLDS = (0.085, 4 / 255)
 LIMIT = 1.5  # the goal: certified samples at most 1.5x the oracle's
@@ -24,12 +24,7 @@ LIMIT = 1.5  # the goal: certified samples at most 1.5x the oracle's
 
 def measure(scene: dict, span: str, distance: int, threshold: float) -> tuple[float, float, float]:
     """(certified sampled fraction, oracle sampled fraction, certified cost ratio) of covered pixels."""
-    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
-    options = {"mode": "adaptive_1d", "span": span, "certify": True, "sample_distance": distance,
-               "threshold": threshold, "local_lighting": False, "highlight_guard": False}
-    result = adaptive_shading.render(scene, options)
-    covered = exact["triangle_id"] >= 0
-    oracle = oracle_samples(exact["image"], result["sample_class"], covered, threshold)
+    result, covered, oracle = certified_beside_oracle(scene, span, distance, threshold)
     n = max(int(covered.sum()), 1)
     return float(sampled_by(result)[covered].sum() / n), float(oracle[covered].sum() / n), result["stats"]["cost_ratio"]
 

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+import adaptive_shading
+
 EDGE, REGULAR, ADAPTIVE = 1, 2, 3
 
 
@@ -45,3 +47,14 @@ def oracle_samples(exact: np.ndarray, classes: np.ndarray, covered: np.ndarray, 
 def sampled_by(result: dict) -> np.ndarray:
     """The pixels an adaptive frame lit exactly: its edge, regular and adaptive samples."""
     return np.isin(result["sample_class"], (EDGE, REGULAR, ADAPTIVE))
+
+
+def certified_beside_oracle(scene: dict, span: str, distance: int, threshold: float) -> tuple[dict, np.ndarray, np.ndarray]:
+    """(the certified 1D frame, the covered mask, the oracle's samples) for the scene (local lighting and
+    the highlight guard off, against per-pixel Phong)."""
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    options = {"mode": "adaptive_1d", "span": span, "certify": True, "sample_distance": distance,
+               "threshold": threshold, "local_lighting": False, "highlight_guard": False}
+    result = adaptive_shading.render(scene, options)
+    covered = exact["triangle_id"] >= 0
+    return result, covered, oracle_samples(exact["image"], result["sample_class"], covered, threshold)

@@ -7,9 +7,8 @@ the oracle or the certificate is wrong."""
 import numpy as np
 import pytest
 
-import adaptive_shading
 from blend_scenes import paper_scenes
-from .oracle import oracle_samples, sampled_by
+from .oracle import certified_beside_oracle, oracle_samples, sampled_by
 from .scenes import heightfield_scene, sphere_scene, spot_quads_scene, terminator_scene
 
 SCENES = {
@@ -27,13 +26,7 @@ SCENES = {
 @pytest.mark.parametrize("span", ["triangle", "surface"])
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_certified_samples_include_the_oracles(name, span, distance, threshold):
-    scene = SCENES[name]()
-    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
-    options = {"mode": "adaptive_1d", "span": span, "certify": True, "sample_distance": distance,
-               "threshold": threshold, "local_lighting": False, "highlight_guard": False}
-    result = adaptive_shading.render(scene, options)
-    covered = exact["triangle_id"] >= 0
-    oracle = oracle_samples(exact["image"], result["sample_class"], covered, threshold)
+    result, covered, oracle = certified_beside_oracle(SCENES[name](), span, distance, threshold)
     certified = sampled_by(result)
     assert covered.any() and oracle[covered].sum() >= 2
     missing = oracle & ~certified

@@ -16,10 +16,8 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as bench/run.py: no spinning OpenBLAS threads
 
-sys.path[:0] = [str(Path(__file__).resolve().parent), str(Path(__file__).resolve().parents[1])]
-
 import adaptive_shading as core  # noqa: E402
-import scenes  # noqa: E402
+from bench import scenes  # noqa: E402
 
 VARIANTS = {"1d_surface": {"mode": "adaptive_1d", "span": "surface"},
             "1d_triangle": {"mode": "adaptive_1d", "span": "triangle"},

@@ -32,7 +32,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 
 import adaptive_shading  # noqa: E402
 
@@ -183,7 +182,6 @@ EXPORT_SCRIPT = r"""
 import json, sys, time
 import numpy as np
 import bpy
-sys.path.insert(0, sys.argv[-1])
 from addon.blender.extraction import export_scene
 bpy.ops.wm.read_factory_settings(use_empty=True)
 n = 708
@@ -231,7 +229,7 @@ bpy.ops.wm.save_as_mainfile(filepath=sys.argv[-1])
 
 
 def bench_export(work: Path) -> dict:
-    run = subprocess.run([sys.executable, "-c", EXPORT_SCRIPT, str(ROOT)], capture_output=True, text=True,
+    run = subprocess.run([sys.executable, "-c", EXPORT_SCRIPT], capture_output=True, text=True,
                          env=dict(os.environ, HOME=str(work)))
     line = [l for l in run.stdout.splitlines() if l.startswith("RESULT ")]
     if run.returncode != 0 or not line:

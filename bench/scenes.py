@@ -9,33 +9,9 @@ import numpy as np
 from blend_scenes import procedural
 
 
-def ring_lights(count: int, radius: float = 3.5, height: float = 2.0):
-    """`count` coloured lights around the view axis: points, spots and a sun, overlapping on the object."""
-    lights = []
-    for i in range(count):
-        angle = 2 * math.pi * i / count
-        colour = tuple(0.35 + 0.3 * math.cos(angle + k * 2.1) for k in range(3))
-        position = (radius * math.cos(angle), height * math.sin(2 * angle), 2.5 + radius * math.sin(angle) * 0.5)
-        if i % 4 == 3:
-            lights.append({"type": "spot", "position": position, "direction": tuple(-np.array(position)),
-                           "spot_cutoff": 25.0, "spot_exponent": 6.0, "diffuse": colour, "specular": colour,
-                           "attenuation": (1.0, 0.0, 0.01)})
-        elif i % 4 == 2 and i == 2:
-            lights.append({"type": "sun", "direction": tuple(-np.array(position)), "diffuse": colour,
-                           "specular": colour})
-        else:
-            lights.append({"type": "point", "position": position, "diffuse": colour, "specular": colour,
-                           "attenuation": (1.0, 0.0, 0.01)})
-    return lights
-
-
-def sphere(lights: int, width: int, height: int) -> dict:
-    tris, normals = procedural.uv_sphere(1.0, 96, 48)
-    return {"triangles": tris, "normals": normals, "material": np.zeros(len(tris), np.int32),
-            "materials": [{"ambient": (0.2, 0.2, 0.2), "diffuse": (0.55, 0.55, 0.6), "specular": (0.7, 0.7, 0.7),
-                           "shininess": 40.0}],
-            "lights": ring_lights(lights), "ambient": (0.05, 0.05, 0.05),
-            "camera": procedural.camera((0, 0, 3.2), (0, 0, 0), width, height, fov=40)}
+# The sphere lives with the scenes (blend_scenes.procedural), as the goals measure it too.
+ring_lights = procedural.ring_lights
+sphere = procedural.ring_lit_sphere
 
 
 def terrain(width: int, height: int, cells: int = 708) -> dict:

@@ -19,7 +19,6 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(ROOT))
 os.environ.setdefault("HOME", tempfile.mkdtemp(prefix="ass-certify-home-"))
 
 THRESHOLD = 0.085

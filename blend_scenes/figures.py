@@ -18,7 +18,6 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(ROOT))
 
 VARIANTS = {"triangle": ["--span", "triangle"], "surface": ["--span", "surface"]}
 PAPER = {"sphere_4lights": "Figs. 10-12: 19.25 % sampled", "teapot": "Figs. 7-8 stand-in (Suzanne)",

@@ -20,18 +20,17 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-sys.path.insert(0, str(ROOT))
 os.environ.setdefault("HOME", tempfile.mkdtemp(prefix="ass-goals-home-"))
 
 VARIANTS = [(mode, span) for mode in ("adaptive_1d", "adaptive_2d") for span in ("triangle", "surface")]
 
 
 def scenes():
-    from bench.scenes import sphere
     from blend_scenes.paper_scenes import four_light_sphere
+    from blend_scenes.procedural import ring_lit_sphere
 
     yield "four_light_sphere (goal scene)", four_light_sphere(640, 480)
-    yield "held-out sphere (bench sphere_4)", sphere(4, 640, 480)
+    yield "held-out sphere (bench sphere_4)", ring_lit_sphere(4, 640, 480)
     from blend_scenes.exported import exported_scenes
 
     for name, scene in exported_scenes(["utah_teapot", "sphere_4lights"]):

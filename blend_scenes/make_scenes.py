@@ -1,11 +1,13 @@
 """Builds the .blend analogs of the paper's scenes, deterministically, with bpy.
 
     .venv/bin/python blend_scenes/make_scenes.py [--out DIR] [NAME ...]
-    blender -b --python blend_scenes/make_scenes.py -- [--out DIR] [NAME ...]
+    PYTHONPATH=. blender -b --python-use-system-env --python blend_scenes/make_scenes.py -- [--out DIR] [NAME ...]
 
 Runs in Blender 3.4 to 5.x. The shipped files are saved by Debian's Blender 3.4, the oldest the project
 supports, so that 3.4, 4.2, 4.5 and 5.x all open them (files saved by 5.x have a header older versions
-refuse): rebuild them with `blender -b --factory-startup --python blend_scenes/make_scenes.py`.
+refuse): rebuild them with
+`PYTHONPATH=. blender -b --python-use-system-env --factory-startup --python blend_scenes/make_scenes.py`
+(PYTHONPATH: the checkout, for `import addon`; Blender ignores it without --python-use-system-env).
 The default output is this folder. Scenes:
 
     sphere_4lights  Figs. 10-12: a shiny sphere under four overlapping lights
@@ -28,7 +30,6 @@ from pathlib import Path
 import bpy
 
 HERE = Path(__file__).resolve().parent
-sys.path.insert(0, str(HERE.parent))
 
 import addon  # noqa: E402  (registers the engine so the scenes can select it)
 

@@ -14,15 +14,6 @@ MATTE = {"ambient": (0.25, 0.25, 0.25), "diffuse": (0.55, 0.6, 0.65), "specular"
 RED = {"ambient": (0.2, 0.05, 0.05), "diffuse": (0.7, 0.15, 0.1), "specular": (0.6, 0.6, 0.6), "shininess": 25.0}
 
 
-def _assemble(parts, materials, lights, camera, ambient=(0.05, 0.05, 0.05)):
-    tris = np.concatenate([t for t, _, _ in parts])
-    normals = np.concatenate([n for _, n, _ in parts])
-    material = np.concatenate([np.full(len(t), m, np.int32) for t, _, m in parts])
-    obj = np.concatenate([np.full(len(t), i, np.int32) for i, (t, _, _) in enumerate(parts)])
-    return {"triangles": tris, "normals": normals, "material": material, "object": obj, "materials": materials,
-            "lights": lights, "camera": camera, "ambient": ambient}
-
-
 def _spots(count):
     spots = [
         {"type": "spot", "position": (-2.5, 3.0, 1.0), "direction": (0.6, -1.0, -0.6), "spot_cutoff": 30.0,
@@ -56,7 +47,7 @@ def teapot(width=640, height=480):
                "attenuation": (1, 0, 0.005)},
               {"type": "sun", "direction": (0.5, -0.3, -1), "diffuse": (0.25, 0.3, 0.4), "specular": (0.4, 0.4, 0.5)}]
     cam = p.camera((0.3, 1.2, 4.6), (0, -0.05, 0), width, height, fov=40)
-    return _assemble([(*body, 0), (*spout, 0), (*handle, 0), (*knob, 0)], [GLOSSY], lights, cam)
+    return p.assemble([(*body, 0, 0), (*spout, 0, 1), (*handle, 0, 2), (*knob, 0, 3)], [GLOSSY], lights, cam)
 
 
 def four_light_sphere(width=640, height=480):
@@ -70,7 +61,7 @@ def cube_room(width=640, height=480):
     wall = p.quad_grid((-4, -1, -6), (8, 0, 0), (0, 5, 0), 2, 1)
     cube = p.box((1.4, 1.4, 1.4), (0.3, -0.3, -2.5))
     cam = p.camera((0, 1.5, 4.5), (0, 0, -2), width, height, fov=50)
-    return _assemble([(*floor, 1), (*wall, 1), (*cube, 2)], [GLOSSY, MATTE, RED], _spots(4), cam)
+    return p.assemble([(*floor, 1, 0), (*wall, 1, 1), (*cube, 2, 2)], [GLOSSY, MATTE, RED], _spots(4), cam)
 
 
 def objects_scene(lights: int, width=640, height=480):
@@ -81,7 +72,7 @@ def objects_scene(lights: int, width=640, height=480):
     far = p.uv_sphere(0.6, 32, 16, center=(1.6, -0.4, -4.0))
     cube = p.box((0.9, 0.9, 0.9), (0.2, -0.55, -3.6))
     cam = p.camera((0, 1.2, 3.5), (0, -0.4, -2.5), width, height, fov=50)
-    return _assemble([(*floor, 1), (*big, 0), (*small, 2), (*far, 0), (*cube, 2)], [GLOSSY, MATTE, RED],
+    return p.assemble([(*floor, 1, 0), (*big, 0, 1), (*small, 2, 2), (*far, 0, 3), (*cube, 2, 4)], [GLOSSY, MATTE, RED],
                      _spots(lights), cam)
 
 

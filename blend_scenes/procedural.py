@@ -217,3 +217,45 @@ def box(size=(1.0, 1.0, 1.0), center=(0.0, 0.0, 0.0)):
            [(corners[a], corners[cc], corners[d]) for a, b, cc, d in faces]
     positions = np.array(tris, dtype=np.float32)
     return positions, np.zeros_like(positions)
+
+
+def assemble(parts, materials, lights, camera, ambient=(0.05, 0.05, 0.05)) -> dict:
+    """A SPEC-7 scene from parts [(triangles, normals, material_index[, object_index])]; a part
+    without an object index is object 0."""
+    tris = np.concatenate([part[0] for part in parts]).astype(np.float32)
+    normals = np.concatenate([part[1] for part in parts]).astype(np.float32)
+    material = np.concatenate([np.full(len(part[0]), part[2], np.int32) for part in parts])
+    obj = np.concatenate([np.full(len(part[0]), part[3] if len(part) > 3 else 0, np.int32) for part in parts])
+    return {"triangles": tris, "normals": normals, "material": material, "object": obj, "materials": materials,
+            "lights": lights, "camera": camera, "ambient": ambient}
+
+
+def ring_lights(count: int, radius: float = 3.5, height: float = 2.0):
+    """`count` coloured lights around the view axis: points, spots and a sun, overlapping on the object."""
+    lights = []
+    for i in range(count):
+        angle = 2 * math.pi * i / count
+        colour = tuple(0.35 + 0.3 * math.cos(angle + k * 2.1) for k in range(3))
+        position = (radius * math.cos(angle), height * math.sin(2 * angle), 2.5 + radius * math.sin(angle) * 0.5)
+        if i % 4 == 3:
+            lights.append({"type": "spot", "position": position, "direction": tuple(-np.array(position)),
+                           "spot_cutoff": 25.0, "spot_exponent": 6.0, "diffuse": colour, "specular": colour,
+                           "attenuation": (1.0, 0.0, 0.01)})
+        elif i % 4 == 2 and i == 2:
+            lights.append({"type": "sun", "direction": tuple(-np.array(position)), "diffuse": colour,
+                           "specular": colour})
+        else:
+            lights.append({"type": "point", "position": position, "diffuse": colour, "specular": colour,
+                           "attenuation": (1.0, 0.0, 0.01)})
+    return lights
+
+
+def ring_lit_sphere(lights: int, width: int, height: int) -> dict:
+    """The benchmark's sphere (bench/scenes.py's sphere_N), under `lights` ring lights; the held-out
+    scene of the goals, never tuned on."""
+    tris, normals = uv_sphere(1.0, 96, 48)
+    return {"triangles": tris, "normals": normals, "material": np.zeros(len(tris), np.int32),
+            "materials": [{"ambient": (0.2, 0.2, 0.2), "diffuse": (0.55, 0.55, 0.6), "specular": (0.7, 0.7, 0.7),
+                           "shininess": 40.0}],
+            "lights": ring_lights(lights), "ambient": (0.05, 0.05, 0.05),
+            "camera": camera((0, 0, 3.2), (0, 0, 0), width, height, fov=40)}

@@ -52,7 +52,6 @@ def measured(module: str, results: str, how: str) -> str:
     import importlib
     import json
 
-    sys.path.insert(0, str(ROOT))
     path = ROOT / "bench" / results
     if not path.is_file():
         raise SystemExit(f"update_readme: bench/{results} is missing: run {how} first")

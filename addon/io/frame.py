@@ -49,15 +49,30 @@ def core():
         checkout = Path(__file__).resolve().parents[2]  # addon/io/frame.py in a checkout
         places = [os.environ.get(CORE_PATH_VARIABLE), checkout / "build" / "blender-site" / version]
         for place in places:
-            if place and Path(place).is_dir() and str(place) not in sys.path:
-                sys.path.append(str(place))
-        try:
-            import adaptive_shading
-        except ImportError:
-            raise ImportError(f"the Adaptive Sample Shading core (adaptive_shading) is not installed for this "
-                              f"Python ({version}): install the extension's wheel, or point "
-                              f"{CORE_PATH_VARIABLE} at a folder that holds it") from None
+            if place and Path(place).is_dir():
+                module = _load_core_from(Path(place))
+                if module is not None:
+                    return module
+        raise ImportError(f"the Adaptive Sample Shading core (adaptive_shading) is not installed for this "
+                          f"Python ({version}): install the extension's wheel, or point "
+                          f"{CORE_PATH_VARIABLE} at a folder that holds it") from None
     return adaptive_shading
+
+
+def _load_core_from(folder: Path):
+    """adaptive_shading from the extension module in folder, if one there loads in this Python."""
+    import importlib.machinery
+    import importlib.util
+
+    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
+        path = folder / f"adaptive_shading{suffix}"
+        if path.is_file():
+            spec = importlib.util.spec_from_file_location("adaptive_shading", path)
+            module = importlib.util.module_from_spec(spec)
+            spec.loader.exec_module(module)
+            sys.modules["adaptive_shading"] = module
+            return module
+    return None
 
 
 class FrameArrays:

@@ -1,4 +1,5 @@
-"""Run inside a Blender: `blender -b --factory-startup --python f12_timing.py -- ROOT`. Renders a lit
+"""Run inside a Blender: `PYTHONPATH=ROOT blender -b --python-use-system-env --factory-startup
+--python f12_timing.py -- ROOT`. Renders a lit
 sphere at 1280x720 with F12's operator three times and prints one JSON line: each render's wall time
 in this process and the figures the engine left in scene.adaptive_shading.stats."""
 
@@ -7,10 +8,9 @@ import math
 import sys
 import time
 
-sys.path.insert(0, sys.argv[sys.argv.index("--") + 1])
-import bpy  # noqa: E402
+import bpy
 
-import addon  # noqa: E402
+import addon
 
 addon.register()
 bpy.ops.wm.read_factory_settings(use_empty=True)

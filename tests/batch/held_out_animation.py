@@ -1,5 +1,6 @@
 """A 6-frame animation no goal or limit was tuned on: room_2lights with its first light circling
-the room. Run inside Blender: blender -b --python tests/batch/held_out_animation.py -- OUT.blend"""
+the room. Run inside Blender with the checkout on PYTHONPATH:
+blender -b --python-use-system-env --python tests/batch/held_out_animation.py -- OUT.blend"""
 
 import math
 import sys
@@ -7,8 +8,7 @@ from pathlib import Path
 
 import bpy
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
-from blend_scenes import make_scenes  # noqa: E402
+from blend_scenes import make_scenes
 
 out = sys.argv[sys.argv.index("--") + 1]
 if "ADAPTIVE_SAMPLE_SHADING" not in {getattr(e, "bl_idname", "") for e in bpy.types.RenderEngine.__subclasses__()}:

@@ -274,7 +274,7 @@ def test_the_blends_settings_are_kept_and_a_flag_overrides_only_its_own(tmp_path
     """As `blender -b f.blend -a` does: the batch tool renders with scene.adaptive_shading, and a flag
     changes only its own setting; stats.json says where each came from."""
     tuned = tmp_path / "tuned.blend"
-    save = ("import sys, bpy; sys.path.insert(0, sys.argv[1]); import addon; addon.register(); "
+    save = ("import sys, bpy; import addon; addon.register(); "
             "bpy.ops.wm.open_mainfile(filepath=sys.argv[2]); p = bpy.context.scene.adaptive_shading; "
             "p.threshold, p.span, p.sample_distance, p.certify = 0.2, 'surface', 8, False; "
             "bpy.ops.wm.save_as_mainfile(filepath=sys.argv[3])")

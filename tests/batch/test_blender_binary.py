@@ -14,13 +14,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 BLENDER = shutil.which("blender")
 SYSTEM_PATH = "/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin"
-REGISTER = f"import sys; sys.path.insert(0, {str(ROOT)!r}); import addon; addon.register()"
+REGISTER = "import addon; addon.register()"
+# Debian's Blender finds the checkout's packages (addon, blend_scenes) on PYTHONPATH, which it reads
+# only with --python-use-system-env.
+CHECKOUT_ENV = {"PATH": SYSTEM_PATH, "PYTHONPATH": str(ROOT)}
 
 
 def blender(*args, home, timeout=600):
     assert BLENDER, "Debian's blender is not installed: `python3 build.py setup` installs it with apt"
-    return subprocess.run([BLENDER, "-b", *map(str, args)], capture_output=True, text=True, timeout=timeout,
-                          env={"HOME": str(home), "PATH": SYSTEM_PATH})
+    return subprocess.run([BLENDER, "-b", "--python-use-system-env", *map(str, args)], capture_output=True, text=True,
+                          timeout=timeout, env={"HOME": str(home), **CHECKOUT_ENV})
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,6 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 os.environ["HOME"] = tempfile.mkdtemp(prefix="ass-blender-home-")
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 import bpy  # noqa: E402
 

@@ -5,16 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from blend_scenes import procedural
-
-
-def assemble(parts, materials, lights, camera, ambient=(0.05, 0.05, 0.05)):
-    """parts: [(triangles, normals, material_index, object_index)]."""
-    tris = np.concatenate([p[0] for p in parts]).astype(np.float32)
-    normals = np.concatenate([p[1] for p in parts]).astype(np.float32)
-    material = np.concatenate([np.full(len(p[0]), p[2], np.int32) for p in parts])
-    obj = np.concatenate([np.full(len(p[0]), p[3] if len(p) > 3 else 0, np.int32) for p in parts])
-    return {"triangles": tris, "normals": normals, "material": material, "object": obj, "materials": materials,
-            "lights": lights, "camera": camera, "ambient": ambient}
+from blend_scenes.procedural import assemble  # noqa: F401  (the tests build scenes with it)
 
 
 SHINY = {"ambient": (0.2, 0.2, 0.2), "diffuse": (0.6, 0.55, 0.5), "specular": (0.7, 0.7, 0.7), "shininess": 30.0}

@@ -43,8 +43,9 @@ def run_viewport_driver(work: Path) -> tuple[dict, Path]:
             raise WindowError(f"Xvfb :{number} did not start (another server on that display?)")
         env = {"HOME": str(home), "PATH": SYSTEM_PATH, "DISPLAY": f":{number}", "LIBGL_ALWAYS_SOFTWARE": "1",
                "BLENDER_USER_SCRIPTS": str(scripts)}
-        made = subprocess.run(["blender", "-b", "--python", str(ROOT / "blend_scenes" / "make_scenes.py"), "--",
-                               "--out", str(work), "sphere_4lights"], capture_output=True, text=True, env=env,
+        made = subprocess.run(["blender", "-b", "--python-use-system-env", "--python",
+                               str(ROOT / "blend_scenes" / "make_scenes.py"), "--", "--out", str(work), "sphere_4lights"],
+                              capture_output=True, text=True, env={**env, "PYTHONPATH": str(ROOT)},
                               timeout=300)
         if made.returncode != 0:
             raise WindowError(made.stdout[-2000:] + made.stderr[-2000:])

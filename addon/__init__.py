@@ -14,7 +14,7 @@ Registration imports the Blender modules lazily, so importing this package needs
 bl_info = {  # for Blender before 4.2, which loads legacy add-ons
     "name": "Adaptive Sample Shading",
     "author": "Adaptive Sample Shading developers",
-    "version": (0, 1, 0),
+    "version": (0, 1, 0),  # VERSION's; Blender reads this without running it (tests/buildtools/test_version.py)
     "blender": (3, 4, 0),
     "location": "Render Properties > Render Engine; Image Editor > Sidebar > Adaptive Shading",
     "description": "Per-pixel lighting for a fraction of the cost (Bonello et al.), with sample-class inspection",

@@ -1,5 +1,8 @@
 cmake_minimum_required(VERSION 3.18)
-project(adaptive_shading VERSION 0.1.0 LANGUAGES CXX)
+# The project's one version, ../VERSION (the wheel's metadata reads it too).
+file(READ "${CMAKE_CURRENT_SOURCE_DIR}/../VERSION" ADAPTIVE_SHADING_VERSION_FILE)
+string(STRIP "${ADAPTIVE_SHADING_VERSION_FILE}" ADAPTIVE_SHADING_VERSION_FILE)
+project(adaptive_shading VERSION ${ADAPTIVE_SHADING_VERSION_FILE} LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -14,6 +14,8 @@ import pytest
 
 from .conftest import ROOT
 
+VERSION = (ROOT / "VERSION").read_text().strip()
+
 INSTALL_AND_RENDER = r"""
 import glob, importlib.util, json, os, sys
 import bpy
@@ -94,7 +96,7 @@ def test_a_studio_repository_indexes_the_zip(package_zip, tmp_path):
     run = subprocess.run([*blender_ext(), "server-generate", f"--repo-dir={tmp_path}"], capture_output=True, text=True)
     assert run.returncode == 0, run.stdout + run.stderr
     (entry,) = json.loads((tmp_path / "index.json").read_text())["data"]
-    assert (entry["id"], entry["version"], entry["platforms"]) == ("adaptive_sample_shading", "0.1.0", ["linux-x64"])
+    assert (entry["id"], entry["version"], entry["platforms"]) == ("adaptive_sample_shading", VERSION, ["linux-x64"])
     assert entry["archive_url"].endswith(package_zip.name)
 
 
@@ -107,7 +109,7 @@ def glibc_versions(shared_object: Path) -> set[tuple[int, ...]]:
 @pytest.mark.parametrize("tag", ["cp311", "cp313"])
 def test_each_wheel_is_manylinux_2_28(package_zip, tag, tmp_path):
     archive = zipfile.ZipFile(package_zip)
-    (wheel,) = [n for n in archive.namelist() if n.startswith(f"wheels/adaptive_shading-0.1.0-{tag}-{tag}-")]
+    (wheel,) = [n for n in archive.namelist() if n.startswith(f"wheels/adaptive_shading-{VERSION}-{tag}-{tag}-")]
     path = Path(archive.extract(wheel, tmp_path))
     shown = subprocess.run([str(primary_python()), "-m", "auditwheel", "show", str(path)], capture_output=True,
                            text=True)

@@ -68,7 +68,6 @@ struct Vec3d {
 };
 
 inline Vec3d widen(const Vec3& v) { return {v.x, v.y, v.z}; }
-inline Vec3 narrow(const Vec3d& v) { return {float(v.x), float(v.y), float(v.z)}; }
 inline double dot(const Vec3d& a, const Vec3d& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 inline Vec3d cross(const Vec3d& a, const Vec3d& b) {
     return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
@@ -86,10 +85,6 @@ struct Angle {
     static Angle from_cos(double c) {
         c = std::clamp(c, -1.0, 1.0);
         return {c, std::sqrt(std::max(0.0, 1.0 - c * c))};
-    }
-    static Angle from_sin(double s) {  // an angle in [0, pi/2]
-        s = std::clamp(s, 0.0, 1.0);
-        return {std::sqrt(std::max(0.0, 1.0 - s * s)), s};
     }
     static Angle between(const Vec3d& unit_a, const Vec3d& unit_b) { return from_cos(dot(unit_a, unit_b)); }
     Angle twice() const { return {2.0 * c * c - 1.0, 2.0 * s * c}; }  // for angles below pi/2

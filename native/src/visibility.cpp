@@ -235,9 +235,8 @@ void emit_screen_triangles(const Scene& scene, std::int32_t id, const ClipVertex
     }
 }
 
-// Floor and ceiling of a / b for b > 0, exact for negative a.
+// Floor of a / b for b > 0, exact for negative a.
 inline std::int64_t floor_div(std::int64_t a, std::int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
-inline std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return a >= 0 ? (a + b - 1) / b : -((-a) / b); }
 
 // floor(n / d) for d > 0 while n grows by a constant step each row: one division to start, then
 // exact integer stepping (quotient and remainder) instead of a division per row.

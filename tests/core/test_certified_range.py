@@ -159,3 +159,56 @@ def test_every_instruction_set_gives_the_same_bound():
                   for name in adaptive_shading.instruction_sets()]
         for other in bounds[1:]:
             assert np.array_equal(other["low"], bounds[0]["low"]) and np.array_equal(other["high"], bounds[0]["high"])
+
+
+@pytest.mark.parametrize("seed", range(30))
+def test_the_bound_holds_the_float32_render_where_rounding_is_all_that_varies(seed):
+    # A flat triangle, a sun and an orthographic eye: N, L and V are the same everywhere, so the exact
+    # range is a single colour and the bound is only as wide as its float32 padding. The renderer's
+    # float32 pixels (phong, the same lighting code as any sample) differ from the exact colour by
+    # rounding alone; without the padding they fall outside the bound.
+    rng = np.random.default_rng(2000 + seed)
+    corners = np.array([[-0.8, -0.7, 0.0], [0.9, -0.6, 0.0], [0.0, 0.9, 0.0]]) + rng.normal(0, 0.05, (3, 3))
+    face = np.cross(corners[1] - corners[0], corners[2] - corners[0])
+    face /= np.linalg.norm(face)
+    towards_light = rng.normal(0, 1, 3)
+    towards_light = towards_light / np.linalg.norm(towards_light) + 1.5 * face
+    towards_light /= np.linalg.norm(towards_light)
+    scene = {"triangles": corners[None].astype(np.float32), "normals": np.repeat(face[None, None], 3, 1).astype(np.float32),
+             "material": np.zeros(1, np.int32), "ambient": (0.05, 0.05, 0.05),
+             "materials": [{"ambient": (0.1, 0.1, 0.1), "diffuse": tuple(rng.uniform(0.2, 0.7, 3)),
+                            "specular": tuple(rng.uniform(0.2, 0.9, 3)), "shininess": float(rng.choice([1.0, 8.0, 40.0]))}],
+             "lights": [{"type": "sun", "direction": tuple(-towards_light), "diffuse": tuple(rng.uniform(0.3, 0.9, 3)),
+                         "specular": tuple(rng.uniform(0.3, 0.9, 3))}],
+             "camera": procedural.camera(tuple(3.0 * face + rng.normal(0, 0.3, 3)), (0, 0, 0), 48, 48, fov=40,
+                                         ortho_half_height=1.2)}
+    settings = {"local_lighting": False}
+    bound = adaptive_shading.certified_range(scene, settings, 0, np.eye(3))
+    low, high = bound["low"][0], bound["high"][0]
+    assert ((high - low) <= 1e-3 * high).all(), "the bound should be tight here"
+    rendered = adaptive_shading.render(scene, {**settings, "mode": "phong"})
+    pixels = rendered["image"][rendered["triangle_id"] == 0]
+    assert len(pixels) > 300
+    assert (pixels >= low).all() and (pixels <= high).all()
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_bound_holds_float32_sums_of_many_lights(seed):
+    # Ambient terms alone, from many suns: no direction enters, so the bound is the exact sum but for
+    # its float32 padding, and the renderer's float32 sum of a dozen terms differs from the exact one
+    # by a few roundings. Without the padding on the sums the pixels fall outside.
+    rng = np.random.default_rng(3000 + seed)
+    scene = patch_scene(rng, spread_degrees=10.0, light_distance=2.0)
+    scene["materials"] = [{"ambient": tuple(rng.uniform(0.01, 0.2, 3)), "diffuse": (0.0, 0.0, 0.0),
+                           "specular": (0.0, 0.0, 0.0), "shininess": 1.0}]
+    scene["ambient"] = tuple(rng.uniform(0.0, 0.1, 3))
+    scene["lights"] = [{"type": "sun", "direction": tuple(rng.normal(0, 1, 3)), "ambient": tuple(rng.uniform(0.01, 0.4, 3)),
+                        "diffuse": (0.0, 0.0, 0.0), "specular": (0.0, 0.0, 0.0)} for _ in range(12)]
+    settings = {"local_lighting": False}
+    bound = adaptive_shading.certified_range(scene, settings, 0, np.eye(3))
+    low, high = bound["low"][0], bound["high"][0]
+    assert ((high - low) <= 1e-5 * high).all(), "the bound should be as tight as its padding"
+    rendered = adaptive_shading.render(scene, {**settings, "mode": "phong"})
+    pixels = rendered["image"][rendered["triangle_id"] == 0]
+    assert len(pixels) > 20
+    assert (pixels >= low).all() and (pixels <= high).all()

@@ -155,3 +155,60 @@ def test_a_large_mesh_welds_and_pairs_its_edges_the_same_on_any_thread_count():
             assert np.array_equal(other[key], results[0][key]), key
     assert results[0]["stats"]["edge_samples"] < 0.5 * adaptive_shading.render(
         scene, {"mode": "adaptive_1d", "span": "triangle"})["stats"]["edge_samples"]
+
+
+def shallow_roof(crease_degrees: float, width=96, height=48):
+    """roof_scene's two flat-shaded halves, their ridge a crease of only `crease_degrees`."""
+    rise = 2.0 * np.tan(np.radians(crease_degrees) / 2)  # each half tilts by half the crease
+    left, ln = procedural.quad_grid((-2, -1, -4), (2, 0, rise), (0, 2, 0), 4, 2)
+    right, rn = procedural.quad_grid((0, -1, -4 + rise), (2, 0, -rise), (0, 2, 0), 4, 2)
+    scene, side = roof_scene(width=width, height=height)
+    scene["triangles"], scene["normals"] = np.concatenate([left, right]), np.concatenate([ln, rn])
+    angle = np.degrees(np.arccos(np.clip(np.dot(ln[0, 0], rn[0, 0]), -1, 1)))
+    assert abs(angle - crease_degrees) < 0.05, angle
+    return scene, side
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("degrees", [1.0, 2.0, 3.0])
+def test_runs_end_at_a_shallow_crease(mode, degrees):
+    # Normals are joined only when equal: a crease of 1 to 3 degrees ends runs as a sharp one does
+    # (shading across it changes slope, which a run's interpolation would smear).
+    scene, side = shallow_roof(degrees)
+    rows, cols, ids = ridge_pixels(scene, side)
+    classes = adaptive_shading.render(scene, {"mode": mode, "span": "surface"})["sample_class"]
+    assert (classes[rows, cols] == 1).all() and (classes[rows, cols + 1] == 1).all()
+
+
+def faceted_heightfield(cells=24):
+    """rolling_heightfield flat-shaded: each triangle's corners carry its face normal, so neighbouring
+    facets meet at creases of a few degrees, and a quad's two triangles (coplanar only by chance) too."""
+    tris, _ = procedural.rolling_heightfield(cells, extent=2.0)
+    face = np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]).astype(np.float64)
+    face /= np.linalg.norm(face, axis=1, keepdims=True)
+    face *= np.sign(face[:, 1:2])  # upwards
+    normals = np.repeat(face[:, None].astype(np.float32), 3, axis=1)
+    lights = [{"type": "point", "position": (1.0, 3.0, 2.0), "diffuse": (0.8, 0.8, 0.8), "specular": (0.6, 0.6, 0.6)},
+              {"type": "sun", "direction": (-0.3, -1.0, -0.2), "diffuse": (0.3, 0.3, 0.4), "specular": (0.2, 0.2, 0.2)}]
+    return {"triangles": tris, "normals": normals, "material": np.zeros(len(tris), np.int32), "lights": lights,
+            "materials": [{"diffuse": (0.5, 0.6, 0.45), "specular": (0.4, 0.4, 0.4), "shininess": 20.0}],
+            "camera": procedural.camera((0, 2.2, 3.6), (0, -0.2, 0), 160, 120, fov=50)}
+
+
+def test_on_a_faceted_mesh_every_run_ends_at_every_crease():
+    scene = faceted_heightfield()
+    ids = adaptive_shading.render(scene, {"mode": "phong"})["triangle_id"]
+    result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface"})
+    classes = result["sample_class"]
+    normals = scene["normals"][:, 0].astype(np.float64)
+    a, b = ids[:, :-1], ids[:, 1:]
+    both = (a >= 0) & (b >= 0) & (a != b)
+    differ = np.zeros_like(both)
+    differ[both] = np.any(normals[a[both]] != normals[b[both]], axis=1)
+    rows, cols = np.nonzero(differ)
+    angles = np.degrees(np.arccos(np.clip(np.sum(normals[a[differ]] * normals[b[differ]], axis=1), -1, 1)))
+    assert len(rows) > 500 and np.median(angles) < 6.0  # many creases, most of them shallow
+    assert (classes[rows, cols] == 1).all() and (classes[rows, cols + 1] == 1).all()
+    # and the runs' interpolation never spans a facet: the image is within the threshold everywhere
+    exact = adaptive_shading.render(scene, {"mode": "phong"})
+    assert errors(result, exact)["max"] <= 0.085

@@ -20,8 +20,10 @@ MANYLINUX_TAG = "manylinux_2_28_x86_64"
 
 
 def native_sources() -> list:
-    # VERSION is the core's too: CMake and the wheel's metadata read it.
-    return [p for p in NATIVE.rglob("*") if p.is_file() and "__pycache__" not in p.parts] + [ROOT / "VERSION"]
+    """What the core's build reads: native/ but the mutation list, and VERSION (CMake and the
+    wheel's metadata read it)."""
+    return [p for p in NATIVE.rglob("*") if p.is_file() and "__pycache__" not in p.parts
+            and p.name != "mutants.txt"] + [ROOT / "VERSION"]
 
 
 def zig_toolchain() -> dict:

@@ -105,3 +105,20 @@ def test_the_error_counts_are_strictly_over_their_limits():
     got = metrics.image_errors(image, np.zeros_like(image), np.ones((1, len(errors)), bool), 0.3)
     assert got["over_threshold"] == 2 / len(errors)  # 0.3 + 1e-9 and 0.9
     assert got["over_8bit"] == 5 / len(errors)  # not 0, 1/255 itself, nor 1/256 + 1e-6 (below it)
+
+
+def test_flip_mean_is_zero_for_equal_images_and_grows_with_the_difference():
+    (image, _, _, _), _ = known_frames(8)
+    assert metrics.flip_mean(image, image.copy()) == 0.0
+    slightly, very = np.clip(image + 0.02, 0, 1), 1.0 - image
+    assert 0.0 < metrics.flip_mean(slightly, image) < metrics.flip_mean(very, image)
+
+
+def test_flip_mean_refuses_what_the_package_would_exit_on():
+    (image, _, _, _), _ = known_frames(9)
+    assert metrics.flip_mean(image, image[:-1]) is None  # shapes differ
+    assert metrics.flip_mean(image[..., :2], image[..., :2]) is None  # not RGB
+    assert metrics.flip_mean(image[:1], image[:1]) is None  # under 2 pixels high
+    broken = image.copy()
+    broken[0, 0, 0] = np.nan
+    assert metrics.flip_mean(broken, image) is None

@@ -161,12 +161,25 @@ def test_every_instruction_set_gives_the_same_bound():
             assert np.array_equal(other["low"], bounds[0]["low"]) and np.array_equal(other["high"], bounds[0]["high"])
 
 
+def assert_float32_pixels_within_the_bound(scene, width, least_pixels):
+    """The renderer's own float32 pixels of triangle 0 (phong) inside the bound over the whole
+    triangle, which is at most `width` wide relative to its high end (tight: rounding matters)."""
+    settings = {"local_lighting": False}
+    bound = adaptive_shading.certified_range(scene, settings, 0, np.eye(3))
+    low, high = bound["low"][0], bound["high"][0]
+    assert ((high - low) <= width * high).all(), "the bound should be tight here"
+    rendered = adaptive_shading.render(scene, {**settings, "mode": "phong"})
+    pixels = rendered["image"][rendered["triangle_id"] == 0]
+    assert len(pixels) > least_pixels
+    assert (pixels >= low).all() and (pixels <= high).all()
+
+
 @pytest.mark.parametrize("seed", range(30))
 def test_the_bound_holds_the_float32_render_where_rounding_is_all_that_varies(seed):
     # A flat triangle, a sun and an orthographic eye: N, L and V are the same everywhere, so the exact
     # range is a single colour and the bound is only as wide as its float32 padding. The renderer's
     # float32 pixels (phong, the same lighting code as any sample) differ from the exact colour by
-    # rounding alone; without the padding they fall outside the bound.
+    # rounding alone; with no padding at all they would fall outside the bound.
     rng = np.random.default_rng(2000 + seed)
     corners = np.array([[-0.8, -0.7, 0.0], [0.9, -0.6, 0.0], [0.0, 0.9, 0.0]]) + rng.normal(0, 0.05, (3, 3))
     face = np.cross(corners[1] - corners[0], corners[2] - corners[0])
@@ -182,14 +195,7 @@ def test_the_bound_holds_the_float32_render_where_rounding_is_all_that_varies(se
                          "specular": tuple(rng.uniform(0.3, 0.9, 3))}],
              "camera": procedural.camera(tuple(3.0 * face + rng.normal(0, 0.3, 3)), (0, 0, 0), 48, 48, fov=40,
                                          ortho_half_height=1.2)}
-    settings = {"local_lighting": False}
-    bound = adaptive_shading.certified_range(scene, settings, 0, np.eye(3))
-    low, high = bound["low"][0], bound["high"][0]
-    assert ((high - low) <= 1e-3 * high).all(), "the bound should be tight here"
-    rendered = adaptive_shading.render(scene, {**settings, "mode": "phong"})
-    pixels = rendered["image"][rendered["triangle_id"] == 0]
-    assert len(pixels) > 300
-    assert (pixels >= low).all() and (pixels <= high).all()
+    assert_float32_pixels_within_the_bound(scene, width=1e-3, least_pixels=300)
 
 
 @pytest.mark.parametrize("seed", range(20))
@@ -204,11 +210,4 @@ def test_the_bound_holds_float32_sums_of_many_lights(seed):
     scene["ambient"] = tuple(rng.uniform(0.0, 0.1, 3))
     scene["lights"] = [{"type": "sun", "direction": tuple(rng.normal(0, 1, 3)), "ambient": tuple(rng.uniform(0.01, 0.4, 3)),
                         "diffuse": (0.0, 0.0, 0.0), "specular": (0.0, 0.0, 0.0)} for _ in range(12)]
-    settings = {"local_lighting": False}
-    bound = adaptive_shading.certified_range(scene, settings, 0, np.eye(3))
-    low, high = bound["low"][0], bound["high"][0]
-    assert ((high - low) <= 1e-5 * high).all(), "the bound should be as tight as its padding"
-    rendered = adaptive_shading.render(scene, {**settings, "mode": "phong"})
-    pixels = rendered["image"][rendered["triangle_id"] == 0]
-    assert len(pixels) > 20
-    assert (pixels >= low).all() and (pixels <= high).all()
+    assert_float32_pixels_within_the_bound(scene, width=1e-5, least_pixels=20)

@@ -110,3 +110,25 @@ def test_adaptive_modes_spend_only_on_lights_left_on(mode):
     off = adaptive_shading.render(scene, {"mode": mode, "local_lighting": False})["stats"]
     assert on["light_evaluations"] < off["light_evaluations"]
     assert on["cost_ratio"] > off["cost_ratio"]
+
+
+@pytest.mark.parametrize("attenuation", [(1.0, 6.0, 0.0), (0.5, 0.0, 0.8), (0.2, 0.6, 0.3)])
+def test_the_attenuation_cull_radius_leaves_at_most_the_tolerance(attenuation):
+    # A wall facing the light at 3/4 of the radius where att * the light's whole contribution falls
+    # to the tolerance (solved here on its own): there the light still gives more than the
+    # tolerance, so a radius too small drops it and moves pixels by more than the tolerance.
+    tolerance, whole = 0.02, 0.9 + 0.5 * 0.3  # kd * Ld + ks * Ls: N.L and M.L near 1 on the wall
+    k0, k1, k2 = attenuation
+    radius = max(np.roots([k2, k1, k0 - whole / tolerance]).real)
+    distance = 0.75 * radius
+    wall = procedural.quad_grid((-3, -3, -distance), (6, 0, 0), (0, 6, 0), 12, 12)
+    light = {"type": "point", "position": (0.0, 0.0, 0.0), "attenuation": attenuation,
+             "diffuse": (1.0, 1.0, 1.0), "specular": (0.5, 0.5, 0.5)}
+    scene = procedural.assemble([(*wall, 0)], [{"ambient": (0, 0, 0), "diffuse": (0.9, 0.9, 0.9),
+                                                "specular": (0.3, 0.3, 0.3), "shininess": 4.0}],
+                                [light], procedural.camera((0, 0, 0.5), (0, 0, -distance), 64, 64, fov=60))
+    off = phong(scene, local_lighting=False)
+    on = phong(scene, local_lighting=True, cull_tolerance=tolerance)
+    lit = off["image"][off["triangle_id"] >= 0].max(axis=-1)
+    assert (lit > 1.2 * tolerance).sum() > 100, "the wall should lie inside the radius"
+    assert np.abs(on["image"] - off["image"]).max() <= tolerance + 1e-5

@@ -87,6 +87,7 @@ def test_the_defaults_are_blenders_principled_defaults():
     assert m["specular"] == pytest.approx((0.5, 0.5, 0.5))  # specular level 0.5, white tint
     assert m["shininess"] == pytest.approx((2 / 0.5 ** 4 - 2) / 4)  # roughness 0.5
     assert m["emission"] == (0.0, 0.0, 0.0)
+    assert mm.principled_to_phong((0.5, 0.5, 0.5), emission_color=(1, 1, 1))["emission"] == (0.0, 0.0, 0.0)  # strength 0
 
 
 def test_rgba_colours_give_rgb_terms():

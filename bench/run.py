@@ -356,6 +356,8 @@ def worst_per_goal(goals: list) -> list:
         groups.setdefault((g["goal"].replace(f", {g['scene']},", ", every scene,"), g["variant"]), []).append(g)
     rows = []
     for (text, variant), entries in groups.items():
+        if len(entries) == 1:  # a goal of one scene keeps its name
+            text = entries[0]["goal"]
         worst = max(entries, key=lambda g: g["value"]) if entries[0]["at_most"] else min(entries, key=lambda g: g["value"])
         rows.append({"goal": text, "variant": variant, "worst": worst, "met": sum(g["met"] for g in entries),
                      "scenes": len(entries)})

@@ -17,10 +17,11 @@ find_package(Python COMPONENTS Interpreter Development.Module REQUIRED)
 find_package(pybind11 CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
-# The pipeline stages of the paper's Fig. 5; bindings.cpp is the only Python-facing file.
+# The pipeline stages of the paper's Fig. 5 (utilities in src/util, lane code in src/simd);
+# bindings.cpp is the only Python-facing file.
 add_library(adaptive_core STATIC
-  src/vector_math.cpp
-  src/cpu_features.cpp
+  src/util/vector_math.cpp
+  src/util/cpu_features.cpp
   src/scene.cpp
   src/surface_adjacency.cpp
   src/geometry_cache.cpp

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "double_lanes.h"
+#include "simd/double_lanes.h"
 #include "lighting.h"
 #include "shading.h"
 #include "visibility.h"
@@ -164,8 +164,8 @@ ConeLanes lanes_of(const Cone& cone) {
 // The passes over lights, once per lane type (double_lanes.h).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#define LANES_FILE "certification_lanes.inc"
-#include "double_lanes_per_set.inc"
+#define LANES_FILE "simd/certification_lanes.inc"
+#include "simd/double_lanes_per_set.inc"
 
 void powers_baseline(const double* x, const double* y, int count, double* out) { scalar::powers_lanes(x, y, count, out); }
 __attribute__((target("avx2"))) void powers_avx2(const double* x, const double* y, int count, double* out) {

@@ -5,7 +5,7 @@
 #include <queue>
 #include <string>
 
-#include "scene.h"
+#include "util/error.h"
 
 namespace adaptive {
 

@@ -4,7 +4,7 @@
 
 #include <cstdint>
 
-#include "vector_math.h"
+#include "util/vector_math.h"
 
 namespace adaptive {
 

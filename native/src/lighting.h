@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "cpu_features.h"
+#include "util/cpu_features.h"
 
 #include "scene.h"
 

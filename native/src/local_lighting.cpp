@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "double_lanes.h"
-#include "parallel.h"
+#include "simd/double_lanes.h"
+#include "util/parallel.h"
 
 namespace adaptive {
 
@@ -107,8 +107,8 @@ struct LaneCulls {
 
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#define LANES_FILE "local_lighting_lanes.inc"
-#include "double_lanes_per_set.inc"
+#define LANES_FILE "simd/local_lighting_lanes.inc"
+#include "simd/double_lanes_per_set.inc"
 
 // The angle between M and L beyond which (M.L)^s * bound < tolerance, plus the margin. It shrinks
 // as the bound does. False: it reaches pi.

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "cpu_features.h"
+#include "util/cpu_features.h"
 #include "lighting.h"
 #include "scene.h"
 #include "settings.h"

@@ -6,8 +6,8 @@
 #include <memory>
 
 #include "certification.h"
-#include "frame_writes.h"
-#include "parallel.h"
+#include "util/frame_writes.h"
+#include "util/parallel.h"
 #include "shading.h"
 #include "visibility.h"
 

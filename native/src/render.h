@@ -7,7 +7,7 @@
 #include <optional>
 #include <vector>
 
-#include "buffer.h"
+#include "util/buffer.h"
 #include "hardware_model.h"
 #include "local_lighting.h"
 #include "geometry_cache.h"

@@ -5,8 +5,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "id_rows.h"
-#include "vector_math.h"
+#include "util/id_rows.h"
+#include "util/vector_math.h"
 
 namespace adaptive {
 

@@ -1,7 +1,7 @@
 #include "scene.h"
 
-#include "double_lanes.h"
-#include "parallel.h"
+#include "simd/double_lanes.h"
+#include "util/parallel.h"
 
 #include <algorithm>
 #include <cmath>
@@ -241,8 +241,8 @@ Camera setup_camera(const CameraDesc& desc) {
 // block of triangles at a time, once per lane type (double_lanes.h).
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#define LANES_FILE "triangle_setup_lanes.inc"
-#include "double_lanes_per_set.inc"
+#define LANES_FILE "simd/triangle_setup_lanes.inc"
+#include "simd/double_lanes_per_set.inc"
 
 // Triangles [first, first + count) of the corners, count <= setup_block, into out.
 using SetupTriangles = void (*)(const float*, std::size_t, int, const Camera&, Triangle*);

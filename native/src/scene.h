@@ -13,23 +13,13 @@
 #include <string>
 #include <vector>
 
-#include "buffer.h"
-#include "cpu_features.h"
 #include "texturing.h"
-#include "vector_math.h"
+#include "util/buffer.h"
+#include "util/cpu_features.h"
+#include "util/error.h"
+#include "util/vector_math.h"
 
 namespace adaptive {
-
-// A bad input: `field` names it the way a Python caller spells it (e.g. "scene.lights[2].spot_cutoff").
-class InputError : public std::invalid_argument {
-public:
-    InputError(const std::string& field, const std::string& problem)
-        : std::invalid_argument(field + ": " + problem), field_(field) {}
-    const std::string& field() const { return field_; }
-
-private:
-    std::string field_;
-};
 
 // ---- What the caller describes (borrowed views and small values; nothing is copied yet).
 

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "scene.h"
+#include "util/error.h"
 
 namespace adaptive {
 

@@ -4,7 +4,7 @@
 #include <optional>
 #include <string>
 
-#include "cpu_features.h"
+#include "util/cpu_features.h"
 #include "hardware_model.h"
 
 namespace adaptive {

@@ -10,7 +10,7 @@
 #include <optional>
 
 #include "certification.h"
-#include "frame_writes.h"
+#include "util/frame_writes.h"
 #include "interpolation.h"
 #include "shading.h"
 

@@ -4,8 +4,8 @@
 #include <cstring>
 #include <memory>
 
-#include "buffer.h"
-#include "parallel.h"
+#include "util/buffer.h"
+#include "util/parallel.h"
 
 #include "scene.h"
 

@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "vector_math.h"
+#include "util/vector_math.h"
 
 namespace adaptive {
 

@@ -10,9 +10,9 @@
 #include <immintrin.h>
 #pragma GCC diagnostic pop
 
-#include "frame_writes.h"
-#include "id_rows.h"
-#include "parallel.h"
+#include "util/frame_writes.h"
+#include "util/id_rows.h"
+#include "util/parallel.h"
 
 namespace adaptive {
 

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "buffer.h"
-#include "cpu_features.h"
+#include "util/buffer.h"
+#include "util/cpu_features.h"
 #include "scene.h"
 
 namespace adaptive {

@@ -1,8 +1,8 @@
-#include "cpu_features.h"
+#include "util/cpu_features.h"
 
 #include <cpuid.h>
 
-#include "scene.h"
+#include "util/error.h"
 
 namespace adaptive {
 

@@ -1,4 +1,4 @@
-#include "vector_math.h"
+#include "util/vector_math.h"
 
 #include <utility>
 

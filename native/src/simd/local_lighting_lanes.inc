@@ -14,7 +14,7 @@
 //   (tolerance: specular off). Here only with the unattenuated cut-off; where that fails, the
 //   cut-off of the triangle's own attenuation bound takes a power, and is left to the caller.
 
-#include "double_power.inc"
+#include "simd/double_power.inc"
 
 // std::max(a, b) and std::clamp(v, lo, hi), in their order of comparisons.
 LANES_TARGET D::F lane_max(D::F a, D::F b) { return D::select(D::lt(a, b), b, a); }

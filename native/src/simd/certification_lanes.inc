@@ -2,7 +2,7 @@
 // included once per instruction set, inside a namespace that defines D and LANES_TARGET. Each of
 // D's operations is one IEEE operation per lane: every set gives the bits of the plain one.
 
-#include "double_power.inc"
+#include "simd/double_power.inc"
 
 // std::max and std::min, in their order of operands.
 LANES_TARGET D::F lane_max(D::F a, D::F b) { return D::select(D::lt(a, b), b, a); }

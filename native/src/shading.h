@@ -360,6 +360,7 @@ struct FrameOutput {
 
 struct ScanlineScratch;
 struct TileScratch;
+struct QuadtreeNode;
 
 // 1D (shading_1d.cpp): the runs of one row.
 class ScanlineShader {
@@ -371,6 +372,13 @@ public:
 private:
     // Channel c between samples a and b, its values (all its parts, a row apart) at `values`.
     bool certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3* values) const;
+    void find_base_samples(const Run& run, const std::int32_t* ids, std::uint8_t* class_row);
+    void light_exact_samples(int row, const std::int32_t* ids, std::uint8_t* class_row, SampleShader& shader);
+    void subdivide_run(const Run& run, int row, const std::int32_t* ids, std::uint8_t* class_row, std::int32_t span,
+                       std::vector<PipeSample>* pipe, SampleShader& shader, WorkerTally& tally);
+    void subdivide_run_channel(int k, int row, const std::int32_t* ids, std::int32_t span, std::vector<PipeSample>* pipe,
+                               SampleShader& shader, WorkerTally& tally);
+    void write_runs(int row, const std::int32_t* ids, float* image_row, const std::uint8_t* class_row, WorkerTally& tally);
 
     const FrameContext& ctx_;
     std::unique_ptr<ScanlineScratch> scratch_;
@@ -390,14 +398,31 @@ private:
     struct Tile;
     struct Span;
     void find_spans(const Tile& tile);
+    // Whether the whole tile is one span, with the tally find_spans keeps for that case.
+    bool tile_is_one_span(const Tile& tile);
+    // Runs of tile rows that continue each other, joined into regions by union-find.
+    void join_runs(const Tile& tile);
+    // The regions of join_runs numbered by first pixel, and their pixels in scan order.
+    void group_regions();
     // Span `region` of the tile into `span`, its exact samples placed (lit through `pairs`).
     void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally);
     // The quadtree of a placed span, once every exact sample of the tile is lit.
     void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
     bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
+    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs);
+    bool place_rim_samples(const Tile& tile, SamplePairs& pairs);
+    void mark_rim_edges(const Tile& tile);
+    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
+    SampleSite corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const;
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
+    bool node_still_pending(const Tile& tile, int c, QuadtreeNode& n);
+    bool certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4], const Vec3 corners[4],
+                             const Vec3* specular, WorkerTally& tally);
+    void interpolate_node(const Tile& tile, int c, const QuadtreeNode& n, const Vec3 corners[4], const Vec3 specular[4]);
+    void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, SampleShader& shader,
+                    WorkerTally& tally);
     // `c`: the channel's first value; `specular`: with parts (SPEC 12), the corners' S parts, else null.
     double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                           int end, const int quadrant[4], bool whole_triangles) const;

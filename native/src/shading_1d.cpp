@@ -68,6 +68,120 @@ void mark_adaptive(std::uint8_t* classes, const std::uint8_t* adaptive, int n) {
         if (k != class_edge && k != class_regular) classes[x] = adaptive[x] ? std::uint8_t(class_adaptive) : std::uint8_t(class_interpolated);
     }
 }
+
+enum class BoundLevel { triangles, quarters, pieces };
+
+// The bounds certified_segment tries for channel c between the samples at a and b of a row.
+struct SegmentBounds {
+    const FrameContext& ctx;
+    Certifier& certifier;
+    int c;
+    const std::int32_t* ids;
+    int row, a, b;
+    const Vec3* values;  // the channel's parts, a row apart
+    double allowed;
+
+    // The interpolation of value `part` over [p, q] lies between its values at p and q.
+    void interpolated(int part, int p, int q, Vec3& low, Vec3& high) const {
+        const Vec3* v = values + std::size_t(part) * std::size_t(ctx.vis.width);
+        const Vec3 lp = interpolate_linear(v[a], v[b], a, b, p), lq = interpolate_linear(v[a], v[b], a, b, q);
+        low = min(lp, lq), high = max(lp, lq);
+    }
+
+    double deviation(const ChannelInterval& range, int p, int q) const {
+        Vec3 low, high;
+        interpolated(0, p, q, low, high);
+        if (ctx.parts == 1) return worst_deviation(range, low, high);
+        Vec3 specular_low, specular_high;
+        interpolated(1, p, q, specular_low, specular_high);
+        return worst_deviation(range, low, high, specular_low, specular_high);
+    }
+
+    PatchHull piece_hull(int first, int last) const {
+        const Triangle& tri = ctx.scene.triangles[std::size_t(ids[first])];
+        PatchHull hull;
+        hull.add_pixel_and_shaded(tri, first, row);
+        if (last != first) hull.add_pixel_and_shaded(tri, last, row);
+        return hull;
+    }
+
+    // Over a few pieces (of one material), their own bounds start with one over all their points:
+    // where the surface is smooth it is about as tight as theirs, and it costs one. Whether that
+    // bound passes; its deviation in `merged`.
+    static constexpr int merged_pieces = 6;
+    bool merged_pieces_pass(int p, int q, double& merged) const {
+        std::int32_t triangles[merged_pieces];
+        PatchHull hulls[merged_pieces];
+        int count = 0;  // merged_pieces + 1: too many
+        for (int first = p; first <= q && count <= merged_pieces; ++count) {
+            const int last = end_of_triangle(ids, first, q + 1) - 1;
+            if (count < merged_pieces) triangles[count] = ids[first], hulls[count] = piece_hull(first, last);
+            first = last + 1;
+        }
+        ChannelInterval range;
+        if (!(count <= merged_pieces && certifier.pieces_bound(c, triangles, hulls, count, range))) return false;
+        merged = deviation(range, p, q);
+        return merged <= allowed;
+    }
+
+    // The deviation over [p, q] from the ranges of the pieces' whole triangles, their quarters, or
+    // the pieces' own bounds.
+    double worst_over(int p, int q, BoundLevel level) const {
+        double merged;
+        if (level == BoundLevel::pieces && end_of_triangle(ids, p, q + 1) <= q && merged_pieces_pass(p, q, merged))
+            return merged;
+        ChannelInterval range;
+        for (int first = p; first <= q;) {
+            const int last = end_of_triangle(ids, first, q + 1) - 1;
+            if (level == BoundLevel::triangles) {
+                range.unite(certifier.triangle_range(c, ids[first]));
+            } else if (level == BoundLevel::quarters) {
+                const Triangle& tri = ctx.scene.triangles[std::size_t(ids[first])];
+                double from[3], to[3];
+                pixel_barycentrics(tri, first, row, from), pixel_barycentrics(tri, last, row, to);
+                certifier.unite_quarters(c, ids[first], from, to, range);
+            } else {
+                range.unite(certifier.bound(c, ids[first], piece_hull(first, last)));
+            }
+            first = last + 1;
+        }
+        return deviation(range, p, q);
+    }
+
+    // Over many small triangles (pieces of 4 pixels or less on average) whose ranges are not all
+    // remembered (they rarely are), one bound over all their corners, or where that nearly passed,
+    // one over each half; fewer or larger ones are cheaper one by one, and more have too many corners.
+    static constexpr int group_from = 3, group_to = 20, group_piece = 4;
+    double group_deviation(int p, int q, bool fall_back, bool remembered) const {
+        std::int32_t group[group_to];
+        int triangles = 0;  // group_to + 1: too many
+        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1), ++triangles)
+            if (triangles < group_to) group[triangles] = ids[x];
+        const bool small = triangles >= group_from && triangles <= group_to && q - p + 1 <= group_piece * triangles;
+        ChannelInterval range;
+        if (small && !std::all_of(group, group + triangles, [&](std::int32_t t) { return certifier.remembers_triangle(c, t); }) &&
+            certifier.group_bound(c, group, triangles, range))
+            return deviation(range, p, q);
+        return fall_back ? worst_over(p, q, remembered ? BoundLevel::triangles : BoundLevel::pieces) : std::numeric_limits<double>::infinity();
+    }
+};
+
+// SPEC 13: each shadowed light's visibility over the pieces of pixels [first, last] (the exact
+// points of a piece's pixels lie on the segment between its ends' points).
+const ShadowState* segment_shadow_states(const FrameContext& ctx, ShadowProof& proof, int c, const std::int32_t* ids,
+                                         int row, int first, int last) {
+    proof.start(c, row, first, last);
+    for (int p = first; p <= last;) {
+        const int q = end_of_triangle(ids, p, last + 1) - 1;
+        const Triangle& tri = ctx.scene.triangles[std::size_t(ids[p])];
+        Vec3d ends[2];
+        const bool placed = plane_point(ctx.scene.camera, tri, p, row, ends[0]) && plane_point(ctx.scene.camera, tri, q, row, ends[1]);
+        proof.add_piece(ids[p], ends, placed ? 2 : 0, 2 * std::max(clamp_shift(tri, p, row), clamp_shift(tri, q, row)));
+        p = q + 1;
+    }
+    return proof.states();
+}
+
 }  // namespace
 
 // SPEC 4.1: whether channel c may be interpolated between the samples at a and b (values va, vb).
@@ -81,85 +195,16 @@ void mark_adaptive(std::uint8_t* classes, const std::uint8_t* adaptive, int n) {
 // over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
 // range.
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3* values) const {
-    const double allowed = allowed_error(ctx_);
-    const std::size_t width = std::size_t(ctx_.vis.width);
-    // The interpolation of value `part` over [p, q] lies between its values at p and q.
-    const auto interpolated = [&](int part, int p, int q, Vec3& low, Vec3& high) {
-        const Vec3* v = values + std::size_t(part) * width;
-        const Vec3 lp = interpolate_linear(v[a], v[b], a, b, p), lq = interpolate_linear(v[a], v[b], a, b, q);
-        low = min(lp, lq), high = max(lp, lq);
-    };
-    const auto deviation = [&](const ChannelInterval& range, int p, int q) {
-        Vec3 low, high;
-        interpolated(0, p, q, low, high);
-        if (ctx_.parts == 1) return worst_deviation(range, low, high);
-        Vec3 specular_low, specular_high;
-        interpolated(1, p, q, specular_low, specular_high);
-        return worst_deviation(range, low, high, specular_low, specular_high);
-    };
     Certifier& certifier = *scratch_->certifier;
-    enum class Level { triangles, quarters, pieces };
-    const auto piece_hull = [&](int first, int last) {
-        const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
-        PatchHull hull;
-        hull.add_pixel_and_shaded(tri, first, row);
-        if (last != first) hull.add_pixel_and_shaded(tri, last, row);
-        return hull;
-    };
-    // Over a few pieces (of one material), their own bounds start with one over all their points:
-    // where the surface is smooth it is about as tight as theirs, and it costs one.
-    constexpr int merged_pieces = 6;
-    auto worst_over = [&](int p, int q, Level level) {
-        ChannelInterval range;
-        if (level == Level::pieces && end_of_triangle(ids, p, q + 1) <= q) {
-            std::int32_t triangles[merged_pieces];
-            PatchHull hulls[merged_pieces];
-            int count = 0;  // merged_pieces + 1: too many
-            for (int first = p; first <= q && count <= merged_pieces; ++count) {
-                const int last = end_of_triangle(ids, first, q + 1) - 1;
-                if (count < merged_pieces) triangles[count] = ids[first], hulls[count] = piece_hull(first, last);
-                first = last + 1;
-            }
-            if (count <= merged_pieces && certifier.pieces_bound(c, triangles, hulls, count, range)) {
-                const double merged = deviation(range, p, q);
-                if (merged <= allowed) return merged;
-            }
-            range = ChannelInterval();
-        }
-        for (int first = p; first <= q;) {
-            const int last = end_of_triangle(ids, first, q + 1) - 1;
-            if (level == Level::triangles) {
-                range.unite(certifier.triangle_range(c, ids[first]));
-            } else if (level == Level::quarters) {
-                const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[first])];
-                double from[3], to[3];
-                pixel_barycentrics(tri, first, row, from), pixel_barycentrics(tri, last, row, to);
-                certifier.unite_quarters(c, ids[first], from, to, range);
-            } else {
-                range.unite(certifier.bound(c, ids[first], piece_hull(first, last)));
-            }
-            first = last + 1;
-        }
-        return deviation(range, p, q);
-    };
+    const SegmentBounds bounds{ctx_, certifier, c, ids, row, a, b, values, allowed_error(ctx_)};
+    const double allowed = bounds.allowed;
     const int first = a + 1, last = b - 1, count = last - first + 1;
-    // SPEC 13: each shadowed light's visibility over the pieces (the exact points of a piece's pixels
-    // lie on the segment between its ends' points); the ranges remembered per triangle assume none
-    // is blocked, so they are used only where every light is proven lit.
+    // The ranges remembered per triangle assume no light is blocked, so they are used only where
+    // every light is proven lit.
     const ShadowState* states = nullptr;
     if (scratch_->shadows) {
-        ShadowProof& proof = *scratch_->shadows;
-        proof.start(c, row, first, last);
-        for (int p = first; p <= last;) {
-            const int q = end_of_triangle(ids, p, last + 1) - 1;
-            const Triangle& tri = ctx_.scene.triangles[std::size_t(ids[p])];
-            Vec3d ends[2];
-            const bool placed = plane_point(ctx_.scene.camera, tri, p, row, ends[0]) && plane_point(ctx_.scene.camera, tri, q, row, ends[1]);
-            proof.add_piece(ids[p], ends, placed ? 2 : 0, 2 * std::max(clamp_shift(tri, p, row), clamp_shift(tri, q, row)));
-            p = q + 1;
-        }
-        states = proof.states();
-        scratch_->shadow_refused = proof.any_unknown();
+        states = segment_shadow_states(ctx_, *scratch_->shadows, c, ids, row, first, last);
+        scratch_->shadow_refused = scratch_->shadows->any_unknown();
     }
     struct StatesInUse {
         Certifier& certifier;
@@ -167,37 +212,23 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     } in_use{certifier};
     certifier.set_shadow_states(states);
     const bool remembered = states == nullptr;
-    // Over many small triangles (pieces of 4 pixels or less on average) whose ranges are not all
-    // remembered (they rarely are), one bound over all their corners, or where that nearly passed,
-    // one over each half; fewer or larger ones are cheaper one by one, and more have too many corners.
-    constexpr int group_from = 3, group_to = 20, group_piece = 4;
-    const auto group_deviation = [&](int p, int q, bool fall_back) {
-        std::int32_t group[group_to];
-        int triangles = 0;  // group_to + 1: too many
-        for (int x = p; x <= q && triangles <= group_to; x = end_of_triangle(ids, x, q + 1), ++triangles)
-            if (triangles < group_to) group[triangles] = ids[x];
-        const bool small = triangles >= group_from && triangles <= group_to && q - p + 1 <= group_piece * triangles;
-        ChannelInterval range;
-        if (small && !std::all_of(group, group + triangles, [&](std::int32_t t) { return certifier.remembers_triangle(c, t); }) &&
-            certifier.group_bound(c, group, triangles, range))
-            return deviation(range, p, q);
-        return fall_back ? worst_over(p, q, remembered ? Level::triangles : Level::pieces) : std::numeric_limits<double>::infinity();
-    };
-    const double grouped = group_deviation(first, last, false);
+    const double grouped = bounds.group_deviation(first, last, false, remembered);
     if (grouped <= allowed) return true;
     if (std::isfinite(grouped) && grouped <= refine_factor * allowed && count >= 2) {
         const int middle = first + count / 2;
-        if (group_deviation(first, middle - 1, true) <= allowed && group_deviation(middle, last, true) <= allowed) return true;
+        if (bounds.group_deviation(first, middle - 1, true, remembered) <= allowed &&
+            bounds.group_deviation(middle, last, true, remembered) <= allowed)
+            return true;
     }
-    if (remembered && worst_over(first, last, Level::triangles) <= allowed) return true;
-    if (remembered && worst_over(first, last, Level::quarters) <= allowed) return true;
-    const double whole = worst_over(first, last, Level::pieces);
+    if (remembered && bounds.worst_over(first, last, BoundLevel::triangles) <= allowed) return true;
+    if (remembered && bounds.worst_over(first, last, BoundLevel::quarters) <= allowed) return true;
+    const double whole = bounds.worst_over(first, last, BoundLevel::pieces);
     if (whole <= allowed) return true;
     constexpr int parts = 4;
     if (count < 2 * parts || whole > refine_factor * allowed) return false;
     for (int k = 0; k < parts; ++k) {
         const int p = first + k * count / parts, q = first + (k + 1) * count / parts - 1;
-        if (!(worst_over(p, q, Level::pieces) <= allowed)) return false;
+        if (!(bounds.worst_over(p, q, BoundLevel::pieces) <= allowed)) return false;
     }
     return true;
 }
@@ -227,87 +258,127 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
     if (ws.shadows) ws.shadows->forget();
-    Vec3* values = ws.values.data();
     std::uint8_t* computed = ws.computed.data();
     const bool phong = ctx_.settings.mode == Mode::phong;
-    const int channels = ctx_.channels;
-    // Without the regular grid (sample_distance 0, certify), a run is sampled at its ends only.
-    const int distance = ctx_.settings.sample_distance;
-    const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance > 0 ? distance : width + 1;
-    auto is_regular = [&](int x) { return (distance > 0 && x % distance == 0) || ctx_.guarded(ids[x]); };
-
     std::vector<PipeSample>* pipe = out.pipe_rows && !phong ? &(*out.pipe_rows)[std::size_t(row)] : nullptr;
     if (pipe) pipe->clear();
     std::int32_t span = 0;
-    // Exact samples are lit first, in pairs across the row's runs (short runs would leave one
-    // waiting each); each run's positions are found again below, for its quadtree and its records.
-    SamplePairs row_pairs(shader, channels, ctx_.scene.triangles.begin());
-    for (const Run& run : ws.runs) {
-        if (phong) {
-            for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
-        } else {
-            base_samples(run, step, is_regular, ws.positions, class_row);
-            for (int x : ws.positions) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
-        }
-    }
-    row_pairs.finish();
+    light_exact_samples(row, ids, class_row, shader);
     for (const Run& run : ws.runs) {
         tally.covered += run.last - run.first + 1;
         if (phong) {
-            for (int c = 0; c < channels; ++c)
+            for (int c = 0; c < ctx_.channels; ++c)
                 std::fill(computed + std::size_t(c) * width + run.first, computed + std::size_t(c) * width + run.last + 1, std::uint8_t(1));
             std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_regular));
             continue;
         }
-        base_samples(run, step, is_regular, ws.positions, class_row);
-        for (int x : ws.positions) {
-            for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
-            if (pipe) {
-                // An edge or regular sample is lit for every light at once.
-                int work = 0;
-                for (int c = 0; c < channels; ++c) work += shader.work(c, ids[x]);
-                for (int c = 0; c < channels; ++c) ws.pipe_index[std::size_t(c) * width + x] = std::int32_t(pipe->size());
-                pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
-            }
-        }
-        for (int k = 0; k < ctx_.lit_channels(); ++k) {
-            const int c = k * ctx_.parts;  // the channel's first value
-            Vec3* tested = values + std::size_t(c) * width;
-            if (ctx_.parts != 1) {
-                tested = ws.tested.data();
-                for (int x : ws.positions) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
-            }
-            std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
-            const Subdivision added = subdivide(
-                ws.positions, ctx_.levels, ctx_.threshold, tested, ws.stack, ctx_.certify(),
-                [&](int x, const Gap& g) {
-                    for (int part = c; part < c + ctx_.parts; ++part) {
-                        values[std::size_t(part) * width + x] = shader.channel(part, ids[x], x, row);
-                        computed[std::size_t(part) * width + x] = 1;
-                    }
-                    if (ctx_.parts != 1) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
-                    ws.adaptive[x] = 1;
-                    if (pipe) {
-                        index[x] = std::int32_t(pipe->size());
-                        pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
-                    }
-                },
-                [&](int a, int b) {
-                    const bool certified = certified_segment(k, ids, row, a, b, values + std::size_t(c) * width);
-                    if (!certified && ws.shadow_refused) ++tally.shadow_certify_splits;
-                    return certified;
-                });
-            if (ctx_.per_light) tally.adaptive_light_samples += added.added;
-            tally.certify_splits += added.certify_splits;
-        }
+        subdivide_run(run, row, ids, class_row, span, pipe, shader, tally);
         ++span;
         mark_adaptive(class_row + run.first, ws.adaptive.data() + run.first, run.last - run.first + 1);
     }
     const auto sampled = Clock::now();
+    write_runs(row, ids, image_row, class_row, tally);
+    tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
+    if (ws.shadows) tally.shadow_seconds += ws.shadows->seconds, ws.shadows->seconds = 0;
+    tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
+}
 
+// The run's edge and regular samples into ws.positions (and their classes). Without the regular
+// grid (sample_distance 0, certify), a run is sampled at its ends only.
+void ScanlineShader::find_base_samples(const Run& run, const std::int32_t* ids, std::uint8_t* class_row) {
+    const int distance = ctx_.settings.sample_distance;
+    const int step = ctx_.guard_distance > 0 ? ctx_.guard_distance : distance > 0 ? distance : ctx_.vis.width + 1;
+    auto is_regular = [&](int x) { return (distance > 0 && x % distance == 0) || ctx_.guarded(ids[x]); };
+    base_samples(run, step, is_regular, scratch_->positions, class_row);
+}
+
+// Exact samples are lit first, in pairs across the row's runs (short runs would leave one
+// waiting each); each run's positions are found again after, for its subdivision and its records.
+void ScanlineShader::light_exact_samples(int row, const std::int32_t* ids, std::uint8_t* class_row, SampleShader& shader) {
+    ScanlineScratch& ws = *scratch_;
+    const int width = ctx_.vis.width;
+    Vec3* values = ws.values.data();
+    SamplePairs row_pairs(shader, ctx_.channels, ctx_.scene.triangles.begin());
+    for (const Run& run : ws.runs) {
+        if (ctx_.settings.mode == Mode::phong) {
+            for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+        } else {
+            find_base_samples(run, ids, class_row);
+            for (int x : ws.positions) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+        }
+    }
+    row_pairs.finish();
+}
+
+// A run's exact samples recorded (computed, and for the hardware model), then every lit channel
+// subdivided between them.
+void ScanlineShader::subdivide_run(const Run& run, int row, const std::int32_t* ids, std::uint8_t* class_row,
+                                   std::int32_t span, std::vector<PipeSample>* pipe, SampleShader& shader,
+                                   WorkerTally& tally) {
+    ScanlineScratch& ws = *scratch_;
+    const int width = ctx_.vis.width, channels = ctx_.channels;
+    std::uint8_t* computed = ws.computed.data();
+    find_base_samples(run, ids, class_row);
+    for (int x : ws.positions) {
+        for (int c = 0; c < channels; ++c) computed[std::size_t(c) * width + x] = 1;
+        if (pipe) {
+            // An edge or regular sample is lit for every light at once.
+            int work = 0;
+            for (int c = 0; c < channels; ++c) work += shader.work(c, ids[x]);
+            for (int c = 0; c < channels; ++c) ws.pipe_index[std::size_t(c) * width + x] = std::int32_t(pipe->size());
+            pipe->push_back({span, x, row, -1, -1, work, class_row[x]});
+        }
+    }
+    for (int k = 0; k < ctx_.lit_channels(); ++k) subdivide_run_channel(k, row, ids, span, pipe, shader, tally);
+}
+
+// Binary subdivision of lit channel k between the run's samples in ws.positions.
+void ScanlineShader::subdivide_run_channel(int k, int row, const std::int32_t* ids, std::int32_t span,
+                                           std::vector<PipeSample>* pipe, SampleShader& shader, WorkerTally& tally) {
+    ScanlineScratch& ws = *scratch_;
+    const int width = ctx_.vis.width;
+    Vec3* values = ws.values.data();
+    std::uint8_t* computed = ws.computed.data();
+    const int c = k * ctx_.parts;  // the channel's first value
+    Vec3* tested = values + std::size_t(c) * width;
+    if (ctx_.parts != 1) {
+        tested = ws.tested.data();
+        for (int x : ws.positions) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
+    }
+    std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
+    const Subdivision added = subdivide(
+        ws.positions, ctx_.levels, ctx_.threshold, tested, ws.stack, ctx_.certify(),
+        [&](int x, const Gap& g) {
+            for (int part = c; part < c + ctx_.parts; ++part) {
+                values[std::size_t(part) * width + x] = shader.channel(part, ids[x], x, row);
+                computed[std::size_t(part) * width + x] = 1;
+            }
+            if (ctx_.parts != 1) tested[x] = tested_value(ctx_, values + x, std::size_t(width), k);
+            ws.adaptive[x] = 1;
+            if (pipe) {
+                index[x] = std::int32_t(pipe->size());
+                pipe->push_back({span, x, row, index[g.left], index[g.right], shader.work(c, ids[x]), class_adaptive});
+            }
+        },
+        [&](int a, int b) {
+            const bool certified = certified_segment(k, ids, row, a, b, values + std::size_t(c) * width);
+            if (!certified && ws.shadow_refused) ++tally.shadow_certify_splits;
+            return certified;
+        });
+    if (ctx_.per_light) tally.adaptive_light_samples += added.added;
+    tally.certify_splits += added.certify_splits;
+}
+
+// The row's runs interpolated, composed and written, and their pixels counted by class.
+void ScanlineShader::write_runs(int row, const std::int32_t* ids, float* image_row, const std::uint8_t* class_row,
+                                WorkerTally& tally) {
+    ScanlineScratch& ws = *scratch_;
+    const int width = ctx_.vis.width;
+    Vec3* values = ws.values.data();
+    const std::uint8_t* computed = ws.computed.data();
     std::int64_t by_class[class_interpolated + 1] = {}, all_lit = 0;
     for (const Run& run : ws.runs) {
-        for (int c = 0; c < channels; ++c)
+        for (int c = 0; c < ctx_.channels; ++c)
             interpolate_run(run.first, run.last, computed + std::size_t(c) * width, values + std::size_t(c) * width);
         const int n = run.last - run.first + 1;
         if (!ctx_.composed() && n >= 8) {
@@ -332,9 +403,6 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
         }
     }
     tally.count_pixels(by_class, all_lit);
-    tally.lighting_seconds += std::chrono::duration<double>(sampled - start).count();
-    if (ws.shadows) tally.shadow_seconds += ws.shadows->seconds, ws.shadows->seconds = 0;
-    tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - sampled).count();
 }
 
 }  // namespace adaptive

@@ -16,19 +16,50 @@
 
 namespace adaptive {
 
-namespace {
-
-struct Node {
+struct QuadtreeNode {
     int x0, y0, x1, y1;  // corner points, inclusive
     int level;           // threshold splits so far
     int begin, end;      // its pixels in TileScratch::pending (a continuous tile: its rectangle's)
 };
+
+namespace {
 
 // Sets a tw x th tile's pixels in a D-wide scratch array: one fill where the tile is D wide (its rows
 // lie end to end), not one (a library call) a row.
 void fill_tile(std::uint8_t* pixels, int D, int tw, int th, std::uint8_t value) {
     if (tw == D) return void(std::fill_n(pixels, std::size_t(D) * th, value));
     for (int ly = 0; ly < th; ++ly) std::fill_n(pixels + std::size_t(ly) * D, tw, value);
+}
+
+// The root of run r in a union-find over runs, halving the path on the way.
+int root_of(std::vector<int>& parent, int r) {
+    while (parent[std::size_t(r)] != r) r = parent[std::size_t(r)] = parent[std::size_t(parent[std::size_t(r)])];
+    return r;
+}
+
+// A quadtree node's rectangle of pixels: from its first corner up to its far corner, which belongs
+// to the next node unless it lies on the tile's far side (owned up to the tile's edge). Calls
+// row(y, end of its pixels in x) per row.
+template <typename Tile, typename Row>
+void for_node_rows(const Tile& tile, const QuadtreeNode& n, Row&& row) {
+    const int xe = n.x1 == tile.X1 ? tile.x0 + tile.tw : n.x1, ye = n.y1 == tile.Y1 ? tile.y0 + tile.th : n.y1;
+    for (int y = n.y0; y < ye; ++y) row(y, xe);
+}
+
+// The pixels of a node's rectangle not yet computed, in scan order, until visit(i, x, y) says stop.
+template <typename Tile, typename Visit>
+void for_node_pixels(const Tile& tile, int D, const std::uint8_t* computed, const QuadtreeNode& n, Visit&& visit) {
+    bool more = true;
+    for_node_rows(tile, n, [&](int y, int xe) {
+        for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe && more; ++x, ++i)
+            if (!computed[i]) more = visit(i, x, y);
+    });
+}
+
+// Whether any two of a cell's four corner values differ by more than the threshold.
+bool corners_differ(const Vec3& t00, const Vec3& t10, const Vec3& t01, const Vec3& t11, float t) {
+    return max_abs_difference(t00, t10) > t || max_abs_difference(t00, t01) > t || max_abs_difference(t00, t11) > t ||
+           max_abs_difference(t10, t01) > t || max_abs_difference(t10, t11) > t || max_abs_difference(t01, t11) > t;
 }
 
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
@@ -93,7 +124,7 @@ struct TileScratch {
     std::vector<int> pending;             // pixels waiting for a leaf
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
-    std::vector<Node> stack;
+    std::vector<QuadtreeNode> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
     std::vector<Vec3> composed;                 // a tile row's colours where composed (per light, parts)
     std::vector<Vec3> albedo;                   // a stretch's albedo (SPEC 12)
@@ -143,8 +174,18 @@ void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& 
 // Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
 void TileShader::find_spans(const Tile& tile) {
     TileScratch& ws = *scratch_;
+    ws.continuous = tile_is_one_span(tile);
+    if (ws.continuous) {
+        ws.region_count = 1;
+        return;
+    }
+    join_runs(tile);
+    group_regions();
+}
+
+bool TileShader::tile_is_one_span(const Tile& tile) {
+    TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
-    const int D = ws.size;
     // A tile covered everywhere whose neighbouring pixels all continue each other, both ways (one
     // triangle, or triangles joined by smooth edges) is one span: no union-find needed, and no pixel
     // off the tile's rim can end it. Each row is checked run by run of one triangle, against its own
@@ -201,12 +242,14 @@ void TileShader::find_spans(const Tile& tile) {
         }
         above = ids;
     }
-    ws.continuous = uniform;
-    if (uniform) {
-        ws.region_count = 1;
-        return;
-    }
-    // Otherwise by runs: stretches of a row whose neighbouring pixels continue each other, joined
+    return uniform;
+}
+
+void TileShader::join_runs(const Tile& tile) {
+    TileScratch& ws = *scratch_;
+    const VisibilityBuffer& vis = ctx_.vis;
+    const int D = ws.size;
+    // By runs: stretches of a row whose neighbouring pixels continue each other, joined
     // to the runs above them where a pixel continues the one above it (union-find over runs). The
     // regions, numbered by their first pixel in scan order, and their pixels in scan order, are
     // those of a union-find over the pixels; whether two pixels continue is asked only where their
@@ -215,10 +258,6 @@ void TileShader::find_spans(const Tile& tile) {
     std::vector<int>& parent = ws.parent;  // per run
     std::vector<int>& run_of = ws.region;  // per pixel: its run, until it becomes its region below
     runs.clear(), parent.clear();
-    const auto root_of = [&](int r) {
-        while (parent[std::size_t(r)] != r) r = parent[std::size_t(r)] = parent[std::size_t(parent[std::size_t(r)])];
-        return r;
-    };
     const int chunks = (tile.tw + 63) / 64;
     ws.joins_left.assign(std::size_t(tile.th) * chunks, 0);
     ws.joins_up.assign(std::size_t(tile.th) * chunks, 0);
@@ -266,18 +305,24 @@ void TileShader::find_spans(const Tile& tile) {
                 const int here = runs_here[x], above = runs_here[x - D];
                 if (here == last_joined[0] && above == last_joined[1]) continue;
                 last_joined[0] = here, last_joined[1] = above;
-                const int a = root_of(here), b = root_of(above);
+                const int a = root_of(parent, here), b = root_of(parent, above);
                 if (a != b) parent[std::size_t(std::max(a, b))] = std::min(a, b);
             }
         }
     }
+}
+
+void TileShader::group_regions() {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    std::vector<TileRun>& runs = ws.runs;
     // Regions by first run (runs are in scan order), then each run's pixels into its region's list.
     ws.region_count = 0;
     std::vector<int>& region_of_root = ws.pending;  // reused as a root -> region map
     region_of_root.assign(runs.size(), -1);
     ws.region_start.assign(runs.size() + 1, 0);
     for (std::size_t r = 0; r < runs.size(); ++r) {
-        const int root = root_of(int(r));
+        const int root = root_of(ws.parent, int(r));
         if (region_of_root[std::size_t(root)] < 0) region_of_root[std::size_t(root)] = ws.region_count++;
         runs[r].region = region_of_root[std::size_t(root)];
         ws.region_start[std::size_t(runs[r].region) + 1] += runs[r].last - runs[r].first + 1;
@@ -300,86 +345,107 @@ void TileShader::find_spans(const Tile& tile) {
 // points come lit from ctx.grid. Every other pixel waits: in ws.pending, or in a continuous tile
 // wherever its kind stays interpolated. Returns whether any pixel waits.
 bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs) {
+    scratch_->pending.clear();
+    return scratch_->continuous ? place_rim_samples(tile, pairs) : place_span_samples(tile, span, pairs);
+}
+
+// Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one.
+void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs) {
+    TileScratch& ws = *scratch_;
+    const std::size_t tile_pixels = std::size_t(ws.size) * ws.size;
+    const int x = tile.x0 + lx, y = tile.y0 + ly;
+    ws.kind[i] = boundary ? class_edge : class_regular;
+    const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
+    if (gx >= 0 && gy >= 0) {
+        const Vec3* lit = ctx_.grid->at(gx, gy);
+        for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
+    } else {
+        pairs.add(ctx_.vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
+    }
+    for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
+}
+
+// A continuous tile: its own pixels continue each other, so only its rim can touch a boundary,
+// where a neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
+// edge kinds first, side by side, then the samples are placed in scan order.
+bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs) {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    mark_rim_edges(tile);
+    const std::uint8_t* kind = ws.kind.data();
+    bool waiting = false;
+    for_rim(tile.tw, tile.th, [&](int lx, int ly) {
+        const int i = ly * D + lx;
+        if (kind[i] == class_edge || (lx == 0 && ly == 0))  // tiles start on grid points
+            place_exact_sample(tile, i, lx, ly, kind[i] == class_edge, pairs);
+        else waiting = true;
+    });
+    return waiting || (tile.tw > 2 && tile.th > 2);  // the inner pixels
+}
+
+// A continuous tile's kinds: interpolated, but edge where the rim meets a boundary.
+void TileShader::mark_rim_edges(const Tile& tile) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = ws.size;
-    const std::size_t tile_pixels = std::size_t(D) * D;
-    ws.pending.clear();
-    bool waiting = false;
-    // Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one.
-    const auto exact = [&](int i, int lx, int ly, bool boundary) {
-        const int x = tile.x0 + lx, y = tile.y0 + ly;
-        ws.kind[i] = boundary ? class_edge : class_regular;
-        const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
-        if (gx >= 0 && gy >= 0) {
-            const Vec3* lit = ctx_.grid->at(gx, gy);
-            for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
-        } else {
-            pairs.add(vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
-        }
-        for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
+    std::uint8_t* kind = ws.kind.data();
+    fill_tile(kind, D, tile.tw, tile.th, std::uint8_t(class_interpolated));
+    const auto row_of = [&](int y) { return vis.triangle_id.data() + std::size_t(y) * W; };
+    const auto mark = [&](int lx, int ly, std::int32_t q) {  // q: the neighbour off the tile
+        if (q < 0 || !ws.joins.continues(ctx_, row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
     };
-    if (ws.continuous) {
-        // The tile's own pixels continue each other: only its rim can touch a boundary, where a
-        // neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
-        // edge kinds first, side by side, then the samples are placed in scan order.
-        std::uint8_t* kind = ws.kind.data();
-        fill_tile(kind, D, tile.tw, tile.th, std::uint8_t(class_interpolated));
-        const auto row_of = [&](int y) { return vis.triangle_id.data() + std::size_t(y) * W; };
-        const auto mark = [&](int lx, int ly, std::int32_t q) {  // q: the neighbour off the tile
-            if (q < 0 || !ws.joins.continues(ctx_, row_of(tile.y0 + ly)[tile.x0 + lx], q)) kind[ly * D + lx] = class_edge;
+    for (int side = 0; side < 2; ++side) {  // the top row against the row above, the bottom one against below
+        const int ly = side == 0 ? 0 : tile.th - 1, outside = tile.y0 + (side == 0 ? -1 : tile.th);
+        const std::int32_t* own = row_of(tile.y0 + ly) + tile.x0;
+        if (outside < 0 || outside >= H) {
+            std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_edge));
+            continue;
+        }
+        const std::int32_t* other = row_of(outside) + tile.x0;
+        for (int c0 = 0; c0 < tile.tw; c0 += 64)
+            for (std::uint64_t m = difference_mask(other + c0, own + c0, std::min(64, tile.tw - c0)); m != 0; m &= m - 1)
+                mark(c0 + __builtin_ctzll(m), ly, other[c0 + __builtin_ctzll(m)]);
+    }
+    for (int side = 0; side < 2; ++side) {  // the left column against the one before, the right one against after
+        const int lx = side == 0 ? 0 : tile.tw - 1, outside = tile.x0 + (side == 0 ? -1 : tile.tw);
+        for (int ly = 0; ly < tile.th; ++ly) {
+            const std::int32_t* row = row_of(tile.y0 + ly);
+            if (outside < 0 || outside >= W) kind[ly * D + lx] = class_edge;
+            else if (row[outside] != row[tile.x0 + lx]) mark(lx, ly, row[outside]);
+        }
+    }
+}
+
+// A span of a tile that is not one span: its boundary pixels (and the tile's first) become exact
+// samples, the rest wait in ws.pending.
+bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs) {
+    TileScratch& ws = *scratch_;
+    const VisibilityBuffer& vis = ctx_.vis;
+    const int W = vis.width, H = vis.height;
+    bool waiting = false;
+    const int chunks = (tile.tw + 63) / 64;  // find_spans' masks of neighbours that continue
+    for (int k = 0; k < span.count; ++k) {
+        const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
+        // Inside the tile, whether neighbours continue each other is what the span search found
+        // (continues is symmetric); a neighbour off the tile is asked here.
+        const auto joined = [&](const std::vector<std::uint64_t>& rows, int bx, int by) {
+            return (rows[std::size_t(by) * chunks + std::size_t(bx / 64)] >> (bx % 64) & 1) != 0;
         };
-        for (int side = 0; side < 2; ++side) {  // the top row against the row above, the bottom one against below
-            const int ly = side == 0 ? 0 : tile.th - 1, outside = tile.y0 + (side == 0 ? -1 : tile.th);
-            const std::int32_t* own = row_of(tile.y0 + ly) + tile.x0;
-            if (outside < 0 || outside >= H) {
-                std::fill_n(kind + ly * D, tile.tw, std::uint8_t(class_edge));
-                continue;
-            }
-            const std::int32_t* other = row_of(outside) + tile.x0;
-            for (int c0 = 0; c0 < tile.tw; c0 += 64)
-                for (std::uint64_t m = difference_mask(other + c0, own + c0, std::min(64, tile.tw - c0)); m != 0; m &= m - 1)
-                    mark(c0 + __builtin_ctzll(m), ly, other[c0 + __builtin_ctzll(m)]);
-        }
-        for (int side = 0; side < 2; ++side) {  // the left column against the one before, the right one against after
-            const int lx = side == 0 ? 0 : tile.tw - 1, outside = tile.x0 + (side == 0 ? -1 : tile.tw);
-            for (int ly = 0; ly < tile.th; ++ly) {
-                const std::int32_t* row = row_of(tile.y0 + ly);
-                if (outside < 0 || outside >= W) kind[ly * D + lx] = class_edge;
-                else if (row[outside] != row[tile.x0 + lx]) mark(lx, ly, row[outside]);
-            }
-        }
-        for_rim(tile.tw, tile.th, [&](int lx, int ly) {
-            const int i = ly * D + lx;
-            if (kind[i] == class_edge || (lx == 0 && ly == 0)) exact(i, lx, ly, kind[i] == class_edge);  // tiles start on grid points
-            else waiting = true;
-        });
-        waiting |= tile.tw > 2 && tile.th > 2;  // the inner pixels
-    } else {
-        const int chunks = (tile.tw + 63) / 64;  // find_spans' masks of neighbours that continue
-        for (int k = 0; k < span.count; ++k) {
-            const int i = span.pixels[k], lx = ws.local_x[i], ly = ws.local_y[i], x = tile.x0 + lx, y = tile.y0 + ly;
-            // Inside the tile, whether neighbours continue each other is what the span search found
-            // (continues is symmetric); a neighbour off the tile is asked here.
-            const auto joined = [&](const std::vector<std::uint64_t>& rows, int bx, int by) {
-                return (rows[std::size_t(by) * chunks + std::size_t(bx / 64)] >> (bx % 64) & 1) != 0;
-            };
-            const auto off_tile = [&](int nx, int ny) {
-                const std::int32_t n = vis.id_at(nx, ny);
-                return n < 0 || !ws.joins.continues(ctx_, vis.id_at(x, y), n);
-            };
-            const bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1 ||
-                                  (lx > 0 ? !joined(ws.joins_left, lx, ly) : off_tile(x - 1, y)) ||
-                                  (lx + 1 < tile.tw ? !joined(ws.joins_left, lx + 1, ly) : off_tile(x + 1, y)) ||
-                                  (ly > 0 ? !joined(ws.joins_up, lx, ly) : off_tile(x, y - 1)) ||
-                                  (ly + 1 < tile.th ? !joined(ws.joins_up, lx, ly + 1) : off_tile(x, y + 1));
-            if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
-                exact(i, lx, ly, boundary);
-            } else {
-                ws.kind[i] = class_interpolated;
-                ws.pending.push_back(i);
-                waiting = true;
-            }
+        const auto off_tile = [&](int nx, int ny) {
+            const std::int32_t n = vis.id_at(nx, ny);
+            return n < 0 || !ws.joins.continues(ctx_, vis.id_at(x, y), n);
+        };
+        const bool boundary = x == 0 || y == 0 || x == W - 1 || y == H - 1 ||
+                              (lx > 0 ? !joined(ws.joins_left, lx, ly) : off_tile(x - 1, y)) ||
+                              (lx + 1 < tile.tw ? !joined(ws.joins_left, lx + 1, ly) : off_tile(x + 1, y)) ||
+                              (ly > 0 ? !joined(ws.joins_up, lx, ly) : off_tile(x, y - 1)) ||
+                              (ly + 1 < tile.th ? !joined(ws.joins_up, lx, ly + 1) : off_tile(x, y + 1));
+        if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
+            place_exact_sample(tile, i, lx, ly, boundary, pairs);
+        } else {
+            ws.kind[i] = class_interpolated;
+            ws.pending.push_back(i);
+            waiting = true;
         }
     }
     return waiting;
@@ -392,39 +458,15 @@ bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleP
 const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all,
                                      std::uint8_t klass, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
-    const VisibilityBuffer& vis = ctx_.vis;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
     const std::size_t stride = std::size_t(D + 1) * (D + 1);
     const std::size_t p = std::size_t(py - tile.y0) * (D + 1) + (px - tile.x0);
     if (ws.point_stamp[c * stride + p] == ws.stamp) return ws.point_values[c * stride + p];
 
-    const bool owned = px < tile.x0 + tile.tw && py < tile.y0 + tile.th;
     const int local = (py - tile.y0) * D + (px - tile.x0);
-    SampleSite site;
     std::int32_t t = span.first_id;
-    if (owned && (ws.continuous || ws.region[local] == span.region)) {
-        site = SampleSite::own_pixel;
-        t = vis.id_at(px, py);
-    } else {
-        if (!span.single_triangle && ws.continuous) {
-            // The span is the whole tile: its nearest pixel is the point clamped into the tile (the
-            // one at the least distance, as the search below would find).
-            t = vis.id_at(std::clamp(px, tile.x0, tile.x0 + tile.tw - 1), std::clamp(py, tile.y0, tile.y0 + tile.th - 1));
-        } else if (!span.single_triangle) {
-            int best = INT_MAX;
-            for (int k = 0; k < span.count; ++k) {
-                const int qx = tile.x0 + ws.local_x[span.pixels[k]], qy = tile.y0 + ws.local_y[span.pixels[k]];
-                const int d = std::abs(qx - px) + std::abs(qy - py);
-                if (d < best) best = d, t = vis.id_at(qx, qy);
-            }
-        }
-        // A point showing a triangle the span continues into (its own, or across a smooth edge)
-        // is lit there with that triangle; any other point at the nearest triangle's clamped point.
-        const std::int32_t shown = vis.id_at(px, py);
-        if (shown >= 0 && ctx_.continues(t, shown)) t = shown;
-        site = shown == t ? SampleSite::covered_elsewhere : SampleSite::outside;
-    }
+    const SampleSite site = corner_site(tile, span, px, py, t);
     // A neighbour's grid sample of the same triangle is the same value, already lit.
     const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);
     const Vec3* grid = site != SampleSite::outside && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
@@ -446,6 +488,35 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
     if (pending_pixel && klass == class_regular) ws.kind[local] = class_regular;
     if (pending_pixel && klass == class_adaptive && ws.kind[local] == class_interpolated) ws.kind[local] = class_adaptive;
     return ws.point_values[c * stride + p];
+}
+
+// Where corner point (px, py) is lit, and with which triangle (t, the span's first unless found).
+SampleSite TileShader::corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const {
+    const TileScratch& ws = *scratch_;
+    const VisibilityBuffer& vis = ctx_.vis;
+    const bool owned = px < tile.x0 + tile.tw && py < tile.y0 + tile.th;
+    const int local = (py - tile.y0) * ws.size + (px - tile.x0);
+    if (owned && (ws.continuous || ws.region[local] == span.region)) {
+        t = vis.id_at(px, py);
+        return SampleSite::own_pixel;
+    }
+    if (!span.single_triangle && ws.continuous) {
+        // The span is the whole tile: its nearest pixel is the point clamped into the tile (the
+        // one at the least distance, as the search below would find).
+        t = vis.id_at(std::clamp(px, tile.x0, tile.x0 + tile.tw - 1), std::clamp(py, tile.y0, tile.y0 + tile.th - 1));
+    } else if (!span.single_triangle) {
+        int best = INT_MAX;
+        for (int k = 0; k < span.count; ++k) {
+            const int qx = tile.x0 + ws.local_x[span.pixels[k]], qy = tile.y0 + ws.local_y[span.pixels[k]];
+            const int d = std::abs(qx - px) + std::abs(qy - py);
+            if (d < best) best = d, t = vis.id_at(qx, qy);
+        }
+    }
+    // A point showing a triangle the span continues into (its own, or across a smooth edge)
+    // is lit there with that triangle; any other point at the nearest triangle's clamped point.
+    const std::int32_t shown = vis.id_at(px, py);
+    if (shown >= 0 && ctx_.continues(t, shown)) t = shown;
+    return shown == t ? SampleSite::covered_elsewhere : SampleSite::outside;
 }
 
 // SPEC 4.1: the most the bilinear interpolation of the corner values v (v00, v10, v01, v11 of the
@@ -618,34 +689,8 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     if (!dense)
         for (int i : ws.pending_all)
             if (!computed[i]) pending.push_back(i);
-    // A node's rectangle of pixels: from its first corner up to its far corner, which belongs to the
-    // next node unless it lies on the tile's far side (owned up to the tile's edge).
-    const auto for_rows = [&](const Node& n, auto&& row) {  // row(y, end of its pixels in x)
-        const int xe = n.x1 == tile.X1 ? tile.x0 + tile.tw : n.x1, ye = n.y1 == tile.Y1 ? tile.y0 + tile.th : n.y1;
-        for (int y = n.y0; y < ye; ++y) row(y, xe);
-    };
-    const auto for_rectangle = [&](const Node& n, auto&& visit) {  // until visit(i, x, y) says stop
-        bool more = true;
-        for_rows(n, [&](int y, int xe) {
-            for (int x = n.x0, i = (y - tile.y0) * D + (n.x0 - tile.x0); x < xe && more; ++x, ++i)
-                if (!computed[i]) more = visit(i, x, y);
-        });
-    };
-    // Drops the node's pixels that a split has turned into samples (keeping the order of the rest:
-    // what lies past the new end is never read again); whether any is left.
-    const auto still_pending = [&](Node& n) {
-        if (dense) {
-            bool any = false;
-            for_rectangle(n, [&](int, int, int) { return !(any = true); });
-            return any;
-        }
-        n.end = int(std::remove_if(pending.begin() + n.begin, pending.begin() + n.end,
-                                   [&](int i) { return computed[i] != 0; }) -
-                    pending.begin());
-        return n.begin < n.end;
-    };
-    auto corner = [&](int px, int py, bool all, std::uint8_t klass) -> const Vec3& {
-        return corner_value(tile, span, c, px, py, all, klass, shader, tally);
+    auto corner = [&](int px, int py) -> const Vec3& {
+        return corner_value(tile, span, c, px, py, false, class_adaptive, shader, tally);
     };
     // With parts (SPEC 12), the S part of a corner corner() has lit: beside its A part.
     const std::size_t point_stride = std::size_t(D + 1) * (D + 1);
@@ -655,11 +700,11 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
     ws.stack.clear();
     ws.stack.push_back({tile.x0, tile.y0, tile.X1, tile.Y1, 0, 0, int(pending.size())});
     while (!ws.stack.empty()) {
-        Node n = ws.stack.back();
+        QuadtreeNode n = ws.stack.back();
         ws.stack.pop_back();
-        if (!still_pending(n)) continue;
-        const Vec3 v00 = corner(n.x0, n.y0, false, class_adaptive), v10 = corner(n.x1, n.y0, false, class_adaptive);
-        const Vec3 v01 = corner(n.x0, n.y1, false, class_adaptive), v11 = corner(n.x1, n.y1, false, class_adaptive);
+        if (!node_still_pending(tile, c, n)) continue;
+        const Vec3 v00 = corner(n.x0, n.y0), v10 = corner(n.x1, n.y0);
+        const Vec3 v01 = corner(n.x0, n.y1), v11 = corner(n.x1, n.y1);
         Vec3 specular[4];
         if (ctx_.parts != 1)
             specular[0] = specular_corner(n.x0, n.y0), specular[1] = specular_corner(n.x1, n.y0),
@@ -668,88 +713,126 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         const Vec3 t00 = ctx_.parts == 1 ? v00 : v00 + specular[0], t10 = ctx_.parts == 1 ? v10 : v10 + specular[1];
         const Vec3 t01 = ctx_.parts == 1 ? v01 : v01 + specular[2], t11 = ctx_.parts == 1 ? v11 : v11 + specular[3];
         // A corner may have been one of them (only certify asks, in a continuous tile).
-        const bool left = (dense && !ctx_.certify()) || still_pending(n);
+        const bool left = (dense && !ctx_.certify()) || node_still_pending(tile, c, n);
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
         const bool divisible = w >= 2 || h >= 2;
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
         bool split = forced;
-        if (!split && n.level < ctx_.levels && divisible) {
-            const float t = ctx_.threshold;
-            split = max_abs_difference(t00, t10) > t || max_abs_difference(t00, t01) > t ||
-                    max_abs_difference(t00, t11) > t || max_abs_difference(t10, t01) > t ||
-                    max_abs_difference(t10, t11) > t || max_abs_difference(t01, t11) > t;
-        }
+        if (!split && n.level < ctx_.levels && divisible) split = corners_differ(t00, t10, t01, t11, ctx_.threshold);
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
         const Vec3 corners[4] = {v00, v10, v01, v11};
-        if (!split && divisible && left && ctx_.certify()) {
-            int begin = n.begin, end = n.end;
-            if (dense) {  // certified_cell reads the pixels from pending
-                pending.clear();
-                for_rectangle(n, [&](int i, int, int) { return pending.push_back(i), true; });
-                begin = 0, end = int(pending.size());
+        if (!split && divisible && left && ctx_.certify())
+            split = certificate_refuses(tile, c, n, cell, corners, ctx_.parts == 1 ? nullptr : specular, tally);
+        if (!split || !divisible) interpolate_node(tile, c, n, corners, specular);
+        else split_node(tile, span, c, n, forced, shader, tally);
+    }
+}
+
+// Drops the node's pixels that a split has turned into samples (keeping the order of the rest:
+// what lies past the new end is never read again); whether any is left.
+bool TileShader::node_still_pending(const Tile& tile, int c, QuadtreeNode& n) {
+    TileScratch& ws = *scratch_;
+    const std::uint8_t* computed = ws.computed.data() + c * std::size_t(ws.size) * ws.size;
+    if (ws.continuous) {
+        bool any = false;
+        for_node_pixels(tile, ws.size, computed, n, [&](int, int, int) { return !(any = true); });
+        return any;
+    }
+    std::vector<int>& pending = ws.pending;
+    n.end = int(std::remove_if(pending.begin() + n.begin, pending.begin() + n.end,
+                               [&](int i) { return computed[i] != 0; }) -
+                pending.begin());
+    return n.begin < n.end;
+}
+
+// Whether certify refuses the cell the node spans (counted as a certify split).
+bool TileShader::certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4],
+                                     const Vec3 corners[4], const Vec3* specular, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    std::vector<int>& pending = ws.pending;
+    int begin = n.begin, end = n.end;
+    if (ws.continuous) {  // certified_cell reads the pixels from pending
+        const std::uint8_t* computed = ws.computed.data() + c * std::size_t(ws.size) * ws.size;
+        pending.clear();
+        for_node_pixels(tile, ws.size, computed, n, [&](int i, int, int) { return pending.push_back(i), true; });
+        begin = 0, end = int(pending.size());
+    }
+    if (certified_cell(tile, c, cell, corners, specular, begin, end)) return false;
+    ++tally.certify_splits;
+    if (ws.shadow_refused) ++tally.shadow_certify_splits;
+    return true;
+}
+
+// A leaf: its pending pixels interpolated bilinearly. Each part from its own corners; the pending
+// pixels are the same for both (a part's pixels are computed together), so the last part's
+// interpolation leaves them pending.
+void TileShader::interpolate_node(const Tile& tile, int c, const QuadtreeNode& n, const Vec3 corners[4],
+                                  const Vec3 specular[4]) {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    const std::uint8_t* computed = ws.computed.data() + c * tile_pixels;
+    for (int part = ctx_.parts - 1; part >= 0; --part) {
+        const Vec3* at = part == 0 ? corners : specular;
+        Vec3* values = ws.values.data() + (c + part) * tile_pixels;
+        if (ws.continuous) {
+            // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
+            // and their differences (bottom - top) made once per column.
+            Vec3* top = ws.column_top.data();
+            Vec3* rise = ws.column_rise.data();
+            for (int x = n.x0; x <= n.x1; ++x) {
+                const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
+                top[x - n.x0] = lerp(at[0], at[1], fx), rise[x - n.x0] = lerp(at[2], at[3], fx) - top[x - n.x0];
             }
-            if (!certified_cell(tile, c, cell, corners, ctx_.parts == 1 ? nullptr : specular, begin, end)) {
-                split = true;
-                ++tally.certify_splits;
-                if (ws.shadow_refused) ++tally.shadow_certify_splits;
-            }
-        }
-        if (!split || !divisible) {
-            // Each part from its own corners; the pending pixels are the same for both (a part's
-            // pixels are computed together), so the last part's interpolation leaves them pending.
-            for (int part = ctx_.parts - 1; part >= 0; --part) {
-                const Vec3* at = part == 0 ? corners : specular;
-                Vec3* values = ws.values.data() + (c + part) * tile_pixels;
-                if (dense) {
-                    // interpolate_bilinear's arithmetic, lerp(top, bottom, fy), with the blends along x
-                    // and their differences (bottom - top) made once per column.
-                    Vec3* top = ws.column_top.data();
-                    Vec3* rise = ws.column_rise.data();
-                    for (int x = n.x0; x <= n.x1; ++x) {
-                        const float fx = n.x1 > n.x0 ? float(x - n.x0) / float(n.x1 - n.x0) : 0.f;
-                        top[x - n.x0] = lerp(at[0], at[1], fx), rise[x - n.x0] = lerp(at[2], at[3], fx) - top[x - n.x0];
-                    }
-                    for_rows(n, [&](int y, int xe) {
-                        const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
-                        const int i = (y - tile.y0) * D + (n.x0 - tile.x0);
-                        blend_row(top, rise, fy, xe - n.x0, computed + i, values + i);
-                    });
-                } else {
-                    for (int k = n.begin; k < n.end; ++k) {
-                        const int i = pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
-                        values[i] = interpolate_bilinear(at[0], at[1], at[2], at[3], n.x0, n.y0, n.x1, n.y1, x, y);
-                    }
-                }
-            }
-            continue;
-        }
-        const int mx = w >= 2 ? (n.x0 + n.x1) / 2 : -1, my = h >= 2 ? (n.y0 + n.y1) / 2 : -1;
-        const int level = forced ? n.level : n.level + 1;
-        const std::uint8_t klass = forced ? class_regular : class_adaptive;
-        // New corner points: the midpoints of the split edges and the centre.
-        if (mx >= 0) corner(mx, n.y0, forced, klass), corner(mx, n.y1, forced, klass);
-        if (my >= 0) corner(n.x0, my, forced, klass), corner(n.x1, my, forced, klass);
-        if (mx >= 0 && my >= 0) corner(mx, my, forced, klass);
-        // Partition the pixels: left of mx / right, then above my / below (a continuous tile's
-        // children are their rectangles).
-        auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
-        auto x_split = mx >= 0 && !dense ? std::stable_partition(first, last, [&](int i) { return tile.x0 + ws.local_x[i] < mx; }) : last;
-        auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
-            auto y_split = my >= 0 && !dense ? std::stable_partition(a, b, [&](int i) { return tile.y0 + ws.local_y[i] < my; }) : b;
-            const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
-            if (my >= 0) {
-                ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
-                ws.stack.push_back({cx0, n.y0, cx1, my, level, ia, iy});
-            } else {
-                ws.stack.push_back({cx0, n.y0, cx1, n.y1, level, ia, ib});
-            }
-        };
-        if (mx >= 0) {
-            push_columns(x_split, last, mx, n.x1);
-            push_columns(first, x_split, n.x0, mx);
+            for_node_rows(tile, n, [&](int y, int xe) {
+                const float fy = n.y1 > n.y0 ? float(y - n.y0) / float(n.y1 - n.y0) : 0.f;
+                const int i = (y - tile.y0) * D + (n.x0 - tile.x0);
+                blend_row(top, rise, fy, xe - n.x0, computed + i, values + i);
+            });
         } else {
-            push_columns(first, last, n.x0, n.x1);
+            for (int k = n.begin; k < n.end; ++k) {
+                const int i = ws.pending[k], x = tile.x0 + ws.local_x[i], y = tile.y0 + ws.local_y[i];
+                values[i] = interpolate_bilinear(at[0], at[1], at[2], at[3], n.x0, n.y0, n.x1, n.y1, x, y);
+            }
         }
+    }
+}
+
+// A node split at its midpoints: the new corner points lit, its children pushed. A forced split
+// (guard distance) lights every channel there and keeps the level.
+void TileShader::split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced,
+                            SampleShader& shader, WorkerTally& tally) {
+    TileScratch& ws = *scratch_;
+    const bool dense = ws.continuous;
+    std::vector<int>& pending = ws.pending;
+    const int w = n.x1 - n.x0, h = n.y1 - n.y0;
+    const int mx = w >= 2 ? (n.x0 + n.x1) / 2 : -1, my = h >= 2 ? (n.y0 + n.y1) / 2 : -1;
+    const int level = forced ? n.level : n.level + 1;
+    const std::uint8_t klass = forced ? class_regular : class_adaptive;
+    const auto corner = [&](int px, int py) { corner_value(tile, span, c, px, py, forced, klass, shader, tally); };
+    // New corner points: the midpoints of the split edges and the centre.
+    if (mx >= 0) corner(mx, n.y0), corner(mx, n.y1);
+    if (my >= 0) corner(n.x0, my), corner(n.x1, my);
+    if (mx >= 0 && my >= 0) corner(mx, my);
+    // Partition the pixels: left of mx / right, then above my / below (a continuous tile's
+    // children are their rectangles).
+    auto first = pending.begin() + n.begin, last = pending.begin() + n.end;
+    auto x_split = mx >= 0 && !dense ? std::stable_partition(first, last, [&](int i) { return tile.x0 + ws.local_x[i] < mx; }) : last;
+    auto push_columns = [&](std::vector<int>::iterator a, std::vector<int>::iterator b, int cx0, int cx1) {
+        auto y_split = my >= 0 && !dense ? std::stable_partition(a, b, [&](int i) { return tile.y0 + ws.local_y[i] < my; }) : b;
+        const int ia = int(a - pending.begin()), iy = int(y_split - pending.begin()), ib = int(b - pending.begin());
+        if (my >= 0) {
+            ws.stack.push_back({cx0, my, cx1, n.y1, level, iy, ib});
+            ws.stack.push_back({cx0, n.y0, cx1, my, level, ia, iy});
+        } else {
+            ws.stack.push_back({cx0, n.y0, cx1, n.y1, level, ia, ib});
+        }
+    };
+    if (mx >= 0) {
+        push_columns(x_split, last, mx, n.x1);
+        push_columns(first, x_split, n.x0, mx);
+    } else {
+        push_columns(first, last, n.x0, n.x1);
     }
 }
 

@@ -369,14 +369,98 @@ ChannelInterval Certifier::bound_triangles(int c, const std::int32_t* triangles,
     return bound_points(c, ctx_.material_of(triangles[0]), points, any_mask, all_mask);
 }
 
-template <typename AnyMask, typename AllMask>
-ChannelInterval Certifier::bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
-                                        AllMask&& all_mask) {
-    const FrameContext& ctx = ctx_;
-    const Camera& cam = ctx.scene.camera;
-    const int n = points.count;
+namespace {
 
-    HullGeometry g;
+// The quadruples of a hull of few points (HullGeometry::quadrupled): the normals' pairwise cosines
+// and their cosines with the unit views, where the normals lie within 60 degrees of each other.
+void add_quadruples(HullGeometry& g, const Vec3d* units, double view_least, double view_pad) {
+    const int n = g.n;
+    double normals_least = 1.0;
+    for (int j = 0; j < n; ++j)
+        for (int k = 0; k < n; ++k) {
+            const double cosine = g.nx[j] * g.nx[k] + g.ny[j] * g.ny[k] + g.nz[j] * g.nz[k];
+            g.normal_inverse[j][k] = 1.0 / cosine;
+            normals_least = std::min(normals_least, cosine);
+        }
+    if (normals_least > 0.5) {
+        g.quadruples = true;
+        g.normal_spread = 1.0 / (normals_least - 1e-12) - 1.0;
+        g.view_least = view_least - 1e-12, g.view_pad = view_pad;
+        for (int a = 0; a < n; ++a) {
+            const Vec3d& unit = units[a];
+            g.vx[a] = unit.x, g.vy[a] = unit.y, g.vz[a] = unit.z;
+            for (int j = 0; j < n; ++j) g.normal_view[j][a] = g.nx[j] * unit.x + g.ny[j] * unit.y + g.nz[j] * unit.z;
+        }
+    }
+}
+
+// A bound's sums over lights of its low and high ends; with parts (SPEC 12), also the specular
+// terms alone and the rest.
+struct LightSums {
+    double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
+    double specular_lo[3] = {0, 0, 0}, specular_hi[3] = {0, 0, 0}, lit_lo[3] = {0, 0, 0}, lit_hi[3] = {0, 0, 0};
+
+    // One light's terms: `mask` its components lit somewhere, `everywhere` those lit throughout.
+    void add(const Light& light, const Material& mat, std::uint8_t mask, std::uint8_t everywhere, double att_lo,
+             double att_hi, double diff_lo, double diff_hi, double spec_lo, double spec_hi, bool parts) {
+        // The low end counts only the components lit everywhere (all are non-negative).
+        const auto term = [&](std::uint8_t lit, std::uint8_t component, double product) {
+            return (lit & component) ? product : 0.0;
+        };
+        for (int k = 0; k < 3; ++k) {
+            const double ambient = double(mat.ambient[k]) * light.ambient[k];
+            const double diffuse = double(mat.diffuse[k]) * light.diffuse[k];
+            const double specular = double(mat.specular[k]) * light.specular[k];
+            sum_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) +
+                                   term(everywhere, component_diffuse, diffuse) * diff_lo +
+                                   term(everywhere, component_specular, specular) * spec_lo);
+            sum_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi +
+                                   term(mask, component_specular, specular) * spec_hi);
+            if (parts) {
+                lit_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) + term(everywhere, component_diffuse, diffuse) * diff_lo);
+                lit_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi);
+                specular_lo[k] += att_lo * term(everywhere, component_specular, specular) * spec_lo;
+                specular_hi[k] += att_hi * term(mask, component_specular, specular) * spec_hi;
+            }
+        }
+    }
+
+    // The channel's interval: the sums padded for float rounding, and without parts clamped as
+    // the shader clamps.
+    ChannelInterval interval(const FrameContext& ctx, const Material& mat, bool parts) {
+        ChannelInterval range;
+        if (parts) {
+            // Unclamped: the albedo scales A before the colour is clamped. Neither holds ka * global
+            // ambient, a constant the compose adds (SampleShader::lit_part).
+            for (int k = 0; k < 3; ++k) {
+                range.lo[k] = lit_lo[k] * (1.0 - relative_slack), range.hi[k] = lit_hi[k] * (1.0 + relative_slack);
+                range.specular_lo[k] = specular_lo[k] * (1.0 - relative_slack);
+                range.specular_hi[k] = specular_hi[k] * (1.0 + relative_slack);
+            }
+            return range;
+        }
+        for (int k = 0; k < 3; ++k) {
+            sum_lo[k] *= 1.0 - relative_slack, sum_hi[k] *= 1.0 + relative_slack;
+            if (ctx.per_light) {
+                // Contributions are non-negative, so more than 1 in a channel shows as 1 (SampleShader
+                // keeps them clamped so).
+                range.lo[k] = std::min(sum_lo[k], 1.0), range.hi[k] = std::min(sum_hi[k], 1.0);
+            } else {
+                const double base = mat.base[k];
+                range.lo[k] = std::clamp(base + sum_lo[k], 0.0, 1.0), range.hi[k] = std::clamp(base + sum_hi[k], 0.0, 1.0);
+            }
+        }
+        return range;
+    }
+};
+
+}  // namespace
+
+// The points' hull for the light passes: its positions, centroid and spread, and the cones of its
+// normals (N), views (V) and their reflections (M); pairs and quadruples for few points.
+void Certifier::describe_hull(const SurfacePoints& points, HullGeometry& g) {
+    const Camera& cam = ctx_.scene.camera;
+    const int n = points.count;
     g.n = n;
     Vec3d* view = view_.data();
     Vec3d centroid;
@@ -408,25 +492,7 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
         double view_least = 0.0;
         const double view_pad = cam.orthographic ? angle_slack : direction_pad(eye_error, eye_nearest);
         V = cone_of(view, n, view_pad, &view_least, units);
-        if (g.pairs && !V.all && n <= HullGeometry::quadrupled) {
-            double normals_least = 1.0;
-            for (int j = 0; j < n; ++j)
-                for (int k = 0; k < n; ++k) {
-                    const double cosine = g.nx[j] * g.nx[k] + g.ny[j] * g.ny[k] + g.nz[j] * g.nz[k];
-                    g.normal_inverse[j][k] = 1.0 / cosine;
-                    normals_least = std::min(normals_least, cosine);
-                }
-            if (normals_least > 0.5) {
-                g.quadruples = true;
-                g.normal_spread = 1.0 / (normals_least - 1e-12) - 1.0;
-                g.view_least = view_least - 1e-12, g.view_pad = view_pad;
-                for (int a = 0; a < n; ++a) {
-                    const Vec3d& unit = units[a];
-                    g.vx[a] = unit.x, g.vy[a] = unit.y, g.vz[a] = unit.z;
-                    for (int j = 0; j < n; ++j) g.normal_view[j][a] = g.nx[j] * unit.x + g.ny[j] * unit.y + g.nz[j] * unit.z;
-                }
-            }
-        }
+        if (g.pairs && !V.all && n <= HullGeometry::quadrupled) add_quadruples(g, units, view_least, view_pad);
     }
     // M reflects V about N: turning N by a turns M by at most 2a, turning V turns M as much.
     Cone M;
@@ -435,11 +501,43 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
         M.all = !add_angles(N.radius.twice(), V.radius, M.radius);
     }
     g.N = lanes_of(N), g.M = lanes_of(M);
+}
 
-    double sum_lo[3] = {0, 0, 0}, sum_hi[3] = {0, 0, 0};
+// The powers the block's lit lights take, computed together: the spot factor where the cosine
+// reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold (its low
+// end only where N.L > 0 throughout; else 0). at[j]: where light j's four powers are in `power`,
+// or -1 for 0, -2 for 1.
+void Certifier::block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any, int (*at)[4],
+                             double* power) {
+    const LightRanges& r = ranges_;
+    double base[4 * LightRanges::block], exponent[4 * LightRanges::block];
+    int count = 0;
+    const auto take = [&](bool needed, double x, double y, int otherwise) {
+        if (!needed) return otherwise;
+        base[count] = x, exponent[count] = y;
+        return count++;
+    };
+    for (int j = from; j < to; ++j) {
+        const std::uint8_t mask = any[j];
+        const Light& light = ctx_.scene.lights[std::size_t(block + j)];
+        const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
+        at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
+        at[j][1] = cone ? take(r.spot_hi[j] >= light.cos_cutoff, r.spot_hi[j], light.spot_exponent, -1) : -2;
+        at[j][2] = specular ? take(r.nl_lo[j] > 0.0, r.ml_lo[j], mat.shininess, -1) : -1;
+        at[j][3] = specular ? take(true, r.ml_hi[j], mat.shininess, -1) : -1;
+    }
+    powers_(base, exponent, count, power);
+}
+
+template <typename AnyMask, typename AllMask>
+ChannelInterval Certifier::bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
+                                        AllMask&& all_mask) {
+    const FrameContext& ctx = ctx_;
+    HullGeometry g;
+    describe_hull(points, g);
+    LightSums sums;
     // With parts (SPEC 12): the specular terms alone, and the rest.
     const bool parts = ctx.parts == 2;
-    double specular_lo[3] = {0, 0, 0}, specular_hi[3] = {0, 0, 0}, lit_lo[3] = {0, 0, 0}, lit_hi[3] = {0, 0, 0};
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
     LightRanges& r = ranges_;
@@ -459,27 +557,9 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
         if (lit == 0) continue;  // local lighting culled the whole block here
         g.specular = (lit & component_specular) != 0;
         light_ranges_(lights_, g, block, from, to, r);
-        // The powers the block's lit lights take, computed together: the spot factor where the
-        // cosine reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold
-        // (its low end only where N.L > 0 throughout; else 0).
-        double base[4 * LightRanges::block], exponent[4 * LightRanges::block], power[4 * LightRanges::block];
+        double power[4 * LightRanges::block];
         int at[LightRanges::block][4];  // where each power is, or: -1 for 0, -2 for 1
-        int count = 0;
-        const auto take = [&](bool needed, double x, double y, int otherwise) {
-            if (!needed) return otherwise;
-            base[count] = x, exponent[count] = y;
-            return count++;
-        };
-        for (int j = from; j < to; ++j) {
-            const std::uint8_t mask = any[j];
-            const Light& light = ctx.scene.lights[std::size_t(block + j)];
-            const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
-            at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
-            at[j][1] = cone ? take(r.spot_hi[j] >= light.cos_cutoff, r.spot_hi[j], light.spot_exponent, -1) : -2;
-            at[j][2] = specular ? take(r.nl_lo[j] > 0.0, r.ml_lo[j], mat.shininess, -1) : -1;
-            at[j][3] = specular ? take(true, r.ml_hi[j], mat.shininess, -1) : -1;
-        }
-        powers_(base, exponent, count, power);
+        block_powers(mat, block, from, to, any, at, power);
         const auto power_at = [&](int index) { return index >= 0 ? power[index] : index == -2 ? 1.0 : 0.0; };
         for (int j = from; j < to; ++j) {
             const int l = block + j;
@@ -490,51 +570,10 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
             const double diff_lo = std::max(r.nl_lo[j], 0.0), diff_hi = std::max(r.nl_hi[j], 0.0);
             const double spec_lo = power_at(at[j][2]), spec_hi = power_at(at[j][3]);
             const double att_lo = r.att_lo[j] * spot_lo, att_hi = r.att_hi[j] * spot_hi;
-            // The low end counts only the components lit everywhere (all are non-negative).
-            const auto term = [&](std::uint8_t lit, std::uint8_t component, double product) {
-                return (lit & component) ? product : 0.0;
-            };
-            for (int k = 0; k < 3; ++k) {
-                const double ambient = double(mat.ambient[k]) * light.ambient[k];
-                const double diffuse = double(mat.diffuse[k]) * light.diffuse[k];
-                const double specular = double(mat.specular[k]) * light.specular[k];
-                sum_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) +
-                                       term(everywhere, component_diffuse, diffuse) * diff_lo +
-                                       term(everywhere, component_specular, specular) * spec_lo);
-                sum_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi +
-                                       term(mask, component_specular, specular) * spec_hi);
-                if (parts) {
-                    lit_lo[k] += att_lo * (term(everywhere, component_ambient, ambient) + term(everywhere, component_diffuse, diffuse) * diff_lo);
-                    lit_hi[k] += att_hi * (term(mask, component_ambient, ambient) + term(mask, component_diffuse, diffuse) * diff_hi);
-                    specular_lo[k] += att_lo * term(everywhere, component_specular, specular) * spec_lo;
-                    specular_hi[k] += att_hi * term(mask, component_specular, specular) * spec_hi;
-                }
-            }
+            sums.add(light, mat, mask, everywhere, att_lo, att_hi, diff_lo, diff_hi, spec_lo, spec_hi, parts);
         }
     }
-    ChannelInterval range;
-    if (parts) {
-        // Unclamped: the albedo scales A before the colour is clamped. Neither holds ka * global
-        // ambient, a constant the compose adds (SampleShader::lit_part).
-        for (int k = 0; k < 3; ++k) {
-            range.lo[k] = lit_lo[k] * (1.0 - relative_slack), range.hi[k] = lit_hi[k] * (1.0 + relative_slack);
-            range.specular_lo[k] = specular_lo[k] * (1.0 - relative_slack);
-            range.specular_hi[k] = specular_hi[k] * (1.0 + relative_slack);
-        }
-        return range;
-    }
-    for (int k = 0; k < 3; ++k) {
-        sum_lo[k] *= 1.0 - relative_slack, sum_hi[k] *= 1.0 + relative_slack;
-        if (ctx.per_light) {
-            // Contributions are non-negative, so more than 1 in a channel shows as 1 (SampleShader
-            // keeps them clamped so).
-            range.lo[k] = std::min(sum_lo[k], 1.0), range.hi[k] = std::min(sum_hi[k], 1.0);
-        } else {
-            const double base = mat.base[k];
-            range.lo[k] = std::clamp(base + sum_lo[k], 0.0, 1.0), range.hi[k] = std::clamp(base + sum_hi[k], 0.0, 1.0);
-        }
-    }
-    return range;
+    return sums.interval(ctx, mat, parts);
 }
 
 ShadowProof::ShadowProof(const FrameContext& ctx)

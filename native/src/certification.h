@@ -159,6 +159,9 @@ private:
     template <typename AnyMask, typename AllMask>
     ChannelInterval bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
                                  AllMask&& all_mask);
+    void describe_hull(const SurfacePoints& points, HullGeometry& g);
+    void block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any, int (*at)[4],
+                      double* power);
     // bound_points for points on triangles[0, count), which share a material.
     ChannelInterval bound_triangles(int c, const std::int32_t* triangles, int count, const SurfacePoints& points);
     // Adds the points of `hull` on triangle t to `points`; false when they do not fit.

@@ -150,6 +150,134 @@ __attribute__((target("avx512f"))) void frames_avx512(const Triangle* const* tri
 }
 #pragma GCC diagnostic pop
 
+// Per (material, light), index m * light count + l: what the analysis reads of their product.
+struct MaterialLightTables {
+    std::vector<LightBound> bounds;
+    std::vector<double> radius;
+    std::vector<std::uint8_t> nonzero;  // the components whose coefficients are not all 0
+    // The specular cut-off angle for an unattenuated light, with the margin added (valid: below pi).
+    std::vector<Angle> unattenuated_cutoff;
+    std::vector<std::uint8_t> unattenuated_valid;
+};
+
+MaterialLightTables material_light_tables(const Scene& scene, double tolerance) {
+    const std::size_t material_count = scene.materials.size();
+    const int light_count = int(scene.lights.size());
+    MaterialLightTables tables;
+    std::vector<LightBound>& bounds = tables.bounds;
+    std::vector<double>& radius = tables.radius;
+    std::vector<std::uint8_t>& nonzero = tables.nonzero;
+    std::vector<Angle>& unattenuated_cutoff = tables.unattenuated_cutoff;
+    std::vector<std::uint8_t>& unattenuated_valid = tables.unattenuated_valid;
+    bounds.resize(material_count * light_count), radius.resize(material_count * light_count);
+    nonzero.resize(material_count * light_count), unattenuated_cutoff.resize(material_count * light_count);
+    unattenuated_valid.assign(material_count * light_count, 0);
+    for (std::size_t m = 0; m < material_count; ++m)
+        for (int l = 0; l < light_count; ++l) {
+            const Material& mat = scene.materials[m];
+            const Light& light = scene.lights[l];
+            const Vec3 a = mul(mat.ambient, light.ambient), d = mul(mat.diffuse, light.diffuse),
+                       s = mul(mat.specular, light.specular);
+            LightBound& b = bounds[m * light_count + l];
+            b.whole = max_channel(a + d + s);
+            b.specular = max_channel(s);
+            radius[m * light_count + l] =
+                light.type == LightType::sun ? INFINITY : influence_radius(light, b.whole, tolerance);
+            if (mat.shininess > 0.f && b.specular > 0.0)
+                unattenuated_valid[m * light_count + l] =
+                    specular_cutoff(mat.shininess, b.specular, tolerance, unattenuated_cutoff[m * light_count + l]);
+            nonzero[m * light_count + l] = std::uint8_t((max_channel(a) > 0 ? component_ambient : 0) |
+                                                        (max_channel(d) > 0 ? component_diffuse : 0) |
+                                                        (max_channel(s) > 0 ? component_specular : 0));
+        }
+    return tables;
+}
+
+// The lights' fields in `padded` lanes; a spot cone's half-angle with the margin added (the cone
+// is off where that is not below pi).
+CullLights cull_lights_of(const Scene& scene, int padded) {
+    const int light_count = int(scene.lights.size());
+    std::vector<Angle> cone_cutoff(static_cast<std::size_t>(light_count));
+    std::vector<std::uint8_t> cone_cutoff_valid(std::size_t(light_count), 0);
+    for (int l = 0; l < light_count; ++l)
+        cone_cutoff_valid[std::size_t(l)] = add_angles(Angle::from_cos(double(scene.lights[std::size_t(l)].cos_cutoff)), margin_angle,
+                                                cone_cutoff[std::size_t(l)]);
+    CullLights lanes;
+    for (std::vector<double>* field : {&lanes.x, &lanes.y, &lanes.z, &lanes.sun, &lanes.sun_x, &lanes.sun_y, &lanes.sun_z,
+                                       &lanes.spot_x, &lanes.spot_y, &lanes.spot_z, &lanes.cone, &lanes.cone_c, &lanes.cone_s,
+                                       &lanes.k0, &lanes.k1, &lanes.k2})
+        field->assign(std::size_t(padded), 0.0);
+    for (int l = 0; l < light_count; ++l) {
+        const Light& light = scene.lights[std::size_t(l)];
+        const std::size_t i = std::size_t(l);
+        lanes.x[i] = light.position.x, lanes.y[i] = light.position.y, lanes.z[i] = light.position.z;
+        lanes.sun[i] = light.type == LightType::sun ? 1.0 : 0.0;
+        lanes.sun_x[i] = light.to_light.x, lanes.sun_y[i] = light.to_light.y, lanes.sun_z[i] = light.to_light.z;
+        lanes.spot_x[i] = light.spot_direction.x, lanes.spot_y[i] = light.spot_direction.y, lanes.spot_z[i] = light.spot_direction.z;
+        lanes.cone[i] = light.has_cone && cone_cutoff_valid[i] ? 1.0 : 0.0;
+        lanes.cone_c[i] = cone_cutoff[i].c, lanes.cone_s[i] = cone_cutoff[i].s;
+        lanes.k0[i] = light.k0, lanes.k1[i] = light.k1, lanes.k2[i] = light.k2;
+    }
+    return lanes;
+}
+
+// The materials' fields per light: field f of material m at (f * material_count + m) * padded.
+std::vector<double> material_lanes_of(const MaterialLightTables& tables, std::size_t material_count, int light_count,
+                                      int padded) {
+    std::vector<double> material_lanes(std::size_t(material_fields) * material_count * std::size_t(padded), 0.0);
+    const auto field_of = [&](int field, std::size_t m) {
+        return material_lanes.data() + (std::size_t(field) * material_count + m) * std::size_t(padded);
+    };
+    for (std::size_t m = 0; m < material_count; ++m)
+        for (int l = 0; l < light_count; ++l) {
+            const std::size_t ml = m * light_count + l;
+            field_of(field_radius, m)[l] = tables.radius[ml];
+            field_of(field_specular_bound, m)[l] = tables.bounds[ml].specular;
+            field_of(field_ambient, m)[l] = tables.nonzero[ml] & component_ambient ? 1.0 : 0.0;
+            field_of(field_diffuse, m)[l] = tables.nonzero[ml] & component_diffuse ? 1.0 : 0.0;
+            field_of(field_specular, m)[l] = tables.nonzero[ml] & component_specular ? 1.0 : 0.0;
+            field_of(field_unattenuated_c, m)[l] = tables.unattenuated_cutoff[ml].c;
+            field_of(field_unattenuated_s, m)[l] = tables.unattenuated_cutoff[ml].s;
+            field_of(field_unattenuated_valid, m)[l] = tables.unattenuated_valid[ml] ? 1.0 : 0.0;
+        }
+    return material_lanes;
+}
+
+// Light l's verdict on triangle t (lane j of `verdict`; `nonzero` the components its material and
+// the light may give) into the triangle's mask, the highlight guard and the counts.
+void record_verdict(const LaneCulls& verdict, int j, std::size_t t, int l, std::uint8_t nonzero, double shininess,
+                    const Settings& settings, LocalLighting& ll, CullCounts& cc) {
+    if (!settings.local_lighting) {
+        // The highlight guard alone: may the centre of this light's highlight lie on
+        // it? (A light with a specular term is lit, so off by the cone is outside it.)
+        if (nonzero & component_specular && !(verdict.off_by_cone[j] > 0.0) && verdict.may_meet[j] > 0.0)
+            ll.highlight_possible[t] = 1;
+        return;
+    }
+    if (nonzero != component_all) ++cc.zero_coefficient;
+    cc.outside_spot_cone += verdict.off_by_cone[j] > 0.0;
+    cc.attenuation += verdict.off_by_distance[j] > 0.0;
+    cc.behind_surface += verdict.behind[j] > 0.0;
+    bool specular = verdict.specular[j] > 0.0, specular_off = verdict.specular_off[j] > 0.0;
+    if (verdict.needs_cutoff[j] > 0.0) {
+        // The cut-off for this triangle's own attenuation bound takes a power: per light.
+        ReflectionGap gap;
+        // (Of the angle between M and L only its cosine is compared.)
+        gap.bounded = true, gap.between = Angle{verdict.between_c[j], 0.0};
+        gap.spread = Angle{verdict.gap_c[j], verdict.gap_s[j]};
+        Angle cutoff;
+        specular_off = specular_cutoff(shininess, verdict.specular_bound[j], settings.cull_tolerance, cutoff) && gap.beyond(cutoff);
+        specular = !specular_off;
+    }
+    if (specular_off) ++cc.specular_cone;
+    else if (settings.highlight_guard && specular && verdict.may_meet[j] > 0.0) ll.highlight_possible[t] = 1;
+    const std::uint8_t mask = std::uint8_t((verdict.ambient[j] > 0.0 ? component_ambient : 0) |
+                                           (verdict.diffuse[j] > 0.0 ? component_diffuse : 0) |
+                                           (specular ? component_specular : 0));
+    ll.masks[t * std::size_t(ll.light_count) + l] = mask;
+    if (mask != nonzero) ll.all_components[t] = 0;
+}
+
 }  // namespace
 
 LocalLighting analyse_local_lighting(const Scene& scene, const Settings& settings, const std::vector<std::int32_t>& visible,
@@ -171,75 +299,17 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
     });
     if (settings.highlight_guard) ll.highlight_possible.assign(triangle_count, 0);
     if ((!settings.local_lighting && !settings.highlight_guard) || light_count == 0 || visible.empty()) return ll;
-    const bool cull = settings.local_lighting;
 
-    const double tolerance = settings.cull_tolerance;
     const std::size_t material_count = scene.materials.size();
-    std::vector<LightBound> bounds(material_count * light_count);
-    std::vector<double> radius(material_count * light_count);
-    std::vector<std::uint8_t> nonzero(material_count * light_count);
-    // Cut-off angles with the margin added (valid: below pi): the specular one for an unattenuated
-    // light, and a spot cone's half-angle.
-    std::vector<Angle> unattenuated_cutoff(material_count * light_count);
-    std::vector<std::uint8_t> unattenuated_valid(material_count * light_count, 0);
-    std::vector<Angle> cone_cutoff(static_cast<std::size_t>(light_count));
-    std::vector<std::uint8_t> cone_cutoff_valid(std::size_t(light_count), 0);
-    for (int l = 0; l < light_count; ++l)
-        cone_cutoff_valid[std::size_t(l)] = add_angles(Angle::from_cos(double(scene.lights[std::size_t(l)].cos_cutoff)), margin_angle,
-                                                cone_cutoff[std::size_t(l)]);
-    for (std::size_t m = 0; m < material_count; ++m)
-        for (int l = 0; l < light_count; ++l) {
-            const Material& mat = scene.materials[m];
-            const Light& light = scene.lights[l];
-            const Vec3 a = mul(mat.ambient, light.ambient), d = mul(mat.diffuse, light.diffuse),
-                       s = mul(mat.specular, light.specular);
-            LightBound& b = bounds[m * light_count + l];
-            b.whole = max_channel(a + d + s);
-            b.specular = max_channel(s);
-            radius[m * light_count + l] =
-                light.type == LightType::sun ? INFINITY : influence_radius(light, b.whole, tolerance);
-            if (mat.shininess > 0.f && b.specular > 0.0)
-                unattenuated_valid[m * light_count + l] =
-                    specular_cutoff(mat.shininess, b.specular, tolerance, unattenuated_cutoff[m * light_count + l]);
-            nonzero[m * light_count + l] = std::uint8_t((max_channel(a) > 0 ? component_ambient : 0) |
-                                                        (max_channel(d) > 0 ? component_diffuse : 0) |
-                                                        (max_channel(s) > 0 ? component_specular : 0));
-        }
-
+    const MaterialLightTables tables = material_light_tables(scene, settings.cull_tolerance);
+    const std::vector<std::uint8_t>& nonzero = tables.nonzero;
     // The lights' and the materials' fields, lane by lane (padding lanes: no light, no component).
     const int padded = (light_count + light_block - 1) / light_block * light_block;
-    CullLights lanes;
-    for (std::vector<double>* field : {&lanes.x, &lanes.y, &lanes.z, &lanes.sun, &lanes.sun_x, &lanes.sun_y, &lanes.sun_z,
-                                       &lanes.spot_x, &lanes.spot_y, &lanes.spot_z, &lanes.cone, &lanes.cone_c, &lanes.cone_s,
-                                       &lanes.k0, &lanes.k1, &lanes.k2})
-        field->assign(std::size_t(padded), 0.0);
-    for (int l = 0; l < light_count; ++l) {
-        const Light& light = scene.lights[std::size_t(l)];
-        const std::size_t i = std::size_t(l);
-        lanes.x[i] = light.position.x, lanes.y[i] = light.position.y, lanes.z[i] = light.position.z;
-        lanes.sun[i] = light.type == LightType::sun ? 1.0 : 0.0;
-        lanes.sun_x[i] = light.to_light.x, lanes.sun_y[i] = light.to_light.y, lanes.sun_z[i] = light.to_light.z;
-        lanes.spot_x[i] = light.spot_direction.x, lanes.spot_y[i] = light.spot_direction.y, lanes.spot_z[i] = light.spot_direction.z;
-        lanes.cone[i] = light.has_cone && cone_cutoff_valid[i] ? 1.0 : 0.0;
-        lanes.cone_c[i] = cone_cutoff[i].c, lanes.cone_s[i] = cone_cutoff[i].s;
-        lanes.k0[i] = light.k0, lanes.k1[i] = light.k1, lanes.k2[i] = light.k2;
-    }
-    std::vector<double> material_lanes(std::size_t(material_fields) * material_count * std::size_t(padded), 0.0);
+    const CullLights lanes = cull_lights_of(scene, padded);
+    const std::vector<double> material_lanes = material_lanes_of(tables, material_count, light_count, padded);
     const auto field_of = [&](int field, std::size_t m) {
         return material_lanes.data() + (std::size_t(field) * material_count + m) * std::size_t(padded);
     };
-    for (std::size_t m = 0; m < material_count; ++m)
-        for (int l = 0; l < light_count; ++l) {
-            const std::size_t ml = m * light_count + l;
-            field_of(field_radius, m)[l] = radius[ml];
-            field_of(field_specular_bound, m)[l] = bounds[ml].specular;
-            field_of(field_ambient, m)[l] = nonzero[ml] & component_ambient ? 1.0 : 0.0;
-            field_of(field_diffuse, m)[l] = nonzero[ml] & component_diffuse ? 1.0 : 0.0;
-            field_of(field_specular, m)[l] = nonzero[ml] & component_specular ? 1.0 : 0.0;
-            field_of(field_unattenuated_c, m)[l] = unattenuated_cutoff[ml].c;
-            field_of(field_unattenuated_s, m)[l] = unattenuated_cutoff[ml].s;
-            field_of(field_unattenuated_valid, m)[l] = unattenuated_valid[ml] ? 1.0 : 0.0;
-        }
     const CullBlock cull_block = for_instruction_set<CullBlock>(isa, cull_block_baseline, cull_block_avx2, cull_block_avx512);
     const FramesOf frames_of = for_instruction_set<FramesOf>(isa, frames_baseline, frames_avx2, frames_avx512);
 
@@ -272,39 +342,8 @@ LocalLighting analyse_local_lighting(const Scene& scene, const Settings& setting
             for (int field = 0; field < material_fields; ++field) fields[field] = field_of(field, m);
             for (int block = 0; block < light_count; block += light_block) {
                 cull_block(f, lanes, fields, shininess > 0.0, block, verdict);
-                for (int j = 0; j < std::min(light_block, light_count - block); ++j) {
-                    const int l = block + j;
-                    const std::size_t ml = m * light_count + l;
-                    if (!cull) {
-                        // The highlight guard alone: may the centre of this light's highlight lie on
-                        // it? (A light with a specular term is lit, so off by the cone is outside it.)
-                        if (nonzero[ml] & component_specular && !(verdict.off_by_cone[j] > 0.0) && verdict.may_meet[j] > 0.0)
-                            ll.highlight_possible[t] = 1;
-                        continue;
-                    }
-                    if (nonzero[ml] != component_all) ++cc.zero_coefficient;
-                    cc.outside_spot_cone += verdict.off_by_cone[j] > 0.0;
-                    cc.attenuation += verdict.off_by_distance[j] > 0.0;
-                    cc.behind_surface += verdict.behind[j] > 0.0;
-                    bool specular = verdict.specular[j] > 0.0, specular_off = verdict.specular_off[j] > 0.0;
-                    if (verdict.needs_cutoff[j] > 0.0) {
-                        // The cut-off for this triangle's own attenuation bound takes a power: per light.
-                        ReflectionGap gap;
-                        // (Of the angle between M and L only its cosine is compared.)
-                        gap.bounded = true, gap.between = Angle{verdict.between_c[j], 0.0};
-                        gap.spread = Angle{verdict.gap_c[j], verdict.gap_s[j]};
-                        Angle cutoff;
-                        specular_off = specular_cutoff(shininess, verdict.specular_bound[j], tolerance, cutoff) && gap.beyond(cutoff);
-                        specular = !specular_off;
-                    }
-                    if (specular_off) ++cc.specular_cone;
-                    else if (settings.highlight_guard && specular && verdict.may_meet[j] > 0.0) ll.highlight_possible[t] = 1;
-                    const std::uint8_t mask = std::uint8_t((verdict.ambient[j] > 0.0 ? component_ambient : 0) |
-                                                           (verdict.diffuse[j] > 0.0 ? component_diffuse : 0) |
-                                                           (specular ? component_specular : 0));
-                    ll.masks[t * light_count + l] = mask;
-                    if (mask != nonzero[ml]) ll.all_components[t] = 0;
-                }
+                for (int j = 0; j < std::min(light_block, light_count - block); ++j)
+                    record_verdict(verdict, j, t, block + j, nonzero[m * light_count + block + j], shininess, settings, ll, cc);
             }
         }
         counts[worker] += cc;

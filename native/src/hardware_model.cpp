@@ -46,44 +46,56 @@ PipeReport per_pixel_pipe(std::int64_t evaluations, const PipeParameters& parame
     return report;
 }
 
-PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParameters& parameters,
-                         std::int64_t phong_work, int timeline_row) {
-    PipeReport report;
-    report.parameters = parameters;
-    const std::size_t n = samples.size();
-    const std::int64_t latency = parameters.latency;
+namespace {
 
-    // Who waits for whom: each adaptive sample on its two neighbours.
-    std::vector<std::int32_t> child_start(n + 1, 0), children;
-    std::vector<std::uint8_t> waiting(n, 0);
+// Who waits for whom: each adaptive sample on its two neighbours. The samples that wait for i are
+// children[child_start[i] .. child_start[i + 1]); waiting[i] counts what i still waits for.
+struct Dependents {
+    std::vector<std::int32_t> child_start, children;
+    std::vector<std::uint8_t> waiting;
+};
+
+Dependents dependents_of(const std::vector<PipeSample>& samples) {
+    const std::size_t n = samples.size();
+    Dependents d;
+    std::vector<std::int32_t>& child_start = d.child_start;
+    std::vector<std::int32_t>& children = d.children;
+    child_start.assign(n + 1, 0), d.waiting.assign(n, 0);
     for (std::size_t i = 0; i < n; ++i)
         if (samples[i].left >= 0) {
             ++child_start[std::size_t(samples[i].left) + 1];
             ++child_start[std::size_t(samples[i].right) + 1];
-            waiting[i] = 2;
+            d.waiting[i] = 2;
         }
     for (std::size_t i = 0; i < n; ++i) child_start[i + 1] += child_start[i];
     children.resize(std::size_t(child_start[n]));
-    {
-        std::vector<std::int32_t> fill(child_start.begin(), child_start.end() - 1);
-        for (std::size_t i = 0; i < n; ++i)
-            if (samples[i].left >= 0) {
-                children[std::size_t(fill[std::size_t(samples[i].left)]++)] = std::int32_t(i);
-                children[std::size_t(fill[std::size_t(samples[i].right)]++)] = std::int32_t(i);
-            }
-    }
+    std::vector<std::int32_t> fill(child_start.begin(), child_start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i)
+        if (samples[i].left >= 0) {
+            children[std::size_t(fill[std::size_t(samples[i].left)]++)] = std::int32_t(i);
+            children[std::size_t(fill[std::size_t(samples[i].right)]++)] = std::int32_t(i);
+        }
+    return d;
+}
+
+// The scheduler, clock by clock: base samples enter in order, one per `interval`; adaptive ones
+// once both neighbours have left the pipe, earliest first. Each clock issues `pipes` light
+// evaluations. Fills issue and exit per sample and the report's evaluations, stalls and order.
+void schedule(const std::vector<PipeSample>& samples, const PipeParameters& parameters, Dependents& deps,
+              std::vector<std::int64_t>& issue, std::vector<std::int64_t>& exit, PipeReport& report) {
+    const std::size_t n = samples.size();
+    const std::int64_t latency = parameters.latency;
     std::vector<std::int32_t> base;
     for (std::size_t i = 0; i < n; ++i)
         if (samples[i].left < 0) base.push_back(std::int32_t(i));
 
-    std::vector<std::int64_t> issue(n, -1), exit(n, -1);
     using Ready = std::pair<std::int64_t, std::int32_t>;  // (ready clock, sample): earliest first, then in order
     std::priority_queue<Ready, std::vector<Ready>, std::greater<Ready>> ready;
     auto finish = [&](std::int32_t i, std::int64_t last_clock) {
         exit[std::size_t(i)] = samples[std::size_t(i)].work > 0 ? last_clock + latency : last_clock;
-        for (std::int32_t k = child_start[std::size_t(i)]; k < child_start[std::size_t(i) + 1]; ++k) {
-            const std::int32_t c = children[std::size_t(k)];
-            if (--waiting[std::size_t(c)] == 0) {
+        for (std::int32_t k = deps.child_start[std::size_t(i)]; k < deps.child_start[std::size_t(i) + 1]; ++k) {
+            const std::int32_t c = deps.children[std::size_t(k)];
+            if (--deps.waiting[std::size_t(c)] == 0) {
                 const PipeSample& s = samples[std::size_t(c)];
                 ready.push({std::max(exit[std::size_t(s.left)], exit[std::size_t(s.right)]), c});
             }
@@ -138,12 +150,12 @@ PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParam
             ++t;
         }
     }
+}
 
-    for (std::size_t i = 0; i < n; ++i) report.cycles = std::max(report.cycles, exit[i]);
-    report.phong_cycles = phong_work;
-    derive_figures(report);
-
-    // The sample buffer holds a sample from its result until its span has all of its samples.
+// The sample buffer holds a sample from its result until its span has all of its samples: the most
+// it holds at once.
+std::int64_t sample_buffer_peak(const std::vector<PipeSample>& samples, const std::vector<std::int64_t>& exit) {
+    const std::size_t n = samples.size();
     std::vector<std::int64_t> span_done;
     for (std::size_t i = 0; i < n; ++i) {
         const std::size_t s = std::size_t(samples[i].span);
@@ -157,21 +169,41 @@ PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParam
         events.push_back({span_done[std::size_t(samples[i].span)] + 1, -1});
     }
     std::sort(events.begin(), events.end());
-    std::int64_t held = 0;
+    std::int64_t held = 0, peak = 0;
     for (const auto& e : events) {
         held += e.second;
-        report.sample_buffer_peak = std::max(report.sample_buffer_peak, held);
+        peak = std::max(peak, held);
     }
+    return peak;
+}
 
-    if (timeline_row < 0) {
-        std::vector<std::int64_t> adaptive_in_row;
-        for (const PipeSample& s : samples) {
-            if (std::size_t(s.row) >= adaptive_in_row.size()) adaptive_in_row.resize(std::size_t(s.row) + 1, 0);
-            adaptive_in_row[std::size_t(s.row)] += s.left >= 0;
-        }
-        if (!adaptive_in_row.empty())
-            timeline_row = int(std::max_element(adaptive_in_row.begin(), adaptive_in_row.end()) - adaptive_in_row.begin());
+// The row with the most adaptive samples (the first of those); samples is not empty.
+int busiest_row(const std::vector<PipeSample>& samples) {
+    std::vector<std::int64_t> adaptive_in_row;
+    for (const PipeSample& s : samples) {
+        if (std::size_t(s.row) >= adaptive_in_row.size()) adaptive_in_row.resize(std::size_t(s.row) + 1, 0);
+        adaptive_in_row[std::size_t(s.row)] += s.left >= 0;
     }
+    return int(std::max_element(adaptive_in_row.begin(), adaptive_in_row.end()) - adaptive_in_row.begin());
+}
+
+}  // namespace
+
+PipeReport simulate_pipe(const std::vector<PipeSample>& samples, const PipeParameters& parameters,
+                         std::int64_t phong_work, int timeline_row) {
+    PipeReport report;
+    report.parameters = parameters;
+    const std::size_t n = samples.size();
+    Dependents deps = dependents_of(samples);
+    std::vector<std::int64_t> issue(n, -1), exit(n, -1);
+    schedule(samples, parameters, deps, issue, exit, report);
+
+    for (std::size_t i = 0; i < n; ++i) report.cycles = std::max(report.cycles, exit[i]);
+    report.phong_cycles = phong_work;
+    derive_figures(report);
+    report.sample_buffer_peak = sample_buffer_peak(samples, exit);
+
+    if (timeline_row < 0 && !samples.empty()) timeline_row = busiest_row(samples);
     report.timeline_row = timeline_row;
     for (std::size_t i = 0; i < n; ++i)
         if (samples[i].row == timeline_row)

@@ -225,6 +225,87 @@ RenderStats shade_under_budget(FramePass& pass, double target) {
     return final_stats;
 }
 
+// SPEC 13: the casters' BVH, with the static geometry's products (animated lights reuse it), where
+// the settings and a light ask for shadows. Returns its milliseconds.
+double attach_shadow_casters(const SceneDesc& desc, const Settings& settings, Scene& scene, GeometryCache::Kept& used) {
+    if (!settings.shadows || !std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; }))
+        return 0.0;
+    const auto start = Clock::now();
+    if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc);
+    scene.shadow_casters = used.shadow_casters;
+    return ms_since(start);
+}
+
+// The frame's visibility: kept, resolved into the core's own buffer for the cache to keep
+// (`cached`), or resolved into `fresh`. The caller's triangle ids are in fresh.triangle_id either way.
+void resolve_frame_visibility(const Scene& scene, int threads, InstructionSet isa, bool cached, const FrameOutputs& outputs,
+                              GeometryCache::Kept& used, VisibilityBuffer& fresh) {
+    const std::size_t pixels = std::size_t(scene.camera.width) * std::size_t(scene.camera.height);
+    if (!used.visibility && cached) {
+        // Resolved into the core's own buffer, which the cache keeps; the caller's gets a copy.
+        used.visibility = std::make_shared<const VisibilityBuffer>(resolve_visibility(scene, threads, isa));
+    } else if (!used.visibility) {
+        fresh = resolve_visibility(scene, threads, isa, outputs.triangle_id);
+    }
+    if (used.visibility) {
+        const VisibilityBuffer& vis = *used.visibility;
+        fresh.triangle_id = outputs.triangle_id ? Buffer<std::int32_t>::borrow(outputs.triangle_id, pixels)
+                                                : Buffer<std::int32_t>(pixels);
+        std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
+    }
+}
+
+// The frame's shading parameters in ctx: threshold, levels, channels, small triangles, guard.
+void set_up_frame_context(FrameContext& ctx) {
+    const Settings& settings = ctx.settings;
+    const VisibilityBuffer& vis = ctx.vis;
+    ctx.threshold = settings.threshold;
+    ctx.levels = subdivision_levels(settings);
+    ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && ctx.local.light_count > 0;
+    ctx.lay_out_channels(ctx.per_light ? ctx.local.light_count : 1, ctx.scene.materials_per_pixel);
+    std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
+    for (int y = 0; y < vis.height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
+    ctx.small_triangles = covered_extent < 16 * vis.visible.size();
+    // The guard's denser regular samples; none without the regular grid, where certify decides alone.
+    ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong && settings.sample_distance > 0
+                             ? std::max(1, settings.sample_distance / 4)
+                             : 0;
+}
+
+// The image and class buffers of a width x height frame: the caller's where given. Every pixel is
+// written by its row or tile.
+void take_output_buffers(const FrameOutputs& outputs, int width, int height, RenderResult& result) {
+    const std::size_t pixels = std::size_t(width) * std::size_t(height);
+    result.width = width;
+    result.height = height;
+    result.image = outputs.image ? Buffer<float>::borrow(outputs.image, pixels * 3) : Buffer<float>(pixels * 3);
+    result.sample_class = outputs.sample_class ? Buffer<std::uint8_t>::borrow(outputs.sample_class, pixels)
+                                               : Buffer<std::uint8_t>(pixels);
+}
+
+// A budget's passes keep every lit sample in `cache`, where it fits in max_cache_bytes.
+void attach_sample_cache(FrameContext& ctx, SampleCache& cache) {
+    const std::size_t cache_entries = std::size_t(ctx.channels) * ctx.vis.triangle_id.size();
+    if (cache_entries * (sizeof(Vec3) + 1) <= max_cache_bytes) {
+        cache.values.resize(cache_entries);
+        cache.filled.assign(cache_entries, 0);
+        ctx.cache = &cache;
+    }
+}
+
+// The frame's sizes and counts in its stats.
+void describe_frame(const FrameContext& ctx, RenderStats& stats) {
+    stats.width = ctx.vis.width;
+    stats.height = ctx.vis.height;
+    stats.triangles = std::int64_t(ctx.scene.triangles.size());
+    stats.lights = std::int64_t(ctx.scene.lights.size());
+    stats.visible_triangles = std::int64_t(ctx.vis.visible.size());
+    stats.culled = ctx.local.culled;
+    stats.subdivision_levels = ctx.levels;
+    stats.guard_distance = ctx.guard_distance;
+    for (std::uint8_t g : ctx.local.highlight_possible) stats.guarded_triangles += g;
+}
+
 }  // namespace
 
 RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCache* geometry, const FrameOutputs& outputs) {
@@ -259,32 +340,14 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     if (surface && !surface_built) used.smooth_neighbours = kept.smooth_neighbours;
     else if (built_beside) surface_task.start(build_surface);
     else if (surface_built) build_surface();
-    // SPEC 13: the casters' BVH, with the static geometry's products (animated lights reuse it).
-    double shadow_setup_ms = 0.0;
-    if (settings.shadows && std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; })) {
-        const auto start = Clock::now();
-        if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc);
-        scene.shadow_casters = used.shadow_casters;
-        shadow_setup_ms = ms_since(start);
-    }
+    const double shadow_setup_ms = attach_shadow_casters(desc, settings, scene, used);
     RenderResult result;
     const double setup_ms = ms_since(frame_start);
 
     auto stage = Clock::now();
-    const std::size_t pixels = std::size_t(desc.camera.width) * std::size_t(desc.camera.height);
     VisibilityBuffer fresh;
-    if (!used.visibility && geometry != nullptr) {
-        // Resolved into the core's own buffer, which the cache keeps; the caller's gets a copy.
-        used.visibility = std::make_shared<const VisibilityBuffer>(resolve_visibility(scene, threads, isa));
-    } else if (!used.visibility) {
-        fresh = resolve_visibility(scene, threads, isa, outputs.triangle_id);
-    }
+    resolve_frame_visibility(scene, threads, isa, geometry != nullptr, outputs, used, fresh);
     const VisibilityBuffer& vis = used.visibility ? *used.visibility : fresh;
-    if (used.visibility) {
-        fresh.triangle_id = outputs.triangle_id ? Buffer<std::int32_t>::borrow(outputs.triangle_id, pixels)
-                                                : Buffer<std::int32_t>(pixels);
-        std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
-    }
     const double visibility_ms = ms_since(stage);
 
     // Only triangles that show anywhere are ever lit, so only they are analysed.
@@ -299,28 +362,13 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
         geometry->keep(desc, kept, used);
 
     const int width = vis.width, height = vis.height;
-    result.width = width;
-    result.height = height;
-    // Every pixel is written by its row or tile.
-    result.image = outputs.image ? Buffer<float>::borrow(outputs.image, pixels * 3) : Buffer<float>(pixels * 3);
-    result.sample_class = outputs.sample_class ? Buffer<std::uint8_t>::borrow(outputs.sample_class, pixels)
-                                               : Buffer<std::uint8_t>(pixels);
+    take_output_buffers(outputs, width, height, result);
 
     FrameContext ctx{scene, settings, local, vis};
     const LightLanes lanes(scene.lights);
     ctx.lanes = &lanes;
     ctx.isa = isa;
-    ctx.threshold = settings.threshold;
-    ctx.levels = subdivision_levels(settings);
-    ctx.per_light = settings.threshold_on == ThresholdOn::per_light && settings.mode != Mode::phong && local.light_count > 0;
-    ctx.lay_out_channels(ctx.per_light ? local.light_count : 1, scene.materials_per_pixel);
-    std::size_t covered_extent = 0;  // pixels within the rows' covered extents: at least the covered ones
-    for (int y = 0; y < height; ++y) covered_extent += std::size_t(vis.covered_end[std::size_t(y)] - vis.covered_begin[std::size_t(y)]);
-    ctx.small_triangles = covered_extent < 16 * vis.visible.size();
-    // The guard's denser regular samples; none without the regular grid, where certify decides alone.
-    ctx.guard_distance = settings.highlight_guard && settings.mode != Mode::phong && settings.sample_distance > 0
-                             ? std::max(1, settings.sample_distance / 4)
-                             : 0;
+    set_up_frame_context(ctx);
 
     std::unique_ptr<GridSamples> grid;
     if (settings.mode == Mode::adaptive_2d) {
@@ -330,12 +378,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
 
     SampleCache cache;
     const bool budgeted = settings.budget.has_value() && settings.mode != Mode::phong;
-    const std::size_t cache_entries = std::size_t(ctx.channels) * vis.triangle_id.size();
-    if (budgeted && cache_entries * (sizeof(Vec3) + 1) <= max_cache_bytes) {
-        cache.values.resize(cache_entries);
-        cache.filled.assign(cache_entries, 0);
-        ctx.cache = &cache;
-    }
+    if (budgeted) attach_sample_cache(ctx, cache);
 
     const int cell = cell_size(settings);
     const int rows_of_work = settings.mode == Mode::adaptive_2d ? (height + cell - 1) / cell : height;
@@ -345,15 +388,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const double search_ms = ms_since(stage) - stats.time_ms.lighting - stats.time_ms.interpolation;
     if (settings.hardware_model) stats.hardware = pass.hardware(stats);
 
-    stats.width = width;
-    stats.height = height;
-    stats.triangles = std::int64_t(scene.triangles.size());
-    stats.lights = std::int64_t(scene.lights.size());
-    stats.visible_triangles = std::int64_t(vis.visible.size());
-    stats.culled = local.culled;
-    stats.subdivision_levels = ctx.levels;
-    stats.guard_distance = ctx.guard_distance;
-    for (std::uint8_t g : local.highlight_possible) stats.guarded_triangles += g;
+    describe_frame(ctx, stats);
     stats.time_ms.setup = setup_ms + (built_beside ? surface_ms : 0.0);
     stats.surface_topology_reused = surface && kept.topology != nullptr;
     stats.geometry_reused = kept.same_geometry;

@@ -113,6 +113,62 @@ bool is_perspective(const Mat4& projection) {
            projection.m[3][3] == 0.0;
 }
 
+void check_camera(const CameraDesc& cam) {
+    if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
+    if (cam.height < 1) throw InputError("scene.camera.height", "must be at least 1");
+    if (cam.width > 65536) throw InputError("scene.camera.width", "must be at most 65536");
+    if (cam.height > 65536) throw InputError("scene.camera.height", "must be at most 65536");
+    if (cam.width * cam.height > max_image_pixels) {
+        std::ostringstream s;
+        s << cam.width << " x " << cam.height << " pixels is more than the " << max_image_pixels
+          << " pixels a frame may have";
+        throw InputError("scene.camera.width", s.str());
+    }
+    check_matrix(cam.world_to_camera, "scene.camera.world_to_camera");
+    check_matrix(cam.projection, "scene.camera.projection");
+    Mat4 unused;
+    if (!invert(cam.world_to_camera, unused))
+        throw InputError("scene.camera.world_to_camera", "must be invertible");
+    if (!is_perspective(cam.projection) && !is_orthographic(cam.projection))
+        throw InputError("scene.camera.projection",
+                         "must be perspective (last row [0, 0, -c, 0] with c > 0) or orthographic (last row [0, 0, 0, 1])");
+    if (!invert(cam.projection, unused)) throw InputError("scene.camera.projection", "must be invertible");
+    const Mat4& w2c = cam.world_to_camera;
+    if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
+        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");
+}
+
+void check_material(const MaterialDesc& m, std::size_t i) {
+    check_colour(m.ambient, indexed("scene.materials", i, "ambient"));
+    check_colour(m.diffuse, indexed("scene.materials", i, "diffuse"));
+    check_colour(m.specular, indexed("scene.materials", i, "specular"));
+    check_colour(m.emission, indexed("scene.materials", i, "emission"));
+    if (!std::isfinite(m.shininess) || m.shininess < 0.f)
+        throw InputError(indexed("scene.materials", i, "shininess"), "must be finite and non-negative");
+}
+
+void check_light(const LightDesc& l, std::size_t i) {
+    check_vector(l.position, indexed("scene.lights", i, "position"));
+    check_vector(l.direction, indexed("scene.lights", i, "direction"));
+    check_colour(l.ambient, indexed("scene.lights", i, "ambient"));
+    check_colour(l.diffuse, indexed("scene.lights", i, "diffuse"));
+    check_colour(l.specular, indexed("scene.lights", i, "specular"));
+    const float* k = l.attenuation;
+    const std::string att = indexed("scene.lights", i, "attenuation");
+    for (int j = 0; j < 3; ++j)
+        if (!std::isfinite(k[j]) || k[j] < 0.f) throw InputError(att, "k0, k1 and k2 must be finite and non-negative");
+    if (l.type != LightType::sun && !(k[0] > 0.f || k[1] > 0.f || k[2] > 0.f))
+        throw InputError(att, "k0, k1 and k2 must not all be zero");
+    const std::string cutoff = indexed("scene.lights", i, "spot_cutoff");
+    if (!std::isfinite(l.spot_cutoff) || !((l.spot_cutoff >= 0.f && l.spot_cutoff <= 90.f) || l.spot_cutoff == 180.f))
+        throw InputError(cutoff, "must lie in [0, 90] degrees, or be 180 for no cone");
+    if (!std::isfinite(l.spot_exponent) || l.spot_exponent < 0.f)
+        throw InputError(indexed("scene.lights", i, "spot_exponent"), "must be finite and non-negative");
+    const bool needs_direction = l.type == LightType::sun || (l.type == LightType::spot && l.spot_cutoff < 180.f);
+    if (needs_direction && !(length(l.direction) > 0.f))
+        throw InputError(indexed("scene.lights", i, "direction"), "must not be the zero vector");
+}
+
 }  // namespace
 
 void validate_triangle_count(std::size_t count) {
@@ -136,64 +192,10 @@ void validate_material_arrays(const SceneDesc& desc) {
 
 void validate_description(const SceneDesc& desc) {
     validate_triangle_count(desc.triangle_count);
-    const CameraDesc& cam = desc.camera;
-    if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
-    if (cam.height < 1) throw InputError("scene.camera.height", "must be at least 1");
-    if (cam.width > 65536) throw InputError("scene.camera.width", "must be at most 65536");
-    if (cam.height > 65536) throw InputError("scene.camera.height", "must be at most 65536");
-    if (cam.width * cam.height > max_image_pixels) {
-        std::ostringstream s;
-        s << cam.width << " x " << cam.height << " pixels is more than the " << max_image_pixels
-          << " pixels a frame may have";
-        throw InputError("scene.camera.width", s.str());
-    }
-    check_matrix(cam.world_to_camera, "scene.camera.world_to_camera");
-    check_matrix(cam.projection, "scene.camera.projection");
-    Mat4 unused;
-    if (!invert(cam.world_to_camera, unused))
-        throw InputError("scene.camera.world_to_camera", "must be invertible");
-    if (!is_perspective(cam.projection) && !is_orthographic(cam.projection))
-        throw InputError("scene.camera.projection",
-                         "must be perspective (last row [0, 0, -c, 0] with c > 0) or orthographic (last row [0, 0, 0, 1])");
-    if (!invert(cam.projection, unused)) throw InputError("scene.camera.projection", "must be invertible");
-    const Mat4& w2c = cam.world_to_camera;
-    if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
-        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");
-
+    check_camera(desc.camera);
     check_colour(desc.ambient, "scene.ambient");
-
-    for (std::size_t i = 0; i < desc.materials.size(); ++i) {
-        const MaterialDesc& m = desc.materials[i];
-        check_colour(m.ambient, indexed("scene.materials", i, "ambient"));
-        check_colour(m.diffuse, indexed("scene.materials", i, "diffuse"));
-        check_colour(m.specular, indexed("scene.materials", i, "specular"));
-        check_colour(m.emission, indexed("scene.materials", i, "emission"));
-        if (!std::isfinite(m.shininess) || m.shininess < 0.f)
-            throw InputError(indexed("scene.materials", i, "shininess"), "must be finite and non-negative");
-    }
-
-    for (std::size_t i = 0; i < desc.lights.size(); ++i) {
-        const LightDesc& l = desc.lights[i];
-        check_vector(l.position, indexed("scene.lights", i, "position"));
-        check_vector(l.direction, indexed("scene.lights", i, "direction"));
-        check_colour(l.ambient, indexed("scene.lights", i, "ambient"));
-        check_colour(l.diffuse, indexed("scene.lights", i, "diffuse"));
-        check_colour(l.specular, indexed("scene.lights", i, "specular"));
-        const float* k = l.attenuation;
-        const std::string att = indexed("scene.lights", i, "attenuation");
-        for (int j = 0; j < 3; ++j)
-            if (!std::isfinite(k[j]) || k[j] < 0.f) throw InputError(att, "k0, k1 and k2 must be finite and non-negative");
-        if (l.type != LightType::sun && !(k[0] > 0.f || k[1] > 0.f || k[2] > 0.f))
-            throw InputError(att, "k0, k1 and k2 must not all be zero");
-        const std::string cutoff = indexed("scene.lights", i, "spot_cutoff");
-        if (!std::isfinite(l.spot_cutoff) || !((l.spot_cutoff >= 0.f && l.spot_cutoff <= 90.f) || l.spot_cutoff == 180.f))
-            throw InputError(cutoff, "must lie in [0, 90] degrees, or be 180 for no cone");
-        if (!std::isfinite(l.spot_exponent) || l.spot_exponent < 0.f)
-            throw InputError(indexed("scene.lights", i, "spot_exponent"), "must be finite and non-negative");
-        const bool needs_direction = l.type == LightType::sun || (l.type == LightType::spot && l.spot_cutoff < 180.f);
-        if (needs_direction && !(length(l.direction) > 0.f))
-            throw InputError(indexed("scene.lights", i, "direction"), "must not be the zero vector");
-    }
+    for (std::size_t i = 0; i < desc.materials.size(); ++i) check_material(desc.materials[i], i);
+    for (std::size_t i = 0; i < desc.lights.size(); ++i) check_light(desc.lights[i], i);
 
     check_textures(desc);
     check_material_maps(desc);

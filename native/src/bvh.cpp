@@ -108,6 +108,53 @@ bool separated_from_triangle(const ConvexRegion& r, const Vec3d& a, const Vec3d&
     return false;
 }
 
+// Binned SAH on one axis: the cheapest of its bins - 1 planes through the centres' bounds of
+// order[begin, end), where cheaper than best_cost (which it then updates, with axis and bin).
+void cheaper_split_on(int axis, const std::vector<Bounds>& boxes, const std::vector<Vec3d>& centre,
+                      const std::vector<std::int32_t>& order, std::int32_t begin, std::int32_t end, const Bounds& box,
+                      const Bounds& centres, double& best_cost, int& best_axis, int& best_split) {
+    const double lo = centres.lo[axis], extent = centres.hi[axis] - lo;
+    if (!(extent > 0.0)) return;
+    Bounds bin_box[bins];
+    int bin_count[bins] = {};
+    for (std::int32_t i = begin; i < end; ++i) {
+        const std::size_t t = std::size_t(order[std::size_t(i)]);
+        const int b = std::min(bins - 1, int((coordinate(centre[t], axis) - lo) / extent * bins));
+        ++bin_count[b], bin_box[b].grow(boxes[t]);
+    }
+    double right_area[bins];
+    int right_count[bins];
+    Bounds right;
+    int rc = 0;
+    for (int b = bins - 1; b > 0; --b) {
+        right.grow(bin_box[b]), rc += bin_count[b];
+        right_area[b] = right.area(), right_count[b] = rc;
+    }
+    Bounds left;
+    int lc = 0;
+    for (int b = 0; b < bins - 1; ++b) {
+        left.grow(bin_box[b]), lc += bin_count[b];
+        if (lc == 0 || right_count[b + 1] == 0) continue;
+        const double cost = box.area() * 0.125 + lc * left.area() + right_count[b + 1] * right_area[b + 1];
+        if (cost < best_cost) best_cost = cost, best_axis = axis, best_split = b;
+    }
+}
+
+// Halves order[begin, end) by the median centre on the centres' widest axis; returns the middle.
+std::int32_t median_split(const std::vector<Vec3d>& centre, const Bounds& centres, std::vector<std::int32_t>& order,
+                          std::int32_t begin, std::int32_t end) {
+    int axis = 0;
+    for (int a = 1; a < 3; ++a)
+        if (centres.hi[a] - centres.lo[a] > centres.hi[axis] - centres.lo[axis]) axis = a;
+    const std::int32_t split = begin + (end - begin) / 2;
+    std::nth_element(order.begin() + begin, order.begin() + split, order.begin() + end,
+                     [&](std::int32_t a, std::int32_t b) {
+                         const double ca = coordinate(centre[std::size_t(a)], axis), cb = coordinate(centre[std::size_t(b)], axis);
+                         return ca < cb || (ca == cb && a < b);
+                     });
+    return split;
+}
+
 }  // namespace
 
 TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& indices) {
@@ -146,48 +193,14 @@ TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& 
         // Binned SAH: the cheapest split among bins - 1 planes on each axis of the centres' bounds.
         int best_axis = -1, best_split = 0;
         double best_cost = double(count) * box.area();
-        if (count > leaf_size) {
-            for (int axis = 0; axis < 3; ++axis) {
-                const double lo = centres.lo[axis], extent = centres.hi[axis] - lo;
-                if (!(extent > 0.0)) continue;
-                Bounds bin_box[bins];
-                int bin_count[bins] = {};
-                for (std::int32_t i = task.begin; i < task.end; ++i) {
-                    const std::size_t t = std::size_t(order[std::size_t(i)]);
-                    const int b = std::min(bins - 1, int((coordinate(centre[t], axis) - lo) / extent * bins));
-                    ++bin_count[b], bin_box[b].grow(boxes[t]);
-                }
-                double right_area[bins];
-                int right_count[bins];
-                Bounds right;
-                int rc = 0;
-                for (int b = bins - 1; b > 0; --b) {
-                    right.grow(bin_box[b]), rc += bin_count[b];
-                    right_area[b] = right.area(), right_count[b] = rc;
-                }
-                Bounds left;
-                int lc = 0;
-                for (int b = 0; b < bins - 1; ++b) {
-                    left.grow(bin_box[b]), lc += bin_count[b];
-                    if (lc == 0 || right_count[b + 1] == 0) continue;
-                    const double cost = box.area() * 0.125 + lc * left.area() + right_count[b + 1] * right_area[b + 1];
-                    if (cost < best_cost) best_cost = cost, best_axis = axis, best_split = b;
-                }
-            }
-        }
+        if (count > leaf_size)
+            for (int axis = 0; axis < 3; ++axis)
+                cheaper_split_on(axis, boxes, centre, order, task.begin, task.end, box, centres, best_cost, best_axis, best_split);
         std::int32_t split = 0;
         if (task.depth >= balanced_from && count > leaf_size) {
             // Deep in a lopsided tree: halves by the median centre on the widest axis, which bounds the
             // depth (and the traversal's stack).
-            int axis = 0;
-            for (int a = 1; a < 3; ++a)
-                if (centres.hi[a] - centres.lo[a] > centres.hi[axis] - centres.lo[axis]) axis = a;
-            split = task.begin + count / 2;
-            std::nth_element(order.begin() + task.begin, order.begin() + split, order.begin() + task.end,
-                             [&](std::int32_t a, std::int32_t b) {
-                                 const double ca = coordinate(centre[std::size_t(a)], axis), cb = coordinate(centre[std::size_t(b)], axis);
-                                 return ca < cb || (ca == cb && a < b);
-                             });
+            split = median_split(centre, centres, order, task.begin, task.end);
         } else if (best_axis < 0) {
             node.first = task.begin, node.count = count;
             continue;

@@ -279,6 +279,155 @@ def export_scene(depsgraph, width: int | None = None, height: int | None = None,
         raise
 
 
+class _Gathered:
+    """What an export collects from the depsgraph's instances, object by object, in their order."""
+
+    def __init__(self, material_export, report):
+        self.material_export = material_export
+        self.report = report
+        self.approximations = report.approximations
+        self.meshes = {}  # mesh datablock -> object-space arrays, shared by its instances
+        self.positions, self.normals, self.material_ids, self.object_ids = [], [], [], []
+        self.casts_shadow = []  # per object: its shadow ray visibility (SPEC 13), one a triangle
+        self.uv_parts, self.colour_parts = [], []  # per object: (T, 3, 2) / (T, 3, 3), or None where no material needs them
+        self.materials, self.material_inputs, self.material_index = [], [], {}
+        self.lights = []
+
+    def material_slot_table(self, obj):
+        table = []
+        for slot in obj.material_slots or [None]:
+            mat = slot.material if slot is not None else None
+            key = mat.name_full if mat is not None else None
+            if key not in self.material_index:
+                self.material_index[key] = len(self.materials)
+                terms, inputs = self.material_export.export(mat)
+                self.materials.append(terms)
+                self.material_inputs.append(inputs)
+            table.append(self.material_index[key])
+        return np.array(table, dtype=np.int32)
+
+    def per_corner(self, obj_name, mesh, arrays, triangle_materials):
+        """The object's UV and colour rows for the materials that read them (None where none does)."""
+        uv = colour = None
+        used = [(i, self.material_inputs[i]) for i in np.unique(triangle_materials)]
+        for index, inputs in used:
+            rows = triangle_materials == index
+            if inputs.uv_map is not None:
+                uv = self._uv_rows(obj_name, mesh, arrays, inputs.uv_map, rows, uv)
+            if inputs.attribute is not None:
+                colour = self._colour_rows(obj_name, mesh, arrays, inputs.attribute, rows, colour)
+        return uv, colour
+
+    def _uv_rows(self, obj_name, mesh, arrays, uv_map, rows, uv):
+        values = corner_uv(mesh, arrays, uv_map)
+        if uv is None:
+            uv = np.zeros((len(rows), 3, 2), np.float32)
+        if values is None:
+            which = f"UV map '{uv_map}'" if uv_map else "UV map"
+            self.approximations.add("object", obj_name, f"has no {which}: its texture is read at (0, 0), as "
+                                                        "Blender reads it")
+        else:
+            uv[rows] = values[rows]
+        return uv
+
+    def _colour_rows(self, obj_name, mesh, arrays, attribute, rows, colour):
+        values = corner_colour(mesh, arrays, attribute)
+        if colour is None:
+            colour = np.ones((len(rows), 3, 3), np.float32)
+        if values is None:
+            kind, name = attribute
+            which = f"'{name}'" if name else "to render"
+            self.approximations.add("object", obj_name, f"has no colour attribute {which} that can be read as "
+                                                        "a colour: black, as Blender renders it")
+            colour[rows] = 0.0
+        else:
+            colour[rows] = values[rows]
+        return colour
+
+    def add_instance(self, instance, holdouts, materials_only):
+        """One instance: a light, a left-out object (reported), or geometry (with materials_only,
+        only its materials, in the order a full export meets them)."""
+        obj = instance.object
+        original = obj.original
+        report, approximations = self.report, self.approximations
+        if not instance.show_self:
+            return
+        if original.hide_render:
+            report.skipped_hidden.append(original.name)
+            return
+        matrix = np.array(instance.matrix_world, dtype=np.float64)
+        if obj.type == "LIGHT":
+            self.lights.append(light_terms(obj.data, matrix))
+            light_approximations(original.name, obj.data, approximations)
+            return
+        if obj.type not in GEOMETRY_TYPES:
+            if obj.type not in NON_RENDERED_TYPES:
+                report.skipped_unsupported.append(f"{original.name} ({obj.type.lower()})")
+                approximations.add("object", original.name, f"a {obj.type.lower()} object: this renderer cannot "
+                                                            "shade it, so it is left out")
+            return
+        if getattr(original, "is_holdout", False) or original.name in holdouts:
+            report.skipped_hidden.append(original.name)
+            approximations.add("object", original.name, "holdout: left out, where Blender cuts it out of the image")
+            return
+        if materials_only:
+            self.material_slot_table(obj)
+            return
+        self.add_geometry(obj, original, matrix, self.material_slot_table(obj))
+
+    def add_geometry(self, obj, original, matrix, table):
+        """A geometry object's triangles in world space, its materials' per-corner rows, its shadow flag."""
+        report = self.report
+        owns_mesh = obj.type != "MESH"
+        mesh = obj.to_mesh() if owns_mesh else obj.data
+        try:
+            key = mesh.as_pointer() if not owns_mesh else None
+            arrays = self.meshes.get(key) if key is not None else None
+            if arrays is None:
+                arrays = mesh_arrays(mesh)
+                if key is not None:
+                    self.meshes[key] = arrays
+                report.meshes += 1
+            triangle_materials = table[np.clip(arrays.slots, 0, len(table) - 1)]
+            uv, colour = self.per_corner(original.name, mesh, arrays, triangle_materials) if len(arrays.corners) else \
+                (None, None)
+        finally:
+            if owns_mesh:
+                obj.to_mesh_clear()
+        if len(arrays.corners) == 0:
+            return
+        world, world_normals = world_triangles(arrays, matrix)
+        self.positions.append(world)
+        self.normals.append(world_normals)
+        self.material_ids.append(triangle_materials)
+        self.object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
+        self.casts_shadow.append(np.full(len(world), bool(getattr(original, "visible_shadow", True)), dtype=np.uint8))
+        self.uv_parts.append(uv)
+        self.colour_parts.append(colour)
+        report.instances += 1
+
+    def take_geometry(self, geometry_from):
+        """The kept export's triangle arrays in place of the (not gathered) meshes'."""
+        self.positions = [geometry_from["triangles"]] if len(geometry_from["triangles"]) else []
+        self.normals = [geometry_from["normals"]] if self.positions else []
+        self.material_ids = [geometry_from["material"]] if self.positions else []
+        self.object_ids = [geometry_from["object"]] if self.positions else []
+        self.casts_shadow = [geometry_from["casts_shadow"]] if self.positions and "casts_shadow" in geometry_from \
+            else []
+
+    def triangle_arrays(self):
+        """The scene's triangle keys: the objects' arrays joined (one object's as they are)."""
+        positions, normals = self.positions, self.normals
+        return {
+            "triangles": (positions[0] if len(positions) == 1 else np.concatenate(positions)) if positions else
+            np.zeros((0, 3, 3), np.float32),
+            "normals": (normals[0] if len(normals) == 1 else np.concatenate(normals)) if normals else
+            np.zeros((0, 3, 3), np.float32),
+            "material": np.concatenate(self.material_ids) if self.material_ids else np.zeros(0, np.int32),
+            "object": np.concatenate(self.object_ids) if self.object_ids else np.zeros(0, np.int32),
+        }
+
+
 def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys, textures, purpose):
     materials_changed = geometry_from is not None and material_keys is not None
     scene = depsgraph.scene
@@ -290,153 +439,42 @@ def _export_scene(depsgraph, width, height, camera, geometry_from, material_keys
     approximations = report.approximations
     holdouts = _holdout_objects(getattr(depsgraph, "view_layer", None))
     material_export = MaterialExport(TextureTable(textures, approximations))
-
-    meshes = {}  # mesh datablock -> object-space arrays, shared by its instances
-    positions, normals, material_ids, object_ids = [], [], [], []
-    casts_shadow = []  # per object: its shadow ray visibility (SPEC 13), one a triangle
-    uv_parts, colour_parts = [], []  # per object: (T, 3, 2) / (T, 3, 3), or None where no material needs them
-    materials, material_inputs, material_index = [], [], {}
-    lights = []
-
-    def material_slot_table(obj):
-        table = []
-        for slot in obj.material_slots or [None]:
-            mat = slot.material if slot is not None else None
-            key = mat.name_full if mat is not None else None
-            if key not in material_index:
-                material_index[key] = len(materials)
-                terms, inputs = material_export.export(mat)
-                materials.append(terms)
-                material_inputs.append(inputs)
-            table.append(material_index[key])
-        return np.array(table, dtype=np.int32)
-
-    def per_corner(obj_name, mesh, arrays, triangle_materials):
-        """The object's UV and colour rows for the materials that read them (None where none does)."""
-        uv = colour = None
-        used = [(i, material_inputs[i]) for i in np.unique(triangle_materials)]
-        for index, inputs in used:
-            rows = triangle_materials == index
-            if inputs.uv_map is not None:
-                values = corner_uv(mesh, arrays, inputs.uv_map)
-                if uv is None:
-                    uv = np.zeros((len(rows), 3, 2), np.float32)
-                if values is None:
-                    which = f"UV map '{inputs.uv_map}'" if inputs.uv_map else "UV map"
-                    approximations.add("object", obj_name, f"has no {which}: its texture is read at (0, 0), as "
-                                                           "Blender reads it")
-                else:
-                    uv[rows] = values[rows]
-            if inputs.attribute is not None:
-                values = corner_colour(mesh, arrays, inputs.attribute)
-                if colour is None:
-                    colour = np.ones((len(rows), 3, 3), np.float32)
-                if values is None:
-                    kind, name = inputs.attribute
-                    which = f"'{name}'" if name else "to render"
-                    approximations.add("object", obj_name, f"has no colour attribute {which} that can be read as "
-                                                           "a colour: black, as Blender renders it")
-                    colour[rows] = 0.0
-                else:
-                    colour[rows] = values[rows]
-        return uv, colour
-
+    gathered = _Gathered(material_export, report)
     for instance in depsgraph.object_instances:
-        obj = instance.object
-        original = obj.original
-        if not instance.show_self:
-            continue
-        if original.hide_render:
-            report.skipped_hidden.append(original.name)
-            continue
-        matrix = np.array(instance.matrix_world, dtype=np.float64)
-        if obj.type == "LIGHT":
-            lights.append(light_terms(obj.data, matrix))
-            light_approximations(original.name, obj.data, approximations)
-            continue
-        if obj.type not in GEOMETRY_TYPES:
-            if obj.type not in NON_RENDERED_TYPES:
-                report.skipped_unsupported.append(f"{original.name} ({obj.type.lower()})")
-                approximations.add("object", original.name, f"a {obj.type.lower()} object: this renderer cannot "
-                                                            "shade it, so it is left out")
-            continue
-        if getattr(original, "is_holdout", False) or original.name in holdouts:
-            report.skipped_hidden.append(original.name)
-            approximations.add("object", original.name, "holdout: left out, where Blender cuts it out of the image")
-            continue
-        if geometry_from is not None:  # the materials only, in the order a full export meets them
-            material_slot_table(obj)
-            continue
-        table = material_slot_table(obj)
-        owns_mesh = obj.type != "MESH"
-        mesh = obj.to_mesh() if owns_mesh else obj.data
-        try:
-            key = mesh.as_pointer() if not owns_mesh else None
-            arrays = meshes.get(key) if key is not None else None
-            if arrays is None:
-                arrays = mesh_arrays(mesh)
-                if key is not None:
-                    meshes[key] = arrays
-                report.meshes += 1
-            triangle_materials = table[np.clip(arrays.slots, 0, len(table) - 1)]
-            uv, colour = per_corner(original.name, mesh, arrays, triangle_materials) if len(arrays.corners) else \
-                (None, None)
-        finally:
-            if owns_mesh:
-                obj.to_mesh_clear()
-        if len(arrays.corners) == 0:
-            continue
-        world, world_normals = world_triangles(arrays, matrix)
-        positions.append(world)
-        normals.append(world_normals)
-        material_ids.append(triangle_materials)
-        object_ids.append(np.full(len(world), report.instances, dtype=np.int32))
-        casts_shadow.append(np.full(len(world), bool(getattr(original, "visible_shadow", True)), dtype=np.uint8))
-        uv_parts.append(uv)
-        colour_parts.append(colour)
-        report.instances += 1
+        gathered.add_instance(instance, holdouts, materials_only=geometry_from is not None)
 
+    material_inputs, material_index = gathered.material_inputs, gathered.material_index
     textured = any(i.uv_map is not None or i.attribute is not None for i in material_inputs)
     if geometry_from is not None:
         had_textures = any(k in geometry_from for k in SCENE_TEXTURE_KEYS)
         if materials_changed and (list(material_index) != list(material_keys) or textured or had_textures):
             # Slots were reassigned, or the materials read per-corner data: export the meshes again.
             return _export_scene(depsgraph, width, height, camera, None, None, textures, purpose)
-        positions = [geometry_from["triangles"]] if len(geometry_from["triangles"]) else []
-        normals = [geometry_from["normals"]] if positions else []
-        material_ids = [geometry_from["material"]] if positions else []
-        object_ids = [geometry_from["object"]] if positions else []
-        casts_shadow = [geometry_from["casts_shadow"]] if positions and "casts_shadow" in geometry_from else []
+        gathered.take_geometry(geometry_from)
         if not materials_changed:  # the lights moved: the materials, textures and per-corner data stand
-            materials = list(geometry_from["materials"])
+            gathered.materials = list(geometry_from["materials"])
             textured = False
-    if not positions:
+    if not gathered.positions:
         report.warnings.append("The scene has no visible mesh objects: the frame is empty")
-    if not lights:
+    if not gathered.lights:
         approximations.add("scene", "", "no lights: only emission and the world's ambient show")
-    tris = (positions[0] if len(positions) == 1 else np.concatenate(positions)) if positions else \
-        np.zeros((0, 3, 3), np.float32)
-    report.triangles = len(tris)
-    report.lights = len(lights)
-    scene_dict = {
-        "triangles": tris,
-        "normals": (normals[0] if len(normals) == 1 else np.concatenate(normals)) if normals else
-        np.zeros((0, 3, 3), np.float32),
-        "material": np.concatenate(material_ids) if material_ids else np.zeros(0, np.int32),
-        "object": np.concatenate(object_ids) if object_ids else np.zeros(0, np.int32),
-        "materials": materials or [dict(DEFAULT_MATERIAL)],
-        "lights": lights,
+    scene_dict = gathered.triangle_arrays()
+    report.triangles = len(scene_dict["triangles"])
+    report.lights = len(gathered.lights)
+    scene_dict.update({
+        "materials": gathered.materials or [dict(DEFAULT_MATERIAL)],
+        "lights": gathered.lights,
         "camera": camera,
         "ambient": world_ambient(scene.world, approximations),
-    }
+    })
     # Only where some object casts none: without the key every triangle does.
-    if casts_shadow and not all(part.all() for part in casts_shadow):
-        scene_dict["casts_shadow"] = np.concatenate(casts_shadow)
+    if gathered.casts_shadow and not all(part.all() for part in gathered.casts_shadow):
+        scene_dict["casts_shadow"] = np.concatenate(gathered.casts_shadow)
     if geometry_from is not None and not materials_changed:
         scene_dict.update({k: geometry_from[k] for k in SCENE_TEXTURE_KEYS if k in geometry_from})
     elif textured:
-        scene_dict.update(_texture_keys(material_inputs, material_export.table.arrays, uv_parts, colour_parts,
-                                        [len(p) for p in positions]))
+        scene_dict.update(_texture_keys(material_inputs, material_export.table.arrays, gathered.uv_parts,
+                                        gathered.colour_parts, [len(p) for p in gathered.positions]))
     report.material_keys = list(material_index) if geometry_from is None or materials_changed else []
     LATEST.set(scene.name, approximations, purpose)
     return scene_dict, report

@@ -211,6 +211,30 @@ class _Albedo:
                        self.attribute or other.attribute, self.notes + other.notes, self.affine or other.affine)
 
 
+def _source_albedo(node, output):
+    """The albedo a source node gives (an image, a colour attribute, a constant), or None for others."""
+    if node.type == "TEX_IMAGE" and output.name == "Color" and node.image is not None:
+        return _Albedo(image_node=node)
+    if node.type == "VERTEX_COLOR" and output.name == "Color":
+        return _Albedo(attribute=("color", node.layer_name))
+    if node.type == "ATTRIBUTE" and node.attribute_type == "GEOMETRY" and output.name in ("Color", "Vector"):
+        return _Albedo(attribute=("attribute", node.attribute_name))
+    if node.type == "RGB":
+        return _Albedo(tint=tuple(output.default_value)[:3])
+    return None
+
+
+def _multiplied(node, f: float, a, b):
+    """A Multiply blend that stays one texture times a tint, or None where it is not of that form."""
+    if f == 1.0:
+        return a.times(b, node)
+    if b.constant:  # a * lerp(1, b, f)
+        return a.times(_Albedo(tint=tuple(1.0 + (c - 1.0) * f for c in b.tint)), node)
+    if a.constant:
+        raise _Unsupported(node, "multiplies by a partial factor")
+    return None
+
+
 class NodeMapper:
     """Reads one material's node tree; `mean_of(image)` gives an image's mean linear colour (or None)."""
 
@@ -226,14 +250,11 @@ class NodeMapper:
     def albedo(self, node, output, depth: int = 0) -> _Albedo:
         if depth > 32 or node.mute:
             raise _Unsupported(node, "is muted" if node.mute else "nests too deep")
-        if node.type == "TEX_IMAGE" and output.name == "Color" and node.image is not None:
-            return _Albedo(image_node=node)
-        if node.type == "VERTEX_COLOR" and output.name == "Color":
-            return _Albedo(attribute=("color", node.layer_name))
-        if node.type == "ATTRIBUTE" and node.attribute_type == "GEOMETRY" and output.name in ("Color", "Vector"):
-            return _Albedo(attribute=("attribute", node.attribute_name))
-        if node.type == "RGB":
-            return _Albedo(tint=tuple(output.default_value)[:3])
+        source = _source_albedo(node, output)
+        return source if source is not None else self._mix_albedo(node, depth)
+
+    def _mix_albedo(self, node, depth: int) -> _Albedo:
+        """A Mix (or MixRGB) node of two albedos, at a constant factor."""
         sockets = _mix_sockets(node)
         if sockets is None:
             raise _Unsupported(node)
@@ -253,12 +274,14 @@ class NodeMapper:
         if blend == "MIX" and f == 1.0:
             return b
         if blend == "MULTIPLY":
-            if f == 1.0:
-                return a.times(b, node)
-            if b.constant:  # a * lerp(1, b, f)
-                return a.times(_Albedo(tint=tuple(1.0 + (c - 1.0) * f for c in b.tint)), node)
-            if a.constant:
-                raise _Unsupported(node, "multiplies by a partial factor")
+            product = _multiplied(node, f, a, b)
+            if product is not None:
+                return product
+        return self._texture_with_constant(node, blend, f, a, b)
+
+    def _texture_with_constant(self, node, blend: str, f: float, a: _Albedo, b: _Albedo) -> _Albedo:
+        """A blend of one image texture with a constant colour: exact where it is affine in the
+        texture, else the texture tinted to the blend's mean colour (a note says so)."""
         textured, constant = (a, b) if b.constant else (b, a) if a.constant else (None, None)
         if textured is None or textured.attribute is not None or textured.image_node is None:
             raise _Unsupported(node, f"blends two textured inputs by {blend.lower()}")

@@ -135,3 +135,25 @@ def test_top_left_rule_on_a_pixel_aligned_square(winding):
     expected = np.zeros((h, w), bool)
     expected[4:8, 4:8] = True
     assert np.array_equal(ids >= 0, expected)
+
+
+@pytest.mark.parametrize("column", [5, 20, 41])
+def test_a_vertex_half_a_subpixel_step_from_a_pixel_centre_snaps_away_from_it(column):
+    """Screen positions snap to 1/256 pixel, rounding half away from zero as llround does. A vertical
+    edge at a pixel column's centre plus half a step (a tie) snaps a whole step right of the centres,
+    so they lie strictly left of it: outside the triangle to its right, inside the one to its left,
+    whatever the top-left rule says of a centre on an edge. (Ties rounded down put the edge on the
+    centres; the rule then drops them from one side.) Orthographic 64 x 64 over [-32, 32]^2: world x
+    maps to pixel x + 32 exactly."""
+    cam = procedural.camera((0, 0, 10), (0, 0, 0), 64, 64, ortho_half_height=32.0)
+    x = -32.0 + column + 0.5 + 0.5 / 256  # exact in float32
+    normal = [(0, 0, 1)] * 3
+    right_of_edge = [[(x, -20, 0), (x + 10, 0, 0), (x, 20, 0)]]
+    left_of_edge = [[(x, -20, 0), (x, 20, 0), (x - 10, 0, 0)]]
+    for tris in (right_of_edge, left_of_edge):
+        ids = adaptive_shading.render(scene_of(tris, [normal], cam), NO_LIGHTS)["triangle_id"]
+        assert (ids >= 0).any()
+        if tris is right_of_edge:
+            assert not (ids[:, column] >= 0).any() and (ids[:, column + 1] >= 0).any()
+        else:
+            assert (ids[16:48, column] >= 0).all()

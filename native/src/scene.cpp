@@ -165,7 +165,7 @@ void check_light(const LightDesc& l, std::size_t i) {
     if (!std::isfinite(l.spot_exponent) || l.spot_exponent < 0.f)
         throw InputError(indexed("scene.lights", i, "spot_exponent"), "must be finite and non-negative");
     const bool needs_direction = l.type == LightType::sun || (l.type == LightType::spot && l.spot_cutoff < 180.f);
-    if (needs_direction && !(length(l.direction) > 0.f))
+    if (needs_direction && !(length_in_double(l.direction) > 0.0))
         throw InputError(indexed("scene.lights", i, "direction"), "must not be the zero vector");
 }
 
@@ -301,8 +301,8 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
         Light light;
         light.type = l.type;
         light.position = l.position;
-        light.to_light = normalize_or(-l.direction, Vec3{0.f, 0.f, 1.f});
-        light.spot_direction = normalize_or(l.direction, Vec3{0.f, 0.f, -1.f});
+        light.to_light = unit_direction_or(-l.direction, Vec3{0.f, 0.f, 1.f});
+        light.spot_direction = unit_direction_or(l.direction, Vec3{0.f, 0.f, -1.f});
         light.ambient = l.ambient;
         light.diffuse = l.diffuse;
         light.specular = l.specular;

@@ -50,6 +50,23 @@ inline Vec3 normalize_or(const Vec3& v, const Vec3& fallback) {
     return v * (1.f / len);
 }
 
+// v's length in double: finite and exact enough for any finite float vector, where float's
+// squares overflow past about 1.8e19 and underflow below 1e-19.
+inline double length_in_double(const Vec3& v) {
+    const double x = v.x, y = v.y, z = v.z;
+    return std::sqrt(x * x + y * y + z * z);
+}
+
+// normalize_or for a direction given at any finite scale: in float where its squared length lies in
+// float's normal range (the same bits as normalize_or), else in double.
+inline Vec3 unit_direction_or(const Vec3& v, const Vec3& fallback) {
+    const float squared = dot(v, v);
+    if (squared >= 1.17549435e-38f && squared <= 3.40282347e38f) return normalize_or(v, fallback);
+    const double len = length_in_double(v);
+    if (!(len > 0.0)) return fallback;
+    return {float(v.x / len), float(v.y / len), float(v.z / len)};
+}
+
 // Clamps to [0, 1]; NaN maps to 0 so that no NaN reaches an image.
 inline float saturate(float v) { return v > 0.f ? (v < 1.f ? v : 1.f) : 0.f; }
 inline Vec3 saturate(const Vec3& v) { return {saturate(v.x), saturate(v.y), saturate(v.z)}; }

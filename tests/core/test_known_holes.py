@@ -1,0 +1,63 @@
+"""Holes an attack on the certificate found (2026-12-24) that are not closed yet, kept as strict
+expected failures so that the fix shows: each test states the contract and fails today."""
+
+import numpy as np
+import pytest
+
+import adaptive_shading
+
+
+@pytest.mark.xfail(strict=True, reason="#33: local lighting's spot-cone cull is not conservative 8e5 from the origin")
+def test_the_spot_cone_cull_is_conservative_far_from_the_origin():
+    """One triangle 8e5 from the origin inside a spot's cone: local light analysis culls the spot
+    ("outside_spot_cone"), so per-pixel Phong with local lighting on is 0.516 off the same frame
+    without it, against SPEC 5's allowance of cull_tolerance (1/512) per light."""
+    scene = {
+        "triangles": np.array([[[56436.875, -130950.6484375, -798163.3125], [56436.9140625, -130950.6484375, -798163.25],
+                                [56436.9140625, -130950.6484375, -798163.3125]]], np.float32),
+        "normals": np.array([[[-0.10940772294998169, 0.9939476847648621, 0.009894249029457569],
+                              [-0.12101812660694122, 0.9926485419273376, -0.0018720984226092696],
+                              [-0.10991300642490387, 0.9939388036727905, -0.0021743271499872208]]], np.float32),
+        "material": np.zeros(1, np.int32),
+        "materials": [{"ambient": (0.2751, 0.1498, 0.0683), "diffuse": (0.6891, 0.9986, 0.7626),
+                       "specular": (0.8861, 0.8257, 0.6314), "shininess": 50.0}],
+        "lights": [{"type": "spot", "position": (56435.836253665904, -130949.49052757028, -798163.8739853858),
+                    "direction": (2.1192000949951293, -1.1558558704053599, -0.23098089829583124),
+                    "spot_cutoff": 30.0, "spot_exponent": 0.0, "attenuation": (1.0, 0.0, 0.0),
+                    "diffuse": (0.9371, 0.4768, 0.6820), "specular": (0.6477, 0.5461, 0.9528)}],
+        "ambient": (0.1844, 0.0479, 0.1774),
+        "camera": {"world_to_camera": np.array([[0.9520852267837229, 0.0, -0.30583283169108405, -297838.5319934219],
+                                                [-0.20258243652959734, 0.7491539048778078, -0.6306574214389806, -393832.5897101892],
+                                                [0.22911586010121301, 0.6623959743282959, 0.7132583654214992, 643100.6266589082],
+                                                [0, 0, 0, 1.0]]),
+                   "projection": np.array([[1.4366806354354005, 0, 0, 0], [0, 2.155020953153101, 0, 0],
+                                           [0, 0, -1.0017499093614588, -0.13909122001464128], [0, 0, -1.0, 0]]),
+                   "width": 48, "height": 32},
+    }
+    off = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    on = adaptive_shading.render(scene, {"mode": "phong"})
+    assert (off["triangle_id"] >= 0).any()
+    assert np.abs(on["image"] - off["image"]).max() <= 1 / 512 + 1e-5
+
+
+@pytest.mark.xfail(strict=True, reason="scaled corner normals: their squared lengths overflow float per pixel")
+def test_corner_normals_at_any_common_scale_shade_the_same():
+    """SPEC 2 renormalises the interpolated normal, so scaling every corner normal by 1e20 must not
+    change the image; per pixel the float length overflows and the face normal stands in (0.57 off)."""
+    th, ph = np.meshgrid(np.linspace(0, np.pi, 9), np.linspace(0, 2 * np.pi, 17), indexing="ij")
+    u = np.stack([np.sin(th) * np.cos(ph), np.cos(th), np.sin(th) * np.sin(ph)], -1)
+    tris = np.array([[u[i, j], u[i, j + 1], u[i + 1, j]] for i in range(8) for j in range(16)] +
+                    [[u[i, j + 1], u[i + 1, j + 1], u[i + 1, j]] for i in range(8) for j in range(16)], np.float32)
+    f = 1 / np.tan(np.radians(20))
+    world_to_camera = np.eye(4)
+    world_to_camera[2, 3] = -3.5
+    scene = {"triangles": tris, "normals": tris.copy(), "material": np.zeros(len(tris), np.int32),
+             "materials": [{"diffuse": (0.8, 0.7, 0.6), "specular": (1, 1, 1), "shininess": 60.0}],
+             "lights": [{"type": "point", "position": (2, 2, 2), "diffuse": (1, 1, 1), "specular": (1, 1, 1)}],
+             "camera": {"world_to_camera": world_to_camera,
+                        "projection": np.array([[f / 1.5, 0, 0, 0], [0, f, 0, 0], [0, 0, -1.002, -0.2002], [0, 0, -1, 0]]),
+                        "width": 96, "height": 64}}
+    unit = adaptive_shading.render(scene, {"mode": "phong"})["image"]
+    scaled = adaptive_shading.render(dict(scene, normals=(tris.astype(np.float64) * 1e20).astype(np.float32)),
+                                     {"mode": "phong"})["image"]
+    assert np.abs(scaled - unit).max() <= 1e-4

@@ -7,7 +7,7 @@ import pytest
 import adaptive_shading
 
 
-@pytest.mark.xfail(strict=True, reason="#33: local lighting's spot-cone cull is not conservative 8e5 from the origin")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="#33: local lighting's spot-cone cull is not conservative 8e5 from the origin")
 def test_the_spot_cone_cull_is_conservative_far_from_the_origin():
     """One triangle 8e5 from the origin inside a spot's cone: local light analysis culls the spot
     ("outside_spot_cone"), so per-pixel Phong with local lighting on is 0.516 off the same frame
@@ -40,7 +40,7 @@ def test_the_spot_cone_cull_is_conservative_far_from_the_origin():
     assert np.abs(on["image"] - off["image"]).max() <= 1 / 512 + 1e-5
 
 
-@pytest.mark.xfail(strict=True, reason="scaled corner normals: their squared lengths overflow float per pixel")
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="scaled corner normals: their squared lengths overflow float per pixel")
 def test_corner_normals_at_any_common_scale_shade_the_same():
     """SPEC 2 renormalises the interpolated normal, so scaling every corner normal by 1e20 must not
     change the image; per pixel the float length overflows and the face normal stands in (0.57 off)."""
@@ -61,3 +61,37 @@ def test_corner_normals_at_any_common_scale_shade_the_same():
     scaled = adaptive_shading.render(dict(scene, normals=(tris.astype(np.float64) * 1e20).astype(np.float32)),
                                      {"mode": "phong"})["image"]
     assert np.abs(scaled - unit).max() <= 1e-4
+
+
+def sun_self_shadow_scene():
+    """The attack's find (seed 1014699 of its random search): a low sun with shadows over a smooth
+    rolling height field 1e4 from the origin, textured (tests/core/data/sun_self_shadow_1e4.*)."""
+    import json
+    from pathlib import Path
+
+    data = Path(__file__).parent / "data"
+    arrays = dict(np.load(data / "sun_self_shadow_1e4.npz"))
+    described = json.loads((data / "sun_self_shadow_1e4.json").read_text())
+    camera = {k: np.array(v) if isinstance(v, list) else v for k, v in described["camera"].items()}
+    scene = {k: v for k, v in arrays.items() if k != "textures_0"}
+    scene.update(described["rest"], camera=camera, textures=[arrays["textures_0"]])
+    scene["materials"] = [dict(m, diffuse_texture=dict(m["diffuse_texture"])) if m.get("diffuse_texture") else m
+                          for m in scene["materials"]]
+    scene["lights"] = [dict(light, diffuse=tuple(light["diffuse"]), specular=tuple(light["specular"]),
+                            direction=tuple(light["direction"])) for light in scene["lights"]]
+    return scene
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="#32: a shadow proof far from the origin (1D, surface spans) is not sound")
+def test_certified_shadows_of_a_sun_over_a_height_field_far_from_the_origin():
+    """A pixel lit in per-pixel Phong is interpolated as shadowed between two shadowed neighbours on
+    other triangles of its surface span: 0.088 off at t = 0.03 (at the origin, with triangle spans and
+    in 2D the same scene holds)."""
+    scene = sun_self_shadow_scene()
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False, "threads": 1})
+    result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface", "certify": True,
+                                             "sample_distance": 0, "threshold": 0.03, "local_lighting": False,
+                                             "threads": 1})
+    covered = exact["triangle_id"] >= 0
+    assert covered.any()
+    assert np.abs(result["image"] - exact["image"]).max(axis=-1)[covered].max() <= 0.03 + 1e-5

@@ -82,11 +82,16 @@ def sun_self_shadow_scene():
     return scene
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError, reason="#32: a shadow proof far from the origin (1D, surface spans) is not sound")
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="#33: per-pixel Phong's shadow ray leaks 1e4 from the origin (its float32 point)")
 def test_certified_shadows_of_a_sun_over_a_height_field_far_from_the_origin():
     """A pixel lit in per-pixel Phong is interpolated as shadowed between two shadowed neighbours on
-    other triangles of its surface span: 0.088 off at t = 0.03 (at the origin, with triangle spans and
-    in 2D the same scene holds)."""
+    other triangles of its surface span: 0.088 off at t = 0.03. The float64 NumPy reference
+    (tests/core/reference.py) shades that pixel shadowed, as the certified frame does: it is
+    Phong's ray that leaks, from a shaded point rounded to float32 (about 1e-3 at 1e4, above the
+    6e-4 band), so the certificate is right about the geometry and wrong against Phong.
+    Camera-relative shading (#33) is the fix in view. (The watertight-set proof is the one that
+    proves the segment blocked: without it the error is 0.008.)"""
     scene = sun_self_shadow_scene()
     exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False, "threads": 1})
     result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface", "certify": True,

@@ -83,15 +83,16 @@ def sun_self_shadow_scene():
 
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="#33: per-pixel Phong's shadow ray leaks 1e4 from the origin (its float32 point)")
+                   reason="#32/#33: per-pixel Phong's shadow ray leaks 1e4 from the origin")
 def test_certified_shadows_of_a_sun_over_a_height_field_far_from_the_origin():
     """A pixel lit in per-pixel Phong is interpolated as shadowed between two shadowed neighbours on
     other triangles of its surface span: 0.088 off at t = 0.03. The float64 NumPy reference
     (tests/core/reference.py) shades that pixel shadowed, as the certified frame does: it is
-    Phong's ray that leaks, from a shaded point rounded to float32 (about 1e-3 at 1e4, above the
-    6e-4 band), so the certificate is right about the geometry and wrong against Phong.
-    Camera-relative shading (#33) is the fix in view. (The watertight-set proof is the one that
-    proves the segment blocked: without it the error is 0.008.)"""
+    Phong's own ray that leaks, so the certificate is right about the geometry and wrong against
+    Phong. The cause is not found: a shaded point rounded to float32 (about 1e-3 at 1e4, above the
+    6e-4 band) is the suspect, but starting the ray from the point's projection onto its
+    triangle's plane in double does not change the pixel. (The watertight-set proof is the one
+    that proves the segment blocked: without it the error is 0.008.)"""
     scene = sun_self_shadow_scene()
     exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False, "threads": 1})
     result = adaptive_shading.render(scene, {"mode": "adaptive_1d", "span": "surface", "certify": True,

@@ -13,6 +13,7 @@ from ..io.approximations import summary_line
 from ..io.frame import Cancelled, FrameArrays, core, shade_frame
 from ..io.overlay import class_overlay
 from .extraction import ExportError, export_scene, render_size
+from .registration import registration
 from .writes import write_blender_data
 
 # Beside Combined: the sample classes as an image (SPEC 4's code / 4: background 0, edge 0.25, regular
@@ -268,10 +269,12 @@ class AdaptiveShadingRenderEngine(bpy.types.RenderEngine):
         self.update_progress(1.0)
 
 
+_register, _unregister = registration([AdaptiveShadingRenderEngine],
+                                      [("load_pre", drop_render_reuse), ("render_init", forget_reported)])
+
+
 def register():
-    bpy.utils.register_class(AdaptiveShadingRenderEngine)
-    bpy.app.handlers.load_pre.append(drop_render_reuse)
-    bpy.app.handlers.render_init.append(forget_reported)
+    _register()
     if not bpy.app.background:
         bpy.app.timers.register(FINISHED_STATS, first_interval=FinishedStats.interval, persistent=True)
 
@@ -279,9 +282,5 @@ def register():
 def unregister():
     if bpy.app.timers.is_registered(FINISHED_STATS):
         bpy.app.timers.unregister(FINISHED_STATS)
-    if drop_render_reuse in bpy.app.handlers.load_pre:
-        bpy.app.handlers.load_pre.remove(drop_render_reuse)
-    if forget_reported in bpy.app.handlers.render_init:
-        bpy.app.handlers.render_init.remove(forget_reported)
     RENDER_REUSE.clear()
-    bpy.utils.unregister_class(AdaptiveShadingRenderEngine)
+    _unregister()

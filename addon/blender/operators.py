@@ -16,6 +16,7 @@ from ..io.plots import plot_pipe_timeline
 from . import images
 from .extraction import ExportError, export_scene
 from .sequence import FrameSequence
+from .registration import registration
 from .writes import write_blender_data
 
 
@@ -389,14 +390,4 @@ def _auto_refresh():
     return min((due - now for due in _refresh_due.values()), default=None)
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-    bpy.app.handlers.depsgraph_update_post.append(mark_stale)
-
-
-def unregister():
-    if mark_stale in bpy.app.handlers.depsgraph_update_post:
-        bpy.app.handlers.depsgraph_update_post.remove(mark_stale)
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = registration(CLASSES, [("depsgraph_update_post", mark_stale)])

@@ -9,6 +9,7 @@ import bpy
 from ..io.approximations import LATEST
 from .extraction import ExportError, export_scene
 from .panels import EnginePropertiesPanel, draw_wrapped
+from .registration import registration
 
 ICONS = {"scene": "SCENE_DATA", "object": "OBJECT_DATA", "material": "MATERIAL", "light": "LIGHT",
          "image": "IMAGE_DATA", "world": "WORLD"}
@@ -65,14 +66,4 @@ def forget_checks(*_args):
     LATEST.clear()  # another file: its scenes are not these
 
 
-def register():
-    for cls in CLASSES:
-        bpy.utils.register_class(cls)
-    bpy.app.handlers.load_pre.append(forget_checks)
-
-
-def unregister():
-    if forget_checks in bpy.app.handlers.load_pre:
-        bpy.app.handlers.load_pre.remove(forget_checks)
-    for cls in reversed(CLASSES):
-        bpy.utils.unregister_class(cls)
+register, unregister = registration(CLASSES, [("load_pre", forget_checks)])

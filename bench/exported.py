@@ -44,10 +44,15 @@ def exported(name: str, width: int, height: int) -> tuple[dict, tuple]:
     return data["scene"], tuple(data["approximations"])
 
 
+def without_shadows(scene: dict) -> dict:
+    """The scene with every light's shadow off."""
+    return dict(scene, lights=[dict(light, shadow=False) for light in scene["lights"]])
+
+
 def builder(name: str, shadows: bool = False):
     """A bench scene builder (width, height) -> scene dict of the exported .blend; without `shadows`,
     every light's shadow off (the peer, llvmpipe, draws none; the shadowed scene has its own goals)."""
     def build(width: int, height: int) -> dict:
         scene = exported(name, width, height)[0]
-        return scene if shadows else dict(scene, lights=[dict(light, shadow=False) for light in scene["lights"]])
+        return scene if shadows else without_shadows(scene)
     return build

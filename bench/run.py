@@ -133,7 +133,7 @@ def bench_config(name, build, resolution, size, repeats, peer):
     agreement = None
     if peer is not None:
         # The peer draws no shadows (nor textures): it is compared with our frame without them.
-        unshadowed = dict(textures.untextured_twin(scene), lights=[dict(light, shadow=False) for light in scene["lights"]])
+        unshadowed = exported.without_shadows(textures.untextured_twin(scene))
         ours = adaptive_shading.render(unshadowed, {"mode": "phong", "local_lighting": False})
         peer.render()
         theirs = peer.image()

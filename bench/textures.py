@@ -18,7 +18,7 @@ import numpy as np
 
 import adaptive_shading
 
-from bench.exported import exported
+from bench.exported import exported, without_shadows
 from bench.twins import time_twins
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,7 +35,7 @@ def exported_scene() -> tuple[dict, list]:
     """The .blend's export at 1080p, its lights' shadows off: (scene, approximations)."""
     scene, approximations = exported(BLEND.stem, *SIZE)
     # Without shadows: the texture's cost alone (shadows have their own scene and goals).
-    return dict(scene, lights=[dict(light, shadow=False) for light in scene["lights"]]), list(approximations)
+    return without_shadows(scene), list(approximations)
 
 
 def untextured_twin(scene: dict) -> dict:

@@ -2,7 +2,9 @@
 oracle (tests/core/oracle.py) on every untextured committed .blend (frame 1, as the add-on exports it, at its own
 resolution) and on the paper's four-light sphere at 640 x 480, with the regular grid (D = 16) and
 without it (D = 0), at t = 0.085 and 4/255, local lighting and the highlight guard off. Prints a
-Markdown table, and the cost of D = 0 against the paper rule's (D = 16, no certify).
+Markdown table, the paper rule's own samples against the oracle's (D = 16, no certify: a floor for
+certify with the grid, which keeps the paper's threshold test), and the cost of D = 0 against the
+paper rule's.
 
     .venv/bin/python blend_scenes/oracle_table.py
 """
@@ -29,10 +31,13 @@ def measure(scene: dict, span: str, distance: int, threshold: float) -> tuple[fl
     return float(sampled_by(result)[covered].sum() / n), float(oracle[covered].sum() / n), result["stats"]["cost_ratio"]
 
 
-def paper_rule_cost(scene: dict, span: str, threshold: float) -> float:
+def paper_rule(scene: dict, span: str, threshold: float) -> tuple[float, float]:
+    """(sampled fraction of covered pixels, cost ratio) of the paper rule (D = 16, no certify)."""
     options = {"mode": "adaptive_1d", "span": span, "sample_distance": 16, "threshold": threshold,
                "local_lighting": False, "highlight_guard": False}
-    return adaptive_shading.render(scene, options)["stats"]["cost_ratio"]
+    result = adaptive_shading.render(scene, options)
+    covered = result["triangle_id"] >= 0
+    return float(sampled_by(result)[covered].sum() / max(int(covered.sum()), 1)), result["stats"]["cost_ratio"]
 
 
 def main() -> int:
@@ -41,14 +46,15 @@ def main() -> int:
     # it samples is not the image, so the oracle of the image does not apply (SPEC 12).
     scenes += [(f"{name} ({s['camera']['width']}x{s['camera']['height']})", s) for name, s in exported_scenes()
                if "textures" not in s and "corner_color" not in s]
-    print("| scene | spans | t | D = 16: certified / oracle | ratio | D = 0: certified / oracle | ratio | "
-          "D = 0 cost ratio / paper rule's (D = 16) |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| scene | spans | t | D = 16: certified / oracle | ratio | paper rule (D = 16) / oracle | "
+          "D = 0: certified / oracle | ratio | D = 0 cost ratio / paper rule's (D = 16) |")
+    print("|---|---|---|---|---|---|---|---|---|")
     worst = {16: (0.0, ""), 0: (0.0, "")}
     for name, scene in scenes:
         for span in ("surface", "triangle"):
             for threshold in THRESHOLDS:
                 cells = []
+                paper_sampled, paper_cost = paper_rule(scene, span, threshold)
                 for distance in (16, 0):
                     certified, oracle, cost = measure(scene, span, distance, threshold)
                     ratio = certified / oracle if oracle > 0 else float("nan")
@@ -56,8 +62,10 @@ def main() -> int:
                         worst[distance] = (ratio, f"{name}, {span}, t = {threshold:.3f}")
                     cells += [f"{100 * certified:.2f} % / {100 * oracle:.2f} %",
                               f"{ratio:.2f}" + ("" if ratio <= LIMIT else " (over 1.5)")]
-                    if distance == 0:
-                        cells.append(f"{cost / paper_rule_cost(scene, span, threshold):.2f}")
+                    if distance == 16:
+                        cells.append(f"{paper_sampled / oracle:.2f}" if oracle > 0 else "-")
+                    else:
+                        cells.append(f"{cost / paper_cost:.2f}")
                 print(f"| {name} | {span} | {threshold:.3f} | " + " | ".join(cells) + " |")
     print()
     for distance, (ratio, where) in worst.items():

@@ -76,19 +76,20 @@ struct Subdivision {
 // values differ by more than `threshold`, the midpoint is sampled by `sample(x, gap)` (which stores
 // values[x]) and both halves are tested again, at most `levels` deep. With `certify` (SPEC 4.1), a
 // gap that passes that test is split all the same, at any depth, until `certified(left, right)`
-// proves it may be interpolated or its ends are neighbours.
+// proves it may be interpolated or its ends are neighbours; without `split_on_difference` (SPEC
+// 4.2) the certificate alone decides, and certify_splits counts the splits the test would not make.
 template <typename Sample, typename Certified>
 Subdivision subdivide(const std::vector<int>& positions, int levels, float threshold, const Vec3* values,
-                      std::vector<Gap>& stack, bool certify, Sample&& sample, Certified&& certified) {
+                      std::vector<Gap>& stack, bool certify, bool split_on_difference, Sample&& sample,
+                      Certified&& certified) {
     Subdivision result;
     // Whether gap g is split (its test, and the certificate where asked for).
     const auto splits = [&](const Gap& g) {
         if (g.right - g.left < 2) return false;
         const bool differs = g.level < levels && max_abs_difference(values[g.left], values[g.right]) > threshold;
-        if (!differs) {
-            if (!certify || certified(g.left, g.right)) return false;
-            ++result.certify_splits;
-        }
+        if (differs && split_on_difference) return true;
+        if (!certify || certified(g.left, g.right)) return differs && !certify;
+        if (!differs) ++result.certify_splits;
         return true;
     };
     // Depth first, the last gap first: the order of a stack that held every gap. Most gaps are not

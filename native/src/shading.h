@@ -79,6 +79,9 @@ struct FrameContext {
     bool composed() const { return per_light || parts != 1; }
     bool surface() const { return settings.span == Span::surface; }
     bool certify() const { return settings.certify && settings.mode != Mode::phong; }
+    // Without the regular grid (SPEC 4.2) the certificate alone decides where to split; with it,
+    // the paper's threshold test splits too (SPEC 4.1).
+    bool certificate_alone() const { return certify() && settings.sample_distance == 0; }
     // Whether neighbouring pixels of triangles a and b shade as one span.
     bool continues(std::int32_t a, std::int32_t b) const { return a == b || (surface() && scene.joins(a, b)); }
     bool guarded(std::int32_t triangle) const {
@@ -418,8 +421,10 @@ private:
     SampleSite corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const;
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
     bool node_still_pending(const Tile& tile, int c, QuadtreeNode& n);
+    // Whether certify refuses the node's cell; `counted`: a refusal is a certify split (the threshold
+    // test passed it).
     bool certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4], const Vec3 corners[4],
-                             const Vec3* specular, WorkerTally& tally);
+                             const Vec3* specular, bool counted, WorkerTally& tally);
     void interpolate_node(const Tile& tile, int c, const QuadtreeNode& n, const Vec3 corners[4], const Vec3 specular[4]);
     void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, SampleShader& shader,
                     WorkerTally& tally);

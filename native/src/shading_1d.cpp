@@ -16,6 +16,25 @@
 
 namespace adaptive {
 
+// The bounds of stretches of a row (SPEC 4.1), remembered: a refused segment is split at the middle
+// that its own halving used, so its halves' stretches are the ones it bounded. A bound is a pure
+// function of the channel and the stretch (without shadow states, which differ by segment), so a
+// miss only costs time. Direct-mapped; `pieces` false: only the merged bound is known.
+struct StretchMemo {
+    struct Entry {
+        int row = -1, c = 0, p = 0, q = 0;
+        bool merged = false, pieces = false;  // which ranges are known
+        ChannelInterval merged_range, pieces_range;
+    };
+    static constexpr std::size_t size = 512;
+    std::vector<Entry> entries = std::vector<Entry>(size);
+    Entry& at(int row, int c, int p, int q) {
+        Entry& e = entries[(std::size_t(p) * 31 + std::size_t(q) * 7 + std::size_t(c) * 131) % size];
+        if (e.row != row || e.c != c || e.p != p || e.q != q) e = Entry{}, e.row = row, e.c = c, e.p = p, e.q = q;
+        return e;
+    }
+};
+
 struct ScanlineScratch {
     std::vector<Vec3> values;            // channels x width
     std::vector<Vec3> tested;            // width: with parts, a channel's A + S where it is computed
@@ -27,6 +46,7 @@ struct ScanlineScratch {
     std::vector<std::int32_t> pipe_index;  // channels x width: the row's pipe sample computed there
     std::vector<Vec3> composed, albedo;    // a run's colours where composed, and a stretch's albedo
     ContinuesMemo joins;
+    StretchMemo stretches;
     std::optional<Certifier> certifier;  // only with certify: its remembered ranges are 230 KB to set up
     std::optional<ShadowProof> shadows;  // only with certify and shadows (SPEC 13)
     bool shadow_refused = false;         // the last segment refused had a light of unknown visibility
@@ -80,6 +100,7 @@ struct SegmentBounds {
     int row, a, b;
     const Vec3* values;  // the channel's parts, a row apart
     double allowed;
+    StretchMemo* memo;   // null where the bounds are not the same from segment to segment (shadows)
 
     // The interpolation of value `part` over [p, q] lies between its values at p and q.
     void interpolated(int part, int p, int q, Vec3& low, Vec3& high) const {
@@ -106,10 +127,10 @@ struct SegmentBounds {
     }
 
     // Over a few pieces (of one material), their own bounds start with one over all their points:
-    // where the surface is smooth it is about as tight as theirs, and it costs one. Whether that
-    // bound passes; its deviation in `merged`.
+    // where the surface is smooth it is about as tight as theirs, and it costs one. False where that
+    // bound says nothing (too many pieces, materials differ).
     static constexpr int merged_pieces = 6;
-    bool merged_pieces_pass(int p, int q, double& merged) const {
+    bool merged_range(int p, int q, ChannelInterval& range) const {
         std::int32_t triangles[merged_pieces];
         PatchHull hulls[merged_pieces];
         int count = 0;  // merged_pieces + 1: too many
@@ -118,18 +139,12 @@ struct SegmentBounds {
             if (count < merged_pieces) triangles[count] = ids[first], hulls[count] = piece_hull(first, last);
             first = last + 1;
         }
-        ChannelInterval range;
-        if (!(count <= merged_pieces && certifier.pieces_bound(c, triangles, hulls, count, range))) return false;
-        merged = deviation(range, p, q);
-        return merged <= allowed;
+        return count <= merged_pieces && certifier.pieces_bound(c, triangles, hulls, count, range);
     }
 
-    // The deviation over [p, q] from the ranges of the pieces' whole triangles, their quarters, or
-    // the pieces' own bounds.
-    double worst_over(int p, int q, BoundLevel level) const {
-        double merged;
-        if (level == BoundLevel::pieces && end_of_triangle(ids, p, q + 1) <= q && merged_pieces_pass(p, q, merged))
-            return merged;
+    // The union of the ranges of the pieces' whole triangles, their quarters, or the pieces' own
+    // bounds over [p, q].
+    ChannelInterval united_range(int p, int q, BoundLevel level) const {
         ChannelInterval range;
         for (int first = p; first <= q;) {
             const int last = end_of_triangle(ids, first, q + 1) - 1;
@@ -145,7 +160,60 @@ struct SegmentBounds {
             }
             first = last + 1;
         }
-        return deviation(range, p, q);
+        return range;
+    }
+
+    // The deviation over [p, q] from the ranges of the pieces' whole triangles, their quarters, or
+    // the pieces' own bounds (over several pieces, first the merged bound where it passes).
+    double worst_over(int p, int q, BoundLevel level) const {
+        if (level != BoundLevel::pieces) return deviation(united_range(p, q, level), p, q);
+        StretchMemo::Entry scratch;
+        StretchMemo::Entry& known = memo ? memo->at(row, c, p, q) : scratch;
+        if (!known.pieces && end_of_triangle(ids, p, q + 1) <= q) {
+            if (!known.merged) known.merged = merged_range(p, q, known.merged_range);
+            if (known.merged) {
+                const double merged = deviation(known.merged_range, p, q);
+                if (merged <= allowed) return merged;
+            }
+        }
+        if (!known.pieces) known.pieces_range = united_range(p, q, BoundLevel::pieces), known.pieces = true;
+        return deviation(known.pieces_range, p, q);
+    }
+
+    // The least deviation any bound over [p, q] can show: per channel, (hi - low) + (high - lo) is
+    // at least the interpolation's own range high - low, so the larger term is at least half of it.
+    double least_deviation(int p, int q) const {
+        double least = 0.0;
+        for (int part = 0; part < ctx.parts; ++part) {
+            Vec3 low, high;
+            interpolated(part, p, q, low, high);
+            double widest = 0.0;
+            for (int k = 0; k < 3; ++k) widest = std::max(widest, double(high[k]) - double(low[k]));
+            least += widest / 2;
+        }
+        return least;
+    }
+
+    // Whether [p, q] passes as three stretches bounded on their own, each cut again where it nearly
+    // passed (`whole`, its own bound's deviation, within refine_factor of the allowed error) or where
+    // no bound over it could pass (the interpolation itself rises too far across it). A stretch's
+    // bound shrinks with its length, so the stretches follow a highlight or a gradient that one bound
+    // over the whole cannot. The cut is subdivision's own: the middle pixel, and the pixels either
+    // side of it, which are the halves' interiors once the middle is sampled (so the memo serves them).
+    static constexpr int deepest = 10;
+    bool stretches_pass(int p, int q, double whole, int depth) const {
+        if (q <= p || whole > refine_factor * allowed || depth == deepest) return false;
+        const int middle = (p + q) / 2;
+        for (const auto& [from, to] : {std::pair{p, middle - 1}, std::pair{middle, middle}, std::pair{middle + 1, q}}) {
+            if (to < from) continue;
+            if (least_deviation(from, to) > allowed) {
+                if (!stretches_pass(from, to, 0.0, depth + 1)) return false;
+                continue;
+            }
+            const double part = worst_over(from, to, BoundLevel::pieces);
+            if (!(part <= allowed) && !stretches_pass(from, to, part, depth + 1)) return false;
+        }
+        return true;
     }
 
     // Over many small triangles (pieces of 4 pixels or less on average) whose ranges are not all
@@ -191,16 +259,15 @@ const ShadowState* segment_shadow_states(const FrameContext& ctx, ShadowProof& p
 // when no stretch can be off by more than the allowed error. Cheapest first: where the segment
 // crosses many small triangles, one bound over all their corners (their ranges are rarely
 // remembered); the ranges of the pieces' whole triangles, then of the quarters of them the pieces
-// lie in (both remembered from segment to segment); the pieces' own bounds over one stretch, then
-// over four if that nearly passed, which bounds a smooth gradient much more tightly than its whole
-// range.
+// lie in (both remembered from segment to segment); the pieces' own bounds over the whole; then
+// shorter stretches, cut as subdivision would cut the segment, where the whole nearly passed or
+// where the line rises too far across it for any one bound (the deviation of the line from the
+// channel, which the oracle of SPEC 4.3 tests, is what such stretches follow).
 bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, int a, int b, const Vec3* values) const {
     Certifier& certifier = *scratch_->certifier;
-    const SegmentBounds bounds{ctx_, certifier, c, ids, row, a, b, values, allowed_error(ctx_)};
-    const double allowed = bounds.allowed;
     const int first = a + 1, last = b - 1, count = last - first + 1;
-    // The ranges remembered per triangle assume no light is blocked, so they are used only where
-    // every light is proven lit.
+    // The ranges remembered per triangle and stretch assume no light is blocked, so they are used
+    // only where every light is proven lit.
     const ShadowState* states = nullptr;
     if (scratch_->shadows) {
         states = segment_shadow_states(ctx_, *scratch_->shadows, c, ids, row, first, last);
@@ -212,6 +279,10 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     } in_use{certifier};
     certifier.set_shadow_states(states);
     const bool remembered = states == nullptr;
+    const SegmentBounds bounds{ctx_, certifier, c, ids, row, a, b, values, allowed_error(ctx_),
+                               remembered ? &scratch_->stretches : nullptr};
+    const double allowed = bounds.allowed;
+    if (bounds.least_deviation(first, last) > allowed) return bounds.stretches_pass(first, last, 0.0, 0);
     const double grouped = bounds.group_deviation(first, last, false, remembered);
     if (grouped <= allowed) return true;
     if (std::isfinite(grouped) && grouped <= refine_factor * allowed && count >= 2) {
@@ -224,13 +295,7 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     if (remembered && bounds.worst_over(first, last, BoundLevel::quarters) <= allowed) return true;
     const double whole = bounds.worst_over(first, last, BoundLevel::pieces);
     if (whole <= allowed) return true;
-    constexpr int parts = 4;
-    if (count < 2 * parts || whole > refine_factor * allowed) return false;
-    for (int k = 0; k < parts; ++k) {
-        const int p = first + k * count / parts, q = first + (k + 1) * count / parts - 1;
-        if (!(bounds.worst_over(p, q, BoundLevel::pieces) <= allowed)) return false;
-    }
-    return true;
+    return bounds.stretches_pass(first, last, whole, 0);
 }
 
 void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
@@ -347,7 +412,7 @@ void ScanlineShader::subdivide_run_channel(int k, int row, const std::int32_t* i
     }
     std::int32_t* index = ws.pipe_index.data() + std::size_t(c) * width;
     const Subdivision added = subdivide(
-        ws.positions, ctx_.levels, ctx_.threshold, tested, ws.stack, ctx_.certify(),
+        ws.positions, ctx_.levels, ctx_.threshold, tested, ws.stack, ctx_.certify(), !ctx_.certificate_alone(),
         [&](int x, const Gap& g) {
             for (int part = c; part < c + ctx_.parts; ++part) {
                 values[std::size_t(part) * width + x] = shader.channel(part, ids[x], x, row);

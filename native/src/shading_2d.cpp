@@ -717,12 +717,12 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
         const bool divisible = w >= 2 || h >= 2;
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
-        bool split = forced;
-        if (!split && n.level < ctx_.levels && divisible) split = corners_differ(t00, t10, t01, t11, ctx_.threshold);
+        const bool differ = n.level < ctx_.levels && divisible && corners_differ(t00, t10, t01, t11, ctx_.threshold);
+        bool split = forced || (differ && !ctx_.certificate_alone());
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
         const Vec3 corners[4] = {v00, v10, v01, v11};
         if (!split && divisible && left && ctx_.certify())
-            split = certificate_refuses(tile, c, n, cell, corners, ctx_.parts == 1 ? nullptr : specular, tally);
+            split = certificate_refuses(tile, c, n, cell, corners, ctx_.parts == 1 ? nullptr : specular, !differ, tally);
         if (!split || !divisible) interpolate_node(tile, c, n, corners, specular);
         else split_node(tile, span, c, n, forced, shader, tally);
     }
@@ -745,9 +745,8 @@ bool TileShader::node_still_pending(const Tile& tile, int c, QuadtreeNode& n) {
     return n.begin < n.end;
 }
 
-// Whether certify refuses the cell the node spans (counted as a certify split).
 bool TileShader::certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4],
-                                     const Vec3 corners[4], const Vec3* specular, WorkerTally& tally) {
+                                     const Vec3 corners[4], const Vec3* specular, bool counted, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     std::vector<int>& pending = ws.pending;
     int begin = n.begin, end = n.end;
@@ -758,8 +757,8 @@ bool TileShader::certificate_refuses(const Tile& tile, int c, const QuadtreeNode
         begin = 0, end = int(pending.size());
     }
     if (certified_cell(tile, c, cell, corners, specular, begin, end)) return false;
-    ++tally.certify_splits;
-    if (ws.shadow_refused) ++tally.shadow_certify_splits;
+    if (counted) ++tally.certify_splits;
+    if (counted && ws.shadow_refused) ++tally.shadow_certify_splits;
     return true;
 }
 

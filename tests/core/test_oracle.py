@@ -1,8 +1,9 @@
-"""Certified sampling against the deviation oracle (tests/core/oracle.py, SPEC 4.3). A segment the
-certificate accepts has a range of at most t, so nothing in it deviates from the line between its ends
-by more than t: wherever the oracle splits, certify splits too. So on the same binary subdivision the
-oracle's samples are a subset of the certified frame's, row by row; fewer certified samples would mean
-the oracle or the certificate is wrong."""
+"""Certified sampling against the deviation oracle (tests/core/oracle.py, SPEC 4.3). Nothing in a
+segment the certificate accepts deviates from the line between its ends by more than t: wherever the
+oracle splits, certify splits too. So on the same binary subdivision the oracle's samples are a subset
+of the certified frame's, row by row; fewer certified samples would mean the oracle or the
+certificate is wrong. Without the regular grid the certificate alone decides (SPEC 4.2), and then it
+comes within 1.5x of the oracle (the goal of SPEC 4.3)."""
 
 import numpy as np
 import pytest
@@ -31,6 +32,8 @@ def test_certified_samples_include_the_oracles(name, span, distance, threshold):
     assert covered.any() and oracle[covered].sum() >= 2
     missing = oracle & ~certified
     assert not missing.any(), f"{missing.sum()} oracle samples the certified frame lacks, first at {np.argwhere(missing)[0]}"
+    if distance == 0:
+        assert certified[covered].sum() <= 1.5 * oracle[covered].sum()
 
 
 def test_the_oracle_splits_where_the_line_misses_and_only_there():

@@ -35,15 +35,22 @@ def test_1d_samples_each_run_at_its_ends_and_where_the_certificate_splits(span, 
 
 @pytest.mark.parametrize("span", ["triangle", "surface"])
 def test_2d_starts_from_64_pixel_cells(span):
+    """sample_distance 0 in 2D is the 64-pixel cell (its corners the same regular samples as
+    sample_distance 64's) split by the certificate alone: where the threshold test would split a cell
+    the certificate proves, no sample is taken, so it costs less, and stays within t."""
     scene = spot_quads_scene()
     with_grid = adaptive_shading.render(scene, {"mode": "adaptive_2d", "span": span, "certify": True,
                                                 "sample_distance": 64, "local_lighting": False})
     without = adaptive_shading.render(scene, {"mode": "adaptive_2d", "span": span, "certify": True,
                                               "sample_distance": 0, "local_lighting": False})
     assert without["stats"]["sample_distance"] == 0
-    # The same cells, split by the same certificate: sample_distance 0 is 2D's 64-pixel cell.
-    for key in ("image", "sample_class", "triangle_id"):
-        assert np.array_equal(with_grid[key], without[key]), key
+    assert np.array_equal(without["sample_class"] == REGULAR, with_grid["sample_class"] == REGULAR)
+    assert np.array_equal(without["sample_class"] == EDGE, with_grid["sample_class"] == EDGE)
+    assert without["stats"]["adaptive_samples"] < with_grid["stats"]["adaptive_samples"]
+    assert without["stats"]["light_evaluations"] < with_grid["stats"]["light_evaluations"]
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    covered = exact["triangle_id"] >= 0
+    assert np.abs(without["image"] - exact["image"]).max(axis=-1)[covered].max() <= 0.085 + 1e-5
 
 
 def test_without_the_grid_the_smooth_sphere_costs_fewer_samples():

@@ -239,6 +239,20 @@ Camera setup_camera(const CameraDesc& desc) {
 
 // Barycentric planes from the 2D homogeneous coordinates (x, y, w) of the corners: the
 // perspective-correct barycentrics of NDC point (X, Y) are proportional to M^-1 [X, Y, 1], so
+// SPEC 2 renormalises the interpolated normal, so a common scale of a triangle's corner normals
+// changes nothing but the float range of their squared lengths, which can overflow or underflow.
+// So the three are scaled by one power of two (exact) to a largest component in (0.5, 1]: unit
+// normals stay as given, and normals scaled by a power of two come back to the same bits.
+void rescale_corner_normals(Vec3 (&normal)[3]) {
+    float largest = 0.f;
+    for (const Vec3& v : normal) largest = std::max({largest, std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+    if (!(largest > 0.f) || !std::isfinite(largest)) return;
+    int exponent = 0;
+    if (std::frexp(largest, &exponent) == 0.5f) --exponent;  // largest = 2^exponent
+    if (exponent == 0) return;
+    for (Vec3& v : normal) v = {std::ldexp(v.x, -exponent), std::ldexp(v.y, -exponent), std::ldexp(v.z, -exponent)};
+}
+
 // u_k = cof[k] . [X, Y, 1] / det with X = sx * px - 1, Y = sy * py + 1. With the face normal, for a
 // block of triangles at a time, once per lane type (double_lanes.h).
 #pragma GCC diagnostic push
@@ -345,6 +359,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
                   const Vec3 given{n[3 * k], n[3 * k + 1], n[3 * k + 2]};
                   tri.normal[k] = (given.x == 0.f && given.y == 0.f && given.z == 0.f) ? tri.face_normal : given;
               }
+              rescale_corner_normals(tri.normal);
           }
         }
       });

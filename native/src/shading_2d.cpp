@@ -69,6 +69,25 @@ void for_rim(int tw, int th, Visit&& visit) {
         for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
 }
 
+// The least deviation any bound over the box can show (as in 1D): half the widest range of the
+// bilinear interpolation over it, which takes its extremes at the box's corners, per part.
+double least_cell_deviation(const int cell[4], const Vec3 v[4], const Vec3* specular, const int box[4]) {
+    double least = 0.0;
+    for (const Vec3* at : {v, specular}) {
+        if (at == nullptr) continue;
+        Vec3 low{1e30f, 1e30f, 1e30f}, high{-1e30f, -1e30f, -1e30f};
+        for (const int x : {box[0], box[2]})
+            for (const int y : {box[1], box[3]}) {
+                const Vec3 l = interpolate_bilinear(at[0], at[1], at[2], at[3], cell[0], cell[1], cell[2], cell[3], x, y);
+                low = min(low, l), high = max(high, l);
+            }
+        double widest = 0.0;
+        for (int k = 0; k < 3; ++k) widest = std::max(widest, double(high[k]) - double(low[k]));
+        least += widest / 2;
+    }
+    return least;
+}
+
 }  // namespace
 
 GridSamples::GridSamples(int width_, int height_, int distance_, int channels_)
@@ -662,16 +681,32 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
         ~StatesInUse() { certifier.set_shadow_states(nullptr); }
     } in_use{*ws.certifier};
     ws.certifier->set_shadow_states(states);
+    if (least_cell_deviation(cell, v, specular, whole_box) > allowed)
+        return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, 0.0, 0);
     if (states == nullptr && cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, true) <= allowed) return true;
     const double whole = cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, false);
     if (whole <= allowed) return true;
-    const int w = cell[2] - cell[0], h = cell[3] - cell[1];
-    if (whole > refine_factor * allowed || w < 4 || h < 4) return false;
-    const int mx = (cell[0] + cell[2]) / 2, my = (cell[1] + cell[3]) / 2;
-    const int quarters[4][4] = {{cell[0], cell[1], mx - 1, my - 1}, {mx, cell[1], cell[2], my - 1},
-                                {cell[0], my, mx - 1, cell[3]}, {mx, my, cell[2], cell[3]}};
-    for (const auto& quarter : quarters)
-        if (!(cell_deviation(tile, c, cell, v, specular, begin, end, quarter, false) <= allowed)) return false;
+    return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, whole, 0);
+}
+
+bool TileShader::quadrants_pass(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
+                                int begin, int end, const int box[4], double whole, int depth) const {
+    constexpr int deepest = 4;  // quadrants of a 64-pixel cell down to 4 pixels
+    const double allowed = allowed_error(ctx_);
+    if (whole > refine_factor * allowed || (box[2] <= box[0] && box[3] <= box[1]) || depth == deepest) return false;
+    const int mx = (box[0] + box[2] + 1) / 2, my = (box[1] + box[3] + 1) / 2;
+    const int quadrants[4][4] = {{box[0], box[1], mx - 1, my - 1}, {mx, box[1], box[2], my - 1},
+                                 {box[0], my, mx - 1, box[3]}, {mx, my, box[2], box[3]}};
+    for (const auto& quadrant : quadrants) {
+        if (quadrant[2] < quadrant[0] || quadrant[3] < quadrant[1]) continue;
+        if (least_cell_deviation(cell, v, specular, quadrant) > allowed) {
+            if (!quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, 0.0, depth + 1)) return false;
+            continue;
+        }
+        const double part = cell_deviation(tile, c, cell, v, specular, begin, end, quadrant, false);
+        if (!(part <= allowed) && !quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, part, depth + 1))
+            return false;
+    }
     return true;
 }
 

@@ -151,8 +151,35 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     return worst;
 }
 
-float allowed_error(const FrameContext& ctx) {
-    return ctx.per_light ? ctx.threshold / float(ctx.lit_channels()) : ctx.threshold;
+float allowed_error(const FrameContext& ctx) { return ctx.threshold; }
+
+double allowed_error(const FrameContext& ctx, Certifier& certifier, int c, const std::int32_t* triangles, int count) {
+    if (!ctx.per_light) return ctx.threshold;
+    double least = ctx.threshold;
+    for (int k = 0; k < count; ++k)
+        if (k == 0 || triangles[k] != triangles[k - 1]) least = std::min(least, certifier.light_share(c, triangles[k]));
+    return least;
+}
+
+double Certifier::light_share(int c, std::int32_t t) {
+    const int lights = ctx_.lit_channels();
+    const std::size_t slot = std::size_t(t) % share_slots;
+    double* shares = shares_.data() + slot * std::size_t(lights);
+    if (share_triangle_[slot] != t) {
+        double total = 0.0;
+        for (int l = 0; l < lights; ++l) {
+            const ChannelInterval& range = triangle_range(l, t);
+            double width = 0.0;
+            for (int k = 0; k < 3; ++k) width = std::max(width, range.hi[k] - range.lo[k]);
+            shares[l] = std::isfinite(width) ? width : 0.0, total += shares[l];
+        }
+        // Just under t in all, so that the sum's rounding cannot pass it.
+        const double threshold = double(ctx_.threshold) * (1.0 - 1e-12);
+        for (int l = 0; l < lights; ++l)
+            shares[l] = threshold * (0.5 / lights + (total > 0.0 && std::isfinite(total) ? 0.5 * shares[l] / total : 0.5 / lights));
+        share_triangle_[slot] = t;
+    }
+    return shares[c];
 }
 
 namespace {
@@ -213,6 +240,10 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
         lights_.spot_x[l] = spot.x, lights_.spot_y[l] = spot.y, lights_.spot_z[l] = spot.z;
         lights_.k0[l] = light.k0, lights_.k1[l] = light.k1, lights_.k2[l] = light.k2;
         lights_.position_error[l] = position_slack * max_abs_coordinate(origin);
+    }
+    if (ctx.per_light) {
+        share_triangle_.assign(share_slots, -1);
+        shares_.assign(share_slots * std::size_t(ctx.lit_channels()), 0.0);
     }
     light_ranges_ = for_instruction_set<LightRangesFn>(ctx.isa, light_ranges_baseline, light_ranges_avx2, light_ranges_avx512);
     powers_ = for_instruction_set<PowersFn>(ctx.isa, powers_baseline, powers_avx2, powers_avx512);

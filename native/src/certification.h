@@ -148,6 +148,11 @@ public:
     void unite_quarters(int c, std::int32_t t, const double from[3], const double to[3], ChannelInterval& range);
     // Whether triangle_range(c, t) is remembered (then it costs nothing).
     bool remembers_triangle(int c, std::int32_t t) const;
+    // Per-light mode (SPEC 4.1): light c's share of the threshold on triangle t. Half the threshold
+    // is split evenly among the lights, half by how much each light's contribution can vary over the
+    // triangle (the width of its triangle_range): the shares add up to t at every pixel, and a
+    // light that barely varies there leaves its share to those that do. Remembered per triangle.
+    double light_share(int c, std::int32_t t);
     // SPEC 13: the lights' visibility over the points the following bounds cover (per light; null:
     // every light unblocked). The remembered ranges (triangle_range, unite_quarters) stay those of
     // unblocked lights, so callers use them only without states.
@@ -185,6 +190,10 @@ private:
     LightRangesFn light_ranges_;
     PowersFn powers_;  // the bound's own x^y (double_power.inc), the same bits on every set
     std::vector<Slot> slots_;
+    // light_share's, direct-mapped by triangle: every light's share at once (per-light mode only).
+    static constexpr std::size_t share_slots = 64;
+    std::vector<std::int32_t> share_triangle_;
+    std::vector<double> shares_;
     SurfacePoints points_;                                 // scratch of bound and group_bound
     std::vector<Vec3d> view_ = std::vector<Vec3d>(SurfacePoints::capacity);  // scratch of bound_points
     std::vector<Vec3d> units_ = std::vector<Vec3d>(HullGeometry::paired);   // scratch of bound_points
@@ -235,8 +244,11 @@ private:
     ShadowState whole_triangle(std::int32_t t, int light);
 };
 
-// The largest error a channel's interpolation may have: the threshold, or in per-light mode its
-// share threshold / lights (the lights' errors add up in the final colour).
+// The largest error a channel's interpolation may have without per-light mode: the threshold.
 float allowed_error(const FrameContext& ctx);
+// The same for channel c over pixels on triangles[0, count): the threshold, or in per-light mode the
+// least share of light c among them (Certifier::light_share; the lights' errors add up in the final
+// colour).
+double allowed_error(const FrameContext& ctx, Certifier& certifier, int c, const std::int32_t* triangles, int count);
 
 }  // namespace adaptive

@@ -433,10 +433,10 @@ private:
                           int end, const int quadrant[4], bool whole_triangles) const;
     bool certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                         int end) const;
-    // Whether the box's four quadrants pass, each bounded on its own and cut again where it nearly
-    // passed (`whole`: the box's own deviation) or where no bound over it can pass.
+    // Whether the box's four quadrants pass the `allowed` error, each bounded on its own and cut again
+    // where it nearly passed (`whole`: the box's own deviation) or where no bound over it can pass.
     bool quadrants_pass(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
-                        int end, const int box[4], double whole, int depth) const;
+                        int end, const int box[4], double allowed, double whole, int depth) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
 
     const FrameContext& ctx_;

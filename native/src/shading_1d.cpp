@@ -279,7 +279,8 @@ bool ScanlineShader::certified_segment(int c, const std::int32_t* ids, int row, 
     } in_use{certifier};
     certifier.set_shadow_states(states);
     const bool remembered = states == nullptr;
-    const SegmentBounds bounds{ctx_, certifier, c, ids, row, a, b, values, allowed_error(ctx_),
+    const SegmentBounds bounds{ctx_, certifier, c, ids, row, a, b, values,
+                               allowed_error(ctx_, certifier, c, ids + first, count),
                                remembered ? &scratch_->stretches : nullptr};
     const double allowed = bounds.allowed;
     if (bounds.least_deviation(first, last) > allowed) return bounds.stretches_pass(first, last, 0.0, 0);

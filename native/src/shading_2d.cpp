@@ -142,6 +142,7 @@ struct TileScratch {
     std::uint32_t stamp = 0;
     std::vector<int> pending;             // pixels waiting for a leaf
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
+    std::vector<std::int32_t> pending_triangles;  // certified_cell's: the triangles of a cell's pending pixels
     std::vector<int> fill;
     std::vector<QuadtreeNode> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
@@ -607,12 +608,18 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
 // their whole triangles, over the whole cell, or, where that nearly passed, over each of its quarters.
 bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
                                 int begin, int end) const {
-    const double allowed = allowed_error(ctx_);
+    TileScratch& ws = *scratch_;
+    double allowed = allowed_error(ctx_);
+    if (ctx_.per_light) {
+        ws.pending_triangles.clear();
+        for (int k = begin; k < end; ++k)
+            ws.pending_triangles.push_back(ctx_.vis.id_at(tile.x0 + ws.local_x[ws.pending[k]], tile.y0 + ws.local_y[ws.pending[k]]));
+        allowed = allowed_error(ctx_, *ws.certifier, c / ctx_.parts, ws.pending_triangles.data(), int(ws.pending_triangles.size()));
+    }
     const int whole_box[4] = {cell[0], cell[1], cell[2], cell[3]};
     // SPEC 13: each shadowed light's visibility over the pieces (a piece's pixels lie in the hull of
     // its bounding box's corners on its triangle's plane); the ranges remembered per triangle assume
     // none is blocked, so they are used only where every light is proven lit.
-    TileScratch& ws = *scratch_;
     const ShadowState* states = nullptr;
     ws.shadow_refused = false;
     if (ws.shadows) {
@@ -682,17 +689,16 @@ bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], cons
     } in_use{*ws.certifier};
     ws.certifier->set_shadow_states(states);
     if (least_cell_deviation(cell, v, specular, whole_box) > allowed)
-        return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, 0.0, 0);
+        return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, allowed, 0.0, 0);
     if (states == nullptr && cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, true) <= allowed) return true;
     const double whole = cell_deviation(tile, c, cell, v, specular, begin, end, whole_box, false);
     if (whole <= allowed) return true;
-    return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, whole, 0);
+    return quadrants_pass(tile, c, cell, v, specular, begin, end, whole_box, allowed, whole, 0);
 }
 
 bool TileShader::quadrants_pass(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
-                                int begin, int end, const int box[4], double whole, int depth) const {
+                                int begin, int end, const int box[4], double allowed, double whole, int depth) const {
     constexpr int deepest = 4;  // quadrants of a 64-pixel cell down to 4 pixels
-    const double allowed = allowed_error(ctx_);
     if (whole > refine_factor * allowed || (box[2] <= box[0] && box[3] <= box[1]) || depth == deepest) return false;
     const int mx = (box[0] + box[2] + 1) / 2, my = (box[1] + box[3] + 1) / 2;
     const int quadrants[4][4] = {{box[0], box[1], mx - 1, my - 1}, {mx, box[1], box[2], my - 1},
@@ -700,11 +706,11 @@ bool TileShader::quadrants_pass(const Tile& tile, int c, const int cell[4], cons
     for (const auto& quadrant : quadrants) {
         if (quadrant[2] < quadrant[0] || quadrant[3] < quadrant[1]) continue;
         if (least_cell_deviation(cell, v, specular, quadrant) > allowed) {
-            if (!quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, 0.0, depth + 1)) return false;
+            if (!quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, allowed, 0.0, depth + 1)) return false;
             continue;
         }
         const double part = cell_deviation(tile, c, cell, v, specular, begin, end, quadrant, false);
-        if (!(part <= allowed) && !quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, part, depth + 1))
+        if (!(part <= allowed) && !quadrants_pass(tile, c, cell, v, specular, begin, end, quadrant, allowed, part, depth + 1))
             return false;
     }
     return true;

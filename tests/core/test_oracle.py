@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from blend_scenes import paper_scenes
-from .oracle import certified_beside_oracle, oracle_samples, sampled_by
+from .oracle import certified_beside_oracle, oracle_samples, oracle_samples_2d, sampled_by
 from .scenes import heightfield_scene, sphere_scene, spot_quads_scene, terminator_scene
 
 SCENES = {
@@ -49,3 +49,24 @@ def test_the_oracle_splits_where_the_line_misses_and_only_there():
     # split at 8 and 24; each quarter then lies on its line within 0.0375 + 0.0375.
     assert sorted(np.flatnonzero(samples[0])) == [0, 8, 16, 24, 32]
     assert sorted(np.flatnonzero(oracle_samples(row, classes, np.ones((1, width), bool), 0.35)[0])) == [0, 32]
+
+
+def test_the_2d_oracle_splits_a_cell_where_bilinear_interpolation_misses():
+    """One 17-pixel cell: flat, it keeps its four corners; a cone of height 0.3 at its centre splits it
+    once at t = 0.1 (the centre and the four edge midpoints), and its quarters then fit; a cell that an
+    edge sample crosses is left out."""
+    size = 17
+    flat = np.full((size, size, 3), 0.2, np.float32)
+    classes = np.full((size, size), 4, np.uint8)
+    covered = np.ones((size, size), bool)
+    samples, region = oracle_samples_2d(flat, classes, covered, 0.1, 16)
+    assert region.all() and sorted(map(tuple, np.argwhere(samples))) == [(0, 0), (0, 16), (16, 0), (16, 16)]
+    y, x = np.mgrid[0:size, 0:size]
+    cone = flat.copy()
+    cone[..., 0] += 0.3 * np.clip(1 - np.hypot(x - 8, y - 8) / 8, 0, None)
+    samples, _ = oracle_samples_2d(cone, classes, covered, 0.1, 16)
+    assert {(8, 8), (0, 8), (8, 0), (16, 8), (8, 16)} <= set(map(tuple, np.argwhere(samples)))
+    assert samples.sum() == 9
+    classes[5, 5] = 1
+    samples, region = oracle_samples_2d(cone, classes, covered, 0.1, 16)
+    assert not region.any() and not samples.any()

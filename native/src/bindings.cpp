@@ -123,6 +123,14 @@ adaptive::Vec3 read_vec3(const py::handle& obj, const std::string& field) {
     return {float(d[0]), float(d[1]), float(d[2])};
 }
 
+adaptive::Vec3d read_vec3d(const py::handle& obj, const std::string& field) {
+    if (py::isinstance<py::str>(obj)) throw InputError(field, "must be 3 numbers");
+    const py::array arr = real_array(obj, {3}, field);
+    const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
+    const double* d = v.data();
+    return {d[0], d[1], d[2]};
+}
+
 adaptive::Mat4 read_mat4(const py::handle& obj, const std::string& field) {
     const py::array arr = real_array(obj, {4, 4}, field);
     const auto v = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(arr);
@@ -145,6 +153,7 @@ struct IndexArray {
 // Keeps the converted arrays alive while the core reads them without the GIL.
 struct SceneArrays {
     py::array_t<float, py::array::c_style | py::array::forcecast> triangles, normals, uv, corner_color;
+    py::array_t<double, py::array::c_style | py::array::forcecast> triangles_double;
     IndexArray material, object;
     py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast> casts_shadow;
     std::vector<py::array> textures;
@@ -249,7 +258,7 @@ adaptive::LightDesc read_light(const py::handle& obj, const std::string& field) 
     else throw InputError(field + ".type", "unknown light type '" + type + "' (expected 'point', 'spot' or 'sun')");
     if (l.type != adaptive::LightType::sun && !has(d, "position")) throw InputError(field + ".position", "is required for a " + type + " light");
     if (l.type != adaptive::LightType::point && !has(d, "direction")) throw InputError(field + ".direction", "is required for a " + type + " light");
-    if (has(d, "position")) l.position = read_vec3(d["position"], field + ".position");
+    if (has(d, "position")) l.position = read_vec3d(d["position"], field + ".position");
     if (has(d, "direction")) l.direction = read_vec3(d["direction"], field + ".direction");
     if (has(d, "ambient")) l.ambient = read_vec3(d["ambient"], field + ".ambient");
     if (has(d, "diffuse")) l.diffuse = read_vec3(d["diffuse"], field + ".diffuse");
@@ -276,12 +285,17 @@ adaptive::SceneDesc read_scene(const py::handle& obj, SceneArrays& keep) {
     const py::array tris = real_array(d["triangles"], {-1, 3, 3}, "scene.triangles");
     const py::ssize_t count = tris.shape(0);
     adaptive::validate_triangle_count(std::size_t(count));  // before any array is copied
-    keep.triangles = decltype(keep.triangles)::ensure(tris);
+    // float32 as given (no copy); any other dtype in float64, so that positions far from the origin
+    // keep their digits until they are taken relative to the camera (SPEC 2).
+    const bool single = py::str(tris.dtype()).cast<std::string>() == "float32";
+    if (single) keep.triangles = decltype(keep.triangles)::ensure(tris);
+    else keep.triangles_double = decltype(keep.triangles_double)::ensure(tris);
     keep.normals = decltype(keep.normals)::ensure(real_array(d["normals"], {count, 3, 3}, "scene.normals"));
     read_index_array(d["material"], count, "scene.material", keep.material);
     const bool has_object = has(d, "object");
     if (has_object) read_index_array(d["object"], count, "scene.object", keep.object);
-    s.triangles = keep.triangles.data();
+    if (single) s.triangles = keep.triangles.data();
+    else s.triangles_double = keep.triangles_double.data();
     s.normals = keep.normals.data();
     s.material = keep.material.data();
     s.object = has_object ? keep.object.data() : nullptr;

@@ -23,7 +23,8 @@ public:
         // The same corner positions, byte for byte: the surface topology.
         bool same_positions = false;
         std::shared_ptr<const SurfaceTopology> topology;  // null until a frame with surface spans built it
-        // With the same casts_shadow too: the shadow casters' BVH (null until a frame with shadows built it).
+        // With the same casts_shadow and camera position too: the shadow casters' BVH, which is
+        // camera-relative (null until a frame with shadows built it).
         std::shared_ptr<const ShadowCasters> shadow_casters;
         // Also the same normals, material and object indices and camera: everything below.
         bool same_geometry = false;

@@ -231,7 +231,7 @@ double attach_shadow_casters(const SceneDesc& desc, const Settings& settings, Sc
     if (!settings.shadows || !std::any_of(scene.lights.begin(), scene.lights.end(), [](const Light& l) { return l.shadow; }))
         return 0.0;
     const auto start = Clock::now();
-    if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc);
+    if (!used.shadow_casters) used.shadow_casters = std::make_shared<const ShadowCasters>(desc, scene);
     scene.shadow_casters = used.shadow_casters;
     return ms_since(start);
 }
@@ -330,7 +330,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const auto build_surface = [&] {
         const auto start = Clock::now();
         if (!used.topology)
-            used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(scene, setup_threads));
+            used.topology = std::make_shared<const SurfaceTopology>(build_surface_topology(desc, scene.memory, setup_threads));
         used.smooth_neighbours = build_smooth_adjacency(scene, *used.topology, setup_threads);
         surface_ms = ms_since(start);
     };

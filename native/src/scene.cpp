@@ -4,6 +4,7 @@
 #include "util/parallel.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <sstream>
@@ -20,6 +21,9 @@ std::string indexed(const std::string& list, std::size_t i, const std::string& k
 
 bool finite(const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); }
 
+// Camera-relative positions are float32 (SPEC 2).
+const char* const out_of_float_range = "must lie within float32's range (about 3.4e38) of the camera";
+
 void check_colour(const Vec3& c, const std::string& field) {
     if (!finite(c)) throw InputError(field, "must be finite (got NaN or inf)");
     if (c.x < 0.f || c.y < 0.f || c.z < 0.f) throw InputError(field, "must be non-negative");
@@ -27,6 +31,9 @@ void check_colour(const Vec3& c, const std::string& field) {
 
 void check_vector(const Vec3& v, const std::string& field) {
     if (!finite(v)) throw InputError(field, "must be finite (got NaN or inf)");
+}
+void check_vector(const Vec3d& v, const std::string& field) {
+    if (!(std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z))) throw InputError(field, "must be finite (got NaN or inf)");
 }
 
 void check_matrix(const Mat4& m, const std::string& field) {
@@ -46,9 +53,19 @@ bool any_not_finite(const float* data, std::size_t n) {
     }
     return exponent_all_ones != 0;
 }
+bool any_not_finite(const double* data, std::size_t n) {
+    std::uint64_t exponent_all_ones = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        std::uint64_t bits;
+        std::memcpy(&bits, data + i, sizeof bits);
+        exponent_all_ones |= std::uint64_t((bits & 0x7ff0000000000000ull) == 0x7ff0000000000000ull);
+    }
+    return exponent_all_ones != 0;
+}
 
-// `values` floats a corner, 3 corners a triangle.
-void check_array_finite(const float* data, std::size_t triangles, const std::string& field, int values = 3) {
+// `values` numbers a corner, 3 corners a triangle.
+template <typename Real>
+void check_array_finite(const Real* data, std::size_t triangles, const std::string& field, int values = 3) {
     const std::size_t per_triangle = 3 * std::size_t(values);
     if (!any_not_finite(data, triangles * per_triangle)) return;
     for (std::size_t i = 0; i < triangles * per_triangle; ++i)
@@ -113,6 +130,12 @@ bool is_perspective(const Mat4& projection) {
            projection.m[3][3] == 0.0;
 }
 
+Mat4 camera_to_world_of(const CameraDesc& cam) {
+    Mat4 camera_to_world;
+    invert(cam.world_to_camera, camera_to_world);  // validated invertible
+    return camera_to_world;
+}
+
 void check_camera(const CameraDesc& cam) {
     if (cam.width < 1) throw InputError("scene.camera.width", "must be at least 1");
     if (cam.height < 1) throw InputError("scene.camera.height", "must be at least 1");
@@ -135,7 +158,9 @@ void check_camera(const CameraDesc& cam) {
     if (!invert(cam.projection, unused)) throw InputError("scene.camera.projection", "must be invertible");
     const Mat4& w2c = cam.world_to_camera;
     if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
-        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");
+        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");    const Vec3d eye = camera_position(cam);
+    if (!(std::isfinite(eye.x) && std::isfinite(eye.y) && std::isfinite(eye.z)))
+        throw InputError("scene.camera.world_to_camera", "must place the camera at a finite position");
 }
 
 void check_material(const MaterialDesc& m, std::size_t i) {
@@ -171,6 +196,12 @@ void check_light(const LightDesc& l, std::size_t i) {
 
 }  // namespace
 
+Vec3d camera_position(const CameraDesc& camera) {
+    const Mat4 m = camera_to_world_of(camera);
+    const auto plus_zero = [](double v) { return v == 0.0 ? 0.0 : v; };
+    return {plus_zero(m.m[0][3]), plus_zero(m.m[1][3]), plus_zero(m.m[2][3])};
+}
+
 void validate_triangle_count(std::size_t count) {
     if (count > max_triangles) {
         std::ostringstream s;
@@ -201,12 +232,13 @@ void validate_description(const SceneDesc& desc) {
     check_material_maps(desc);
     if (desc.triangle_count > 0 && desc.materials.empty())
         throw InputError("scene.materials", "must hold at least one material when there are triangles");
-    if (desc.triangle_count > 0 && (desc.triangles == nullptr || desc.normals == nullptr || desc.material == nullptr))
+    if (desc.triangle_count > 0 && (!desc.has_triangles() || desc.normals == nullptr || desc.material == nullptr))
         throw InputError("scene.triangles", "triangle arrays are missing");
 }
 
 void validate_triangle_arrays(const SceneDesc& desc) {
-    check_array_finite(desc.triangles, desc.triangle_count, "scene.triangles");
+    if (desc.triangles_double != nullptr) check_array_finite(desc.triangles_double, desc.triangle_count, "scene.triangles");
+    else check_array_finite(desc.triangles, desc.triangle_count, "scene.triangles");
     check_array_finite(desc.normals, desc.triangle_count, "scene.normals");
     const std::int64_t material_count = std::int64_t(desc.materials.size());
     std::uint32_t outside = 0;  // branch-free first, as above; then the first bad one is named
@@ -222,19 +254,50 @@ void validate_triangle_arrays(const SceneDesc& desc) {
 
 namespace {
 
-Camera setup_camera(const CameraDesc& desc) {
+// The camera seen from camera-relative positions: world_to_camera after a move by `origin`, with
+// its translation R origin + t formed in double (0 up to rounding; as given when origin is 0).
+Camera setup_camera(const CameraDesc& desc, const Vec3d& origin) {
     Camera cam;
     cam.width = int(desc.width);
     cam.height = int(desc.height);
     cam.world_to_camera = desc.world_to_camera;
-    cam.world_to_clip = desc.projection * desc.world_to_camera;
+    if (origin.x != 0.0 || origin.y != 0.0 || origin.z != 0.0) {
+        Mat4& m = cam.world_to_camera;
+        for (int i = 0; i < 3; ++i) m.m[i][3] = m.m[i][0] * origin.x + m.m[i][1] * origin.y + m.m[i][2] * origin.z + m.m[i][3];
+    }
+    cam.world_to_clip = desc.projection * cam.world_to_camera;
     cam.orthographic = is_orthographic(desc.projection);
     Mat4 camera_to_world;
-    invert(desc.world_to_camera, camera_to_world);  // validated invertible
+    invert(cam.world_to_camera, camera_to_world);  // invertible: the same rotation part
     cam.eye = {float(camera_to_world.m[0][3]), float(camera_to_world.m[1][3]), float(camera_to_world.m[2][3])};
     const Vec3 z_axis{float(camera_to_world.m[0][2]), float(camera_to_world.m[1][2]), float(camera_to_world.m[2][2])};
     cam.view_axis = normalize_or(z_axis, Vec3{0.f, 0.f, 1.f});
     return cam;
+}
+
+// A light's camera-relative position, from the difference in double; refused by name where it
+// leaves float's range.
+Vec3 relative_position(const Vec3d& world, const Vec3d& origin, std::size_t light) {
+    const Vec3 relative{float(world.x - origin.x), float(world.y - origin.y), float(world.z - origin.z)};
+    if (!finite(relative)) throw InputError(indexed("scene.lights", light, "position"), out_of_float_range);
+    return relative;
+}
+
+// `count` world coordinates (x, y, z in turn) less the origin, in double, rounded to float.
+template <typename Real>
+void to_relative(const Real* world, int count, const double origin[3], float* out) {
+    for (int v = 0; v < count; ++v) out[v] = float(double(world[v]) - origin[v % 3]);
+}
+
+// Throws naming the first corner whose camera-relative position overflows float.
+void name_corner_out_of_range(const SceneDesc& desc, const Vec3d& origin) {
+    const double o[3] = {origin.x, origin.y, origin.z};
+    for (std::size_t i = 0; i < 9 * desc.triangle_count; ++i)
+        if (!std::isfinite(float(desc.corner_coordinate(i) - o[i % 3]))) {
+            std::ostringstream s;
+            s << out_of_float_range << " (triangle " << i / 9 << ", corner " << (i % 9) / 3 << ")";
+            throw InputError("scene.triangles", s.str());
+        }
 }
 
 // Barycentric planes from the 2D homogeneous coordinates (x, y, w) of the corners: the
@@ -274,7 +337,8 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
     validate_material_arrays(desc);  // they may change while the geometry stays
     Scene scene;
     scene.memory = memory;
-    scene.camera = setup_camera(desc.camera);
+    scene.origin = camera_position(desc.camera);
+    scene.camera = setup_camera(desc.camera, scene.origin);
     scene.global_ambient = desc.ambient;
     scene.uv = desc.uv;
     scene.corner_color = desc.corner_color;
@@ -297,10 +361,11 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
     }
 
     scene.lights.reserve(desc.lights.size());
-    for (const LightDesc& l : desc.lights) {
+    for (std::size_t i = 0; i < desc.lights.size(); ++i) {
+        const LightDesc& l = desc.lights[i];
         Light light;
         light.type = l.type;
-        light.position = l.position;
+        light.position = relative_position(l.position, scene.origin, i);
         light.to_light = unit_direction_or(-l.direction, Vec3{0.f, 0.f, 1.f});
         light.spot_direction = unit_direction_or(l.direction, Vec3{0.f, 0.f, -1.f});
         light.ambient = l.ambient;
@@ -320,6 +385,8 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
         scene.triangles = kept;
         return scene;
     }
+    const double origin[3] = {scene.origin.x, scene.origin.y, scene.origin.z};
+    std::atomic<bool> out_of_range{false};
     // Each thread creates its chunks' triangles where they are filled: the pages of a large array
     // are first touched once, in parallel, instead of being zeroed in one thread beforehand.
     scene.triangles = SharedArray<Triangle>::constructed(desc.triangle_count, [&](Triangle* triangles) {
@@ -328,16 +395,23 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
       parallel_for_chunks(desc.triangle_count, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t block = begin; block < end; block += setup_block) {
           const int count = int(std::min<std::size_t>(setup_block, end - block));
+          // The corners camera-relative: the difference in double, then rounded to float.
+          float relative[9 * setup_block];
+          if (desc.triangles_double != nullptr) to_relative(desc.triangles_double + 9 * block, 9 * count, origin, relative);
+          else to_relative(desc.triangles + 9 * block, 9 * count, origin, relative);
+          std::uint32_t overflowed = 0;
+          for (int v = 0; v < 9 * count; ++v) overflowed |= std::uint32_t(!std::isfinite(relative[v]));
+          if (overflowed != 0) out_of_range.store(true, std::memory_order_relaxed);
           for (std::size_t t = block; t < block + std::size_t(count); ++t) {
               Triangle& tri = *new (triangles + t) Triangle;
-              const float* p = desc.triangles + 9 * t;
+              const float* p = relative + 9 * (t - block);
               for (int k = 0; k < 3; ++k) tri.corner[k] = {p[3 * k], p[3 * k + 1], p[3 * k + 2]};
               tri.material = desc.material[t];
               tri.object = desc.object ? desc.object[t] : 0;
           }
           // The face normal (from the double cross product: a float one of a long thin triangle
           // loses its sign) and the planes; then the corner normals, the face's where none is given.
-          setup_triangles(desc.triangles, block, count, scene.camera, triangles + block);
+          setup_triangles(relative, 0, count, scene.camera, triangles + block);
           for (std::size_t t = block; t < block + std::size_t(count); ++t) {
               Triangle& tri = triangles[t];
               const float* n = desc.normals + 9 * t;
@@ -349,6 +423,7 @@ Scene setup_scene(const SceneDesc& desc, int threads, InstructionSet isa, const 
         }
       });
     }, memory);
+    if (out_of_range.load()) name_corner_out_of_range(desc, scene.origin);
     return scene;
 }
 

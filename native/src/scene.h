@@ -38,7 +38,7 @@ enum class LightType { point, spot, sun };
 
 struct LightDesc {
     LightType type = LightType::point;
-    Vec3 position{0.f, 0.f, 0.f};
+    Vec3d position;  // world space, as given (in double: SPEC 2's camera-relative shading)
     Vec3 direction{0.f, 0.f, -1.f};
     Vec3 ambient{0.f, 0.f, 0.f};
     Vec3 diffuse{1.f, 1.f, 1.f};
@@ -57,7 +57,10 @@ struct CameraDesc {
 };
 
 struct SceneDesc {
-    const float* triangles = nullptr;       // T x 3 corners x xyz, world space
+    // T x 3 corners x xyz, world space: float32 or float64 as given, exactly one of the two (the
+    // core reads them in double, relative to the camera, before rounding to float32: SPEC 2).
+    const float* triangles = nullptr;
+    const double* triangles_double = nullptr;
     const float* normals = nullptr;         // T x 3 corners x xyz; a zero corner means the face normal
     const std::int32_t* material = nullptr; // T
     const std::int32_t* object = nullptr;   // T, or null: every triangle on object 0
@@ -70,7 +73,15 @@ struct SceneDesc {
     std::vector<LightDesc> lights;
     CameraDesc camera;
     Vec3 ambient{0.2f, 0.2f, 0.2f};  // OpenGL's default global ambient
+
+    bool has_triangles() const { return triangles != nullptr || triangles_double != nullptr; }
+    // Coordinate i of the world-space corners (9 a triangle), in double.
+    double corner_coordinate(std::size_t i) const { return triangles_double ? triangles_double[i] : double(triangles[i]); }
 };
+
+// The camera's position in world space: the origin of the camera-relative coordinates everything
+// after scene setup works in (SPEC 2), with -0 taken as +0.
+Vec3d camera_position(const CameraDesc& camera);
 
 // Throws InputError naming the first field that is out of range, NaN/inf or inconsistent.
 void validate(const SceneDesc& desc);
@@ -114,10 +125,13 @@ struct Light {
     bool shadow = false;  // SPEC 13
 };
 
+// Camera, light and corner positions after scene setup are camera-relative (SPEC 2): world space
+// moved by -Scene::origin, formed in double before rounding to float, so that float32's steps are
+// those of the distance from the camera, not from the world's origin.
 struct Camera {
-    Mat4 world_to_clip;
+    Mat4 world_to_clip;  // from camera-relative positions
     Mat4 world_to_camera;
-    Vec3 eye;            // perspective: camera position in world space
+    Vec3 eye;            // perspective: camera position (0 up to the inverse's rounding)
     Vec3 view_axis;      // the camera's +Z axis in world space (towards the viewer)
     bool orthographic = false;
     int width = 0, height = 0;
@@ -210,6 +224,8 @@ using SmoothNeighbours = std::array<std::int32_t, 3>;
 class ShadowCasters;
 
 struct Scene {
+    // Where the camera-relative coordinates' origin lies in world space (camera_position).
+    Vec3d origin;
     // The caller's blocks kept from frame to frame (render's `out`), which large per-frame buffers
     // come from; none: malloc.
     MemoryPool* memory = nullptr;
@@ -258,7 +274,9 @@ struct SurfaceTopology {
 };
 
 // Expected linear time (corners grouped by hash, edges bucketed by vertex), on `threads` threads.
-SurfaceTopology build_surface_topology(const Scene& scene, int threads);
+// Corners are welded by their world-space positions as given (desc's arrays), so that the topology
+// does not depend on the camera; equal positions stay equal camera-relative.
+SurfaceTopology build_surface_topology(const SceneDesc& desc, MemoryPool* memory, int threads);
 
 // Validates `desc` and builds the per-frame arrays. `triangles`, when set, are the triangles an
 // earlier frame set up from the same arrays and camera (GeometryCache): they are taken as they are,

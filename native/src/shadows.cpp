@@ -31,13 +31,25 @@ void shadow_ray(const ShadowCasters& casters, const Light& light, const Vec3d& p
     t_min = casters.band / len, t_max = 1.0 - casters.band / len;  // empty (no hit) within 2 bands of the light
 }
 
+// The scene's camera-relative corners (SPEC 2), 9 floats a triangle: the positions the shading uses.
+std::vector<float> relative_corners(const Scene& scene) {
+    std::vector<float> corners(9 * scene.triangles.size());
+    for (std::size_t t = 0; t < scene.triangles.size(); ++t)
+        for (int k = 0; k < 3; ++k) {
+            const Vec3& c = scene.triangles[t].corner[k];
+            corners[9 * t + 3 * std::size_t(k)] = c.x, corners[9 * t + 3 * std::size_t(k) + 1] = c.y, corners[9 * t + 3 * std::size_t(k) + 2] = c.z;
+        }
+    return corners;
+}
+
 }  // namespace
 
-ShadowCasters::ShadowCasters(const SceneDesc& desc) : bvh(desc.triangles, casting_triangles(desc)) {
+ShadowCasters::ShadowCasters(const SceneDesc& desc, const Scene& scene)
+    : bvh(relative_corners(scene).data(), casting_triangles(desc)), origin(scene.origin) {
     double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300}, largest = 0;
     for (std::size_t i = 0; i < 3 * desc.triangle_count; ++i)
         for (int a = 0; a < 3; ++a) {
-            const double v = desc.triangles[3 * i + std::size_t(a)];
+            const double v = scene.triangles[i / 3].corner[i % 3][a];
             lo[a] = std::min(lo[a], v), hi[a] = std::max(hi[a], v), largest = std::max(largest, std::fabs(v));
         }
     if (desc.triangle_count > 0)

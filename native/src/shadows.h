@@ -14,8 +14,9 @@ namespace adaptive {
 
 class ShadowCasters {
 public:
-    // Over the triangles of `desc` whose casts_shadow is nonzero (all without the array).
-    explicit ShadowCasters(const SceneDesc& desc);
+    // Over the triangles of `desc` whose casts_shadow is nonzero (all without the array), at their
+    // camera-relative positions in `scene` (SPEC 2).
+    ShadowCasters(const SceneDesc& desc, const Scene& scene);
 
     TriangleBvh bvh;
     double diagonal = 0;  // of the bounding box of every triangle of the scene
@@ -23,6 +24,7 @@ public:
     // What float32 may have moved a shaded surface point off the exact point of its pixel on the
     // triangle's plane: the pad of the certificates' geometry.
     double pad = 0;
+    Vec3d origin;  // the Scene::origin its positions are relative to
 };
 
 // Whether the light is blocked at `position` on triangle `own` (SPEC 13): the first blocking

@@ -60,16 +60,37 @@ struct EdgeEnd {
     std::int32_t code;    // triangle << 2 | edge, edge e running from corner e to corner e + 1
 };
 
-// A corner's position bits, -0 folded into +0, the low half of their hash (which picks its slot in
-// its bucket's table), and the corner (3 * triangle + k): 20 bytes.
+// A corner's world-space position bits as given (3 words for float32, 6 for float64), -0 folded into
+// +0, the low half of their hash (which picks its slot in its bucket's table), and the corner
+// (3 * triangle + k): 20 bytes for float32.
+template <int Words>
 struct CornerEntry {
-    std::uint32_t bits[3];
+    std::uint32_t bits[Words];
     std::uint32_t corner;
     std::uint32_t hash;
 };
 
-std::uint64_t position_hash(const std::uint32_t bits[3]) {
+std::uint64_t position_hash(const std::uint32_t (&bits)[3]) {
     return mix((std::uint64_t(bits[0]) << 32 | bits[1]) ^ mix(bits[2] + 0x9e3779b97f4a7c15ull));
+}
+std::uint64_t position_hash(const std::uint32_t (&bits)[6]) {
+    std::uint64_t h = 0x9e3779b97f4a7c15ull;
+    for (int i = 0; i < 6; i += 2) h = mix(h ^ (std::uint64_t(bits[i]) << 32 | bits[i + 1]));
+    return h;
+}
+
+// Corner c's position bits: float32's as given, or float64's in two words a coordinate.
+void position_bits(const float* world, std::size_t c, std::uint32_t (&bits)[3]) {
+    for (int a = 0; a < 3; ++a) bits[a] = bits_of(world[3 * c + std::size_t(a)]);
+}
+void position_bits(const double* world, std::size_t c, std::uint32_t (&bits)[6]) {
+    for (int a = 0; a < 3; ++a) {
+        double v = world[3 * c + std::size_t(a)];
+        if (v == 0.0) v = 0.0;  // -0 and +0 are the same position
+        std::uint64_t b;
+        std::memcpy(&b, &v, sizeof b);
+        bits[2 * a] = std::uint32_t(b >> 32), bits[2 * a + 1] = std::uint32_t(b);
+    }
 }
 
 // Welds the corners into vertices: equal positions get one id, from 0 to vertex_count - 1. The
@@ -78,56 +99,54 @@ std::uint64_t position_hash(const std::uint32_t bits[3]) {
 // table keyed on the exact position bits. Ids are numbered bucket by bucket, in first-seen order
 // inside each: the same on any thread count. (The edges found from them do not depend on the
 // numbering.)
-Buffer<std::uint32_t> weld_corners(const Scene& scene, int threads, std::uint32_t& vertex_count) {
-    const std::size_t corners = 3 * scene.triangles.size();
+template <typename Real, int Words>
+Buffer<std::uint32_t> weld_corners(const Real* world, std::size_t triangles, MemoryPool* memory, int threads,
+                                   std::uint32_t& vertex_count) {
+    const std::size_t corners = 3 * triangles;
     // Up to 32k corners, one table (at most 64k slots, 256 KB: in a core's L2), so that the ids follow
     // the corners' order and the edges' settling below stays in cache (at 27k corners: welding as
     // fast, settling 0.28 -> 0.16 ms); at 110k corners buckets win again (1.9 against 2.5 ms to weld).
     int bucket_bits = 0;
     while (corners > 32768 && bucket_bits < 11 && (corners >> bucket_bits) > 1024) ++bucket_bits;
     const int buckets = 1 << bucket_bits;
-    const auto position_bits = [&](std::size_t c, std::uint32_t bits[3]) {
-        const Vec3& p = scene.triangles[c / 3].corner[c % 3];
-        bits[0] = bits_of(p.x), bits[1] = bits_of(p.y), bits[2] = bits_of(p.z);
-    };
     // Arrays below are written whole on the threads before they are read: not zero-filled first.
     // Each corner's hash is worked out once: its top bits pick the bucket, its low half the slot
     // there (a table has at most 2^32 slots: max_triangles).
-    Buffer<std::uint32_t> hash_of(corners, scene.memory);
-    Buffer<std::uint16_t> bucket_of(corners, scene.memory);
+    Buffer<std::uint32_t> hash_of(corners, memory);
+    Buffer<std::uint16_t> bucket_of(corners, memory);
     parallel_for_chunks(corners, threads, [&](int, std::size_t begin, std::size_t end, int) {
         for (std::size_t c = begin; c < end; ++c) {
-            std::uint32_t bits[3];
-            position_bits(c, bits);
+            std::uint32_t bits[Words];
+            position_bits(world, c, bits);
             const std::uint64_t hash = position_hash(bits);
             hash_of[c] = std::uint32_t(hash);
             bucket_of[c] = bucket_bits > 0 ? std::uint16_t(hash >> (64 - bucket_bits)) : 0;
         }
     });
-    Buffer<CornerEntry> entries(corners, scene.memory);  // each one written below
+    Buffer<CornerEntry<Words>> entries(corners, memory);  // each one written below
     const std::vector<std::uint32_t> bucket_start = scatter_by_bucket(
         corners, buckets, threads, [&](std::size_t c) { return bucket_of[c]; },
         [&](std::size_t c, std::uint32_t at) {
-            position_bits(c, entries[at].bits);
+            position_bits(world, c, entries[at].bits);
             entries[at].corner = std::uint32_t(c);
             entries[at].hash = hash_of[c];
         });
     // Per bucket, local ids; its vertex count, for the offsets added below.
-    Buffer<std::uint32_t> vertex(corners, scene.memory);
+    Buffer<std::uint32_t> vertex(corners, memory);
     std::vector<std::uint32_t> bucket_vertices(buckets + 1, 0);
     const int buckets_per_job = std::max(1, std::min(32, buckets / 8));
     std::vector<std::vector<std::int32_t>> tables(std::size_t(std::max(1, threads)));
     parallel_for(buckets / buckets_per_job, threads, [&](int job, int worker) {
         std::vector<std::int32_t>& table = tables[std::size_t(worker)];
         for (int b = job * buckets_per_job; b < (job + 1) * buckets_per_job; ++b) {
-            const CornerEntry* bucket = entries.data() + bucket_start[std::size_t(b)];
+            const CornerEntry<Words>* bucket = entries.data() + bucket_start[std::size_t(b)];
             const std::size_t count = bucket_start[std::size_t(b) + 1] - bucket_start[std::size_t(b)];
             std::size_t slots = 16;
             while (slots < 2 * count) slots *= 2;
             table.assign(slots, -1);  // the entry that first showed a position
             std::uint32_t next = 0;
             for (std::size_t k = 0; k < count; ++k) {
-                const CornerEntry& e = bucket[k];
+                const CornerEntry<Words>& e = bucket[k];
                 std::size_t slot = std::size_t(e.hash) & (slots - 1);
                 while (table[slot] >= 0 && std::memcmp(bucket[table[slot]].bits, e.bits, sizeof e.bits) != 0)
                     slot = (slot + 1) & (slots - 1);
@@ -203,13 +222,15 @@ bool Scene::share_smooth_corner(std::int32_t a, std::int32_t b) const {
     return (dot(fa, view) > 0.f) == (dot(fb, view) > 0.f);
 }
 
-SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
-    const std::size_t n = scene.triangles.size();
+SurfaceTopology build_surface_topology(const SceneDesc& desc, MemoryPool* memory, int threads) {
+    const std::size_t n = desc.triangle_count;
     SurfaceTopology topology;
-    topology.partner = Buffer<std::int32_t>(3 * n, scene.memory);  // every edge settles its own entry below
+    topology.partner = Buffer<std::int32_t>(3 * n, memory);  // every edge settles its own entry below
     if (n == 0) return topology;
     std::uint32_t vertex_count = 0;
-    const Buffer<std::uint32_t> vertex = weld_corners(scene, threads, vertex_count);
+    const Buffer<std::uint32_t> vertex =
+        desc.triangles_double != nullptr ? weld_corners<double, 6>(desc.triangles_double, n, memory, threads, vertex_count)
+                                         : weld_corners<float, 3>(desc.triangles, n, memory, threads, vertex_count);
     // Edges bucketed by their smaller vertex (scatter_by_bucket): two edges are the same edge when
     // they sit in one bucket with the same larger vertex.
     const auto ends_of = [&](std::size_t edge, std::uint32_t& low, std::uint32_t& high) {
@@ -218,7 +239,7 @@ SurfaceTopology build_surface_topology(const Scene& scene, int threads) {
         low = std::min(a, b), high = std::max(a, b);
     };
     const std::size_t edges = 3 * n;
-    Buffer<EdgeEnd> ends(edges, scene.memory);
+    Buffer<EdgeEnd> ends(edges, memory);
     const std::vector<std::uint32_t> start = scatter_by_bucket(
         edges, vertex_count, threads,
         [&](std::size_t edge) {

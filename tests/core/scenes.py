@@ -148,3 +148,16 @@ def shadow_scene(light="point", width=160, height=120, occluder="sphere", lights
     if not casts:
         scene["casts_shadow"] = np.concatenate([np.ones(len(floor[0]), np.uint8), np.zeros(len(body[0]), np.uint8)])
     return scene
+
+
+def translated(scene: dict, offset) -> dict:
+    """The same scene with its geometry, lights and camera moved together by `offset` (float64
+    arrays, so that the move itself rounds nothing away that float32 would keep)."""
+    o = np.asarray(offset, np.float64)
+    moved = dict(scene, triangles=np.asarray(scene["triangles"], np.float64) + o)
+    moved["lights"] = [dict(light, position=tuple(np.asarray(light["position"], np.float64) + o)) if "position" in light
+                       else dict(light) for light in scene["lights"]]
+    back = np.eye(4)
+    back[:3, 3] = -o
+    moved["camera"] = dict(scene["camera"], world_to_camera=np.asarray(scene["camera"]["world_to_camera"], np.float64) @ back)
+    return moved

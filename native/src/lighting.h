@@ -24,8 +24,14 @@ struct SurfacePoint {
     Vec3 position, normal, view, reflected;
 };
 
-// Perspective-correct world position and renormalised normal at the pixel centre.
+// Perspective-correct camera-relative position and renormalised normal at the pixel centre.
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row);
+
+// How far a shaded position may lie off the exact point of its clamped barycentrics on the triangle,
+// relative to the largest coordinate of the triangle's corners: float barycentrics (summing to 1
+// within a few units in the last place) times float corners, summed in float, is within about
+// 5 float steps of that coordinate; this allows some 30.
+constexpr double shaded_position_slack = 4e-6;
 // The same at two pixels, side by side in vector lanes: the same bits as two surface_point calls.
 void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
                     SurfacePoint& pa, SurfacePoint& pb);

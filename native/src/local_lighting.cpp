@@ -19,7 +19,8 @@ bool unit(Vec3d v, Vec3d& out) {
     return true;
 }
 
-// Angular and relative safety margins that keep exact culls exact under float evaluation.
+// Angular and relative safety margins that keep exact culls exact under float evaluation (of the
+// lighting at a given point; where the point may lie is position_error's).
 constexpr double angle_margin = 1e-3;
 constexpr double plane_margin = 1e-4;
 
@@ -59,7 +60,10 @@ double influence_radius(const Light& light, double whole, double tolerance) {
 // cones of its normals and view vectors (frames_lanes in local_lighting_lanes.inc).
 struct TriangleFrame {
     Vec3d centroid;
-    double radius = 0.0;
+    double radius = 0.0;  // grown by position_error: it holds every shaded position, not only the triangle
+    // How far float32 may move a shaded position off the triangle (shaded_position_slack): the culls
+    // judge the points the shading evaluates, which may lie on the other side of a plane or cone edge.
+    double position_error = 0.0;
     Vec3d corner[3];
     Vec3d normal[3];  // unit corner normals
     bool normals_valid = false;

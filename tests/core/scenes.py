@@ -150,14 +150,39 @@ def shadow_scene(light="point", width=160, height=120, occluder="sphere", lights
     return scene
 
 
-def translated(scene: dict, offset) -> dict:
-    """The same scene with its geometry, lights and camera moved together by `offset` (float64
-    arrays, so that the move itself rounds nothing away that float32 would keep)."""
+
+def placed(scene: dict, scale: float = 1.0, offset=(0.0, 0.0, 0.0)) -> dict:
+    """The same scene scaled by `scale` about the origin and moved by `offset`, geometry, lights and
+    camera together (the camera stays rigid: its projection takes the scale), in float64 arrays so
+    that the move itself rounds nothing away that float32 would keep. The lights' attenuation is
+    left as it is, so a scaled scene is lit as its distances say."""
     o = np.asarray(offset, np.float64)
-    moved = dict(scene, triangles=np.asarray(scene["triangles"], np.float64) + o)
-    moved["lights"] = [dict(light, position=tuple(np.asarray(light["position"], np.float64) + o)) if "position" in light
-                       else dict(light) for light in scene["lights"]]
-    back = np.eye(4)
-    back[:3, 3] = -o
-    moved["camera"] = dict(scene["camera"], world_to_camera=np.asarray(scene["camera"]["world_to_camera"], np.float64) @ back)
+    moved = dict(scene, triangles=np.asarray(scene["triangles"], np.float64) * scale + o)
+    moved["lights"] = [dict(light, position=tuple(np.asarray(light["position"], np.float64) * scale + o))
+                       if "position" in light else dict(light) for light in scene["lights"]]
+    view = np.array(scene["camera"]["world_to_camera"], np.float64)
+    view[:3, 3] = scale * view[:3, 3] - view[:3, :3] @ o
+    projection = np.array(scene["camera"]["projection"], np.float64) @ np.diag([1 / scale, 1 / scale, 1 / scale, 1.0])
+    moved["camera"] = dict(scene["camera"], world_to_camera=view, projection=projection)
     return moved
+
+
+def translated(scene: dict, offset) -> dict:
+    """The same scene moved by `offset`, geometry, lights and camera together (placed)."""
+    return placed(scene, 1.0, offset)
+
+
+def pulled_back(scene: dict, distance: float) -> dict:
+    """The camera moved `distance` back along its view axis, its field of view narrowed so that the
+    plane through the origin's depth keeps its framing (a telephoto view): the scene's camera-relative
+    coordinates grow to about `distance`, and with them float32's steps."""
+    view = np.array(scene["camera"]["world_to_camera"], np.float64)
+    depth = max(abs(view[2, 3]), 1e-9)  # how far ahead of the camera the origin lies
+    view[2, 3] -= distance
+    projection = np.array(scene["camera"]["projection"], np.float64)
+    if projection[3, 3] == 0.0:  # perspective
+        projection[0, 0] *= (depth + distance) / depth
+        projection[1, 1] *= (depth + distance) / depth
+    else:  # orthographic: the framing stays; the depth range moves back with the camera
+        projection[2, 3] += projection[2, 2] * distance
+    return dict(scene, camera=dict(scene["camera"], world_to_camera=view, projection=projection))

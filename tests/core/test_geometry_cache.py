@@ -147,3 +147,28 @@ def test_reused_visibility_is_copied_into_the_callers_arrays_and_kept_apart_from
     fresh = core.render(moved_light(base, 1), SURFACE, cache)
     fresh["triangle_id"][:] = -1
     assert same_output(core.render(moved_light(base, 1), SURFACE, cache), expected)
+
+
+def test_a_camera_moving_over_static_geometry_far_from_the_origin_is_shaded_from_where_it_is():
+    """SPEC 2: the kept triangles and shadow casters are camera-relative, so a frame whose camera moved
+    sets them up again from its own position (the topology, from the world positions, is kept); every
+    frame matches the same frame without the cache, float32 or float64 positions, shadows on."""
+    from .scenes import shadow_scene, translated
+
+    for dtype in (np.float32, np.float64):
+        base = shadow_scene("point", 64, 48)
+        if dtype is np.float64:
+            base = translated(base, (3e5, -2e5, 1e6))
+        base = dict(base, triangles=np.asarray(base["triangles"], dtype))
+        cache = core.GeometryCache()
+        for step in range(4):
+            camera = dict(base["camera"], world_to_camera=np.array(base["camera"]["world_to_camera"], np.float64))
+            camera["world_to_camera"][:3, 3] += (0.04 * step, -0.03 * step, 0.02 * step)  # the camera moves
+            scene = dict(base, camera=camera)
+            cached = core.render(scene, SURFACE, cache)
+            assert same_output(cached, core.render(scene, SURFACE)), (dtype, step)
+            assert cached["stats"]["shadow_rays"] > 0
+            assert reuse_of(cached) == (False, step > 0), (dtype, step)
+        # The same camera again: everything is kept, and it still matches.
+        again = core.render(scene, SURFACE, cache)
+        assert reuse_of(again) == (True, True) and same_output(again, core.render(scene, SURFACE))

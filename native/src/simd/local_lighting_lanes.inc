@@ -88,7 +88,8 @@ LANES_TARGET void cull_lanes(const TriangleFrame& f, const CullLights& in, const
         for (int j = 0; j < 3; ++j) {
             const F tx = D::sub(px, D::set(f.corner[j].x)), ty = D::sub(py, D::set(f.corner[j].y)),
                     tz = D::sub(pz, D::set(f.corner[j].z));
-            const F along = dot_lanes(nx, ny, nz, tx, ty, tz);
+            // A shaded point position_error off the corner's plane moves N.(L - P) by as much.
+            const F along = D::add(dot_lanes(nx, ny, nz, tx, ty, tz), D::set(f.position_error));
             const M steep = D::gt(D::mul(along, along), D::mul(margin_squared, dot_lanes(tx, ty, tz, tx, ty, tz)));
             behind_point = D::both(behind_point, D::both(D::lt(along, zero), steep));
         }
@@ -167,9 +168,11 @@ LANES_TARGET ConeLanes3 bounding_cone_lanes(const D::F (&x)[3], const D::F (&y)[
 
 // The frames of triangles[0, count), count <= D::width, into out: lane j holds triangle j (lanes
 // past `count` repeat the first, never stored). The bounding sphere's radius is widened by 1e-6
-// (relative); the view vectors eye - P(p) are positive combinations of the eye - P_k, so they stay
-// in the corners' cone; M = R_N(V), and reflecting about a normal within a of the mean moves M by
-// at most 2a, so M's spread is the views' half-angle plus twice the normals'.
+// (relative), then by the position error e of a shaded point; the view vectors eye - P(p) are
+// positive combinations of the eye - P_k, so they stay in the corners' cone, which a shaded point
+// e off the triangle widens by the angle whose sine is e / (the sphere's distance from the eye);
+// M = R_N(V), and reflecting about a normal within a of the mean moves M by at most 2a, so M's
+// spread is the views' half-angle plus twice the normals'.
 LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, const Camera& cam, TriangleFrame* out) {
     using F = D::F;
     using M = D::M;
@@ -192,7 +195,11 @@ LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, cons
         const F dx = D::sub(x[k], cx), dy = D::sub(y[k], cy), dz = D::sub(z[k], cz);
         radius = lane_max(radius, D::sqrt(dot_lanes(dx, dy, dz, dx, dy, dz)));
     }
-    radius = D::mul(radius, D::set(1.0 + 1e-6));
+    F largest = zero;  // the largest coordinate of the corners, for the position error
+    for (int k = 0; k < 3; ++k)
+        for (const F v : {x[k], y[k], z[k]}) largest = lane_max(largest, lane_max(v, D::mul(v, D::set(-1.0))));
+    const F error = D::mul(largest, D::set(shaded_position_slack));
+    radius = D::add(D::mul(radius, D::set(1.0 + 1e-6)), error);
     F nx[3], ny[3], nz[3];
     M normals_valid = D::all(true);
     for (int k = 0; k < 3; ++k)
@@ -211,6 +218,17 @@ LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, cons
         const F ex = D::set(double(cam.eye.x)), ey = D::set(double(cam.eye.y)), ez = D::set(double(cam.eye.z));
         for (int k = 0; k < 3; ++k) ok = D::both(ok, unit_lanes(D::sub(ex, x[k]), D::sub(ey, y[k]), D::sub(ez, z[k]), vx[k], vy[k], vz[k]));
         views = bounding_cone_lanes(vx, vy, vz, ok);
+        const F ox = D::sub(ex, cx), oy = D::sub(ey, cy), oz = D::sub(ez, cz);
+        const F nearest = D::sub(D::sqrt(dot_lanes(ox, oy, oz, ox, oy, oz)), radius);
+        const F pad_s = D::div(error, nearest);
+        const F pad_c = D::sqrt(lane_max(zero, D::sub(one, D::mul(pad_s, pad_s))));
+        F wide_c, wide_s;
+        const M below_pi = add_angles_lanes(views.c, views.s, pad_c, pad_s, wide_c, wide_s);
+        const M padded = D::both(D::both(D::gt(nearest, error), below_pi), D::gt(wide_c, D::set(margin_angle.s)));
+        views.valid = D::both(views.valid, padded);  // else the unset cone, as bounding_cone_lanes leaves it
+        views.c = D::select(views.valid, wide_c, one), views.s = D::select(views.valid, wide_s, zero);
+        views.ax = D::select(views.valid, views.ax, zero), views.ay = D::select(views.valid, views.ay, zero),
+        views.az = D::select(views.valid, views.az, zero);
     }
     // M = R_N(V) and its spread: twice the normals' half-angle plus the views'.
     const M reflect = D::both(D::both(normals_valid, normals.valid), views.valid);
@@ -225,7 +243,7 @@ LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, cons
     const M below_pi = add_angles_lanes(views.c, views.s, twice_c, twice_s, spread_c, spread_s);
     const M reflection_valid = D::both(mirrored, below_pi);
 
-    double v[32][D::width];
+    double v[33][D::width];
     D::store(v[0], cx), D::store(v[1], cy), D::store(v[2], cz), D::store(v[3], radius);
     for (int k = 0; k < 3; ++k) D::store(v[4 + 3 * k], nx[k]), D::store(v[5 + 3 * k], ny[k]), D::store(v[6 + 3 * k], nz[k]);
     D::store(v[13], normals.ax), D::store(v[14], normals.ay), D::store(v[15], normals.az), D::store(v[16], normals.c),
@@ -237,11 +255,12 @@ LANES_TARGET void frames_lanes(const Triangle* const* triangles, int count, cons
     D::store(v[26], D::select(mirrored, spread_c, one)), D::store(v[27], D::select(mirrored, spread_s, zero));
     store_flag(v[28], normals_valid), store_flag(v[29], normals.valid), store_flag(v[30], views.valid),
         store_flag(v[31], reflection_valid);
+    D::store(v[32], error);
     for (int j = 0; j < count; ++j) {
         TriangleFrame& f = out[j];
         const Triangle& tri = *triangles[j];
         for (int k = 0; k < 3; ++k) f.corner[k] = widen(tri.corner[k]);
-        f.centroid = {v[0][j], v[1][j], v[2][j]}, f.radius = v[3][j];
+        f.centroid = {v[0][j], v[1][j], v[2][j]}, f.radius = v[3][j], f.position_error = v[32][j];
         for (int k = 0; k < 3; ++k) f.normal[k] = {v[4 + 3 * k][j], v[5 + 3 * k][j], v[6 + 3 * k][j]};
         f.normals_valid = v[28][j] != 0.0;
         f.normals.axis = {v[13][j], v[14][j], v[15][j]}, f.normals.half = {v[16][j], v[17][j]}, f.normals.valid = v[29][j] != 0.0;

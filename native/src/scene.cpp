@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <type_traits>
 
 namespace adaptive {
 
@@ -44,21 +45,15 @@ void check_matrix(const Mat4& m, const std::string& field) {
 
 // Whether any of data[0, n) is NaN or inf (all exponent bits set): a branch-free pass the
 // compiler vectorises, so a million triangles are checked in about a millisecond.
-bool any_not_finite(const float* data, std::size_t n) {
-    std::uint32_t exponent_all_ones = 0;
+template <typename Real>
+bool any_not_finite(const Real* data, std::size_t n) {
+    using Bits = std::conditional_t<sizeof(Real) == 4, std::uint32_t, std::uint64_t>;
+    constexpr Bits exponent = sizeof(Real) == 4 ? Bits(0x7f800000u) : Bits(0x7ff0000000000000ull);
+    Bits exponent_all_ones = 0;
     for (std::size_t i = 0; i < n; ++i) {
-        std::uint32_t bits;
+        Bits bits;
         std::memcpy(&bits, data + i, sizeof bits);
-        exponent_all_ones |= std::uint32_t((bits & 0x7f800000u) == 0x7f800000u);
-    }
-    return exponent_all_ones != 0;
-}
-bool any_not_finite(const double* data, std::size_t n) {
-    std::uint64_t exponent_all_ones = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-        std::uint64_t bits;
-        std::memcpy(&bits, data + i, sizeof bits);
-        exponent_all_ones |= std::uint64_t((bits & 0x7ff0000000000000ull) == 0x7ff0000000000000ull);
+        exponent_all_ones |= Bits((bits & exponent) == exponent);
     }
     return exponent_all_ones != 0;
 }
@@ -158,7 +153,8 @@ void check_camera(const CameraDesc& cam) {
     if (!invert(cam.projection, unused)) throw InputError("scene.camera.projection", "must be invertible");
     const Mat4& w2c = cam.world_to_camera;
     if (w2c.m[3][0] != 0.0 || w2c.m[3][1] != 0.0 || w2c.m[3][2] != 0.0 || w2c.m[3][3] != 1.0)
-        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");    const Vec3d eye = camera_position(cam);
+        throw InputError("scene.camera.world_to_camera", "must be affine (last row [0, 0, 0, 1])");
+    const Vec3d eye = camera_position(cam);
     if (!(std::isfinite(eye.x) && std::isfinite(eye.y) && std::isfinite(eye.z)))
         throw InputError("scene.camera.world_to_camera", "must place the camera at a finite position");
 }

@@ -17,6 +17,7 @@ from .test_certify import certified_error_bound, worst_error
 
 PROPERTY = settings(max_examples=25, deadline=None, derandomize=True,
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
+MANY = settings(PROPERTY, max_examples=120)  # about 10 ms an example
 OFF_AXIS = np.array([0.6, -0.48, 0.64])  # a unit direction off every axis
 
 
@@ -64,7 +65,7 @@ modes = st.sampled_from([{"mode": "phong"},
                          {"mode": "adaptive_2d", "certify": True, "threshold_on": "per_light"}])
 
 
-@PROPERTY
+@MANY
 @given(seed=st.integers(0, 2 ** 32 - 1), offset=st.sampled_from([1e3, 1e4, 1e5, 1e6, 1e7]),
        relative_size=st.sampled_from([1e-3, 1e-4, 1e-5, 1e-6]), mode=modes,
        span=st.sampled_from(["surface", "triangle"]), threshold=st.sampled_from([0.085, 4 / 255]),

@@ -154,12 +154,21 @@ def corner_colour(mesh, arrays: MeshArrays, attribute: tuple):
     return arrays.per_corner[key]
 
 
+# Beyond this distance of an object's origin from the world's, its world positions are formed and
+# handed over in double: the core shades relative to the camera (SPEC 2), so digits that float32
+# world coordinates would drop there still count.
+FAR_ORIGIN = 1e3
+
+
 def world_triangles(arrays: MeshArrays, matrix: np.ndarray):
-    """World-space (triangles, corner normals) as float32 (T, 3, 3): positions by the matrix, normals by
-    its inverse transpose, renormalised (a zero-scale matrix leaves zero normals: the face normal)."""
-    linear = matrix[:3, :3].astype(np.float32)
-    offset = matrix[:3, 3].astype(np.float32)
-    positions = arrays.co @ linear.T + offset
+    """World-space (triangles, corner normals) (T, 3, 3): positions by the matrix (float32, or float64
+    for an object whose origin lies beyond FAR_ORIGIN), normals by its inverse transpose, float32,
+    renormalised (a zero-scale matrix leaves zero normals: the face normal)."""
+    far = bool(np.abs(matrix[:3, 3]).max() > FAR_ORIGIN)
+    kind = np.float64 if far else np.float32
+    linear = matrix[:3, :3].astype(kind)
+    offset = matrix[:3, 3].astype(kind)
+    positions = arrays.co.astype(kind) @ linear.T + offset
     try:
         normal_matrix = np.linalg.inv(matrix[:3, :3]).astype(np.float32)
     except np.linalg.LinAlgError:

@@ -345,3 +345,28 @@ def test_a_material_only_change_reuses_the_meshes_and_matches_a_full_export(scen
         assert np.array_equal(reused[key], full[key])
     assert reused["materials"] == full["materials"] != before["materials"]
     assert reassigned_report.meshes == 1 and reassigned_report.material_keys == [blue.name_full]
+
+
+def test_a_scene_far_from_the_origin_renders_as_at_the_origin(scene):
+    """An object beyond FAR_ORIGIN hands its world positions over in double, and the core shades
+    relative to the camera (SPEC 2): the same scene moved 1e6 along x (exact in Blender's float32
+    matrices) renders the same image at the same certified cost."""
+    import adaptive_shading
+    from addon.blender.extraction import FAR_ORIGIN
+
+    bpy.ops.mesh.primitive_uv_sphere_add(segments=32, ring_count=16, radius=1.0, location=(0, 0, 0))
+    bpy.ops.object.shade_smooth()
+    add_light(scene, "POINT", location=(2.0, -3.0, 2.0), energy=300.0)
+    settings = {"mode": "adaptive_1d", "span": "surface", "certify": True}
+    near, _ = export()
+    assert near["triangles"].dtype == np.float32
+    at_origin = adaptive_shading.render(near, settings)
+    for obj in scene.objects:
+        obj.location = (obj.location[0] + 1e6, obj.location[1], obj.location[2])
+    bpy.context.view_layer.update()
+    far, _ = export()
+    assert far["triangles"].dtype == np.float64 and np.abs(far["triangles"]).max() > FAR_ORIGIN
+    moved = adaptive_shading.render(far, settings)
+    assert (at_origin["triangle_id"] >= 0).sum() > 500
+    assert np.abs(moved["image"] - at_origin["image"]).max() <= 1e-5
+    assert moved["stats"]["light_evaluations"] == at_origin["stats"]["light_evaluations"]

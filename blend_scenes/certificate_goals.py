@@ -6,8 +6,9 @@ lighting and the highlight guard off:
   on every untextured committed .blend and the four-light sphere;
 - without the grid, a certified cost ratio at least 1.5x the paper rule's at D = 16, on the
   four-light sphere and the teapots;
-- the same sphere moved 1e4 and 1e6 from the origin (scene and camera together): its certified cost
-  at least 0.95x the cost at the origin, its image the same within 1e-5;
+- the same sphere moved 1e4 and 1e6 from the origin (scene, lights and camera together, off every
+  axis): its certified cost (1D and 2D) at least 0.95x the cost at the origin, its image the same
+  within 1e-5;
 - 2D's certified cost ratio at least 1D's, on every .blend and the teapots (D = 16);
 - 64 lights in per-light mode: certified light evaluations at most 2x the paper rule's.
 
@@ -26,9 +27,11 @@ from blend_scenes import paper_scenes
 from blend_scenes.exported import exported_scenes
 from blend_scenes.oracle_table import THRESHOLDS, measure
 from blend_scenes.procedural import ring_lit_sphere
+from tests.core.scenes import translated
 
 SPANS = ("surface", "triangle")
 OFFSETS = (1e4, 1e6)
+DIRECTION = np.array([0.6, -0.48, 0.64])  # off every axis
 
 
 def certified(scene: dict, mode: str, span: str, threshold: float, distance: int = 16, **more) -> dict:
@@ -40,18 +43,6 @@ def certified(scene: dict, mode: str, span: str, threshold: float, distance: int
 def paper_rule(scene: dict, mode: str, span: str, threshold: float, **more) -> dict:
     return adaptive_shading.render(scene, {"mode": mode, "span": span, "sample_distance": 16, "threshold": threshold,
                                            "local_lighting": False, "highlight_guard": False, **more})
-
-
-def moved(scene: dict, offset: float) -> dict:
-    """The scene and its camera translated by (offset, offset / 2, -offset), in double."""
-    shift = np.array([offset, offset / 2, -offset])
-    camera = dict(scene["camera"])
-    translate = np.eye(4)
-    translate[:3, 3] = -shift
-    camera["world_to_camera"] = np.asarray(camera["world_to_camera"], np.float64) @ translate
-    lights = [dict(light, position=tuple(np.asarray(light["position"], np.float64) + shift)) if "position" in light
-              else light for light in scene["lights"]]
-    return dict(scene, triangles=np.asarray(scene["triangles"], np.float64) + shift, lights=lights, camera=camera)
 
 
 def worst(rows: list, at_most: bool) -> tuple[float, str]:
@@ -79,13 +70,15 @@ def goals(sphere: dict, blends: list, teapots: list) -> list:
                 rows.append((ratio, f"{name}, {span}, t = {t:.3f}"))
     out.append(("D = 0 certified cost ratio / paper rule's (D = 16), 1D", *worst(rows, False), 1.5, False))
     rows, images = [], []
-    for span in SPANS:
-        for t in THRESHOLDS:
-            origin = certified(sphere, "adaptive_1d", span, t)
-            for offset in OFFSETS:
-                far = certified(moved(sphere, offset), "adaptive_1d", span, t)
-                rows.append((far["stats"]["cost_ratio"] / origin["stats"]["cost_ratio"], f"offset {offset:.0e}, {span}, t = {t:.3f}"))
-                images.append((float(np.abs(far["image"] - origin["image"]).max()), f"offset {offset:.0e}, {span}, t = {t:.3f}"))
+    for mode in ("adaptive_1d", "adaptive_2d"):
+        for span in SPANS:
+            for t in THRESHOLDS:
+                origin = certified(sphere, mode, span, t)
+                for offset in OFFSETS:
+                    far = certified(translated(sphere, offset * DIRECTION), mode, span, t)
+                    where = f"{mode[-2:].upper()}, offset {offset:.0e}, {span}, t = {t:.3f}"
+                    rows.append((far["stats"]["cost_ratio"] / origin["stats"]["cost_ratio"], where))
+                    images.append((float(np.abs(far["image"] - origin["image"]).max()), where))
     out.append(("certified cost far away / at the origin, four-light sphere", *worst(rows, False), 0.95, False))
     out.append(("image far away - at the origin (max abs), four-light sphere", *worst(images, True), 1e-5, True))
     rows = []

@@ -26,7 +26,7 @@ def main() -> int:
             out = Path(work) / f"certify_{certify}"
             run = subprocess.run([sys.executable, str(ROOT / "addon" / "batch.py"), str(HERE / "animated_lights.blend"),
                                   "--out", str(out), "--frames", "all", "--jitter-tolerance", f"{2 / 255}",
-                                  *(["--certify"] if certify else [])],
+                                  "--certify" if certify else "--no-certify"],
                                  capture_output=True, text=True, env=dict(os.environ, HOME=work))
             if run.returncode not in (0, 3):
                 print(run.stderr, file=sys.stderr)

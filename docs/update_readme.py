@@ -8,6 +8,7 @@ edited by hand. Each block stands between `<!-- BEGIN GENERATED name -->` and
     certify      blend_scenes/certify_table.py: certified interpolation, errors and cost
     jitter       blend_scenes/jitter_table.py: a jitter check over animated_lights, certified or not
     oracle       blend_scenes/oracle_table.py: certified 1D sampling against the deviation oracle
+    certificate_goals  blend_scenes/certificate_goals.py: the certificate's goals on their worst scenes
     eevee        blend_scenes/eevee_comparison.py: textured_8lights beside EEVEE's render, and its caption
     bench        bench/results.json, as the last `python3 build.py bench` wrote it (timings are not
                  re-measured here: the benchmark wants the machine to itself)
@@ -79,6 +80,7 @@ GENERATORS = {
     "certify": lambda: run("blend_scenes/certify_table.py"),
     "jitter": lambda: run("blend_scenes/jitter_table.py"),
     "oracle": lambda: run("blend_scenes/oracle_table.py"),
+    "certificate_goals": lambda: run("blend_scenes/certificate_goals.py"),
     "eevee": lambda: run("blend_scenes/eevee_comparison.py"),
     "bench": lambda: measured("bench.run", "results.json", "python3 build.py bench"),
     "bench_summary": lambda: measured("bench.run", "results.json", "python3 build.py bench", "summary_markdown"),

@@ -61,7 +61,8 @@ SETTINGS = (
             "Certify; 2D then starts from 64-pixel cells)", "distance", minimum=0, maximum=1024),
     Setting("threshold", "float", 0.085, "Threshold",
             "Threshold t: neighbouring samples differing by more than this get an adaptive one between them "
-            "(0.085 is the paper's 8.5 %)", "threshold", minimum=0.0, maximum=1.0, precision=3, step=0.5),
+            "(0.085 is the paper's 8.5 %); with Certify also the most any pixel may be off per-pixel Phong "
+            "(at Distance 0 the certificate alone splits)", "threshold", minimum=0.0, maximum=1.0, precision=3, step=0.5),
     Setting("certify", "bool", True, "Certify",
             "Interpolate only where a bound proves every pixel within the threshold of per-pixel Phong; off: the "
             "paper's threshold test alone, which can miss highlights and spot edges between two samples",

@@ -87,6 +87,7 @@ public:
             const int d = cell_size(ctx_.settings);
             const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
+            ctx_.border->start_pass();
             parallel_for(tiles_y, workers_, [&](int ty, int w) {
                 tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)
@@ -371,9 +372,12 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     set_up_frame_context(ctx);
 
     std::unique_ptr<GridSamples> grid;
+    std::unique_ptr<BorderSamples> border;
     if (settings.mode == Mode::adaptive_2d) {
         grid.reset(new GridSamples(width, height, cell_size(settings), ctx.channels));
         ctx.grid = grid.get();
+        border.reset(new BorderSamples(width, height, cell_size(settings), ctx.channels));
+        ctx.border = border.get();
     }
 
     SampleCache cache;

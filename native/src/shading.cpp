@@ -57,6 +57,13 @@ void SampleShader::flush_counts() {
     counted_[0] = counted_[1] = counted_[2] = 0;
 }
 
+void SampleShader::taken_as_sample(int c, std::int32_t t) {
+    if (c % ctx_.parts != 0) return;
+    c /= ctx_.parts;
+    if (ctx_.per_light) add_counts(t, c, c + 1, 0, 0, -1);
+    else add_counts(t, 0, ctx_.local.light_count, 0, 0, -1);
+}
+
 int SampleShader::work(int c, std::int32_t t) const {
     if (c % ctx_.parts != 0) return 0;
     c /= ctx_.parts;

@@ -5,6 +5,8 @@
 #include <emmintrin.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -45,6 +47,33 @@ struct GridSamples {
     const Vec3* at(int column, int row) const { return values.data() + std::size_t(row) * columns + column; }
 };
 
+// 2D: the quadtree points on the cell lines x = iD and y = jD (i, j >= 1) that are no grid points.
+// A cell lights those on its right and bottom borders for the cell they belong to, which takes them
+// as its samples: each point is lit once per frame, with the triangle it shows. The cell to the right
+// comes after it in its tile row; a tile row waits for the cell above each of its cells
+// (cells_done), so an owner finds every point lit for it, whatever the thread count.
+struct BorderSamples {
+    int distance = 1, width = 0, height = 0, channels = 1;
+    int columns = 0, rows = 0;  // the lines x = iD and y = jD inside the image
+    std::vector<Vec3> values;          // channels x points
+    std::vector<std::uint8_t> lit;     // channels x points
+    int tile_rows = 0;
+    std::unique_ptr<std::atomic<int>[]> cells_done;  // per tile row: how many of its cells are shaded
+
+    BorderSamples(int width_, int height_, int distance_, int channels_);
+    std::size_t points() const { return std::size_t(columns) * height + std::size_t(rows) * width; }
+    // Pixel (x, y)'s point here, or -1 off the lines and on grid points (GridSamples holds those).
+    std::ptrdiff_t index(int x, int y) const {
+        const bool on_column = x % distance == 0, on_row = y % distance == 0;
+        if ((on_column || x == width - 1) && (on_row || y == height - 1)) return -1;
+        if (on_column && x > 0) return std::ptrdiff_t(x / distance - 1) * height + y;
+        if (on_row && y > 0) return std::ptrdiff_t(columns) * height + std::ptrdiff_t(y / distance - 1) * width + x;
+        return -1;
+    }
+    // Before a pass: no point lit, no cell shaded.
+    void start_pass();
+};
+
 struct FrameContext {
     const Scene& scene;
     const Settings& settings;
@@ -62,6 +91,7 @@ struct FrameContext {
     int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
     SampleCache* cache = nullptr;
     GridSamples* grid = nullptr;  // 2D only
+    BorderSamples* border = nullptr;  // 2D only
     const LightLanes* lanes = nullptr;  // the lights for the vector path
     InstructionSet isa = InstructionSet::baseline;
     // Whether the visible triangles are small on screen (below 16 pixels each on average): then a
@@ -231,7 +261,7 @@ inline void write_pixel(float* rgb, const Vec3& colour) {
 // Where a sample lies relative to the triangle it is lit for.
 enum class SampleSite {
     own_pixel,          // a pixel showing the triangle, shaded by this worker (its value may be cached)
-    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (which may light it too)
+    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (BorderSamples: lit for it)
     outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
 };
 
@@ -259,6 +289,10 @@ public:
 
     // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
     void flush_counts();
+
+    // Channel c of triangle t at a pixel another cell lit (SampleSite::covered_elsewhere, counted as
+    // border) becomes a sample of the cell it belongs to: no longer counted as border.
+    void taken_as_sample(int c, std::int32_t t);
 
 private:
     void count(int c, std::int32_t t, SampleSite site);
@@ -405,17 +439,21 @@ private:
     // The regions of join_runs numbered by first pixel, and their pixels in scan order.
     void group_regions();
     // Span `region` of the tile into `span`, its exact samples placed (lit through `pairs`).
-    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally);
+    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, SampleShader& shader,
+                    WorkerTally& tally);
+    // The span's pixels of the tile's first row and column that the cells before lit: their values.
+    void take_border_points(const Tile& tile, const Span& span, SampleShader& shader);
     // The quadtree of a placed span, once every exact sample of the tile is lit.
     void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
-    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
-    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs);
-    bool place_rim_samples(const Tile& tile, SamplePairs& pairs);
+    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
+    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs,
+                            SampleShader& shader);
+    bool place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleShader& shader);
     void mark_rim_edges(const Tile& tile);
-    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
+    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
-    SampleSite corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const;
+    std::int32_t corner_pixel(const Tile& tile, const Span& span, int& px, int& py) const;
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
     bool node_still_pending(const Tile& tile, int c, QuadtreeNode& n);
     bool certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4], const Vec3 corners[4],

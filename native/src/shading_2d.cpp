@@ -8,6 +8,7 @@
 #include <climits>
 #include <cstring>
 #include <optional>
+#include <thread>
 
 #include "certification.h"
 #include "util/frame_writes.h"
@@ -78,6 +79,21 @@ GridSamples::GridSamples(int width_, int height_, int distance_, int channels_)
     values.resize(std::size_t(channels) * stride());
 }
 
+BorderSamples::BorderSamples(int width_, int height_, int distance_, int channels_)
+    : distance(distance_), width(width_), height(height_), channels(channels_) {
+    columns = width > 0 ? (width - 1) / distance : 0;
+    rows = height > 0 ? (height - 1) / distance : 0;
+    values.resize(std::size_t(channels) * points());
+    lit.resize(std::size_t(channels) * points());
+    tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
+    cells_done.reset(new std::atomic<int>[std::size_t(tile_rows)]);
+}
+
+void BorderSamples::start_pass() {
+    std::fill(lit.begin(), lit.end(), std::uint8_t(0));
+    for (int r = 0; r < tile_rows; ++r) cells_done[std::size_t(r)].store(0, std::memory_order_relaxed);
+}
+
 // The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
 struct TileShader::Tile {
     int x0, y0, tw, th, X1, Y1;
@@ -124,6 +140,7 @@ struct TileScratch {
     std::vector<int> pending;             // pixels waiting for a leaf
     std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
     std::vector<int> fill;
+    std::vector<int> taken;               // a span's pixels whose values came from ctx.border
     std::vector<QuadtreeNode> stack;
     std::vector<Vec3> column_top, column_rise;  // a leaf's blends along x, per column, and bottom - top
     std::vector<Vec3> composed;                 // a tile row's colours where composed (per light, parts)
@@ -344,23 +361,30 @@ void TileShader::group_regions() {
 // Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid
 // points come lit from ctx.grid. Every other pixel waits: in ws.pending, or in a continuous tile
 // wherever its kind stays interpolated. Returns whether any pixel waits.
-bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs) {
+bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader) {
     scratch_->pending.clear();
-    return scratch_->continuous ? place_rim_samples(tile, pairs) : place_span_samples(tile, span, pairs);
+    return scratch_->continuous ? place_rim_samples(tile, pairs, shader) : place_span_samples(tile, span, pairs, shader);
 }
 
-// Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one.
-void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs) {
+// Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one. Its
+// values lit by a cell before (take_border_points) are kept; the rest are lit.
+void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs,
+                                    SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const std::size_t tile_pixels = std::size_t(ws.size) * ws.size;
     const int x = tile.x0 + lx, y = tile.y0 + ly;
     ws.kind[i] = boundary ? class_edge : class_regular;
     const int gx = ctx_.grid->column_of(x), gy = ctx_.grid->row_of(y);
+    int known = 0;
+    for (int c = 0; c < ctx_.channels; ++c) known += ws.computed[c * tile_pixels + i];
     if (gx >= 0 && gy >= 0) {
         const Vec3* lit = ctx_.grid->at(gx, gy);
         for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
-    } else {
+    } else if (known == 0) {
         pairs.add(ctx_.vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
+    } else {
+        for (int c = 0; c < ctx_.channels; ++c)
+            if (!ws.computed[c * tile_pixels + i]) ws.values[c * tile_pixels + i] = shader.channel(c, ctx_.vis.id_at(x, y), x, y);
     }
     for (int c = 0; c < ctx_.channels; ++c) ws.computed[c * tile_pixels + i] = 1;
 }
@@ -368,7 +392,7 @@ void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, boo
 // A continuous tile: its own pixels continue each other, so only its rim can touch a boundary,
 // where a neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
 // edge kinds first, side by side, then the samples are placed in scan order.
-bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs) {
+bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     mark_rim_edges(tile);
@@ -377,7 +401,7 @@ bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs) {
     for_rim(tile.tw, tile.th, [&](int lx, int ly) {
         const int i = ly * D + lx;
         if (kind[i] == class_edge || (lx == 0 && ly == 0))  // tiles start on grid points
-            place_exact_sample(tile, i, lx, ly, kind[i] == class_edge, pairs);
+            place_exact_sample(tile, i, lx, ly, kind[i] == class_edge, pairs, shader);
         else waiting = true;
     });
     return waiting || (tile.tw > 2 && tile.th > 2);  // the inner pixels
@@ -418,7 +442,7 @@ void TileShader::mark_rim_edges(const Tile& tile) {
 
 // A span of a tile that is not one span: its boundary pixels (and the tile's first) become exact
 // samples, the rest wait in ws.pending.
-bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs) {
+bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height;
@@ -441,7 +465,7 @@ bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePa
                               (ly > 0 ? !joined(ws.joins_up, lx, ly) : off_tile(x, y - 1)) ||
                               (ly + 1 < tile.th ? !joined(ws.joins_up, lx, ly + 1) : off_tile(x, y + 1));
         if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
-            place_exact_sample(tile, i, lx, ly, boundary, pairs);
+            place_exact_sample(tile, i, lx, ly, boundary, pairs, shader);
         } else {
             ws.kind[i] = class_interpolated;
             ws.pending.push_back(i);
@@ -451,10 +475,11 @@ bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePa
     return waiting;
 }
 
-// Channel c at a quadtree corner point, lit once per span. The point is lit with its own triangle
-// if that is the span's or continues it, else with the span's triangle nearest to it (at the
-// nearest point of that triangle). `all` lights every channel (grid and guard points are shared by all lights),
-// else only c. `klass` is what the point becomes when it is one of the span's pending pixels.
+// Channel c at a quadtree corner point, once per span. The point takes the value of a pixel
+// (corner_pixel): a pixel of the tile not yet computed is lit and becomes a sample (of `klass`, or
+// adaptive where it stands in for another point), a pixel of the next cell is lit once for that cell
+// (ctx.border), a grid point comes from ctx.grid. `all` lights every channel (grid and guard points
+// are shared by all lights), else only c.
 const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all,
                                      std::uint8_t klass, SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
@@ -464,59 +489,74 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
     const std::size_t p = std::size_t(py - tile.y0) * (D + 1) + (px - tile.x0);
     if (ws.point_stamp[c * stride + p] == ws.stamp) return ws.point_values[c * stride + p];
 
-    const int local = (py - tile.y0) * D + (px - tile.x0);
-    std::int32_t t = span.first_id;
-    const SampleSite site = corner_site(tile, span, px, py, t);
-    // A neighbour's grid sample of the same triangle is the same value, already lit.
-    const int gx = ctx_.grid->column_of(px), gy = ctx_.grid->row_of(py);
-    const Vec3* grid = site != SampleSite::outside && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
-    const bool pending_pixel = site == SampleSite::own_pixel && ws.kind[local] == class_interpolated;
+    int qx = px, qy = py;
+    const std::int32_t t = corner_pixel(tile, span, qx, qy);
+    const std::uint8_t becomes = qx == px && qy == py ? klass : std::uint8_t(class_adaptive);
+    const bool in_tile = qx < tile.x0 + tile.tw && qy < tile.y0 + tile.th;
+    const int local = (qy - tile.y0) * D + (qx - tile.x0);
+    // Off the tile: on its right or bottom border, a grid point or the next cell's point.
+    const int gx = ctx_.grid->column_of(qx), gy = ctx_.grid->row_of(qy);
+    const Vec3* grid = !in_tile && gx >= 0 && gy >= 0 ? ctx_.grid->at(gx, gy) : nullptr;
+    BorderSamples& border = *ctx_.border;
+    const std::size_t shared = in_tile || grid ? 0 : std::size_t(border.index(qx, qy));
+    bool sampled = false;
     for (int k = all ? 0 : c; k < (all ? ctx_.channels : c + ctx_.parts); ++k) {
         if (ws.point_stamp[k * stride + p] == ws.stamp) continue;
         Vec3& value = ws.point_values[k * stride + p];
-        const bool known = pending_pixel && ws.computed[k * tile_pixels + local];
-        if (known) value = ws.values[k * tile_pixels + local];
-        else if (grid) value = grid[k * ctx_.grid->stride()];
-        else value = shader.channel(k, t, px, py, site);
-        ws.point_stamp[k * stride + p] = ws.stamp;
-        if (pending_pixel && !known) {
-            ws.values[k * tile_pixels + local] = value;
-            ws.computed[k * tile_pixels + local] = 1;
-            if (klass == class_adaptive && ctx_.per_light && k % ctx_.parts == 0) ++tally.adaptive_light_samples;
+        if (in_tile) {
+            const std::size_t at = k * tile_pixels + std::size_t(local);
+            if (!ws.computed[at]) {
+                ws.values[at] = shader.channel(k, t, qx, qy);
+                ws.computed[at] = 1, sampled = true;
+                if (becomes == class_adaptive && ctx_.per_light && k % ctx_.parts == 0) ++tally.adaptive_light_samples;
+            }
+            value = ws.values[at];
+        } else if (grid) {
+            value = grid[k * ctx_.grid->stride()];
+        } else {
+            const std::size_t at = k * border.points() + shared;
+            if (!border.lit[at]) {
+                border.values[at] = shader.channel(k, t, qx, qy, SampleSite::covered_elsewhere);
+                border.lit[at] = 1;
+            }
+            value = border.values[at];
         }
+        ws.point_stamp[k * stride + p] = ws.stamp;
     }
-    if (pending_pixel && klass == class_regular) ws.kind[local] = class_regular;
-    if (pending_pixel && klass == class_adaptive && ws.kind[local] == class_interpolated) ws.kind[local] = class_adaptive;
+    if (sampled && becomes == class_regular) ws.kind[std::size_t(local)] = class_regular;
+    if (sampled && ws.kind[std::size_t(local)] == class_interpolated) ws.kind[std::size_t(local)] = class_adaptive;
     return ws.point_values[c * stride + p];
 }
 
-// Where corner point (px, py) is lit, and with which triangle (t, the span's first unless found).
-SampleSite TileShader::corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const {
+// The pixel whose value corner point (px, py) of the span takes, and the triangle it is lit with: the
+// point itself where it shows the span's triangle or one the span continues into (a pixel of the span,
+// of another span of the tile, or of the next cell), else the span's pixel nearest to it (the least
+// distance along x plus y, the first in scan order): its exact value stands in, where the triangle
+// lit at a point it does not cover would be one evaluation more and no sample. px, py become that pixel.
+std::int32_t TileShader::corner_pixel(const Tile& tile, const Span& span, int& px, int& py) const {
     const TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const bool owned = px < tile.x0 + tile.tw && py < tile.y0 + tile.th;
-    const int local = (py - tile.y0) * ws.size + (px - tile.x0);
-    if (owned && (ws.continuous || ws.region[local] == span.region)) {
-        t = vis.id_at(px, py);
-        return SampleSite::own_pixel;
-    }
-    if (!span.single_triangle && ws.continuous) {
-        // The span is the whole tile: its nearest pixel is the point clamped into the tile (the
-        // one at the least distance, as the search below would find).
-        t = vis.id_at(std::clamp(px, tile.x0, tile.x0 + tile.tw - 1), std::clamp(py, tile.y0, tile.y0 + tile.th - 1));
-    } else if (!span.single_triangle) {
+    const std::int32_t shown = vis.id_at(px, py);
+    if (owned && (ws.continuous || ws.region[std::size_t((py - tile.y0) * ws.size + (px - tile.x0))] == span.region))
+        return shown;
+    if (span.single_triangle && shown >= 0 && ctx_.continues(span.first_id, shown)) return shown;
+    int qx = px, qy = py;
+    if (ws.continuous) {
+        // The span is the whole tile: its nearest pixel is the point clamped into the tile.
+        qx = std::clamp(px, tile.x0, tile.x0 + tile.tw - 1), qy = std::clamp(py, tile.y0, tile.y0 + tile.th - 1);
+    } else {
         int best = INT_MAX;
         for (int k = 0; k < span.count; ++k) {
-            const int qx = tile.x0 + ws.local_x[span.pixels[k]], qy = tile.y0 + ws.local_y[span.pixels[k]];
-            const int d = std::abs(qx - px) + std::abs(qy - py);
-            if (d < best) best = d, t = vis.id_at(qx, qy);
+            const int x = tile.x0 + ws.local_x[span.pixels[k]], y = tile.y0 + ws.local_y[span.pixels[k]];
+            const int d = std::abs(x - px) + std::abs(y - py);
+            if (d < best) best = d, qx = x, qy = y;
         }
     }
-    // A point showing a triangle the span continues into (its own, or across a smooth edge)
-    // is lit there with that triangle; any other point at the nearest triangle's clamped point.
-    const std::int32_t shown = vis.id_at(px, py);
-    if (shown >= 0 && ctx_.continues(t, shown)) t = shown;
-    return shown == t ? SampleSite::covered_elsewhere : SampleSite::outside;
+    const std::int32_t nearest = vis.id_at(qx, qy);
+    if (shown >= 0 && ctx_.continues(nearest, shown)) return shown;
+    px = qx, py = qy;
+    return nearest;
 }
 
 // SPEC 4.1: the most the bilinear interpolation of the corner values v (v00, v10, v01, v11 of the
@@ -836,7 +876,8 @@ void TileShader::split_node(const Tile& tile, const Span& span, int c, const Qua
     }
 }
 
-void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally) {
+void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, SampleShader& shader,
+                            WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     const std::size_t tile_pixels = std::size_t(D) * D;
@@ -862,7 +903,48 @@ void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePair
     }
     tally.covered += span.count;
 
-    span.waiting = place_exact_samples(tile, span, pairs);
+    take_border_points(tile, span, shader);
+    span.waiting = place_exact_samples(tile, span, pairs, shader);
+    // The points taken that no exact sample covers are adaptive samples, for the channels lit.
+    for (int i : ws.taken) {
+        if (ws.kind[std::size_t(i)] != class_interpolated) continue;
+        ws.kind[std::size_t(i)] = class_adaptive;
+        if (ctx_.per_light)
+            for (int c = 0; c < ctx_.channels; c += ctx_.parts) tally.adaptive_light_samples += ws.computed[c * tile_pixels + std::size_t(i)];
+    }
+}
+
+void TileShader::take_border_points(const Tile& tile, const Span& span, SampleShader& shader) {
+    TileScratch& ws = *scratch_;
+    const int D = ws.size;
+    const std::size_t tile_pixels = std::size_t(D) * D;
+    const BorderSamples& border = *ctx_.border;
+    ws.taken.clear();
+    const auto take = [&](int i) {
+        const int x = tile.x0 + ws.local_x[std::size_t(i)], y = tile.y0 + ws.local_y[std::size_t(i)];
+        const std::ptrdiff_t point = border.index(x, y);
+        if (point < 0) return;
+        bool any = false;
+        for (int c = 0; c < ctx_.channels; ++c) {
+            const std::size_t at = std::size_t(c) * border.points() + std::size_t(point);
+            if (!border.lit[at]) continue;
+            ws.values[c * tile_pixels + std::size_t(i)] = border.values[at];
+            ws.computed[c * tile_pixels + std::size_t(i)] = 1, any = true;
+            shader.taken_as_sample(c, ctx_.vis.id_at(x, y));
+        }
+        if (any) ws.taken.push_back(i);
+    };
+    // Only the tile's first row and column lie on the right or bottom border of a cell before it.
+    if (ws.continuous) {
+        if (tile.y0 > 0)
+            for (int lx = 0; lx < tile.tw; ++lx) take(lx);
+        if (tile.x0 > 0)
+            for (int ly = tile.y0 > 0 ? 1 : 0; ly < tile.th; ++ly) take(ly * D);
+    } else {
+        for (int k = 0; k < span.count; ++k)
+            if ((ws.local_y[std::size_t(span.pixels[k])] == 0 && tile.y0 > 0) || (ws.local_x[std::size_t(span.pixels[k])] == 0 && tile.x0 > 0))
+                take(span.pixels[k]);
+    }
 }
 
 void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally) {
@@ -872,8 +954,9 @@ void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& sh
     if (!span.waiting) return;
     if (!ws.continuous) {  // its pixels that wait, in span order, as placing them found them
         ws.pending_all.clear();
-        for (int k = 0; k < span.count; ++k)
-            if (ws.kind[span.pixels[k]] == class_interpolated) ws.pending_all.push_back(span.pixels[k]);
+        for (int k = 0; k < span.count; ++k)  // adaptive already: taken from ctx.border for some channels
+            if (ws.kind[span.pixels[k]] == class_interpolated || ws.kind[span.pixels[k]] == class_adaptive)
+                ws.pending_all.push_back(span.pixels[k]);
     }
 
     if (++ws.stamp == 0) {  // wrapped: forget every stamp
@@ -886,6 +969,7 @@ void TileShader::shade_span(const Tile& tile, const Span& span, SampleShader& sh
         if (ws.kind[i] == class_interpolated) return;
         const std::size_t p = std::size_t(ws.local_y[i]) * (D + 1) + std::size_t(ws.local_x[i]);
         for (int c = 0; c < ctx_.channels; ++c) {
+            if (!ws.computed[c * tile_pixels + i]) continue;  // taken from ctx.border for other channels
             ws.point_values[c * points + p] = ws.values[c * tile_pixels + i];
             ws.point_stamp[c * points + p] = ws.stamp;
         }
@@ -983,6 +1067,19 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
             prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
     };
     prefetch_tile(0);
+    // ctx.border: this row's cells count as shaded as they are done (all of them once the row ends or
+    // throws, so that no row below waits for ever); each covered cell first waits for the one above,
+    // which lights the points of the cell's first row.
+    BorderSamples& border = *ctx_.border;
+    struct RowDone {
+        std::atomic<int>& done;
+        ~RowDone() { done.store(INT_MAX, std::memory_order_release); }
+    } row_done{border.cells_done[std::size_t(tile_y)]};
+    const auto wait_for_cell_above = [&](int tile_x) {
+        if (tile_y == 0) return;
+        const std::atomic<int>& above = border.cells_done[std::size_t(tile_y - 1)];
+        while (above.load(std::memory_order_acquire) <= tile_x) std::this_thread::yield();
+    };
     // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
     // (with the clearing of the background tiles before it) from there to its end: two clock reads
     // a covered tile.
@@ -994,16 +1091,18 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
         if (!covered(tile.x0, tile.tw)) {
             if (background_from < 0) background_from = tile.x0;
+            row_done.done.store(tile_x + 1, std::memory_order_release);
             continue;
         }
         prefetch_tile(tile.x0 + D);
+        wait_for_cell_above(tile_x);
         find_spans(tile);
         // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.
         std::vector<Span>& spans = spans_;
         spans.resize(std::size_t(scratch_->region_count));
         SamplePairs pairs(shader, ctx_.channels, ctx_.scene.triangles.begin());
-        for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], pairs, tally);
+        for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], pairs, shader, tally);
         pairs.finish();
         for (const Span& span : spans) shade_span(tile, span, shader, tally);
         const auto sampled = Clock::now();
@@ -1014,6 +1113,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         if (scratch_->shadows) tally.shadow_seconds += scratch_->shadows->seconds, scratch_->shadows->seconds = 0;
         tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
         start = end;
+        row_done.done.store(tile_x + 1, std::memory_order_release);
     }
     clear_background(W);
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - start).count();

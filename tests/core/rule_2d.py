@@ -4,7 +4,8 @@ grid and quadtree point is a pixel of it, so the exact (per-pixel Phong) image g
 The quadtree visits children depth first in the order top-left, bottom-left, top-right,
 bottom-right, and skips a node that has no pixel left to interpolate, as the core does. A cell
 owns its pixels half-open, [x0, x0 + D) x [y0, y0 + D): a quadtree point on its right or bottom
-border is lit as a corner but belongs to the next cell, which samples it by its own quadtree.
+border is lit once, as its corner, and becomes an adaptive sample of the next cell, which comes later
+in scan order and interpolates only what is left.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def rebuild(exact, distance, threshold, levels=None):
     def differ(v):
         return any(np.max(np.abs(v[i] - v[j])) > t for i in range(4) for j in range(i + 1, 4))
 
-    def visit(x0, y0, x1, y1, level, pixels, owns):
+    def visit(x0, y0, x1, y1, level, pixels):
         pixels = [(x, y) for x, y in pixels if not computed[y, x]]
         if not pixels:
             return
@@ -61,7 +62,7 @@ def rebuild(exact, distance, threshold, levels=None):
         if mx is not None and my is not None:
             new.append((mx, my))
         for x, y in new:
-            if owns(x, y) and not computed[y, x]:
+            if not computed[y, x]:
                 computed[y, x] = True
                 classes[y, x] = ADAPTIVE
                 image[y, x] = exact[y, x]
@@ -71,13 +72,12 @@ def rebuild(exact, distance, threshold, levels=None):
             for cy0, cy1 in ys:
                 inside = [(x, y) for x, y in pixels
                           if (mx is None or (x < mx) == (cx1 == mx)) and (my is None or (y < my) == (cy1 == my))]
-                visit(cx0, cy0, cx1, cy1, level + 1, inside, owns)
+                visit(cx0, cy0, cx1, cy1, level + 1, inside)
 
     for ty in range(0, h, distance):
         for tx in range(0, w, distance):
             x1, y1 = min(tx + distance, w - 1), min(ty + distance, h - 1)
             owned = [(x, y) for y in range(ty, min(ty + distance, h)) for x in range(tx, min(tx + distance, w))
                      if not computed[y, x]]
-            owns = lambda x, y, tx=tx, ty=ty: tx <= x < tx + distance and ty <= y < ty + distance
-            visit(tx, ty, x1, y1, 0, owned, owns)
+            visit(tx, ty, x1, y1, 0, owned)
     return classes, image

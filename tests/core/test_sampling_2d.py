@@ -116,13 +116,13 @@ def test_invariants_on_many_triangles(make_scene, threshold_on):
         # Per light, a pixel sampled for one light is interpolated for the others.
         exact_samples = sampled & (classes != 3)
         assert np.array_equal(result["image"][exact_samples], exact["image"][exact_samples])
-    # Cells light their corner points for every triangle in them, covered or not, and count it.
-    assert stats["outside_evaluations"] > 0
+    # A corner point off the span takes its nearest sample's value, and a point of the next cell is
+    # lit once, for that cell's sample: every evaluation is a sample's.
+    assert stats["outside_evaluations"] == 0 and stats["border_evaluations"] == 0
     lights = stats["lights"]
     if threshold_on == "final":
         assert stats["light_evaluations"] == (stats["edge_samples"] + stats["regular_samples"]
-                                              + stats["adaptive_samples"]) * lights + stats["outside_evaluations"] \
-            + stats["border_evaluations"]
+                                              + stats["adaptive_samples"]) * lights
     assert sum(stats["light_evaluations_per_light"]) == stats["light_evaluations"]
     assert stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"] + \
         stats["interpolated_pixels"] == stats["covered_pixels"]
@@ -188,13 +188,14 @@ def two_quads_three_lights(width=96, height=64):
 @pytest.mark.parametrize("threshold", [0.0, 0.085])
 @pytest.mark.parametrize("span", ["triangle", "surface"])
 def test_every_evaluation_is_one_sample_or_one_counted_extra(span, threshold):
-    """A grid point is lit once per frame, not again by each of the four cells around it: every
-    evaluation is a sample's, or one counted as outside (a point the triangle does not cover) or border
-    (a point of the neighbouring tile's border)."""
+    """A grid point is lit once per frame, not again by each of the four cells around it; a point on a
+    cell's right or bottom border is lit once, by that cell, and becomes a sample of the cell it belongs
+    to; a corner point the span does not cover takes the value of the span's nearest pixel. So every
+    evaluation is one sample's: light_evaluations = samples x lights + outside + border, both zero."""
     scene = two_quads_three_lights()
     result = adaptive_shading.render(scene, {"mode": "adaptive_2d", "local_lighting": False, "threshold": threshold,
                                              "span": span, "sample_distance": 8})
     stats = result["stats"]
     samples = stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
-    assert samples > 0 and stats["outside_evaluations"] > 0 and stats["border_evaluations"] > 0
+    assert samples > 0 and stats["outside_evaluations"] == 0 and stats["border_evaluations"] == 0
     assert stats["light_evaluations"] == samples * 3 + stats["outside_evaluations"] + stats["border_evaluations"]

@@ -262,7 +262,8 @@ inline void write_pixel(float* rgb, const Vec3& colour) {
 enum class SampleSite {
     own_pixel,          // a pixel showing the triangle, shaded by this worker (its value may be cached)
     covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (BorderSamples: lit for it)
-    outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
+    outside,            // a point the triangle does not cover, lit at its nearest point (2D takes the span's
+                        // nearest pixel instead: none is lit so)
 };
 
 // Lights one sample: channel c of triangle t at pixel (column, row). Every call is one sample's

@@ -38,3 +38,34 @@ def test_certified_pixels_stay_within_the_threshold(blend_scene, mode, distance)
                 error = np.abs(result["image"] - exact["image"]).max(axis=-1)[covered].max()
                 bound = 0.085 + (len(scene["lights"]) / 512 if local_lighting else 0.0) + 1e-5
                 assert error <= bound, (span, threshold_on, local_lighting, error)
+
+
+def certified_stats(scene, mode, span, threshold):
+    return adaptive_shading.render(scene, {"mode": mode, "span": span, "sample_distance": 16, "threshold": threshold,
+                                           "local_lighting": False, "certify": True})["stats"]
+
+
+def test_certified_2d_lights_nothing_but_samples(blend_scene):
+    """A point on a cell's right or bottom border is lit once and becomes a sample of the cell it belongs
+    to; a corner off the span takes the value of the span's nearest pixel: every 2D evaluation is a
+    sample's (light_evaluations = samples x lights, no outside or border evaluation)."""
+    scene, _ = blend_scene
+    for span in ("triangle", "surface"):
+        for threshold in (0.085, 4 / 255):
+            stats = certified_stats(scene, "adaptive_2d", span, threshold)
+            samples = stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
+            assert stats["interpolated_pixels"] > 0
+            assert stats["outside_evaluations"] == 0 and stats["border_evaluations"] == 0
+            assert stats["light_evaluations"] == samples * len(scene["lights"]), (span, threshold)
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="#33: 2D's edge samples (every boundary pixel) and quadtree splits cost more than 1D's runs")
+def test_certified_2d_costs_no_more_than_1d(blend_scene):
+    """#33's goal: the 2D certified cost ratio at least 1D's, both spans, t = 0.085 and 4/255. Every scene
+    misses it at 50 % (at low t most: cube_spots 3.41 against 5.22, triangle spans)."""
+    scene, _ = blend_scene
+    for span in ("triangle", "surface"):
+        for threshold in (0.085, 4 / 255):
+            one, two = (certified_stats(scene, mode, span, threshold)["cost_ratio"] for mode in ("adaptive_1d", "adaptive_2d"))
+            assert two >= one, (span, threshold, one, two)

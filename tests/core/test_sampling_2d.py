@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import adaptive_shading
-from blend_scenes import procedural
+from blend_scenes import paper_scenes, procedural
 from . import rule_2d
 from .scenes import random_triangles_scene, sphere_scene, spot_quads_scene
 
@@ -199,3 +199,41 @@ def test_every_evaluation_is_one_sample_or_one_counted_extra(span, threshold):
     samples = stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
     assert samples > 0 and stats["outside_evaluations"] == 0 and stats["border_evaluations"] == 0
     assert stats["light_evaluations"] == samples * 3 + stats["outside_evaluations"] + stats["border_evaluations"]
+
+
+def certified_2d_stats(scene, span, threshold, **options):
+    settings = {"mode": "adaptive_2d", "span": span, "sample_distance": 16, "threshold": threshold,
+                "local_lighting": False, "certify": True, **options}
+    return adaptive_shading.render(scene, settings)
+
+
+@pytest.mark.parametrize("threshold", [0.085, 4 / 255])
+@pytest.mark.parametrize("span", ["triangle", "surface"])
+def test_certified_2d_lights_nothing_but_samples_on_a_teapot(span, threshold):
+    """Many small triangles: cells meet points of their neighbours' borders and corners off their spans
+    everywhere. A border point is lit once and becomes a sample of the cell it belongs to; a corner off
+    the span takes the value of the span's nearest pixel: light_evaluations = samples x lights, with no
+    outside or border evaluation, and certify's bound still holds."""
+    scene = paper_scenes.teapot(160, 120)
+    exact = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
+    result = certified_2d_stats(scene, span, threshold)
+    stats = result["stats"]
+    samples = stats["edge_samples"] + stats["regular_samples"] + stats["adaptive_samples"]
+    assert stats["adaptive_samples"] > 0 and stats["interpolated_pixels"] > 0
+    assert stats["outside_evaluations"] == 0 and stats["border_evaluations"] == 0
+    assert stats["light_evaluations"] == samples * stats["lights"]
+    covered = exact["triangle_id"] >= 0
+    assert np.abs(result["image"] - exact["image"]).max(axis=-1)[covered].max() <= threshold + 1e-5
+
+
+@pytest.mark.parametrize("threshold_on", ["final", "per_light"])
+def test_shared_border_points_are_the_same_for_any_thread_count(threshold_on):
+    """Tile rows wait for the cell above, which lights the points of their first row: whichever worker
+    shades which row, every cell finds the same points lit for it."""
+    scene = paper_scenes.teapot(203, 117)
+    outs = []
+    for threads in (1, 2, 3, 8):
+        r = certified_2d_stats(scene, "triangle", 4 / 255, threads=threads, threshold_on=threshold_on)
+        outs.append((r["image"].tobytes(), r["sample_class"].tobytes(),
+                     {k: v for k, v in r["stats"].items() if k != "time_ms"}))
+    assert all(o == outs[0] for o in outs[1:])

@@ -70,6 +70,10 @@ public:
             if (tiled()) tiles_.emplace_back(new TileShader(ctx));
             else rows_.emplace_back(new ScanlineShader(ctx));
         }
+        if (tiled()) {
+            border_.reset(new BorderSamples(ctx.vis.width, ctx.vis.height, cell_size(ctx.settings), ctx.channels, workers_));
+            ctx.border = border_.get();
+        }
     }
 
     bool tiled() const { return ctx_.settings.mode == Mode::adaptive_2d; }
@@ -175,6 +179,7 @@ private:
     std::vector<SampleShader> shaders_;
     std::vector<std::unique_ptr<ScanlineShader>> rows_;
     std::vector<std::unique_ptr<TileShader>> tiles_;
+    std::unique_ptr<BorderSamples> border_;  // 2D: the points cells light for the cells they border
     std::vector<std::vector<PipeSample>> pipe_rows_;
 };
 
@@ -372,12 +377,9 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     set_up_frame_context(ctx);
 
     std::unique_ptr<GridSamples> grid;
-    std::unique_ptr<BorderSamples> border;
     if (settings.mode == Mode::adaptive_2d) {
         grid.reset(new GridSamples(width, height, cell_size(settings), ctx.channels));
         ctx.grid = grid.get();
-        border.reset(new BorderSamples(width, height, cell_size(settings), ctx.channels));
-        ctx.border = border.get();
     }
 
     SampleCache cache;

@@ -51,27 +51,35 @@ struct GridSamples {
 // A cell lights those on its right and bottom borders for the cell they belong to, which takes them
 // as its samples: each point is lit once per frame, with the triangle it shows. The cell to the right
 // comes after it in its tile row; a tile row waits for the cell above each of its cells
-// (cells_done), so an owner finds every point lit for it, whatever the thread count.
+// (cells_done), so an owner finds every point lit for it, whatever the thread count. The points of
+// tile row r (its first row and its stretches of the lines x = iD) are kept in slot r % slots, which
+// row r - 1 clears once row r - slots, its last user, is done (open_row).
 struct BorderSamples {
+    static constexpr int row_done = 1 << 30;  // cells_done of a row that has ended
     int distance = 1, width = 0, height = 0, channels = 1;
-    int columns = 0, rows = 0;  // the lines x = iD and y = jD inside the image
-    std::vector<Vec3> values;          // channels x points
-    std::vector<std::uint8_t> lit;     // channels x points
-    int tile_rows = 0;
+    int columns = 0;                   // the lines x = iD inside the image
+    int tile_rows = 0, slots = 0;
+    std::vector<Vec3> values;          // slots x channels x slot_points()
+    std::vector<std::uint8_t> lit;     // the same
     std::unique_ptr<std::atomic<int>[]> cells_done;  // per tile row: how many of its cells are shaded
 
-    BorderSamples(int width_, int height_, int distance_, int channels_);
-    std::size_t points() const { return std::size_t(columns) * height + std::size_t(rows) * width; }
-    // Pixel (x, y)'s point here, or -1 off the lines and on grid points (GridSamples holds those).
+    BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
+    std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
+    // Pixel (x, y)'s point (channel c at index + c * slot_points()), or -1 off the lines and on grid
+    // points (GridSamples holds those).
     std::ptrdiff_t index(int x, int y) const {
         const bool on_column = x % distance == 0, on_row = y % distance == 0;
         if ((on_column || x == width - 1) && (on_row || y == height - 1)) return -1;
-        if (on_column && x > 0) return std::ptrdiff_t(x / distance - 1) * height + y;
-        if (on_row && y > 0) return std::ptrdiff_t(columns) * height + std::ptrdiff_t(y / distance - 1) * width + x;
-        return -1;
+        std::ptrdiff_t local;
+        if (on_column && x > 0) local = width + std::ptrdiff_t(x / distance - 1) * distance + y % distance;
+        else if (on_row && y > 0) local = x;
+        else return -1;
+        return std::ptrdiff_t(y / distance % slots) * channels * std::ptrdiff_t(slot_points()) + local;
     }
-    // Before a pass: no point lit, no cell shaded.
+    // Before a pass: no cell shaded.
     void start_pass();
+    // Before tile row r lights anything: the slots of rows r (for r = 0) and r + 1 cleared.
+    void open_row(int r);
 };
 
 struct FrameContext {

@@ -79,19 +79,29 @@ GridSamples::GridSamples(int width_, int height_, int distance_, int channels_)
     values.resize(std::size_t(channels) * stride());
 }
 
-BorderSamples::BorderSamples(int width_, int height_, int distance_, int channels_)
+BorderSamples::BorderSamples(int width_, int height_, int distance_, int channels_, int workers)
     : distance(distance_), width(width_), height(height_), channels(channels_) {
     columns = width > 0 ? (width - 1) / distance : 0;
-    rows = height > 0 ? (height - 1) / distance : 0;
-    values.resize(std::size_t(channels) * points());
-    lit.resize(std::size_t(channels) * points());
     tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
-    cells_done.reset(new std::atomic<int>[std::size_t(tile_rows)]);
+    slots = std::max(1, std::min(tile_rows, workers + 2));
+    values.resize(std::size_t(slots) * channels * slot_points());
+    lit.resize(values.size());
+    cells_done.reset(new std::atomic<int>[std::size_t(std::max(tile_rows, 1))]);
 }
 
 void BorderSamples::start_pass() {
-    std::fill(lit.begin(), lit.end(), std::uint8_t(0));
     for (int r = 0; r < tile_rows; ++r) cells_done[std::size_t(r)].store(0, std::memory_order_relaxed);
+}
+
+void BorderSamples::open_row(int r) {
+    const std::size_t slot = std::size_t(channels) * slot_points();
+    const auto clear = [&](int row) { std::fill_n(lit.begin() + std::ptrdiff_t(std::size_t(row % slots) * slot), slot, std::uint8_t(0)); };
+    if (r == 0) clear(0);
+    if (r + 1 >= tile_rows) return;
+    // Row r + 1 - slots used the slot last; rows are handed out in order, so it is running or done.
+    if (r + 1 - slots >= 0)
+        while (cells_done[std::size_t(r + 1 - slots)].load(std::memory_order_acquire) != row_done) std::this_thread::yield();
+    clear(r + 1);
 }
 
 // The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
@@ -138,7 +148,7 @@ struct TileScratch {
     std::vector<std::uint32_t> point_stamp;
     std::uint32_t stamp = 0;
     std::vector<int> pending;             // pixels waiting for a leaf
-    std::vector<int> pending_all;         // the span's pixels that no channel has sampled yet
+    std::vector<int> pending_all;         // the span's pixels some channel has not sampled yet
     std::vector<int> fill;
     std::vector<int> taken;               // a span's pixels whose values came from ctx.border
     std::vector<QuadtreeNode> stack;
@@ -514,7 +524,7 @@ const Vec3& TileShader::corner_value(const Tile& tile, const Span& span, int c, 
         } else if (grid) {
             value = grid[k * ctx_.grid->stride()];
         } else {
-            const std::size_t at = k * border.points() + shared;
+            const std::size_t at = k * border.slot_points() + shared;
             if (!border.lit[at]) {
                 border.values[at] = shader.channel(k, t, qx, qy, SampleSite::covered_elsewhere);
                 border.lit[at] = 1;
@@ -926,7 +936,7 @@ void TileShader::take_border_points(const Tile& tile, const Span& span, SampleSh
         if (point < 0) return;
         bool any = false;
         for (int c = 0; c < ctx_.channels; ++c) {
-            const std::size_t at = std::size_t(c) * border.points() + std::size_t(point);
+            const std::size_t at = std::size_t(c) * border.slot_points() + std::size_t(point);
             if (!border.lit[at]) continue;
             ws.values[c * tile_pixels + std::size_t(i)] = border.values[at];
             ws.computed[c * tile_pixels + std::size_t(i)] = 1, any = true;
@@ -1073,8 +1083,9 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
     BorderSamples& border = *ctx_.border;
     struct RowDone {
         std::atomic<int>& done;
-        ~RowDone() { done.store(INT_MAX, std::memory_order_release); }
+        ~RowDone() { done.store(BorderSamples::row_done, std::memory_order_release); }
     } row_done{border.cells_done[std::size_t(tile_y)]};
+    border.open_row(tile_y);
     const auto wait_for_cell_above = [&](int tile_x) {
         if (tile_y == 0) return;
         const std::atomic<int>& above = border.cells_done[std::size_t(tile_y - 1)];

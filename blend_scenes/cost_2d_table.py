@@ -12,11 +12,9 @@ from __future__ import annotations
 import os
 import sys
 import tempfile
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 os.environ.setdefault("HOME", tempfile.mkdtemp(prefix="ass-cost-2d-home-"))
 
 WIDTH, HEIGHT = 640, 480

@@ -468,8 +468,9 @@ private:
     bool certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4], const Vec3 corners[4],
                              const Vec3* specular, WorkerTally& tally);
     void interpolate_node(const Tile& tile, int c, const QuadtreeNode& n, const Vec3 corners[4], const Vec3 specular[4]);
-    void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, SampleShader& shader,
-                    WorkerTally& tally);
+    // `axes`: split_x, split_y or both (shading_2d.cpp).
+    void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, int axes,
+                    SampleShader& shader, WorkerTally& tally);
     // `c`: the channel's first value; `specular`: with parts (SPEC 12), the corners' S parts, else null.
     double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                           int end, const int quadrant[4], bool whole_triangles) const;

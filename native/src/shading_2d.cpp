@@ -63,6 +63,18 @@ bool corners_differ(const Vec3& t00, const Vec3& t10, const Vec3& t01, const Vec
            max_abs_difference(t10, t01) > t || max_abs_difference(t10, t11) > t || max_abs_difference(t01, t11) > t;
 }
 
+// The axes a node splits along: both, or with certify (the certificate, not the split, bounds the
+// error) only x or only y where its corners differ by more than t across that axis alone and it can
+// be halved along it.
+constexpr int split_x = 1, split_y = 2, split_both_axes = split_x | split_y;
+int axes_to_split(const QuadtreeNode& n, const Vec3& t00, const Vec3& t10, const Vec3& t01, const Vec3& t11, float t) {
+    const bool across_x = max_abs_difference(t00, t10) > t || max_abs_difference(t01, t11) > t;
+    const bool across_y = max_abs_difference(t00, t01) > t || max_abs_difference(t10, t11) > t;
+    if (across_x && !across_y && n.x1 - n.x0 >= 2) return split_x;
+    if (across_y && !across_x && n.y1 - n.y0 >= 2) return split_y;
+    return split_both_axes;
+}
+
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
 template <typename Visit>
 void for_rim(int tw, int th, Visit&& visit) {
@@ -769,12 +781,13 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
         bool split = forced;
         if (!split && n.level < ctx_.levels && divisible) split = corners_differ(t00, t10, t01, t11, ctx_.threshold);
+        const int axes = split && !forced && ctx_.certify() ? axes_to_split(n, t00, t10, t01, t11, ctx_.threshold) : split_both_axes;
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
         const Vec3 corners[4] = {v00, v10, v01, v11};
         if (!split && divisible && left && ctx_.certify())
             split = certificate_refuses(tile, c, n, cell, corners, ctx_.parts == 1 ? nullptr : specular, tally);
         if (!split || !divisible) interpolate_node(tile, c, n, corners, specular);
-        else split_node(tile, span, c, n, forced, shader, tally);
+        else split_node(tile, span, c, n, forced, axes, shader, tally);
     }
 }
 
@@ -848,15 +861,16 @@ void TileShader::interpolate_node(const Tile& tile, int c, const QuadtreeNode& n
     }
 }
 
-// A node split at its midpoints: the new corner points lit, its children pushed. A forced split
+// A node split at its midpoints along `axes`: the new corner points lit, its children pushed. A forced split
 // (guard distance) lights every channel there and keeps the level.
-void TileShader::split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced,
+void TileShader::split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, int axes,
                             SampleShader& shader, WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const bool dense = ws.continuous;
     std::vector<int>& pending = ws.pending;
     const int w = n.x1 - n.x0, h = n.y1 - n.y0;
-    const int mx = w >= 2 ? (n.x0 + n.x1) / 2 : -1, my = h >= 2 ? (n.y0 + n.y1) / 2 : -1;
+    const int mx = w >= 2 && (axes & split_x) ? (n.x0 + n.x1) / 2 : -1;
+    const int my = h >= 2 && (axes & split_y) ? (n.y0 + n.y1) / 2 : -1;
     const int level = forced ? n.level : n.level + 1;
     const std::uint8_t klass = forced ? class_regular : class_adaptive;
     const auto corner = [&](int px, int py) { corner_value(tile, span, c, px, py, forced, klass, shader, tally); };

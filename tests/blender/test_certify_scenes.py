@@ -63,7 +63,8 @@ def test_certified_2d_lights_nothing_but_samples(blend_scene):
                    reason="#33: 2D's edge samples (every boundary pixel) and quadtree splits cost more than 1D's runs")
 def test_certified_2d_costs_no_more_than_1d(blend_scene):
     """#33's goal: the 2D certified cost ratio at least 1D's, both spans, t = 0.085 and 4/255. Every scene
-    misses it at 50 % (at low t most: cube_spots 3.41 against 5.22, triangle spans)."""
+    misses it somewhere at 50 %, most on triangle spans (utah_teapot: 1.18 against 1.62 at t = 0.085),
+    where 2D makes every boundary pixel an edge sample."""
     scene, _ = blend_scene
     for span in ("triangle", "surface"):
         for threshold in (0.085, 4 / 255):

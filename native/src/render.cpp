@@ -70,6 +70,10 @@ public:
             if (tiled()) tiles_.emplace_back(new TileShader(ctx));
             else rows_.emplace_back(new ScanlineShader(ctx));
         }
+        if (tiled()) {
+            border_.reset(new BorderSamples(ctx.vis.width, ctx.vis.height, cell_size(ctx.settings), ctx.channels, workers_));
+            ctx.border = border_.get();
+        }
     }
 
     bool tiled() const { return ctx_.settings.mode == Mode::adaptive_2d; }
@@ -87,6 +91,7 @@ public:
             const int d = cell_size(ctx_.settings);
             const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
+            ctx_.border->start_pass();
             parallel_for(tiles_y, workers_, [&](int ty, int w) {
                 tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)
@@ -174,6 +179,7 @@ private:
     std::vector<SampleShader> shaders_;
     std::vector<std::unique_ptr<ScanlineShader>> rows_;
     std::vector<std::unique_ptr<TileShader>> tiles_;
+    std::unique_ptr<BorderSamples> border_;  // 2D: the points cells light for the cells they border
     std::vector<std::vector<PipeSample>> pipe_rows_;
 };
 

@@ -5,6 +5,8 @@
 #include <emmintrin.h>
 
 #include <algorithm>
+#include <atomic>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -45,6 +47,41 @@ struct GridSamples {
     const Vec3* at(int column, int row) const { return values.data() + std::size_t(row) * columns + column; }
 };
 
+// 2D: the quadtree points on the cell lines x = iD and y = jD (i, j >= 1) that are no grid points.
+// A cell lights those on its right and bottom borders for the cell they belong to, which takes them
+// as its samples: each point is lit once per frame, with the triangle it shows. The cell to the right
+// comes after it in its tile row; a tile row waits for the cell above each of its cells
+// (cells_done), so an owner finds every point lit for it, whatever the thread count. The points of
+// tile row r (its first row and its stretches of the lines x = iD) are kept in slot r % slots, which
+// row r - 1 clears once row r - slots, its last user, is done (open_row).
+struct BorderSamples {
+    static constexpr int row_done = 1 << 30;  // cells_done of a row that has ended
+    int distance = 1, width = 0, height = 0, channels = 1;
+    int columns = 0;                   // the lines x = iD inside the image
+    int tile_rows = 0, slots = 0;
+    std::vector<Vec3> values;          // slots x channels x slot_points()
+    std::vector<std::uint8_t> lit;     // the same
+    std::unique_ptr<std::atomic<int>[]> cells_done;  // per tile row: how many of its cells are shaded
+
+    BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
+    std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
+    // Pixel (x, y)'s point (channel c at index + c * slot_points()), or -1 off the lines and on grid
+    // points (GridSamples holds those).
+    std::ptrdiff_t index(int x, int y) const {
+        const bool on_column = x % distance == 0, on_row = y % distance == 0;
+        if ((on_column || x == width - 1) && (on_row || y == height - 1)) return -1;
+        std::ptrdiff_t local;
+        if (on_column && x > 0) local = width + std::ptrdiff_t(x / distance - 1) * distance + y % distance;
+        else if (on_row && y > 0) local = x;
+        else return -1;
+        return std::ptrdiff_t(y / distance % slots) * channels * std::ptrdiff_t(slot_points()) + local;
+    }
+    // Before a pass: no cell shaded.
+    void start_pass();
+    // Before tile row r lights anything: the slots of rows r (for r = 0) and r + 1 cleared.
+    void open_row(int r);
+};
+
 struct FrameContext {
     const Scene& scene;
     const Settings& settings;
@@ -62,6 +99,7 @@ struct FrameContext {
     int guard_distance = 0;  // regular sample distance on triangles the highlight guard flags
     SampleCache* cache = nullptr;
     GridSamples* grid = nullptr;  // 2D only
+    BorderSamples* border = nullptr;  // 2D only
     const LightLanes* lanes = nullptr;  // the lights for the vector path
     InstructionSet isa = InstructionSet::baseline;
     // Whether the visible triangles are small on screen (below 16 pixels each on average): then a
@@ -234,8 +272,9 @@ inline void write_pixel(float* rgb, const Vec3& colour) {
 // Where a sample lies relative to the triangle it is lit for.
 enum class SampleSite {
     own_pixel,          // a pixel showing the triangle, shaded by this worker (its value may be cached)
-    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (which may light it too)
-    outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
+    covered_elsewhere,  // a pixel showing the triangle, shaded by another tile (BorderSamples: lit for it)
+    outside,            // a point the triangle does not cover, lit at its nearest point (2D takes the span's
+                        // nearest pixel instead: none is lit so)
 };
 
 // Lights one sample: channel c of triangle t at pixel (column, row). Every call is one sample's
@@ -262,6 +301,10 @@ public:
 
     // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
     void flush_counts();
+
+    // Channel c of triangle t at a pixel another cell lit (SampleSite::covered_elsewhere, counted as
+    // border) becomes a sample of the cell it belongs to: no longer counted as border.
+    void taken_as_sample(int c, std::int32_t t);
 
 private:
     void count(int c, std::int32_t t, SampleSite site);
@@ -408,17 +451,21 @@ private:
     // The regions of join_runs numbered by first pixel, and their pixels in scan order.
     void group_regions();
     // Span `region` of the tile into `span`, its exact samples placed (lit through `pairs`).
-    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, WorkerTally& tally);
+    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, SampleShader& shader,
+                    WorkerTally& tally);
+    // The span's pixels of the tile's first row and column that the cells before lit: their values.
+    void take_border_points(const Tile& tile, const Span& span, SampleShader& shader);
     // The quadtree of a placed span, once every exact sample of the tile is lit.
     void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
-    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
-    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs);
-    bool place_rim_samples(const Tile& tile, SamplePairs& pairs);
+    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
+    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs,
+                            SampleShader& shader);
+    bool place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleShader& shader);
     void mark_rim_edges(const Tile& tile);
-    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs);
+    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
-    SampleSite corner_site(const Tile& tile, const Span& span, int px, int py, std::int32_t& t) const;
+    std::int32_t corner_pixel(const Tile& tile, const Span& span, int& px, int& py) const;
     void subdivide_channel(const Tile& tile, const Span& span, int c, SampleShader& shader, WorkerTally& tally);
     bool node_still_pending(const Tile& tile, int c, QuadtreeNode& n);
     // Whether certify refuses the node's cell; `counted`: a refusal is a certify split (the threshold
@@ -426,8 +473,9 @@ private:
     bool certificate_refuses(const Tile& tile, int c, const QuadtreeNode& n, const int cell[4], const Vec3 corners[4],
                              const Vec3* specular, bool counted, WorkerTally& tally);
     void interpolate_node(const Tile& tile, int c, const QuadtreeNode& n, const Vec3 corners[4], const Vec3 specular[4]);
-    void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, SampleShader& shader,
-                    WorkerTally& tally);
+    // `axes`: split_x, split_y or both (shading_2d.cpp).
+    void split_node(const Tile& tile, const Span& span, int c, const QuadtreeNode& n, bool forced, int axes,
+                    SampleShader& shader, WorkerTally& tally);
     // `c`: the channel's first value; `specular`: with parts (SPEC 12), the corners' S parts, else null.
     double cell_deviation(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                           int end, const int quadrant[4], bool whole_triangles) const;

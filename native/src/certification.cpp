@@ -618,6 +618,74 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int last) {
+    const Scene& scene = ctx_.scene;
+    if (!scene.any_shadow()) return;
+    const std::int32_t t = ids[first];
+    const Triangle& tri = scene.triangles[std::size_t(t)];
+    Vec3d ends[2];
+    const bool placed = plane_point(scene.camera, tri, first, row, ends[0]) && plane_point(scene.camera, tri, last, row, ends[1]);
+    const double slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row));
+    const auto start = std::chrono::steady_clock::now();
+    // The triangle's run on the row.
+    if (runs_.empty()) runs_.resize(256);
+    Run& run = runs_[(std::size_t(row) * 31 + std::size_t(t)) % runs_.size()];
+    if (run.row != row || run.triangle != t || first < run.first || last > run.last) {
+        int begin = first, end = last;
+        while (begin > 0 && ids[begin - 1] == t) --begin;
+        while (end + 1 < ctx_.vis.width && ids[end + 1] == t) ++end;
+        run = Run{row, t, begin, end};
+    }
+    const int run_first = run.first, run_last = run.last;
+    for (int l = first_; l < last_; ++l) {
+        const Light& light = scene.lights[std::size_t(l)];
+        if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
+            state_[std::size_t(l)] == ShadowState::unknown)
+            continue;
+        ShadowState s = whole_triangle(t, l);
+        // The run, then aligned windows of it: each holds the piece's points (one line of the
+        // triangle's plane, in the order of the pixels); usable where proved with the piece's slack.
+        constexpr int window_sizes[] = {0, 512, 128, 32};
+        int tried_first = -1, tried_last = -1;
+        for (int size : window_sizes) {
+            if (s != ShadowState::unknown) break;
+            int lo = run_first, hi = run_last;
+            if (size > 0) {
+                if (first / size != last / size) break;  // the piece crosses this window's edge
+                lo = std::max(lo, first / size * size), hi = std::min(hi, first / size * size + size - 1);
+            }
+            if ((lo == first && hi == last) || (lo == tried_first && hi == tried_last)) continue;
+            tried_first = lo, tried_last = hi;
+            const Window& w = window(t, l, row, lo, hi);
+            if (w.slack >= slack) s = w.state;
+        }
+        if (s == ShadowState::unknown && placed) s = shadow_state(*scene.shadow_casters, scene, light, ends, 2, slack, t);
+        if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
+        else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
+        unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+    }
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+const ShadowProof::Window& ShadowProof::window(std::int32_t t, int light, int row, int first, int last) {
+    if (windows_.empty()) windows_.resize(4096);
+    const std::size_t key = ((std::size_t(row) * 8191 + std::size_t(first)) * 31 + std::size_t(t)) * 8 + std::size_t(light);
+    Window& w = windows_[key % windows_.size()];
+    if (w.row == row && w.triangle == t && w.light == light && w.first == first && w.last == last) return w;
+    const Scene& scene = ctx_.scene;
+    const Triangle& tri = scene.triangles[std::size_t(t)];
+    w = Window{row, t, light, first, last, ShadowState::unknown, 0.0};
+    Vec3d ends[2];
+    if (!(plane_point(scene.camera, tri, first, row, ends[0]) && plane_point(scene.camera, tri, last, row, ends[1]))) return w;
+    // The ends' clamp shifts bound the pixels' between them, up to rounding in the shaded
+    // barycentrics (float32, a few units in their last place), which the floor covers.
+    double longest = 0;
+    for (int k = 0; k < 3; ++k) longest = std::max(longest, length(widen(tri.corner[(k + 1) % 3]) - widen(tri.corner[k])));
+    w.slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row)) + 4e-6 * longest;
+    w.state = shadow_state(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, 2, w.slack, t);
+    return w;
+}
+
 ShadowState ShadowProof::whole_triangle(std::int32_t t, int light) {
     const std::size_t lights = std::size_t(ctx_.local.light_count);
     if (whole_triangle_.empty()) whole_triangle_.assign(ctx_.scene.triangles.size() * lights, 0);

@@ -206,6 +206,11 @@ public:
     // tried one by one for a light the whole piece leaves unknown.
     void add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows = nullptr,
                    int row_count = 0);
+    // In 1D: the piece of pixels [first, last] of `row` (`ids` the row's triangles), all on one
+    // triangle. A light the triangle leaves unknown is tried over the triangle's whole run on the
+    // row, then over aligned windows of it that hold the piece, largest first (each remembered: the
+    // row's neighbouring segments share them), before the piece itself.
+    void add_row_piece(const std::int32_t* ids, int row, int first, int last);
     // The states, or null where every light is lit (the certificate as without shadows).
     const ShadowState* states();
     bool any_unknown() const { return unknown_; }
@@ -233,6 +238,22 @@ private:
     // triangle proved lit or blocked is so for each of its pieces, at one query a triangle and light.
     std::vector<std::uint8_t> whole_triangle_;
     ShadowState whole_triangle(std::int32_t t, int light);
+    // A light's state over pixels [first, last] of a row on one triangle, remembered (direct-mapped;
+    // a pure function of its key, so a miss only costs time), with the slack it was proved with.
+    struct Window {
+        std::int64_t row = -1;
+        std::int32_t triangle = -1, light = -1, first = 0, last = -1;
+        ShadowState state = ShadowState::unknown;
+        double slack = 0;
+    };
+    std::vector<Window> windows_;
+    // Per (row, triangle), remembered the same way: its run of pixels on the row.
+    struct Run {
+        std::int64_t row = -1;
+        std::int32_t triangle = -1, first = 0, last = -1;
+    };
+    std::vector<Run> runs_;
+    const Window& window(std::int32_t t, int light, int row, int first, int last);
 };
 
 // The largest error a channel's interpolation may have: the threshold, or in per-light mode its

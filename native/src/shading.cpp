@@ -75,18 +75,30 @@ const SurfacePoint& SampleShader::point(std::int32_t t, int column, int row) {
     return point_;
 }
 
+namespace {
+// The time of a sample's shadow rays, into the tally: one clock read a sample rather than a ray
+// (a read costs about a quarter of a ray).
+struct ShadowClock {
+    WorkerTally& tally;
+    const bool on;
+    const std::chrono::steady_clock::time_point start = on ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+    ~ShadowClock() {
+        if (on) tally.shadow_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    }
+};
+}  // namespace
+
 bool SampleShader::shadowed(std::int32_t t, const SurfacePoint& p, int l, const Vec3& contribution) {
     if (!ctx_.scene.any_shadow() || !ctx_.scene.lights[std::size_t(l)].shadow || is_zero(contribution)) return false;
-    const auto start = std::chrono::steady_clock::now();
     ++tally_.shadow_rays;
     const bool hit = shadow_blocker(*ctx_.scene.shadow_casters, ctx_.scene.lights[std::size_t(l)], p.position, t) >= 0;
     tally_.shadow_rays_blocked += hit;
-    tally_.shadow_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return hit;
 }
 
 void SampleShader::apply_shadows(std::int32_t t, const SurfacePoint& p, Vec3* contributions, int lights) {
     if (!ctx_.scene.any_shadow()) return;
+    const ShadowClock clock{tally_, true};
     for (int l = 0; l < lights; ++l)
         if (shadowed(t, p, l, contributions[l])) contributions[l] = Vec3{};
 }
@@ -101,6 +113,7 @@ Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
         if (ctx_.per_light) {
             Vec3 parts[2];
             if (masks[k]) light_contribution_parts(p, mat, ctx_.scene.lights[std::size_t(k)], masks[k], parts[0], parts[1]);
+            const ShadowClock clock{tally_, ctx_.scene.any_shadow()};
             if (masks[k] && !shadowed(t, p, k, parts[0] + parts[1])) lit = parts[0], specular = parts[1];
         } else if (any_lit(masks, ctx_.local.light_count)) {
             // Every light by the chosen instruction set, then summed in light order: the same bits on every path.
@@ -108,6 +121,7 @@ Vec3 SampleShader::lit_part(int c, std::int32_t t, int column, int row) {
             contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
             light_contribution_parts(ctx_.isa, p, mat, ctx_.scene.lights, *ctx_.lanes, masks, contributions_.data(),
                                      contributions_b_.data());
+            const ShadowClock clock{tally_, ctx_.scene.any_shadow()};
             for (int l = 0; l < lights; ++l) {
                 const Vec3 a = contributions_[std::size_t(l)], s = contributions_b_[std::size_t(l)];
                 if (masks[l] && !shadowed(t, p, l, a + s)) lit += a, specular += s;
@@ -131,6 +145,7 @@ Vec3 SampleShader::light(int c, std::int32_t t, int column, int row) {
         if (!mask) return Vec3{};
         const SurfacePoint& p = point(t, column, row);
         const Vec3 contribution = light_contribution(p, mat, ctx_.scene.lights[std::size_t(c)], mask);
+        const ShadowClock clock{tally_, ctx_.scene.any_shadow()};
         return shadowed(t, p, c, contribution) ? Vec3{} : at_most_one(contribution);
     }
     // Every light the triangle keeps, lit by the chosen instruction set, then summed in light order:

@@ -173,10 +173,7 @@ const ShadowState* segment_shadow_states(const FrameContext& ctx, ShadowProof& p
     proof.start(c, row, first, last);
     for (int p = first; p <= last;) {
         const int q = end_of_triangle(ids, p, last + 1) - 1;
-        const Triangle& tri = ctx.scene.triangles[std::size_t(ids[p])];
-        Vec3d ends[2];
-        const bool placed = plane_point(ctx.scene.camera, tri, p, row, ends[0]) && plane_point(ctx.scene.camera, tri, q, row, ends[1]);
-        proof.add_piece(ids[p], ends, placed ? 2 : 0, 2 * std::max(clamp_shift(tri, p, row), clamp_shift(tri, q, row)));
+        proof.add_row_piece(ids, row, p, q);
         p = q + 1;
     }
     return proof.states();

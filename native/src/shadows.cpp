@@ -1,6 +1,7 @@
 #include "shadows.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -31,9 +32,52 @@ void shadow_ray(const ShadowCasters& casters, const Light& light, const Vec3d& p
     t_min = casters.band / len, t_max = 1.0 - casters.band / len;  // empty (no hit) within 2 bands of the light
 }
 
+// Each caster edge shared with other casters: sorted by their corners (the lesser first), equal
+// edges are neighbours. An edge with a non-finite corner shares with nothing.
+void find_neighbours(const SceneDesc& desc, std::vector<std::uint32_t>& from, std::vector<std::int32_t>& neighbours) {
+    struct Edge {
+        std::array<float, 6> key;
+        std::int32_t triangle;
+        int edge;
+    };
+    std::vector<Edge> edges;
+    for (std::int32_t t : casting_triangles(desc)) {
+        const float* p = desc.triangles + 9 * std::size_t(t);
+        for (int e = 0; e < 3; ++e) {
+            std::array<float, 3> u{p[3 * e], p[3 * e + 1], p[3 * e + 2]};
+            std::array<float, 3> v{p[3 * ((e + 1) % 3)], p[3 * ((e + 1) % 3) + 1], p[3 * ((e + 1) % 3) + 2]};
+            if (!std::all_of(u.begin(), u.end(), [](float x) { return std::isfinite(x); }) ||
+                !std::all_of(v.begin(), v.end(), [](float x) { return std::isfinite(x); }))
+                continue;
+            if (v < u) std::swap(u, v);
+            edges.push_back({{u[0], u[1], u[2], v[0], v[1], v[2]}, t, e});
+        }
+    }
+    std::sort(edges.begin(), edges.end(), [](const Edge& a, const Edge& b) {
+        return a.key < b.key || (a.key == b.key && (a.triangle < b.triangle || (a.triangle == b.triangle && a.edge < b.edge)));
+    });
+    std::vector<std::uint32_t> count(3 * desc.triangle_count + 1, 0);
+    const auto for_each_pair = [&](auto&& pair) {
+        for (std::size_t i = 0; i < edges.size();) {
+            std::size_t end = i + 1;
+            while (end < edges.size() && edges[end].key == edges[i].key) ++end;
+            for (std::size_t a = i; a < end; ++a)
+                for (std::size_t b = i; b < end; ++b)
+                    if (edges[a].triangle != edges[b].triangle) pair(edges[a], edges[b]);
+            i = end;
+        }
+    };
+    for_each_pair([&](const Edge& a, const Edge&) { ++count[3 * std::size_t(a.triangle) + std::size_t(a.edge) + 1]; });
+    for (std::size_t i = 1; i < count.size(); ++i) count[i] += count[i - 1];
+    from = count;
+    neighbours.resize(from.back());
+    for_each_pair([&](const Edge& a, const Edge& b) { neighbours[count[3 * std::size_t(a.triangle) + std::size_t(a.edge)]++] = b.triangle; });
+}
+
 }  // namespace
 
 ShadowCasters::ShadowCasters(const SceneDesc& desc) : bvh(desc.triangles, casting_triangles(desc)) {
+    find_neighbours(desc, neighbour_from, neighbours);
     double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300}, largest = 0;
     for (std::size_t i = 0; i < 3 * desc.triangle_count; ++i)
         for (int a = 0; a < 3; ++a) {
@@ -149,17 +193,12 @@ bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const 
     constexpr std::size_t most = 64;
     std::vector<std::int32_t> near;
     if (!casters.bvh.collect(region, margin, own, most, near) || near.empty()) return false;
-    const auto same = [](const Vec3& p, const Vec3& q) { return p.x == q.x && p.y == q.y && p.z == q.z; };
-    const auto shared = [&](std::int32_t j, const Vec3& p, const Vec3& q) {
-        for (std::int32_t k : near) {
-            if (k == j) continue;
-            const Triangle& t = scene.triangles[std::size_t(k)];
-            for (int e = 0; e < 3; ++e) {
-                const Vec3& u = t.corner[e];
-                const Vec3& v = t.corner[(e + 1) % 3];
-                if ((same(u, p) && same(v, q)) || (same(u, q) && same(v, p))) return true;
-            }
-        }
+    std::vector<std::int32_t> sorted(near);
+    std::sort(sorted.begin(), sorted.end());
+    const auto shared = [&](std::int32_t j, int e) {  // with another of the set
+        const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
+        for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i)
+            if (std::binary_search(sorted.begin(), sorted.end(), casters.neighbours[i])) return true;
         return false;
     };
     std::vector<std::pair<double, double>> covered;
@@ -167,7 +206,7 @@ bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const 
     for (std::int32_t j : near) {
         const Triangle& t = scene.triangles[std::size_t(j)];
         double margins[4];
-        for (int e = 0; e < 3; ++e) margins[e] = shared(j, t.corner[e], t.corner[(e + 1) % 3]) ? 0.0 : margin;
+        for (int e = 0; e < 3; ++e) margins[e] = shared(j, e) ? 0.0 : margin;
         margins[3] = margin;
         const BlockedSet set = blocked_set(casters, light, t, margins);
         if (!set.valid) continue;
@@ -232,18 +271,28 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
             region.add_edge(towards);
         }
     }
-    if (!casters.bvh.may_meet(region, margin, own)) return ShadowState::lit;
-    // Blocked everywhere: one occluder that blocks the ray of the first or the last corner blocks
-    // them all.
-    for (int k : {0, count - 1}) {
+    // The rays of the first and the last corner first: where they differ, neither proof can hold, and
+    // where either is blocked, no proof of "lit" can (unknown needs no proof).
+    std::int32_t blocker[2] = {-1, -1};
+    bool traced[2] = {false, false};
+    for (int i = 0; i < 2; ++i) {
         Vec3d d;
         double t_min, t_max;
-        shadow_ray(casters, light, corners[k], d, t_min, t_max);
+        shadow_ray(casters, light, corners[i == 0 ? 0 : count - 1], d, t_min, t_max);
         if (!(t_min < t_max)) continue;
-        const std::int32_t j = casters.bvh.any_hit(corners[k], d, t_min, t_max, own);
-        if (j >= 0 && blocked_by(casters, light, scene.triangles[std::size_t(j)], corners, count, margin)) return ShadowState::blocked;
-        if (j < 0) return ShadowState::unknown;  // that corner's ray is unblocked
+        traced[i] = true;
+        blocker[i] = casters.bvh.any_hit(corners[i == 0 ? 0 : count - 1], d, t_min, t_max, own);
     }
+    const bool unblocked = (traced[0] && blocker[0] < 0) || (traced[1] && blocker[1] < 0);
+    const bool blocked = blocker[0] >= 0 || blocker[1] >= 0;
+    if (unblocked && blocked) return ShadowState::unknown;
+    if (!blocked) return casters.bvh.may_meet(region, margin, own) ? ShadowState::unknown : ShadowState::lit;
+    // Blocked everywhere: one occluder that blocks the ray of the first or the last corner blocks
+    // them all, or a watertight set of them does.
+    for (int i = 0; i < 2; ++i)
+        if (blocker[i] >= 0 && (i == 0 || blocker[1] != blocker[0]) &&
+            blocked_by(casters, light, scene.triangles[std::size_t(blocker[i])], corners, count, margin))
+            return ShadowState::blocked;
     if (count == 2 && blocked_by_several(casters, scene, light, region, corners, margin, own)) return ShadowState::blocked;
     return ShadowState::unknown;
 }

@@ -23,6 +23,12 @@ public:
     // What float32 may have moved a shaded surface point off the exact point of its pixel on the
     // triangle's plane: the pad of the certificates' geometry.
     double pad = 0;
+
+    // The other shadow-casting triangles that share an edge of triangle t (from corner e to corner
+    // e + 1, in either direction, corners equal): neighbours[neighbour_from[3t + e] ..
+    // neighbour_from[3t + e + 1]). Found once with the geometry, for the watertight test.
+    std::vector<std::uint32_t> neighbour_from;
+    std::vector<std::int32_t> neighbours;
 };
 
 // Whether the light is blocked at `position` on triangle `own` (SPEC 13): the first blocking

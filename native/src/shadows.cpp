@@ -185,39 +185,42 @@ bool blocked_by(const ShadowCasters& casters, const Light& light, const Triangle
     return true;
 }
 
-// Whether the blocked sets of the triangles the region may meet cover the segment q0 q1 together
-// (a watertight set of occluders: an edge two of them share takes no margin, as a ray that passes
-// it on one side crosses the other). Each set holds an interval of the segment's parameter.
-bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const Light& light, const ConvexRegion& region,
-                        const Vec3d* corners, double margin, std::int32_t own) {
-    constexpr std::size_t most = 64;
-    std::vector<std::int32_t> near;
-    if (!casters.bvh.collect(region, margin, own, most, near) || near.empty()) return false;
-    std::vector<std::int32_t> sorted(near);
-    std::sort(sorted.begin(), sorted.end());
+// The interval of the segment's parameter s in [0, 1] whose points q0 + s (q1 - q0) lie in the
+// set; empty where lo > hi.
+void blocked_interval(const BlockedSet& set, const Vec3d* corners, double& lo, double& hi) {
+    const Vec3d along = corners[1] - corners[0];
+    lo = 0.0, hi = 1.0;
+    for (int i = 0; i < 4 && lo <= hi; ++i) {  // f0 + s (f1 - f0) >= need
+        const double f0 = dot(set.normal[i], corners[0]) - set.offset[i] - set.need[i];
+        const double slope = dot(set.normal[i], along);
+        if (slope > 0.0) lo = std::max(lo, -f0 / slope);
+        else if (slope < 0.0) hi = std::min(hi, -f0 / slope);
+        else if (!(f0 >= 0.0)) hi = -1.0;
+    }
+}
+
+// Whether the blocked sets of the occluders `set` cover the segment q0 q1 together (a watertight
+// set: an edge two of them share takes no margin, as a ray that passes it on one side crosses the
+// other). Each blocked set holds an interval of the segment's parameter.
+bool covered_by(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners, double margin,
+                std::vector<std::int32_t>& set) {
+    if (set.empty()) return false;
+    std::sort(set.begin(), set.end());
     const auto shared = [&](std::int32_t j, int e) {  // with another of the set
         const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
         for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i)
-            if (std::binary_search(sorted.begin(), sorted.end(), casters.neighbours[i])) return true;
+            if (std::binary_search(set.begin(), set.end(), casters.neighbours[i])) return true;
         return false;
     };
     std::vector<std::pair<double, double>> covered;
-    const Vec3d along = corners[1] - corners[0];
-    for (std::int32_t j : near) {
-        const Triangle& t = scene.triangles[std::size_t(j)];
+    for (std::int32_t j : set) {
         double margins[4];
         for (int e = 0; e < 3; ++e) margins[e] = shared(j, e) ? 0.0 : margin;
         margins[3] = margin;
-        const BlockedSet set = blocked_set(casters, light, t, margins);
-        if (!set.valid) continue;
-        double lo = 0.0, hi = 1.0;
-        for (int i = 0; i < 4 && lo <= hi; ++i) {  // f0 + s (f1 - f0) >= need
-            const double f0 = dot(set.normal[i], corners[0]) - set.offset[i] - set.need[i];
-            const double slope = dot(set.normal[i], along);
-            if (slope > 0.0) lo = std::max(lo, -f0 / slope);
-            else if (slope < 0.0) hi = std::min(hi, -f0 / slope);
-            else if (!(f0 >= 0.0)) hi = -1.0;
-        }
+        const BlockedSet blocked = blocked_set(casters, light, scene.triangles[std::size_t(j)], margins);
+        if (!blocked.valid) continue;
+        double lo, hi;
+        blocked_interval(blocked, corners, lo, hi);
         if (lo <= hi) covered.push_back({lo, hi});
     }
     std::sort(covered.begin(), covered.end());
@@ -228,6 +231,44 @@ bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const 
         reached = std::max(reached, hi);
     }
     return reached >= 1.0 - joint;
+}
+
+// Whether a watertight set of occluders blocks every point of the segment. First the set found
+// most cheaply, by walking the mesh from the triangles blocking the corners' rays (`seeds`) across
+// shared edges to the triangles whose blocked sets (without the edges' margins) meet the segment;
+// where that falls short (a set the walk cannot reach), the triangles the region may meet.
+bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const Light& light, const ConvexRegion& region,
+                        const Vec3d* corners, double margin, std::int32_t own, const std::int32_t seeds[2]) {
+    constexpr std::size_t walked_most = 256, collected_most = 64;
+    std::vector<std::int32_t> set, visited, queue;  // visited: kept sorted
+    const auto visit = [&](std::int32_t t) {
+        const auto at = std::lower_bound(visited.begin(), visited.end(), t);
+        if (t == own || (at != visited.end() && *at == t)) return;
+        visited.insert(at, t), queue.push_back(t);
+    };
+    for (int i = 0; i < 2; ++i)
+        if (seeds[i] >= 0) visit(seeds[i]);
+    const double margins[4] = {0.0, 0.0, 0.0, margin};
+    bool walked = true;
+    for (std::size_t next = 0; next < queue.size(); ++next) {
+        const std::int32_t j = queue[next];
+        const BlockedSet blocked = blocked_set(casters, light, scene.triangles[std::size_t(j)], margins);
+        if (!blocked.valid) continue;
+        double lo, hi;
+        blocked_interval(blocked, corners, lo, hi);
+        if (!(lo <= hi)) continue;  // nor with the edges' margins
+        if (set.size() == walked_most) {
+            walked = false;
+            break;
+        }
+        set.push_back(j);
+        for (int e = 0; e < 3; ++e) {
+            const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
+            for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i) visit(casters.neighbours[i]);
+        }
+    }
+    if (walked && covered_by(casters, scene, light, corners, margin, set)) return true;
+    return casters.bvh.collect(region, margin, own, collected_most, set) && covered_by(casters, scene, light, corners, margin, set);
 }
 
 }  // namespace
@@ -293,7 +334,7 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
         if (blocker[i] >= 0 && (i == 0 || blocker[1] != blocker[0]) &&
             blocked_by(casters, light, scene.triangles[std::size_t(blocker[i])], corners, count, margin))
             return ShadowState::blocked;
-    if (count == 2 && blocked_by_several(casters, scene, light, region, corners, margin, own)) return ShadowState::blocked;
+    if (count == 2 && blocked_by_several(casters, scene, light, region, corners, margin, own, blocker)) return ShadowState::blocked;
     return ShadowState::unknown;
 }
 

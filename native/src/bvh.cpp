@@ -4,6 +4,8 @@
 #include <cmath>
 #include <limits>
 
+#include <emmintrin.h>
+
 namespace adaptive {
 
 namespace {
@@ -219,62 +221,120 @@ TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& 
         tasks.push_back({right_node, split, task.end, task.depth + 1});
         tasks.push_back({left_node, task.begin, split, task.depth + 1});
     }
-    index_.resize(n), corner_.resize(3 * n);
+    index_.resize(n), corner_.resize(3 * n), edge_.resize(2 * n);
     for (std::size_t i = 0; i < n; ++i) {
         const std::int32_t t = indices[std::size_t(order[i])];
         index_[i] = t;
         const float* p = corners + 9 * std::size_t(t);
         for (int k = 0; k < 3; ++k) corner_[3 * i + std::size_t(k)] = Vec3d{p[3 * k], p[3 * k + 1], p[3 * k + 2]};
+        edge_[2 * i] = corner_[3 * i + 1] - corner_[3 * i], edge_[2 * i + 1] = corner_[3 * i + 2] - corner_[3 * i];
     }
+    // The pairs: inner node k's (in the nodes' order) at pair_of[k].
+    std::vector<std::int32_t> pair_of(nodes_.size(), -1);
+    for (std::size_t k = 0; k < nodes_.size(); ++k)
+        if (nodes_[k].count == 0) pair_of[k] = std::int32_t(pairs_.size()), pairs_.push_back(Pair{});
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+        if (nodes_[k].count != 0) continue;
+        Pair& pair = pairs_[std::size_t(pair_of[k])];
+        for (int c = 0; c < 2; ++c) {
+            const Node& child = nodes_[std::size_t(nodes_[k].first + c)];
+            for (int a = 0; a < 3; ++a) pair.lo[a][c] = child.lo[a], pair.hi[a][c] = child.hi[a];
+            pair.count[c] = child.count;
+            pair.first[c] = child.count == 0 ? pair_of[std::size_t(nodes_[k].first + c)] : child.first;
+        }
+    }
+}
+
+bool TriangleBvh::leaf_hit(std::int32_t first, std::int32_t count, const Vec3d& o, const Vec3d& d, double t_min,
+                           double t_max, std::int32_t skip, std::int32_t& hit) const {
+    for (std::int32_t i = first; i < first + count; ++i) {
+        if (index_[std::size_t(i)] == skip) continue;
+        // Moeller-Trumbore.
+        const Vec3d& v0 = corner_[3 * std::size_t(i)];
+        const Vec3d& e1 = edge_[2 * std::size_t(i)];
+        const Vec3d& e2 = edge_[2 * std::size_t(i) + 1];
+        const Vec3d p = cross(d, e2);
+        const double det = dot(e1, p);
+        if (det == 0.0) continue;
+        const double inv_det = 1.0 / det;
+        const Vec3d s = o - v0;
+        const double u = dot(s, p) * inv_det;
+        if (!(u >= 0.0 && u <= 1.0)) continue;
+        const Vec3d q = cross(s, e1);
+        const double v = dot(d, q) * inv_det;
+        if (!(v >= 0.0 && u + v <= 1.0)) continue;
+        const double t = dot(e2, q) * inv_det;
+        if (t > t_min && t < t_max) {
+            hit = index_[std::size_t(i)];
+            return true;
+        }
+    }
+    return false;
 }
 
 std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, double t_max, std::int32_t skip) const {
     if (nodes_.empty()) return -1;
     const double orig[3] = {o.x, o.y, o.z}, dir[3] = {d.x, d.y, d.z};
+    // Per axis: the slab's near and far planes' distances (t = (plane - origin) / direction, widened
+    // by a relative step), or on an axis the ray runs along, whether its origin lies between them.
     double inv[3];
-    for (int a = 0; a < 3; ++a) inv[a] = 1.0 / dir[a];
-    const auto enters = [&](const Node& n) {
+    bool along[3], towards_lo[3];
+    for (int a = 0; a < 3; ++a) inv[a] = 1.0 / dir[a], along[a] = dir[a] == 0.0, towards_lo[a] = !(inv[a] >= 0.0);
+    const auto enters = [&](const double lo[3], const double hi[3]) {
         double enter = t_min, leave = t_max;
         for (int a = 0; a < 3; ++a) {
-            const double lo = n.lo[a], hi = n.hi[a];
-            if (dir[a] == 0.0) {
-                if (orig[a] < lo || orig[a] > hi) return false;
+            if (along[a]) {
+                if (orig[a] < lo[a] || orig[a] > hi[a]) return false;
                 continue;
             }
-            double t0 = (lo - orig[a]) * inv[a], t1 = (hi - orig[a]) * inv[a];
-            if (t0 > t1) std::swap(t0, t1);
+            const double t0 = ((towards_lo[a] ? hi[a] : lo[a]) - orig[a]) * inv[a];
+            const double t1 = ((towards_lo[a] ? lo[a] : hi[a]) - orig[a]) * inv[a];
             enter = std::max(enter, t0 - 1e-12 * std::fabs(t0)), leave = std::min(leave, t1 + 1e-12 * std::fabs(t1));
-            if (enter > leave) return false;
         }
-        return true;
+        return enter <= leave;
     };
-    std::int32_t stack[128];
+    std::int32_t hit = -1;
+    const Node& root = nodes_[0];
+    if (!enters(root.lo, root.hi)) return -1;
+    if (root.count != 0) return leaf_hit(root.first, root.count, o, d, t_min, t_max, skip, hit) ? hit : -1;
+    // Both children of a pair at once: the same operations as `enters`, two lanes wide.
+    const __m128d sign = _mm_set1_pd(-0.0), relative = _mm_set1_pd(1e-12);
+    __m128d origin[3], inverse[3];
+    for (int a = 0; a < 3; ++a) origin[a] = _mm_set1_pd(orig[a]), inverse[a] = _mm_set1_pd(inv[a]);
+    const __m128d enter0 = _mm_set1_pd(t_min), leave0 = _mm_set1_pd(t_max);
+    // Depth first, the first child first: the order of the nodes' own traversal. An entry: a pair
+    // (count 0) or a leaf's triangles.
+    struct Entry {
+        std::int32_t first, count;
+    };
+    Entry stack[128];
     int top = 0;
-    stack[top++] = 0;
+    stack[top++] = {0, 0};
     while (top > 0) {
-        const Node& n = nodes_[std::size_t(stack[--top])];
-        if (!enters(n)) continue;
-        if (n.count == 0) {
-            stack[top++] = n.first + 1, stack[top++] = n.first;
+        const Entry entry = stack[--top];
+        if (entry.count != 0) {
+            if (leaf_hit(entry.first, entry.count, o, d, t_min, t_max, skip, hit)) return hit;
             continue;
         }
-        for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
-            if (index_[std::size_t(i)] == skip) continue;
-            // Moeller-Trumbore.
-            const Vec3d& v0 = corner_[3 * std::size_t(i)];
-            const Vec3d e1 = corner_[3 * std::size_t(i) + 1] - v0, e2 = corner_[3 * std::size_t(i) + 2] - v0;
-            const Vec3d p = cross(d, e2);
-            const double det = dot(e1, p);
-            if (det == 0.0) continue;
-            const double inv_det = 1.0 / det;
-            const Vec3d s = o - v0;
-            const double u = dot(s, p) * inv_det;
-            if (!(u >= 0.0 && u <= 1.0)) continue;
-            const Vec3d q = cross(s, e1);
-            const double v = dot(d, q) * inv_det;
-            if (!(v >= 0.0 && u + v <= 1.0)) continue;
-            const double t = dot(e2, q) * inv_det;
-            if (t > t_min && t < t_max) return index_[std::size_t(i)];
+        const Pair& pair = pairs_[std::size_t(entry.first)];
+        __m128d enter = enter0, leave = leave0, outside = _mm_setzero_pd();
+        for (int a = 0; a < 3; ++a) {
+            const __m128d lo = _mm_loadu_pd(pair.lo[a]), hi = _mm_loadu_pd(pair.hi[a]);
+            if (along[a]) {
+                outside = _mm_or_pd(outside, _mm_or_pd(_mm_cmplt_pd(origin[a], lo), _mm_cmpgt_pd(origin[a], hi)));
+                continue;
+            }
+            const __m128d t0 = _mm_mul_pd(_mm_sub_pd(towards_lo[a] ? hi : lo, origin[a]), inverse[a]);
+            const __m128d t1 = _mm_mul_pd(_mm_sub_pd(towards_lo[a] ? lo : hi, origin[a]), inverse[a]);
+            // max(enter, x) and min(leave, x) as std::max and std::min take them (x NaN: enter, leave).
+            enter = _mm_max_pd(_mm_sub_pd(t0, _mm_mul_pd(relative, _mm_andnot_pd(sign, t0))), enter);
+            leave = _mm_min_pd(_mm_add_pd(t1, _mm_mul_pd(relative, _mm_andnot_pd(sign, t1))), leave);
+        }
+        const int entered = _mm_movemask_pd(_mm_andnot_pd(outside, _mm_cmple_pd(enter, leave)));
+        if (entered & 2) stack[top++] = {pair.first[1], pair.count[1]};
+        if (entered & 1) {
+            if (pair.count[0] == 0) stack[top++] = {pair.first[0], 0};
+            else if (leaf_hit(pair.first[0], pair.count[0], o, d, t_min, t_max, skip, hit)) return hit;
         }
     }
     return -1;

@@ -58,6 +58,18 @@ private:
     std::vector<Node> nodes_;
     std::vector<std::int32_t> index_;  // the triangles in leaf order (their indices in the scene)
     std::vector<Vec3d> corner_;        // 3 a triangle, in leaf order
+    std::vector<Vec3d> edge_;          // 2 a triangle: corner 1 - corner 0, corner 2 - corner 0
+    // For rays: each inner node as its two children's boxes side by side (structure of arrays), so
+    // that one pair of SSE2 double operations tests both, with the scalar test's values.
+    struct Pair {
+        double lo[3][2], hi[3][2];
+        std::int32_t first[2];  // leaf: its first triangle; inner: its pair
+        std::int32_t count[2];  // triangles in the leaf; 0 for an inner child
+    };
+    std::vector<Pair> pairs_;
+    // Whether leaf [first, first + count) has a hit; the triangle in `hit`.
+    bool leaf_hit(std::int32_t first, std::int32_t count, const Vec3d& o, const Vec3d& d, double t_min, double t_max,
+                  std::int32_t skip, std::int32_t& hit) const;
 };
 
 }  // namespace adaptive

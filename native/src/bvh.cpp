@@ -341,7 +341,8 @@ std::int32_t TriangleBvh::any_hit(const Vec3d& o, const Vec3d& d, double t_min, 
 }
 
 template <typename Visit>
-bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, Visit&& visit) const {
+bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, bool boxes_only,
+                                   Visit&& visit) const {
     if (nodes_.empty()) return true;
     const BoxAxes axes(region, pad);
     std::int32_t stack[128];
@@ -359,7 +360,7 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
             const Vec3d* c = &corner_[3 * std::size_t(i)];
             Bounds box;  // the triangle's box first: most candidates of a leaf fail there
             box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
-            if (axes.separated(box.lo, box.hi) || separated_from_triangle(region, c[0], c[1], c[2], pad)) continue;
+            if (axes.separated(box.lo, box.hi) || (!boxes_only && separated_from_triangle(region, c[0], c[1], c[2], pad))) continue;
             if (!visit(index_[std::size_t(i)])) return false;
         }
     }
@@ -367,13 +368,13 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
 }
 
 bool TriangleBvh::may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const {
-    return !for_each_meeting(region, pad, skip, [](std::int32_t) { return false; });
+    return !for_each_meeting(region, pad, skip, false, [](std::int32_t) { return false; });
 }
 
 bool TriangleBvh::collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
-                          std::vector<std::int32_t>& out) const {
+                          std::vector<std::int32_t>& out, bool boxes_only) const {
     out.clear();
-    return for_each_meeting(region, pad, skip, [&](std::int32_t t) {
+    return for_each_meeting(region, pad, skip, boxes_only, [&](std::int32_t t) {
         if (out.size() == most) return false;
         out.push_back(t);
         return true;

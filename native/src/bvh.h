@@ -38,8 +38,10 @@ public:
     bool may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const;
     // The triangles other than `skip` that may meet the region grown by `pad`, into `out`; false
     // (out incomplete) where there are more than `most`.
+    // With `boxes_only`, the triangles whose boxes may meet it (more, found sooner: for a caller whose
+    // own test of each is exact).
     bool collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
-                 std::vector<std::int32_t>& out) const;
+                 std::vector<std::int32_t>& out, bool boxes_only = false) const;
 
     std::size_t size() const { return index_.size(); }
     std::size_t node_count() const { return nodes_.size(); }
@@ -48,7 +50,7 @@ private:
     // Calls visit(t) for each triangle t other than `skip` that may meet the region, until it returns
     // false; whether it never did.
     template <typename Visit>
-    bool for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, Visit&& visit) const;
+    bool for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, bool boxes_only, Visit&& visit) const;
 
     struct Node {
         double lo[3], hi[3];

@@ -643,21 +643,14 @@ void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int
             state_[std::size_t(l)] == ShadowState::unknown)
             continue;
         ShadowState s = whole_triangle(t, l);
-        // The run, then aligned windows of it: each holds the piece's points (one line of the
-        // triangle's plane, in the order of the pixels); usable where proved with the piece's slack.
-        constexpr int window_sizes[] = {0, 512, 128, 32};
-        int tried_first = -1, tried_last = -1;
-        for (int size : window_sizes) {
-            if (s != ShadowState::unknown) break;
-            int lo = run_first, hi = run_last;
-            if (size > 0) {
-                if (first / size != last / size) break;  // the piece crosses this window's edge
-                lo = std::max(lo, first / size * size), hi = std::min(hi, first / size * size + size - 1);
+        // The run's shadow holds the piece's points (one line of the triangle's plane, in the order
+        // of the pixels); usable where found with the piece's slack.
+        if (s == ShadowState::unknown && placed && (run_first < first || last < run_last)) {
+            const Window& w = window(t, l, row, run_first, run_last);
+            if (w.slack >= slack) {
+                const double s0 = w.shadow.parameter(ends[0]), s1 = w.shadow.parameter(ends[1]);
+                s = w.shadow.state(std::min(s0, s1), std::max(s0, s1));
             }
-            if ((lo == first && hi == last) || (lo == tried_first && hi == tried_last)) continue;
-            tried_first = lo, tried_last = hi;
-            const Window& w = window(t, l, row, lo, hi);
-            if (w.slack >= slack) s = w.state;
         }
         if (s == ShadowState::unknown && placed) s = shadow_state(*scene.shadow_casters, scene, light, ends, 2, slack, t);
         if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
@@ -668,13 +661,13 @@ void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int
 }
 
 const ShadowProof::Window& ShadowProof::window(std::int32_t t, int light, int row, int first, int last) {
-    if (windows_.empty()) windows_.resize(4096);
+    if (windows_.empty()) windows_.resize(512);
     const std::size_t key = ((std::size_t(row) * 8191 + std::size_t(first)) * 31 + std::size_t(t)) * 8 + std::size_t(light);
     Window& w = windows_[key % windows_.size()];
     if (w.row == row && w.triangle == t && w.light == light && w.first == first && w.last == last) return w;
     const Scene& scene = ctx_.scene;
     const Triangle& tri = scene.triangles[std::size_t(t)];
-    w = Window{row, t, light, first, last, ShadowState::unknown, 0.0};
+    w.row = row, w.triangle = t, w.light = light, w.first = first, w.last = last, w.slack = 0, w.shadow.valid = false;
     Vec3d ends[2];
     if (!(plane_point(scene.camera, tri, first, row, ends[0]) && plane_point(scene.camera, tri, last, row, ends[1]))) return w;
     // The ends' clamp shifts bound the pixels' between them, up to rounding in the shaded
@@ -682,7 +675,7 @@ const ShadowProof::Window& ShadowProof::window(std::int32_t t, int light, int ro
     double longest = 0;
     for (int k = 0; k < 3; ++k) longest = std::max(longest, length(widen(tri.corner[(k + 1) % 3]) - widen(tri.corner[k])));
     w.slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row)) + 4e-6 * longest;
-    w.state = shadow_state(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, 2, w.slack, t);
+    segment_shadow(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, w.slack, t, w.shadow);
     return w;
 }
 

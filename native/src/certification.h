@@ -207,9 +207,9 @@ public:
     void add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows = nullptr,
                    int row_count = 0);
     // In 1D: the piece of pixels [first, last] of `row` (`ids` the row's triangles), all on one
-    // triangle. A light the triangle leaves unknown is tried over the triangle's whole run on the
-    // row, then over aligned windows of it that hold the piece, largest first (each remembered: the
-    // row's neighbouring segments share them), before the piece itself.
+    // triangle. A light the triangle leaves unknown is read from its shadow along the triangle's
+    // whole run on the row (segment_shadow, remembered: the row's segments share it), then where
+    // that says unknown, proved over the piece itself.
     void add_row_piece(const std::int32_t* ids, int row, int first, int last);
     // The states, or null where every light is lit (the certificate as without shadows).
     const ShadowState* states();
@@ -238,13 +238,14 @@ private:
     // triangle proved lit or blocked is so for each of its pieces, at one query a triangle and light.
     std::vector<std::uint8_t> whole_triangle_;
     ShadowState whole_triangle(std::int32_t t, int light);
-    // A light's state over pixels [first, last] of a row on one triangle, remembered (direct-mapped;
-    // a pure function of its key, so a miss only costs time), with the slack it was proved with.
+    // A light's shadow along a triangle's run of pixels [first, last] on a row, remembered
+    // (direct-mapped; a pure function of its key, so a miss only costs time), with the slack it was
+    // found with.
     struct Window {
         std::int64_t row = -1;
         std::int32_t triangle = -1, light = -1, first = 0, last = -1;
-        ShadowState state = ShadowState::unknown;
         double slack = 0;
+        SegmentShadow shadow;
     };
     std::vector<Window> windows_;
     // Per (row, triangle), remembered the same way: its run of pixels on the row.

@@ -134,6 +134,7 @@ struct BlockedSet {
     Vec3d normal[4];
     double offset[4] = {}, need[4] = {};
     bool valid = false;
+    double light_gap = 0;  // a point light's distance from j's plane (a set with margins needs it >= need[3])
 };
 
 // `margin[e]`: the margin at edge e (from corner e to corner e + 1); the plane's takes `margin[3]`.
@@ -155,8 +156,9 @@ BlockedSet blocked_set(const ShadowCasters& casters, const Light& light, const T
         if (!(std::fabs(light_side) > 1e-9)) return set;
     } else {
         light_side = dot(n, l - a);
-        if (!(std::fabs(light_side) >= need)) return set;
+        if (!(std::fabs(light_side) >= need) || light_side == 0.0) return set;
     }
+    set.light_gap = sun ? std::numeric_limits<double>::infinity() : std::fabs(light_side);
     const Vec3d behind = light_side > 0.0 ? -n : n;
     set.normal[3] = behind, set.offset[3] = dot(behind, a), set.need[3] = need;
     const Vec3d edge_from[3] = {a, b, c}, edge_to[3] = {b, c, a}, opposite[3] = {c, a, b};
@@ -199,38 +201,57 @@ void blocked_interval(const BlockedSet& set, const Vec3d* corners, double& lo, d
     }
 }
 
-// Whether the blocked sets of the occluders `set` cover the segment q0 q1 together (a watertight
-// set: an edge two of them share takes no margin, as a ray that passes it on one side crosses the
-// other). Each blocked set holds an interval of the segment's parameter.
-bool covered_by(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners, double margin,
-                std::vector<std::int32_t>& set) {
-    if (set.empty()) return false;
-    std::sort(set.begin(), set.end());
+constexpr double joint = 1e-9;  // the rounding between two sets meeting at a shared edge
+
+// The stretches of the segment q0 q1 that the blocked sets of the occluders `set` cover together
+// (a watertight set: an edge two of them share takes no margin, as a ray that passes it on one side
+// crosses the other), disjoint and in order. Each blocked set holds an interval of the segment's
+// parameter. `sets`, if given: set[i]'s blocked set with any margins (they are set here).
+void covered_runs(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners, double margin,
+                  std::vector<std::int32_t>& set, std::vector<std::pair<double, double>>& runs,
+                  std::vector<BlockedSet>* sets = nullptr) {
+    runs.clear();
+    std::vector<std::int32_t> sorted(set);
+    std::sort(sorted.begin(), sorted.end());
     const auto shared = [&](std::int32_t j, int e) {  // with another of the set
         const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
         for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i)
-            if (std::binary_search(set.begin(), set.end(), casters.neighbours[i])) return true;
+            if (std::binary_search(sorted.begin(), sorted.end(), casters.neighbours[i])) return true;
         return false;
     };
     std::vector<std::pair<double, double>> covered;
-    for (std::int32_t j : set) {
+    for (std::size_t k = 0; k < set.size(); ++k) {
+        const std::int32_t j = set[k];
         double margins[4];
         for (int e = 0; e < 3; ++e) margins[e] = shared(j, e) ? 0.0 : margin;
         margins[3] = margin;
-        const BlockedSet blocked = blocked_set(casters, light, scene.triangles[std::size_t(j)], margins);
+        BlockedSet blocked;
+        if (sets != nullptr) {
+            blocked = (*sets)[k];
+            if (!(blocked.valid && blocked.light_gap >= casters.band + margin)) continue;
+            for (int i = 0; i < 4; ++i) blocked.need[i] = i == 3 ? casters.band + margin : margins[i];
+        } else {
+            blocked = blocked_set(casters, light, scene.triangles[std::size_t(j)], margins);
+        }
         if (!blocked.valid) continue;
         double lo, hi;
         blocked_interval(blocked, corners, lo, hi);
         if (lo <= hi) covered.push_back({lo, hi});
     }
     std::sort(covered.begin(), covered.end());
-    constexpr double joint = 1e-9;  // the rounding between two sets meeting at a shared edge
-    double reached = 0.0;
     for (const auto& [lo, hi] : covered) {
-        if (lo > reached + joint) return false;
-        reached = std::max(reached, hi);
+        if (runs.empty() || lo > runs.back().second + joint) runs.push_back({lo, hi});
+        else runs.back().second = std::max(runs.back().second, hi);
     }
-    return reached >= 1.0 - joint;
+}
+
+// Whether those sets cover the whole segment.
+bool covered_by(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners, double margin,
+                std::vector<std::int32_t>& set) {
+    if (set.empty()) return false;
+    std::vector<std::pair<double, double>> runs;
+    covered_runs(casters, scene, light, corners, margin, set, runs);
+    return runs.size() == 1 && runs[0].first <= joint && runs[0].second >= 1.0 - joint;
 }
 
 // Whether a watertight set of occluders blocks every point of the segment. First the set found
@@ -271,18 +292,14 @@ bool blocked_by_several(const ShadowCasters& casters, const Scene& scene, const 
     return casters.bvh.collect(region, margin, own, collected_most, set) && covered_by(casters, scene, light, corners, margin, set);
 }
 
-}  // namespace
-
-ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners,
-                         int count, double slack, std::int32_t own) {
-    const double margin = casters.pad + slack;
-    if (!std::isfinite(margin)) return ShadowState::unknown;
+// The region no caster may meet where the light is unblocked at every point within `margin` of the
+// hull of the corners: the hull of the corners and the light, less the band at the surface (each
+// ray's start is band / distance of the way to the light, at least band / the farthest corner's
+// distance, and the hull of the moved corners holds those starts).
+void shadow_region(const ShadowCasters& casters, const Light& light, const Vec3d* corners, int count, double margin,
+                   ConvexRegion& region) {
     const bool sun = light.type == LightType::sun;
     const Vec3d l = widen(light.position), to_sun = widen(light.to_light);
-    // Lit everywhere: no caster meets the hull of the corners and the light, less the band at the
-    // surface (each ray's start is band / distance of the way to the light, at least band / the
-    // farthest corner's distance, and the hull of the moved corners holds those starts).
-    ConvexRegion region;
     double farthest = 0;
     for (int k = 0; k < count; ++k) farthest = std::max(farthest, length(l - corners[k]));
     const double start = sun ? std::max(0.0, casters.band - margin) : std::max(0.0, casters.band - margin) / std::max(farthest, 1e-300);
@@ -312,6 +329,16 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
             region.add_edge(towards);
         }
     }
+}
+
+}  // namespace
+
+ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners,
+                         int count, double slack, std::int32_t own) {
+    const double margin = casters.pad + slack;
+    if (!std::isfinite(margin)) return ShadowState::unknown;
+    ConvexRegion region;
+    shadow_region(casters, light, corners, count, margin, region);
     // The rays of the first and the last corner first: where they differ, neither proof can hold, and
     // where either is blocked, no proof of "lit" can (unknown needs no proof).
     std::int32_t blocker[2] = {-1, -1};
@@ -335,6 +362,50 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
             blocked_by(casters, light, scene.triangles[std::size_t(blocker[i])], corners, count, margin))
             return ShadowState::blocked;
     if (count == 2 && blocked_by_several(casters, scene, light, region, corners, margin, own, blocker)) return ShadowState::blocked;
+    return ShadowState::unknown;
+}
+
+void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d ends[2], double slack,
+                    std::int32_t own, SegmentShadow& out) {
+    out.valid = false, out.may_block.clear(), out.blocked.clear();
+    out.from = ends[0], out.along = ends[1] - ends[0], out.margin = casters.pad + slack;
+    const double margin = out.margin;
+    if (!std::isfinite(margin) || !(dot(out.along, out.along) > 0.0)) return;
+    // Every caster that may shadow a point of the segment meets the segment's region (shadow_state);
+    // its box does too.
+    constexpr std::size_t most = 4096;
+    ConvexRegion region;
+    shadow_region(casters, light, ends, 2, margin, region);
+    std::vector<std::int32_t> near;
+    if (!casters.bvh.collect(region, margin, own, most, near, true)) return;
+    // Caster j blocks the ray of a point q only if q lies in j's blocked set without margins (inside
+    // the planes through the light and j's edges, and behind j's plane); each of those functions of q
+    // moves by at most the distance, so a point within the margin of the segment's point at s can be
+    // blocked by j only where s lies in j's blocked set grown by the margin.
+    const double grown[4] = {-margin, -margin, -margin, -margin - casters.band};
+    std::vector<std::int32_t> blocking;
+    std::vector<BlockedSet> sets;
+    for (std::int32_t j : near) {
+        const BlockedSet set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        double lo = 0.0, hi = 1.0;
+        if (set.valid) blocked_interval(set, ends, lo, hi);  // else (degenerate): anywhere
+        if (!(lo <= hi)) continue;
+        out.may_block.push_back({lo, hi});
+        // Only these can block with margins (a subset of a watertight set's margins are its own).
+        if (set.valid) blocking.push_back(j), sets.push_back(set);
+    }
+    if (!out.may_block.empty()) covered_runs(casters, scene, light, ends, margin, blocking, out.blocked, &sets);
+    out.valid = true;
+}
+
+ShadowState SegmentShadow::state(double s0, double s1) const {
+    if (!valid) return ShadowState::unknown;
+    if (std::none_of(may_block.begin(), may_block.end(), [&](const std::pair<double, double>& m) {
+            return m.first <= s1 + joint && s0 - joint <= m.second;
+        }))
+        return ShadowState::lit;
+    for (const auto& [lo, hi] : blocked)
+        if (lo - joint <= s0 && s1 <= hi + joint) return ShadowState::blocked;
     return ShadowState::unknown;
 }
 

@@ -48,6 +48,25 @@ enum class ShadowState : std::uint8_t {
 ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d* corners,
                          int count, double slack, std::int32_t own);
 
+// A light's visibility along a segment of one triangle's row of pixels (a whole run of it), found
+// once for every piece of it: the stretches of the segment's parameter s (0 at its first end, 1 at
+// its last) that some caster may shadow, and those a watertight set of them proves blocked, both
+// for points within `margin` of the segment.
+struct SegmentShadow {
+    bool valid = false;  // false: too many casters to list (the pieces' own proofs decide)
+    Vec3d from, along;   // the segment: from + s along
+    double margin = 0;
+    std::vector<std::pair<double, double>> may_block, blocked;  // blocked: disjoint, in order
+    // Over the points from s0 to s1 (s0 <= s1): lit where no stretch that may block meets it, blocked
+    // where one blocked stretch holds it, else unknown.
+    ShadowState state(double s0, double s1) const;
+    // The parameter of a point on the segment.
+    double parameter(const Vec3d& p) const { return dot(p - from, along) / dot(along, along); }
+};
+// The segment's shadow, over the points of triangle `own` within `slack` of the segment `ends`.
+void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d ends[2], double slack,
+                    std::int32_t own, SegmentShadow& out);
+
 // The exact point of pixel (column, row) on the triangle's plane (its unclamped barycentrics), in
 // world space; false where the pixel's ray does not meet the plane in front of the eye.
 bool plane_point(const Camera& camera, const Triangle& tri, int column, int row, Vec3d& out);

@@ -594,16 +594,25 @@ void ShadowProof::start(int c, int row, int first, int last) {
     }
 }
 
+bool ShadowProof::needs(std::int32_t t, int l) const {
+    return ctx_.scene.lights[std::size_t(l)].shadow && !known_[std::size_t(l)] && ctx_.local.mask(std::size_t(t), l) != 0 &&
+           state_[std::size_t(l)] != ShadowState::unknown;
+}
+
+void ShadowProof::record(int l, ShadowState s) {
+    if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
+    else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
+    unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+}
+
 void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows,
                             int row_count) {
     const Scene& scene = ctx_.scene;
     if (!scene.any_shadow()) return;
     const auto start = std::chrono::steady_clock::now();
     for (int l = first_; l < last_; ++l) {
+        if (!needs(t, l)) continue;
         const Light& light = scene.lights[std::size_t(l)];
-        if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
-            state_[std::size_t(l)] == ShadowState::unknown)
-            continue;
         ShadowState s = whole_triangle(t, l);
         if (s == ShadowState::unknown && count > 0) s = shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
         if (s == ShadowState::unknown && row_count > 0) {  // the rows' union: the same state in each
@@ -611,9 +620,7 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
             for (int r = 1; r < row_count && s != ShadowState::unknown; ++r)
                 if (shadow_state(*scene.shadow_casters, scene, light, rows + 2 * r, 2, slack, t) != s) s = ShadowState::unknown;
         }
-        if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
-        else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
-        unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+        record(l, s);
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -638,10 +645,8 @@ void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int
     }
     const int run_first = run.first, run_last = run.last;
     for (int l = first_; l < last_; ++l) {
+        if (!needs(t, l)) continue;
         const Light& light = scene.lights[std::size_t(l)];
-        if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
-            state_[std::size_t(l)] == ShadowState::unknown)
-            continue;
         ShadowState s = whole_triangle(t, l);
         // The run's shadow holds the piece's points (one line of the triangle's plane, in the order
         // of the pixels); usable where found with the piece's slack.
@@ -653,9 +658,7 @@ void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int
             }
         }
         if (s == ShadowState::unknown && placed) s = shadow_state(*scene.shadow_casters, scene, light, ends, 2, slack, t);
-        if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
-        else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
-        unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+        record(l, s);
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }

@@ -238,6 +238,9 @@ private:
     // triangle proved lit or blocked is so for each of its pieces, at one query a triangle and light.
     std::vector<std::uint8_t> whole_triangle_;
     ShadowState whole_triangle(std::int32_t t, int light);
+    // Whether a piece on triangle t still needs light l's state; the piece's state for it.
+    bool needs(std::int32_t t, int l) const;
+    void record(int l, ShadowState s);
     // A light's shadow along a triangle's run of pixels [first, last] on a row, remembered
     // (direct-mapped; a pure function of its key, so a miss only costs time), with the slack it was
     // found with.

@@ -168,7 +168,7 @@ struct SegmentBounds {
 
 // SPEC 13: each shadowed light's visibility over the pieces of pixels [first, last] (the exact
 // points of a piece's pixels lie on the segment between its ends' points).
-const ShadowState* segment_shadow_states(const FrameContext& ctx, ShadowProof& proof, int c, const std::int32_t* ids,
+const ShadowState* segment_shadow_states(const FrameContext&, ShadowProof& proof, int c, const std::int32_t* ids,
                                          int row, int first, int last) {
     proof.start(c, row, first, last);
     for (int p = first; p <= last;) {

@@ -38,8 +38,10 @@ public:
     bool may_meet(const ConvexRegion& region, double pad, std::int32_t skip) const;
     // The triangles other than `skip` that may meet the region grown by `pad`, into `out`; false
     // (out incomplete) where there are more than `most`.
+    // With `boxes_only`, the triangles whose boxes may meet it (more, found sooner: for a caller whose
+    // own test of each is exact).
     bool collect(const ConvexRegion& region, double pad, std::int32_t skip, std::size_t most,
-                 std::vector<std::int32_t>& out) const;
+                 std::vector<std::int32_t>& out, bool boxes_only = false) const;
 
     std::size_t size() const { return index_.size(); }
     std::size_t node_count() const { return nodes_.size(); }
@@ -48,7 +50,7 @@ private:
     // Calls visit(t) for each triangle t other than `skip` that may meet the region, until it returns
     // false; whether it never did.
     template <typename Visit>
-    bool for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, Visit&& visit) const;
+    bool for_each_meeting(const ConvexRegion& region, double pad, std::int32_t skip, bool boxes_only, Visit&& visit) const;
 
     struct Node {
         double lo[3], hi[3];
@@ -58,6 +60,18 @@ private:
     std::vector<Node> nodes_;
     std::vector<std::int32_t> index_;  // the triangles in leaf order (their indices in the scene)
     std::vector<Vec3d> corner_;        // 3 a triangle, in leaf order
+    std::vector<Vec3d> edge_;          // 2 a triangle: corner 1 - corner 0, corner 2 - corner 0
+    // For rays: each inner node as its two children's boxes side by side (structure of arrays), so
+    // that one pair of SSE2 double operations tests both, with the scalar test's values.
+    struct Pair {
+        double lo[3][2], hi[3][2];
+        std::int32_t first[2];  // leaf: its first triangle; inner: its pair
+        std::int32_t count[2];  // triangles in the leaf; 0 for an inner child
+    };
+    std::vector<Pair> pairs_;
+    // Whether leaf [first, first + count) has a hit; the triangle in `hit`.
+    bool leaf_hit(std::int32_t first, std::int32_t count, const Vec3d& o, const Vec3d& d, double t_min, double t_max,
+                  std::int32_t skip, std::int32_t& hit) const;
 };
 
 }  // namespace adaptive

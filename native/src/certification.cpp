@@ -625,16 +625,25 @@ void ShadowProof::start(int c, int row, int first, int last) {
     }
 }
 
+bool ShadowProof::needs(std::int32_t t, int l) const {
+    return ctx_.scene.lights[std::size_t(l)].shadow && !known_[std::size_t(l)] && ctx_.local.mask(std::size_t(t), l) != 0 &&
+           state_[std::size_t(l)] != ShadowState::unknown;
+}
+
+void ShadowProof::record(int l, ShadowState s) {
+    if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
+    else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
+    unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+}
+
 void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, double slack, const Vec3d* rows,
                             int row_count) {
     const Scene& scene = ctx_.scene;
     if (!scene.any_shadow()) return;
     const auto start = std::chrono::steady_clock::now();
     for (int l = first_; l < last_; ++l) {
+        if (!needs(t, l)) continue;
         const Light& light = scene.lights[std::size_t(l)];
-        if (!light.shadow || known_[std::size_t(l)] || ctx_.local.mask(std::size_t(t), l) == 0 ||
-            state_[std::size_t(l)] == ShadowState::unknown)
-            continue;
         ShadowState s = whole_triangle(t, l);
         if (s == ShadowState::unknown && count > 0) s = shadow_state(*scene.shadow_casters, scene, light, corners, count, slack, t);
         if (s == ShadowState::unknown && row_count > 0) {  // the rows' union: the same state in each
@@ -642,11 +651,66 @@ void ShadowProof::add_piece(std::int32_t t, const Vec3d* corners, int count, dou
             for (int r = 1; r < row_count && s != ShadowState::unknown; ++r)
                 if (shadow_state(*scene.shadow_casters, scene, light, rows + 2 * r, 2, slack, t) != s) s = ShadowState::unknown;
         }
-        if (!seen_[std::size_t(l)]) state_[std::size_t(l)] = s, seen_[std::size_t(l)] = 1;
-        else if (state_[std::size_t(l)] != s) state_[std::size_t(l)] = ShadowState::unknown;
-        unknown_ = unknown_ || state_[std::size_t(l)] == ShadowState::unknown;
+        record(l, s);
     }
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+void ShadowProof::add_row_piece(const std::int32_t* ids, int row, int first, int last) {
+    const Scene& scene = ctx_.scene;
+    if (!scene.any_shadow()) return;
+    const std::int32_t t = ids[first];
+    const Triangle& tri = scene.triangles[std::size_t(t)];
+    Vec3d ends[2];
+    const bool placed = plane_point(scene.camera, tri, first, row, ends[0]) && plane_point(scene.camera, tri, last, row, ends[1]);
+    const double slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row));
+    const auto start = std::chrono::steady_clock::now();
+    // The triangle's run on the row.
+    if (runs_.empty()) runs_.resize(256);
+    Run& run = runs_[(std::size_t(row) * 31 + std::size_t(t)) % runs_.size()];
+    if (run.row != row || run.triangle != t || first < run.first || last > run.last) {
+        int begin = first, end = last;
+        while (begin > 0 && ids[begin - 1] == t) --begin;
+        while (end + 1 < ctx_.vis.width && ids[end + 1] == t) ++end;
+        run = Run{row, t, begin, end};
+    }
+    const int run_first = run.first, run_last = run.last;
+    for (int l = first_; l < last_; ++l) {
+        if (!needs(t, l)) continue;
+        const Light& light = scene.lights[std::size_t(l)];
+        ShadowState s = whole_triangle(t, l);
+        // The run's shadow holds the piece's points (one line of the triangle's plane, in the order
+        // of the pixels); usable where found with the piece's slack.
+        if (s == ShadowState::unknown && placed && (run_first < first || last < run_last)) {
+            const Window& w = window(t, l, row, run_first, run_last);
+            if (w.slack >= slack) {
+                const double s0 = w.shadow.parameter(ends[0]), s1 = w.shadow.parameter(ends[1]);
+                s = w.shadow.state(std::min(s0, s1), std::max(s0, s1));
+            }
+        }
+        if (s == ShadowState::unknown && placed) s = shadow_state(*scene.shadow_casters, scene, light, ends, 2, slack, t);
+        record(l, s);
+    }
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+const ShadowProof::Window& ShadowProof::window(std::int32_t t, int light, int row, int first, int last) {
+    if (windows_.empty()) windows_.resize(512);
+    const std::size_t key = ((std::size_t(row) * 8191 + std::size_t(first)) * 31 + std::size_t(t)) * 8 + std::size_t(light);
+    Window& w = windows_[key % windows_.size()];
+    if (w.row == row && w.triangle == t && w.light == light && w.first == first && w.last == last) return w;
+    const Scene& scene = ctx_.scene;
+    const Triangle& tri = scene.triangles[std::size_t(t)];
+    w.row = row, w.triangle = t, w.light = light, w.first = first, w.last = last, w.slack = 0, w.shadow.valid = false;
+    Vec3d ends[2];
+    if (!(plane_point(scene.camera, tri, first, row, ends[0]) && plane_point(scene.camera, tri, last, row, ends[1]))) return w;
+    // The ends' clamp shifts bound the pixels' between them, up to rounding in the shaded
+    // barycentrics (float32, a few units in their last place), which the floor covers.
+    double longest = 0;
+    for (int k = 0; k < 3; ++k) longest = std::max(longest, length(widen(tri.corner[(k + 1) % 3]) - widen(tri.corner[k])));
+    w.slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row)) + 4e-6 * longest;
+    segment_shadow(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, w.slack, t, w.shadow);
+    return w;
 }
 
 ShadowState ShadowProof::whole_triangle(std::int32_t t, int light) {

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 
+#include "simd/double_lanes.h"
 #include "simd/float_lanes.h"
 #include "util/power.h"
 #include "visibility.h"
@@ -39,82 +40,6 @@ SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, 
     sp.normal = len > 0.f && std::isfinite(len) ? interpolated * (1.f / len) : normalize_or(tri.face_normal, sp.view);
     sp.reflected = reflected_view(sp.normal, sp.view);
     return sp;
-}
-
-namespace {
-
-// Two points' values side by side in SSE2 lanes (x86-64's baseline), each operation the one
-// surface_point runs on that value: the same bits.
-struct TwoFloats {  // lanes 0 and 1 (2 and 3 unused)
-    __m128 v;
-    TwoFloats(__m128 v_) : v(v_) {}
-    TwoFloats(float a, float b) : v(_mm_setr_ps(a, b, 0.f, 0.f)) {}
-    TwoFloats operator+(TwoFloats o) const { return _mm_add_ps(v, o.v); }
-    TwoFloats operator-(TwoFloats o) const { return _mm_sub_ps(v, o.v); }
-    TwoFloats operator*(TwoFloats o) const { return _mm_mul_ps(v, o.v); }
-    float operator[](int lane) const {
-        alignas(16) float f[4];
-        _mm_store_ps(f, v);
-        return f[lane];
-    }
-};
-struct TwoVec3 {
-    TwoFloats x, y, z;
-    TwoVec3(const Vec3& a, const Vec3& b) : x(a.x, b.x), y(a.y, b.y), z(a.z, b.z) {}
-    TwoVec3(TwoFloats x_, TwoFloats y_, TwoFloats z_) : x(x_), y(y_), z(z_) {}
-    TwoVec3 operator+(const TwoVec3& o) const { return {x + o.x, y + o.y, z + o.z}; }
-    TwoVec3 operator-(const TwoVec3& o) const { return {x - o.x, y - o.y, z - o.z}; }
-    TwoVec3 operator*(TwoFloats s) const { return {x * s, y * s, z * s}; }
-    TwoFloats dot(const TwoVec3& o) const { return x * o.x + y * o.y + z * o.z; }
-    Vec3 lane(int k) const { return {x[k], y[k], z[k]}; }
-};
-// normalize_or's test: 1 / length where the length is positive and finite; a lane mask of that.
-TwoFloats inverse_length(const TwoVec3& v, __m128& usable) {
-    const __m128 len = _mm_sqrt_ps(v.dot(v).v);
-    usable = _mm_and_ps(_mm_cmpgt_ps(len, _mm_setzero_ps()), _mm_cmplt_ps(len, _mm_set1_ps(INFINITY)));
-    return _mm_div_ps(_mm_set1_ps(1.f), len);
-}
-
-}  // namespace
-
-void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
-                    SurfacePoint& pa, SurfacePoint& pb) {
-    __m128 weights[3];
-    shaded_barycentrics_pair(ta, xa, ya, tb, xb, yb, weights);
-    const TwoFloats b[3] = {weights[0], weights[1], weights[2]};
-
-    const Camera& cam = scene.camera;
-    const TwoVec3 position =
-        TwoVec3(ta.corner[0], tb.corner[0]) * b[0] + TwoVec3(ta.corner[1], tb.corner[1]) * b[1] + TwoVec3(ta.corner[2], tb.corner[2]) * b[2];
-    TwoVec3 view(cam.view_axis, cam.view_axis);
-    if (!cam.orthographic) {
-        const TwoVec3 to_eye = TwoVec3(cam.eye, cam.eye) - position;
-        __m128 usable;
-        const TwoFloats r = inverse_length(to_eye, usable);
-        const TwoVec3 unit = to_eye * r;
-        const auto pick = [&](TwoFloats a, TwoFloats fallback) {
-            return TwoFloats(_mm_or_ps(_mm_and_ps(usable, a.v), _mm_andnot_ps(usable, fallback.v)));
-        };
-        view = {pick(unit.x, view.x), pick(unit.y, view.y), pick(unit.z, view.z)};
-    }
-    const TwoVec3 interpolated =
-        TwoVec3(ta.normal[0], tb.normal[0]) * b[0] + TwoVec3(ta.normal[1], tb.normal[1]) * b[1] + TwoVec3(ta.normal[2], tb.normal[2]) * b[2];
-    __m128 usable;
-    const TwoFloats r = inverse_length(interpolated, usable);
-    TwoVec3 normal = interpolated * r;
-    const TwoVec3 reflected = normal * (TwoFloats(2.f, 2.f) * normal.dot(view)) - view;
-    const int normal_usable = _mm_movemask_ps(usable);
-    SurfacePoint* out[2] = {&pa, &pb};
-    const Triangle* tri[2] = {&ta, &tb};
-    for (int k = 0; k < 2; ++k) {
-        out[k]->position = position.lane(k), out[k]->view = view.lane(k);
-        if (normal_usable >> k & 1) {
-            out[k]->normal = normal.lane(k), out[k]->reflected = reflected.lane(k);
-        } else {  // the corner normals cancel: as surface_point
-            out[k]->normal = normalize_or(tri[k]->face_normal, out[k]->view);
-            out[k]->reflected = reflected_view(out[k]->normal, out[k]->view);
-        }
-    }
 }
 
 namespace {
@@ -231,9 +156,10 @@ using V = Avx2FloatLanes;
 
 namespace avx2_pair {
 using V = Avx2PairFloatLanes;
-#define LANES_TWO_POINTS
+using D = Avx2Lanes;
+#define LANES_SAMPLES
 #include "simd/light_lanes.inc"
-#undef LANES_TWO_POINTS
+#undef LANES_SAMPLES
 }  // namespace avx2_pair
 #undef LANES_TARGET
 
@@ -243,9 +169,10 @@ using V = Avx2PairFloatLanes;
 #define LANES_TARGET __attribute__((target("avx512f")))
 namespace avx512 {
 using V = Avx512FloatLanes;
-#define LANES_TWO_POINTS
+using D = Avx512Lanes;
+#define LANES_SAMPLES
 #include "simd/light_lanes.inc"
-#undef LANES_TWO_POINTS
+#undef LANES_SAMPLES
 }  // namespace avx512
 #pragma GCC diagnostic pop
 #undef LANES_TARGET
@@ -315,35 +242,10 @@ void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, con
     for (std::size_t l = 0; l < lights.size(); ++l) scalar(l);
 }
 
-void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,
-                              const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
-                              const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,
-                              Vec3* out_a, Vec3* out_b) {
-    const auto scalar_a = [&](std::size_t l) {
-        out_a[l] = components_a[l] ? light_contribution(point_a, material_a, lights[l], components_a[l]) : Vec3{};
-    };
-    const auto scalar_b = [&](std::size_t l) {
-        out_b[l] = components_b[l] ? light_contribution(point_b, material_b, lights[l], components_b[l]) : Vec3{};
-    };
-    constexpr int lanes_a_point = avx2::V::width;  // the pair's lanes: point a's eight, then point b's
-    // AVX-512: one register holds both points' eight lights; with more, each point fills its own.
-    if (isa == InstructionSet::avx512 && lanes.count <= lanes_a_point) {
-        const int flagged = avx512::light_contributions_pair(point_a, material_a, components_a, point_b, material_b,
-                                                             components_b, lanes, 0, out_a, out_b);
-        relight(flagged & 0xFF, 0, lanes.count, scalar_a), relight(flagged >> lanes_a_point, 0, lanes.count, scalar_b);
-        return;
-    }
-    if (isa == InstructionSet::avx2) {
-        for (int first = 0; first < lanes.count; first += lanes_a_point) {
-            const int flagged = avx2_pair::light_contributions_pair(point_a, material_a, components_a, point_b, material_b,
-                                                                    components_b, lanes, first, out_a, out_b);
-            relight(flagged & 0xFF, first, lanes.count, scalar_a);
-            relight(flagged >> lanes_a_point, first, lanes.count, scalar_b);
-        }
-        return;
-    }
-    light_contributions(isa, point_a, material_a, lights, lanes, components_a, out_a);
-    light_contributions(isa, point_b, material_b, lights, lanes, components_b, out_b);
+void light_sample_lanes(InstructionSet isa, const Scene& scene, const LightLanes& lanes, const SampleLanes& samples,
+                        LaneShadows* shadows, Vec3* colour, Vec3* specular) {
+    if (isa == InstructionSet::avx512) avx512::light_sample_lanes(scene, lanes, samples, shadows, colour, specular);
+    else avx2_pair::light_sample_lanes(scene, lanes, samples, shadows, colour, specular);
 }
 
 }  // namespace adaptive

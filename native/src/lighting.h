@@ -26,10 +26,6 @@ struct SurfacePoint {
 
 // Perspective-correct world position and renormalised normal at the pixel centre.
 SurfacePoint surface_point(const Scene& scene, const Triangle& tri, int column, int row);
-// The same at two pixels, side by side in vector lanes: the same bits as two surface_point calls.
-void surface_points(const Scene& scene, const Triangle& ta, int xa, int ya, const Triangle& tb, int xb, int yb,
-                    SurfacePoint& pa, SurfacePoint& pb);
-
 // One light's unclamped contribution att * spot * (ka La + kd Ld diff + ks Ls spec), with the
 // components not in `components` left out.
 Vec3 light_contribution(const SurfacePoint& point, const Material& material, const Light& light,
@@ -64,12 +60,35 @@ void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, con
                               const std::vector<Light>& lights, const LightLanes& lanes, const std::uint8_t* components,
                               Vec3* lit, Vec3* specular);
 
-// The same at two points (each with its material and components), both in one set of sixteen lanes
-// eight lights at a time: one AVX-512 register (at most eight lights) or two AVX2 ones a value. The
-// same bits as two light_contributions calls.
-void light_contributions_pair(InstructionSet isa, const SurfacePoint& point_a, const Material& material_a,
-                              const std::uint8_t* components_a, const SurfacePoint& point_b, const Material& material_b,
-                              const std::uint8_t* components_b, const std::vector<Light>& lights, const LightLanes& lanes,
-                              Vec3* out_a, Vec3* out_b);
+// Samples lit side by side, one a vector lane ("pixels across lanes"): up to `width` pixels, each
+// with its triangle, that triangle's material and its lights' components (components[lane][light]).
+struct SampleLanes {
+    static constexpr int width = 16;
+    int count = 0;
+    const Triangle* triangle[width];
+    const Material* material[width];
+    const std::uint8_t* components[width];
+    int column[width], row[width];
+};
+
+// SPEC 13's shadow test for the lanes' samples.
+class LaneShadows {
+public:
+    // Whether light l, with shadow on, is blocked at sample `lane` (at `point`), where its contribution
+    // is `contribution` (light_contribution, or with parts the sum of the two).
+    virtual bool blocked(int lane, int l, const SurfacePoint& point, const Vec3& contribution) = 0;
+
+protected:
+    ~LaneShadows() = default;
+};
+
+// The samples' values, each lane the bits of surface_point and light_contributions summed as a sample
+// of SampleShader sums them: the material's base plus every lit, unblocked light's contribution in
+// light order, saturated, into colour[lane]; with `specular` (SPEC 12's two parts), the lit parts
+// summed from zero into colour[lane] and the specular parts into specular[lane], each at most FLT_MAX.
+// Every light at sixteen samples a step (AVX-512, or two AVX2 registers a value): `isa` is avx2 or
+// avx512. `shadows` (null without shadows) is asked at every lane a light with shadow on lights.
+void light_sample_lanes(InstructionSet isa, const Scene& scene, const LightLanes& lanes, const SampleLanes& samples,
+                        LaneShadows* shadows, Vec3* colour, Vec3* specular);
 
 }  // namespace adaptive

@@ -151,26 +151,37 @@ Vec3 SampleShader::summed(const Material& mat, const std::uint8_t* masks, const 
     return saturate(sum);
 }
 
-void SampleShader::channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb, int xb, int yb, Vec3& va, Vec3& vb) {
-    const int lights = ctx_.local.light_count;
-    const std::uint8_t* masks_a = ctx_.local.masks_of(std::size_t(ta));
-    const std::uint8_t* masks_b = ctx_.local.masks_of(std::size_t(tb));
-    if (ctx_.per_light || ctx_.parts != 1 || ctx_.cache != nullptr || ctx_.isa == InstructionSet::baseline || !any_lit(masks_a, lights) ||
-        !any_lit(masks_b, lights)) {
-        va = channel(0, ta, xa, ya), vb = channel(0, tb, xb, yb);
-        return;
+void SampleShader::samples_in_lanes(const QueuedSample* samples, int n) {
+    SampleLanes lanes;
+    lanes.count = n;
+    for (int j = 0; j < n; ++j) {
+        const std::int32_t t = samples[j].t;
+        count(0, t, SampleSite::own_pixel);
+        lanes.triangle[j] = &ctx_.scene.triangles[std::size_t(t)];
+        lanes.material[j] = &ctx_.material_of(t);
+        lanes.components[j] = ctx_.local.masks_of(std::size_t(t));
+        lanes.column[j] = samples[j].x, lanes.row[j] = samples[j].y;
     }
-    count(0, ta, SampleSite::own_pixel), count(0, tb, SampleSite::own_pixel);
-    const Material& mat_a = ctx_.material_of(ta);
-    const Material& mat_b = ctx_.material_of(tb);
-    SurfacePoint pa, pb;
-    surface_points(ctx_.scene, ctx_.scene.triangles[std::size_t(ta)], xa, ya, ctx_.scene.triangles[std::size_t(tb)], xb, yb,
-                   pa, pb);
-    contributions_.resize(std::size_t(lights)), contributions_b_.resize(std::size_t(lights));
-    light_contributions_pair(ctx_.isa, pa, mat_a, masks_a, pb, mat_b, masks_b, ctx_.scene.lights, *ctx_.lanes,
-                             contributions_.data(), contributions_b_.data());
-    apply_shadows(ta, pa, contributions_.data(), lights), apply_shadows(tb, pb, contributions_b_.data(), lights);
-    va = summed(mat_a, masks_a, contributions_), vb = summed(mat_b, masks_b, contributions_b_);
+    // The shadow rays of the lanes' samples, as this shader casts them for one sample.
+    class Shadows final : public LaneShadows {
+    public:
+        Shadows(SampleShader& shader, const QueuedSample* samples) : shader_(shader), samples_(samples) {}
+        bool blocked(int lane, int l, const SurfacePoint& point, const Vec3& contribution) override {
+            return shader_.shadowed(samples_[lane].t, point, l, contribution);
+        }
+
+    private:
+        SampleShader& shader_;
+        const QueuedSample* samples_;
+    } shadows(*this, samples);
+    Vec3 colour[SampleLanes::width], specular[SampleLanes::width];
+    const bool parts = ctx_.parts == 2;
+    light_sample_lanes(ctx_.isa, ctx_.scene, *ctx_.lanes, lanes, ctx_.scene.any_shadow() ? &shadows : nullptr, colour,
+                       parts ? specular : nullptr);
+    for (int j = 0; j < n; ++j) {
+        samples[j].out[0] = colour[j];
+        if (parts) samples[j].out[samples[j].stride] = specular[j];
+    }
 }
 
 Vec3 SampleShader::channel(int c, std::int32_t t, int column, int row, SampleSite site) {

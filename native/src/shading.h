@@ -238,6 +238,14 @@ enum class SampleSite {
     outside,            // a 2D grid point the triangle does not cover (lit at its nearest point)
 };
 
+// A sample waiting to be lit: every channel of triangle t at pixel (x, y), into out[c * stride].
+struct QueuedSample {
+    std::int32_t t;
+    int x, y;
+    Vec3* out;
+    std::size_t stride;
+};
+
 // Lights one sample: channel c of triangle t at pixel (column, row). Every call is one sample's
 // worth of lighting and is counted as such, whether its value was lit now or taken from the cache.
 class alignas(64) SampleShader {
@@ -255,10 +263,14 @@ public:
         for (int c = 0; c < ctx_.channels; ++c) out[std::size_t(c) * stride] = channel(c, t, column, row, site);
     }
 
-    // Channel 0 of two samples (triangle ta at pixel (xa, ya), tb at (xb, yb)), as two channel() calls
-    // give them; without per-light channels or a sample cache, both are lit in one set of vector
-    // lanes where the instruction set and the light count allow it.
-    void channel_pair(std::int32_t ta, int xa, int ya, std::int32_t tb, int xb, int yb, Vec3& va, Vec3& vb);
+    // Whether samples_in_lanes may light samples: one value a sample (or its two parts), not per light,
+    // without a sample cache, on a vector instruction set.
+    bool lights_samples_in_lanes() const {
+        return !ctx_.per_light && ctx_.cache == nullptr && ctx_.isa != InstructionSet::baseline;
+    }
+    // Every channel of samples[0, n) (n at most SampleLanes::width), as all_channels gives them, lit
+    // side by side in vector lanes (light_sample_lanes).
+    void samples_in_lanes(const QueuedSample* samples, int n);
 
     // Adds the samples counted but not yet in the tally; the pass calls it once its workers are done.
     void flush_counts();
@@ -301,54 +313,36 @@ private:
     Vec3 parts_[2];
 };
 
-// Edge, regular and grid samples, every channel of each, lit in the order they come: two at a
-// time where there is one channel (SampleShader::channel_pair: the vector lanes hold both), else
-// one by one. finish() lights those left waiting.
+// Edge, regular and grid samples (and per-pixel Phong's pixels), every channel of each: sixteen at a
+// time side by side in vector lanes where the shader lights samples so
+// (SampleShader::samples_in_lanes), else one by one as they come. finish() lights those left waiting.
 class SamplePairs {
 public:
-    SamplePairs(SampleShader& shader, int channels, const Triangle* triangles)
-        : shader_(shader), channels_(channels), triangles_(triangles) {}
-    // Every channel of triangle t at pixel (x, y) into out[c * stride], by finish() at the latest.
-    // Single-channel samples wait in a short queue whose triangles are fetched as they enter (a
-    // large mesh's samples each lie on a triangle from elsewhere in the array), and go in pairs in
-    // the order added: the first two, the next two, the last one alone.
+    SamplePairs(SampleShader& shader, const Triangle* triangles)
+        : shader_(shader), in_lanes_(shader.lights_samples_in_lanes()), triangles_(triangles) {}
+    // Every channel of triangle t at pixel (x, y) into out[c * stride], by finish() at the latest. The
+    // samples wait in a queue whose triangles are fetched as they enter (a large mesh's samples each
+    // lie on a triangle from elsewhere in the array).
     void add(std::int32_t t, int x, int y, Vec3* out, std::size_t stride) {
-        if (channels_ != 1) {
+        if (!in_lanes_) {
             shader_.all_channels(t, x, y, out, stride);
             return;
         }
         prefetch_triangle(triangles_, t);
-        queue_[(head_ + count_) % queue_size] = {t, x, y, out};
-        if (++count_ == queue_size) light_pair();
+        queue_[count_++] = {t, x, y, out, stride};
+        if (count_ == SampleLanes::width) finish();
     }
     void finish() {
-        while (count_ >= 2) light_pair();
-        if (count_ == 1) {
-            const Waiting& a = queue_[head_];
-            *a.out = shader_.channel(0, a.t, a.x, a.y);
-            count_ = 0;
-        }
+        if (count_ > 0) shader_.samples_in_lanes(queue_, count_);
+        count_ = 0;
     }
 
 private:
-    struct Waiting {
-        std::int32_t t;
-        int x, y;
-        Vec3* out;
-    };
-    static constexpr int queue_size = 6;  // lit two at a time: each triangle fetched four samples ahead
-    void light_pair() {
-        const Waiting& a = queue_[head_];
-        const Waiting& b = queue_[(head_ + 1) % queue_size];
-        shader_.channel_pair(a.t, a.x, a.y, b.t, b.x, b.y, *a.out, *b.out);
-        head_ = (head_ + 2) % queue_size, count_ -= 2;
-    }
-
     SampleShader& shader_;
-    int channels_;
+    bool in_lanes_;
     const Triangle* triangles_;
-    Waiting queue_[queue_size];
-    int head_ = 0, count_ = 0;
+    QueuedSample queue_[SampleLanes::width];
+    int count_ = 0;
 };
 
 // One row (1D, SPEC 4 runs) and one D x D tile (2D quadtree) of the frame: samples, lighting and

@@ -363,7 +363,7 @@ void ScanlineShader::light_exact_samples(int row, const std::int32_t* ids, std::
     ScanlineScratch& ws = *scratch_;
     const int width = ctx_.vis.width;
     Vec3* values = ws.values.data();
-    SamplePairs row_pairs(shader, ctx_.channels, ctx_.scene.triangles.begin());
+    SamplePairs row_pairs(shader, ctx_.scene.triangles.begin());
     for (const Run& run : ws.runs) {
         if (ctx_.settings.mode == Mode::phong) {
             for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));

@@ -181,7 +181,7 @@ TileShader::~TileShader() = default;
 void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& shader) {
     GridSamples& grid = *ctx.grid;
     const int y = grid.y_of(row);
-    SamplePairs pairs(shader, ctx.channels, ctx.scene.triangles.begin());
+    SamplePairs pairs(shader, ctx.scene.triangles.begin());
     for (int column = 0; column < grid.columns; ++column) {
         const int x = grid.x_of(column);
         const std::int32_t id = ctx.vis.id_at(x, y);
@@ -1036,7 +1036,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         // has many spans of a sample or three), then each span's quadtree.
         std::vector<Span>& spans = spans_;
         spans.resize(std::size_t(scratch_->region_count));
-        SamplePairs pairs(shader, ctx_.channels, ctx_.scene.triangles.begin());
+        SamplePairs pairs(shader, ctx_.scene.triangles.begin());
         for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], pairs, tally);
         pairs.finish();
         for (const Span& span : spans) shade_span(tile, span, shader, tally);

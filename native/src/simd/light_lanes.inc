@@ -70,57 +70,73 @@ LANES_TARGET inline void light_channel_parts(const LaneInputs& in, int k, V::F z
     specular = V::drop(V::mul(highlit, factor), nothing);
 }
 
-// contributions_of's colours as r, g, b, or with `parts` (SPEC 12) the lit and specular parts as
-// r, g, b and sr, sg, sb. Returns the lanes (bit j: lane j) of point or spot lights whose squared
-// distance leaves float's normal range (far_or_near): their values here are not used, the scalar
-// code forms them in double.
-LANES_TARGET inline int contributions_of(const LaneInputs& in, float* r, float* g, float* b, float* sr = nullptr,
-                                         float* sg = nullptr, float* sb = nullptr) {
+// light_contribution on every lane into colour[0..2], or with `specular` (SPEC 12) its two parts:
+// the lit part into colour and the specular part into specular[0..2]. Returns the lanes (bit j:
+// lane j) of point or spot lights whose squared distance leaves float's normal range (far_or_near):
+// their values here are not used, the scalar code forms them in double. Steps whose every lane would
+// discard their result (no sun among positional lights, no cone, no specular lit) are not taken.
+LANES_TARGET inline int contribution_channels(const LaneInputs& in, V::F* colour, V::F* specular = nullptr) {
+    constexpr int all_lanes = (1 << V::width) - 1;
     const V::F zero = V::zero();
     const V::F one = V::set(1.f);
-    const V::F dx = V::sub(in.lx, in.px), dy = V::sub(in.ly, in.py), dz = V::sub(in.lz, in.pz);
-    const V::F squared = V::add(V::add(V::mul(dx, dx), V::mul(dy, dy)), V::mul(dz, dz));
-    const V::M normal_range = V::both(V::ge(squared, V::set(FLT_MIN)), V::not_greater(squared, V::set(FLT_MAX)));
-    const int far_or_near = V::lane_bits(V::either(normal_range, in.sun)) ^ ((1 << V::width) - 1);
-    const V::F distance = V::sqrt(squared);
-    const V::M positive = V::gt(distance, zero);
-    const V::F inverse = V::div(one, distance);
-    V::F lx = V::select(positive, V::mul(dx, inverse), in.nx);
-    V::F ly = V::select(positive, V::mul(dy, inverse), in.ny);
-    V::F lz = V::select(positive, V::mul(dz, inverse), in.nz);
-    lx = V::select(in.sun, in.tx, lx), ly = V::select(in.sun, in.ty, ly), lz = V::select(in.sun, in.tz, lz);
-    const V::F denominator = V::add(V::add(in.k0, V::mul(in.k1, distance)), V::mul(V::mul(in.k2, distance), distance));
-    const V::F tiny = V::set(1e-30f);  // std::max(denominator, tiny), NaN kept as it does
-    const V::F clamped = V::select(V::lt(denominator, tiny), tiny, denominator);
-    const V::F attenuation = V::select(in.sun, one, V::div(one, clamped));
+    V::F lx = in.tx, ly = in.ty, lz = in.tz, attenuation = one;
+    int far_or_near = 0;
+    if (V::lane_bits(in.sun) != all_lanes) {
+        const V::F dx = V::sub(in.lx, in.px), dy = V::sub(in.ly, in.py), dz = V::sub(in.lz, in.pz);
+        const V::F squared = V::add(V::add(V::mul(dx, dx), V::mul(dy, dy)), V::mul(dz, dz));
+        const V::M normal_range = V::both(V::ge(squared, V::set(FLT_MIN)), V::not_greater(squared, V::set(FLT_MAX)));
+        far_or_near = V::lane_bits(V::either(normal_range, in.sun)) ^ all_lanes;
+        const V::F distance = V::sqrt(squared);
+        const V::M positive = V::gt(distance, zero);
+        const V::F inverse = V::div(one, distance);
+        lx = V::select(in.sun, in.tx, V::select(positive, V::mul(dx, inverse), in.nx));
+        ly = V::select(in.sun, in.ty, V::select(positive, V::mul(dy, inverse), in.ny));
+        lz = V::select(in.sun, in.tz, V::select(positive, V::mul(dz, inverse), in.nz));
+        const V::F denominator =
+            V::add(V::add(in.k0, V::mul(in.k1, distance)), V::mul(V::mul(in.k2, distance), distance));
+        const V::F tiny = V::set(1e-30f);  // std::max(denominator, tiny), NaN kept as it does
+        const V::F clamped = V::select(V::lt(denominator, tiny), tiny, denominator);
+        attenuation = V::select(in.sun, one, V::div(one, clamped));
+    }
 
     const V::F cos_angle = V::negate(V::add(V::add(V::mul(lx, in.sx), V::mul(ly, in.sy)), V::mul(lz, in.sz)));
     const V::M outside = V::both(in.cone, V::lt(cos_angle, in.cos_cutoff));
-    const V::F facing = V::select(V::lt(cos_angle, zero), zero, cos_angle);
-    const V::F spot = V::select(in.cone, power_of_lanes(facing, in.spot_exponent), one);
+    V::F spot = one;
+    if (V::lane_bits(in.cone) != 0) {
+        const V::F facing = V::select(V::lt(cos_angle, zero), zero, cos_angle);
+        spot = V::select(in.cone, power_of_lanes(facing, in.spot_exponent), one);
+    }
     const V::F factor = V::mul(attenuation, spot);
     const V::M nothing = V::either(outside, V::eq(factor, zero));
 
     const V::F n_dot_l = V::add(V::add(V::mul(in.nx, lx), V::mul(in.ny, ly)), V::mul(in.nz, lz));
     const V::M lit = V::gt(n_dot_l, zero);
-    const V::F m_dot_raw = V::add(V::add(V::mul(in.rx, lx), V::mul(in.ry, ly)), V::mul(in.rz, lz));
-    const V::F m_dot_l = V::select(V::lt(m_dot_raw, zero), zero, m_dot_raw);
     const V::M diffuse_on = V::both(lit, in.use_diffuse), specular_on = V::both(lit, in.use_specular);
-    const V::F highlight = power_of_lanes(m_dot_l, in.shininess);
-
-    if (sr != nullptr) {
-        float* lit_out[3] = {r, g, b};
-        float* specular_out[3] = {sr, sg, sb};
-        for (int k = 0; k < 3; ++k) {
-            V::F lit, specular;
-            light_channel_parts(in, k, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing, lit, specular);
-            V::store(lit_out[k], lit), V::store(specular_out[k], specular);
-        }
-        return far_or_near;
+    V::F highlight = zero;
+    if (V::lane_bits(specular_on) != 0) {
+        const V::F m_dot_raw = V::add(V::add(V::mul(in.rx, lx), V::mul(in.ry, ly)), V::mul(in.rz, lz));
+        const V::F m_dot_l = V::select(V::lt(m_dot_raw, zero), zero, m_dot_raw);
+        highlight = power_of_lanes(m_dot_l, in.shininess);
     }
-    V::store(r, light_channel(in, 0, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
-    V::store(g, light_channel(in, 1, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
-    V::store(b, light_channel(in, 2, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing));
+
+    for (int k = 0; k < 3; ++k) {
+        if (specular != nullptr) {
+            light_channel_parts(in, k, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing, colour[k],
+                                specular[k]);
+        } else {
+            colour[k] = light_channel(in, k, zero, n_dot_l, highlight, factor, diffuse_on, specular_on, nothing);
+        }
+    }
+    return far_or_near;
+}
+
+// contribution_channels into r, g, b (and sr, sg, sb with parts).
+LANES_TARGET inline int contributions_of(const LaneInputs& in, float* r, float* g, float* b, float* sr = nullptr,
+                                         float* sg = nullptr, float* sb = nullptr) {
+    V::F colour[3], specular[3];
+    const int far_or_near = contribution_channels(in, colour, sr != nullptr ? specular : nullptr);
+    V::store(r, colour[0]), V::store(g, colour[1]), V::store(b, colour[2]);
+    if (sr != nullptr) V::store(sr, specular[0]), V::store(sg, specular[1]), V::store(sb, specular[2]);
     return far_or_near;
 }
 
@@ -211,36 +227,215 @@ LANES_TARGET inline int light_contribution_parts_lanes(const SurfacePoint& p, co
                                    specular);
 }
 
-#if defined(LANES_TWO_POINTS)
-// Lights [first, first + 8) at two points at once: lanes 0-7 for point a, 8-15 for point b.
-LANES_TARGET inline int light_contributions_pair(const SurfacePoint& pa, const Material& ma, const std::uint8_t* ca,
-                                                  const SurfacePoint& pb, const Material& mb, const std::uint8_t* cb,
-                                                  const LightLanes& L, int first, Vec3* out_a, Vec3* out_b) {
-    LaneInputs in;
-#define X(lane, array) in.lane = V::twice(L.array.data() + first);
-    LIGHT_LANES(X)
-#undef X
-#define X(lane, value)                                       \
-    {                                                        \
-        float low, high;                                     \
-        {                                                    \
-            [[maybe_unused]] const SurfacePoint& p = pa;     \
-            [[maybe_unused]] const Material& m = ma;         \
-            low = value;                                     \
-        }                                                    \
-        {                                                    \
-            [[maybe_unused]] const SurfacePoint& p = pb;     \
-            [[maybe_unused]] const Material& m = mb;         \
-            high = value;                                    \
-        }                                                    \
-        in.lane = V::halves(low, high);                      \
+#if defined(LANES_SAMPLES)
+// Samples across lanes (SampleLanes, one sample a lane), with D the double lanes of the same set.
+static_assert(V::width == SampleLanes::width, "one sample a lane");
+
+// Lanes of the samples' surface points, and the same values in memory for the lanes the scalar code
+// finishes (a cancelled normal, a far light, a shadow ray).
+struct PointLanes {
+    V::F px, py, pz, nx, ny, nz, vx, vy, vz, rx, ry, rz;
+};
+struct PointValues {
+    alignas(64) float px[V::width], py[V::width], pz[V::width], nx[V::width], ny[V::width], nz[V::width];
+    alignas(64) float vx[V::width], vy[V::width], vz[V::width], rx[V::width], ry[V::width], rz[V::width];
+    SurfacePoint at(int j) const {
+        return {{px[j], py[j], pz[j]}, {nx[j], ny[j], nz[j]}, {vx[j], vy[j], vz[j]}, {rx[j], ry[j], rz[j]}};
     }
-    POINT_LANES(X)
+};
+
+// value(lane) for every lane (the first sample's past `count`), or one broadcast where every lane
+// has the same source.
+template <typename Value>
+LANES_TARGET inline V::F lanes_of(bool same, int count, Value&& value) {
+    if (same) return V::set(value(0));
+    alignas(64) float v[V::width];
+    for (int j = 0; j < V::width; ++j) v[j] = value(j < count ? j : 0);
+    return V::load(v);
+}
+
+// shaded_barycentrics at every lane, in D's double lanes, into b[k][lane] (as floats, then in V).
+LANES_TARGET inline void barycentric_lanes(const SampleLanes& s, bool same, V::F b[3]) {
+    alignas(64) double px[V::width], py[V::width], plane[3][3][V::width], out[3][V::width];
+    for (int j = 0; j < V::width; ++j) {
+        const int lane = j < s.count ? j : 0;
+        px[j] = s.column[lane] + 0.5, py[j] = s.row[lane] + 0.5;
+        if (!same)
+            for (int k = 0; k < 3; ++k)
+                for (int c = 0; c < 3; ++c) plane[k][c][j] = s.triangle[lane]->bary[k][c];
+    }
+    const D::F zero = D::set(0.0), one = D::set(1.0);
+    for (int first = 0; first < V::width; first += D::width) {
+        const D::F x = D::load(px + first), y = D::load(py + first);
+        D::F u[3];
+        for (int k = 0; k < 3; ++k) {
+            D::F coefficient[3];
+            for (int c = 0; c < 3; ++c)
+                coefficient[c] = same ? D::set(s.triangle[0]->bary[k][c]) : D::load(plane[k][c] + first);
+            u[k] = D::add(D::add(D::mul(coefficient[0], x), D::mul(coefficient[1], y)), coefficient[2]);
+        }
+        const D::F sum = D::add(D::add(u[0], u[1]), u[2]);
+        const D::F inverse = D::select(D::eq(sum, zero), zero, D::div(one, sum));
+        for (D::F& v : u) {
+            v = D::mul(v, inverse);
+            v = D::select(D::lt(v, zero), zero, v);  // std::max(v, 0.0): NaN and -0 kept
+        }
+        const D::F clamped_sum = D::add(D::add(u[0], u[1]), u[2]);
+        const D::F clamped_inverse = D::select(D::gt(clamped_sum, zero), D::div(one, clamped_sum), zero);
+        for (int k = 0; k < 3; ++k) D::store(out[k] + first, D::mul(u[k], clamped_inverse));
+    }
+    for (int k = 0; k < 3; ++k) b[k] = V::from_doubles(out[k]);
+}
+
+// normalize_or's test and scale: 1 / length, and the lanes where the length is positive and finite.
+LANES_TARGET inline V::F inverse_length(V::F x, V::F y, V::F z, V::M& usable) {
+    const V::F len = V::sqrt(V::add(V::add(V::mul(x, x), V::mul(y, y)), V::mul(z, z)));
+    usable = V::both(V::gt(len, V::zero()), V::lt(len, V::set(std::numeric_limits<float>::infinity())));
+    return V::div(V::set(1.f), len);
+}
+
+// Coordinate `axis` of the triangles' corners (or corner normals) blended by the barycentrics b, in
+// surface_point's order.
+LANES_TARGET inline V::F blend_lanes(const SampleLanes& s, bool same, const Vec3 (Triangle::*corners)[3], int axis,
+                                     const V::F b[3]) {
+    V::F sum = V::zero();
+    for (int k = 0; k < 3; ++k) {
+        const V::F v = lanes_of(same, s.count, [&](int j) { return (s.triangle[j]->*corners)[k][axis]; });
+        sum = k == 0 ? V::mul(v, b[0]) : V::add(sum, V::mul(v, b[k]));
+    }
+    return sum;
+}
+
+// surface_point at every lane (values also into `values`).
+LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes& s, bool same, PointValues& values) {
+    V::F b[3];
+    barycentric_lanes(s, same, b);
+    PointLanes p;
+    p.px = blend_lanes(s, same, &Triangle::corner, 0, b), p.py = blend_lanes(s, same, &Triangle::corner, 1, b);
+    p.pz = blend_lanes(s, same, &Triangle::corner, 2, b);
+    const Camera& cam = scene.camera;
+    p.vx = V::set(cam.view_axis.x), p.vy = V::set(cam.view_axis.y), p.vz = V::set(cam.view_axis.z);
+    if (!cam.orthographic) {
+        const V::F ex = V::sub(V::set(cam.eye.x), p.px), ey = V::sub(V::set(cam.eye.y), p.py),
+                   ez = V::sub(V::set(cam.eye.z), p.pz);
+        V::M usable;
+        const V::F r = inverse_length(ex, ey, ez, usable);
+        p.vx = V::select(usable, V::mul(ex, r), p.vx), p.vy = V::select(usable, V::mul(ey, r), p.vy);
+        p.vz = V::select(usable, V::mul(ez, r), p.vz);
+    }
+    const V::F ix = blend_lanes(s, same, &Triangle::normal, 0, b), iy = blend_lanes(s, same, &Triangle::normal, 1, b),
+               iz = blend_lanes(s, same, &Triangle::normal, 2, b);
+    V::M usable;
+    const V::F r = inverse_length(ix, iy, iz, usable);
+    p.nx = V::mul(ix, r), p.ny = V::mul(iy, r), p.nz = V::mul(iz, r);
+    const V::F twice_cos = V::mul(V::set(2.f), V::add(V::add(V::mul(p.nx, p.vx), V::mul(p.ny, p.vy)), V::mul(p.nz, p.vz)));
+    p.rx = V::sub(V::mul(p.nx, twice_cos), p.vx), p.ry = V::sub(V::mul(p.ny, twice_cos), p.vy);
+    p.rz = V::sub(V::mul(p.nz, twice_cos), p.vz);
+#define POINT_VALUES(X) X(px) X(py) X(pz) X(nx) X(ny) X(nz) X(vx) X(vy) X(vz) X(rx) X(ry) X(rz)
+#define X(v) V::store(values.v, p.v);
+    POINT_VALUES(X)
 #undef X
-    in.sun = V::mask_twice(L.is_sun.data() + first), in.cone = V::mask_twice(L.has_cone.data() + first);
-    const std::uint8_t* const components[2] = {ca, cb};
-    Vec3* const out[2] = {out_a, out_b};
-    load_components(components, 2, first, L.count, in);
-    return contributions_into(in, components, 2, first, L.count, out);
+    const int cancelled = ~V::lane_bits(usable) & ((1 << s.count) - 1);
+    if (cancelled != 0) {  // the corner normals cancel: as surface_point, by the face
+        for (int bits = cancelled; bits != 0; bits &= bits - 1) {
+            const int j = __builtin_ctz(unsigned(bits));
+            const Vec3 view{values.vx[j], values.vy[j], values.vz[j]};
+            const Vec3 n = normalize_or(s.triangle[j]->face_normal, view);
+            const Vec3 reflected = n * (2.f * dot(n, view)) - view;
+            values.nx[j] = n.x, values.ny[j] = n.y, values.nz[j] = n.z;
+            values.rx[j] = reflected.x, values.ry[j] = reflected.y, values.rz[j] = reflected.z;
+        }
+        p.nx = V::load(values.nx), p.ny = V::load(values.ny), p.nz = V::load(values.nz);
+        p.rx = V::load(values.rx), p.ry = V::load(values.ry), p.rz = V::load(values.rz);
+    }
+#undef POINT_VALUES
+    return p;
+}
+
+// Channel k of a colour of the samples' materials.
+LANES_TARGET inline V::F material_lanes(const SampleLanes& s, bool same, const Vec3 Material::*field, int k) {
+    return lanes_of(same, s.count, [&](int j) { return (s.material[j]->*field)[k]; });
+}
+
+LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes& L, const SampleLanes& s,
+                                            LaneShadows* shadows, Vec3* colour_out, Vec3* specular_out) {
+    bool same = true;
+    for (int j = 1; j < s.count; ++j) same = same && s.triangle[j] == s.triangle[0];
+    PointValues values;
+    LaneInputs in;
+    {
+        const PointLanes p = point_lanes(scene, s, same, values);
+        in.px = p.px, in.py = p.py, in.pz = p.pz, in.nx = p.nx, in.ny = p.ny, in.nz = p.nz;
+        in.rx = p.rx, in.ry = p.ry, in.rz = p.rz;
+    }
+    const bool parts = specular_out != nullptr;
+    V::F sum[3], specular_sum[3];
+    for (int k = 0; k < 3; ++k) {
+        in.ka[k] = material_lanes(s, same, &Material::ambient, k), in.kd[k] = material_lanes(s, same, &Material::diffuse, k);
+        in.ks[k] = material_lanes(s, same, &Material::specular, k);
+        sum[k] = parts ? V::zero() : material_lanes(s, same, &Material::base, k);
+        specular_sum[k] = V::zero();
+    }
+    in.shininess = lanes_of(same, s.count, [&](int j) { return s.material[j]->shininess; });
+
+    alignas(64) static const std::int32_t everywhere[V::width] = {-1, -1, -1, -1, -1, -1, -1, -1,
+                                                                   -1, -1, -1, -1, -1, -1, -1, -1};
+    alignas(64) static const std::int32_t nowhere[V::width] = {};
+    const int samples = (1 << s.count) - 1;
+    for (int l = 0; l < L.count; ++l) {
+        alignas(64) std::int32_t components[V::width];
+        int any = 0;
+        for (int j = 0; j < V::width; ++j) any |= components[j] = j < s.count ? s.components[j][l] : 0;
+        if (any == 0) continue;
+        in.use_ambient = V::has_bits(components, component_ambient);
+        in.use_diffuse = V::has_bits(components, component_diffuse);
+        in.use_specular = V::has_bits(components, component_specular);
+#define X(lane, array) in.lane = V::set(L.array[std::size_t(l)]);
+        LIGHT_LANES(X)
+#undef X
+        in.sun = V::mask_of(L.is_sun[std::size_t(l)] ? everywhere : nowhere);
+        in.cone = V::mask_of(L.has_cone[std::size_t(l)] ? everywhere : nowhere);
+        V::F colour[3], specular[3];
+        const int far_or_near = contribution_channels(in, colour, parts ? specular : nullptr) & samples;
+        const Light& light = scene.lights[std::size_t(l)];
+        const bool shadowed = shadows != nullptr && light.shadow;
+        if (far_or_near != 0 || shadowed) {
+            alignas(64) float c[3][V::width], sp[3][V::width];
+            for (int k = 0; k < 3; ++k) V::store(c[k], colour[k]), V::store(sp[k], parts ? specular[k] : V::zero());
+            for (int bits = far_or_near; bits != 0; bits &= bits - 1) {  // lit again in double
+                const int j = __builtin_ctz(unsigned(bits));
+                const std::uint8_t on = std::uint8_t(components[j]);
+                Vec3 a, b;
+                if (parts) light_contribution_parts(values.at(j), *s.material[j], light, on, a, b);
+                else if (on) a = light_contribution(values.at(j), *s.material[j], light, on);
+                c[0][j] = a.x, c[1][j] = a.y, c[2][j] = a.z, sp[0][j] = b.x, sp[1][j] = b.y, sp[2][j] = b.z;
+            }
+            if (shadowed)
+                for (int j = 0; j < s.count; ++j)
+                    if (components[j] != 0 &&
+                        shadows->blocked(j, l, values.at(j), Vec3{c[0][j] + sp[0][j], c[1][j] + sp[1][j], c[2][j] + sp[2][j]}))
+                        components[j] = 0;
+            for (int k = 0; k < 3; ++k) colour[k] = V::load(c[k]), specular[k] = V::load(sp[k]);
+        }
+        const V::M on = V::has_bits(components, component_all);
+        for (int k = 0; k < 3; ++k) {
+            sum[k] = V::select(on, V::add(sum[k], colour[k]), sum[k]);
+            if (parts) specular_sum[k] = V::select(on, V::add(specular_sum[k], specular[k]), specular_sum[k]);
+        }
+    }
+    alignas(64) float out[6][V::width];
+    const V::F zero = V::zero(), one = V::set(1.f), largest = V::set(FLT_MAX);
+    for (int k = 0; k < 3; ++k) {
+        if (parts) {  // std::fmin(v, FLT_MAX): NaN to FLT_MAX
+            V::store(out[k], V::select(V::lt(sum[k], largest), sum[k], largest));
+            V::store(out[3 + k], V::select(V::lt(specular_sum[k], largest), specular_sum[k], largest));
+        } else {  // saturate: NaN to 0
+            V::store(out[k], V::select(V::gt(sum[k], zero), V::select(V::lt(sum[k], one), sum[k], one), zero));
+        }
+    }
+    for (int j = 0; j < s.count; ++j) {
+        colour_out[j] = {out[0][j], out[1][j], out[2][j]};
+        if (parts) specular_out[j] = {out[3][j], out[4][j], out[5][j]};
+    }
 }
 #endif

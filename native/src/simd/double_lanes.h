@@ -78,6 +78,10 @@ struct Avx2Lanes {
     LANES_TARGET static M both(M a, M b) { return _mm256_and_pd(a, b); }
     LANES_TARGET static M inverse(M a) { return _mm256_xor_pd(a, _mm256_castsi256_pd(_mm256_set1_epi64x(-1))); }
     LANES_TARGET static M all(bool v) { return _mm256_castsi256_pd(_mm256_set1_epi64x(v ? -1 : 0)); }
+    LANES_TARGET static M of_bits(int bits) {
+        const __m256i lane_bit = _mm256_setr_epi64x(1, 2, 4, 8);
+        return _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(_mm256_set1_epi64x(bits), lane_bit), lane_bit));
+    }
     LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm256_blendv_pd(otherwise, if_set, m); }
     // As ScalarLanes': a small whole number k in the low bits of 2^52's mantissa reads as 2^52 + k.
     LANES_TARGET static F exponent_of(F x) {
@@ -119,6 +123,7 @@ struct Avx512Lanes {
     LANES_TARGET static M both(M a, M b) { return M(a & b); }
     LANES_TARGET static M inverse(M a) { return M(~a); }
     LANES_TARGET static M all(bool v) { return M(v ? 0xFF : 0); }
+    LANES_TARGET static M of_bits(int bits) { return M(bits); }
     LANES_TARGET static F select(M m, F if_set, F otherwise) { return _mm512_mask_blend_pd(m, otherwise, if_set); }
     LANES_TARGET static F exponent_of(F x) {
         const __m512i field = _mm512_and_si512(_mm512_srli_epi64(_mm512_castpd_si512(x), 52), _mm512_set1_epi64(0x7FF));

@@ -27,10 +27,10 @@ struct Avx2FloatLanes {
     LANES_TARGET static M mask_of(const std::int32_t* p) {
         return _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
     }
-    // Lanes where p[j] & bits is not zero.
-    LANES_TARGET static M has_bits(const std::int32_t* p, std::int32_t bits) {
-        const __m256i masked = _mm256_and_si256(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)), _mm256_set1_epi32(bits));
-        return _mm256_castsi256_ps(_mm256_xor_si256(_mm256_cmpeq_epi32(masked, _mm256_setzero_si256()), _mm256_set1_epi32(-1)));
+    // The lanes j whose bit j is set in `bits`.
+    LANES_TARGET static M of_bits(int bits) {
+        const __m256i lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        return _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(bits), lane_bit), lane_bit));
     }
     // p[j] rounded to float, as float(double) does.
     LANES_TARGET static F from_doubles(const double* p) {
@@ -90,9 +90,7 @@ struct Avx2PairFloatLanes {
     LANES_TARGET static F load(const float* p) { return {Half::load(p), Half::load(p + Half::width)}; }
     LANES_TARGET static void store(float* p, F v) { Half::store(p, v.low), Half::store(p + Half::width, v.high); }
     LANES_TARGET static M mask_of(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p + Half::width)}; }
-    LANES_TARGET static M has_bits(const std::int32_t* p, std::int32_t bits) {
-        return {Half::has_bits(p, bits), Half::has_bits(p + Half::width, bits)};
-    }
+    LANES_TARGET static M of_bits(int bits) { return {Half::of_bits(bits), Half::of_bits(bits >> Half::width)}; }
     LANES_TARGET static F from_doubles(const double* p) { return {Half::from_doubles(p), Half::from_doubles(p + Half::width)}; }
     LANES_TARGET static I set_i(std::int32_t v) { return {Half::set_i(v), Half::set_i(v)}; }
     LANES_TARGET static F select(M m, F if_set, F otherwise) {
@@ -134,9 +132,7 @@ struct Avx512FloatLanes {
     LANES_TARGET static M mask_of(const std::int32_t* p) {
         return _mm512_cmpneq_epi32_mask(_mm512_loadu_si512(p), _mm512_setzero_si512());
     }
-    LANES_TARGET static M has_bits(const std::int32_t* p, std::int32_t bits) {
-        return _mm512_test_epi32_mask(_mm512_loadu_si512(p), _mm512_set1_epi32(bits));
-    }
+    LANES_TARGET static M of_bits(int bits) { return M(bits); }
     LANES_TARGET static F from_doubles(const double* p) {
         const __m256 low = _mm512_cvtpd_ps(_mm512_loadu_pd(p)), high = _mm512_cvtpd_ps(_mm512_loadu_pd(p + 8));
         return _mm512_castpd_ps(_mm512_insertf64x4(_mm512_castps_pd(_mm512_castps256_ps512(low)), _mm256_castps_pd(high), 1));

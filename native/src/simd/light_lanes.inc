@@ -75,7 +75,7 @@ LANES_TARGET inline void light_channel_parts(const LaneInputs& in, int k, V::F z
 // lane j) of point or spot lights whose squared distance leaves float's normal range (far_or_near):
 // their values here are not used, the scalar code forms them in double. Steps whose every lane would
 // discard their result (no sun among positional lights, no cone, no specular lit) are not taken.
-LANES_TARGET inline int contribution_channels(const LaneInputs& in, V::F* colour, V::F* specular = nullptr) {
+LANES_TARGET __attribute__((always_inline)) inline int contribution_channels(const LaneInputs& in, V::F* colour, V::F* specular = nullptr) {
     constexpr int all_lanes = (1 << V::width) - 1;
     const V::F zero = V::zero();
     const V::F one = V::set(1.f);
@@ -231,6 +231,29 @@ LANES_TARGET inline int light_contribution_parts_lanes(const SurfacePoint& p, co
 // Samples across lanes (SampleLanes, one sample a lane), with D the double lanes of the same set.
 static_assert(V::width == SampleLanes::width, "one sample a lane");
 
+// The samples' lanes as groups of neighbouring lanes on one triangle (a row's pixels come in such
+// stretches); lanes past the samples belong to the first group.
+struct LaneGroups {
+    // With up to this many groups, a value's lanes are put together by one broadcast and one blend
+    // a group; with more (samples scattered over triangles), through memory.
+    static constexpr int blended = 6;
+    int count = 0;
+    int first[V::width];  // the group's first lane
+    int bits[V::width];   // its lanes (bit j: lane j)
+    V::M lanes[blended];  // the same as lane masks, where blended
+    int lane_group[V::width];
+
+    LANES_TARGET explicit LaneGroups(const SampleLanes& s) {
+        for (int j = 0; j < V::width; ++j) {
+            if (j < s.count && (j == 0 || s.triangle[j] != s.triangle[j - 1])) first[count] = j, bits[count] = 0, ++count;
+            const int g = j < s.count ? count - 1 : 0;
+            bits[g] |= 1 << j, lane_group[j] = g;
+        }
+        if (count <= blended)
+            for (int g = 0; g < count; ++g) lanes[g] = V::of_bits(bits[g]);
+    }
+};
+
 // Lanes of the samples' surface points, and the same values in memory for the lanes the scalar code
 // finishes (a cancelled normal, a far light, a shadow ray).
 struct PointLanes {
@@ -244,25 +267,36 @@ struct PointValues {
     }
 };
 
-// value(lane) for every lane (the first sample's past `count`), or one broadcast where every lane
-// has the same source.
+// value(lane) at every lane, asked once a group (of its first lane).
 template <typename Value>
-LANES_TARGET inline V::F lanes_of(bool same, int count, Value&& value) {
-    if (same) return V::set(value(0));
+LANES_TARGET inline V::F lanes_of(const LaneGroups& groups, Value&& value) {
+    if (groups.count <= LaneGroups::blended) {
+        V::F v = V::set(value(0));
+        for (int g = 1; g < groups.count; ++g) v = V::select(groups.lanes[g], V::set(value(groups.first[g])), v);
+        return v;
+    }
     alignas(64) float v[V::width];
-    for (int j = 0; j < V::width; ++j) v[j] = value(j < count ? j : 0);
+    for (int j = 0; j < V::width; ++j) v[j] = value(groups.first[groups.lane_group[j]]);
     return V::load(v);
 }
 
-// shaded_barycentrics at every lane, in D's double lanes, into b[k][lane] (as floats, then in V).
-LANES_TARGET inline void barycentric_lanes(const SampleLanes& s, bool same, V::F b[3]) {
-    alignas(64) double px[V::width], py[V::width], plane[3][3][V::width], out[3][V::width];
+// The same in D's lanes: lanes [first, first + D::width).
+template <typename Value>
+LANES_TARGET inline D::F double_lanes_of(const LaneGroups& groups, int first, Value&& value) {
+    D::F v = D::set(value(0));
+    for (int g = 1; g < groups.count; ++g) {
+        const int bits = (groups.bits[g] >> first) & ((1 << D::width) - 1);
+        if (bits != 0) v = D::select(D::of_bits(bits), D::set(value(groups.first[g])), v);
+    }
+    return v;
+}
+
+// shaded_barycentrics at every lane, in D's double lanes, rounded to float into b.
+LANES_TARGET inline void barycentric_lanes(const SampleLanes& s, const LaneGroups& groups, V::F b[3]) {
+    alignas(64) double px[V::width], py[V::width], out[3][V::width];
     for (int j = 0; j < V::width; ++j) {
         const int lane = j < s.count ? j : 0;
         px[j] = s.column[lane] + 0.5, py[j] = s.row[lane] + 0.5;
-        if (!same)
-            for (int k = 0; k < 3; ++k)
-                for (int c = 0; c < 3; ++c) plane[k][c][j] = s.triangle[lane]->bary[k][c];
     }
     const D::F zero = D::set(0.0), one = D::set(1.0);
     for (int first = 0; first < V::width; first += D::width) {
@@ -271,7 +305,7 @@ LANES_TARGET inline void barycentric_lanes(const SampleLanes& s, bool same, V::F
         for (int k = 0; k < 3; ++k) {
             D::F coefficient[3];
             for (int c = 0; c < 3; ++c)
-                coefficient[c] = same ? D::set(s.triangle[0]->bary[k][c]) : D::load(plane[k][c] + first);
+                coefficient[c] = double_lanes_of(groups, first, [&](int j) { return s.triangle[j]->bary[k][c]; });
             u[k] = D::add(D::add(D::mul(coefficient[0], x), D::mul(coefficient[1], y)), coefficient[2]);
         }
         const D::F sum = D::add(D::add(u[0], u[1]), u[2]);
@@ -296,23 +330,24 @@ LANES_TARGET inline V::F inverse_length(V::F x, V::F y, V::F z, V::M& usable) {
 
 // Coordinate `axis` of the triangles' corners (or corner normals) blended by the barycentrics b, in
 // surface_point's order.
-LANES_TARGET inline V::F blend_lanes(const SampleLanes& s, bool same, const Vec3 (Triangle::*corners)[3], int axis,
-                                     const V::F b[3]) {
+LANES_TARGET inline V::F blend_lanes(const SampleLanes& s, const LaneGroups& groups, const Vec3 (Triangle::*corners)[3],
+                                     int axis, const V::F b[3]) {
     V::F sum = V::zero();
     for (int k = 0; k < 3; ++k) {
-        const V::F v = lanes_of(same, s.count, [&](int j) { return (s.triangle[j]->*corners)[k][axis]; });
+        const V::F v = lanes_of(groups, [&](int j) { return (s.triangle[j]->*corners)[k][axis]; });
         sum = k == 0 ? V::mul(v, b[0]) : V::add(sum, V::mul(v, b[k]));
     }
     return sum;
 }
 
 // surface_point at every lane (values also into `values`).
-LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes& s, bool same, PointValues& values) {
+LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes& s, const LaneGroups& groups,
+                                           PointValues& values) {
     V::F b[3];
-    barycentric_lanes(s, same, b);
+    barycentric_lanes(s, groups, b);
     PointLanes p;
-    p.px = blend_lanes(s, same, &Triangle::corner, 0, b), p.py = blend_lanes(s, same, &Triangle::corner, 1, b);
-    p.pz = blend_lanes(s, same, &Triangle::corner, 2, b);
+    p.px = blend_lanes(s, groups, &Triangle::corner, 0, b), p.py = blend_lanes(s, groups, &Triangle::corner, 1, b);
+    p.pz = blend_lanes(s, groups, &Triangle::corner, 2, b);
     const Camera& cam = scene.camera;
     p.vx = V::set(cam.view_axis.x), p.vy = V::set(cam.view_axis.y), p.vz = V::set(cam.view_axis.z);
     if (!cam.orthographic) {
@@ -323,8 +358,8 @@ LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes
         p.vx = V::select(usable, V::mul(ex, r), p.vx), p.vy = V::select(usable, V::mul(ey, r), p.vy);
         p.vz = V::select(usable, V::mul(ez, r), p.vz);
     }
-    const V::F ix = blend_lanes(s, same, &Triangle::normal, 0, b), iy = blend_lanes(s, same, &Triangle::normal, 1, b),
-               iz = blend_lanes(s, same, &Triangle::normal, 2, b);
+    const V::F ix = blend_lanes(s, groups, &Triangle::normal, 0, b), iy = blend_lanes(s, groups, &Triangle::normal, 1, b),
+               iz = blend_lanes(s, groups, &Triangle::normal, 2, b);
     V::M usable;
     const V::F r = inverse_length(ix, iy, iz, usable);
     p.nx = V::mul(ix, r), p.ny = V::mul(iy, r), p.nz = V::mul(iz, r);
@@ -335,6 +370,7 @@ LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes
 #define X(v) V::store(values.v, p.v);
     POINT_VALUES(X)
 #undef X
+#undef POINT_VALUES
     const int cancelled = ~V::lane_bits(usable) & ((1 << s.count) - 1);
     if (cancelled != 0) {  // the corner normals cancel: as surface_point, by the face
         for (int bits = cancelled; bits != 0; bits &= bits - 1) {
@@ -348,55 +384,57 @@ LANES_TARGET inline PointLanes point_lanes(const Scene& scene, const SampleLanes
         p.nx = V::load(values.nx), p.ny = V::load(values.ny), p.nz = V::load(values.nz);
         p.rx = V::load(values.rx), p.ry = V::load(values.ry), p.rz = V::load(values.rz);
     }
-#undef POINT_VALUES
     return p;
 }
 
 // Channel k of a colour of the samples' materials.
-LANES_TARGET inline V::F material_lanes(const SampleLanes& s, bool same, const Vec3 Material::*field, int k) {
-    return lanes_of(same, s.count, [&](int j) { return (s.material[j]->*field)[k]; });
+LANES_TARGET inline V::F material_lanes(const SampleLanes& s, const LaneGroups& groups, const Vec3 Material::*field,
+                                        int k) {
+    return lanes_of(groups, [&](int j) { return (s.material[j]->*field)[k]; });
 }
 
 LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes& L, const SampleLanes& s,
                                             LaneShadows* shadows, Vec3* colour_out, Vec3* specular_out) {
-    bool same = true;
-    for (int j = 1; j < s.count; ++j) same = same && s.triangle[j] == s.triangle[0];
+    const LaneGroups groups(s);
     PointValues values;
     LaneInputs in;
     {
-        const PointLanes p = point_lanes(scene, s, same, values);
+        const PointLanes p = point_lanes(scene, s, groups, values);
         in.px = p.px, in.py = p.py, in.pz = p.pz, in.nx = p.nx, in.ny = p.ny, in.nz = p.nz;
         in.rx = p.rx, in.ry = p.ry, in.rz = p.rz;
     }
     const bool parts = specular_out != nullptr;
     V::F sum[3], specular_sum[3];
     for (int k = 0; k < 3; ++k) {
-        in.ka[k] = material_lanes(s, same, &Material::ambient, k), in.kd[k] = material_lanes(s, same, &Material::diffuse, k);
-        in.ks[k] = material_lanes(s, same, &Material::specular, k);
-        sum[k] = parts ? V::zero() : material_lanes(s, same, &Material::base, k);
+        in.ka[k] = material_lanes(s, groups, &Material::ambient, k);
+        in.kd[k] = material_lanes(s, groups, &Material::diffuse, k);
+        in.ks[k] = material_lanes(s, groups, &Material::specular, k);
+        sum[k] = parts ? V::zero() : material_lanes(s, groups, &Material::base, k);
         specular_sum[k] = V::zero();
     }
-    in.shininess = lanes_of(same, s.count, [&](int j) { return s.material[j]->shininess; });
+    in.shininess = lanes_of(groups, [&](int j) { return s.material[j]->shininess; });
 
-    alignas(64) static const std::int32_t everywhere[V::width] = {-1, -1, -1, -1, -1, -1, -1, -1,
-                                                                   -1, -1, -1, -1, -1, -1, -1, -1};
-    alignas(64) static const std::int32_t nowhere[V::width] = {};
-    const int samples = (1 << s.count) - 1;
+    const int samples = (1 << s.count) - 1, every_lane = (1 << V::width) - 1;
     for (int l = 0; l < L.count; ++l) {
-        alignas(64) std::int32_t components[V::width];
-        int any = 0;
-        for (int j = 0; j < V::width; ++j) any |= components[j] = j < s.count ? s.components[j][l] : 0;
-        if (any == 0) continue;
-        in.use_ambient = V::has_bits(components, component_ambient);
-        in.use_diffuse = V::has_bits(components, component_diffuse);
-        in.use_specular = V::has_bits(components, component_specular);
+        // The lanes lit at all (on) and by each component, from each group's components.
+        int on = 0, ambient = 0, diffuse = 0, specular_lit = 0;
+        for (int g = 0; g < groups.count; ++g) {
+            const int components = s.components[groups.first[g]][l], bits = groups.bits[g] & samples;
+            on |= components != 0 ? bits : 0;
+            ambient |= components & component_ambient ? bits : 0;
+            diffuse |= components & component_diffuse ? bits : 0;
+            specular_lit |= components & component_specular ? bits : 0;
+        }
+        if (on == 0) continue;
+        in.use_ambient = V::of_bits(ambient), in.use_diffuse = V::of_bits(diffuse);
+        in.use_specular = V::of_bits(specular_lit);
 #define X(lane, array) in.lane = V::set(L.array[std::size_t(l)]);
         LIGHT_LANES(X)
 #undef X
-        in.sun = V::mask_of(L.is_sun[std::size_t(l)] ? everywhere : nowhere);
-        in.cone = V::mask_of(L.has_cone[std::size_t(l)] ? everywhere : nowhere);
+        in.sun = V::of_bits(L.is_sun[std::size_t(l)] ? every_lane : 0);
+        in.cone = V::of_bits(L.has_cone[std::size_t(l)] ? every_lane : 0);
         V::F colour[3], specular[3];
-        const int far_or_near = contribution_channels(in, colour, parts ? specular : nullptr) & samples;
+        const int far_or_near = contribution_channels(in, colour, parts ? specular : nullptr) & on;
         const Light& light = scene.lights[std::size_t(l)];
         const bool shadowed = shadows != nullptr && light.shadow;
         if (far_or_near != 0 || shadowed) {
@@ -404,23 +442,24 @@ LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes
             for (int k = 0; k < 3; ++k) V::store(c[k], colour[k]), V::store(sp[k], parts ? specular[k] : V::zero());
             for (int bits = far_or_near; bits != 0; bits &= bits - 1) {  // lit again in double
                 const int j = __builtin_ctz(unsigned(bits));
-                const std::uint8_t on = std::uint8_t(components[j]);
+                const std::uint8_t components = s.components[j][l];
                 Vec3 a, b;
-                if (parts) light_contribution_parts(values.at(j), *s.material[j], light, on, a, b);
-                else if (on) a = light_contribution(values.at(j), *s.material[j], light, on);
+                if (parts) light_contribution_parts(values.at(j), *s.material[j], light, components, a, b);
+                else a = light_contribution(values.at(j), *s.material[j], light, components);
                 c[0][j] = a.x, c[1][j] = a.y, c[2][j] = a.z, sp[0][j] = b.x, sp[1][j] = b.y, sp[2][j] = b.z;
             }
             if (shadowed)
-                for (int j = 0; j < s.count; ++j)
-                    if (components[j] != 0 &&
-                        shadows->blocked(j, l, values.at(j), Vec3{c[0][j] + sp[0][j], c[1][j] + sp[1][j], c[2][j] + sp[2][j]}))
-                        components[j] = 0;
+                for (int bits = on; bits != 0; bits &= bits - 1) {
+                    const int j = __builtin_ctz(unsigned(bits));
+                    const Vec3 contribution{c[0][j] + sp[0][j], c[1][j] + sp[1][j], c[2][j] + sp[2][j]};
+                    if (shadows->blocked(j, l, values.at(j), contribution)) on &= ~(1 << j);
+                }
             for (int k = 0; k < 3; ++k) colour[k] = V::load(c[k]), specular[k] = V::load(sp[k]);
         }
-        const V::M on = V::has_bits(components, component_all);
+        const V::M lit = V::of_bits(on);
         for (int k = 0; k < 3; ++k) {
-            sum[k] = V::select(on, V::add(sum[k], colour[k]), sum[k]);
-            if (parts) specular_sum[k] = V::select(on, V::add(specular_sum[k], specular[k]), specular_sum[k]);
+            sum[k] = V::select(lit, V::add(sum[k], colour[k]), sum[k]);
+            if (parts) specular_sum[k] = V::select(lit, V::add(specular_sum[k], specular[k]), specular_sum[k]);
         }
     }
     alignas(64) float out[6][V::width];

@@ -154,13 +154,13 @@ using V = Avx2FloatLanes;
 #include "simd/light_lanes.inc"
 }  // namespace avx2
 
-namespace avx2_pair {
+namespace avx2_sixteen {
 using V = Avx2PairFloatLanes;
 using D = Avx2Lanes;
 #define LANES_SAMPLES
 #include "simd/light_lanes.inc"
 #undef LANES_SAMPLES
-}  // namespace avx2_pair
+}  // namespace avx2_sixteen
 #undef LANES_TARGET
 
 // AVX-512 intrinsics fill unused operands with deliberately undefined registers (GCC bug 105593).
@@ -245,7 +245,7 @@ void light_contribution_parts(InstructionSet isa, const SurfacePoint& point, con
 void light_sample_lanes(InstructionSet isa, const Scene& scene, const LightLanes& lanes, const SampleLanes& samples,
                         LaneShadows* shadows, Vec3* colour, Vec3* specular) {
     if (isa == InstructionSet::avx512) avx512::light_sample_lanes(scene, lanes, samples, shadows, colour, specular);
-    else avx2_pair::light_sample_lanes(scene, lanes, samples, shadows, colour, specular);
+    else avx2_sixteen::light_sample_lanes(scene, lanes, samples, shadows, colour, specular);
 }
 
 }  // namespace adaptive

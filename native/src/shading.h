@@ -300,8 +300,8 @@ private:
     // per run of samples on it, not once per sample (a tenth of a Phong frame).
     std::int32_t counted_triangle_ = -1;
     std::int64_t counted_[3] = {0, 0, 0};
-    // Per light, the contributions of the vector path (of the second sample of a pair in _b; in two
-    // parts, the lit parts here and the specular parts in _b).
+    // Per light, the contributions of the vector path (in two parts, the lit parts here and the
+    // specular parts in _b).
     std::vector<Vec3> contributions_, contributions_b_;
     // The last surface point, reused while the channels of one sample are lit one after another.
     std::int32_t point_triangle_ = -1;

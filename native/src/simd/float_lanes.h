@@ -1,5 +1,5 @@
-// Float lanes for the vector lighting (light_lanes.inc), one light a lane: AVX2 (eight), two AVX2
-// registers a value (sixteen) and AVX-512 (sixteen). Each operation is one instruction of its set,
+// Float lanes for the vector lighting (light_lanes.inc), one light or one sample a lane: AVX2
+// (eight), two AVX2 registers a value (sixteen) and AVX-512 (sixteen). Each operation is one instruction of its set,
 // so every lane does the scalar code's IEEE operations. A mask is a lane mask: all-ones lanes for
 // AVX2, a mask register for AVX-512.
 #pragma once
@@ -68,8 +68,8 @@ struct Avx2FloatLanes {
     LANES_TARGET static int lane_bits(M m) { return _mm256_movemask_ps(m); }  // bit j: lane j set
 };
 
-// Two points' lights in two AVX2 registers a value: the sixteen lanes of the AVX-512 pair, so that
-// the two points' chains of dependent operations overlap on CPUs without AVX-512.
+// Sixteen lanes in two AVX2 registers a value: the sixteen samples of the AVX-512 sample lanes, whose
+// two halves' chains of dependent operations overlap on CPUs without AVX-512.
 struct Avx2PairFloatLanes {
     using Half = Avx2FloatLanes;
     static constexpr int width = 2 * Half::width;
@@ -108,10 +108,6 @@ struct Avx2PairFloatLanes {
     ON_BOTH_HALVES_1(I, I, shift_right_23) ON_BOTH_HALVES_1(I, I, shift_left_23)
 #undef ON_BOTH_HALVES_2
 #undef ON_BOTH_HALVES_1
-    // Two points' lanes, as the AVX-512 pair's: 8 values (or lane masks) in both halves, one value a half.
-    LANES_TARGET static F twice(const float* p) { return {Half::load(p), Half::load(p)}; }
-    LANES_TARGET static M mask_twice(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p)}; }
-    LANES_TARGET static F halves(float low, float high) { return {Half::set(low), Half::set(high)}; }
     LANES_TARGET static int lane_bits(M m) { return Half::lane_bits(m.low) | Half::lane_bits(m.high) << Half::width; }
 };
 #undef LANES_TARGET
@@ -168,17 +164,6 @@ struct Avx512FloatLanes {
     LANES_TARGET static I shift_left_23(I a) { return _mm512_slli_epi32(a, 23); }
     LANES_TARGET static F to_float(I a) { return _mm512_cvtepi32_ps(a); }
     LANES_TARGET static I truncate(F a) { return _mm512_cvttps_epi32(a); }
-    // Two points' lanes: 8 floats (or lane masks) in both halves, and one value a half.
-    LANES_TARGET static F twice(const float* p) {
-        return _mm512_castpd_ps(_mm512_broadcast_f64x4(_mm256_castps_pd(_mm256_loadu_ps(p))));
-    }
-    LANES_TARGET static M mask_twice(const std::int32_t* p) {
-        const __m512i v = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        return _mm512_cmpneq_epi32_mask(v, _mm512_setzero_si512());
-    }
-    LANES_TARGET static F halves(float low, float high) {
-        return _mm512_mask_blend_ps(M(0xFF00), _mm512_set1_ps(low), _mm512_set1_ps(high));
-    }
     LANES_TARGET static int lane_bits(M m) { return int(m); }
 };
 #pragma GCC diagnostic pop

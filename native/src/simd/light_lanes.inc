@@ -1,7 +1,8 @@
 // The vector lighting, written once against a lane type `V` and included by lighting.cpp once per
-// instruction set (inside a namespace that defines V and LANES_TARGET). Every lane runs the float
-// operations of power_of and light_contribution in their order, with no FMA: the same bits as the
-// scalar code on any x86-64 CPU.
+// instruction set (inside a namespace that defines V and LANES_TARGET; with LANES_SAMPLES, also D,
+// the double lanes of the set, for the sample lanes). Every lane runs the float operations of
+// power_of and light_contribution in their order, with no FMA: the same bits as the scalar code on
+// any x86-64 CPU.
 
 // power_of on V::width lanes.
 LANES_TARGET inline V::F power_of_lanes(V::F x, V::F y) {

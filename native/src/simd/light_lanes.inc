@@ -75,7 +75,8 @@ LANES_TARGET inline void light_channel_parts(const LaneInputs& in, int k, V::F z
 // the lit part into colour and the specular part into specular[0..2]. Returns the lanes (bit j:
 // lane j) of point or spot lights whose squared distance leaves float's normal range (far_or_near):
 // their values here are not used, the scalar code forms them in double. Steps whose every lane would
-// discard their result (no sun among positional lights, no cone, no specular lit) are not taken.
+// discard their result (every light a sun; no lane inside a cone; no specular lit where anything is)
+// are not taken.
 LANES_TARGET __attribute__((always_inline)) inline int contribution_channels(const LaneInputs& in, V::F* colour, V::F* specular = nullptr) {
     constexpr int all_lanes = (1 << V::width) - 1;
     const V::F zero = V::zero();
@@ -103,7 +104,7 @@ LANES_TARGET __attribute__((always_inline)) inline int contribution_channels(con
     const V::F cos_angle = V::negate(V::add(V::add(V::mul(lx, in.sx), V::mul(ly, in.sy)), V::mul(lz, in.sz)));
     const V::M outside = V::both(in.cone, V::lt(cos_angle, in.cos_cutoff));
     V::F spot = one;
-    if (V::lane_bits(in.cone) != 0) {
+    if ((V::lane_bits(in.cone) & ~V::lane_bits(outside)) != 0) {  // the outside lanes' values are dropped
         const V::F facing = V::select(V::lt(cos_angle, zero), zero, cos_angle);
         spot = V::select(in.cone, power_of_lanes(facing, in.spot_exponent), one);
     }
@@ -114,7 +115,7 @@ LANES_TARGET __attribute__((always_inline)) inline int contribution_channels(con
     const V::M lit = V::gt(n_dot_l, zero);
     const V::M diffuse_on = V::both(lit, in.use_diffuse), specular_on = V::both(lit, in.use_specular);
     V::F highlight = zero;
-    if (V::lane_bits(specular_on) != 0) {
+    if ((V::lane_bits(specular_on) & ~V::lane_bits(nothing)) != 0) {
         const V::F m_dot_raw = V::add(V::add(V::mul(in.rx, lx), V::mul(in.ry, ly)), V::mul(in.rz, lz));
         const V::F m_dot_l = V::select(V::lt(m_dot_raw, zero), zero, m_dot_raw);
         highlight = power_of_lanes(m_dot_l, in.shininess);

@@ -1,5 +1,5 @@
-// Float lanes for the vector lighting (light_lanes.inc), one light a lane: AVX2 (eight), two AVX2
-// registers a value (sixteen) and AVX-512 (sixteen). Each operation is one instruction of its set,
+// Float lanes for the vector lighting (light_lanes.inc), one light or one sample a lane: AVX2
+// (eight), two AVX2 registers a value (sixteen) and AVX-512 (sixteen). Each operation is one instruction of its set,
 // so every lane does the scalar code's IEEE operations. A mask is a lane mask: all-ones lanes for
 // AVX2, a mask register for AVX-512.
 #pragma once
@@ -26,6 +26,15 @@ struct Avx2FloatLanes {
     LANES_TARGET static void store(float* p, F v) { _mm256_store_ps(p, v); }
     LANES_TARGET static M mask_of(const std::int32_t* p) {
         return _mm256_castsi256_ps(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+    }
+    // The lanes j whose bit j is set in `bits`.
+    LANES_TARGET static M of_bits(int bits) {
+        const __m256i lane_bit = _mm256_setr_epi32(1, 2, 4, 8, 16, 32, 64, 128);
+        return _mm256_castsi256_ps(_mm256_cmpeq_epi32(_mm256_and_si256(_mm256_set1_epi32(bits), lane_bit), lane_bit));
+    }
+    // p[j] rounded to float, as float(double) does.
+    LANES_TARGET static F from_doubles(const double* p) {
+        return _mm256_set_m128(_mm256_cvtpd_ps(_mm256_loadu_pd(p + 4)), _mm256_cvtpd_ps(_mm256_loadu_pd(p)));
     }
     LANES_TARGET static F add(F a, F b) { return _mm256_add_ps(a, b); }
     LANES_TARGET static F sub(F a, F b) { return _mm256_sub_ps(a, b); }
@@ -59,8 +68,8 @@ struct Avx2FloatLanes {
     LANES_TARGET static int lane_bits(M m) { return _mm256_movemask_ps(m); }  // bit j: lane j set
 };
 
-// Two points' lights in two AVX2 registers a value: the sixteen lanes of the AVX-512 pair, so that
-// the two points' chains of dependent operations overlap on CPUs without AVX-512.
+// Sixteen lanes in two AVX2 registers a value: the sixteen samples of the AVX-512 sample lanes, whose
+// two halves' chains of dependent operations overlap on CPUs without AVX-512.
 struct Avx2PairFloatLanes {
     using Half = Avx2FloatLanes;
     static constexpr int width = 2 * Half::width;
@@ -81,6 +90,8 @@ struct Avx2PairFloatLanes {
     LANES_TARGET static F load(const float* p) { return {Half::load(p), Half::load(p + Half::width)}; }
     LANES_TARGET static void store(float* p, F v) { Half::store(p, v.low), Half::store(p + Half::width, v.high); }
     LANES_TARGET static M mask_of(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p + Half::width)}; }
+    LANES_TARGET static M of_bits(int bits) { return {Half::of_bits(bits), Half::of_bits(bits >> Half::width)}; }
+    LANES_TARGET static F from_doubles(const double* p) { return {Half::from_doubles(p), Half::from_doubles(p + Half::width)}; }
     LANES_TARGET static I set_i(std::int32_t v) { return {Half::set_i(v), Half::set_i(v)}; }
     LANES_TARGET static F select(M m, F if_set, F otherwise) {
         return {Half::select(m.low, if_set.low, otherwise.low), Half::select(m.high, if_set.high, otherwise.high)};
@@ -97,10 +108,6 @@ struct Avx2PairFloatLanes {
     ON_BOTH_HALVES_1(I, I, shift_right_23) ON_BOTH_HALVES_1(I, I, shift_left_23)
 #undef ON_BOTH_HALVES_2
 #undef ON_BOTH_HALVES_1
-    // Two points' lanes, as the AVX-512 pair's: 8 values (or lane masks) in both halves, one value a half.
-    LANES_TARGET static F twice(const float* p) { return {Half::load(p), Half::load(p)}; }
-    LANES_TARGET static M mask_twice(const std::int32_t* p) { return {Half::mask_of(p), Half::mask_of(p)}; }
-    LANES_TARGET static F halves(float low, float high) { return {Half::set(low), Half::set(high)}; }
     LANES_TARGET static int lane_bits(M m) { return Half::lane_bits(m.low) | Half::lane_bits(m.high) << Half::width; }
 };
 #undef LANES_TARGET
@@ -120,6 +127,11 @@ struct Avx512FloatLanes {
     LANES_TARGET static void store(float* p, F v) { _mm512_store_ps(p, v); }
     LANES_TARGET static M mask_of(const std::int32_t* p) {
         return _mm512_cmpneq_epi32_mask(_mm512_loadu_si512(p), _mm512_setzero_si512());
+    }
+    LANES_TARGET static M of_bits(int bits) { return M(bits); }
+    LANES_TARGET static F from_doubles(const double* p) {
+        const __m256 low = _mm512_cvtpd_ps(_mm512_loadu_pd(p)), high = _mm512_cvtpd_ps(_mm512_loadu_pd(p + 8));
+        return _mm512_castpd_ps(_mm512_insertf64x4(_mm512_castps_pd(_mm512_castps256_ps512(low)), _mm256_castps_pd(high), 1));
     }
     LANES_TARGET static F add(F a, F b) { return _mm512_add_ps(a, b); }
     LANES_TARGET static F sub(F a, F b) { return _mm512_sub_ps(a, b); }
@@ -152,17 +164,6 @@ struct Avx512FloatLanes {
     LANES_TARGET static I shift_left_23(I a) { return _mm512_slli_epi32(a, 23); }
     LANES_TARGET static F to_float(I a) { return _mm512_cvtepi32_ps(a); }
     LANES_TARGET static I truncate(F a) { return _mm512_cvttps_epi32(a); }
-    // Two points' lanes: 8 floats (or lane masks) in both halves, and one value a half.
-    LANES_TARGET static F twice(const float* p) {
-        return _mm512_castpd_ps(_mm512_broadcast_f64x4(_mm256_castps_pd(_mm256_loadu_ps(p))));
-    }
-    LANES_TARGET static M mask_twice(const std::int32_t* p) {
-        const __m512i v = _mm512_broadcast_i64x4(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        return _mm512_cmpneq_epi32_mask(v, _mm512_setzero_si512());
-    }
-    LANES_TARGET static F halves(float low, float high) {
-        return _mm512_mask_blend_ps(M(0xFF00), _mm512_set1_ps(low), _mm512_set1_ps(high));
-    }
     LANES_TARGET static int lane_bits(M m) { return int(m); }
 };
 #pragma GCC diagnostic pop

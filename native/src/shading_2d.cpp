@@ -806,25 +806,23 @@ void TileShader::subdivide_channel(const Tile& tile, const Span& span, int c, Sa
         QuadtreeNode n = ws.stack.back();
         ws.stack.pop_back();
         if (!node_still_pending(tile, c, n)) continue;
-        const Vec3 v00 = corner(n.x0, n.y0), v10 = corner(n.x1, n.y0);
-        const Vec3 v01 = corner(n.x0, n.y1), v11 = corner(n.x1, n.y1);
-        Vec3 specular[4];
-        if (ctx_.parts != 1)
-            specular[0] = specular_corner(n.x0, n.y0), specular[1] = specular_corner(n.x1, n.y0),
-            specular[2] = specular_corner(n.x0, n.y1), specular[3] = specular_corner(n.x1, n.y1);
-        // The values the threshold test compares: with parts, A + S.
-        const Vec3 t00 = ctx_.parts == 1 ? v00 : v00 + specular[0], t10 = ctx_.parts == 1 ? v10 : v10 + specular[1];
-        const Vec3 t01 = ctx_.parts == 1 ? v01 : v01 + specular[2], t11 = ctx_.parts == 1 ? v11 : v11 + specular[3];
+        // Top-left, top-right, bottom-left, bottom-right, lit in that order.
+        const Vec3 corners[4] = {corner(n.x0, n.y0), corner(n.x1, n.y0), corner(n.x0, n.y1), corner(n.x1, n.y1)};
+        const int corner_x[4] = {n.x0, n.x1, n.x0, n.x1}, corner_y[4] = {n.y0, n.y0, n.y1, n.y1};
+        Vec3 specular[4], t[4];  // t: the values the threshold test compares (with parts, A + S)
+        for (int k = 0; k < 4; ++k) {
+            if (ctx_.parts != 1) specular[k] = specular_corner(corner_x[k], corner_y[k]);
+            t[k] = ctx_.parts == 1 ? corners[k] : corners[k] + specular[k];
+        }
         // A corner may have been one of them (only certify asks, in a continuous tile).
         const bool left = (dense && !ctx_.certify()) || node_still_pending(tile, c, n);
         const int w = n.x1 - n.x0, h = n.y1 - n.y0;
         const bool divisible = w >= 2 || h >= 2;
         const bool forced = span.guarded && ctx_.guard_distance > 0 && (w > ctx_.guard_distance || h > ctx_.guard_distance);
-        const bool differ = n.level < ctx_.levels && divisible && corners_differ(t00, t10, t01, t11, ctx_.threshold);
+        const bool differ = n.level < ctx_.levels && divisible && corners_differ(t[0], t[1], t[2], t[3], ctx_.threshold);
         bool split = forced || (differ && !ctx_.certificate_alone());
-        const int axes = split && !forced && ctx_.certify() ? axes_to_split(n, t00, t10, t01, t11, ctx_.threshold) : split_both_axes;
+        const int axes = split && !forced && ctx_.certify() ? axes_to_split(n, t[0], t[1], t[2], t[3], ctx_.threshold) : split_both_axes;
         const int cell[4] = {n.x0, n.y0, n.x1, n.y1};
-        const Vec3 corners[4] = {v00, v10, v01, v11};
         if (!split && divisible && left && ctx_.certify())
             split = certificate_refuses(tile, c, n, cell, corners, ctx_.parts == 1 ? nullptr : specular, !differ, tally);
         if (!split || !divisible) interpolate_node(tile, c, n, corners, specular);

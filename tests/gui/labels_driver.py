@@ -173,8 +173,12 @@ def item_texts(node, width: float, m: Metrics) -> list:
         text = kwargs.get("text")
         text = operator_label(args[0] if args else kwargs["operator"]) if text is None else text
         return [(text, width - icon - m.text_margin)] if text else []
-    if kind != "prop":
-        return []
+    return prop_texts(node, width, m, icon) if kind == "prop" else []
+
+
+def prop_texts(node, width: float, m: Metrics, icon: float) -> list:
+    """item_texts for a property: its label and value texts by the property's type and options."""
+    args, kwargs, split = node["args"], node["kwargs"], node["split"]
     data, name = args[0], args[1] if len(args) > 1 else kwargs["property"]
     prop = rna_property(data, name)
     text = kwargs.get("text", prop.name)

@@ -84,6 +84,9 @@ public:
     // Whether light l, with shadow on, is blocked at sample `lane` (at `point`), where its contribution
     // is `contribution` (light_contribution, or with parts the sum of the two).
     virtual bool blocked(int lane, int l, const SurfacePoint& point, const Vec3& contribution) = 0;
+    // Around each light's rays for the lanes (the time of shadow rays, stats time_ms["shadows"]).
+    virtual void rays_begin() = 0;
+    virtual void rays_end() = 0;
 
 protected:
     ~LaneShadows() = default;

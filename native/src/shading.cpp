@@ -2,6 +2,7 @@
 
 #include <cfloat>
 #include <chrono>
+#include <optional>
 
 #include "shadows.h"
 
@@ -86,6 +87,7 @@ namespace {
 // The time of a sample's shadow rays, into the tally: one clock read a sample rather than a ray
 // (a read costs about a quarter of a ray).
 struct ShadowClock {
+    ShadowClock(WorkerTally& tally_, bool on_) : tally(tally_), on(on_) {}
     WorkerTally& tally;
     const bool on;
     const std::chrono::steady_clock::time_point start = on ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
@@ -191,10 +193,13 @@ void SampleShader::samples_in_lanes(const QueuedSample* samples, int n) {
         bool blocked(int lane, int l, const SurfacePoint& point, const Vec3& contribution) override {
             return shader_.shadowed(samples_[lane].t, point, l, contribution);
         }
+        void rays_begin() override { clock_.emplace(shader_.tally_, true); }
+        void rays_end() override { clock_.reset(); }
 
     private:
         SampleShader& shader_;
         const QueuedSample* samples_;
+        std::optional<ShadowClock> clock_;
     } shadows(*this, samples);
     Vec3 colour[SampleLanes::width], specular[SampleLanes::width];
     const bool parts = ctx_.parts == 2;

@@ -450,12 +450,15 @@ LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes
                 else a = light_contribution(values.at(j), *s.material[j], light, components);
                 c[0][j] = a.x, c[1][j] = a.y, c[2][j] = a.z, sp[0][j] = b.x, sp[1][j] = b.y, sp[2][j] = b.z;
             }
-            if (shadowed)
+            if (shadowed) {
+                shadows->rays_begin();
                 for (int bits = on; bits != 0; bits &= bits - 1) {
                     const int j = __builtin_ctz(unsigned(bits));
                     const Vec3 contribution{c[0][j] + sp[0][j], c[1][j] + sp[1][j], c[2][j] + sp[2][j]};
                     if (shadows->blocked(j, l, values.at(j), contribution)) on &= ~(1 << j);
                 }
+                shadows->rays_end();
+            }
             for (int k = 0; k < 3; ++k) colour[k] = V::load(c[k]), specular[k] = V::load(sp[k]);
         }
         const V::M lit = V::of_bits(on);

@@ -75,7 +75,8 @@ def test_gil_is_released_while_rendering():
     import threading
     import time
 
-    scene = sphere_scene(width=1920, height=1080, segments=64, rings=32)
+    # 4K: long enough (about 150 ms on one thread) for the counter to tick many times during it.
+    scene = sphere_scene(width=3840, height=2160, segments=64, rings=32)
     ticks = []
     done = threading.Event()
 

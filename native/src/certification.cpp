@@ -151,6 +151,12 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
     return worst;
 }
 
+double least_deviation(const Vec3& low, const Vec3& high) {
+    double widest = 0.0;
+    for (int k = 0; k < 3; ++k) widest = std::max(widest, double(high[k]) - double(low[k]));
+    return widest / 2;
+}
+
 float allowed_error(const FrameContext& ctx) { return ctx.threshold; }
 
 double allowed_error(const FrameContext& ctx, Certifier& certifier, int c, const std::int32_t* triangles, int count) {

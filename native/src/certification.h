@@ -53,6 +53,11 @@ double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3
 double worst_deviation(const ChannelInterval& range, const Vec3& low, const Vec3& high, const Vec3& specular_low,
                        const Vec3& specular_high);
 
+// The least worst_deviation any range can give against an interpolation lying in [low, high]: per
+// channel (hi - low) + (high - lo) is at least high - low, so the larger term is at least half the
+// interpolation's widest channel. (With parts, the sum of the parts' floors.)
+double least_deviation(const Vec3& low, const Vec3& high);
+
 // How far the first bound may miss before a finer one is tried: each part of a segment or cell split
 // in k has about 1/k of its range, so beyond this factor a finer bound rarely succeeds.
 constexpr double refine_factor = 3.0;

@@ -180,16 +180,13 @@ struct SegmentBounds {
         return deviation(known.pieces_range, p, q);
     }
 
-    // The least deviation any bound over [p, q] can show: per channel, (hi - low) + (high - lo) is
-    // at least the interpolation's own range high - low, so the larger term is at least half of it.
+    // The least deviation any bound over [p, q] can show (certification.h's least_deviation).
     double least_deviation(int p, int q) const {
         double least = 0.0;
         for (int part = 0; part < ctx.parts; ++part) {
             Vec3 low, high;
             interpolated(part, p, q, low, high);
-            double widest = 0.0;
-            for (int k = 0; k < 3; ++k) widest = std::max(widest, double(high[k]) - double(low[k]));
-            least += widest / 2;
+            least += adaptive::least_deviation(low, high);
         }
         return least;
     }

@@ -82,21 +82,26 @@ void for_rim(int tw, int th, Visit&& visit) {
         for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
 }
 
-// The least deviation any bound over the box can show (as in 1D): half the widest range of the
-// bilinear interpolation over it, which takes its extremes at the box's corners, per part.
+// The range of the bilinear interpolation of `corners` over `cell` on the pixels of `box`: it takes
+// its extremes at the box's corners.
+void bilinear_range(const Vec3 corners[4], const int cell[4], const int box[4], Vec3& low, Vec3& high) {
+    low = Vec3{1e30f, 1e30f, 1e30f}, high = Vec3{-1e30f, -1e30f, -1e30f};
+    for (const int x : {box[0], box[2]})
+        for (const int y : {box[1], box[3]}) {
+            const Vec3 l = interpolate_bilinear(corners[0], corners[1], corners[2], corners[3], cell[0], cell[1], cell[2],
+                                                cell[3], x, y);
+            low = min(low, l), high = max(high, l);
+        }
+}
+
+// The least deviation any bound over the box can show (certification.h), per part.
 double least_cell_deviation(const int cell[4], const Vec3 v[4], const Vec3* specular, const int box[4]) {
     double least = 0.0;
     for (const Vec3* at : {v, specular}) {
         if (at == nullptr) continue;
-        Vec3 low{1e30f, 1e30f, 1e30f}, high{-1e30f, -1e30f, -1e30f};
-        for (const int x : {box[0], box[2]})
-            for (const int y : {box[1], box[3]}) {
-                const Vec3 l = interpolate_bilinear(at[0], at[1], at[2], at[3], cell[0], cell[1], cell[2], cell[3], x, y);
-                low = min(low, l), high = max(high, l);
-            }
-        double widest = 0.0;
-        for (int k = 0; k < 3; ++k) widest = std::max(widest, double(high[k]) - double(low[k]));
-        least += widest / 2;
+        Vec3 low, high;
+        bilinear_range(at, cell, box, low, high);
+        least += least_deviation(low, high);
     }
     return least;
 }
@@ -649,20 +654,12 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
         }
         xa = std::min(xa, piece.xa), xb = std::max(xb, piece.xb), ya = std::min(ya, piece.ya), yb = std::max(yb, piece.yb);
     }
-    const int box[4][2] = {{xa, ya}, {xb, ya}, {xa, yb}, {xb, yb}};
-    const auto interpolated = [&](const Vec3* corners, Vec3& low, Vec3& high) {
-        low = Vec3{1e30f, 1e30f, 1e30f}, high = Vec3{-1e30f, -1e30f, -1e30f};
-        for (const auto& corner : box) {
-            const Vec3 l = interpolate_bilinear(corners[0], corners[1], corners[2], corners[3], cell[0], cell[1], cell[2],
-                                                cell[3], corner[0], corner[1]);
-            low = min(low, l), high = max(high, l);
-        }
-    };
+    const int box[4] = {xa, ya, xb, yb};
     Vec3 low, high;
-    interpolated(v, low, high);
+    bilinear_range(v, cell, box, low, high);
     if (specular == nullptr) return worst_deviation(range, low, high);
     Vec3 specular_low, specular_high;
-    interpolated(specular, specular_low, specular_high);
+    bilinear_range(specular, cell, box, specular_low, specular_high);
     return worst_deviation(range, low, high, specular_low, specular_high);
 }
 

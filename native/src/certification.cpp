@@ -157,8 +157,6 @@ double least_deviation(const Vec3& low, const Vec3& high) {
     return widest / 2;
 }
 
-float allowed_error(const FrameContext& ctx) { return ctx.threshold; }
-
 double allowed_error(const FrameContext& ctx, Certifier& certifier, int c, const std::int32_t* triangles, int count) {
     if (!ctx.per_light) return ctx.threshold;
     double least = ctx.threshold;

@@ -274,11 +274,9 @@ private:
     const Window& window(std::int32_t t, int light, int row, int first, int last);
 };
 
-// The largest error a channel's interpolation may have without per-light mode: the threshold.
-float allowed_error(const FrameContext& ctx);
-// The same for channel c over pixels on triangles[0, count): the threshold, or in per-light mode the
-// least share of light c among them (Certifier::light_share; the lights' errors add up in the final
-// colour).
+// The largest error channel c's interpolation may have over pixels on triangles[0, count): the
+// threshold, or in per-light mode the least share of light c among them (Certifier::light_share;
+// the lights' errors add up in the final colour).
 double allowed_error(const FrameContext& ctx, Certifier& certifier, int c, const std::int32_t* triangles, int count);
 
 }  // namespace adaptive

@@ -668,7 +668,7 @@ double TileShader::cell_deviation(const Tile& tile, int c, const int cell[4], co
 bool TileShader::certified_cell(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular,
                                 int begin, int end) const {
     TileScratch& ws = *scratch_;
-    double allowed = allowed_error(ctx_);
+    double allowed = ctx_.threshold;
     if (ctx_.per_light) {
         ws.pending_triangles.clear();
         for (int k = begin; k < end; ++k)

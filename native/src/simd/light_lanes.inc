@@ -395,9 +395,10 @@ LANES_TARGET inline V::F material_lanes(const SampleLanes& s, const LaneGroups& 
     return lanes_of(groups, [&](int j) { return (s.material[j]->*field)[k]; });
 }
 
-LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes& L, const SampleLanes& s,
-                                            LaneShadows* shadows, Vec3* colour_out, Vec3* specular_out) {
-    const LaneGroups groups(s);
+// The lights' sums over lanes at least one light reaches (light_sample_lanes).
+LANES_TARGET inline void light_lit_lanes(const Scene& scene, const LightLanes& L, const SampleLanes& s,
+                                         const LaneGroups& groups, LaneShadows* shadows, bool parts, V::F* sum,
+                                         V::F* specular_sum) {
     PointValues values;
     LaneInputs in;
     {
@@ -405,14 +406,10 @@ LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes
         in.px = p.px, in.py = p.py, in.pz = p.pz, in.nx = p.nx, in.ny = p.ny, in.nz = p.nz;
         in.rx = p.rx, in.ry = p.ry, in.rz = p.rz;
     }
-    const bool parts = specular_out != nullptr;
-    V::F sum[3], specular_sum[3];
     for (int k = 0; k < 3; ++k) {
         in.ka[k] = material_lanes(s, groups, &Material::ambient, k);
         in.kd[k] = material_lanes(s, groups, &Material::diffuse, k);
         in.ks[k] = material_lanes(s, groups, &Material::specular, k);
-        sum[k] = parts ? V::zero() : material_lanes(s, groups, &Material::base, k);
-        specular_sum[k] = V::zero();
     }
     in.shininess = lanes_of(groups, [&](int j) { return s.material[j]->shininess; });
 
@@ -467,6 +464,25 @@ LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes
             if (parts) specular_sum[k] = V::select(lit, V::add(specular_sum[k], specular[k]), specular_sum[k]);
         }
     }
+}
+
+LANES_TARGET inline void light_sample_lanes(const Scene& scene, const LightLanes& L, const SampleLanes& s,
+                                            LaneShadows* shadows, Vec3* colour_out, Vec3* specular_out) {
+    const LaneGroups groups(s);
+    const bool parts = specular_out != nullptr;
+    V::F sum[3], specular_sum[3];
+    for (int k = 0; k < 3; ++k) {
+        sum[k] = parts ? V::zero() : material_lanes(s, groups, &Material::base, k);
+        specular_sum[k] = V::zero();
+    }
+    const int samples = (1 << s.count) - 1;
+    // Lanes that no light reaches (no lights, or triangles facing away from all) keep their base:
+    // their surface points are not needed.
+    bool any_lit = false;
+    for (int l = 0; l < L.count && !any_lit; ++l)
+        for (int g = 0; g < groups.count; ++g)
+            any_lit = any_lit || (s.components[groups.first[g]][l] != 0 && (groups.bits[g] & samples) != 0);
+    if (any_lit) light_lit_lanes(scene, L, s, groups, shadows, parts, sum, specular_sum);
     alignas(64) float out[6][V::width];
     const V::F zero = V::zero(), one = V::set(1.f), largest = V::set(FLT_MAX);
     for (int k = 0; k < 3; ++k) {

@@ -108,7 +108,7 @@ def pair_images(frame: Frame, unculled: np.ndarray | None) -> PairImages:
 
 # Stats that say how a frame was computed, not what it is: they differ between a run in one piece and
 # the same frames in chunks (a chunk's first frame finds nothing cached), so records leave them out.
-HOW_COMPUTED = ("time_ms", "surface_topology_reused", "geometry_reused")
+HOW_COMPUTED = ("time_ms", "surface_topology_reused", "geometry_reused", "background_kept")
 
 
 def frame_record(number: int, frame: Frame, current: PairImages, previous: PairImages | None) -> dict:

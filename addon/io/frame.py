@@ -77,7 +77,8 @@ def _load_core_from(folder: Path):
 
 class FrameArrays:
     """One set of the core's output arrays (core.frame_arrays), reused frame after frame: the result's
-    and, once asked for, the reference's; made anew when the frame size changes."""
+    and, once asked for, the reference's; made anew when the frame size changes. The add-on only reads
+    them, so frames with unchanged coverage leave their background as it is (skip_unchanged)."""
 
     def __init__(self):
         self.size, self.sets = None, {}
@@ -86,7 +87,7 @@ class FrameArrays:
         if self.size != (width, height):
             self.size, self.sets = (width, height), {}
         if which not in self.sets:
-            self.sets[which] = core().frame_arrays(width, height)
+            self.sets[which] = core().frame_arrays(width, height, skip_unchanged=True)
         return self.sets[which]
 
 

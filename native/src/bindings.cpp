@@ -429,11 +429,16 @@ OutputArrays read_outputs(const py::object& out, const adaptive::SceneDesc& desc
     if (out.is_none()) return o;
     if (!py::isinstance<py::dict>(out)) throw InputError("out", "must be a dict of arrays or None");
     o.given = out.cast<py::dict>();
-    reject_unknown_keys(o.given, {"image", "sample_class", "triangle_id", "memory"}, "out");
+    reject_unknown_keys(o.given, {"image", "sample_class", "triangle_id", "memory", "coverage"}, "out");
     if (o.given.contains("memory")) {
         const py::object memory = o.given["memory"];
         if (!py::isinstance<adaptive::MemoryPool>(memory)) throw InputError("out.memory", "must be a FrameMemory");
         o.pointers.memory = memory.cast<adaptive::MemoryPool*>();
+    }
+    if (o.given.contains("coverage")) {
+        const py::object coverage = o.given["coverage"];
+        if (!py::isinstance<adaptive::CoverageRecord>(coverage)) throw InputError("out.coverage", "must be a CoverageRecord");
+        o.pointers.coverage = coverage.cast<adaptive::CoverageRecord*>();
     }
     const py::ssize_t h = desc.camera.height, w = desc.camera.width;
     o.pointers.image = output_array<float>(o.given, "image", {h, w, 3}, "float32");
@@ -488,6 +493,7 @@ py::dict stats_dict(const adaptive::RenderStats& st, const adaptive::Settings& s
     d["border_evaluations"] = st.border_evaluations;
     d["surface_topology_reused"] = st.surface_topology_reused;
     d["geometry_reused"] = st.geometry_reused;
+    d["background_kept"] = st.background_kept;
     d["instruction_set"] = adaptive::name_of(st.instruction_set);
     d["certify"] = settings.certify;
     d["shadows"] = settings.shadows;
@@ -598,7 +604,7 @@ py::dict certified_range(const py::object& scene, const py::object& settings, lo
     return d;
 }
 
-py::dict frame_arrays(int width, int height) {
+py::dict frame_arrays(int width, int height, bool skip_unchanged) {
     if (width <= 0 || height <= 0) throw py::value_error("width and height must be positive");
     const std::size_t pixels = std::size_t(width) * std::size_t(height);
     const py::ssize_t h = height, w = width;
@@ -607,6 +613,7 @@ py::dict frame_arrays(int width, int height) {
     d["sample_class"] = to_numpy(adaptive::Buffer<std::uint8_t>::long_lived(pixels), {h, w});
     d["triangle_id"] = to_numpy(adaptive::Buffer<std::int32_t>::long_lived(pixels), {h, w});
     d["memory"] = py::cast(new adaptive::MemoryPool(), py::return_value_policy::take_ownership);
+    if (skip_unchanged) d["coverage"] = py::cast(new adaptive::CoverageRecord(), py::return_value_policy::take_ownership);
     return d;
 }
 
@@ -650,6 +657,14 @@ PYBIND11_MODULE(adaptive_shading, m) {
                                         "the positions alone do, surface spans reuse their topology "
                                         "('surface_topology_reused'). It holds a copy of the last frame's arrays.")
         .def(py::init<>());
+    py::class_<adaptive::CoverageRecord>(m, "CoverageRecord",
+                                         "What render(out=...)'s arrays last held, for out['coverage']: the coverage "
+                                         "(visibility) they were last written from, whole. A frame whose GeometryCache "
+                                         "reuses that visibility (the same geometry and camera) writes only the covered "
+                                         "pixels of 'image' and 'sample_class' and leaves 'triangle_id' as it is (stats "
+                                         "'background_kept'); the bytes are the same as a full write's. Give it only if "
+                                         "nothing else writes into the arrays between frames.")
+        .def(py::init<>());
     py::class_<adaptive::MemoryPool>(m, "FrameMemory",
                                      "Memory kept between frames for render(out=...)['memory']: a frame's large "
                                      "working buffers (a big mesh's triangle setup, adjacency, visibility lists) "
@@ -681,11 +696,14 @@ PYBIND11_MODULE(adaptive_shading, m) {
           "summing to 1). Returns {'low', 'high'}, float64 (channels, 3): one channel for the final colour, or one a "
           "light with threshold_on 'per_light' (its contribution, clamped to 1). Every colour the renderer "
           "computes there lies inside (within float32 rounding); the tighter, the fewer samples certify adds.");
-    m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"),
+    m.def("frame_arrays", &frame_arrays, py::arg("width"), py::arg("height"), py::kw_only(),
+          py::arg("skip_unchanged") = false,
           "Output arrays for render(out=...), to reuse frame after frame: 'image', 'sample_class' and "
           "'triangle_id' of a width x height frame, uninitialised, on transparent huge pages where the kernel "
           "offers them (they are filled once and then written in place), and 'memory', a FrameMemory for the "
-          "frames' working buffers.");
+          "frames' working buffers. skip_unchanged: also 'coverage', a CoverageRecord, so that frames with "
+          "unchanged coverage leave the background and triangle ids as they are (only if nothing else writes "
+          "into the arrays).");
     m.def("simulate_pipe", &simulate_pipe, py::arg("samples"), py::arg("latency") = 36, py::arg("interval") = 4,
           py::arg("pipes") = 1, py::arg("phong_work") = 0, py::arg("timeline_row") = 0,
           "The hardware model (SPEC 10) on hand-made samples, each (span, x, row, left, right, work, kind); left and "

@@ -244,7 +244,9 @@ double attach_shadow_casters(const SceneDesc& desc, const Settings& settings, Sc
 
 // The frame's visibility: kept, resolved into the core's own buffer for the cache to keep
 // (`cached`), or resolved into `fresh`. The caller's triangle ids are in fresh.triangle_id either way.
-void resolve_frame_visibility(const Scene& scene, int threads, InstructionSet isa, bool cached, const FrameOutputs& outputs,
+// Returns whether the caller's arrays hold this visibility's ids and background already
+// (CoverageRecord): then they are left as they are.
+bool resolve_frame_visibility(const Scene& scene, int threads, InstructionSet isa, bool cached, const FrameOutputs& outputs,
                               GeometryCache::Kept& used, VisibilityBuffer& fresh) {
     const std::size_t pixels = std::size_t(scene.camera.width) * std::size_t(scene.camera.height);
     if (!used.visibility && cached) {
@@ -257,8 +259,13 @@ void resolve_frame_visibility(const Scene& scene, int threads, InstructionSet is
         const VisibilityBuffer& vis = *used.visibility;
         fresh.triangle_id = outputs.triangle_id ? Buffer<std::int32_t>::borrow(outputs.triangle_id, pixels)
                                                 : Buffer<std::int32_t>(pixels);
-        std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
+        const bool kept = outputs.coverage && outputs.coverage->holds(used.visibility, outputs);
+        if (outputs.coverage) outputs.coverage->forget();
+        if (!kept) std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
+        return kept;
     }
+    if (outputs.coverage) outputs.coverage->forget();
+    return false;
 }
 
 // The frame's shading parameters in ctx: threshold, levels, channels, small triangles, guard.
@@ -352,7 +359,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
 
     auto stage = Clock::now();
     VisibilityBuffer fresh;
-    resolve_frame_visibility(scene, threads, isa, geometry != nullptr, outputs, used, fresh);
+    const bool background_kept = resolve_frame_visibility(scene, threads, isa, geometry != nullptr, outputs, used, fresh);
     const VisibilityBuffer& vis = used.visibility ? *used.visibility : fresh;
     const double visibility_ms = ms_since(stage);
 
@@ -374,6 +381,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     const LightLanes lanes(scene.lights);
     ctx.lanes = &lanes;
     ctx.isa = isa;
+    ctx.background_kept = background_kept;
     set_up_frame_context(ctx);
 
     std::unique_ptr<GridSamples> grid;
@@ -398,6 +406,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.time_ms.setup = setup_ms + (built_beside ? surface_ms : 0.0);
     stats.surface_topology_reused = surface && kept.topology != nullptr;
     stats.geometry_reused = kept.same_geometry;
+    stats.background_kept = background_kept;
     stats.instruction_set = isa;
     stats.time_ms.local_lighting = local_ms;
     stats.time_ms.visibility = visibility_ms;
@@ -405,6 +414,7 @@ RenderResult render(const SceneDesc& desc, const Settings& settings, GeometryCac
     stats.time_ms.shadows += shadow_setup_ms;
 
     result.triangle_id = std::move(fresh.triangle_id);
+    if (outputs.coverage) outputs.coverage->written(used.visibility, outputs);
     stats.time_ms.total = ms_since(frame_start);
     result.stats = std::move(stats);
     return result;

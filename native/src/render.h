@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <vector>
 
@@ -55,6 +56,7 @@ struct RenderStats {
     bool budget_met = false;
     bool surface_topology_reused = false;  // surface spans took their topology from the cache
     bool geometry_reused = false;  // the triangles, adjacency and visibility came from the cache
+    bool background_kept = false;  // the caller's arrays held this coverage's background and ids (CoverageRecord)
     InstructionSet instruction_set = InstructionSet::baseline;  // what the vector code ran with
     StageTimes time_ms;
     // The frame on the paper's lighting pipeline (per-pixel Phong and adaptive 1D; none in 2D), when
@@ -77,11 +79,40 @@ struct RenderResult {
 // Arrays a caller keeps from frame to frame, written instead of fresh ones (any may be null): the
 // image (height x width x 3), the sample classes and the triangle ids (height x width); and the
 // blocks its large per-frame buffers come from, the previous frame's (buffer.h).
+class CoverageRecord;
+
 struct FrameOutputs {
     float* image = nullptr;
     std::uint8_t* sample_class = nullptr;
     std::int32_t* triangle_id = nullptr;
     MemoryPool* memory = nullptr;
+    CoverageRecord* coverage = nullptr;
+    bool complete() const { return image && sample_class && triangle_id; }
+};
+
+// What a caller's output arrays last held (render's out["coverage"], SPEC 7): the visibility they
+// were last written from, whole, and where they lie. A frame with that visibility again (one a
+// GeometryCache reuses: the same geometry and camera) leaves their background pixels and their
+// triangle ids as they are. Only the caller knows that nothing else wrote into them: it asks.
+class CoverageRecord {
+public:
+    bool holds(const std::shared_ptr<const VisibilityBuffer>& visibility, const FrameOutputs& outputs) const {
+        return visibility && outputs.complete() && visibility_.lock() == visibility && image_ == outputs.image &&
+               classes_ == outputs.sample_class && ids_ == outputs.triangle_id;
+    }
+    // From a frame's start until it ends whole, the arrays hold a mix.
+    void forget() { visibility_.reset(); }
+    void written(const std::shared_ptr<const VisibilityBuffer>& visibility, const FrameOutputs& outputs) {
+        if (!visibility || !outputs.complete()) return;
+        visibility_ = visibility;
+        image_ = outputs.image, classes_ = outputs.sample_class, ids_ = outputs.triangle_id;
+    }
+
+private:
+    std::weak_ptr<const VisibilityBuffer> visibility_;
+    const void* image_ = nullptr;
+    const void* classes_ = nullptr;
+    const void* ids_ = nullptr;
 };
 
 // Throws InputError for any bad scene field or setting. With a cache, a frame whose triangle arrays

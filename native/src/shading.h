@@ -106,6 +106,9 @@ struct FrameContext {
     // row or tile crosses one every few pixels, each read first where it is met, and the shaders
     // ask for a row's or the next tile's triangles ahead (prefetch_triangles).
     bool small_triangles = false;
+    // Whether the caller's arrays already hold this frame's background pixels (CoverageRecord):
+    // then only covered pixels are written.
+    bool background_kept = false;
 
     // The layout for `lit` channels (the final colour: 1), in two parts where materials vary per pixel.
     void lay_out_channels(int lit, bool materials_per_pixel) {

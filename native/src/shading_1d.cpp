@@ -302,19 +302,24 @@ void ScanlineShader::shade_row(int row, SampleShader& shader, WorkerTally& tally
     float* image_row = out.image + std::size_t(row) * width * 3;
     std::uint8_t* class_row = out.classes + std::size_t(row) * width;
 
-    std::fill(class_row, class_row + width, std::uint8_t(class_background));
     // Small triangles: the row's (and their edge neighbours) asked for at once, so that their misses
     // overlap; the run search would read them one after another.
     const int covered_begin = ctx_.vis.covered_begin[std::size_t(row)], covered_end = ctx_.vis.covered_end[std::size_t(row)];
     if (ctx_.small_triangles) prefetch_triangles(ctx_.scene, ids, covered_begin, covered_end);
     find_runs(ids, covered_begin, covered_end, [&](std::int32_t a, std::int32_t b) { return ws.joins.continues(ctx_, a, b); }, ws.runs);
-    // The image row is written once: background here, the runs when they are interpolated.
-    int background_from = 0;
-    for (const Run& run : ws.runs) {
-        stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(run.first - background_from));
-        background_from = run.last + 1;
+    // The image row is written once: background here (unless the caller's arrays hold it), the runs
+    // when they are interpolated.
+    if (ctx_.background_kept) {
+        for (const Run& run : ws.runs) std::fill(class_row + run.first, class_row + run.last + 1, std::uint8_t(class_background));
+    } else {
+        std::fill(class_row, class_row + width, std::uint8_t(class_background));
+        int background_from = 0;
+        for (const Run& run : ws.runs) {
+            stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(run.first - background_from));
+            background_from = run.last + 1;
+        }
+        stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(width - background_from));
     }
-    stream_zeros(image_row + 3 * std::size_t(background_from), 3 * std::size_t(width - background_from));
     std::fill(ws.computed.begin(), ws.computed.end(), 0);
     std::fill(ws.adaptive.begin(), ws.adaptive.end(), 0);
     if (ws.shadows) ws.shadows->forget();

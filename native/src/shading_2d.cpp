@@ -1110,7 +1110,7 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
     int background_from = -1;
     const auto clear_background = [&](int x_end) {
         if (background_from < 0) return;
-        for (int y = y0; y < y0 + th; ++y) {
+        for (int y = y0; y < y0 + th && !ctx_.background_kept; ++y) {
             const std::size_t row = std::size_t(y) * W + std::size_t(background_from);
             const std::size_t n = std::size_t(x_end - background_from);
             stream_zeros(out.image + 3 * row, 3 * n);

@@ -17,6 +17,7 @@ MODES = [
     {"mode": "adaptive_1d", "certify": True},
     {"mode": "adaptive_2d", "span": "surface"},
     {"mode": "adaptive_2d", "certify": True, "threshold_on": "per_light"},
+    {"mode": "adaptive_1d", "budget": 4.0, "highlight_guard": True},
 ]
 
 

@@ -88,12 +88,10 @@ public:
         }
         const auto start = Clock::now();
         if (tiled()) {
-            const int d = cell_size(ctx_.settings);
-            const int tiles_y = (ctx_.vis.height + d - 1) / d;
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             ctx_.border->start_pass();
-            parallel_for(tiles_y, workers_, [&](int ty, int w) {
-                tiles_[w]->shade_tile_row(ty, shaders_[w], tallies_[w], out);
+            parallel_for(ctx_.border->bands, workers_, [&](int band, int w) {
+                tiles_[w]->shade_band(band, shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)
             });
         } else {

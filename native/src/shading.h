@@ -49,19 +49,29 @@ struct GridSamples {
 
 // 2D: the quadtree points on the cell lines x = iD and y = jD (i, j >= 1) that are no grid points.
 // A cell lights those on its right and bottom borders for the cell they belong to, which takes them
-// as its samples: each point is lit once per frame, with the triangle it shows. The cell to the right
-// comes after it in its tile row; a tile row waits for the cell above each of its cells
-// (cells_done), so an owner finds every point lit for it, whatever the thread count. The points of
-// tile row r (its first row and its stretches of the lines x = iD) are kept in slot r % slots, which
-// row r - 1 clears once row r - slots, its last user, is done (open_row).
+// as its samples: each point is lit once per frame, with the triangle it shows. So a cell is shaded
+// after the cell to its left and the one above. The tile rows are shaded in bands of band_rows, each
+// band by one worker, chunk by chunk of chunk_tiles columns (every row of the band over the chunk,
+// top to bottom); a band waits only for the band above to finish each chunk (chunks_done), so the
+// workers meet once a chunk, not once a cell, and an owner finds every point lit for it, whatever
+// the thread count. The points of tile row r (its first row and its stretches of the lines x = iD)
+// are kept in slot r % slots, which the band holding row r - 1 clears once the band of row
+// r - slots, its last user, is done (open_band).
 struct BorderSamples {
-    static constexpr int row_done = 1 << 30;  // cells_done of a row that has ended
+    static constexpr int band_done = 1 << 30;  // chunks_done of a band that has ended
     int distance = 1, width = 0, height = 0, channels = 1;
     int columns = 0;                   // the lines x = iD inside the image
-    int tile_rows = 0, slots = 0;
+    int tile_rows = 0, tile_columns = 0, slots = 0;
+    int band_rows = 1, bands = 0;      // tile rows a band, bands a frame
+    int chunk_tiles = 1, chunks = 0;   // tile columns a chunk, chunks a band
     std::vector<Vec3> values;          // slots x channels x slot_points()
     std::vector<std::uint8_t> lit;     // the same
-    std::unique_ptr<std::atomic<int>[]> cells_done;  // per tile row: how many of its cells are shaded
+    // Per band, on a cache line of its own (the workers write their bands' as they go): how many of
+    // its chunks are shaded.
+    struct alignas(64) Progress {
+        std::atomic<int> chunks_done{0};
+    };
+    std::unique_ptr<Progress[]> progress;
 
     BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
     std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
@@ -76,10 +86,13 @@ struct BorderSamples {
         else return -1;
         return std::ptrdiff_t(y / distance % slots) * channels * std::ptrdiff_t(slot_points()) + local;
     }
-    // Before a pass: no cell shaded.
+    // Before a pass: no chunk shaded.
     void start_pass();
-    // Before tile row r lights anything: the slots of rows r (for r = 0) and r + 1 cleared.
-    void open_row(int r);
+    // Before band b lights anything: the slots of its rows after its first and of the row below it
+    // (and row 0's, for b = 0) cleared.
+    void open_band(int b);
+    // Waits until band b has shaded more than `chunk` chunks; returns how many it has.
+    int wait_for_band(int b, int chunk) const;
 };
 
 struct FrameContext {
@@ -431,8 +444,8 @@ public:
     ~TileShader();
     // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
     static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
-    // The tiles of tile row `tile_y`, left to right.
-    void shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+    // The tiles of band `band` of ctx.border, chunk by chunk.
+    void shade_band(int band, SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
     struct Tile;
@@ -480,6 +493,9 @@ private:
     bool quadrants_pass(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                         int end, const int box[4], double allowed, double whole, int depth) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
+    // Tiles [tile_x_begin, tile_x_end) of tile row `tile_y`, left to right.
+    void shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, SampleShader& shader, WorkerTally& tally,
+                     FrameOutput out);
 
     const FrameContext& ctx_;
     std::unique_ptr<TileScratch> scratch_;

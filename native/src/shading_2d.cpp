@@ -119,25 +119,44 @@ BorderSamples::BorderSamples(int width_, int height_, int distance_, int channel
     : distance(distance_), width(width_), height(height_), channels(channels_) {
     columns = width > 0 ? (width - 1) / distance : 0;
     tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
-    slots = std::max(1, std::min(tile_rows, workers + 2));
+    tile_columns = width > 0 ? columns + 1 : 0;
+    // Bands of up to 4 tile rows, at least 4 a worker where the frame has them; chunks of an eighth
+    // of a row: a band waits for the one above once a chunk, and starts a chunk after it.
+    band_rows = std::clamp(tile_rows / (4 * std::max(1, workers)), 1, 4);
+    bands = (tile_rows + band_rows - 1) / band_rows;
+    chunk_tiles = std::max(1, tile_columns / 8);
+    chunks = (tile_columns + chunk_tiles - 1) / chunk_tiles;
+    // Bands in flight at once: the workers'; the one before them all is done.
+    slots = std::max(1, std::min(tile_rows, (workers + 1) * band_rows + 1));
     values.resize(std::size_t(slots) * channels * slot_points());
     lit.resize(values.size());
-    cells_done.reset(new std::atomic<int>[std::size_t(std::max(tile_rows, 1))]);
+    progress.reset(new Progress[std::size_t(std::max(bands, 1))]);
 }
 
 void BorderSamples::start_pass() {
-    for (int r = 0; r < tile_rows; ++r) cells_done[std::size_t(r)].store(0, std::memory_order_relaxed);
+    for (int b = 0; b < bands; ++b) progress[std::size_t(b)].chunks_done.store(0, std::memory_order_relaxed);
 }
 
-void BorderSamples::open_row(int r) {
+void BorderSamples::open_band(int b) {
     const std::size_t slot = std::size_t(channels) * slot_points();
+    const int first = b * band_rows, last = std::min(first + band_rows, tile_rows - 1);  // the rows cleared, past `first`
     const auto clear = [&](int row) { std::fill_n(lit.begin() + std::ptrdiff_t(std::size_t(row % slots) * slot), slot, std::uint8_t(0)); };
-    if (r == 0) clear(0);
-    if (r + 1 >= tile_rows) return;
-    // Row r + 1 - slots used the slot last; rows are handed out in order, so it is running or done.
-    if (r + 1 - slots >= 0)
-        while (cells_done[std::size_t(r + 1 - slots)].load(std::memory_order_acquire) != row_done) std::this_thread::yield();
-    clear(r + 1);
+    if (b == 0) clear(0);
+    for (int row = first + 1; row <= last; ++row) {
+        // Row `row - slots` used the slot last; bands are handed out in order, so its band is running or done.
+        if (row - slots >= 0) wait_for_band((row - slots) / band_rows, chunks - 1);
+        clear(row);
+    }
+}
+
+int BorderSamples::wait_for_band(int b, int chunk) const {
+    const std::atomic<int>& done = progress[std::size_t(b)].chunks_done;
+    int known = done.load(std::memory_order_acquire);
+    while (known <= chunk) {
+        std::this_thread::yield();
+        known = done.load(std::memory_order_acquire);
+    }
+    return known;
 }
 
 // The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
@@ -1090,7 +1109,28 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     tally.count_pixels(by_class, all_lit);
 }
 
-void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+void TileShader::shade_band(int band, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+    BorderSamples& border = *ctx_.border;
+    // The band's chunks count as shaded as they are done (all of them once the band ends or throws,
+    // so that no band below waits for ever).
+    struct BandDone {
+        std::atomic<int>& done;
+        ~BandDone() { done.store(BorderSamples::band_done, std::memory_order_release); }
+    } band_done{border.progress[std::size_t(band)].chunks_done};
+    border.open_band(band);
+    const int first = band * border.band_rows, last = std::min(first + border.band_rows, border.tile_rows);
+    int above_done = band == 0 ? BorderSamples::band_done : 0;  // chunks the band above is known to have shaded
+    for (int chunk = 0; chunk < border.chunks; ++chunk) {
+        // The band's first row takes points that the band's above last row lights.
+        if (above_done <= chunk) above_done = border.wait_for_band(band - 1, chunk);
+        const int begin = chunk * border.chunk_tiles, end = std::min(begin + border.chunk_tiles, border.tile_columns);
+        for (int tile_y = first; tile_y < last; ++tile_y) shade_tiles(tile_y, begin, end, shader, tally, out);
+        band_done.done.store(chunk + 1, std::memory_order_release);
+    }
+}
+
+void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, SampleShader& shader, WorkerTally& tally,
+                             FrameOutput out) {
     using Clock = std::chrono::steady_clock;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = scratch_->size;
@@ -1120,42 +1160,27 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
     };
     // Small triangles: the next tile's (and their edge neighbours) asked for while this one is
     // shaded; its span search would read them first, each a miss.
+    const int x_end = std::min(W, tile_x_end * D);
     const auto prefetch_tile = [&](int x0) {
-        if (!ctx_.small_triangles || x0 >= W) return;
+        if (!ctx_.small_triangles || x0 >= x_end) return;
         for (int y = y0; y < y0 + th; ++y)
             prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
     };
-    prefetch_tile(0);
-    // ctx.border: this row's cells count as shaded as they are done (all of them once the row ends or
-    // throws, so that no row below waits for ever); each covered cell first waits for the one above,
-    // which lights the points of the cell's first row.
-    BorderSamples& border = *ctx_.border;
-    struct RowDone {
-        std::atomic<int>& done;
-        ~RowDone() { done.store(BorderSamples::row_done, std::memory_order_release); }
-    } row_done{border.cells_done[std::size_t(tile_y)]};
-    border.open_row(tile_y);
-    const auto wait_for_cell_above = [&](int tile_x) {
-        if (tile_y == 0) return;
-        const std::atomic<int>& above = border.cells_done[std::size_t(tile_y - 1)];
-        while (above.load(std::memory_order_acquire) <= tile_x) std::this_thread::yield();
-    };
+    prefetch_tile(tile_x_begin * D);
     // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
     // (with the clearing of the background tiles before it) from there to its end: two clock reads
     // a covered tile.
     auto start = Clock::now();
-    for (int tile_x = 0; tile_x * D < W; ++tile_x) {
+    for (int tile_x = tile_x_begin; tile_x < tile_x_end; ++tile_x) {
         Tile tile;
         tile.x0 = tile_x * D, tile.y0 = y0;
         tile.tw = std::min(D, W - tile.x0), tile.th = th;
         tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
         if (!covered(tile.x0, tile.tw)) {
             if (background_from < 0) background_from = tile.x0;
-            row_done.done.store(tile_x + 1, std::memory_order_release);
             continue;
         }
         prefetch_tile(tile.x0 + D);
-        wait_for_cell_above(tile_x);
         find_spans(tile);
         // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.
@@ -1173,9 +1198,8 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         if (scratch_->shadows) tally.shadow_seconds += scratch_->shadows->seconds, scratch_->shadows->seconds = 0;
         tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
         start = end;
-        row_done.done.store(tile_x + 1, std::memory_order_release);
     }
-    clear_background(W);
+    clear_background(x_end);
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - start).count();
 }
 

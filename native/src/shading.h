@@ -84,8 +84,13 @@ struct BorderSamples {
         if (on_column && x > 0) local = width + std::ptrdiff_t(x / distance - 1) * distance + y % distance;
         else if (on_row && y > 0) local = x;
         else return -1;
-        return std::ptrdiff_t(y / distance % slots) * channels * std::ptrdiff_t(slot_points()) + local;
+        return slot_start(y / distance) + local;
     }
+    // Where tile row r's slot starts.
+    std::ptrdiff_t slot_start(int r) const { return std::ptrdiff_t(r % slots) * channels * std::ptrdiff_t(slot_points()); }
+    // The index of the point at offset `along` on the tile row's stretch of the line x = iD (i >= 1),
+    // relative to slot_start.
+    std::ptrdiff_t column_point(int i, int along) const { return width + std::ptrdiff_t(i - 1) * distance + along; }
     // Before a pass: no chunk shaded.
     void start_pass();
     // Before band b lights anything: the slots of its rows after its first and of the row below it

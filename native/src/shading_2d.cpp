@@ -994,17 +994,23 @@ void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePair
 
 void TileShader::take_border_points(const Tile& tile, const Span& span, SampleShader& shader) {
     TileScratch& ws = *scratch_;
-    const int D = ws.size;
+    const int D = ws.size, W = ctx_.vis.width, H = ctx_.vis.height;
     const std::size_t tile_pixels = std::size_t(D) * D;
     const BorderSamples& border = *ctx_.border;
     ws.taken.clear();
-    const auto take = [&](int i) {
-        const int x = tile.x0 + ws.local_x[std::size_t(i)], y = tile.y0 + ws.local_y[std::size_t(i)];
-        const std::ptrdiff_t point = border.index(x, y);
-        if (point < 0) return;
+    // The tile's first row lies on the line y = y0 and its first column on x = x0 (both multiples of
+    // D), so its points there are BorderSamples::index's without a division a pixel: the row's at x,
+    // the column's at its stretch's offset ly. Their first pixel and the image's last column and row
+    // are grid points (ctx.grid).
+    const std::ptrdiff_t slot = border.slot_start(tile.y0 / D);
+    const std::ptrdiff_t column = tile.x0 > 0 ? border.column_point(tile.x0 / D, 0) : 0;
+    const auto take = [&](int i, int lx, int ly) {
+        const int x = tile.x0 + lx, y = tile.y0 + ly;
+        if (ly == 0 ? lx == 0 || x == W - 1 : y == H - 1) return;
+        const std::size_t point = std::size_t(slot + (ly == 0 ? x : column + ly));
         bool any = false;
         for (int c = 0; c < ctx_.channels; ++c) {
-            const std::size_t at = std::size_t(c) * border.slot_points() + std::size_t(point);
+            const std::size_t at = std::size_t(c) * border.slot_points() + point;
             if (!border.lit[at]) continue;
             ws.values[c * tile_pixels + std::size_t(i)] = border.values[at];
             ws.computed[c * tile_pixels + std::size_t(i)] = 1, any = true;
@@ -1015,13 +1021,14 @@ void TileShader::take_border_points(const Tile& tile, const Span& span, SampleSh
     // Only the tile's first row and column lie on the right or bottom border of a cell before it.
     if (ws.continuous) {
         if (tile.y0 > 0)
-            for (int lx = 0; lx < tile.tw; ++lx) take(lx);
+            for (int lx = 1; lx < tile.tw; ++lx) take(lx, lx, 0);
         if (tile.x0 > 0)
-            for (int ly = tile.y0 > 0 ? 1 : 0; ly < tile.th; ++ly) take(ly * D);
+            for (int ly = 1; ly < tile.th; ++ly) take(ly * D, 0, ly);
     } else {
-        for (int k = 0; k < span.count; ++k)
-            if ((ws.local_y[std::size_t(span.pixels[k])] == 0 && tile.y0 > 0) || (ws.local_x[std::size_t(span.pixels[k])] == 0 && tile.x0 > 0))
-                take(span.pixels[k]);
+        for (int k = 0; k < span.count; ++k) {
+            const int i = span.pixels[k], lx = ws.local_x[std::size_t(i)], ly = ws.local_y[std::size_t(i)];
+            if ((ly == 0 && tile.y0 > 0) || (lx == 0 && tile.x0 > 0)) take(i, lx, ly);
+        }
     }
 }
 
@@ -1167,6 +1174,19 @@ void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, Sampl
             prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
     };
     prefetch_tile(tile_x_begin * D);
+    // The ids a tile reads (its own, the columns beside it and the rows above and below) lie on a
+    // line a row, rows a frame width apart: more streams than the hardware prefetcher follows. The
+    // next tile's lines and the column right of it are asked for while this one is shaded.
+    const int first_row = std::max(0, y0 - 1), end_row = std::min(H, y0 + th + 1);
+    const auto prefetch_ids = [&](int x0) {
+        if (x0 >= W) return;
+        const int x1 = std::min(W - 1, x0 + D);
+        for (int y = first_row; y < end_row; ++y) {
+            const std::int32_t* row = vis.triangle_id.data() + std::size_t(y) * W;
+            for (int x = x0; x <= x1; x += 16) __builtin_prefetch(row + x);
+            __builtin_prefetch(row + x1);
+        }
+    };
     // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
     // (with the clearing of the background tiles before it) from there to its end: two clock reads
     // a covered tile.
@@ -1176,6 +1196,7 @@ void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, Sampl
         tile.x0 = tile_x * D, tile.y0 = y0;
         tile.tw = std::min(D, W - tile.x0), tile.th = th;
         tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
+        prefetch_ids(tile.x0 + D);
         if (!covered(tile.x0, tile.tw)) {
             if (background_from < 0) background_from = tile.x0;
             continue;

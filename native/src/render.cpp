@@ -90,8 +90,8 @@ public:
         if (tiled()) {
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             ctx_.border->start_pass();
-            parallel_for(ctx_.border->bands, workers_, [&](int band, int w) {
-                tiles_[w]->shade_band(band, shaders_[w], tallies_[w], out);
+            parallel_for(workers_, workers_, [&](int, int w) {
+                tiles_[w]->shade_bands(shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)
             });
         } else {

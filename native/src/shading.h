@@ -50,28 +50,35 @@ struct GridSamples {
 // 2D: the quadtree points on the cell lines x = iD and y = jD (i, j >= 1) that are no grid points.
 // A cell lights those on its right and bottom borders for the cell they belong to, which takes them
 // as its samples: each point is lit once per frame, with the triangle it shows. So a cell is shaded
-// after the cell to its left and the one above. The tile rows are shaded in bands of band_rows, each
-// band by one worker, chunk by chunk of chunk_tiles columns (every row of the band over the chunk,
-// top to bottom); a band waits only for the band above to finish each chunk (chunks_done), so the
-// workers meet once a chunk, not once a cell, and an owner finds every point lit for it, whatever
-// the thread count. The points of tile row r (its first row and its stretches of the lines x = iD)
-// are kept in slot r % slots, which the band holding row r - 1 clears once the band of row
-// r - slots, its last user, is done (open_band).
+// after the cell to its left and the one above, and an owner finds every point lit for it, whatever
+// the thread count. The tile rows are shaded in bands of band_rows, a band chunk by chunk of
+// chunk_tiles columns (every row of the band over the chunk, top to bottom). A chunk is ready once
+// the band above has shaded it; a worker claims a band whose next chunk is ready and shades its
+// chunks while they are ready, then claims again (claim_band): the workers meet once a chunk, and
+// one held up (by the band above, or by the machine) does not hold up the others while any band
+// within `window` of the first unfinished one is ready. The points of tile row r (its first row
+// and its stretches of the lines x = iD) are kept in slot r % slots, which the band holding row
+// r - 1 clears when it opens; the window keeps row r - slots, the slot's last user, done by then.
 struct BorderSamples {
-    static constexpr int band_done = 1 << 30;  // chunks_done of a band that has ended
+    static constexpr int no_band_ready = -1, all_bands_done = -2;  // claim_band's
     int distance = 1, width = 0, height = 0, channels = 1;
     int columns = 0;                   // the lines x = iD inside the image
     int tile_rows = 0, tile_columns = 0, slots = 0;
     int band_rows = 1, bands = 0;      // tile rows a band, bands a frame
     int chunk_tiles = 1, chunks = 0;   // tile columns a chunk, chunks a band
+    int window = 1;                    // bands open at once at most
     std::vector<Vec3> values;          // slots x channels x slot_points()
     std::vector<std::uint8_t> lit;     // the same
     // Per band, on a cache line of its own (the workers write their bands' as they go): how many of
-    // its chunks are shaded.
+    // its chunks are shaded, whether a worker holds it, and (for its holder) whether it was opened.
     struct alignas(64) Progress {
         std::atomic<int> chunks_done{0};
+        std::atomic<bool> claimed{false};
+        bool opened = false;
     };
     std::unique_ptr<Progress[]> progress;
+    std::atomic<int> first_unfinished{0};  // every band before it is done
+    std::atomic<bool> failed{false};       // a worker threw: the others stop
 
     BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
     std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
@@ -91,13 +98,17 @@ struct BorderSamples {
     // The index of the point at offset `along` on the tile row's stretch of the line x = iD (i >= 1),
     // relative to slot_start.
     std::ptrdiff_t column_point(int i, int along) const { return width + std::ptrdiff_t(i - 1) * distance + along; }
-    // Before a pass: no chunk shaded.
+    // Before a pass: no chunk shaded, no band held.
     void start_pass();
+    // A band, now held by the caller, whose next chunk is ready; or no_band_ready, or all_bands_done.
+    int claim_band();
+    // Whether band b's next chunk, `chunk`, is ready.
+    bool chunk_ready(int b, int chunk) const {
+        return b == 0 || progress[std::size_t(b - 1)].chunks_done.load(std::memory_order_acquire) > chunk;
+    }
     // Before band b lights anything: the slots of its rows after its first and of the row below it
     // (and row 0's, for b = 0) cleared.
     void open_band(int b);
-    // Waits until band b has shaded more than `chunk` chunks; returns how many it has.
-    int wait_for_band(int b, int chunk) const;
 };
 
 struct FrameContext {
@@ -449,8 +460,8 @@ public:
     ~TileShader();
     // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
     static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
-    // The tiles of band `band` of ctx.border, chunk by chunk.
-    void shade_band(int band, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+    // Chunks of the bands of ctx.border, as they are ready, until every band is done.
+    void shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
     struct Tile;

@@ -121,20 +121,44 @@ BorderSamples::BorderSamples(int width_, int height_, int distance_, int channel
     tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
     tile_columns = width > 0 ? columns + 1 : 0;
     // Bands of up to 4 tile rows, at least 4 a worker where the frame has them; chunks of an eighth
-    // of a row: a band waits for the one above once a chunk, and starts a chunk after it.
-    band_rows = std::clamp(tile_rows / (4 * std::max(1, workers)), 1, 4);
+    // of a row; twice as many bands open as workers.
+    const int threads = std::max(1, workers);
+    band_rows = std::clamp(tile_rows / (4 * threads), 1, 4);
     bands = (tile_rows + band_rows - 1) / band_rows;
     chunk_tiles = std::max(1, tile_columns / 8);
     chunks = (tile_columns + chunk_tiles - 1) / chunk_tiles;
-    // Bands in flight at once: the workers'; the one before them all is done.
-    slots = std::max(1, std::min(tile_rows, (workers + 1) * band_rows + 1));
+    window = threads == 1 ? 1 : 2 * threads;
+    slots = std::max(1, std::min(tile_rows, (window + 1) * band_rows));
     values.resize(std::size_t(slots) * channels * slot_points());
     lit.resize(values.size());
     progress.reset(new Progress[std::size_t(std::max(bands, 1))]);
 }
 
 void BorderSamples::start_pass() {
-    for (int b = 0; b < bands; ++b) progress[std::size_t(b)].chunks_done.store(0, std::memory_order_relaxed);
+    for (int b = 0; b < bands; ++b) {
+        Progress& p = progress[std::size_t(b)];
+        p.chunks_done.store(0, std::memory_order_relaxed), p.claimed.store(false, std::memory_order_relaxed);
+        p.opened = false;
+    }
+    first_unfinished.store(0, std::memory_order_relaxed), failed.store(false, std::memory_order_relaxed);
+}
+
+int BorderSamples::claim_band() {
+    const auto done = [&](int b) { return progress[std::size_t(b)].chunks_done.load(std::memory_order_acquire) >= chunks; };
+    int first = first_unfinished.load(std::memory_order_acquire);
+    while (first < bands && done(first))
+        if (first_unfinished.compare_exchange_weak(first, first + 1, std::memory_order_acq_rel)) ++first;
+    if (first >= bands) return all_bands_done;
+    // The first band ready from the top: the frame's bands finish in order, and the window opens.
+    for (int b = first; b < std::min(bands, first + window); ++b) {
+        Progress& p = progress[std::size_t(b)];
+        if (p.claimed.load(std::memory_order_relaxed)) continue;
+        const int next = p.chunks_done.load(std::memory_order_acquire);
+        if (next >= chunks || !chunk_ready(b, next)) continue;
+        bool free = false;
+        if (p.claimed.compare_exchange_strong(free, true, std::memory_order_acq_rel)) return b;
+    }
+    return no_band_ready;
 }
 
 void BorderSamples::open_band(int b) {
@@ -142,21 +166,8 @@ void BorderSamples::open_band(int b) {
     const int first = b * band_rows, last = std::min(first + band_rows, tile_rows - 1);  // the rows cleared, past `first`
     const auto clear = [&](int row) { std::fill_n(lit.begin() + std::ptrdiff_t(std::size_t(row % slots) * slot), slot, std::uint8_t(0)); };
     if (b == 0) clear(0);
-    for (int row = first + 1; row <= last; ++row) {
-        // Row `row - slots` used the slot last; bands are handed out in order, so its band is running or done.
-        if (row - slots >= 0) wait_for_band((row - slots) / band_rows, chunks - 1);
-        clear(row);
-    }
-}
-
-int BorderSamples::wait_for_band(int b, int chunk) const {
-    const std::atomic<int>& done = progress[std::size_t(b)].chunks_done;
-    int known = done.load(std::memory_order_acquire);
-    while (known <= chunk) {
-        std::this_thread::yield();
-        known = done.load(std::memory_order_acquire);
-    }
-    return known;
+    // Row `row - slots` used the slot last: within the window, its band is done.
+    for (int row = first + 1; row <= last; ++row) clear(row);
 }
 
 // The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
@@ -1116,23 +1127,31 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     tally.count_pixels(by_class, all_lit);
 }
 
-void TileShader::shade_band(int band, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+void TileShader::shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutput out) {
     BorderSamples& border = *ctx_.border;
-    // The band's chunks count as shaded as they are done (all of them once the band ends or throws,
-    // so that no band below waits for ever).
-    struct BandDone {
-        std::atomic<int>& done;
-        ~BandDone() { done.store(BorderSamples::band_done, std::memory_order_release); }
-    } band_done{border.progress[std::size_t(band)].chunks_done};
-    border.open_band(band);
-    const int first = band * border.band_rows, last = std::min(first + border.band_rows, border.tile_rows);
-    int above_done = band == 0 ? BorderSamples::band_done : 0;  // chunks the band above is known to have shaded
-    for (int chunk = 0; chunk < border.chunks; ++chunk) {
-        // The band's first row takes points that the band's above last row lights.
-        if (above_done <= chunk) above_done = border.wait_for_band(band - 1, chunk);
-        const int begin = chunk * border.chunk_tiles, end = std::min(begin + border.chunk_tiles, border.tile_columns);
-        for (int tile_y = first; tile_y < last; ++tile_y) shade_tiles(tile_y, begin, end, shader, tally, out);
-        band_done.done.store(chunk + 1, std::memory_order_release);
+    try {
+        while (!border.failed.load(std::memory_order_relaxed)) {
+            const int band = border.claim_band();
+            if (band == BorderSamples::all_bands_done) break;
+            if (band == BorderSamples::no_band_ready) {
+                std::this_thread::yield();
+                continue;
+            }
+            BorderSamples::Progress& progress = border.progress[std::size_t(band)];
+            if (!progress.opened) border.open_band(band), progress.opened = true;
+            const int first = band * border.band_rows, last = std::min(first + border.band_rows, border.tile_rows);
+            // Only this worker writes the band's count while it holds the band.
+            int chunk = progress.chunks_done.load(std::memory_order_relaxed);
+            for (; chunk < border.chunks && border.chunk_ready(band, chunk); ++chunk) {
+                const int begin = chunk * border.chunk_tiles, end = std::min(begin + border.chunk_tiles, border.tile_columns);
+                for (int tile_y = first; tile_y < last; ++tile_y) shade_tiles(tile_y, begin, end, shader, tally, out);
+                progress.chunks_done.store(chunk + 1, std::memory_order_release);
+            }
+            progress.claimed.store(false, std::memory_order_release);
+        }
+    } catch (...) {
+        border.failed.store(true, std::memory_order_relaxed);
+        throw;
     }
 }
 

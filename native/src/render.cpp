@@ -90,7 +90,8 @@ public:
         if (tiled()) {
             parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
             ctx_.border->start_pass();
-            parallel_for(workers_, workers_, [&](int, int w) {
+            // Each worker shades bands until every band is done (TileShader::shade_bands).
+            parallel_for(std::min(workers_, ctx_.border->bands), workers_, [&](int, int w) {
                 tiles_[w]->shade_bands(shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)
             });

@@ -78,8 +78,13 @@ int axes_to_split(const QuadtreeNode& n, const Vec3& t00, const Vec3& t10, const
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
 template <typename Visit>
 void for_rim(int tw, int th, Visit&& visit) {
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
+    for (int lx = 0; lx < tw; ++lx) visit(lx, 0);
+    for (int ly = 1; ly + 1 < th; ++ly) {
+        visit(0, ly);
+        if (tw > 1) visit(tw - 1, ly);
+    }
+    if (th > 1)
+        for (int lx = 0; lx < tw; ++lx) visit(lx, th - 1);
 }
 
 // The range of the bilinear interpolation of `corners` over `cell` on the pixels of `box`: it takes

@@ -88,9 +88,8 @@ public:
         }
         const auto start = Clock::now();
         if (tiled()) {
-            parallel_for(ctx_.grid->rows, workers_, [&](int row, int w) { TileShader::light_grid_row(ctx_, row, shaders_[w]); });
-            ctx_.border->start_pass();
-            // Each worker shades bands until every band is done (TileShader::shade_bands).
+            ctx_.border->start_pass(ctx_.grid->rows);
+            // Each worker lights grid rows, then shades bands until every band is done (TileShader::shade_bands).
             parallel_for(std::min(workers_, ctx_.border->bands), workers_, [&](int, int w) {
                 tiles_[w]->shade_bands(shaders_[w], tallies_[w], out);
                 streamed_writes_done();  // the image rows are streamed (frame_writes.h)

@@ -79,6 +79,11 @@ struct BorderSamples {
     std::unique_ptr<Progress[]> progress;
     std::atomic<int> first_unfinished{0};  // every band before it is done
     std::atomic<bool> failed{false};       // a worker threw: the others stop
+    // The rows of ctx.grid, lit by the workers before they shade (a band needs the rows of its cells'
+    // corners lit first): the next one to light, and which are lit.
+    int grid_rows = 0;
+    std::atomic<int> next_grid_row{0};
+    std::unique_ptr<std::atomic<bool>[]> grid_row_lit;
 
     BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
     std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
@@ -98,12 +103,18 @@ struct BorderSamples {
     // The index of the point at offset `along` on the tile row's stretch of the line x = iD (i >= 1),
     // relative to slot_start.
     std::ptrdiff_t column_point(int i, int along) const { return width + std::ptrdiff_t(i - 1) * distance + along; }
-    // Before a pass: no chunk shaded, no band held.
-    void start_pass();
+    // Before a pass over a grid of `rows` rows: no grid row lit, no chunk shaded, no band held.
+    void start_pass(int rows);
     // A band, now held by the caller, whose next chunk is ready; or no_band_ready, or all_bands_done.
     int claim_band();
-    // Whether band b's next chunk, `chunk`, is ready.
+    // Whether band b's next chunk, `chunk`, is ready: the band above has shaded it, and (for its
+    // first) the grid rows of the band's cells are lit.
     bool chunk_ready(int b, int chunk) const {
+        if (chunk == 0) {
+            const int last = std::min((b + 1) * band_rows, grid_rows - 1);
+            for (int row = b * band_rows; row <= last; ++row)
+                if (!grid_row_lit[std::size_t(row)].load(std::memory_order_acquire)) return false;
+        }
         return b == 0 || progress[std::size_t(b - 1)].chunks_done.load(std::memory_order_acquire) > chunk;
     }
     // Before band b lights anything: the slots of its rows after its first and of the row below it
@@ -458,9 +469,10 @@ class TileShader {
 public:
     explicit TileShader(const FrameContext& ctx);
     ~TileShader();
-    // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
+    // Lights row `row` of ctx.grid.
     static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
-    // Chunks of the bands of ctx.border, as they are ready, until every band is done.
+    // Rows of ctx.grid while any is left, then chunks of the bands of ctx.border, as they are ready,
+    // until every band is done.
     void shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:

@@ -139,7 +139,10 @@ BorderSamples::BorderSamples(int width_, int height_, int distance_, int channel
     progress.reset(new Progress[std::size_t(std::max(bands, 1))]);
 }
 
-void BorderSamples::start_pass() {
+void BorderSamples::start_pass(int rows) {
+    if (rows != grid_rows) grid_rows = rows, grid_row_lit.reset(new std::atomic<bool>[std::size_t(std::max(rows, 1))]);
+    for (int row = 0; row < grid_rows; ++row) grid_row_lit[std::size_t(row)].store(false, std::memory_order_relaxed);
+    next_grid_row.store(0, std::memory_order_relaxed);
     for (int b = 0; b < bands; ++b) {
         Progress& p = progress[std::size_t(b)];
         p.chunks_done.store(0, std::memory_order_relaxed), p.claimed.store(false, std::memory_order_relaxed);
@@ -1142,6 +1145,13 @@ void TileShader::shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutp
     constexpr std::chrono::microseconds spin_limit{200};
     std::optional<Clock::time_point> idle_since;
     try {
+        // The grid rows first, shared out one at a time, in the same threads as the bands (a
+        // thread started for them alone, and waited for, would cost a time slice on a busy machine).
+        for (int row = border.next_grid_row.fetch_add(1); row < border.grid_rows && !border.failed.load(std::memory_order_relaxed);
+             row = border.next_grid_row.fetch_add(1)) {
+            light_grid_row(ctx_, row, shader);
+            border.grid_row_lit[std::size_t(row)].store(true, std::memory_order_release);
+        }
         while (!border.failed.load(std::memory_order_relaxed)) {
             const int band = border.claim_band();
             if (band == BorderSamples::all_bands_done) break;

@@ -126,14 +126,16 @@ BorderSamples::BorderSamples(int width_, int height_, int distance_, int channel
     tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
     tile_columns = width > 0 ? columns + 1 : 0;
     // Bands of up to 4 tile rows, at least 4 a worker where the frame has them; chunks of an eighth
-    // of a row; twice as many bands open as workers.
+    // of a row; one band more open than workers, so that one held up leaves the others a band to
+    // go on with. The open bands' rows and the row below them have slots (each slot is the
+    // channels' values of a row's points, 50 KB a channel at 1080p, set up every frame).
     const int threads = std::max(1, workers);
     band_rows = std::clamp(tile_rows / (4 * threads), 1, 4);
     bands = (tile_rows + band_rows - 1) / band_rows;
     chunk_tiles = std::max(1, tile_columns / 8);
     chunks = (tile_columns + chunk_tiles - 1) / chunk_tiles;
-    window = threads == 1 ? 1 : 2 * threads;
-    slots = std::max(1, std::min(tile_rows, (window + 1) * band_rows));
+    window = threads == 1 ? 1 : threads + 1;
+    slots = std::max(1, std::min(tile_rows, window * band_rows + 1));
     values.resize(std::size_t(slots) * channels * slot_points());
     lit.resize(values.size());
     progress.reset(new Progress[std::size_t(std::max(bands, 1))]);

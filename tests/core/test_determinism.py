@@ -99,3 +99,27 @@ def test_gil_is_released_while_rendering():
     # Had the render held the GIL, the counter could not have ticked while it ran.
     assert end - start > 0.05
     assert len(during) >= 10, f"{len(during)} ticks in {1000 * (end - start):.0f} ms"
+
+
+TILED_SETTINGS = [{"mode": "adaptive_2d", "span": "surface", "sample_distance": 4},
+                  {"mode": "adaptive_2d", "threshold_on": "per_light", "certify": True, "sample_distance": 4}]
+
+
+@pytest.mark.parametrize("settings", TILED_SETTINGS, ids=lambda s: "-".join(str(v) for v in s.values()))
+@pytest.mark.parametrize("make_scene", [sphere_scene, spot_quads_scene])
+def test_2d_bands_give_the_same_bytes_for_any_thread_count(make_scene, settings):
+    """2D shades its bands of tile rows chunk by chunk, each once the band above has shaded that chunk
+    (a cell takes the border points its upper and left neighbours lit). With cells of 4 at 640 x 360
+    there are 90 tile rows, more than the ring of border-point slots at any of these thread counts,
+    so slots are reused while other bands run."""
+    scene = make_scene(width=640, height=360)
+    outputs = []
+    for threads in (1, 2, 3, 7, 2):
+        result = adaptive_shading.render(scene, {**settings, "threads": threads})
+        stats = {k: v for k, v in result["stats"].items() if k != "time_ms"}
+        outputs.append((result["image"].tobytes(), result["sample_class"].tobytes(), stats))
+    stats = outputs[0][2]
+    assert stats["covered_pixels"] > 0.2 * 640 * 360 and stats["adaptive_samples"] > 0
+    # Every border point lit is taken by the cell it belongs to, and nothing is lit off its triangle.
+    assert stats["border_evaluations"] == 0 and stats["outside_evaluations"] == 0
+    assert all(o == outputs[0] for o in outputs[1:])

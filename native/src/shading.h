@@ -49,19 +49,41 @@ struct GridSamples {
 
 // 2D: the quadtree points on the cell lines x = iD and y = jD (i, j >= 1) that are no grid points.
 // A cell lights those on its right and bottom borders for the cell they belong to, which takes them
-// as its samples: each point is lit once per frame, with the triangle it shows. The cell to the right
-// comes after it in its tile row; a tile row waits for the cell above each of its cells
-// (cells_done), so an owner finds every point lit for it, whatever the thread count. The points of
-// tile row r (its first row and its stretches of the lines x = iD) are kept in slot r % slots, which
-// row r - 1 clears once row r - slots, its last user, is done (open_row).
+// as its samples: each point is lit once per frame, with the triangle it shows. So a cell is shaded
+// after the cell to its left and the one above, and an owner finds every point lit for it, whatever
+// the thread count. The tile rows are shaded in bands of band_rows, a band chunk by chunk of
+// chunk_tiles columns (every row of the band over the chunk, top to bottom). A chunk is ready once
+// the band above has shaded it; a worker claims a band whose next chunk is ready and shades its
+// chunks while they are ready, then claims again (claim_band): the workers meet once a chunk, and
+// one held up (by the band above, or by the machine) does not hold up the others while any band
+// within `window` of the first unfinished one is ready. The points of tile row r (its first row
+// and its stretches of the lines x = iD) are kept in slot r % slots, which the band holding row
+// r - 1 clears when it opens; the window keeps row r - slots, the slot's last user, done by then.
 struct BorderSamples {
-    static constexpr int row_done = 1 << 30;  // cells_done of a row that has ended
+    static constexpr int no_band_ready = -1, all_bands_done = -2;  // claim_band's
     int distance = 1, width = 0, height = 0, channels = 1;
     int columns = 0;                   // the lines x = iD inside the image
-    int tile_rows = 0, slots = 0;
+    int tile_rows = 0, tile_columns = 0, slots = 0;
+    int band_rows = 1, bands = 0;      // tile rows a band, bands a frame
+    int chunk_tiles = 1, chunks = 0;   // tile columns a chunk, chunks a band
+    int window = 1;                    // bands open at once at most
     std::vector<Vec3> values;          // slots x channels x slot_points()
     std::vector<std::uint8_t> lit;     // the same
-    std::unique_ptr<std::atomic<int>[]> cells_done;  // per tile row: how many of its cells are shaded
+    // Per band, on a cache line of its own (the workers write their bands' as they go): how many of
+    // its chunks are shaded, whether a worker holds it, and (for its holder) whether it was opened.
+    struct alignas(64) Progress {
+        std::atomic<int> chunks_done{0};
+        std::atomic<bool> claimed{false};
+        bool opened = false;
+    };
+    std::unique_ptr<Progress[]> progress;
+    std::atomic<int> first_unfinished{0};  // every band before it is done
+    std::atomic<bool> failed{false};       // a worker threw: the others stop
+    // The rows of ctx.grid, lit by the workers before they shade (a band needs the rows of its cells'
+    // corners lit first): the next one to light, and which are lit.
+    int grid_rows = 0;
+    std::atomic<int> next_grid_row{0};
+    std::unique_ptr<std::atomic<bool>[]> grid_row_lit;
 
     BorderSamples(int width_, int height_, int distance_, int channels_, int workers);
     std::size_t slot_points() const { return std::size_t(width) + std::size_t(columns) * distance; }
@@ -74,12 +96,30 @@ struct BorderSamples {
         if (on_column && x > 0) local = width + std::ptrdiff_t(x / distance - 1) * distance + y % distance;
         else if (on_row && y > 0) local = x;
         else return -1;
-        return std::ptrdiff_t(y / distance % slots) * channels * std::ptrdiff_t(slot_points()) + local;
+        return slot_start(y / distance) + local;
     }
-    // Before a pass: no cell shaded.
-    void start_pass();
-    // Before tile row r lights anything: the slots of rows r (for r = 0) and r + 1 cleared.
-    void open_row(int r);
+    // Where tile row r's slot starts.
+    std::ptrdiff_t slot_start(int r) const { return std::ptrdiff_t(r % slots) * channels * std::ptrdiff_t(slot_points()); }
+    // The index of the point at offset `along` on the tile row's stretch of the line x = iD (i >= 1),
+    // relative to slot_start.
+    std::ptrdiff_t column_point(int i, int along) const { return width + std::ptrdiff_t(i - 1) * distance + along; }
+    // Before a pass over a grid of `rows` rows: no grid row lit, no chunk shaded, no band held.
+    void start_pass(int rows);
+    // A band, now held by the caller, whose next chunk is ready; or no_band_ready, or all_bands_done.
+    int claim_band();
+    // Whether band b's next chunk, `chunk`, is ready: the band above has shaded it, and (for its
+    // first) the grid rows of the band's cells are lit.
+    bool chunk_ready(int b, int chunk) const {
+        if (chunk == 0) {
+            const int last = std::min((b + 1) * band_rows, grid_rows - 1);
+            for (int row = b * band_rows; row <= last; ++row)
+                if (!grid_row_lit[std::size_t(row)].load(std::memory_order_acquire)) return false;
+        }
+        return b == 0 || progress[std::size_t(b - 1)].chunks_done.load(std::memory_order_acquire) > chunk;
+    }
+    // Before band b lights anything: the slots of its rows after its first and of the row below it
+    // (and row 0's, for b = 0) cleared.
+    void open_band(int b);
 };
 
 struct FrameContext {
@@ -432,10 +472,11 @@ class TileShader {
 public:
     explicit TileShader(const FrameContext& ctx);
     ~TileShader();
-    // Lights row `row` of ctx.grid; every row is lit before any tile is shaded.
+    // Lights row `row` of ctx.grid.
     static void light_grid_row(const FrameContext& ctx, int row, SampleShader& shader);
-    // The tiles of tile row `tile_y`, left to right.
-    void shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out);
+    // Rows of ctx.grid while any is left, then chunks of the bands of ctx.border, as they are ready,
+    // until every band is done.
+    void shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutput out);
 
 private:
     struct Tile;
@@ -483,6 +524,9 @@ private:
     bool quadrants_pass(const Tile& tile, int c, const int cell[4], const Vec3 v[4], const Vec3* specular, int begin,
                         int end, const int box[4], double allowed, double whole, int depth) const;
     void write_tile(const Tile& tile, WorkerTally& tally, FrameOutput out);
+    // Tiles [tile_x_begin, tile_x_end) of tile row `tile_y`, left to right.
+    void shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, SampleShader& shader, WorkerTally& tally,
+                     FrameOutput out);
 
     const FrameContext& ctx_;
     std::unique_ptr<TileScratch> scratch_;

@@ -78,8 +78,13 @@ int axes_to_split(const QuadtreeNode& n, const Vec3& t00, const Vec3& t10, const
 // Calls visit(lx, ly) for each pixel of a tw x th tile's rim, in scan order.
 template <typename Visit>
 void for_rim(int tw, int th, Visit&& visit) {
-    for (int ly = 0; ly < th; ++ly)
-        for (int lx = 0; lx < tw; lx += ly == 0 || ly == th - 1 || tw < 2 ? 1 : tw - 1) visit(lx, ly);
+    for (int lx = 0; lx < tw; ++lx) visit(lx, 0);
+    for (int ly = 1; ly + 1 < th; ++ly) {
+        visit(0, ly);
+        if (tw > 1) visit(tw - 1, ly);
+    }
+    if (th > 1)
+        for (int lx = 0; lx < tw; ++lx) visit(lx, th - 1);
 }
 
 // The range of the bilinear interpolation of `corners` over `cell` on the pixels of `box`: it takes
@@ -119,25 +124,60 @@ BorderSamples::BorderSamples(int width_, int height_, int distance_, int channel
     : distance(distance_), width(width_), height(height_), channels(channels_) {
     columns = width > 0 ? (width - 1) / distance : 0;
     tile_rows = height > 0 ? (height - 1) / distance + 1 : 0;
-    slots = std::max(1, std::min(tile_rows, workers + 2));
+    tile_columns = width > 0 ? columns + 1 : 0;
+    // Bands of up to 4 tile rows, at least 4 a worker where the frame has them; chunks of an eighth
+    // of a row; one band more open than workers, so that one held up leaves the others a band to
+    // go on with. The open bands' rows and the row below them have slots (each slot is the
+    // channels' values of a row's points, 50 KB a channel at 1080p, set up every frame).
+    const int threads = std::max(1, workers);
+    band_rows = std::clamp(tile_rows / (4 * threads), 1, 4);
+    bands = (tile_rows + band_rows - 1) / band_rows;
+    chunk_tiles = std::max(1, tile_columns / 8);
+    chunks = (tile_columns + chunk_tiles - 1) / chunk_tiles;
+    window = threads == 1 ? 1 : threads + 1;
+    slots = std::max(1, std::min(tile_rows, window * band_rows + 1));
     values.resize(std::size_t(slots) * channels * slot_points());
     lit.resize(values.size());
-    cells_done.reset(new std::atomic<int>[std::size_t(std::max(tile_rows, 1))]);
+    progress.reset(new Progress[std::size_t(std::max(bands, 1))]);
 }
 
-void BorderSamples::start_pass() {
-    for (int r = 0; r < tile_rows; ++r) cells_done[std::size_t(r)].store(0, std::memory_order_relaxed);
+void BorderSamples::start_pass(int rows) {
+    if (rows != grid_rows) grid_rows = rows, grid_row_lit.reset(new std::atomic<bool>[std::size_t(std::max(rows, 1))]);
+    for (int row = 0; row < grid_rows; ++row) grid_row_lit[std::size_t(row)].store(false, std::memory_order_relaxed);
+    next_grid_row.store(0, std::memory_order_relaxed);
+    for (int b = 0; b < bands; ++b) {
+        Progress& p = progress[std::size_t(b)];
+        p.chunks_done.store(0, std::memory_order_relaxed), p.claimed.store(false, std::memory_order_relaxed);
+        p.opened = false;
+    }
+    first_unfinished.store(0, std::memory_order_relaxed), failed.store(false, std::memory_order_relaxed);
 }
 
-void BorderSamples::open_row(int r) {
+int BorderSamples::claim_band() {
+    const auto done = [&](int b) { return progress[std::size_t(b)].chunks_done.load(std::memory_order_acquire) >= chunks; };
+    int first = first_unfinished.load(std::memory_order_acquire);
+    while (first < bands && done(first))
+        if (first_unfinished.compare_exchange_weak(first, first + 1, std::memory_order_acq_rel)) ++first;
+    if (first >= bands) return all_bands_done;
+    // The first band ready from the top: the frame's bands finish in order, and the window opens.
+    for (int b = first; b < std::min(bands, first + window); ++b) {
+        Progress& p = progress[std::size_t(b)];
+        if (p.claimed.load(std::memory_order_relaxed)) continue;
+        const int next = p.chunks_done.load(std::memory_order_acquire);
+        if (next >= chunks || !chunk_ready(b, next)) continue;
+        bool free = false;
+        if (p.claimed.compare_exchange_strong(free, true, std::memory_order_acq_rel)) return b;
+    }
+    return no_band_ready;
+}
+
+void BorderSamples::open_band(int b) {
     const std::size_t slot = std::size_t(channels) * slot_points();
+    const int first = b * band_rows, last = std::min(first + band_rows, tile_rows - 1);  // the rows cleared, past `first`
     const auto clear = [&](int row) { std::fill_n(lit.begin() + std::ptrdiff_t(std::size_t(row % slots) * slot), slot, std::uint8_t(0)); };
-    if (r == 0) clear(0);
-    if (r + 1 >= tile_rows) return;
-    // Row r + 1 - slots used the slot last; rows are handed out in order, so it is running or done.
-    if (r + 1 - slots >= 0)
-        while (cells_done[std::size_t(r + 1 - slots)].load(std::memory_order_acquire) != row_done) std::this_thread::yield();
-    clear(r + 1);
+    if (b == 0) clear(0);
+    // Row `row - slots` used the slot last: within the window, its band is done.
+    for (int row = first + 1; row <= last; ++row) clear(row);
 }
 
 // The tile's owned pixels [x0, x0 + tw) x [y0, y0 + th) and its corner points x0, X1 and y0, Y1.
@@ -975,17 +1015,23 @@ void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePair
 
 void TileShader::take_border_points(const Tile& tile, const Span& span, SampleShader& shader) {
     TileScratch& ws = *scratch_;
-    const int D = ws.size;
+    const int D = ws.size, W = ctx_.vis.width, H = ctx_.vis.height;
     const std::size_t tile_pixels = std::size_t(D) * D;
     const BorderSamples& border = *ctx_.border;
     ws.taken.clear();
-    const auto take = [&](int i) {
-        const int x = tile.x0 + ws.local_x[std::size_t(i)], y = tile.y0 + ws.local_y[std::size_t(i)];
-        const std::ptrdiff_t point = border.index(x, y);
-        if (point < 0) return;
+    // The tile's first row lies on the line y = y0 and its first column on x = x0 (both multiples of
+    // D), so its points there are BorderSamples::index's without a division a pixel: the row's at x,
+    // the column's at its stretch's offset ly. Their first pixel and the image's last column and row
+    // are grid points (ctx.grid).
+    const std::ptrdiff_t slot = border.slot_start(tile.y0 / D);
+    const std::ptrdiff_t column = tile.x0 > 0 ? border.column_point(tile.x0 / D, 0) : 0;
+    const auto take = [&](int i, int lx, int ly) {
+        const int x = tile.x0 + lx, y = tile.y0 + ly;
+        if (ly == 0 ? lx == 0 || x == W - 1 : y == H - 1) return;
+        const std::size_t point = std::size_t(slot + (ly == 0 ? x : column + ly));
         bool any = false;
         for (int c = 0; c < ctx_.channels; ++c) {
-            const std::size_t at = std::size_t(c) * border.slot_points() + std::size_t(point);
+            const std::size_t at = std::size_t(c) * border.slot_points() + point;
             if (!border.lit[at]) continue;
             ws.values[c * tile_pixels + std::size_t(i)] = border.values[at];
             ws.computed[c * tile_pixels + std::size_t(i)] = 1, any = true;
@@ -996,13 +1042,14 @@ void TileShader::take_border_points(const Tile& tile, const Span& span, SampleSh
     // Only the tile's first row and column lie on the right or bottom border of a cell before it.
     if (ws.continuous) {
         if (tile.y0 > 0)
-            for (int lx = 0; lx < tile.tw; ++lx) take(lx);
+            for (int lx = 1; lx < tile.tw; ++lx) take(lx, lx, 0);
         if (tile.x0 > 0)
-            for (int ly = tile.y0 > 0 ? 1 : 0; ly < tile.th; ++ly) take(ly * D);
+            for (int ly = 1; ly < tile.th; ++ly) take(ly * D, 0, ly);
     } else {
-        for (int k = 0; k < span.count; ++k)
-            if ((ws.local_y[std::size_t(span.pixels[k])] == 0 && tile.y0 > 0) || (ws.local_x[std::size_t(span.pixels[k])] == 0 && tile.x0 > 0))
-                take(span.pixels[k]);
+        for (int k = 0; k < span.count; ++k) {
+            const int i = span.pixels[k], lx = ws.local_x[std::size_t(i)], ly = ws.local_y[std::size_t(i)];
+            if ((ly == 0 && tile.y0 > 0) || (lx == 0 && tile.x0 > 0)) take(i, lx, ly);
+        }
     }
 }
 
@@ -1090,7 +1137,57 @@ void TileShader::write_tile(const Tile& tile, WorkerTally& tally, FrameOutput ou
     tally.count_pixels(by_class, all_lit);
 }
 
-void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+void TileShader::shade_bands(SampleShader& shader, WorkerTally& tally, FrameOutput out) {
+    using Clock = std::chrono::steady_clock;
+    BorderSamples& border = *ctx_.border;
+    // A chunk is ready within a chunk's time (tens of microseconds): the worker spins for it, and
+    // only past spin_limit gives its core away. On a busy machine a yield loses it for a time
+    // slice (milliseconds: measured 3 ms a yield at a load of 10 on 2 cores), longer than most
+    // frames' wait.
+    constexpr std::chrono::microseconds spin_limit{200};
+    std::optional<Clock::time_point> idle_since;
+    try {
+        // The grid rows first, shared out one at a time, in the same threads as the bands (a
+        // thread started for them alone, and waited for, would cost a time slice on a busy machine).
+        for (int row = border.next_grid_row.fetch_add(1); row < border.grid_rows && !border.failed.load(std::memory_order_relaxed);
+             row = border.next_grid_row.fetch_add(1)) {
+            light_grid_row(ctx_, row, shader);
+            border.grid_row_lit[std::size_t(row)].store(true, std::memory_order_release);
+        }
+        while (!border.failed.load(std::memory_order_relaxed)) {
+            const int band = border.claim_band();
+            if (band == BorderSamples::all_bands_done) break;
+            if (band == BorderSamples::no_band_ready) {
+                const Clock::time_point now = Clock::now();
+                if (!idle_since) idle_since = now;
+                if (now - *idle_since < spin_limit) {
+                    for (int k = 0; k < 16; ++k) _mm_pause();
+                } else {
+                    std::this_thread::yield();
+                }
+                continue;
+            }
+            idle_since.reset();
+            BorderSamples::Progress& progress = border.progress[std::size_t(band)];
+            if (!progress.opened) border.open_band(band), progress.opened = true;
+            const int first = band * border.band_rows, last = std::min(first + border.band_rows, border.tile_rows);
+            // Only this worker writes the band's count while it holds the band.
+            int chunk = progress.chunks_done.load(std::memory_order_relaxed);
+            for (; chunk < border.chunks && border.chunk_ready(band, chunk); ++chunk) {
+                const int begin = chunk * border.chunk_tiles, end = std::min(begin + border.chunk_tiles, border.tile_columns);
+                for (int tile_y = first; tile_y < last; ++tile_y) shade_tiles(tile_y, begin, end, shader, tally, out);
+                progress.chunks_done.store(chunk + 1, std::memory_order_release);
+            }
+            progress.claimed.store(false, std::memory_order_release);
+        }
+    } catch (...) {
+        border.failed.store(true, std::memory_order_relaxed);
+        throw;
+    }
+}
+
+void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, SampleShader& shader, WorkerTally& tally,
+                             FrameOutput out) {
     using Clock = std::chrono::steady_clock;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height, D = scratch_->size;
@@ -1120,42 +1217,41 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
     };
     // Small triangles: the next tile's (and their edge neighbours) asked for while this one is
     // shaded; its span search would read them first, each a miss.
+    const int x_end = std::min(W, tile_x_end * D);
     const auto prefetch_tile = [&](int x0) {
-        if (!ctx_.small_triangles || x0 >= W) return;
+        if (!ctx_.small_triangles || x0 >= x_end) return;
         for (int y = y0; y < y0 + th; ++y)
             prefetch_triangles(ctx_.scene, vis.triangle_id.data() + std::size_t(y) * W, x0, std::min(x0 + D, W));
     };
-    prefetch_tile(0);
-    // ctx.border: this row's cells count as shaded as they are done (all of them once the row ends or
-    // throws, so that no row below waits for ever); each covered cell first waits for the one above,
-    // which lights the points of the cell's first row.
-    BorderSamples& border = *ctx_.border;
-    struct RowDone {
-        std::atomic<int>& done;
-        ~RowDone() { done.store(BorderSamples::row_done, std::memory_order_release); }
-    } row_done{border.cells_done[std::size_t(tile_y)]};
-    border.open_row(tile_y);
-    const auto wait_for_cell_above = [&](int tile_x) {
-        if (tile_y == 0) return;
-        const std::atomic<int>& above = border.cells_done[std::size_t(tile_y - 1)];
-        while (above.load(std::memory_order_acquire) <= tile_x) std::this_thread::yield();
+    prefetch_tile(tile_x_begin * D);
+    // The ids a tile reads (its own, the columns beside it and the rows above and below) lie on a
+    // line a row, rows a frame width apart: more streams than the hardware prefetcher follows. The
+    // next tile's lines and the column right of it are asked for while this one is shaded.
+    const int first_row = std::max(0, y0 - 1), end_row = std::min(H, y0 + th + 1);
+    const auto prefetch_ids = [&](int x0) {
+        if (x0 >= W) return;
+        const int x1 = std::min(W - 1, x0 + D);
+        for (int y = first_row; y < end_row; ++y) {
+            const std::int32_t* row = vis.triangle_id.data() + std::size_t(y) * W;
+            for (int x = x0; x <= x1; x += 16) __builtin_prefetch(row + x);
+            __builtin_prefetch(row + x1);
+        }
     };
     // Each covered tile's sampling runs from the end of the one before to `sampled`, its writing
     // (with the clearing of the background tiles before it) from there to its end: two clock reads
     // a covered tile.
     auto start = Clock::now();
-    for (int tile_x = 0; tile_x * D < W; ++tile_x) {
+    for (int tile_x = tile_x_begin; tile_x < tile_x_end; ++tile_x) {
         Tile tile;
         tile.x0 = tile_x * D, tile.y0 = y0;
         tile.tw = std::min(D, W - tile.x0), tile.th = th;
         tile.X1 = std::min(tile.x0 + D, W - 1), tile.Y1 = std::min(tile.y0 + D, H - 1);
+        prefetch_ids(tile.x0 + D);
         if (!covered(tile.x0, tile.tw)) {
             if (background_from < 0) background_from = tile.x0;
-            row_done.done.store(tile_x + 1, std::memory_order_release);
             continue;
         }
         prefetch_tile(tile.x0 + D);
-        wait_for_cell_above(tile_x);
         find_spans(tile);
         // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.
@@ -1173,9 +1269,8 @@ void TileShader::shade_tile_row(int tile_y, SampleShader& shader, WorkerTally& t
         if (scratch_->shadows) tally.shadow_seconds += scratch_->shadows->seconds, scratch_->shadows->seconds = 0;
         tally.interpolation_seconds += std::chrono::duration<double>(end - sampled).count();
         start = end;
-        row_done.done.store(tile_x + 1, std::memory_order_release);
     }
-    clear_background(W);
+    clear_background(x_end);
     tally.interpolation_seconds += std::chrono::duration<double>(Clock::now() - start).count();
 }
 

@@ -74,9 +74,9 @@ struct BoxAxes {
         project(r, a, lo[count], hi[count]);
         ++count;
     }
-    bool separated(const double box_lo[3], const double box_hi[3]) const {
-        const Vec3d c{(box_lo[0] + box_hi[0]) * 0.5, (box_lo[1] + box_hi[1]) * 0.5, (box_lo[2] + box_hi[2]) * 0.5};
-        const Vec3d h{(box_hi[0] - box_lo[0]) * 0.5, (box_hi[1] - box_lo[1]) * 0.5, (box_hi[2] - box_lo[2]) * 0.5};
+    // A box as its centre and half extents (centred_box).
+    bool separated(const double* box) const {
+        const Vec3d c{box[0], box[1], box[2]}, h{box[3], box[4], box[5]};
         for (int k = 0; k < count; ++k) {
             const Vec3d& a = axis[k];
             const double centre = dot(c, a);
@@ -86,6 +86,11 @@ struct BoxAxes {
         return false;
     }
 };
+
+// The box's centre and half extents, six values from `out`: what each separating axis test of it reads.
+void centred_box(const double lo[3], const double hi[3], double* out) {
+    for (int a = 0; a < 3; ++a) out[a] = (lo[a] + hi[a]) * 0.5, out[3 + a] = (hi[a] - lo[a]) * 0.5;
+}
 
 // Separating axis test of the region against triangle (a, b, c).
 bool separated_from_triangle(const ConvexRegion& r, const Vec3d& a, const Vec3d& b, const Vec3d& c, double pad) {
@@ -221,13 +226,20 @@ TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& 
         tasks.push_back({right_node, split, task.end, task.depth + 1});
         tasks.push_back({left_node, task.begin, split, task.depth + 1});
     }
-    index_.resize(n), corner_.resize(3 * n), edge_.resize(2 * n);
+    index_.resize(n), corner_.resize(3 * n), edge_.resize(2 * n), triangle_box_.resize(6 * n);
     for (std::size_t i = 0; i < n; ++i) {
         const std::int32_t t = indices[std::size_t(order[i])];
         index_[i] = t;
         const float* p = corners + 9 * std::size_t(t);
         for (int k = 0; k < 3; ++k) corner_[3 * i + std::size_t(k)] = Vec3d{p[3 * k], p[3 * k + 1], p[3 * k + 2]};
         edge_[2 * i] = corner_[3 * i + 1] - corner_[3 * i], edge_[2 * i + 1] = corner_[3 * i + 2] - corner_[3 * i];
+        const Bounds& box = boxes[std::size_t(order[i])];
+        centred_box(box.lo, box.hi, &triangle_box_[6 * i]);
+    }
+    region_nodes_.resize(nodes_.size());
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+        centred_box(nodes_[k].lo, nodes_[k].hi, region_nodes_[k].box);
+        region_nodes_[k].first = nodes_[k].first, region_nodes_[k].count = nodes_[k].count;
     }
     // The pairs: inner node k's (in the nodes' order) at pair_of[k].
     std::vector<std::int32_t> pair_of(nodes_.size(), -1);
@@ -349,8 +361,8 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& n = nodes_[std::size_t(stack[--top])];
-        if (axes.separated(n.lo, n.hi)) continue;
+        const RegionNode& n = region_nodes_[std::size_t(stack[--top])];
+        if (axes.separated(n.box)) continue;
         if (n.count == 0) {
             stack[top++] = n.first + 1, stack[top++] = n.first;
             continue;
@@ -358,9 +370,10 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
         for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
             if (index_[std::size_t(i)] == skip) continue;
             const Vec3d* c = &corner_[3 * std::size_t(i)];
-            Bounds box;  // the triangle's box first: most candidates of a leaf fail there
-            box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
-            if (axes.separated(box.lo, box.hi) || (!boxes_only && separated_from_triangle(region, c[0], c[1], c[2], pad))) continue;
+            // The triangle's box first: most candidates of a leaf fail there.
+            if (axes.separated(&triangle_box_[6 * std::size_t(i)]) ||
+                (!boxes_only && separated_from_triangle(region, c[0], c[1], c[2], pad)))
+                continue;
             if (!visit(index_[std::size_t(i)])) return false;
         }
     }

@@ -61,6 +61,14 @@ private:
     std::vector<std::int32_t> index_;  // the triangles in leaf order (their indices in the scene)
     std::vector<Vec3d> corner_;        // 3 a triangle, in leaf order
     std::vector<Vec3d> edge_;          // 2 a triangle: corner 1 - corner 0, corner 2 - corner 0
+    // For region queries: the nodes with their boxes as centre and half extents, and each
+    // triangle's box (in leaf order) so, 6 values a triangle.
+    struct RegionNode {
+        double box[6];
+        std::int32_t first, count;  // as in Node
+    };
+    std::vector<RegionNode> region_nodes_;
+    std::vector<double> triangle_box_;
     // For rays: each inner node as its two children's boxes side by side (structure of arrays), so
     // that one pair of SSE2 double operations tests both, with the scalar test's values.
     struct Pair {

@@ -53,9 +53,12 @@ bool apart(double a_lo, double a_hi, double b_lo, double b_hi, double pad, doubl
 // each region edge crossed with each box axis), with the region's projection on each: fixed for a
 // query, so each node costs one projection of its box per axis.
 struct BoxAxes {
-    static constexpr int capacity = 3 + ConvexRegion::max_faces + 3 * ConvexRegion::max_edges;
-    Vec3d axis[capacity];
-    double lo[capacity], hi[capacity], gap[capacity];
+    // Padded to whole pairs (an axis of 0 that separates nothing), as structure of arrays: two axes
+    // a step in SSE2, each lane the scalar test's operations.
+    static constexpr int capacity = 3 + ConvexRegion::max_faces + 3 * ConvexRegion::max_edges + 1;
+    double x[capacity], y[capacity], z[capacity];            // the axis
+    double abs_x[capacity], abs_y[capacity], abs_z[capacity];  // its components' magnitudes
+    double lo[capacity], hi_gap[capacity], gap[capacity];    // the region's projection; hi + gap
     int count = 0;
 
     BoxAxes(const ConvexRegion& r, double pad) {
@@ -66,22 +69,36 @@ struct BoxAxes {
         for (const Vec3d& u : units) add(r, u, pad);
         for (int e = 0; e < r.edges; ++e)
             for (const Vec3d& u : units) add(r, cross(r.edge[e], u), pad);
+        if (count % 2 != 0) {
+            x[count] = y[count] = z[count] = abs_x[count] = abs_y[count] = abs_z[count] = gap[count] = 0.0;
+            lo[count] = -inf, hi_gap[count] = inf;
+            ++count;
+        }
     }
     void add(const ConvexRegion& r, const Vec3d& a, double pad) {
         const double norm = length(a);
         if (!(norm > 0.0)) return;
-        axis[count] = a, gap[count] = pad * norm;
-        project(r, a, lo[count], hi[count]);
+        x[count] = a.x, y[count] = a.y, z[count] = a.z;
+        abs_x[count] = std::fabs(a.x), abs_y[count] = std::fabs(a.y), abs_z[count] = std::fabs(a.z);
+        gap[count] = pad * norm;
+        double hi;
+        project(r, a, lo[count], hi);
+        hi_gap[count] = hi + gap[count];
         ++count;
     }
-    // A box as its centre and half extents (centred_box).
+    // Whether some axis separates the box, given as its centre and half extents (centred_box): the
+    // projections c.a +- h.|a| against the region's, apart by more than the gap.
     bool separated(const double* box) const {
-        const Vec3d c{box[0], box[1], box[2]}, h{box[3], box[4], box[5]};
-        for (int k = 0; k < count; ++k) {
-            const Vec3d& a = axis[k];
-            const double centre = dot(c, a);
-            const double radius = h.x * std::fabs(a.x) + h.y * std::fabs(a.y) + h.z * std::fabs(a.z);
-            if (hi[k] + gap[k] < centre - radius || centre + radius + gap[k] < lo[k]) return true;
+        const __m128d cx = _mm_set1_pd(box[0]), cy = _mm_set1_pd(box[1]), cz = _mm_set1_pd(box[2]);
+        const __m128d hx = _mm_set1_pd(box[3]), hy = _mm_set1_pd(box[4]), hz = _mm_set1_pd(box[5]);
+        for (int k = 0; k < count; k += 2) {
+            const __m128d centre = _mm_add_pd(_mm_add_pd(_mm_mul_pd(cx, _mm_loadu_pd(x + k)), _mm_mul_pd(cy, _mm_loadu_pd(y + k))),
+                                              _mm_mul_pd(cz, _mm_loadu_pd(z + k)));
+            const __m128d radius = _mm_add_pd(_mm_add_pd(_mm_mul_pd(hx, _mm_loadu_pd(abs_x + k)), _mm_mul_pd(hy, _mm_loadu_pd(abs_y + k))),
+                                              _mm_mul_pd(hz, _mm_loadu_pd(abs_z + k)));
+            const __m128d below = _mm_cmplt_pd(_mm_loadu_pd(hi_gap + k), _mm_sub_pd(centre, radius));
+            const __m128d above = _mm_cmplt_pd(_mm_add_pd(_mm_add_pd(centre, radius), _mm_loadu_pd(gap + k)), _mm_loadu_pd(lo + k));
+            if (_mm_movemask_pd(_mm_or_pd(below, above)) != 0) return true;
         }
         return false;
     }

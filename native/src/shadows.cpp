@@ -215,6 +215,31 @@ void blocked_interval(const BlockedSet& set, const Vec3d* corners, double& lo, d
     }
 }
 
+// Which triangles (indices >= 0) are among a few: an open-addressed table of them, at most half full.
+class TriangleSet {
+public:
+    explicit TriangleSet(const std::vector<std::int32_t>& triangles) {
+        std::size_t size = 16;
+        while (size < 2 * triangles.size()) size *= 2;
+        slots_.assign(size, -1), mask_ = size - 1;
+        for (std::int32_t t : triangles) {
+            std::size_t at = slot(t);
+            while (slots_[at] >= 0 && slots_[at] != t) at = (at + 1) & mask_;
+            slots_[at] = t;
+        }
+    }
+    bool contains(std::int32_t t) const {
+        for (std::size_t at = slot(t); slots_[at] >= 0; at = (at + 1) & mask_)
+            if (slots_[at] == t) return true;
+        return false;
+    }
+
+private:
+    std::size_t slot(std::int32_t t) const { return std::size_t(std::uint32_t(t) * 0x9e3779b1u >> 7) & mask_; }
+    std::vector<std::int32_t> slots_;
+    std::size_t mask_ = 0;
+};
+
 constexpr double joint = 1e-9;  // the rounding between two sets meeting at a shared edge
 
 // The stretches of the segment q0 q1 that the blocked sets of the occluders `set` cover together
@@ -225,12 +250,11 @@ void covered_runs(const ShadowCasters& casters, const Scene& scene, const Light&
                   std::vector<std::int32_t>& set, std::vector<std::pair<double, double>>& runs,
                   std::vector<BlockedSet>* sets = nullptr) {
     runs.clear();
-    std::vector<std::int32_t> sorted(set);
-    std::sort(sorted.begin(), sorted.end());
+    const TriangleSet members(set);
     const auto shared = [&](std::int32_t j, int e) {  // with another of the set
         const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
         for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i)
-            if (std::binary_search(sorted.begin(), sorted.end(), casters.neighbours[i])) return true;
+            if (members.contains(casters.neighbours[i])) return true;
         return false;
     };
     std::vector<std::pair<double, double>> covered;

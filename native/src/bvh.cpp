@@ -104,7 +104,7 @@ struct BoxAxes {
     }
 };
 
-// The box's centre and half extents, six values from `out`: what each separating axis test of it reads.
+// The box's centre and half extents into out[0, 6): what each separating axis test of it reads.
 void centred_box(const double lo[3], const double hi[3], double* out) {
     for (int a = 0; a < 3; ++a) out[a] = (lo[a] + hi[a]) * 0.5, out[3 + a] = (hi[a] - lo[a]) * 0.5;
 }

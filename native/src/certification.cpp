@@ -730,7 +730,7 @@ const ShadowProof::Window& ShadowProof::window(std::int32_t t, int light, int ro
     double longest = 0;
     for (int k = 0; k < 3; ++k) longest = std::max(longest, length(widen(tri.corner[(k + 1) % 3]) - widen(tri.corner[k])));
     w.slack = 2 * std::max(clamp_shift(tri, first, row), clamp_shift(tri, last, row)) + 4e-6 * longest;
-    segment_shadow(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, w.slack, t, w.shadow);
+    segment_shadow(*scene.shadow_casters, scene, scene.lights[std::size_t(light)], ends, w.slack, t, w.shadow, &blocked_sets_);
     return w;
 }
 

@@ -271,6 +271,7 @@ private:
         SegmentShadow shadow;
     };
     std::vector<Window> windows_;
+    BlockedSetMemo blocked_sets_;  // the windows' casters' blocked sets
     // Per (row, triangle), remembered the same way: its run of pixels on the row.
     struct Run {
         std::int64_t row = -1;

@@ -403,8 +403,20 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
     return ShadowState::unknown;
 }
 
+struct BlockedSetMemo::Slots {
+    struct Entry {
+        std::int32_t caster = -1;
+        const Light* light = nullptr;
+        BlockedSet set;  // its `need` that of the margins it was found with
+    };
+    static constexpr std::size_t size = 4096;
+    std::vector<Entry> entries = std::vector<Entry>(size);
+};
+BlockedSetMemo::BlockedSetMemo() : slots(new Slots) {}
+BlockedSetMemo::~BlockedSetMemo() = default;
+
 void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d ends[2], double slack,
-                    std::int32_t own, SegmentShadow& out) {
+                    std::int32_t own, SegmentShadow& out, BlockedSetMemo* memo) {
     out.valid = false, out.may_block.clear(), out.blocked.clear();
     out.from = ends[0], out.along = ends[1] - ends[0], out.margin = casters.pad + slack;
     const double margin = out.margin;
@@ -423,8 +435,23 @@ void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Ligh
     const double grown[4] = {-margin, -margin, -margin, -margin - casters.band};
     std::vector<std::int32_t> blocking;
     std::vector<BlockedSet> sets;
+    // The margins set only `need` (and, grown, never decide whether the set is valid: the plane's
+    // need is at most 0), so a set remembered from other margins takes these.
+    const auto grown_set = [&](std::int32_t j) {
+        if (memo == nullptr) return blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        const std::size_t key = std::size_t(j) * 8 + std::size_t(&light - scene.lights.data());
+        BlockedSetMemo::Slots::Entry& known = memo->slots->entries[key % BlockedSetMemo::Slots::size];
+        if (known.caster != j || known.light != &light) {
+            known.caster = j, known.light = &light;
+            known.set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        }
+        BlockedSet set = known.set;
+        for (int e = 0; e < 3; ++e) set.need[e] = grown[e];
+        set.need[3] = casters.band + grown[3];
+        return set;
+    };
     for (std::int32_t j : near) {
-        const BlockedSet set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        const BlockedSet set = grown_set(j);
         double lo = 0.0, hi = 1.0;
         if (set.valid) blocked_interval(set, ends, lo, hi);  // else (degenerate): anywhere
         if (!(lo <= hi)) continue;

@@ -65,9 +65,18 @@ struct SegmentShadow {
     // The parameter of a point on the segment.
     double parameter(const Vec3d& p) const { return dot(p - from, along) / dot(along, along); }
 };
+// The casters' blocked sets that segment_shadow finds, remembered per caster and light for one
+// scene (direct-mapped; a pure function of the two, so a miss only costs time).
+class BlockedSetMemo {
+public:
+    BlockedSetMemo();
+    ~BlockedSetMemo();
+    struct Slots;
+    std::unique_ptr<Slots> slots;
+};
 // The segment's shadow, over the points of triangle `own` within `slack` of the segment `ends`.
 void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d ends[2], double slack,
-                    std::int32_t own, SegmentShadow& out);
+                    std::int32_t own, SegmentShadow& out, BlockedSetMemo* memo = nullptr);
 
 // The exact point of pixel (column, row) on the triangle's plane (its unclamped barycentrics), in
 // world space; false where the pixel's ray does not meet the plane in front of the eye.

@@ -234,9 +234,6 @@ Certifier::Certifier(const FrameContext& ctx) : ctx_(ctx), slots_(slot_count) {
     for (auto* v : {&lights_.sun_z, &lights_.spot_z, &lights_.k0}) v->assign(padded, 1.0);
     lights_.sun.assign(padded, 1.0);
     lights_.block_has_cone.assign(padded / LightRanges::block, 0);
-    ranges_.resize(padded / LightRanges::block), block_lit_.resize(padded / LightRanges::block);
-    lit_any_.resize(padded), lit_all_.resize(padded), power_at_.resize(4 * padded);
-    power_base_.resize(4 * padded), power_exponent_.resize(4 * padded), power_.resize(4 * padded);
     for (std::size_t l = 0; l < n; ++l) {
         const Light& light = ctx.scene.lights[l];
         const Vec3d origin = widen(light.position), to_light = widen(light.to_light), spot = widen(light.spot_direction);
@@ -541,19 +538,17 @@ void Certifier::describe_hull(const SurfacePoints& points, HullGeometry& g) {
     g.N = lanes_of(N), g.M = lanes_of(M);
 }
 
-// The powers the block's lit lights take, appended to the bound's from `count` on (bound_points
-// computes them all at once): the spot factor where the cosine reaches the cut-off (else 0; 1
-// without a cone), (M.L)^shininess where N.L > 0 may hold (its low end only where N.L > 0
-// throughout; else 0). power_at_[4 l + k]: where light l's k-th power will be, or -1 for 0, -2 for
-// 1. Powers whose value is known need no pass: x^0 is 1, and x^y is 0 for x <= 0 (power_lanes).
-void Certifier::block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any,
-                             const LightRanges& r, int& count) {
-    double* base = power_base_.data();
-    double* exponent = power_exponent_.data();
+// The powers the block's lit lights take, computed together: the spot factor where the cosine
+// reaches the cut-off (else 0; 1 without a cone), (M.L)^shininess where N.L > 0 may hold (its low
+// end only where N.L > 0 throughout; else 0). at[j]: where light j's four powers are in `power`,
+// or -1 for 0, -2 for 1.
+void Certifier::block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any, int (*at)[4],
+                             double* power) {
+    const LightRanges& r = ranges_;
+    double base[4 * LightRanges::block], exponent[4 * LightRanges::block];
+    int count = 0;
     const auto take = [&](bool needed, double x, double y, int otherwise) {
         if (!needed) return otherwise;
-        if (y == 0.0) return -2;
-        if (!(x > 0.0)) return -1;
         base[count] = x, exponent[count] = y;
         return count++;
     };
@@ -561,12 +556,12 @@ void Certifier::block_powers(const Material& mat, int block, int from, int to, c
         const std::uint8_t mask = any[j];
         const Light& light = ctx_.scene.lights[std::size_t(block + j)];
         const bool cone = mask != 0 && light.has_cone, specular = (mask & component_specular) && r.nl_hi[j] > 0.0;
-        int* at = power_at_.data() + 4 * std::size_t(block + j);
-        at[0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
-        at[1] = cone ? take(r.spot_hi[j] >= light.cos_cutoff, r.spot_hi[j], light.spot_exponent, -1) : -2;
-        at[2] = specular ? take(r.nl_lo[j] > 0.0, r.ml_lo[j], mat.shininess, -1) : -1;
-        at[3] = specular ? take(true, r.ml_hi[j], mat.shininess, -1) : -1;
+        at[j][0] = cone ? take(r.spot_lo[j] >= light.cos_cutoff, r.spot_lo[j], light.spot_exponent, -1) : -2;
+        at[j][1] = cone ? take(r.spot_hi[j] >= light.cos_cutoff, r.spot_hi[j], light.spot_exponent, -1) : -2;
+        at[j][2] = specular ? take(r.nl_lo[j] > 0.0, r.ml_lo[j], mat.shininess, -1) : -1;
+        at[j][3] = specular ? take(true, r.ml_hi[j], mat.shininess, -1) : -1;
     }
+    powers_(base, exponent, count, power);
 }
 
 template <typename AnyMask, typename AllMask>
@@ -580,16 +575,11 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
     const bool parts = ctx.parts == 2;
     const int first = ctx.per_light ? c : 0;
     const int last = ctx.per_light ? c + 1 : ctx.local.light_count;
-    const int first_block = first / LightRanges::block * LightRanges::block;
-    // Every block's ranges and the powers they need first, then the powers in one pass (lanes
-    // full across blocks), then the sums, in the order of the lights. Whole blocks from the one
-    // holding `first` (the light arrays are padded to whole blocks).
-    int powers = 0;
-    for (int block = first_block; block < last; block += LightRanges::block) {
+    LightRanges& r = ranges_;
+    // Whole blocks from the one holding `first` (the light arrays are padded to whole blocks).
+    for (int block = first / LightRanges::block * LightRanges::block; block < last; block += LightRanges::block) {
         const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
-        std::uint8_t* any = lit_any_.data() + block;
-        std::uint8_t* all = lit_all_.data() + block;
-        std::uint8_t lit = 0;
+        std::uint8_t any[LightRanges::block], all[LightRanges::block], lit = 0;
         for (int j = from; j < to; ++j) {
             any[j] = any_mask(block + j), all[j] = all_mask(block + j);
             // SPEC 13: a light blocked throughout adds nothing; one that may be blocked somewhere, 0 at the low end.
@@ -599,28 +589,21 @@ ChannelInterval Certifier::bound_points(int c, const Material& mat, const Surfac
             }
             lit |= any[j];
         }
-        block_lit_[std::size_t(block / LightRanges::block)] = lit;
         if (lit == 0) continue;  // local lighting culled the whole block here
         g.specular = (lit & component_specular) != 0;
-        LightRanges& r = ranges_[std::size_t(block / LightRanges::block)];
         light_ranges_(lights_, g, block, from, to, r);
-        block_powers(mat, block, from, to, any, r, powers);
-    }
-    powers_(power_base_.data(), power_exponent_.data(), powers, power_.data());
-    const auto power_at = [&](int index) { return index >= 0 ? power_[std::size_t(index)] : index == -2 ? 1.0 : 0.0; };
-    for (int block = first_block; block < last; block += LightRanges::block) {
-        if (block_lit_[std::size_t(block / LightRanges::block)] == 0) continue;
-        const int from = std::max(0, first - block), to = std::min(LightRanges::block, last - block);
-        const LightRanges& r = ranges_[std::size_t(block / LightRanges::block)];
+        double power[4 * LightRanges::block];
+        int at[LightRanges::block][4];  // where each power is, or: -1 for 0, -2 for 1
+        block_powers(mat, block, from, to, any, at, power);
+        const auto power_at = [&](int index) { return index >= 0 ? power[index] : index == -2 ? 1.0 : 0.0; };
         for (int j = from; j < to; ++j) {
             const int l = block + j;
-            const std::uint8_t mask = lit_any_[std::size_t(l)], everywhere = lit_all_[std::size_t(l)];
+            const std::uint8_t mask = any[j], everywhere = all[j];
             if (mask == 0) continue;
             const Light& light = ctx.scene.lights[std::size_t(l)];
-            const int* at = power_at_.data() + 4 * std::size_t(l);
-            const double spot_lo = power_at(at[0]), spot_hi = power_at(at[1]);
+            const double spot_lo = power_at(at[j][0]), spot_hi = power_at(at[j][1]);
             const double diff_lo = std::max(r.nl_lo[j], 0.0), diff_hi = std::max(r.nl_hi[j], 0.0);
-            const double spec_lo = power_at(at[2]), spec_hi = power_at(at[3]);
+            const double spec_lo = power_at(at[j][2]), spec_hi = power_at(at[j][3]);
             const double att_lo = r.att_lo[j] * spot_lo, att_hi = r.att_hi[j] * spot_hi;
             sums.add(light, mat, mask, everywhere, att_lo, att_hi, diff_lo, diff_hi, spec_lo, spec_hi, parts);
         }

@@ -170,8 +170,8 @@ private:
     ChannelInterval bound_points(int c, const Material& mat, const SurfacePoints& points, AnyMask&& any_mask,
                                  AllMask&& all_mask);
     void describe_hull(const SurfacePoints& points, HullGeometry& g);
-    void block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any, const LightRanges& r,
-                      int& count);
+    void block_powers(const Material& mat, int block, int from, int to, const std::uint8_t* any, int (*at)[4],
+                      double* power);
     // bound_points for points on triangles[0, count), which share a material.
     ChannelInterval bound_triangles(int c, const std::int32_t* triangles, int count, const SurfacePoints& points);
     // Adds the points of `hull` on triangle t to `points`; false when they do not fit.
@@ -191,13 +191,7 @@ private:
     const FrameContext& ctx_;
     const ShadowState* shadow_states_ = nullptr;
     CertifierLights lights_;
-    // bound_points' scratch: per block, its lights' ranges and whether any is lit; per light, its lit
-    // components somewhere and throughout, and where its four powers are; the powers' bases,
-    // exponents and values.
-    std::vector<LightRanges> ranges_;
-    std::vector<std::uint8_t> block_lit_, lit_any_, lit_all_;
-    std::vector<int> power_at_;
-    std::vector<double> power_base_, power_exponent_, power_;
+    LightRanges ranges_;
     LightRangesFn light_ranges_;
     PowersFn powers_;  // the bound's own x^y (double_power.inc), the same bits on every set
     std::vector<Slot> slots_;

@@ -53,9 +53,12 @@ bool apart(double a_lo, double a_hi, double b_lo, double b_hi, double pad, doubl
 // each region edge crossed with each box axis), with the region's projection on each: fixed for a
 // query, so each node costs one projection of its box per axis.
 struct BoxAxes {
-    static constexpr int capacity = 3 + ConvexRegion::max_faces + 3 * ConvexRegion::max_edges;
-    Vec3d axis[capacity];
-    double lo[capacity], hi[capacity], gap[capacity];
+    // Padded to whole pairs (an axis of 0 that separates nothing), as structure of arrays: two axes
+    // a step in SSE2, each lane the scalar test's operations.
+    static constexpr int capacity = 3 + ConvexRegion::max_faces + 3 * ConvexRegion::max_edges + 1;
+    double x[capacity], y[capacity], z[capacity];            // the axis
+    double abs_x[capacity], abs_y[capacity], abs_z[capacity];  // its components' magnitudes
+    double lo[capacity], hi_gap[capacity], gap[capacity];    // the region's projection; hi + gap
     int count = 0;
 
     BoxAxes(const ConvexRegion& r, double pad) {
@@ -66,26 +69,45 @@ struct BoxAxes {
         for (const Vec3d& u : units) add(r, u, pad);
         for (int e = 0; e < r.edges; ++e)
             for (const Vec3d& u : units) add(r, cross(r.edge[e], u), pad);
+        if (count % 2 != 0) {
+            x[count] = y[count] = z[count] = abs_x[count] = abs_y[count] = abs_z[count] = gap[count] = 0.0;
+            lo[count] = -inf, hi_gap[count] = inf;
+            ++count;
+        }
     }
     void add(const ConvexRegion& r, const Vec3d& a, double pad) {
         const double norm = length(a);
         if (!(norm > 0.0)) return;
-        axis[count] = a, gap[count] = pad * norm;
-        project(r, a, lo[count], hi[count]);
+        x[count] = a.x, y[count] = a.y, z[count] = a.z;
+        abs_x[count] = std::fabs(a.x), abs_y[count] = std::fabs(a.y), abs_z[count] = std::fabs(a.z);
+        gap[count] = pad * norm;
+        double hi;
+        project(r, a, lo[count], hi);
+        hi_gap[count] = hi + gap[count];
         ++count;
     }
-    bool separated(const double box_lo[3], const double box_hi[3]) const {
-        const Vec3d c{(box_lo[0] + box_hi[0]) * 0.5, (box_lo[1] + box_hi[1]) * 0.5, (box_lo[2] + box_hi[2]) * 0.5};
-        const Vec3d h{(box_hi[0] - box_lo[0]) * 0.5, (box_hi[1] - box_lo[1]) * 0.5, (box_hi[2] - box_lo[2]) * 0.5};
-        for (int k = 0; k < count; ++k) {
-            const Vec3d& a = axis[k];
-            const double centre = dot(c, a);
-            const double radius = h.x * std::fabs(a.x) + h.y * std::fabs(a.y) + h.z * std::fabs(a.z);
-            if (hi[k] + gap[k] < centre - radius || centre + radius + gap[k] < lo[k]) return true;
+    // Whether some axis separates the box, given as its centre and half extents (centred_box): the
+    // projections c.a +- h.|a| against the region's, apart by more than the gap.
+    bool separated(const double* box) const {
+        const __m128d cx = _mm_set1_pd(box[0]), cy = _mm_set1_pd(box[1]), cz = _mm_set1_pd(box[2]);
+        const __m128d hx = _mm_set1_pd(box[3]), hy = _mm_set1_pd(box[4]), hz = _mm_set1_pd(box[5]);
+        for (int k = 0; k < count; k += 2) {
+            const __m128d centre = _mm_add_pd(_mm_add_pd(_mm_mul_pd(cx, _mm_loadu_pd(x + k)), _mm_mul_pd(cy, _mm_loadu_pd(y + k))),
+                                              _mm_mul_pd(cz, _mm_loadu_pd(z + k)));
+            const __m128d radius = _mm_add_pd(_mm_add_pd(_mm_mul_pd(hx, _mm_loadu_pd(abs_x + k)), _mm_mul_pd(hy, _mm_loadu_pd(abs_y + k))),
+                                              _mm_mul_pd(hz, _mm_loadu_pd(abs_z + k)));
+            const __m128d below = _mm_cmplt_pd(_mm_loadu_pd(hi_gap + k), _mm_sub_pd(centre, radius));
+            const __m128d above = _mm_cmplt_pd(_mm_add_pd(_mm_add_pd(centre, radius), _mm_loadu_pd(gap + k)), _mm_loadu_pd(lo + k));
+            if (_mm_movemask_pd(_mm_or_pd(below, above)) != 0) return true;
         }
         return false;
     }
 };
+
+// The box's centre and half extents into out[0, 6): what each separating axis test of it reads.
+void centred_box(const double lo[3], const double hi[3], double* out) {
+    for (int a = 0; a < 3; ++a) out[a] = (lo[a] + hi[a]) * 0.5, out[3 + a] = (hi[a] - lo[a]) * 0.5;
+}
 
 // Separating axis test of the region against triangle (a, b, c).
 bool separated_from_triangle(const ConvexRegion& r, const Vec3d& a, const Vec3d& b, const Vec3d& c, double pad) {
@@ -221,13 +243,20 @@ TriangleBvh::TriangleBvh(const float* corners, const std::vector<std::int32_t>& 
         tasks.push_back({right_node, split, task.end, task.depth + 1});
         tasks.push_back({left_node, task.begin, split, task.depth + 1});
     }
-    index_.resize(n), corner_.resize(3 * n), edge_.resize(2 * n);
+    index_.resize(n), corner_.resize(3 * n), edge_.resize(2 * n), triangle_box_.resize(6 * n);
     for (std::size_t i = 0; i < n; ++i) {
         const std::int32_t t = indices[std::size_t(order[i])];
         index_[i] = t;
         const float* p = corners + 9 * std::size_t(t);
         for (int k = 0; k < 3; ++k) corner_[3 * i + std::size_t(k)] = Vec3d{p[3 * k], p[3 * k + 1], p[3 * k + 2]};
         edge_[2 * i] = corner_[3 * i + 1] - corner_[3 * i], edge_[2 * i + 1] = corner_[3 * i + 2] - corner_[3 * i];
+        const Bounds& box = boxes[std::size_t(order[i])];
+        centred_box(box.lo, box.hi, &triangle_box_[6 * i]);
+    }
+    region_nodes_.resize(nodes_.size());
+    for (std::size_t k = 0; k < nodes_.size(); ++k) {
+        centred_box(nodes_[k].lo, nodes_[k].hi, region_nodes_[k].box);
+        region_nodes_[k].first = nodes_[k].first, region_nodes_[k].count = nodes_[k].count;
     }
     // The pairs: inner node k's (in the nodes' order) at pair_of[k].
     std::vector<std::int32_t> pair_of(nodes_.size(), -1);
@@ -349,8 +378,8 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
     int top = 0;
     stack[top++] = 0;
     while (top > 0) {
-        const Node& n = nodes_[std::size_t(stack[--top])];
-        if (axes.separated(n.lo, n.hi)) continue;
+        const RegionNode& n = region_nodes_[std::size_t(stack[--top])];
+        if (axes.separated(n.box)) continue;
         if (n.count == 0) {
             stack[top++] = n.first + 1, stack[top++] = n.first;
             continue;
@@ -358,9 +387,10 @@ bool TriangleBvh::for_each_meeting(const ConvexRegion& region, double pad, std::
         for (std::int32_t i = n.first; i < n.first + n.count; ++i) {
             if (index_[std::size_t(i)] == skip) continue;
             const Vec3d* c = &corner_[3 * std::size_t(i)];
-            Bounds box;  // the triangle's box first: most candidates of a leaf fail there
-            box.grow(c[0]), box.grow(c[1]), box.grow(c[2]);
-            if (axes.separated(box.lo, box.hi) || (!boxes_only && separated_from_triangle(region, c[0], c[1], c[2], pad))) continue;
+            // The triangle's box first: most candidates of a leaf fail there.
+            if (axes.separated(&triangle_box_[6 * std::size_t(i)]) ||
+                (!boxes_only && separated_from_triangle(region, c[0], c[1], c[2], pad)))
+                continue;
             if (!visit(index_[std::size_t(i)])) return false;
         }
     }

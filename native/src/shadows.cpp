@@ -215,6 +215,31 @@ void blocked_interval(const BlockedSet& set, const Vec3d* corners, double& lo, d
     }
 }
 
+// Which triangles (indices >= 0) are among a few: an open-addressed table of them, at most half full.
+class TriangleSet {
+public:
+    explicit TriangleSet(const std::vector<std::int32_t>& triangles) {
+        std::size_t size = 16;
+        while (size < 2 * triangles.size()) size *= 2;
+        slots_.assign(size, -1), mask_ = size - 1;
+        for (std::int32_t t : triangles) {
+            std::size_t at = slot(t);
+            while (slots_[at] >= 0 && slots_[at] != t) at = (at + 1) & mask_;
+            slots_[at] = t;
+        }
+    }
+    bool contains(std::int32_t t) const {
+        for (std::size_t at = slot(t); slots_[at] >= 0; at = (at + 1) & mask_)
+            if (slots_[at] == t) return true;
+        return false;
+    }
+
+private:
+    std::size_t slot(std::int32_t t) const { return std::size_t(std::uint32_t(t) * 0x9e3779b1u >> 7) & mask_; }
+    std::vector<std::int32_t> slots_;
+    std::size_t mask_ = 0;
+};
+
 constexpr double joint = 1e-9;  // the rounding between two sets meeting at a shared edge
 
 // The stretches of the segment q0 q1 that the blocked sets of the occluders `set` cover together
@@ -225,12 +250,11 @@ void covered_runs(const ShadowCasters& casters, const Scene& scene, const Light&
                   std::vector<std::int32_t>& set, std::vector<std::pair<double, double>>& runs,
                   std::vector<BlockedSet>* sets = nullptr) {
     runs.clear();
-    std::vector<std::int32_t> sorted(set);
-    std::sort(sorted.begin(), sorted.end());
+    const TriangleSet members(set);
     const auto shared = [&](std::int32_t j, int e) {  // with another of the set
         const std::size_t at = 3 * std::size_t(j) + std::size_t(e);
         for (std::uint32_t i = casters.neighbour_from[at]; i < casters.neighbour_from[at + 1]; ++i)
-            if (std::binary_search(sorted.begin(), sorted.end(), casters.neighbours[i])) return true;
+            if (members.contains(casters.neighbours[i])) return true;
         return false;
     };
     std::vector<std::pair<double, double>> covered;
@@ -379,8 +403,20 @@ ShadowState shadow_state(const ShadowCasters& casters, const Scene& scene, const
     return ShadowState::unknown;
 }
 
+struct BlockedSetMemo::Slots {
+    struct Entry {
+        std::int32_t caster = -1;
+        const Light* light = nullptr;
+        BlockedSet set;  // its `need` that of the margins it was found with
+    };
+    static constexpr std::size_t size = 4096;
+    std::vector<Entry> entries = std::vector<Entry>(size);
+};
+BlockedSetMemo::BlockedSetMemo() : slots(new Slots) {}
+BlockedSetMemo::~BlockedSetMemo() = default;
+
 void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Light& light, const Vec3d ends[2], double slack,
-                    std::int32_t own, SegmentShadow& out) {
+                    std::int32_t own, SegmentShadow& out, BlockedSetMemo* memo) {
     out.valid = false, out.may_block.clear(), out.blocked.clear();
     out.from = ends[0], out.along = ends[1] - ends[0], out.margin = casters.pad + slack;
     const double margin = out.margin;
@@ -399,8 +435,23 @@ void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Ligh
     const double grown[4] = {-margin, -margin, -margin, -margin - casters.band};
     std::vector<std::int32_t> blocking;
     std::vector<BlockedSet> sets;
+    // The margins set only `need` (and, grown, never decide whether the set is valid: the plane's
+    // need is at most 0), so a set remembered from other margins takes these.
+    const auto grown_set = [&](std::int32_t j) {
+        if (memo == nullptr) return blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        const std::size_t key = std::size_t(j) * 8 + std::size_t(&light - scene.lights.data());
+        BlockedSetMemo::Slots::Entry& known = memo->slots->entries[key % BlockedSetMemo::Slots::size];
+        if (known.caster != j || known.light != &light) {
+            known.caster = j, known.light = &light;
+            known.set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        }
+        BlockedSet set = known.set;
+        for (int e = 0; e < 3; ++e) set.need[e] = grown[e];
+        set.need[3] = casters.band + grown[3];
+        return set;
+    };
     for (std::int32_t j : near) {
-        const BlockedSet set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
+        const BlockedSet set = grown_set(j);
         double lo = 0.0, hi = 1.0;
         if (set.valid) blocked_interval(set, ends, lo, hi);  // else (degenerate): anywhere
         if (!(lo <= hi)) continue;

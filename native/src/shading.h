@@ -250,7 +250,7 @@ inline void compose_row(const FrameContext& ctx, const Vec3* values, std::size_t
         const bool varies = ctx.parts == 2 && mat.per_pixel();
         if (varies) {
             if (albedo.size() < std::size_t(next - i)) albedo.resize(std::size_t(n));
-            albedo_row(ctx.scene, ids[i], mat, row, column + i, column + next, albedo.data(), lookups);
+            albedo_row(ctx.scene, ids[i], mat, row, column + i, column + next, albedo.data(), lookups, ctx.isa);
         }
         for (int x = i; x < next; ++x)
             out[x] = composed_colour(ctx, mat, values + x, stride, varies ? albedo[std::size_t(x - i)] : white);

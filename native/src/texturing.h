@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "util/cpu_features.h"
 #include "util/vector_math.h"
 
 namespace adaptive {
@@ -35,6 +36,11 @@ struct TextureMap {
 struct Textures {
     std::vector<TextureDesc> list;
     float srgb_to_linear[256] = {};
+    // Per texture, its texels decoded into linear RGBA floats (alpha 0), row by row, so that the vector
+    // albedo reads a texel with one load; empty for textures above rgba_texels (their copy would cost
+    // more to make than it saves).
+    std::vector<std::vector<float>> rgba;
+    static constexpr std::int64_t rgba_texels = std::int64_t(1) << 18;
 
     explicit Textures(std::vector<TextureDesc> textures = {});
     // The texel colours at (u[i], v[i]) for i in [0, n), linear, into out; `lookups` counts the
@@ -44,8 +50,8 @@ struct Textures {
 
 // T(p) at pixels [x0, x1) of `row`, all showing triangle t, into out[0, x1 - x0): the texel colour
 // (or 1) times the interpolated corner colour (or 1), clamped to [0, 1], from the barycentrics the
-// shading takes there.
+// shading takes there. Its vector code runs with `isa` (the same bytes with each).
 void albedo_row(const Scene& scene, std::int32_t t, const Material& material, int row, int x0, int x1, Vec3* out,
-                std::int64_t& lookups);
+                std::int64_t& lookups, InstructionSet isa);
 
 }  // namespace adaptive

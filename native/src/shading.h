@@ -233,6 +233,41 @@ inline Vec3 composed_colour(const FrameContext& ctx, const Material& mat, const 
     return saturate(colour);
 }
 
+// composed_colour with parts (SPEC 12) for pixels [0, n) of one material (albedo null: white), into out:
+// four pixels' twelve floats at a time in three SSE2 vectors, each float its channel's scalar operations
+// in the same order (the constants repeat every three floats, so vector k of a block starts at
+// channel k).
+inline void compose_parts(const FrameContext& ctx, const Material& mat, const Vec3* values, std::size_t stride,
+                          const Vec3* albedo, int n, Vec3* out) {
+    static_assert(sizeof(Vec3) == 3 * sizeof(float), "a row of Vec3 is a row of RGB floats");
+    const auto pattern = [](const Vec3& v, int k) {
+        const float c[3] = {v.x, v.y, v.z};
+        return _mm_setr_ps(c[k % 3], c[(k + 1) % 3], c[(k + 2) % 3], c[k % 3]);
+    };
+    const __m128 zero = _mm_setzero_ps(), one = _mm_set1_ps(1.f);
+    __m128 ambient[3], emission[3];
+    for (int k = 0; k < 3; ++k) ambient[k] = pattern(mat.global_ambient_term, 4 * k), emission[k] = pattern(mat.emission, 4 * k);
+    const float* const first = &values[0].x;
+    const float* const shade = albedo != nullptr ? &albedo[0].x : nullptr;
+    float* const into = &out[0].x;
+    int x = 0;
+    for (; x + 4 <= n; x += 4)
+        for (int k = 0; k < 3; ++k) {
+            const std::size_t at = 3 * std::size_t(x) + 4 * std::size_t(k);
+            __m128 lit = ambient[k], specular = zero;
+            for (int c = 0; c < ctx.channels; c += 2) {
+                lit = _mm_add_ps(lit, _mm_loadu_ps(first + std::size_t(c) * 3 * stride + at));
+                specular = _mm_add_ps(specular, _mm_loadu_ps(first + std::size_t(c + 1) * 3 * stride + at));
+            }
+            const __m128 scaled = shade != nullptr ? _mm_mul_ps(_mm_loadu_ps(shade + at), lit) : _mm_mul_ps(one, lit);
+            // saturate: NaN and -0 to 0 (max's second operand), above 1 to 1.
+            const __m128 colour = _mm_add_ps(_mm_add_ps(emission[k], scaled), specular);
+            _mm_storeu_ps(into + at, _mm_min_ps(_mm_max_ps(colour, zero), one));
+        }
+    for (; x < n; ++x)
+        out[x] = composed_colour(ctx, mat, values + x, stride, albedo != nullptr ? albedo[x] : Vec3{1.f, 1.f, 1.f});
+}
+
 // composed_colour for pixels [0, n) of a row, starting at `column` (ids[i] < 0: background, black),
 // into out: the albedo is read a stretch of one triangle at a time (albedo_row, into `albedo`; its
 // texels read count in `lookups`), 1 where the material does not vary per pixel.
@@ -252,8 +287,12 @@ inline void compose_row(const FrameContext& ctx, const Vec3* values, std::size_t
             if (albedo.size() < std::size_t(next - i)) albedo.resize(std::size_t(n));
             albedo_row(ctx.scene, ids[i], mat, row, column + i, column + next, albedo.data(), lookups, ctx.isa);
         }
-        for (int x = i; x < next; ++x)
-            out[x] = composed_colour(ctx, mat, values + x, stride, varies ? albedo[std::size_t(x - i)] : white);
+        if (ctx.parts == 2) {
+            compose_parts(ctx, mat, values + i, stride, varies ? albedo.data() : nullptr, next - i, out + i);
+        } else {
+            for (int x = i; x < next; ++x)
+                out[x] = composed_colour(ctx, mat, values + x, stride, varies ? albedo[std::size_t(x - i)] : white);
+        }
         i = next;
     }
 }

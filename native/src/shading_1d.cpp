@@ -448,7 +448,9 @@ void ScanlineShader::write_runs(int row, const std::int32_t* ids, float* image_r
             ws.composed.resize(std::size_t(width));
             compose_row(ctx_, values + run.first, std::size_t(width), ids + run.first, run.first, row, n,
                         ws.composed.data(), ws.albedo, tally.texture_lookups);
-            for (int x = run.first; x <= run.last; ++x) write_pixel(image_row + 3 * x, ws.composed[std::size_t(x - run.first)]);
+            if (n >= 8) stream_copy(image_row + 3 * std::size_t(run.first), &ws.composed[0].x, 3 * std::size_t(n));
+            else
+                for (int x = run.first; x <= run.last; ++x) write_pixel(image_row + 3 * x, ws.composed[std::size_t(x - run.first)]);
         }
         for (int x = run.first; x <= run.last;) {  // triangle by triangle
             const int next = end_of_triangle(ids, x, run.last + 1);

@@ -207,6 +207,37 @@ ALBEDO_LANES void barycentric_lanes(const Triangle& tri, int x0, int row, int n,
     }
 }
 
+// The same in AVX-512's eight double lanes (n a multiple of eight). Its float conversion's unused
+// pass-through operand is deliberately undefined (GCC bug 105593).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+__attribute__((target("avx512f"))) void barycentric_lanes_avx512(const Triangle& tri, int x0, int row, int n,
+                                                                  float b[3][albedo_chunk]) {
+    const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
+    const __m512d py = _mm512_set1_pd(row + 0.5), centres = _mm512_setr_pd(0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5);
+    __m512d along[3], across[3], offset[3];
+    for (int k = 0; k < 3; ++k) {
+        along[k] = _mm512_set1_pd(tri.bary[k][0]);
+        across[k] = _mm512_mul_pd(_mm512_set1_pd(tri.bary[k][1]), py);
+        offset[k] = _mm512_set1_pd(tri.bary[k][2]);
+    }
+    for (int i = 0; i < n; i += 8) {
+        const __m512d px = _mm512_add_pd(_mm512_set1_pd(double(x0 + i)), centres);
+        __m512d u[3];
+        for (int k = 0; k < 3; ++k) u[k] = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(along[k], px), across[k]), offset[k]);
+        const __m512d sum = _mm512_add_pd(_mm512_add_pd(u[0], u[1]), u[2]);
+        const __m512d inv = _mm512_maskz_div_pd(_mm512_cmp_pd_mask(sum, zero, _CMP_NEQ_UQ), one, sum);
+        for (__m512d& v : u) {
+            v = _mm512_mul_pd(v, inv);
+            v = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(v, zero, _CMP_LT_OQ), v, zero);  // NaN and -0 kept
+        }
+        const __m512d clamped = _mm512_add_pd(_mm512_add_pd(u[0], u[1]), u[2]);
+        const __m512d clamped_inv = _mm512_maskz_div_pd(_mm512_cmp_pd_mask(clamped, zero, _CMP_GT_OQ), one, clamped);
+        for (int k = 0; k < 3; ++k) _mm256_storeu_ps(b[k] + i, _mm512_cvtpd_ps(_mm512_mul_pd(u[k], clamped_inv)));
+    }
+}
+#pragma GCC diagnostic pop
+
 // A repeated texture as the lanes read it.
 struct TexelLanes {
     const std::uint8_t* bytes;
@@ -350,7 +381,7 @@ ALBEDO_LANES void albedo_from_rgba(const TexelLanes& tex, const float* rgba, Tex
 
 // albedo_row's loop in lanes (albedo_in_lanes).
 ALBEDO_LANES void albedo_lanes(const Scene& scene, std::int32_t t, const Material& material, int row, int x0, int x1,
-                               Vec3* out, std::int64_t& lookups) {
+                               Vec3* out, std::int64_t& lookups, bool avx512) {
     const Triangle& tri = scene.triangles[std::size_t(t)];
     const bool textured = material.texture.texture >= 0;
     const float* uv = textured ? scene.uv + 6 * std::size_t(t) : nullptr;
@@ -370,7 +401,9 @@ ALBEDO_LANES void albedo_lanes(const Scene& scene, std::int32_t t, const Materia
     alignas(32) float rgb_out[3][8];
     for (int first = x0; first < x1; first += albedo_chunk) {
         const int n = std::min(albedo_chunk, x1 - first);
-        barycentric_lanes(tri, first, row, (n + 7) / 8 * 8, bary);  // every lane a pixel's
+        const int lanes = (n + 7) / 8 * 8;  // every lane a pixel's
+        if (avx512) barycentric_lanes_avx512(tri, first, row, lanes, bary);
+        else barycentric_lanes(tri, first, row, lanes, bary);
         for (int i = 0; i < n; i += 8) {
             const __m256 b[3] = {_mm256_load_ps(bary[0] + i), _mm256_load_ps(bary[1] + i), _mm256_load_ps(bary[2] + i)};
             Vec3* colours = out + (first - x0 + i);
@@ -398,7 +431,7 @@ ALBEDO_LANES void albedo_lanes(const Scene& scene, std::int32_t t, const Materia
 void albedo_row(const Scene& scene, std::int32_t t, const Material& material, int row, int x0, int x1, Vec3* out,
                 std::int64_t& lookups, InstructionSet isa) {
     if (isa != InstructionSet::baseline && albedo_in_lanes(scene, material)) {
-        albedo_lanes(scene, t, material, row, x0, x1, out, lookups);
+        albedo_lanes(scene, t, material, row, x0, x1, out, lookups, isa == InstructionSet::avx512);
         return;
     }
     const Triangle& tri = scene.triangles[std::size_t(t)];

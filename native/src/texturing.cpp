@@ -10,6 +10,7 @@
 #pragma GCC diagnostic pop
 
 #include "scene.h"
+#include "simd/double_lanes.h"
 #include "visibility.h"
 
 namespace adaptive {
@@ -181,60 +182,18 @@ bool albedo_in_lanes(const Scene& scene, const Material& material) {
            (tex.bytes == nullptr || size >= 4);
 }
 
-// shaded_barycentrics at pixels (x0 + i, row) for i in [0, n) (n a multiple of four) into b[k][i].
-ALBEDO_LANES void barycentric_lanes(const Triangle& tri, int x0, int row, int n, float b[3][albedo_chunk]) {
-    const __m256d zero = _mm256_setzero_pd(), one = _mm256_set1_pd(1.0);
-    const __m256d py = _mm256_set1_pd(row + 0.5), centres = _mm256_setr_pd(0.5, 1.5, 2.5, 3.5);
-    __m256d along[3], across[3], offset[3];
-    for (int k = 0; k < 3; ++k) {
-        along[k] = _mm256_set1_pd(tri.bary[k][0]);
-        across[k] = _mm256_mul_pd(_mm256_set1_pd(tri.bary[k][1]), py);
-        offset[k] = _mm256_set1_pd(tri.bary[k][2]);
-    }
-    for (int i = 0; i < n; i += 4) {
-        const __m256d px = _mm256_add_pd(_mm256_set1_pd(double(x0 + i)), centres);
-        __m256d u[3];
-        for (int k = 0; k < 3; ++k) u[k] = _mm256_add_pd(_mm256_add_pd(_mm256_mul_pd(along[k], px), across[k]), offset[k]);
-        const __m256d sum = _mm256_add_pd(_mm256_add_pd(u[0], u[1]), u[2]);
-        const __m256d inv = _mm256_and_pd(_mm256_cmp_pd(sum, zero, _CMP_NEQ_UQ), _mm256_div_pd(one, sum));
-        for (__m256d& v : u) {
-            v = _mm256_mul_pd(v, inv);
-            v = _mm256_andnot_pd(_mm256_cmp_pd(v, zero, _CMP_LT_OQ), v);  // std::max(v, 0.0): NaN and -0 kept
-        }
-        const __m256d clamped = _mm256_add_pd(_mm256_add_pd(u[0], u[1]), u[2]);
-        const __m256d clamped_inv = _mm256_and_pd(_mm256_cmp_pd(clamped, zero, _CMP_GT_OQ), _mm256_div_pd(one, clamped));
-        for (int k = 0; k < 3; ++k) _mm_storeu_ps(b[k] + i, _mm256_cvtpd_ps(_mm256_mul_pd(u[k], clamped_inv)));
-    }
-}
-
-// The same in AVX-512's eight double lanes (n a multiple of eight). Its float conversion's unused
-// pass-through operand is deliberately undefined (GCC bug 105593).
+// The albedo's barycentrics, once per lane type (double_lanes.h): four pixels an instruction with AVX2,
+// eight with AVX-512.
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-__attribute__((target("avx512f"))) void barycentric_lanes_avx512(const Triangle& tri, int x0, int row, int n,
-                                                                  float b[3][albedo_chunk]) {
-    const __m512d zero = _mm512_setzero_pd(), one = _mm512_set1_pd(1.0);
-    const __m512d py = _mm512_set1_pd(row + 0.5), centres = _mm512_setr_pd(0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 7.5);
-    __m512d along[3], across[3], offset[3];
-    for (int k = 0; k < 3; ++k) {
-        along[k] = _mm512_set1_pd(tri.bary[k][0]);
-        across[k] = _mm512_mul_pd(_mm512_set1_pd(tri.bary[k][1]), py);
-        offset[k] = _mm512_set1_pd(tri.bary[k][2]);
-    }
-    for (int i = 0; i < n; i += 8) {
-        const __m512d px = _mm512_add_pd(_mm512_set1_pd(double(x0 + i)), centres);
-        __m512d u[3];
-        for (int k = 0; k < 3; ++k) u[k] = _mm512_add_pd(_mm512_add_pd(_mm512_mul_pd(along[k], px), across[k]), offset[k]);
-        const __m512d sum = _mm512_add_pd(_mm512_add_pd(u[0], u[1]), u[2]);
-        const __m512d inv = _mm512_maskz_div_pd(_mm512_cmp_pd_mask(sum, zero, _CMP_NEQ_UQ), one, sum);
-        for (__m512d& v : u) {
-            v = _mm512_mul_pd(v, inv);
-            v = _mm512_mask_blend_pd(_mm512_cmp_pd_mask(v, zero, _CMP_LT_OQ), v, zero);  // NaN and -0 kept
-        }
-        const __m512d clamped = _mm512_add_pd(_mm512_add_pd(u[0], u[1]), u[2]);
-        const __m512d clamped_inv = _mm512_maskz_div_pd(_mm512_cmp_pd_mask(clamped, zero, _CMP_GT_OQ), one, clamped);
-        for (int k = 0; k < 3; ++k) _mm256_storeu_ps(b[k] + i, _mm512_cvtpd_ps(_mm512_mul_pd(u[k], clamped_inv)));
-    }
+#define LANES_FILE "simd/albedo_barycentric_lanes.inc"
+#include "simd/double_lanes_per_set.inc"
+__attribute__((target("avx2"))) void barycentrics_avx2(const Triangle& tri, int x0, int row, int n, double* const b[3]) {
+    avx2::albedo_barycentrics_lanes(tri, x0, row, n, b);
+}
+__attribute__((target("avx512f"))) void barycentrics_avx512(const Triangle& tri, int x0, int row, int n,
+                                                             double* const b[3]) {
+    avx512::albedo_barycentrics_lanes(tri, x0, row, n, b);
 }
 #pragma GCC diagnostic pop
 
@@ -397,19 +356,25 @@ ALBEDO_LANES void albedo_lanes(const Scene& scene, std::int32_t t, const Materia
         lookups += std::int64_t(x1 - x0) * (material.texture.filter == TextureFilter::closest ? 1 : 4);
     }
     const __m256 zero = _mm256_setzero_ps(), one = _mm256_set1_ps(1.f);
-    alignas(32) float bary[3][albedo_chunk];
+    alignas(64) double bary[3][albedo_chunk];
+    double* const bary_rows[3] = {bary[0], bary[1], bary[2]};
+    alignas(32) float weight[3][8];
     alignas(32) float rgb_out[3][8];
     for (int first = x0; first < x1; first += albedo_chunk) {
         const int n = std::min(albedo_chunk, x1 - first);
         const int lanes = (n + 7) / 8 * 8;  // every lane a pixel's
-        if (avx512) barycentric_lanes_avx512(tri, first, row, lanes, bary);
-        else barycentric_lanes(tri, first, row, lanes, bary);
+        if (avx512) barycentrics_avx512(tri, first, row, lanes, bary_rows);
+        else barycentrics_avx2(tri, first, row, lanes, bary_rows);
         for (int i = 0; i < n; i += 8) {
-            const __m256 b[3] = {_mm256_load_ps(bary[0] + i), _mm256_load_ps(bary[1] + i), _mm256_load_ps(bary[2] + i)};
+            __m256 b[3];
+            for (int k = 0; k < 3; ++k) {  // rounded to float, as shaded_barycentrics does
+                b[k] = _mm256_set_m128(_mm256_cvtpd_ps(_mm256_load_pd(bary[k] + i + 4)), _mm256_cvtpd_ps(_mm256_load_pd(bary[k] + i)));
+                _mm256_store_ps(weight[k], b[k]);
+            }
             Vec3* colours = out + (first - x0 + i);
             const int count = std::min(8, n - i);
             if (rgba != nullptr) {
-                const float* const weights[3] = {bary[0] + i, bary[1] + i, bary[2] + i};
+                const float* const weights[3] = {weight[0], weight[1], weight[2]};
                 albedo_from_rgba(tex, rgba, material.texture.filter, blend_lanes(uv, 2, b), blend_lanes(uv + 1, 2, b),
                                  weights, c, count, colours);
                 continue;

@@ -244,3 +244,37 @@ def test_bad_texture_input_is_refused_by_name():
     bad(dict(good, materials=mats), "scene.materials[0].diffuse_texture.extension")
     mats[0]["diffuse_texture"] = {"texture": 0, "interpolation": "cubic"}
     bad(dict(good, materials=mats), "scene.materials[0].diffuse_texture.interpolation")
+
+
+def big_texture(rows=520, columns=509, channels=3, floats=False):
+    """Random texels, more than the core copies into RGBA floats (2^18 texels): the vector albedo
+    gathers them texel by texel instead."""
+    rng = np.random.default_rng(7)
+    if floats:
+        return rng.uniform(0, 1, (rows, columns, channels)).astype(np.float32)
+    return rng.integers(0, 256, (rows, columns, channels), dtype=np.uint8)
+
+
+TEXTURES_BY_PATH = {"checker": checker, "checker_rgba": lambda: checker(alpha=True), "gradient": gradient,
+                    "big_bytes": big_texture, "big_floats": lambda: big_texture(floats=True),
+                    "big_bytes_rgba": lambda: big_texture(channels=4)}
+
+
+@pytest.mark.parametrize("texture", sorted(TEXTURES_BY_PATH))
+@pytest.mark.parametrize("interpolation", ["linear", "closest"])
+def test_textured_frames_are_the_same_bytes_on_every_instruction_set(texture, interpolation):
+    supported = adaptive_shading.instruction_sets()
+    if len(supported) < 2:
+        pytest.skip("this CPU has no vector instruction set to compare")
+    for extension in ("repeat", "extend", "clip"):
+        # uv past [0, 1]^2 on both sides: repeat wraps, and reads the texels beyond the last row and column.
+        scene = textured(sphere_scene(200, 150), TEXTURES_BY_PATH[texture](), interpolation, extension, uv_scale=2.3,
+                         uv_offset=-0.6, corner_color=True)
+        for settings in ({"mode": "phong"}, {"mode": "adaptive_1d", "span": "surface"}, {"mode": "adaptive_2d"}):
+            baseline = adaptive_shading.render(scene, dict(settings, instruction_set="baseline"))
+            assert baseline["stats"]["texture_lookups"] > 0
+            for isa in supported[1:]:
+                other = adaptive_shading.render(scene, dict(settings, instruction_set=isa))
+                for key in ("image", "sample_class", "triangle_id"):
+                    assert np.array_equal(baseline[key], other[key]), (extension, settings, isa, key)
+                assert other["stats"]["texture_lookups"] == baseline["stats"]["texture_lookups"]

@@ -14,12 +14,14 @@ from .common import ROOT, WHEELS, SetupError, log, run, sha256_of
 class Runtime:
     """A virtual environment the core is built for and tested in."""
 
-    def __init__(self, name: str, python_version: str, requirements: str, test_paths: list):
+    def __init__(self, name: str, python_version: str, requirements: str, test_paths: list,
+                 primary_only: tuple = ()):
         self.name = name
         self.python_version = python_version
         self.venv = ROOT / name
         self.requirements = ROOT / "requirements" / requirements
         self.test_paths = test_paths
+        self.primary_only = primary_only  # tests under test_paths that this runtime leaves to the primary
 
     @property
     def python(self) -> Path:
@@ -41,11 +43,28 @@ class Runtime:
         return wheels[0]
 
 
+# Core tests of the C++ renderer's behaviour against NumPy references, oracles and properties: minutes of
+# NumPy and rendering that depend on no runtime. Both wheels compile the same sources with the same zig
+# toolchain and flags (only the pybind11 glue differs), and tests/core/test_builds_agree.py checks in
+# both runtimes that they give the same bytes, on cases that include these paths (shadows, textures,
+# certify, far from the origin: builds_cases.py). The second runtime keeps the rest of tests/core
+# (the bindings: bad input, output arrays, threads and the GIL, every instruction set) and the bpy tests.
+RUNTIME_INDEPENDENT_CORE_TESTS = (
+    "tests/core/test_shadows.py",
+    "tests/core/test_textures.py",
+    "tests/core/test_certify.py",
+    "tests/core/test_reference.py",
+    "tests/core/test_far_from_origin.py",
+    "tests/core/test_oracle.py",
+    "tests/core/test_fuzz.py::test_phong_matches_the_reference_wherever_it_is_defined",
+)
+
 RUNTIMES = [
     # Primary: bpy 5.3 stands for Blender 5.1 and later. Every test runs here.
     Runtime(".venv", "3.13", "py313.txt", ["tests"]),
     # bpy 5.0.1 stands for Blender 4.2 to 5.0; Debian's Blender 3.4 shares its CPython 3.11 ABI.
-    Runtime(".venv311", "3.11", "py311.txt", ["tests/core", "tests/blender"]),
+    Runtime(".venv311", "3.11", "py311.txt", ["tests/core", "tests/blender"],
+            primary_only=RUNTIME_INDEPENDENT_CORE_TESTS),
 ]
 PRIMARY = RUNTIMES[0]
 

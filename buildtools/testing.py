@@ -24,8 +24,11 @@ def test(pytest_args: list, long: bool = False) -> int:
     status = 0
     with stopping_what_starts():
         for rt in RUNTIMES:
-            log(f"tests in {rt.name}: {' '.join(rt.test_paths)}")
-            result = subprocess.run([rt.python, "-m", "pytest", "-q", *rt.test_paths, *pytest_args], cwd=ROOT, env=env)
+            leaves = f" (the primary runtime alone runs {', '.join(rt.primary_only)})" if rt.primary_only else ""
+            log(f"tests in {rt.name}: {' '.join(rt.test_paths)}{leaves}")
+            deselect = [f"--deselect={test}" for test in rt.primary_only]
+            result = subprocess.run([rt.python, "-m", "pytest", "-q", *rt.test_paths, *deselect, *pytest_args],
+                                    cwd=ROOT, env=env)
             status = status or result.returncode
     lizard_report()
     log("all tests passed" if status == 0 else f"tests failed (exit status {status})")

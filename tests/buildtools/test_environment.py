@@ -25,3 +25,16 @@ def test_every_command_of_build_py_names_its_needs():
     for command in commands - {"cluster"}:  # parsing each command as build.py does
         build.parse([command])
     build.parse(["cluster", "--stop"])
+
+
+def test_the_tests_left_to_the_primary_runtime_exist_and_spare_the_build_comparisons_and_bpy():
+    from buildtools.environment import PRIMARY, ROOT, RUNTIMES
+
+    assert PRIMARY.primary_only == ()
+    for rt in RUNTIMES[1:]:
+        assert rt.primary_only, rt.name
+        for test in rt.primary_only:
+            path, _, name = test.partition("::")
+            assert path.startswith("tests/core/") and any(path.startswith(p) for p in rt.test_paths), test
+            assert path != "tests/core/test_builds_agree.py" and (ROOT / path).is_file(), test
+            assert not name or f"def {name}(" in (ROOT / path).read_text(), test

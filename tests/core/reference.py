@@ -10,6 +10,7 @@ found by Moller-Trumbore again.
 
 from __future__ import annotations
 
+import hashlib
 import math
 
 import numpy as np
@@ -70,6 +71,20 @@ def cast(scene: dict, chunk: int = 1024):
         bu, bv = u[rows, best], v[rows, best]
         bary[start:start + chunk] = np.stack([1 - bu - bv, bu, bv], -1) * found[:, None]
     return ids.reshape(cam["height"], cam["width"]), bary.reshape(cam["height"], cam["width"], 3)
+
+
+_CASTS = {}
+
+
+def cast_once(scene: dict):
+    """cast(scene), kept for later scenes with the same triangles and camera (another light, shadows on
+    or off, casts_shadow: these change only the shading). The arrays returned are shared: do not write them."""
+    cam = scene["camera"]
+    key = hashlib.sha256(b"".join(np.ascontiguousarray(a, np.float64).tobytes() for a in (
+        scene["triangles"], cam["projection"], cam["world_to_camera"], (cam["width"], cam["height"])))).hexdigest()
+    if key not in _CASTS:
+        _CASTS[key] = cast(scene)
+    return _CASTS[key]
 
 
 def _material(m):

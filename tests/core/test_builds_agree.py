@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -66,3 +67,20 @@ def test_the_manylinux_wheel_renders_the_bytes_of_a_system_compiler_build():
     # Two different C++ standard libraries: a difference in their algorithms would show here.
     assert "libstdc++.so.6" in needed_libraries(gcc_core) and "libstdc++.so.6" not in needed_libraries(wheel_core)
     assert len(wheel_digests) >= 20 and wheel_digests == gcc_digests
+
+
+def test_the_cases_reach_the_paths_whose_tests_run_in_the_primary_runtime_only():
+    """builds_cases stands for test_shadows, test_textures and test_far_from_origin in the other
+    runtime (buildtools/environment.py): its cases must trace shadow rays, read textures and sit far away."""
+    import adaptive_shading
+
+    from .builds_cases import primary_only_cases
+
+    stats = {name: adaptive_shading.render(scene, settings)["stats"] for name, scene, settings in primary_only_cases()}
+    assert all(s["covered_pixels"] > 1000 for s in stats.values())
+    shadowed = [s for name, s in stats.items() if name.startswith("shadow")]
+    textured = [s for name, s in stats.items() if name.startswith("texture")]
+    assert len(shadowed) >= 8 and all(s["shadow_rays_blocked"] > 0 for s in shadowed)
+    assert len(textured) >= 8 and all(s["texture_lookups"] > 0 for s in textured)
+    far = [scene for name, scene, _ in primary_only_cases() if name.startswith("far/")]
+    assert far and all(abs(np.asarray(scene["triangles"])).min() > 1e5 for scene in far)

@@ -80,7 +80,8 @@ SCENES = {
 @pytest.mark.parametrize("name", sorted(SCENES))
 def test_phong_with_shadows_matches_the_reference(name):
     scene = SCENES[name]()
-    ref_ids, ref_image, robust = reference.render_reference(scene)
+    ref_ids, bary = reference.cast_once(scene)  # five of the scenes share one geometry
+    ref_image, robust = reference.shade(scene, ref_ids, bary)
     result = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
     covered = ref_ids >= 0
     compared = interior_mask(ref_ids) & robust & (result["triangle_id"] == ref_ids)
@@ -98,12 +99,12 @@ def test_the_shadowed_area_agrees_with_the_reference(name):
     """Where the shadowed light matters, the core darkens exactly the pixels the reference shadows."""
     scene = SCENES[name]()
     unshadowed = without_shadows(scene)
-    ref_ids, _, _ = reference.render_reference(scene)
-    ids, bary = reference.cast(scene)
+    # One ray cast serves the three reference images: the shadows change only the shading.
+    ids, bary = reference.cast_once(scene)
     core = adaptive_shading.render(scene, {"mode": "phong", "local_lighting": False})
     core_off = adaptive_shading.render(unshadowed, {"mode": "phong", "local_lighting": False})
-    _, ref_off, _ = reference.render_reference(unshadowed)
-    lit_by_it = (ref_ids >= 0) & (core["triangle_id"] == ref_ids) & (ref_off.max(-1) > 0)
+    ref_off, _ = reference.shade(unshadowed, ids, bary)
+    lit_by_it = (ids >= 0) & (core["triangle_id"] == ids) & (ref_off.max(-1) > 0)
     # The reference's own shadow test at each pixel's point.
     tris = np.asarray(scene["triangles"], float)
     covered = ids >= 0
@@ -113,7 +114,7 @@ def test_the_shadowed_area_agrees_with_the_reference(name):
     ref_shadowed[covered] = ~visible
     core_shadowed = (core_off["image"] - core["image"]).max(-1) > 1e-6
     # A shadowed pixel the light reaches is darker; one it does not reach shows no difference either way.
-    reached = (ref_off - reference.render_reference(dict(unshadowed, lights=[]))[1]).max(-1) > 1e-3
+    reached = (ref_off - reference.shade(dict(unshadowed, lights=[]), ids, bary)[0]).max(-1) > 1e-3
     judged = lit_by_it & reached
     assert judged.sum() > 1000 and ref_shadowed[judged].sum() > 100
     agreement = (core_shadowed[judged] == ref_shadowed[judged]).mean()

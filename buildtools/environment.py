@@ -57,6 +57,10 @@ RUNTIME_INDEPENDENT_CORE_TESTS = (
     "tests/core/test_far_from_origin.py",
     "tests/core/test_oracle.py",
     "tests/core/test_fuzz.py::test_phong_matches_the_reference_wherever_it_is_defined",
+    # The g++ build against the manylinux wheel (a CMake build of its own, 1-2 min): the primary
+    # runtime's, with both runtimes' wheels agreeing (test_cp311_and_cp313_builds_agree_bit_for_bit),
+    # says the same of the cp311 wheel.
+    "tests/core/test_builds_agree.py::test_the_manylinux_wheel_renders_the_bytes_of_a_system_compiler_build",
 )
 
 RUNTIMES = [

@@ -36,5 +36,7 @@ def test_the_tests_left_to_the_primary_runtime_exist_and_spare_the_build_compari
         for test in rt.primary_only:
             path, _, name = test.partition("::")
             assert path.startswith("tests/core/") and any(path.startswith(p) for p in rt.test_paths), test
-            assert path != "tests/core/test_builds_agree.py" and (ROOT / path).is_file(), test
+            # The wheels' agreement stays in every runtime; only the g++ build is the primary's.
+            assert test != "tests/core/test_builds_agree.py" and (ROOT / path).is_file(), test
+            assert path != "tests/core/test_builds_agree.py" or name.startswith("test_the_manylinux_wheel"), test
             assert not name or f"def {name}(" in (ROOT / path).read_text(), test

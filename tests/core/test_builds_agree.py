@@ -1,6 +1,7 @@
 """Every build of the core gives the same bytes for the same input: the cp311 and cp313 wheels (each
 runtime runs this test and asks the other), and the shipped manylinux_2_28 wheel (zig's clang and
-libc++) against a build with the system's g++ and libstdc++."""
+libc++) against a build with the system's g++ and libstdc++ (in the primary runtime: with the wheels
+agreeing, that says the same of the other's)."""
 
 import json
 import os

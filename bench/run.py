@@ -325,10 +325,10 @@ def goals(results: dict) -> list:
 
 
 # What the latest round of speed work changed, for the before/after table (say it anew each round).
-LATEST_ROUND = ("from commit c4bc078, on the same AVX2 CPU: visibility keeps ids only where its pieces reach "
-                "(the background streamed into the frame); a small mesh's surface topology and adjacency built "
-                "on a second thread beside visibility; 2D tiles that are not one span written as whole streamed "
-                "rows, their span boundaries taken from the span search's own answers")
+LATEST_ROUND = ("from commit ab96980, on the same AVX2 CPU: 2D tile rows shaded in bands, chunk by chunk, by "
+                "workers that claim whichever band is ready; the albedo in lanes from a decoded RGBA copy and "
+                "the two parts composed in SSE2; shadow proofs with stored boxes, two-axis SSE2 tests and a "
+                "shared-edge hash table; lanes that no light reaches skip their surface points")
 
 
 def before_after(before: dict, after: dict) -> str:

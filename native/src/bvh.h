@@ -62,7 +62,7 @@ private:
     std::vector<Vec3d> corner_;        // 3 a triangle, in leaf order
     std::vector<Vec3d> edge_;          // 2 a triangle: corner 1 - corner 0, corner 2 - corner 0
     // For region queries: the nodes with their boxes as centre and half extents, and each
-    // triangle's box (in leaf order) so, 6 values a triangle.
+    // triangle's box (in leaf order) the same way, 6 values a triangle.
     struct RegionNode {
         double box[6];
         std::int32_t first, count;  // as in Node

@@ -129,7 +129,8 @@ def test_the_material_panel_reads_only_the_principled_inputs_the_engine_uses(sce
     from addon.blender.materials import principled_node
 
     material = bpy.data.materials.new("Shiny")
-    material.use_nodes = True
+    if bpy.app.version < (5, 0, 0):  # Blender 5 always shades with nodes and deprecates the switch
+        material.use_nodes = True
     node, other = principled_node(material)
     assert node is not None and other is None
     read, ignored = panels.principled_inputs(node)

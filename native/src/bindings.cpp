@@ -642,6 +642,13 @@ py::dict render(const py::object& scene, const py::object& settings, adaptive::G
     frame["sample_class"] = array("sample_class", std::move(result.sample_class), {h, w});
     frame["triangle_id"] = array("triangle_id", std::move(result.triangle_id), {h, w});
     frame["stats"] = stats_dict(result.stats, s);
+    // The record names the arrays by address: it holds them, so that no other array can take an
+    // address it names.
+    if (outputs.pointers.coverage != nullptr)
+        outputs.given["coverage"].attr("_arrays") =
+            outputs.pointers.complete()
+                ? py::object(py::make_tuple(outputs.given["image"], outputs.given["sample_class"], outputs.given["triangle_id"]))
+                : py::object(py::none());
     return frame;
 }
 
@@ -657,13 +664,14 @@ PYBIND11_MODULE(adaptive_shading, m) {
                                         "the positions alone do, surface spans reuse their topology "
                                         "('surface_topology_reused'). It holds a copy of the last frame's arrays.")
         .def(py::init<>());
-    py::class_<adaptive::CoverageRecord>(m, "CoverageRecord",
+    py::class_<adaptive::CoverageRecord>(m, "CoverageRecord", py::dynamic_attr(),
                                          "What render(out=...)'s arrays last held, for out['coverage']: the coverage "
                                          "(visibility) they were last written from, whole. A frame whose GeometryCache "
                                          "reuses that visibility (the same geometry and camera) writes only the covered "
                                          "pixels of 'image' and 'sample_class' and leaves 'triangle_id' as it is (stats "
                                          "'background_kept'); the bytes are the same as a full write's. Give it only if "
-                                         "nothing else writes into the arrays between frames.")
+                                         "nothing else writes into the arrays between frames. It holds the arrays it was last written "
+                                         "to (they are known by address).")
         .def(py::init<>());
     py::class_<adaptive::MemoryPool>(m, "FrameMemory",
                                      "Memory kept between frames for render(out=...)['memory']: a frame's large "

@@ -112,3 +112,26 @@ def test_a_bad_record_is_refused_by_name():
     out = dict(core.frame_arrays(160, 120), coverage=object())
     with pytest.raises(ValueError, match="out.coverage"):
         core.render(scene, {"mode": "adaptive_1d"}, core.GeometryCache(), out=out)
+
+
+def test_a_record_holds_the_arrays_it_names():
+    """The record knows its arrays by address; it keeps them alive, so that new arrays made after the
+    caller lets the old ones go cannot sit at the same address and be taken for them."""
+    import gc
+    import weakref
+
+    scene = small_sphere()
+    settings = {"mode": "adaptive_1d", "span": "surface"}
+    cache, out = core.GeometryCache(), core.frame_arrays(160, 120, skip_unchanged=True)
+    core.render(scene, settings, cache, out=out)
+    record, image = out["coverage"], weakref.ref(out["image"])
+    del out
+    gc.collect()
+    assert image() is not None  # held by the record
+    for step in range(1, 4):  # fresh arrays with the old record: every pixel written
+        fresh = dict(core.frame_arrays(160, 120), coverage=record)
+        result = core.render(moved_light(scene, step), settings, cache, out=fresh)
+        assert not result["stats"]["background_kept"]
+        assert same_output(result, core.render(moved_light(scene, step), settings))
+        del fresh, result
+        gc.collect()

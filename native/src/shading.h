@@ -441,9 +441,9 @@ private:
 // Edge, regular and grid samples (and per-pixel Phong's pixels), every channel of each: sixteen at a
 // time side by side in vector lanes where the shader lights samples so
 // (SampleShader::samples_in_lanes), else one by one as they come. finish() lights those left waiting.
-class SamplePairs {
+class SampleQueue {
 public:
-    SamplePairs(SampleShader& shader, const Triangle* triangles)
+    SampleQueue(SampleShader& shader, const Triangle* triangles)
         : shader_(shader), in_lanes_(shader.lights_samples_in_lanes()), triangles_(triangles) {}
     // Every channel of triangle t at pixel (x, y) into out[c * stride], by finish() at the latest. The
     // samples wait in a queue whose triangles are fetched as they enter (a large mesh's samples each
@@ -527,19 +527,19 @@ private:
     void join_runs(const Tile& tile);
     // The regions of join_runs numbered by first pixel, and their pixels in scan order.
     void group_regions();
-    // Span `region` of the tile into `span`, its exact samples placed (lit through `pairs`).
-    void place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, SampleShader& shader,
+    // Span `region` of the tile into `span`, its exact samples placed (lit through `queue`).
+    void place_span(const Tile& tile, int region, Span& span, SampleQueue& queue, SampleShader& shader,
                     WorkerTally& tally);
     // The span's pixels of the tile's first row and column that the cells before lit: their values.
     void take_border_points(const Tile& tile, const Span& span, SampleShader& shader);
     // The quadtree of a placed span, once every exact sample of the tile is lit.
     void shade_span(const Tile& tile, const Span& span, SampleShader& shader, WorkerTally& tally);
-    bool place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
-    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs,
+    bool place_exact_samples(const Tile& tile, const Span& span, SampleQueue& queue, SampleShader& shader);
+    void place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SampleQueue& queue,
                             SampleShader& shader);
-    bool place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleShader& shader);
+    bool place_rim_samples(const Tile& tile, SampleQueue& queue, SampleShader& shader);
     void mark_rim_edges(const Tile& tile);
-    bool place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader);
+    bool place_span_samples(const Tile& tile, const Span& span, SampleQueue& queue, SampleShader& shader);
     const Vec3& corner_value(const Tile& tile, const Span& span, int c, int px, int py, bool all, std::uint8_t klass,
                              SampleShader& shader, WorkerTally& tally);
     std::int32_t corner_pixel(const Tile& tile, const Span& span, int& px, int& py) const;

@@ -357,22 +357,22 @@ void ScanlineShader::find_base_samples(const Run& run, const std::int32_t* ids, 
     base_samples(run, step, is_regular, scratch_->positions, class_row);
 }
 
-// Exact samples are lit first, in pairs across the row's runs (short runs would leave one
+// Exact samples are lit first, together across the row's runs (short runs would leave one
 // waiting each); each run's positions are found again after, for its subdivision and its records.
 void ScanlineShader::light_exact_samples(int row, const std::int32_t* ids, std::uint8_t* class_row, SampleShader& shader) {
     ScanlineScratch& ws = *scratch_;
     const int width = ctx_.vis.width;
     Vec3* values = ws.values.data();
-    SamplePairs row_pairs(shader, ctx_.scene.triangles.begin());
+    SampleQueue row_queue(shader, ctx_.scene.triangles.begin());
     for (const Run& run : ws.runs) {
         if (ctx_.settings.mode == Mode::phong) {
-            for (int x = run.first; x <= run.last; ++x) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+            for (int x = run.first; x <= run.last; ++x) row_queue.add(ids[x], x, row, values + x, std::size_t(width));
         } else {
             find_base_samples(run, ids, class_row);
-            for (int x : ws.positions) row_pairs.add(ids[x], x, row, values + x, std::size_t(width));
+            for (int x : ws.positions) row_queue.add(ids[x], x, row, values + x, std::size_t(width));
         }
     }
-    row_pairs.finish();
+    row_queue.finish();
 }
 
 // A run's exact samples recorded (computed, and for the hardware model), then every lit channel

@@ -266,13 +266,13 @@ TileShader::~TileShader() = default;
 void TileShader::light_grid_row(const FrameContext& ctx, int row, SampleShader& shader) {
     GridSamples& grid = *ctx.grid;
     const int y = grid.y_of(row);
-    SamplePairs pairs(shader, ctx.scene.triangles.begin());
+    SampleQueue queue(shader, ctx.scene.triangles.begin());
     for (int column = 0; column < grid.columns; ++column) {
         const int x = grid.x_of(column);
         const std::int32_t id = ctx.vis.id_at(x, y);
-        if (id >= 0) pairs.add(id, x, y, grid.at(column, row), grid.stride());
+        if (id >= 0) queue.add(id, x, y, grid.at(column, row), grid.stride());
     }
-    pairs.finish();
+    queue.finish();
 }
 
 // Spans in this tile: connected pixels that continue into each other (SPEC 4 runs, in 2D).
@@ -448,14 +448,14 @@ void TileShader::group_regions() {
 // Exact samples: span boundaries and the image border (edge), the grid point (regular). Grid
 // points come lit from ctx.grid. Every other pixel waits: in ws.pending, or in a continuous tile
 // wherever its kind stays interpolated. Returns whether any pixel waits.
-bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader) {
+bool TileShader::place_exact_samples(const Tile& tile, const Span& span, SampleQueue& queue, SampleShader& shader) {
     scratch_->pending.clear();
-    return scratch_->continuous ? place_rim_samples(tile, pairs, shader) : place_span_samples(tile, span, pairs, shader);
+    return scratch_->continuous ? place_rim_samples(tile, queue, shader) : place_span_samples(tile, span, queue, shader);
 }
 
 // Pixel i at (lx, ly) becomes an exact sample: an edge one at a boundary, else the regular one. Its
 // values lit by a cell before (take_border_points) are kept; the rest are lit.
-void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SamplePairs& pairs,
+void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, bool boundary, SampleQueue& queue,
                                     SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const std::size_t tile_pixels = std::size_t(ws.size) * ws.size;
@@ -468,7 +468,7 @@ void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, boo
         const Vec3* lit = ctx_.grid->at(gx, gy);
         for (int c = 0; c < ctx_.channels; ++c) ws.values[c * tile_pixels + i] = lit[c * ctx_.grid->stride()];
     } else if (known == 0) {
-        pairs.add(ctx_.vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
+        queue.add(ctx_.vis.id_at(x, y), x, y, ws.values.data() + i, tile_pixels);
     } else {
         for (int c = 0; c < ctx_.channels; ++c)
             if (!ws.computed[c * tile_pixels + i]) ws.values[c * tile_pixels + i] = shader.channel(c, ctx_.vis.id_at(x, y), x, y);
@@ -479,7 +479,7 @@ void TileShader::place_exact_sample(const Tile& tile, int i, int lx, int ly, boo
 // A continuous tile: its own pixels continue each other, so only its rim can touch a boundary,
 // where a neighbour off the tile (or the image's border) ends the span. Boundaries are marked as
 // edge kinds first, side by side, then the samples are placed in scan order.
-bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleShader& shader) {
+bool TileShader::place_rim_samples(const Tile& tile, SampleQueue& queue, SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
     mark_rim_edges(tile);
@@ -488,7 +488,7 @@ bool TileShader::place_rim_samples(const Tile& tile, SamplePairs& pairs, SampleS
     for_rim(tile.tw, tile.th, [&](int lx, int ly) {
         const int i = ly * D + lx;
         if (kind[i] == class_edge || (lx == 0 && ly == 0))  // tiles start on grid points
-            place_exact_sample(tile, i, lx, ly, kind[i] == class_edge, pairs, shader);
+            place_exact_sample(tile, i, lx, ly, kind[i] == class_edge, queue, shader);
         else waiting = true;
     });
     return waiting || (tile.tw > 2 && tile.th > 2);  // the inner pixels
@@ -529,7 +529,7 @@ void TileShader::mark_rim_edges(const Tile& tile) {
 
 // A span of a tile that is not one span: its boundary pixels (and the tile's first) become exact
 // samples, the rest wait in ws.pending.
-bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePairs& pairs, SampleShader& shader) {
+bool TileShader::place_span_samples(const Tile& tile, const Span& span, SampleQueue& queue, SampleShader& shader) {
     TileScratch& ws = *scratch_;
     const VisibilityBuffer& vis = ctx_.vis;
     const int W = vis.width, H = vis.height;
@@ -552,7 +552,7 @@ bool TileShader::place_span_samples(const Tile& tile, const Span& span, SamplePa
                               (ly > 0 ? !joined(ws.joins_up, lx, ly) : off_tile(x, y - 1)) ||
                               (ly + 1 < tile.th ? !joined(ws.joins_up, lx, ly + 1) : off_tile(x, y + 1));
         if (boundary || (lx == 0 && ly == 0)) {  // tiles start on grid points
-            place_exact_sample(tile, i, lx, ly, boundary, pairs, shader);
+            place_exact_sample(tile, i, lx, ly, boundary, queue, shader);
         } else {
             ws.kind[i] = class_interpolated;
             ws.pending.push_back(i);
@@ -975,7 +975,7 @@ void TileShader::split_node(const Tile& tile, const Span& span, int c, const Qua
     }
 }
 
-void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePairs& pairs, SampleShader& shader,
+void TileShader::place_span(const Tile& tile, int region, Span& span, SampleQueue& queue, SampleShader& shader,
                             WorkerTally& tally) {
     TileScratch& ws = *scratch_;
     const int D = ws.size;
@@ -1003,7 +1003,7 @@ void TileShader::place_span(const Tile& tile, int region, Span& span, SamplePair
     tally.covered += span.count;
 
     take_border_points(tile, span, shader);
-    span.waiting = place_exact_samples(tile, span, pairs, shader);
+    span.waiting = place_exact_samples(tile, span, queue, shader);
     // The points taken that no exact sample covers are adaptive samples, for the channels lit.
     for (int i : ws.taken) {
         if (ws.kind[std::size_t(i)] != class_interpolated) continue;
@@ -1253,13 +1253,13 @@ void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, Sampl
         }
         prefetch_tile(tile.x0 + D);
         find_spans(tile);
-        // Every span's exact samples first, lit in pairs across spans (a tile of small triangles
+        // Every span's exact samples first, lit together across spans (a tile of small triangles
         // has many spans of a sample or three), then each span's quadtree.
         std::vector<Span>& spans = spans_;
         spans.resize(std::size_t(scratch_->region_count));
-        SamplePairs pairs(shader, ctx_.scene.triangles.begin());
-        for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], pairs, shader, tally);
-        pairs.finish();
+        SampleQueue queue(shader, ctx_.scene.triangles.begin());
+        for (int r = 0; r < scratch_->region_count; ++r) place_span(tile, r, spans[std::size_t(r)], queue, shader, tally);
+        queue.finish();
         for (const Span& span : spans) shade_span(tile, span, shader, tally);
         const auto sampled = Clock::now();
         clear_background(tile.x0);

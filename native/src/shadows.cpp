@@ -149,6 +149,15 @@ struct BlockedSet {
     double offset[4] = {}, need[4] = {};
     bool valid = false;
     double light_gap = 0;  // a point light's distance from j's plane (a set with margins needs it >= need[3])
+
+    // The plane's need for margin m: beyond the band by m.
+    static double plane_need(const ShadowCasters& casters, double m) { return casters.band + m; }
+    // The needs of margin[e] at edge e and margin[3] at the plane; the rest of the set does not
+    // depend on them (for margins that keep the light beyond the plane's need: light_gap).
+    void take_margins(const ShadowCasters& casters, const double margin[4]) {
+        for (int e = 0; e < 3; ++e) need[e] = margin[e];
+        need[3] = plane_need(casters, margin[3]);
+    }
 };
 
 // `margin[e]`: the margin at edge e (from corner e to corner e + 1); the plane's takes `margin[3]`.
@@ -162,7 +171,7 @@ BlockedSet blocked_set(const ShadowCasters& casters, const Light& light, const T
     const bool sun = light.type == LightType::sun;
     const Vec3d to_sun = widen(light.to_light);
     const Vec3d l = widen(light.position);
-    const double need = casters.band + margin[3];
+    const double need = BlockedSet::plane_need(casters, margin[3]);
     // The light's side of j's plane: towards the sun, or where the light is (beyond its band).
     double light_side;
     if (sun) {
@@ -174,7 +183,7 @@ BlockedSet blocked_set(const ShadowCasters& casters, const Light& light, const T
     }
     set.light_gap = sun ? std::numeric_limits<double>::infinity() : std::fabs(light_side);
     const Vec3d behind = light_side > 0.0 ? -n : n;
-    set.normal[3] = behind, set.offset[3] = dot(behind, a), set.need[3] = need;
+    set.normal[3] = behind, set.offset[3] = dot(behind, a);
     const Vec3d edge_from[3] = {a, b, c}, edge_to[3] = {b, c, a}, opposite[3] = {c, a, b};
     for (int e = 0; e < 3; ++e) {
         Vec3d m = sun ? cross(edge_to[e] - edge_from[e], to_sun) : cross(edge_from[e] - l, edge_to[e] - l);
@@ -182,8 +191,9 @@ BlockedSet blocked_set(const ShadowCasters& casters, const Light& light, const T
         if (!(len > 0.0)) return set;
         m = m * (1.0 / len);
         if (dot(m, opposite[e] - edge_from[e]) < 0.0) m = -m;
-        set.normal[e] = m, set.offset[e] = dot(m, edge_from[e]), set.need[e] = margin[e];
+        set.normal[e] = m, set.offset[e] = dot(m, edge_from[e]);
     }
+    set.take_margins(casters, margin);
     set.valid = true;
     return set;
 }
@@ -266,8 +276,8 @@ void covered_runs(const ShadowCasters& casters, const Scene& scene, const Light&
         BlockedSet blocked;
         if (sets != nullptr) {
             blocked = (*sets)[k];
-            if (!(blocked.valid && blocked.light_gap >= casters.band + margin)) continue;
-            for (int i = 0; i < 4; ++i) blocked.need[i] = i == 3 ? casters.band + margin : margins[i];
+            if (!(blocked.valid && blocked.light_gap >= BlockedSet::plane_need(casters, margin))) continue;
+            blocked.take_margins(casters, margins);
         } else {
             blocked = blocked_set(casters, light, scene.triangles[std::size_t(j)], margins);
         }
@@ -446,8 +456,7 @@ void segment_shadow(const ShadowCasters& casters, const Scene& scene, const Ligh
             known.set = blocked_set(casters, light, scene.triangles[std::size_t(j)], grown);
         }
         BlockedSet set = known.set;
-        for (int e = 0; e < 3; ++e) set.need[e] = grown[e];
-        set.need[3] = casters.band + grown[3];
+        set.take_margins(casters, grown);
         return set;
     };
     for (std::int32_t j : near) {

@@ -253,17 +253,16 @@ bool resolve_frame_visibility(const Scene& scene, int threads, InstructionSet is
     } else if (!used.visibility) {
         fresh = resolve_visibility(scene, threads, isa, outputs.triangle_id);
     }
+    // Only a kept visibility can be the one the arrays were last written from (holds checks).
+    const bool kept = outputs.coverage && outputs.coverage->holds(used.visibility, outputs);
+    if (outputs.coverage) outputs.coverage->forget();
     if (used.visibility) {
         const VisibilityBuffer& vis = *used.visibility;
         fresh.triangle_id = outputs.triangle_id ? Buffer<std::int32_t>::borrow(outputs.triangle_id, pixels)
                                                 : Buffer<std::int32_t>(pixels);
-        const bool kept = outputs.coverage && outputs.coverage->holds(used.visibility, outputs);
-        if (outputs.coverage) outputs.coverage->forget();
         if (!kept) std::copy(vis.triangle_id.begin(), vis.triangle_id.end(), fresh.triangle_id.begin());
-        return kept;
     }
-    if (outputs.coverage) outputs.coverage->forget();
-    return false;
+    return kept;
 }
 
 // The frame's shading parameters in ctx: threshold, levels, channels, small triangles, guard.

@@ -1207,12 +1207,13 @@ void TileShader::shade_tiles(int tile_y, int tile_x_begin, int tile_x_end, Sampl
     int background_from = -1;
     const auto clear_background = [&](int x_end) {
         if (background_from < 0) return;
-        for (int y = y0; y < y0 + th && !ctx_.background_kept; ++y) {
-            const std::size_t row = std::size_t(y) * W + std::size_t(background_from);
-            const std::size_t n = std::size_t(x_end - background_from);
-            stream_zeros(out.image + 3 * row, 3 * n);
-            std::memset(out.classes + row, class_background, n);
-        }
+        if (!ctx_.background_kept)  // else the caller's arrays hold it (CoverageRecord)
+            for (int y = y0; y < y0 + th; ++y) {
+                const std::size_t row = std::size_t(y) * W + std::size_t(background_from);
+                const std::size_t n = std::size_t(x_end - background_from);
+                stream_zeros(out.image + 3 * row, 3 * n);
+                std::memset(out.classes + row, class_background, n);
+            }
         background_from = -1;
     };
     // Small triangles: the next tile's (and their edge neighbours) asked for while this one is
